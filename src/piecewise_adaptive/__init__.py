@@ -1,0 +1,64 @@
+"""piecewise_adaptive: adaptive control of robot arms whose parameters jump between known modes."""
+
+from piecewise_adaptive.controllers import (
+    AdaptiveComputedTorque,
+    Controller,
+    ModeGains,
+    NominalComputedTorque,
+)
+from piecewise_adaptive.errors import (
+    ConfigError,
+    DivergenceError,
+    PiecewiseAdaptiveError,
+    RobotLoadError,
+    ScenarioError,
+    ShapeError,
+    SimulationError,
+    SingularInertiaError,
+    UnknownNameError,
+)
+from piecewise_adaptive.estimators import ModeBank
+from piecewise_adaptive.modes import Mode, PeriodicSchedule, Schedule, Segment, SwitchTable
+from piecewise_adaptive.reference import Reference, Sinusoid
+from piecewise_adaptive.result import Result, Visit, Visits
+from piecewise_adaptive.robot import Robot
+from piecewise_adaptive.scenario import ControllerSettings, ModeSettings, Scenario, bundled_scenarios, load_scenario
+from piecewise_adaptive.simulate import SimulationSettings, simulate
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "AdaptiveComputedTorque",
+    "ConfigError",
+    "Controller",
+    "ControllerSettings",
+    "DivergenceError",
+    "Mode",
+    "ModeBank",
+    "ModeGains",
+    "ModeSettings",
+    "NominalComputedTorque",
+    "PeriodicSchedule",
+    "PiecewiseAdaptiveError",
+    "Reference",
+    "Result",
+    "Robot",
+    "RobotLoadError",
+    "Scenario",
+    "ScenarioError",
+    "Schedule",
+    "Segment",
+    "ShapeError",
+    "SimulationError",
+    "SimulationSettings",
+    "SingularInertiaError",
+    "Sinusoid",
+    "SwitchTable",
+    "UnknownNameError",
+    "Visit",
+    "Visits",
+    "__version__",
+    "bundled_scenarios",
+    "load_scenario",
+    "simulate",
+]

@@ -1,0 +1,101 @@
+"""Input checks shared by the modules: each raises our own error naming the value and what is valid."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from piecewise_adaptive.errors import ConfigError, ShapeError
+
+FloatArray = NDArray[np.float64]
+
+
+def array(value: ArrayLike, what: str) -> FloatArray:
+    """A finite float array, or ConfigError."""
+    try:
+        out = np.array(value, dtype=float)
+    except (TypeError, ValueError) as error:
+        raise ConfigError(what, value, "numbers") from error
+    if not np.all(np.isfinite(out)):
+        raise ConfigError(what, value, "finite numbers")
+    return out
+
+
+def vector(value: ArrayLike, n: int, what: str) -> FloatArray:
+    """A finite float vector of length n."""
+    out = array(value, what)
+    if out.shape != (n,):
+        raise ShapeError(what, out.shape, (n,))
+    return out
+
+
+def scalar(value: object, what: str) -> float:
+    """A finite float."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise ConfigError(what, value, "a number")
+    out = float(value)
+    if not math.isfinite(out):
+        raise ConfigError(what, value, "a finite number")
+    return out
+
+
+def positive(value: object, what: str) -> float:
+    out = scalar(value, what)
+    if out <= 0.0:
+        raise ConfigError(what, value, "a number > 0")
+    return out
+
+
+def nonnegative(value: object, what: str) -> float:
+    out = scalar(value, what)
+    if out < 0.0:
+        raise ConfigError(what, value, "a number >= 0")
+    return out
+
+
+def diagonal_gain(value: ArrayLike, n: int, what: str) -> FloatArray:
+    """A positive gain given as a scalar or an n-vector, returned as an n-vector."""
+    out = array(value, what)
+    if out.ndim == 0:
+        out = np.full(n, float(out))
+    if out.shape != (n,):
+        raise ShapeError(what, out.shape, f"a number or shape ({n},)")
+    if np.any(out <= 0.0):
+        raise ConfigError(what, value, "positive entries")
+    return out
+
+
+def spd_matrix(value: ArrayLike, n: int, what: str) -> FloatArray:
+    """A symmetric positive-definite n×n matrix given as a scalar, an n-vector (diagonal) or a matrix."""
+    out = array(value, what)
+    if out.ndim == 0:
+        out = float(out) * np.eye(n)
+    elif out.ndim == 1:
+        if out.shape != (n,):
+            raise ShapeError(what, out.shape, f"a number, shape ({n},) or ({n}, {n})")
+        out = np.diag(out)
+    if out.shape != (n, n):
+        raise ShapeError(what, out.shape, f"a number, shape ({n},) or ({n}, {n})")
+    if not np.allclose(out, out.T, rtol=0.0, atol=1e-12 * max(1.0, float(np.abs(out).max()))):
+        raise ConfigError(what, value, "a symmetric matrix")
+    if np.linalg.eigvalsh(out).min() <= 0.0:
+        raise ConfigError(what, value, "a positive-definite matrix")
+    return out
+
+
+def inertia_matrix(value: ArrayLike | None, what: str) -> FloatArray:
+    """A rotational inertia [kg·m²] about the centre of mass: None (zero), 3 principal values or 3×3."""
+    if value is None:
+        return np.zeros((3, 3))
+    out = array(value, what)
+    if out.shape == (3,):
+        out = np.diag(out)
+    if out.shape != (3, 3):
+        raise ShapeError(what, out.shape, "None, shape (3,) or (3, 3)")
+    if not np.allclose(out, out.T, atol=1e-12):
+        raise ConfigError(what, value, "a symmetric 3×3 matrix")
+    if np.linalg.eigvalsh(out).min() < -1e-12:
+        raise ConfigError(what, value, "a positive semi-definite matrix")
+    return out

@@ -1,0 +1,103 @@
+"""The ``piecewise-adaptive`` command: run, list, demo."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from piecewise_adaptive.errors import PiecewiseAdaptiveError
+from piecewise_adaptive.plotting import plot_error_comparison, plot_result
+from piecewise_adaptive.robot import Robot
+from piecewise_adaptive.scenario import bundled_scenarios, load_scenario
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; returns the exit status (2 for a user error, with the message on stderr)."""
+    parser = _parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except PiecewiseAdaptiveError as error:
+        notes = "".join(f"\n  ({n})" for n in getattr(error, "__notes__", []))
+        print(f"error: {error}{notes}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="piecewise-adaptive", description=__doc__)
+    sub = parser.add_subparsers(required=True, metavar="COMMAND")
+    run = sub.add_parser("run", help="simulate a scenario file (or a bundled scenario by name)")
+    run.add_argument("scenario", help="path to a .toml scenario, or a bundled name (see 'list')")
+    run.add_argument("--out", type=Path, help="write the Result to this .npz file")
+    run.add_argument("--plot", type=Path, help="write the standard figure to this .png file")
+    run.add_argument("--duration", type=float, help="override the simulated duration [s]")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.set_defaults(func=_run)
+    lst = sub.add_parser("list", help="bundled robots and scenarios")
+    lst.set_defaults(func=_list)
+    demo = sub.add_parser("demo", help="thesis Case I (mode bank vs single estimate) and the UR5 cycle")
+    demo.add_argument("--out", type=Path, default=Path("out"), help="output folder (default: out/)")
+    demo.add_argument("--quiet", action="store_true", help="no progress bar")
+    demo.set_defaults(func=_demo)
+    return parser
+
+
+def _check_parent(path: Path | None, what: str) -> None:
+    if path is not None and not path.parent.is_dir():
+        raise PiecewiseAdaptiveError(f"{what} {path}: the folder {path.parent} does not exist")
+
+
+def _run(args: argparse.Namespace) -> int:
+    _check_parent(args.out, "--out")
+    _check_parent(args.plot, "--plot")
+    scenario = load_scenario(args.scenario)
+    if args.duration is not None:
+        scenario = scenario.replace(duration=args.duration)
+    result = scenario.run(progress=not args.quiet)
+    print(result.visits())
+    if args.out is not None:
+        result.save(args.out)
+        print(f"wrote {args.out}")
+    if args.plot is not None:
+        plot_result(result, args.plot)
+        print(f"wrote {args.plot}")
+    return 0
+
+
+def _list(args: argparse.Namespace) -> int:
+    print("robots (Robot.from_example):")
+    for name in Robot.examples():
+        print(f"  {name}")
+    print("scenarios (piecewise-adaptive run NAME):")
+    for name in bundled_scenarios():
+        print(f"  {name:<26} {load_scenario(name).description}")
+    return 0
+
+
+def _demo(args: argparse.Namespace) -> int:
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    progress = not args.quiet
+    runs = {}
+    for label, name in (("mode bank", "thesis_case1_adaptive"), ("single estimate", "thesis_case1_existing")):
+        result = load_scenario(name).run(progress=progress)
+        runs[label] = result
+        plot_result(result, out / f"{name}.png")
+        result.save(out / f"{name}.npz")
+        print(f"\n{name} ({label}):\n{result.visits()}")
+    plot_error_comparison(runs, out / "thesis_case1_comparison.png", "Thesis Case I: mode bank vs single estimate")
+    ur5 = load_scenario("ur5_payload_cycle").run(progress=progress)
+    plot_result(ur5, out / "ur5_payload_cycle.png")
+    ur5.save(out / "ur5_payload_cycle.npz")
+    print(f"\nur5_payload_cycle:\n{ur5.visits()}")
+    print(f"\nwrote plots and runs into {out}/")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,86 @@
+"""Exceptions of piecewise_adaptive: one root, subclasses that carry the offending value."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+
+
+class PiecewiseAdaptiveError(Exception):
+    """Root of every error this library raises on purpose."""
+
+
+class ConfigError(PiecewiseAdaptiveError, ValueError):
+    """A value given by the user is out of its valid range or has the wrong shape."""
+
+    def __init__(self, what: str, value: object, expected: str) -> None:
+        self.what = what
+        self.value = value
+        self.expected = expected
+        super().__init__(f"{what}: got {_short(value)}, expected {expected}")
+
+
+class ShapeError(ConfigError):
+    """An array has the wrong shape."""
+
+    def __init__(self, what: str, shape: Sequence[int], expected: Sequence[int] | str) -> None:
+        exp = expected if isinstance(expected, str) else f"shape {tuple(expected)}"
+        super().__init__(what, f"an array of shape {tuple(shape)}", exp)
+        self.shape = tuple(shape)
+
+
+class UnknownNameError(PiecewiseAdaptiveError, KeyError):
+    """A name (robot, frame, link, mode, controller kind...) is not among the valid ones."""
+
+    def __init__(self, kind: str, name: object, choices: Iterable[str]) -> None:
+        self.kind = kind
+        self.name = name
+        self.choices = sorted(str(c) for c in choices)
+        listed = ", ".join(repr(c) for c in self.choices[:60])
+        more = "" if len(self.choices) <= 60 else f", ... ({len(self.choices)} in all)"
+        super().__init__(f"unknown {kind} {name!r}; valid choices: {listed}{more}")
+
+    def __str__(self) -> str:  # KeyError would quote the whole message
+        return str(self.args[0])
+
+
+class RobotLoadError(PiecewiseAdaptiveError):
+    """A URDF file could not be read or parsed."""
+
+    def __init__(self, path: object, reason: str) -> None:
+        self.path = path
+        super().__init__(f"cannot load robot from {path}: {reason}")
+
+
+class ScenarioError(PiecewiseAdaptiveError):
+    """A scenario file or dict is malformed (missing key, unknown key, bad value)."""
+
+    def __init__(self, where: str, reason: str) -> None:
+        self.where = where
+        super().__init__(f"scenario {where}: {reason}")
+
+
+class SimulationError(PiecewiseAdaptiveError):
+    """A run had to stop: it says when [s], in which mode, and why."""
+
+    def __init__(self, t: float, mode: str, reason: str) -> None:
+        self.t = t
+        self.mode = mode
+        self.reason = reason
+        super().__init__(f"simulation stopped at t = {t:.6g} s in mode {mode!r}: {reason}")
+
+
+class SingularInertiaError(SimulationError):
+    """The estimated inertia matrix D̂ became singular or not positive definite."""
+
+
+class DivergenceError(SimulationError):
+    """The state became non-finite or left the configured bounds."""
+
+
+class EstimateInertiaError(PiecewiseAdaptiveError):
+    """Raised inside a controller when D̂(θ̂, q) cannot be factorised; the simulator adds t and mode."""
+
+
+def _short(value: object, limit: int = 120) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."

@@ -1,0 +1,117 @@
+"""Working modes and the schedule χ(t) that says which one is active."""
+
+from __future__ import annotations
+
+import itertools
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from piecewise_adaptive import _checks
+from piecewise_adaptive.errors import ConfigError, UnknownNameError
+from piecewise_adaptive.robot import Robot
+
+
+@dataclass(frozen=True)
+class Mode:
+    """A working mode: its name and the arm's true dynamics while it is active."""
+
+    name: str
+    robot: Robot
+
+
+@dataclass(frozen=True)
+class Segment:
+    """An interval [start, end) [s] during which one mode is active."""
+
+    start: float
+    end: float
+    mode: str
+
+
+class Schedule(ABC):
+    """The mode indicator χ(t): which mode is active at each time."""
+
+    @abstractmethod
+    def segments(self, duration: float) -> list[Segment]:
+        """Consecutive segments covering [0, duration] [s]; adjacent segments have different modes."""
+
+    @abstractmethod
+    def mode_names(self) -> list[str]:
+        """Modes the schedule names."""
+
+    def mode_at(self, t: float, duration: float) -> str:
+        """The active mode at time t [s]."""
+        for seg in self.segments(duration):
+            if seg.start <= t < seg.end:
+                return seg.mode
+        return self.segments(duration)[-1].mode
+
+    def check_modes(self, known: Sequence[str]) -> None:
+        """UnknownNameError if the schedule names a mode that is not defined."""
+        for name in self.mode_names():
+            if name not in known:
+                raise UnknownNameError("mode in schedule", name, known)
+
+
+class PeriodicSchedule(Schedule):
+    """Cycle through ``sequence``, staying ``period`` [s] in each entry (one value or one per entry)."""
+
+    def __init__(self, sequence: Sequence[str], period: float | Sequence[float]) -> None:
+        if len(sequence) == 0:
+            raise ConfigError("schedule sequence", list(sequence), "at least one mode name")
+        self.sequence = [str(s) for s in sequence]
+        periods = [period] * len(self.sequence) if isinstance(period, (int, float)) else list(period)
+        if len(periods) != len(self.sequence):
+            raise ConfigError("schedule period", period, f"one number or {len(self.sequence)} numbers")
+        self.periods = [_checks.positive(p, "schedule period [s]") for p in periods]
+
+    def mode_names(self) -> list[str]:
+        return list(dict.fromkeys(self.sequence))
+
+    def segments(self, duration: float) -> list[Segment]:
+        duration = _checks.positive(duration, "duration [s]")
+        cycle = sum(self.periods)
+        starts: list[tuple[float, str]] = []
+        for k in range(math.ceil(duration / cycle) + 1):
+            t = k * cycle
+            for p, name in zip(self.periods, self.sequence, strict=True):
+                starts.append((t, name))
+                t += p
+        return _merge(starts, duration)
+
+
+class SwitchTable(Schedule):
+    """Explicit switches: ``[(t0, mode0), (t1, mode1), ...]`` with t0 = 0 and increasing times [s]."""
+
+    def __init__(self, switches: Sequence[tuple[float, str]]) -> None:
+        if len(switches) == 0:
+            raise ConfigError("switch table", list(switches), "at least one (time, mode) pair")
+        times = [_checks.nonnegative(t, "switch time [s]") for t, _ in switches]
+        if times[0] != 0.0:
+            raise ConfigError("first switch time [s]", times[0], "0.0 (a mode must be active from the start)")
+        if any(b <= a for a, b in itertools.pairwise(times)):
+            raise ConfigError("switch times [s]", times, "strictly increasing times")
+        self.switches = [(t, str(name)) for t, (_, name) in zip(times, switches, strict=True)]
+
+    def mode_names(self) -> list[str]:
+        return list(dict.fromkeys(name for _, name in self.switches))
+
+    def segments(self, duration: float) -> list[Segment]:
+        return _merge(self.switches, _checks.positive(duration, "duration [s]"))
+
+
+def _merge(starts: Sequence[tuple[float, str]], duration: float) -> list[Segment]:
+    """Segments from (start, mode) pairs, clipped to [0, duration], merging repeats of a mode."""
+    out: list[Segment] = []
+    for i, (t0, name) in enumerate(starts):
+        if t0 >= duration:
+            break
+        t1 = starts[i + 1][0] if i + 1 < len(starts) else duration
+        t1 = min(t1, duration)
+        if out and out[-1].mode == name:
+            out[-1] = Segment(out[-1].start, t1, name)
+        elif t1 > t0:
+            out.append(Segment(t0, t1, name))
+    return out

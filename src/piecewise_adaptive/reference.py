@@ -1,0 +1,69 @@
+"""Desired joint trajectories q_d(t), q̇_d(t), q̈_d(t)."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from piecewise_adaptive import _checks
+from piecewise_adaptive.errors import ConfigError
+
+FloatArray = NDArray[np.float64]
+
+
+class Reference(ABC):
+    """A desired trajectory of n joints."""
+
+    n: int
+
+    @abstractmethod
+    def evaluate(self, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """(q_d [rad], q̇_d [rad/s], q̈_d [rad/s²]) at time t [s]."""
+
+    @abstractmethod
+    def evaluate_many(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The same for an array of times: three arrays of shape (len(t), n)."""
+
+
+class Sinusoid(Reference):
+    """q_d = offset + amplitude · sin(2π frequency t + phase), joint by joint.
+
+    ``offset``, ``amplitude`` [rad], ``frequency`` [Hz] and ``phase`` [rad]: numbers or n-vectors.
+    The thesis's ``q_d = sin(π t)`` is amplitude 1, frequency 0.5.
+    """
+
+    def __init__(
+        self,
+        n: int,
+        amplitude: ArrayLike = 1.0,
+        frequency: ArrayLike = 0.5,
+        phase: ArrayLike = 0.0,
+        offset: ArrayLike = 0.0,
+    ) -> None:
+        self.n = n
+        self.amplitude = _broadcast(amplitude, n, "reference amplitude [rad]")
+        self.frequency = _broadcast(frequency, n, "reference frequency [Hz]")
+        if np.any(self.frequency < 0.0):
+            raise ConfigError("reference frequency [Hz]", frequency, "numbers >= 0")
+        self.phase = _broadcast(phase, n, "reference phase [rad]")
+        self.offset = _broadcast(offset, n, "reference offset [rad]")
+        self._w = 2.0 * np.pi * self.frequency
+
+    def evaluate(self, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        arg = self._w * t + self.phase
+        s, c = np.sin(arg), np.cos(arg)
+        return self.offset + self.amplitude * s, self.amplitude * self._w * c, -self.amplitude * self._w**2 * s
+
+    def evaluate_many(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        arg = np.outer(t, self._w) + self.phase
+        s, c = np.sin(arg), np.cos(arg)
+        return self.offset + self.amplitude * s, self.amplitude * self._w * c, -self.amplitude * self._w**2 * s
+
+
+def _broadcast(value: ArrayLike, n: int, what: str) -> FloatArray:
+    out = _checks.array(value, what)
+    if out.ndim == 0:
+        return np.full(n, float(out))
+    return _checks.vector(out, n, what)
