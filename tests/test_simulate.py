@@ -1,0 +1,153 @@
+"""Closed-loop runs: the Lyapunov property, the mode bank's bookkeeping, convergence, guards."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from helpers import segments, shortened
+from scipy.integrate import simpson
+
+import piecewise_adaptive as pa
+from piecewise_adaptive.controllers.computed_torque import AdaptiveComputedTorque
+
+
+def _q_weight(sc: pa.Scenario) -> np.ndarray:
+    n = sc.robot.nv
+    q = np.asarray(sc.controller.q_weight, dtype=float)
+    return q * np.eye(2 * n) if q.ndim == 0 else (np.diag(q) if q.ndim == 1 else q)
+
+
+# (scenario, law, step [s], controller overrides); the thesis's K = 1000 mode is stiff, hence its finer step
+LYAPUNOV_CASES = [
+    ("thesis_case1_adaptive", "mode_bank", 5e-4, {"gamma": 0.001, "gamma_convention": "inverse"}),
+    ("thesis_case1_adaptive", "adaptive", 5e-4, {"gamma": 0.001, "gamma_convention": "inverse"}),
+    ("ur5_payload_cycle", "mode_bank", 1e-3, {"gamma": 0.2}),
+    ("ur5_payload_cycle", "adaptive", 1e-3, {"gamma": 0.2}),
+]
+
+
+def _balance(sc: pa.Scenario, result: pa.Result) -> list[float]:
+    """Per segment, (V(t0) − V(t1)) / ∫ eᵀQe dt − 1: zero when V̇ = −eᵀQe (eq. 5.38)."""
+    qw = _q_weight(sc)
+    e = np.hstack([result.error, result.velocity_error])
+    power = np.einsum("ti,ij,tj->t", e, qw, e)
+    return [
+        (result.V[i0] - result.V[i1 - 1]) / float(simpson(power[i0:i1], x=result.t[i0:i1])) - 1.0
+        for i0, i1 in segments(result)[:-1]
+    ]
+
+
+@pytest.mark.parametrize(("name", "kind", "dt", "extra"), LYAPUNOV_CASES)
+def test_lyapunov_never_increases_inside_a_segment(name: str, kind: str, dt: float, extra: dict[str, object]) -> None:
+    sc = shortened(name, period=1.0, duration=4.0, dt=dt, kind=kind, **extra)
+    result = sc.run()
+    for i0, i1 in segments(result)[:-1]:
+        v = result.V[i0:i1]
+        assert np.diff(v).max() <= 1e-10 * v.max()
+    # and the drop is exactly the dissipation, up to integration and quadrature error
+    assert np.abs(_balance(sc, result)).max() < 1e-3
+    moved = np.abs(result.theta_hat[-1] - result.theta_hat[0]).max()
+    assert moved > 1e-3  # the estimates really adapted, so the θ̃ terms of V were exercised
+
+
+class _NoInverse(AdaptiveComputedTorque):
+    """A plausible bug: θ̂̇ = −Γ Wᵀ Bᵀ P e, forgetting D̂⁻¹."""
+
+    def state_derivative(self, q, v, a, z, qd, vd):  # type: ignore[no-untyped-def]
+        g = self.gains[self.mode]
+        n = self.robot.nv
+        r = g.btp[:, :n] @ (q - qd) + g.btp[:, n:] @ (v - vd)
+        self.robot.regressor_into(self._w, q, v, a)
+        return -self._gamma_active * (self._w.T @ r)
+
+
+@pytest.mark.parametrize(("name", "dt", "extra"), [(c[0], c[2], c[3]) for c in LYAPUNOV_CASES[::2]])
+def test_lyapunov_balance_catches_a_law_without_the_inverse_inertia(name: str, dt: float, extra: dict[str, object]) -> None:
+    sc = shortened(name, period=1.0, duration=2.0, dt=dt, **extra)
+    good = sc.build_controller()
+    assert isinstance(good, AdaptiveComputedTorque)
+    bad = _NoInverse(sc.robot, good.bank, good.gains, good.gamma)
+    result = pa.simulate(sc.modes, sc.schedule, sc.reference, bad, sc.q0, sc.v0, sc.simulation)
+    assert np.abs(_balance(sc, result)).max() > 1e-2
+
+
+def test_inactive_estimates_do_not_move_and_active_ones_do() -> None:
+    sc = shortened("ur5_payload_cycle", period=0.5, duration=2.0, gamma=1.0)
+    result = sc.run()
+    for i0, i1 in segments(result)[:-1]:
+        active = int(result.slot_of_mode[result.mode[i0]])
+        block = result.theta_hat[i0:i1]
+        for slot in range(block.shape[1]):
+            if slot == active:
+                assert np.abs(block[-1, slot] - block[0, slot]).max() > 1e-6
+            else:
+                assert np.array_equal(block[:, slot], np.broadcast_to(block[0, slot], block[:, slot].shape))
+    # across the whole run, a slot changes only while its own mode is active
+    for slot in range(result.theta_hat.shape[1]):
+        change = np.flatnonzero(np.any(np.diff(result.theta_hat[:, slot], axis=0) != 0, axis=1))
+        assert np.all(result.slot_of_mode[result.mode[change]] == slot)
+
+
+def test_a_bank_of_one_reproduces_the_single_estimate_law_exactly() -> None:
+    base = shortened("ur5_payload_cycle", period=1.0, duration=1.5, gamma=1.0)
+    one_mode = dataclasses.replace(base, modes=base.modes[:1], schedule=pa.PeriodicSchedule(["empty"], 10.0))
+    bank = one_mode.replace(controller=dataclasses.replace(one_mode.controller, kind="mode_bank")).run()
+    single = one_mode.replace(controller=dataclasses.replace(one_mode.controller, kind="adaptive")).run()
+    assert np.array_equal(bank.q, single.q)
+    assert np.array_equal(bank.tau, single.tau)
+    assert np.array_equal(bank.theta_hat, single.theta_hat)
+    # while with two modes they differ: the single estimate carries what it learnt across the switch
+    two_bank = base.replace(controller=dataclasses.replace(base.controller, kind="mode_bank")).run()
+    two_single = base.replace(controller=dataclasses.replace(base.controller, kind="adaptive")).run()
+    assert not np.array_equal(two_bank.q, two_single.q)
+
+
+def test_nominal_case1_converges() -> None:
+    result = pa.load_scenario("thesis_case1_nominal").run()
+    last = result.t >= result.t[-1] - 10.0
+    assert np.abs(result.error[last]).max() < 1e-6
+    assert np.abs(result.error[0]).max() > 0.5  # it started far from the reference
+
+
+def test_steps_end_exactly_on_switch_instants() -> None:
+    sc = shortened("thesis_case1_nominal", period=0.3337, duration=2.0)
+    result = sc.run()
+    switches = result.t[np.flatnonzero(np.diff(result.mode) != 0) + 1]
+    assert np.allclose(switches, 0.3337 * np.arange(1, len(switches) + 1), rtol=0.0, atol=1e-12)
+    assert np.diff(result.t).max() <= 1e-3 + 1e-15
+
+
+def test_switch_table_schedule_runs() -> None:
+    sc = pa.load_scenario("thesis_case1_nominal")
+    table = pa.SwitchTable([(0.0, "light"), (0.25, "heavy"), (0.7, "light")])
+    result = dataclasses.replace(sc, schedule=table).replace(duration=1.0).run()
+    names = [result.mode_names[m] for m in result.mode]
+    assert names[0] == "light"
+    assert names[int(np.searchsorted(result.t, 0.5))] == "heavy"
+    assert names[-1] == "light"
+
+
+def test_singular_estimate_stops_with_time_and_mode() -> None:
+    sc = shortened("ur5_payload_cycle", period=8.0, duration=1.0, gamma=100.0)
+    with pytest.raises(pa.SingularInertiaError, match=r"t = 0\.\d+ s in mode 'empty'.*not positive definite") as info:
+        sc.run()
+    assert 0.0 < info.value.t < 1.0
+    negative = shortened("ur5_payload_cycle", period=8.0, duration=1.0, estimate_scale=-1.0)
+    with pytest.raises(pa.SingularInertiaError, match="t = 0 s in mode 'empty'"):
+        negative.run()
+
+
+def test_unstable_step_stops_with_a_divergence_message() -> None:
+    sc = pa.load_scenario("thesis_case1_nominal").replace(dt=0.01, duration=15.0)
+    with pytest.raises(pa.DivergenceError, match=r"t = .* s in mode 'heavy'") as info:
+        sc.run()
+    assert 10.0 <= info.value.t < 15.0
+
+
+def test_progress_bar_goes_to_stderr(capsys: pytest.CaptureFixture[str]) -> None:
+    pa.load_scenario("thesis_case1_nominal").replace(duration=0.2).run(progress=True)
+    captured = capsys.readouterr()
+    assert "100%" in captured.err
+    assert captured.out == ""
