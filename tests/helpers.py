@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import itertools
 
 import numpy as np
 
@@ -33,4 +34,4 @@ def segments(result: pa.Result) -> list[tuple[int, int]]:
     """[i0, i1) index ranges of the logged samples of each visit (the last sample ends the run)."""
     change = np.flatnonzero(np.diff(result.mode) != 0) + 1
     bounds = np.concatenate([[0], change, [len(result.t)]])
-    return [(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+    return [(int(a), int(b)) for a, b in itertools.pairwise(bounds)]

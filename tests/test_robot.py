@@ -49,7 +49,7 @@ def test_forward_dynamics_inverts_inverse_dynamics(name: str, rng: np.random.Gen
 
 
 def test_mass_matrix_is_symmetric_and_matches_regressor(ur5: pa.Robot, rng: np.random.Generator) -> None:
-    q, v, a = _samples(rng, ur5.nv, 1)[0]
+    q, _, a = _samples(rng, ur5.nv, 1)[0]
     d = ur5.mass_matrix(q)
     assert np.array_equal(d, d.T)
     zero = np.zeros(ur5.nv)
@@ -88,7 +88,7 @@ def test_payload_default_frame_is_last_joint_body(ur5: pa.Robot) -> None:
 
 def _edited_urdf(robot: pa.Robot, link: str, mass: float, com: list[float], inertia: list[float], tmp: Path) -> Path:
     assert robot.urdf_xml is not None
-    root = ET.fromstring(robot.urdf_xml)
+    root = ET.fromstring(robot.urdf_xml)  # noqa: S314 (our own bundled files)
     element = next(e for e in root.iter("link") if e.get("name") == link)
     inertial = element.find("inertial")
     assert inertial is not None

@@ -64,7 +64,9 @@ class _NoInverse(AdaptiveComputedTorque):
 
 
 @pytest.mark.parametrize(("name", "dt", "extra"), [(c[0], c[2], c[3]) for c in LYAPUNOV_CASES[::2]])
-def test_lyapunov_balance_catches_a_law_without_the_inverse_inertia(name: str, dt: float, extra: dict[str, object]) -> None:
+def test_lyapunov_balance_catches_a_law_without_the_inverse_inertia(
+    name: str, dt: float, extra: dict[str, object]
+) -> None:
     sc = shortened(name, period=1.0, duration=2.0, dt=dt, **extra)
     good = sc.build_controller()
     assert isinstance(good, AdaptiveComputedTorque)

@@ -49,9 +49,13 @@ def _mode(two_link: pa.Robot, m2: float, lc2: float, i2: float) -> pa.Robot:
 
 
 @pytest.mark.parametrize(("m2", "lc2", "i2"), MODES)
-def test_rnea_matches_closed_form(two_link: pa.Robot, m2: float, lc2: float, i2: float, rng: np.random.Generator) -> None:
+def test_rnea_matches_closed_form(
+    two_link: pa.Robot, m2: float, lc2: float, i2: float, rng: np.random.Generator
+) -> None:
     robot = _mode(two_link, m2, lc2, i2)
-    theta9 = np.array([M1 * LC1**2, m2 * L1**2, m2 * lc2**2, m2 * L1 * lc2, I1, i2, M1 * LC1 * G, m2 * L1 * G, m2 * lc2 * G])
+    theta9 = np.array(
+        [M1 * LC1**2, m2 * L1**2, m2 * lc2**2, m2 * L1 * lc2, I1, i2, M1 * LC1 * G, m2 * L1 * G, m2 * lc2 * G]
+    )
     for q, v, a in rng.uniform(-np.pi, np.pi, (100, 3, 2)):
         d, c, g = _closed_form(m2, lc2, i2, q, v)
         tau = robot.inverse_dynamics(q, v, a)
@@ -61,7 +65,9 @@ def test_rnea_matches_closed_form(two_link: pa.Robot, m2: float, lc2: float, i2:
 
 
 @pytest.mark.parametrize(("m2", "lc2", "i2"), MODES)
-def test_corrected_coriolis_is_christoffel(two_link: pa.Robot, m2: float, lc2: float, i2: float, rng: np.random.Generator) -> None:
+def test_corrected_coriolis_is_christoffel(
+    two_link: pa.Robot, m2: float, lc2: float, i2: float, rng: np.random.Generator
+) -> None:
     """Typo 2: the corrected C is Pinocchio's Christoffel-consistent Coriolis matrix (Ḋ − 2C skew)."""
     robot = _mode(two_link, m2, lc2, i2)
     for q, v in rng.uniform(-np.pi, np.pi, (20, 2, 2)):

@@ -152,7 +152,8 @@ class Scenario:
             try:
                 out.append(ModeGains.make(k0, k1, c.q_weight, n))
             except ConfigError as error:
-                raise ConfigError(f"gains of mode {m.name!r}: {error.what}", error.value, error.expected) from error
+                error.add_note(f"in the gains of mode {m.name!r}")
+                raise
         return out
 
     def initial_estimate(self, mode: Mode) -> FloatArray:

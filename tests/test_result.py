@@ -1,0 +1,63 @@
+"""Result: per-visit metrics on a synthetic run, save/load round trip."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import piecewise_adaptive as pa
+
+
+def _synthetic() -> pa.Result:
+    t = np.linspace(0.0, 4.0, 401)
+    mode = (t >= 1.0).astype(np.int64) - (t >= 2.0) + (t >= 3.0)  # a, b, a, b
+    err = np.where(mode[:, None] == 0, 0.3, 0.4) * np.ones((len(t), 2)) / np.sqrt(2)
+    err[0] = [3.0, 4.0]  # a peak of norm 5 in the first visit
+    q_des = np.zeros((len(t), 2))
+    theta_true = np.array([[1.0, 0.0], [0.0, 2.0]])
+    theta_hat = np.tile(np.array([[1.1, 0.0], [0.0, 2.0]]), (len(t), 1, 1))
+    return pa.Result(
+        t=t, q=err, v=np.zeros_like(err), q_des=q_des, v_des=np.zeros_like(err), tau=np.ones_like(err),
+        mode=mode, theta_hat=theta_hat, theta_true=theta_true, V=np.zeros(len(t)),
+        slot_of_mode=np.array([0, 1]), mode_names=["a", "b"], parameter_names=["p0", "p1"], meta={"name": "x"},
+    )
+
+
+def test_visits_count_and_metrics() -> None:
+    visits = _synthetic().visits()
+    assert [(v.mode, v.number) for v in visits] == [("a", 1), ("b", 1), ("a", 2), ("b", 2)]
+    assert visits[0].peak_error == pytest.approx(5.0)
+    assert visits[1].rms_error == pytest.approx(0.4)
+    assert visits[2].rms_error == pytest.approx(0.3)
+    assert visits[1].start == pytest.approx(1.0)
+    assert visits[0].end == pytest.approx(1.0)
+    assert visits[0].parameter_error == pytest.approx(0.1)
+    assert visits[1].parameter_error == pytest.approx(0.0)
+    table = str(visits)
+    assert table.splitlines()[0].split()[:2] == ["mode", "visit"]
+    assert len(table.splitlines()) == 6
+
+
+def test_save_load_round_trip(tmp_path: Path) -> None:
+    result = _synthetic()
+    path = tmp_path / "run.npz"
+    result.save(path)
+    back = pa.Result.load(path)
+    for name in ("t", "q", "tau", "mode", "theta_hat", "theta_true", "slot_of_mode"):
+        assert np.array_equal(getattr(back, name), getattr(result, name))
+    assert back.mode_names == ["a", "b"]
+    assert back.meta == {"name": "x"}
+    assert str(back.visits()) == str(result.visits())
+
+
+def test_save_and_load_errors(tmp_path: Path) -> None:
+    with pytest.raises(pa.ConfigError, match="existing folder"):
+        _synthetic().save(tmp_path / "missing" / "run.npz")
+    with pytest.raises(pa.ConfigError, match="existing"):
+        pa.Result.load(tmp_path / "nothing.npz")
+    other = tmp_path / "other.npz"
+    np.savez(other, x=np.zeros(2))
+    with pytest.raises(pa.ConfigError, match="missing"):
+        pa.Result.load(other)

@@ -1,0 +1,172 @@
+"""Scenarios: every bundled file loads and matches the thesis tables; bad input is refused up front."""
+
+from __future__ import annotations
+
+import copy
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import piecewise_adaptive as pa
+from piecewise_adaptive.scenario import SCENARIO_DIR
+
+
+@pytest.mark.parametrize("name", pa.bundled_scenarios())
+def test_bundled_scenarios_load(name: str) -> None:
+    sc = pa.load_scenario(name)
+    assert sc.description
+    assert sc.build_controller().kind == sc.controller.kind
+
+
+def test_the_bundle_has_the_four_thesis_cases_and_the_ur5_cycle() -> None:
+    assert {"thesis_case1_nominal", "thesis_case2_nominal", "thesis_case1_adaptive", "thesis_case2_adaptive",
+            "thesis_case1_existing", "ur5_payload_cycle"} <= set(pa.bundled_scenarios())
+
+
+def _m2_lc2_i2(mode: pa.Mode) -> tuple[float, float, float]:
+    link2 = mode.robot.parameters()[10:20]  # [m, mc_x, mc_y, mc_z, Ixx, Ixy, Iyy, ...] at joint 2
+    m, mcx, iyy = link2[0], link2[1], link2[6]
+    lc2 = mcx / m
+    return round(m, 9), round(lc2, 9), round(iyy - m * lc2**2, 9)
+
+
+@pytest.mark.parametrize(
+    ("name", "modes", "period", "duration", "gains"),
+    [
+        ("thesis_case1_nominal", [(2.8, 0.9, 0.37), (3.0, 1.0, 0.4)], 10.0, 50.0, [100, 1000]),
+        ("thesis_case2_nominal", [(3, 1, 0.4), (6, 1, 0.8), (2.8, 0.9, 0.37), (3, 1, 0.4)], 20.0, 80.0,
+         [100, 1000, 100, 1000]),
+        ("thesis_case1_adaptive", [(6.0, 1.0, 0.8), (3.0, 1.0, 0.4)], 10.0, 100.0, [1000, 100]),
+        ("thesis_case1_existing", [(6.0, 1.0, 0.8), (3.0, 1.0, 0.4)], 10.0, 100.0, [1000, 100]),
+        ("thesis_case2_adaptive", [(3, 1, 0.4), (2.8, 0.9, 0.37), (6, 1, 0.8), (3, 1, 0.4)], 10.0, 40.0,
+         [100, 1000, 100, 1000]),
+    ],
+)
+def test_thesis_scenarios_follow_the_tables(
+    name: str, modes: list[tuple[float, float, float]], period: float, duration: float, gains: list[float]
+) -> None:
+    sc = pa.load_scenario(name)
+    assert [_m2_lc2_i2(m) for m in sc.modes] == [tuple(map(float, m)) for m in modes]
+    segs = sc.schedule.segments(duration)
+    assert all(s.end - s.start == period for s in segs)
+    assert sc.simulation.duration == duration
+    assert np.allclose(sc.q0, [1.0, 1.0])
+    assert np.allclose(sc.v0, [-np.pi, -np.pi])
+    assert np.allclose(sc.robot.gravity, [0.0, 0.0, -9.8])
+    for gain, g in zip(gains, sc.mode_gains(), strict=True):
+        assert np.allclose(g.k0, gain)
+        assert np.allclose(g.k1, gain)
+    if "adaptive" in name or "existing" in name:
+        assert sc.controller.gamma == 0.001
+        assert sc.controller.q_weight == 0.01
+        for mode in sc.modes:
+            assert np.allclose(sc.initial_estimate(mode), 0.8 * mode.robot.parameters())
+
+
+def test_ur5_cycle_moves_all_six_joints_and_carries_3kg() -> None:
+    sc = pa.load_scenario("ur5_payload_cycle")
+    qd = sc.reference.evaluate_many(np.linspace(0.0, 8.0, 801))[0]
+    assert np.all(qd.max(axis=0) - qd.min(axis=0) > 0.5)
+    empty, carrying = sc.modes
+    masses = carrying.robot.parameters()[sc.robot.layout.inertial][::10] - empty.robot.parameters()[0:60:10]
+    assert masses.sum() == pytest.approx(3.0)
+    assert sc.simulation.duration == 80.0
+    assert sc.schedule.segments(80.0)[1].start == 8.0
+
+
+def _data(name: str = "thesis_case1_adaptive") -> dict[str, object]:
+    return tomllib.loads((SCENARIO_DIR / f"{name}.toml").read_text())
+
+
+def _with(path: list[str], value: object, name: str = "thesis_case1_adaptive") -> dict[str, object]:
+    data = copy.deepcopy(_data(name))
+    node: dict[str, object] = data
+    for key in path[:-1]:
+        nxt = node[key]
+        node = nxt[0] if isinstance(nxt, list) else nxt  # type: ignore[assignment]
+    node[path[-1]] = value
+    return data
+
+
+@pytest.mark.parametrize(
+    ("path", "value", "error", "match"),
+    [
+        (["controller", "kind"], "mode_bnak", pa.UnknownNameError, "'adaptive', 'mode_bank', 'nominal'"),
+        (["schedule", "sequence"], ["heavy", "medium"], pa.UnknownNameError, "'medium'"),
+        (["simulation", "dt"], -0.001, pa.ConfigError, "dt"),
+        (["simulation", "duration"], 0.0, pa.ConfigError, "duration"),
+        (["robot", "example"], "ur7", pa.UnknownNameError, "'ur5'"),
+        (["initial", "q"], [1.0, 1.0, 1.0], pa.ShapeError, r"\(2,\)"),
+        (["controller", "modes", "heavy", "K0"], -1.0, pa.ConfigError, "K0"),
+        (["controller", "modes", "medium"], {"K0": 1.0}, pa.UnknownNameError, "'heavy', 'light'"),
+        (["controller", "Q"], [1.0, 2.0], pa.ShapeError, "Q"),
+        (["controller", "gamma"], 0.0, pa.ConfigError, "gamma"),
+        (["controller", "gamma_convention"], "divide", pa.UnknownNameError, "'inverse', 'multiply'"),
+        (["controller", "freeze"], ["armatures"], pa.UnknownNameError, "'armature'"),
+        (["controller", "gain"], 1.0, pa.ScenarioError, "unknown key 'gain'"),
+        (["modes", "links", "mass"], -6.0, pa.ConfigError, "mass"),
+        (["modes", "links", "link"], "link3", pa.UnknownNameError, "'link2'"),
+        (["schedule", "kind"], "random", pa.UnknownNameError, "'periodic', 'table'"),
+    ],
+)
+def test_bad_scenarios_are_refused_before_any_work(
+    path: list[str], value: object, error: type[Exception], match: str
+) -> None:
+    with pytest.raises(error, match=match):
+        pa.Scenario.from_dict(_with(path, value))
+
+
+def test_negative_payload_mass() -> None:
+    data = _with(["modes"], [{"name": "empty"}, {"name": "carrying", "payloads": [{"mass": -3.0, "com": [0, 0, 0]}]}],
+                 "ur5_payload_cycle")
+    with pytest.raises(pa.ConfigError, match="payload mass"):
+        pa.Scenario.from_dict(data)
+
+
+def test_unknown_payload_frame() -> None:
+    data = _with(["modes"], [{"name": "empty"}, {"name": "carrying", "payloads": [
+        {"mass": 3.0, "com": [0, 0, 0], "frame": "flange"}]}], "ur5_payload_cycle")
+    with pytest.raises(pa.UnknownNameError, match="'tool0'"):
+        pa.Scenario.from_dict(data)
+
+
+def test_file_errors_name_the_file(tmp_path: Path) -> None:
+    bad = tmp_path / "broken.toml"
+    bad.write_text("[robot\nexample = 1")
+    with pytest.raises(pa.ScenarioError, match=r"broken\.toml.*TOML"):
+        pa.load_scenario(bad)
+    with pytest.raises(pa.UnknownNameError, match="thesis_case1_adaptive"):
+        pa.load_scenario(tmp_path / "nothing.toml")
+    wrong = tmp_path / "wrong.toml"
+    wrong.write_text((SCENARIO_DIR / "thesis_case1_adaptive.toml").read_text().replace('"mode_bank"', '"bank"'))
+    with pytest.raises(pa.UnknownNameError) as info:
+        pa.load_scenario(wrong)
+    assert any("wrong.toml" in note for note in info.value.__notes__)
+
+
+def test_user_urdf_relative_to_the_scenario(tmp_path: Path) -> None:
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text((Path(pa.__file__).parent / "urdf" / "two_link_planar.urdf").read_text())
+    text = (SCENARIO_DIR / "thesis_case1_nominal.toml").read_text().replace('example = "two_link"', 'urdf = "arm.urdf"')
+    (tmp_path / "mine.toml").write_text(text)
+    sc = pa.load_scenario(tmp_path / "mine.toml")
+    assert sc.robot.name == "arm"
+    result = sc.replace(duration=0.05).run()
+    assert result.t[-1] == pytest.approx(0.05)
+
+
+def test_python_construction_matches_toml() -> None:
+    arm = pa.Robot.from_example("ur5")
+    modes = [pa.Mode("empty", arm), pa.Mode("carrying", arm.with_payload(3.0, [0, 0, 0.12], frame="tool0"))]
+    sc = pa.Scenario(
+        robot=arm, modes=modes, schedule=pa.PeriodicSchedule(["empty", "carrying"], 0.2),
+        reference=pa.Sinusoid(6, amplitude=0.2, frequency=0.5, offset=[0, -1.2, 1.5, -1.9, -1.57, 0]),
+        controller=pa.ControllerSettings(kind="mode_bank", k0=100.0, k1=20.0, gamma=0.1, freeze=("armature",)),
+        simulation=pa.SimulationSettings(dt=1e-3, duration=0.5), q0=np.array([0, -1.2, 1.5, -1.9, -1.57, 0]),
+        v0=np.zeros(6),
+    )
+    result = sc.run()
+    assert [v.mode for v in result.visits()] == ["empty", "carrying", "empty"]
+    assert result.theta_hat.shape == (len(result.t), 2, arm.n_parameters)
