@@ -1,0 +1,59 @@
+"""Time one mode-bank controller step for the UR5 against one bare Pinocchio regressor call.
+
+A step is what the controller does per control instant: u = W(q, q̇, a_q) θ̂, then the update
+θ̂̇ = −Γ Wᵀ D̂⁻¹ Bᵀ P e (write θ̂ into the estimate model, D̂ by CRBA, Cholesky, one solve, a
+second regressor at the measured q̈). Prints medians [µs] and the ratio. Run ``make bench``.
+"""
+
+import statistics
+import timeit
+
+import numpy as np
+import pinocchio as pin
+
+import piecewise_adaptive as pa
+from piecewise_adaptive.controllers.computed_torque import AdaptiveComputedTorque
+from piecewise_adaptive.robot import set_model_parameters
+
+REPEAT, NUMBER = 15, 2000
+
+
+def median_us(stmt: object) -> float:
+    runs = timeit.repeat(stmt, number=NUMBER, repeat=REPEAT)  # type: ignore[arg-type]
+    return statistics.median(runs) / NUMBER * 1e6
+
+
+def main() -> None:
+    scenario = pa.load_scenario("ur5_payload_cycle")
+    ctrl = scenario.build_controller()
+    assert isinstance(ctrl, AdaptiveComputedTorque)
+    robot = scenario.robot
+    rng = np.random.default_rng(0)
+    q, v, a = rng.uniform(-1.0, 1.0, (3, robot.nv))
+    qd, vd, ad = scenario.reference.evaluate(0.3)
+    z = ctrl.begin_segment(1)
+
+    def step() -> None:
+        ctrl.torque(0.3, q, v, z, qd, vd, ad)
+        ctrl.state_derivative(q, v, a, z, qd, vd)
+
+    model, data = robot.model, robot.data
+    est = robot.with_parameters(z)
+    figures = {
+        "mode-bank step (torque + update)": median_us(step),
+        "  torque u = W(q, q̇, a_q) θ̂": median_us(lambda: ctrl.torque(0.3, q, v, z, qd, vd, ad)),
+        "  update θ̂̇ (D̂ solve + W at q̈)": median_us(lambda: ctrl.state_derivative(q, v, a, z, qd, vd)),
+        "    write θ̂ into the estimate model": median_us(lambda: set_model_parameters(est.model, est.layout, z)),
+        "    D̂⁻¹ r (write θ̂ + CRBA + Cholesky + solve)": median_us(lambda: ctrl.solve_inertia(q, z, a)),
+        "bare pin.computeJointTorqueRegressor": median_us(lambda: pin.computeJointTorqueRegressor(model, data, q, v, a)),
+    }
+    width = max(len(k) for k in figures)
+    print(f"UR5 (nv = {robot.nv}, {robot.n_parameters} parameters), median of {REPEAT} x {NUMBER} calls")
+    for name, value in figures.items():
+        print(f"{name:<{width}}  {value:8.2f} µs")
+    ratio = figures["mode-bank step (torque + update)"] / figures["bare pin.computeJointTorqueRegressor"]
+    print(f"{'ratio step / bare regressor':<{width}}  {ratio:8.2f}")
+
+
+if __name__ == "__main__":
+    main()
