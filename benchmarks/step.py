@@ -26,7 +26,8 @@ def median_us(stmt: object) -> float:
 def main() -> None:
     scenario = pa.load_scenario("ur5_payload_cycle")
     ctrl = scenario.build_controller()
-    assert isinstance(ctrl, AdaptiveComputedTorque)
+    if not isinstance(ctrl, AdaptiveComputedTorque):
+        raise TypeError(f"expected the mode-bank controller, got {type(ctrl).__name__}")
     robot = scenario.robot
     rng = np.random.default_rng(0)
     q, v, a = rng.uniform(-1.0, 1.0, (3, robot.nv))
@@ -45,7 +46,9 @@ def main() -> None:
         "  update θ̂̇ (D̂ solve + W at q̈)": median_us(lambda: ctrl.state_derivative(q, v, a, z, qd, vd)),
         "    write θ̂ into the estimate model": median_us(lambda: set_model_parameters(est.model, est.layout, z)),
         "    D̂⁻¹ r (write θ̂ + CRBA + Cholesky + solve)": median_us(lambda: ctrl.solve_inertia(q, z, a)),
-        "bare pin.computeJointTorqueRegressor": median_us(lambda: pin.computeJointTorqueRegressor(model, data, q, v, a)),
+        "bare pin.computeJointTorqueRegressor": median_us(
+            lambda: pin.computeJointTorqueRegressor(model, data, q, v, a)
+        ),
     }
     width = max(len(k) for k in figures)
     print(f"UR5 (nv = {robot.nv}, {robot.n_parameters} parameters), median of {REPEAT} x {NUMBER} calls")
