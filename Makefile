@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test lint reproduce bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -21,6 +21,9 @@ lint: $(STAMP)
 
 test: lint
 	$(BIN)/pytest
+
+reproduce: $(STAMP)
+	$(BIN)/piecewise-adaptive reproduce --out docs/reproduction --report docs/reproduction.md
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/step.py

@@ -3,9 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import itertools
-
-import numpy as np
 
 import piecewise_adaptive as pa
 
@@ -32,6 +29,4 @@ def shortened(
 
 def segments(result: pa.Result) -> list[tuple[int, int]]:
     """[i0, i1) index ranges of the logged samples of each visit (the last sample ends the run)."""
-    change = np.flatnonzero(np.diff(result.mode) != 0) + 1
-    bounds = np.concatenate([[0], change, [len(result.t)]])
-    return [(int(a), int(b)) for a, b in itertools.pairwise(bounds)]
+    return result.segments()

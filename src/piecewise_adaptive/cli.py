@@ -1,4 +1,4 @@
-"""The ``piecewise-adaptive`` command: run, list, demo."""
+"""The ``piecewise-adaptive`` command: run, list, demo, reproduce."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ from pathlib import Path
 
 from piecewise_adaptive.errors import PiecewiseAdaptiveError
 from piecewise_adaptive.plotting import plot_error_comparison, plot_result
+from piecewise_adaptive.reproduction import reproduce
 from piecewise_adaptive.robot import Robot
 from piecewise_adaptive.scenario import bundled_scenarios, load_scenario
 
@@ -44,7 +45,20 @@ def _parser() -> argparse.ArgumentParser:
     demo.add_argument("--out", type=Path, default=Path("out"), help="output folder (default: out/)")
     demo.add_argument("--quiet", action="store_true", help="no progress bar")
     demo.set_defaults(func=_demo)
+    rep = sub.add_parser("reproduce", help="the thesis's simulation study: every case, figures and REPORT.md")
+    rep.add_argument("--out", type=Path, default=Path("out/reproduction"), help="folder (default out/reproduction)")
+    rep.add_argument("--report", type=Path, help="report file (default OUT/REPORT.md)")
+    rep.add_argument("--quick", action="store_true", help="every case shortened to 4 s (a smoke run)")
+    rep.add_argument("--quiet", action="store_true", help="no progress bar")
+    rep.set_defaults(func=_reproduce)
     return parser
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    _check_parent(args.report, "--report")
+    path = reproduce(args.out, args.report, quick=args.quick, progress=not args.quiet)
+    print(f"wrote {path} and its figures in {args.out}")
+    return 0
 
 
 def _check_parent(path: Path | None, what: str) -> None:

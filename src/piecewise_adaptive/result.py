@@ -74,14 +74,18 @@ class Result:
         """q̇ − q̇_d [rad/s]."""
         return self.v - self.v_des
 
+    def segments(self) -> list[tuple[int, int]]:
+        """[i0, i1) sample ranges of the visits, in time order (the last one holds the final sample)."""
+        change = np.flatnonzero(np.diff(self.mode) != 0) + 1
+        bounds = np.concatenate([[0], change, [len(self.t)]])
+        return [(int(a), int(b)) for a, b in itertools.pairwise(bounds)]
+
     def visits(self) -> Visits:
         """One row per visit of a mode, in time order."""
         out = Visits()
-        change = np.flatnonzero(np.diff(self.mode) != 0) + 1
-        bounds = np.concatenate([[0], change, [len(self.t)]])
         counts: dict[str, int] = {}
         enorm = np.linalg.norm(self.error, axis=1)
-        for i0, i1 in itertools.pairwise(bounds):
+        for i0, i1 in self.segments():
             m = int(self.mode[i0])
             name = self.mode_names[m]
             counts[name] = counts.get(name, 0) + 1

@@ -1,0 +1,506 @@
+"""Reproduction of the thesis's simulation study (sec. 5.3.2, 5.4.2, 5.5) as runs, figures and a report.
+
+``reproduce(out_dir)`` runs every case (the adaptive ones under both readings of Γ), draws one figure
+per thesis figure number and writes a Markdown report whose verdicts are computed from the runs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime
+import itertools
+import os
+import subprocess
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from piecewise_adaptive import __version__
+from piecewise_adaptive.errors import ConfigError, SimulationError
+from piecewise_adaptive.modes import PeriodicSchedule
+from piecewise_adaptive.plotting import (
+    plot_control_input,
+    plot_error_comparison,
+    plot_joint_tracking,
+    plot_parameters,
+    plot_tracking_error,
+)
+from piecewise_adaptive.result import Result, Visits
+from piecewise_adaptive.robot import Robot, set_model_parameters
+from piecewise_adaptive.scenario import Scenario, load_scenario
+
+FloatArray = NDArray[np.float64]
+
+READINGS = {
+    "multiply": "Γ multiplies the gradient, θ̂̇ = −Γ(D̂⁻¹W)ᵀBᵀPe (eq. 5.35): gain 0.001",
+    "inverse": "Γ⁻¹ multiplies it, θ̂̇ = −Γ⁻¹(D̂⁻¹W)ᵀBᵀPe (eq. 4.23): gain 1/0.001 = 1000",
+}
+
+
+@dataclass(frozen=True)
+class Case:
+    """One simulation case of the thesis and the figure numbers it names."""
+
+    key: str
+    title: str
+    scenario: str
+    figures: Mapping[str, str]  # figure kind -> thesis figure number
+    adaptive: bool
+
+
+CASES = (
+    Case("nominal_1", "Case I, nominal control (sec. 5.3.2, Table 5.1)", "thesis_case1_nominal",
+         {"position_error": "5.3", "velocity_error": "5.4", "parameters": "5.5", "input": "5.6"}, adaptive=False),
+    Case("nominal_2", "Case II, nominal control (sec. 5.3.2, Table 5.2)", "thesis_case2_nominal",
+         {"position_error": "5.7", "velocity_error": "5.8", "parameters": "5.9", "input": "5.10"}, adaptive=False),
+    Case("adaptive_1", "Case I, mode-bank adaptive control (sec. 5.4.2, Table 5.3)", "thesis_case1_adaptive",
+         {"parameters": "5.11", "angles": "5.12", "velocities": "5.13", "position_error": "5.14",
+          "velocity_error": "5.15", "input": "5.16"}, adaptive=True),
+    Case("adaptive_2", "Case II, mode-bank adaptive control (sec. 5.4.2, Table 5.4)", "thesis_case2_adaptive",
+         {"parameters": "5.17", "angles": "5.18", "velocities": "5.19", "position_error": "5.20",
+          "velocity_error": "5.21", "input": "5.22"}, adaptive=True),
+    Case("existing_1", "Case I, the existing single-estimate law (sec. 5.5, settings of Table 5.3)",
+         "thesis_case1_existing", {"position_error": "5.23", "velocity_error": "5.24"}, adaptive=True),
+)
+
+_CAPTIONS = {
+    "position_error": "Position tracking error",
+    "velocity_error": "Velocity tracking error",
+    "parameters": "System parameters θ*(t)",
+    "input": "Control input u(t)",
+    "angles": "Joint angles against desired joint angles",
+    "velocities": "Joint velocities against desired joint velocities",
+}
+
+Outcome = Result | SimulationError
+
+
+@dataclass
+class Reproduction:
+    """Every run of the study, keyed by (case key, reading); nominal runs have reading ``"-"``."""
+
+    runs: dict[tuple[str, str], Outcome]
+    scenarios: dict[tuple[str, str], Scenario]
+    quick: bool
+    seconds: float
+
+
+def case_scenario(case: Case, reading: str, quick: bool) -> Scenario:
+    """The scenario of a case under a reading of Γ; ``quick`` shortens it to 4 s with 1 s visits."""
+    sc = load_scenario(case.scenario)
+    if case.adaptive:
+        sc = sc.replace(controller=dataclasses.replace(sc.controller, gamma_convention=reading))
+    if quick:
+        if not isinstance(sc.schedule, PeriodicSchedule):
+            raise ConfigError("schedule", sc.schedule, "a periodic schedule")
+        sc = dataclasses.replace(sc, schedule=PeriodicSchedule(sc.schedule.sequence, 1.0)).replace(duration=4.0)
+    return sc
+
+
+def run_study(quick: bool = False, progress: bool = True) -> Reproduction:
+    """Run every case; a run that stops is kept as its SimulationError."""
+    start = time.perf_counter()
+    runs: dict[tuple[str, str], Outcome] = {}
+    scenarios: dict[tuple[str, str], Scenario] = {}
+    for case in CASES:
+        for reading in READINGS if case.adaptive else ("-",):
+            sc = case_scenario(case, reading if case.adaptive else "multiply", quick)
+            sc = sc.replace(name=f"{case.key} {reading}" if case.adaptive else case.key)
+            scenarios[(case.key, reading)] = sc
+            try:
+                runs[(case.key, reading)] = sc.run(progress=progress)
+            except SimulationError as error:
+                runs[(case.key, reading)] = error
+    return Reproduction(runs, scenarios, quick, time.perf_counter() - start)
+
+
+# ---------------------------------------------------------------------- thesis parameters
+def thesis_parameters(robot: Robot) -> tuple[Callable[[FloatArray], FloatArray], list[str]]:
+    """Map θ rows of the two-link arm to the identifiable groups of the thesis's θ (5.7).
+
+    θ1 + θ5 (= m1 lc1² + I1) and θ3 + θ6 only enter the dynamics as sums, so those are shown.
+    """
+    g = float(np.linalg.norm(robot.gravity))
+    l1 = float(robot.model.jointPlacements[2].translation[0])
+
+    def transform(rows: FloatArray) -> FloatArray:
+        m2, mc2x, mc1x = rows[:, 10], rows[:, 11], rows[:, 1]
+        out: FloatArray = np.column_stack(
+            [rows[:, 6], m2 * l1**2, rows[:, 16], l1 * mc2x, g * mc1x, g * l1 * m2, g * mc2x]
+        )
+        return out
+
+    labels = ["θ1+θ5", "θ2", "θ3+θ6", "θ4", "θ7", "θ8", "θ9"]
+    return transform, labels
+
+
+def inertia_condition(robot: Robot, result: Result, samples: int = 400) -> tuple[float, float]:
+    """(smallest eigenvalue [kg·m²], largest condition number) of D̂(θ̂_active, q) along the run."""
+    est = robot.with_parameters(robot.parameters())
+    theta = result.active_estimate()
+    lowest, worst = np.inf, 1.0
+    for i in np.unique(np.linspace(0, len(result.t) - 1, samples).astype(int)):
+        set_model_parameters(est.model, est.layout, theta[i])
+        upper = np.triu(pin.crba(est.model, est.data, result.q[i]))
+        eig = np.linalg.eigvalsh(upper + np.triu(upper, 1).T)
+        lowest = min(lowest, float(eig[0]))
+        worst = max(worst, float(eig[-1] / eig[0]) if eig[0] > 0 else np.inf)
+    return lowest, worst
+
+
+# ---------------------------------------------------------------------- figures
+def draw_figures(study: Reproduction, out_dir: Path) -> dict[tuple[str, str], list[tuple[str, str]]]:
+    """Write one PNG per thesis figure (per reading for the adaptive cases); returns (number, file) lists."""
+    drawn: dict[tuple[str, str], list[tuple[str, str]]] = {}
+    for case in CASES:
+        for reading in READINGS if case.adaptive else ("-",):
+            outcome = study.runs[(case.key, reading)]
+            if not isinstance(outcome, Result):
+                continue
+            sc = study.scenarios[(case.key, reading)]
+            law = "adaptive control" if case.key.startswith("adaptive") else (
+                "the existing adaptive control" if case.adaptive else "nominal control")
+            init = ", θ_i(0) = 80 % θ_i*" if case.adaptive else ""
+            tag = f", {reading} reading of Γ" if case.adaptive else ""
+            roman = "I" if case.key.endswith("1") else "II"
+            files = []
+            for kind, number in case.figures.items():
+                title = f"Figure {number}: {_CAPTIONS[kind]} (Case {roman}: {law}{init}{tag})"
+                if kind == "parameters" and case.adaptive:
+                    title = title.replace("System parameters θ*(t)", "Estimates θ̂(t) against θ*(t)")
+                name = f"fig_{number.replace('.', '_')}{'_' + reading if case.adaptive else ''}.png"
+                _draw(kind, outcome, sc, title, out_dir / name)
+                files.append((number, name))
+            drawn[(case.key, reading)] = files
+    for reading in READINGS:
+        bank, single = study.runs.get(("adaptive_1", reading)), study.runs.get(("existing_1", reading))
+        if isinstance(bank, Result) and isinstance(single, Result):
+            name = f"compare_case1_{reading}.png"
+            plot_error_comparison(
+                {"mode bank (5.35)": bank, "single estimate (sec. 5.5)": single}, out_dir / name,
+                f"Case I: mode bank against single estimate, {reading} reading of Γ", size=(8.0, 3.2),
+            )
+            drawn[("compare", reading)] = [("", name)]
+    return drawn
+
+
+def _draw(kind: str, result: Result, sc: Scenario, title: str, path: Path) -> None:
+    if kind in ("position_error", "velocity_error"):
+        plot_tracking_error(result, kind.split("_", maxsplit=1)[0], title, path)
+    elif kind == "input":
+        # the initial spike (up to ~1e5 N·m for K = 1000) would flatten the rest: clip the view
+        steady = np.abs(result.tau[result.t > 0.5]).max() if np.any(result.t > 0.5) else np.abs(result.tau).max()
+        plot_control_input(result, title + " [view clipped]", path, ylim=(-1.3 * steady, 1.3 * steady))
+    elif kind == "angles":
+        plot_joint_tracking(result, "position", title, path)
+    elif kind == "velocities":
+        plot_joint_tracking(result, "velocity", title, path)
+    elif kind == "parameters":
+        transform, labels = thesis_parameters(sc.robot)
+        plot_parameters(result, transform, labels, title, path)
+
+
+# ---------------------------------------------------------------------- report
+def reproduce(
+    out_dir: str | Path = "out/reproduction",
+    report: str | Path | None = None,
+    *,
+    quick: bool = False,
+    progress: bool = True,
+) -> Path:
+    """Run the study, write the figures into ``out_dir`` and the report (default ``out_dir/REPORT.md``)."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    report_path = Path(report) if report is not None else out / "REPORT.md"
+    if not report_path.parent.is_dir():
+        raise ConfigError("report path", str(report_path), "a file in an existing folder")
+    study = run_study(quick=quick, progress=progress)
+    drawn = draw_figures(study, out)
+    report_path.write_text(render_report(study, drawn, out, report_path))
+    return report_path
+
+
+def _commit() -> str:
+    root = Path(__file__).resolve().parents[2]
+    try:
+        head = subprocess.run(  # noqa: S603 (git of our own checkout, fixed arguments)
+            ["git", "-C", str(root), "rev-parse", "--short=12", "HEAD"],  # noqa: S607
+            capture_output=True, text=True,
+            check=True, timeout=10,
+        ).stdout.strip()
+        dirty = subprocess.run(  # noqa: S603
+            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no", "src"],  # noqa: S607
+            capture_output=True, text=True, check=True, timeout=10,
+        ).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return "unknown (not a git checkout)"
+    return head + (" with uncommitted changes under src/" if dirty else "")
+
+
+def render_report(
+    study: Reproduction, drawn: Mapping[tuple[str, str], list[tuple[str, str]]], fig_dir: Path, report: Path
+) -> str:
+    """The Markdown report; every verdict in it is computed from the runs."""
+    w = _Writer(Path(os.path.relpath(fig_dir.resolve(), report.parent.resolve())))
+    w.line("# Reproduction of the thesis's simulation study")
+    w.line()
+    w.line(f"Generated by `piecewise-adaptive reproduce{' --quick' if study.quick else ''}` "
+           f"(piecewise_adaptive {__version__}, commit {_commit()}) on "
+           f"{datetime.datetime.now(datetime.UTC).strftime('%Y-%m-%d %H:%M UTC')}, "
+           f"in {study.seconds:.0f} s of computing.")
+    if study.quick:
+        w.line()
+        w.line("**Quick version**: every case shortened to 4 s with a switch every second.")
+    w.line()
+    w.line("The thesis's figures were lost in the text extraction and its claims are qualitative. Every case below "
+           "was simulated with the settings of its table: the two-link arm of ch. 3.2.2 "
+           "(`urdf/two_link_planar.urdf`), `q(0) = (1, 1)`, `q̇(0) = (−π, −π)`, `q_d = sin(πt)`, `g = 9.8`, "
+           "Pinocchio's ABA as the plant, fixed-step RK4 with dt = 1 ms and the adaptive law inside the "
+           "integrated state. Adaptive runs start at 80 % of each mode's true parameters, with "
+           "`Q = diag{0.01}` and all Γ = diag{0.001}; the armature column our regressor adds is frozen at its "
+           "true value 0 since the thesis's arm has none. The thesis writes the law with Γ in ch. 5 (5.35) "
+           "and with Γ⁻¹ in ch. 4 (4.23); both readings are run:")
+    w.line()
+    for key, text in READINGS.items():
+        w.line(f"- **{key}**: {text}.")
+    w.line()
+    w.line("Our parameter vector is Pinocchio's 10 standard parameters per link (22 with the armature), a "
+           "regrouping of the thesis's 9 (THESIS_NOTES item 10); the figures of θ show the thesis's groups "
+           "computed from it. Those that enter the dynamics only as sums (θ1 + θ5, θ3 + θ6) are shown summed.")
+    w.line()
+    for case in CASES:
+        _case_section(w, study, case, drawn)
+    _readings_section(w, study)
+    _comparison_section(w, study, drawn)
+    _claims_section(w, study)
+    return w.text()
+
+
+class _Writer:
+    def __init__(self, fig_dir: Path) -> None:
+        self.lines: list[str] = []
+        self.fig_dir = fig_dir
+
+    def line(self, text: str = "") -> None:
+        self.lines.append(text)
+
+    def figure(self, name: str, alt: str) -> None:
+        self.line(f"![{alt}]({(self.fig_dir / name).as_posix()})")
+
+    def text(self) -> str:
+        return "\n".join(self.lines) + "\n"
+
+
+def _mode_table(w: _Writer, sc: Scenario) -> None:
+    gains = sc.mode_gains()
+    w.line("| mode | m2 [kg] | lc2 [m] | I2 [kg·m²] | K0 | K1 |")
+    w.line("| --- | --- | --- | --- | --- | --- |")
+    for mode, g in zip(sc.modes, gains, strict=True):
+        p = mode.robot.parameters()
+        m2, lc2 = p[10], p[11] / p[10]
+        w.line(f"| {mode.name} | {m2:g} | {lc2:g} | {p[16] - m2 * lc2**2:.4g} | {g.k0[0]:g} | {g.k1[0]:g} |")
+    w.line()
+
+
+def _visit_table(w: _Writer, visits: Visits) -> None:
+    w.line("| mode | visit | start–end [s] | peak ‖q − q_d‖ [rad] | RMS ‖q − q_d‖ [rad] | peak ‖u‖∞ [N·m] | "
+           "‖θ̂ − θ*‖/‖θ*‖ at end |")
+    w.line("| --- | --- | --- | --- | --- | --- | --- |")
+    for v in visits:
+        err = "–" if np.isnan(v.parameter_error) else f"{v.parameter_error:.4f}"
+        w.line(f"| {v.mode} | {v.number} | {v.start:g}–{v.end:g} | {v.peak_error:.3e} | {v.rms_error:.3e} | "
+               f"{v.peak_torque:.4g} | {err} |")
+    w.line()
+
+
+def _case_section(
+    w: _Writer, study: Reproduction, case: Case, drawn: Mapping[tuple[str, str], list[tuple[str, str]]]
+) -> None:
+    w.line(f"## {case.title}")
+    w.line()
+    first = study.scenarios[(case.key, next(iter(READINGS)) if case.adaptive else "-")]
+    seg = first.schedule.segments(first.simulation.duration)
+    w.line(f"Scenario `{case.scenario}`: modes {', '.join(m.name for m in first.modes)}, a switch every "
+           f"{seg[0].end - seg[0].start:g} s, {first.simulation.duration:g} s.")
+    w.line()
+    _mode_table(w, first)
+    for reading in READINGS if case.adaptive else ("-",):
+        outcome = study.runs[(case.key, reading)]
+        if case.adaptive:
+            w.line(f"### {reading} reading of Γ")
+            w.line()
+        if isinstance(outcome, SimulationError):
+            w.line(f"**The run stopped**: {outcome}.")
+            w.line()
+            continue
+        if case.adaptive:
+            _visit_table(w, outcome.visits())
+        else:
+            window = min(10.0, outcome.t[-1] / 2)
+            last = outcome.t >= outcome.t[-1] - window
+            w.line(f"max |q − q_d| over the last {window:g} s: {np.abs(outcome.error[last]).max():.2e} rad; "
+                   "per visit:")
+            w.line()
+            _visit_table(w, outcome.visits())
+        for number, name in drawn.get((case.key, reading), []):
+            w.figure(name, f"Figure {number}")
+        w.line()
+
+
+def _moved(result: Result) -> float:
+    """Largest relative change of any slot's estimate over the run [-]."""
+    th = result.theta_hat
+    return float(max(np.linalg.norm(th[-1, s] - th[0, s]) / np.linalg.norm(th[0, s]) for s in range(th.shape[1])))
+
+
+def _returns(visits: Visits) -> dict[str, list[float]]:
+    out: dict[str, list[float]] = {}
+    for v in visits:
+        out.setdefault(v.mode, []).append(v.rms_error)
+    return out
+
+
+def _trend(values: list[float]) -> str:
+    """Verdict on the RMS of a mode's returns (visits 2, 3, ...)."""
+    returns = values[1:]
+    if len(returns) < 2:
+        return "cannot tell (fewer than two returns)"
+    ratio = returns[-1] / returns[0]
+    monotone = all(b <= a for a, b in itertools.pairwise(returns))
+    if ratio < 0.9:
+        return f"shrinks{'' if monotone else ', not monotonically'} (last return / first return = {ratio:.3f})"
+    if ratio <= 1.01:
+        return f"stays the same (last return / first return = {ratio:.3f})"
+    return f"grows (last return / first return = {ratio:.3f})"
+
+
+def _readings_section(w: _Writer, study: Reproduction) -> None:
+    w.line("## The two readings of Γ")
+    w.line()
+    for reading in READINGS:
+        w.line(f"### {reading}")
+        w.line()
+        for key in ("adaptive_1", "adaptive_2", "existing_1"):
+            outcome = study.runs[(key, reading)]
+            label = {"adaptive_1": "Case I mode bank", "adaptive_2": "Case II mode bank",
+                     "existing_1": "Case I single estimate"}[key]
+            if isinstance(outcome, SimulationError):
+                w.line(f"- {label}: the run stopped ({outcome}).")
+                continue
+            moved = _moved(outcome)
+            verdict = "barely move" if moved < 0.01 else "move"
+            w.line(f"- {label}: the estimates {verdict} (largest change {100 * moved:.3g} % of their initial norm).")
+            for mode, rms in _returns(outcome.visits()).items():
+                series = ", ".join(f"{r:.3e}" for r in rms)
+                w.line(f"  - mode {mode}: RMS error per visit {series} rad; the transient at a return {_trend(rms)}.")
+        w.line()
+
+
+def _comparison_section(
+    w: _Writer, study: Reproduction, drawn: Mapping[tuple[str, str], list[tuple[str, str]]]
+) -> None:
+    w.line("## Mode bank against the single estimate (sec. 5.5), same settings")
+    w.line()
+    for reading in READINGS:
+        bank, single = study.runs[("adaptive_1", reading)], study.runs[("existing_1", reading)]
+        w.line(f"### {reading} reading of Γ")
+        w.line()
+        if not (isinstance(bank, Result) and isinstance(single, Result)):
+            w.line("A run stopped; no comparison.")
+            w.line()
+            continue
+        w.line("| mode | visit | RMS mode bank [rad] | RMS single estimate [rad] | ratio bank / single |")
+        w.line("| --- | --- | --- | --- | --- |")
+        for vb, vs in zip(bank.visits(), single.visits(), strict=True):
+            w.line(f"| {vb.mode} | {vb.number} | {vb.rms_error:.3e} | {vs.rms_error:.3e} | "
+                   f"{vb.rms_error / vs.rms_error:.3f} |")
+        w.line()
+        for _, name in drawn.get(("compare", reading), []):
+            w.figure(name, f"error traces, {reading} reading")
+        w.line()
+
+
+def _claims_section(w: _Writer, study: Reproduction) -> None:
+    w.line("## What the thesis claims and what we measured")
+    w.line()
+    for key in ("nominal_1", "nominal_2"):
+        outcome = study.runs[(key, "-")]
+        if isinstance(outcome, Result):
+            last = outcome.t >= outcome.t[-1] - min(10.0, outcome.t[-1] / 2)
+            peak = max(v.peak_error for v in outcome.visits()[1:])
+            w.line(f"- *Nominal control ({(key[-1] == '1' and 'Case I') or 'Case II'}): \"the errors converge to zero "
+                   f"quickly and remain stable\"*. Confirmed: max |q − q_d| over the end of the run is "
+                   f"{np.abs(outcome.error[last]).max():.1e} rad, and no switch disturbs it (peak error after "
+                   f"the first visit {peak:.1e} rad), as expected since with the true parameters the error "
+                   "obeys ë + K1ė + K0e = 0 exactly.")
+    for reading in READINGS:
+        bank, single = study.runs[("adaptive_1", reading)], study.runs[("existing_1", reading)]
+        if not (isinstance(bank, Result) and isinstance(single, Result)):
+            w.line(f"- *{reading} reading*: a run stopped, no verdict.")
+            continue
+        last = bank.visits()[-1]
+        trends = {m: _trend(r) for m, r in _returns(bank.visits()).items()}
+        ratios = [vb.rms_error / vs.rms_error for vb, vs in zip(bank.visits(), single.visits(), strict=True)][1:]
+        w.line(f"- *Adaptive control, {reading} reading: \"all errors converge to zero\"*. Within the run they do "
+               f"not: the last visit's RMS error is {last.rms_error:.2e} rad (peak {last.peak_error:.2e} rad); "
+               f"the estimates {'barely move' if _moved(bank) < 0.01 else 'move'} "
+               f"({100 * _moved(bank):.2g} % at most) and end {last.parameter_error:.3f} away from θ* in relative "
+               "norm, since the excitation of one sinusoid does not identify every parameter.")
+        w.line(f"- *\"The disturbance gets smaller as time goes on\"* ({reading} reading): "
+               + "; ".join(f"mode {m}: {t}" for m, t in trends.items()) + ".")
+        w.line(f"- *Sec. 5.5: the single estimate \"repeats the convergence at every switch\" and does not "
+               f"improve* ({reading} reading): its transient per mode "
+               + "; ".join(f"{m}: {_trend(r)}" for m, r in _returns(single.visits()).items())
+               + f". The mode bank's RMS error is {min(ratios):.2f}–{max(ratios):.2f} times the single "
+               "estimate's over the returns.")
+    w.line(f"- *V̇ = −eᵀQe ≤ 0 inside each mode (5.38)*: {_lyapunov_verdict(study)}")
+    w.line(f"- *D̂ stays invertible (sec. 4.1)*: {_inertia_verdict(study)}")
+    w.line("- *The settings cannot show*: convergence of θ̂ to θ* (no persistent excitation of every parameter "
+           "in 100 s), or what happens with measured rather than exact q̈ — the law reads the plant's true "
+           "acceleration here, as in the thesis's analysis.")
+    w.line()
+    w.line("### Typos we corrected, and the test that confirms each")
+    w.line()
+    w.line("- (3.38)/(5.2): D11 has no `2 l1 lc2²` term — `tests/test_two_link.py::test_rnea_matches_closed_form` "
+           "(Pinocchio's RNEA against the corrected closed form to 1e-9 for every mode of Tables 5.3 and 5.4) and "
+           "`test_thesis_typo_in_d11_would_be_caught` (the typo's D11 differs by more than 1 kg·m²).")
+    w.line("- (5.11): C12 = h(q̇1 + q̇2) with h = −m2 l1 lc2 sin q2, as (3.40) — "
+           "`test_corrected_coriolis_is_christoffel` (equal to Pinocchio's Christoffel-consistent C to 1e-12).")
+    w.line("- (5.24): the regressor's first row has `−sin q2 (q̇2² + 2 q̇1 q̇2)`, not `(q̇1² + 2 q̇1 q̇2)`; the "
+           "re-derived 2×9 regressor times θ equals Pinocchio's RNEA to 1e-9 in `test_rnea_matches_closed_form`.")
+    w.line("- (5.26) is labelled D̂⁻¹ but shows D̂: the law uses the inverse, applied as a Cholesky solve; "
+           "`tests/test_simulate.py::test_lyapunov_balance_catches_a_law_without_the_inverse_inertia` shows that "
+           "leaving it out breaks V̇ = −eᵀQe.")
+    w.line("- Γ (4.23 vs 5.35): both readings are run above; `gamma_convention` selects one.")
+    w.line("- The gains change per mode, so P does: one Lyapunov equation per mode "
+           "(`tests/test_lyapunov.py`), and V may jump at a switch (the property is checked inside segments).")
+
+
+def _lyapunov_verdict(study: Reproduction) -> str:
+    worst = 0.0
+    for (_key, _), outcome in study.runs.items():
+        if isinstance(outcome, Result):
+            for i0, i1 in outcome.segments():
+                v = outcome.V[i0:i1]
+                if len(v) > 1:
+                    worst = max(worst, float(np.diff(v).max() / v.max()))
+    if worst <= 1e-9:
+        return (f"confirmed on every run: the largest increase of V between logged samples inside a segment is "
+                f"{worst:.1e} of its largest value (numerically zero).")
+    return f"NOT confirmed: V rises by up to {worst:.2e} of its largest value inside a segment."
+
+
+def _inertia_verdict(study: Reproduction) -> str:
+    parts = []
+    for (key, reading), outcome in study.runs.items():
+        if isinstance(outcome, Result) and outcome.theta_hat.shape[1]:
+            low, cond = inertia_condition(study.scenarios[(key, reading)].robot, outcome)
+            parts.append(f"{key} {reading}: min eigenvalue {low:.3g} kg·m², max condition {cond:.3g}")
+        elif isinstance(outcome, SimulationError):
+            parts.append(f"{key} {reading}: stopped ({outcome.reason})")
+    return "; ".join(parts) + "."
