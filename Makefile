@@ -23,6 +23,7 @@ test: lint
 	$(BIN)/pytest
 
 reproduce: $(STAMP)
+	mkdir -p docs/reproduction
 	$(BIN)/piecewise-adaptive reproduce --out docs/reproduction --report docs/reproduction.md
 
 bench: $(STAMP)

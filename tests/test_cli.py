@@ -63,3 +63,11 @@ def test_console_script_is_installed(tmp_path: Path) -> None:
     )
     assert done.returncode == 0, done.stderr
     assert out.is_file()
+
+
+def test_reproduce_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["reproduce", "--quick", "--out", str(tmp_path), "--quiet"]) == 0
+    assert (tmp_path / "REPORT.md").is_file()
+    assert (tmp_path / "fig_5_14_inverse.png").is_file()
+    assert "wrote" in capsys.readouterr().out
+    assert main(["reproduce", "--quick", "--report", str(tmp_path / "no" / "R.md"), "--quiet"]) == 2

@@ -170,7 +170,7 @@ def draw_figures(study: Reproduction, out_dir: Path) -> dict[tuple[str, str], li
             roman = "I" if case.key.endswith("1") else "II"
             files = []
             for kind, number in case.figures.items():
-                title = f"Figure {number}: {_CAPTIONS[kind]} (Case {roman}: {law}{init}{tag})"
+                title = f"Figure {number}: {_CAPTIONS[kind]}\n(Case {roman}: {law}{init}{tag})"
                 if kind == "parameters" and case.adaptive:
                     title = title.replace("System parameters θ*(t)", "Estimates θ̂(t) against θ*(t)")
                 name = f"fig_{number.replace('.', '_')}{'_' + reading if case.adaptive else ''}.png"
@@ -183,7 +183,7 @@ def draw_figures(study: Reproduction, out_dir: Path) -> dict[tuple[str, str], li
             name = f"compare_case1_{reading}.png"
             plot_error_comparison(
                 {"mode bank (5.35)": bank, "single estimate (sec. 5.5)": single}, out_dir / name,
-                f"Case I: mode bank against single estimate, {reading} reading of Γ", size=(8.0, 3.2),
+                f"Case I: mode bank against single estimate, {reading} reading of Γ", size=(8.0, 3.4),
             )
             drawn[("compare", reading)] = [("", name)]
     return drawn
@@ -195,14 +195,15 @@ def _draw(kind: str, result: Result, sc: Scenario, title: str, path: Path) -> No
     elif kind == "input":
         # the initial spike (up to ~1e5 N·m for K = 1000) would flatten the rest: clip the view
         steady = np.abs(result.tau[result.t > 0.5]).max() if np.any(result.t > 0.5) else np.abs(result.tau).max()
-        plot_control_input(result, title + " [view clipped]", path, ylim=(-1.3 * steady, 1.3 * steady))
+        clipped = title.replace("\n", " [initial spike clipped]\n", 1)
+        plot_control_input(result, clipped, path, ylim=(-1.3 * steady, 1.3 * steady))
     elif kind == "angles":
         plot_joint_tracking(result, "position", title, path)
     elif kind == "velocities":
         plot_joint_tracking(result, "velocity", title, path)
     elif kind == "parameters":
         transform, labels = thesis_parameters(sc.robot)
-        plot_parameters(result, transform, labels, title, path)
+        plot_parameters(result, transform, labels, title, path, size=(8.0, 4.2))
 
 
 # ---------------------------------------------------------------------- report
@@ -481,18 +482,32 @@ def _claims_section(w: _Writer, study: Reproduction) -> None:
            "(`tests/test_lyapunov.py`), and V may jump at a switch (the property is checked inside segments).")
 
 
+#: below this fraction of a run's largest V, V is at the RK4 error floor (errors ~1e-9 rad) and is not judged
+V_FLOOR = 1e-12
+
+
 def _lyapunov_verdict(study: Reproduction) -> str:
-    worst = 0.0
-    for (_key, _), outcome in study.runs.items():
+    worst, floored, judged = 0.0, 0, 0
+    for outcome in study.runs.values():
         if isinstance(outcome, Result):
             for i0, i1 in outcome.segments():
                 v = outcome.V[i0:i1]
-                if len(v) > 1:
-                    worst = max(worst, float(np.diff(v).max() / v.max()))
+                if len(v) < 2:
+                    continue
+                if v.max() < V_FLOOR * outcome.V.max():
+                    floored += 1
+                    continue
+                judged += 1
+                worst = max(worst, float(np.diff(v).max() / v.max()))
+    floor_note = (
+        f" {floored} segments of the nominal runs, where V has fallen below {V_FLOOR:g} of its initial value "
+        "(errors of about 1e-9 rad, the integration error floor), are left out: there V only shows the RK4 error."
+        if floored else ""
+    )
     if worst <= 1e-9:
-        return (f"confirmed on every run: the largest increase of V between logged samples inside a segment is "
-                f"{worst:.1e} of its largest value (numerically zero).")
-    return f"NOT confirmed: V rises by up to {worst:.2e} of its largest value inside a segment."
+        return (f"confirmed on {judged} segments: the largest increase of V between logged samples inside a "
+                f"segment is {worst:.1e} of its largest value (numerically zero).{floor_note}")
+    return f"NOT confirmed: V rises by up to {worst:.2e} of its largest value inside a segment.{floor_note}"
 
 
 def _inertia_verdict(study: Reproduction) -> str:
