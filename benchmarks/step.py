@@ -36,14 +36,14 @@ def main() -> None:
 
     def step() -> None:
         ctrl.torque(0.3, q, v, z, qd, vd, ad)
-        ctrl.state_derivative(q, v, a, z, qd, vd)
+        ctrl.state_derivative(q, v, a, z, qd, vd, ad)
 
     model, data = robot.model, robot.data
     est = robot.with_parameters(z)
     figures = {
         "mode-bank step (torque + update)": median_us(step),
         "  torque u = W(q, q̇, a_q) θ̂": median_us(lambda: ctrl.torque(0.3, q, v, z, qd, vd, ad)),
-        "  update θ̂̇ (D̂ solve + W at q̈)": median_us(lambda: ctrl.state_derivative(q, v, a, z, qd, vd)),
+        "  update θ̂̇ (D̂ solve + W at q̈)": median_us(lambda: ctrl.state_derivative(q, v, a, z, qd, vd, ad)),
         "    write θ̂ into the estimate model": median_us(lambda: set_model_parameters(est.model, est.layout, z)),
         "    D̂⁻¹ r (write θ̂ + CRBA + Cholesky + solve)": median_us(lambda: ctrl.solve_inertia(q, z, a)),
         "bare pin.computeJointTorqueRegressor": median_us(

@@ -55,7 +55,7 @@ def test_lyapunov_never_increases_inside_a_segment(name: str, kind: str, dt: flo
 class _NoInverse(AdaptiveComputedTorque):
     """A plausible bug: θ̂̇ = −Γ Wᵀ Bᵀ P e, forgetting D̂⁻¹."""
 
-    def state_derivative(self, q, v, a, z, qd, vd):  # type: ignore[no-untyped-def]
+    def state_derivative(self, q, v, a, z, qd, vd, ad):  # type: ignore[no-untyped-def]
         g = self.gains[self.mode]
         n = self.robot.nv
         r = g.btp[:, :n] @ (q - qd) + g.btp[:, n:] @ (v - vd)

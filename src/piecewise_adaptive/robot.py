@@ -69,6 +69,7 @@ class Robot:
             size=offset + (3 if friction else 1) * nv,
         )
         self._diag = np.arange(nv)
+        self._zero = np.zeros(nv)
         self._W = np.zeros((nv, self.layout.size))
 
     # ------------------------------------------------------------------ loading
@@ -209,6 +210,37 @@ class Robot:
         out[self._diag, lay.armature.start + self._diag] = a
         if lay.viscous is not None and lay.coulomb is not None:
             out[self._diag, lay.viscous.start + self._diag] = v
+            out[self._diag, lay.coulomb.start + self._diag] = np.sign(v)
+        return out
+
+    def slotine_li_regressor(self, q: ArrayLike, v: ArrayLike, v_r: ArrayLike, a_r: ArrayLike) -> FloatArray:
+        """Y(q, q̇, q̇_r, q̈_r) with ``Y @ θ == D(q) q̈_r + C(q, q̇) q̇_r + g(q)`` (+ F_v q̇_r + F_c sign q̇).
+
+        C is the Christoffel-consistent Coriolis matrix (Ḋ − 2C skew-symmetric). ``Y(q, v, v, a)``
+        equals ``regressor(q, v, a)``.
+        """
+        n = self.nv
+        q_, v_ = _checks.vector(q, n, "q"), _checks.vector(v, n, "v")
+        vr, ar = _checks.vector(v_r, n, "v_r"), _checks.vector(a_r, n, "a_r")
+        return self.slotine_li_regressor_into(np.zeros((n, self.layout.size)), q_, v_, vr, ar).copy()
+
+    def slotine_li_regressor_into(
+        self, out: FloatArray, q: FloatArray, v: FloatArray, v_r: FloatArray, a_r: FloatArray
+    ) -> FloatArray:
+        """Hot-path Slotine–Li regressor into ``out``, from three Pinocchio regressor calls.
+
+        The Christoffel term c(v, w) = C(q, v) w is a symmetric bilinear form with c(x, x) =
+        W(q, x, 0)θ − g(q), so by polarisation C(q, v) v_r = ¼[W(q, v + v_r, 0) − W(q, v − v_r, 0)]θ.
+        """
+        lay, model, data = self.layout, self.model, self.data
+        zero = self._zero
+        block = pin.computeJointTorqueRegressor(model, data, q, zero, a_r).copy()  # D a_r + g
+        block += 0.25 * pin.computeJointTorqueRegressor(model, data, q, v + v_r, zero)
+        block -= 0.25 * pin.computeJointTorqueRegressor(model, data, q, v - v_r, zero)
+        out[:, lay.inertial] = block
+        out[self._diag, lay.armature.start + self._diag] = a_r
+        if lay.viscous is not None and lay.coulomb is not None:
+            out[self._diag, lay.viscous.start + self._diag] = v_r
             out[self._diag, lay.coulomb.start + self._diag] = np.sign(v)
         return out
 

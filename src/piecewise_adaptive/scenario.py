@@ -17,7 +17,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from piecewise_adaptive import _checks
-from piecewise_adaptive.controllers import AdaptiveComputedTorque, Controller, ModeGains, NominalComputedTorque
+from piecewise_adaptive.controllers import (
+    AdaptiveComputedTorque,
+    Controller,
+    ModeGains,
+    NominalComputedTorque,
+    PassivityGains,
+    PassivityNominal,
+    SlotineLi,
+)
 from piecewise_adaptive.errors import ConfigError, PiecewiseAdaptiveError, ScenarioError, UnknownNameError
 from piecewise_adaptive.estimators import ModeBank
 from piecewise_adaptive.modes import Mode, PeriodicSchedule, Schedule, SwitchTable
@@ -41,16 +49,23 @@ class ModeSettings:
     k0: Any = None
     k1: Any = None
     gamma: Any = None
+    lam: Any = None
+    kd: Any = None
 
 
 @dataclass(frozen=True)
 class ControllerSettings:
-    """Which law and its gains. ``gamma`` multiplies in θ̂̇ = −Γ(D̂⁻¹W)ᵀBᵀPe (or divides, see convention)."""
+    """Which law and its gains. ``gamma`` multiplies in θ̂̇ = −Γ(D̂⁻¹W)ᵀBᵀPe (or divides, see convention).
+
+    K0, K1 and Q are the computed-torque laws' gains, Λ (``lam``) and K_D (``kd``) the Slotine–Li ones.
+    """
 
     kind: str = "mode_bank"
     k0: Any = 100.0
     k1: Any = 20.0
     q_weight: Any = 1.0
+    lam: Any = 10.0
+    kd: Any = 10.0
     gamma: Any = 1.0
     gamma_convention: str = "multiply"
     freeze: tuple[str, ...] = ()
@@ -156,6 +171,20 @@ class Scenario:
                 raise
         return out
 
+    def passivity_gains(self) -> list[PassivityGains]:
+        c, n = self.controller, self.robot.nv
+        out = []
+        for m in self.modes:
+            ms = c.modes.get(m.name, ModeSettings())
+            lam = c.lam if ms.lam is None else ms.lam
+            kd = c.kd if ms.kd is None else ms.kd
+            try:
+                out.append(PassivityGains.make(lam, kd, n))
+            except ConfigError as error:
+                error.add_note(f"in the gains of mode {m.name!r}")
+                raise
+        return out
+
     def initial_estimate(self, mode: Mode) -> FloatArray:
         source = mode.robot if self.controller.estimate_source == "true" else self.robot
         return self.controller.estimate_scale * source.parameters()
@@ -198,20 +227,45 @@ def _nominal(s: Scenario, bank: ModeBank | None) -> Controller:
     return NominalComputedTorque([m.robot for m in s.modes], s.mode_gains())
 
 
-def _adaptive(s: Scenario, bank: ModeBank | None) -> Controller:
-    names = s.mode_names
+def _passivity_nominal(s: Scenario, bank: ModeBank | None) -> Controller:
+    return PassivityNominal([m.robot for m in s.modes], s.passivity_gains())
+
+
+def _single_bank(s: Scenario, bank: ModeBank | None) -> tuple[ModeBank, FloatArray]:
+    """The shared-estimate bank (initial estimate from the first active mode) and its gains."""
     if bank is None:
-        first = s.modes[names.index(s.schedule.segments(s.simulation.duration)[0].mode)]
-        bank = ModeBank.single(names, s.initial_estimate(first))
+        first = s.modes[s.mode_names.index(s.schedule.segments(s.simulation.duration)[0].mode)]
+        bank = ModeBank.single(s.mode_names, s.initial_estimate(first))
     _check_bank(bank, s, 1)
-    return AdaptiveComputedTorque(s.robot, bank, s.mode_gains(), s.gamma_matrix([s.modes[0]]), kind="adaptive")
+    return bank, s.gamma_matrix([s.modes[0]])
 
 
-def _mode_bank(s: Scenario, bank: ModeBank | None) -> Controller:
+def _per_mode_bank(s: Scenario, bank: ModeBank | None) -> tuple[ModeBank, FloatArray]:
+    """One slot per mode and the per-mode gains."""
     if bank is None:
         bank = ModeBank.per_mode({m.name: s.initial_estimate(m) for m in s.modes})
     _check_bank(bank, s, len(s.modes))
-    return AdaptiveComputedTorque(s.robot, bank, s.mode_gains(), s.gamma_matrix(list(s.modes)), kind="mode_bank")
+    return bank, s.gamma_matrix(list(s.modes))
+
+
+def _adaptive(s: Scenario, bank: ModeBank | None) -> Controller:
+    b, gamma = _single_bank(s, bank)
+    return AdaptiveComputedTorque(s.robot, b, s.mode_gains(), gamma, kind="adaptive")
+
+
+def _mode_bank(s: Scenario, bank: ModeBank | None) -> Controller:
+    b, gamma = _per_mode_bank(s, bank)
+    return AdaptiveComputedTorque(s.robot, b, s.mode_gains(), gamma, kind="mode_bank")
+
+
+def _slotine_li(s: Scenario, bank: ModeBank | None) -> Controller:
+    b, gamma = _single_bank(s, bank)
+    return SlotineLi(s.robot, b, s.passivity_gains(), gamma, kind="slotine_li")
+
+
+def _slotine_li_bank(s: Scenario, bank: ModeBank | None) -> Controller:
+    b, gamma = _per_mode_bank(s, bank)
+    return SlotineLi(s.robot, b, s.passivity_gains(), gamma, kind="slotine_li_bank")
 
 
 def _check_bank(bank: ModeBank, s: Scenario, slots: int) -> None:
@@ -225,6 +279,9 @@ CONTROLLER_KINDS: dict[str, Callable[[Scenario, ModeBank | None], Controller]] =
     "adaptive": _adaptive,
     "mode_bank": _mode_bank,
     "nominal": _nominal,
+    "passivity_nominal": _passivity_nominal,
+    "slotine_li": _slotine_li,
+    "slotine_li_bank": _slotine_li_bank,
 }
 
 
@@ -261,8 +318,10 @@ _PAYLOAD = ("mass", "com", "inertia", "frame")
 _SCHEDULE = ("kind", "sequence", "period", "switches")
 _REFERENCE = ("kind", "amplitude", "frequency", "phase", "offset")
 _INITIAL = ("q", "v")
-_CONTROLLER = ("kind", "K0", "K1", "Q", "gamma", "gamma_convention", "freeze", "initial_estimate", "modes")
-_MODE_GAINS = ("K0", "K1", "gamma")
+_CONTROLLER = (
+    "kind", "K0", "K1", "Q", "Lambda", "KD", "gamma", "gamma_convention", "freeze", "initial_estimate", "modes",
+)
+_MODE_GAINS = ("K0", "K1", "Lambda", "KD", "gamma")
 _ESTIMATE = ("source", "scale")
 _SIMULATION = ("dt", "duration", "log_every", "max_speed")
 
@@ -380,13 +439,15 @@ def _parse_controller(data: object) -> ControllerSettings:
     per_mode = {}
     for name, table in _table(c.get("modes", {}), "[controller.modes]", tuple(c.get("modes", {}))).items():
         g = _table(table, f"[controller.modes.{name}]", _MODE_GAINS)
-        per_mode[str(name)] = ModeSettings(g.get("K0"), g.get("K1"), g.get("gamma"))
+        per_mode[str(name)] = ModeSettings(g.get("K0"), g.get("K1"), g.get("gamma"), g.get("Lambda"), g.get("KD"))
     defaults = ControllerSettings()
     return ControllerSettings(
         kind=str(c.get("kind", defaults.kind)),
         k0=c.get("K0", defaults.k0),
         k1=c.get("K1", defaults.k1),
         q_weight=c.get("Q", defaults.q_weight),
+        lam=c.get("Lambda", defaults.lam),
+        kd=c.get("KD", defaults.kd),
         gamma=c.get("gamma", defaults.gamma),
         gamma_convention=str(c.get("gamma_convention", defaults.gamma_convention)),
         freeze=tuple(str(f) for f in freeze),

@@ -129,7 +129,7 @@ class _Dynamics:
         tau = self.controller.torque(t, q, v, z, qd, vd, ad)
         self.tau = tau
         a = self.plant.forward_dynamics_unchecked(q, v, tau)  # type: ignore[attr-defined]
-        dz = self.controller.state_derivative(q, v, a, z, qd, vd)
+        dz = self.controller.state_derivative(q, v, a, z, qd, vd, ad)
         return np.concatenate([v, a, dz])
 
 

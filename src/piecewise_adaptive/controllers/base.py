@@ -36,9 +36,10 @@ class Controller(ABC):
         """Joint torques u [N·m]."""
 
     def state_derivative(
-        self, q: FloatArray, v: FloatArray, a: FloatArray, z: FloatArray, qd: FloatArray, vd: FloatArray
+        self, q: FloatArray, v: FloatArray, a: FloatArray, z: FloatArray,
+        qd: FloatArray, vd: FloatArray, ad: FloatArray,
     ) -> FloatArray:
-        """ż given the plant's acceleration a [rad/s²]."""
+        """ż given the plant's acceleration a [rad/s²] (the simulator calls it right after ``torque``)."""
         return np.zeros(0)
 
     @property

@@ -16,8 +16,9 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import lapack
 
 from piecewise_adaptive import _checks
+from piecewise_adaptive.controllers.bank_law import BankLaw
 from piecewise_adaptive.controllers.base import Controller
-from piecewise_adaptive.errors import ConfigError, EstimateInertiaError, ShapeError
+from piecewise_adaptive.errors import EstimateInertiaError
 from piecewise_adaptive.estimators import ModeBank
 from piecewise_adaptive.lyapunov import error_matrices, lyapunov_matrix
 from piecewise_adaptive.robot import Robot, set_model_parameters
@@ -78,7 +79,7 @@ class NominalComputedTorque(Controller):
         return float(e @ self.gains[self.mode].p @ e)
 
 
-class AdaptiveComputedTorque(Controller):
+class AdaptiveComputedTorque(BankLaw):
     """Adaptive computed torque: a ModeBank of estimates, only the active mode's slot moving."""
 
     def __init__(
@@ -90,42 +91,11 @@ class AdaptiveComputedTorque(Controller):
         *,
         kind: str = "mode_bank",
     ) -> None:
-        self.kind = kind
-        self.robot = robot
-        self.bank = bank
+        super().__init__(robot, bank, gains, gamma, kind)
         self.gains = list(gains)
-        p, n = robot.n_parameters, robot.nv
-        if bank.n_parameters != p:
-            raise ShapeError("bank estimates", bank.estimates.shape, f"(n_slots, {p})")
-        if len(self.gains) != len(bank.mode_names):
-            raise ConfigError("gains", len(self.gains), f"one ModeGains per mode ({len(bank.mode_names)})")
-        gam = _checks.array(gamma, "gamma")
-        if gam.ndim == 0:
-            gam = np.full((bank.n_slots, p), float(gam))
-        elif gam.ndim == 1:
-            gam = np.tile(gam, (bank.n_slots, 1))
-        if gam.shape != (bank.n_slots, p):
-            raise ShapeError("gamma", gam.shape, f"a number, ({p},) or ({bank.n_slots}, {p})")
-        if np.any(gam < 0.0):
-            raise ConfigError("gamma", gamma, "entries >= 0 (0 freezes a parameter)")
-        self.gamma: FloatArray = gam
-        self.n_state = p
-        self.mode = 0
-        self._slot = int(bank.slot_of_mode[0])
-        self._gamma_active = self.gamma[self._slot]
         self._estimate = robot._copy()  # a model that carries θ̂, for D̂(θ̂, q)
-        self._w = np.zeros((n, p))
+        self._w = np.zeros((robot.nv, robot.n_parameters))
         self._wt = self._w.T  # a view: Wᵀ y without a copy
-
-    def begin_segment(self, mode: int) -> FloatArray:
-        self.mode = mode
-        self._slot = int(self.bank.slot_of_mode[mode])
-        self._gamma_active = self.gamma[self._slot]
-        z: FloatArray = self.bank.estimates[self._slot].copy()
-        return z
-
-    def end_segment(self, mode: int, z: FloatArray) -> None:
-        self.bank.estimates[int(self.bank.slot_of_mode[mode])] = z
 
     def torque(
         self, t: float, q: FloatArray, v: FloatArray, z: FloatArray,
@@ -136,7 +106,8 @@ class AdaptiveComputedTorque(Controller):
         return self.robot.regressor_into(self._w, q, v, a_q) @ z
 
     def state_derivative(
-        self, q: FloatArray, v: FloatArray, a: FloatArray, z: FloatArray, qd: FloatArray, vd: FloatArray
+        self, q: FloatArray, v: FloatArray, a: FloatArray, z: FloatArray,
+        qd: FloatArray, vd: FloatArray, ad: FloatArray,
     ) -> FloatArray:
         g = self.gains[self.mode]
         n = self.robot.nv
@@ -165,27 +136,10 @@ class AdaptiveComputedTorque(Controller):
         y, _ = lapack.dpotrs(c, rhs, lower=0)
         return np.asarray(y)
 
-    @property
-    def estimate_shape(self) -> tuple[int, int]:
-        return (self.bank.n_slots, self.bank.n_parameters)
-
-    def estimates(self, z: FloatArray) -> FloatArray:
-        out = self.bank.estimates.copy()
-        out[self._slot] = z
-        return out
-
     def lyapunov(
         self, q: FloatArray, v: FloatArray, z: FloatArray, qd: FloatArray, vd: FloatArray,
         theta_true: FloatArray,
     ) -> float:
         """V = eᵀ P_i e + Σ_j θ̃_jᵀ Γ_j⁻¹ θ̃_j (eq. 5.37), frozen parameters (Γ = 0) left out."""
         e = np.concatenate([q - qd, v - vd])
-        value = float(e @ self.gains[self.mode].p @ e)
-        est = self.estimates(z)
-        for slot in range(self.bank.n_slots):
-            modes = np.flatnonzero(self.bank.slot_of_mode == slot)
-            target = theta_true[self.mode] if self.mode in modes else theta_true[modes[0]]
-            err = est[slot] - target
-            live = self.gamma[slot] > 0.0
-            value += float(np.sum(err[live] ** 2 / self.gamma[slot][live]))
-        return value
+        return float(e @ self.gains[self.mode].p @ e) + self.parameter_energy(z, theta_true)

@@ -1,0 +1,143 @@
+"""Slotine–Li: the regressor Y for any arm, the Lyapunov property, no q̈, bad gains."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from helpers import shortened
+from scipy.integrate import simpson
+
+import piecewise_adaptive as pa
+from piecewise_adaptive.controllers import PassivityGains, SlotineLi
+
+
+@pytest.mark.parametrize("name", ["two_link", "ur5", "panda", "talos_arm"])
+@pytest.mark.parametrize("friction", [False, True])
+def test_slotine_li_regressor_identity(name: str, friction: bool, rng: np.random.Generator) -> None:
+    robot = pa.Robot.from_example(name, friction=friction)
+    theta = robot.parameters()
+    for q, v, v_r, a_r in rng.uniform(-np.pi, np.pi, (100, 4, robot.nv)):
+        y = robot.slotine_li_regressor(q, v, v_r, a_r)
+        d = robot.mass_matrix(q)
+        c = pin.computeCoriolisMatrix(robot.model, robot.data, q, v)
+        g = pin.computeGeneralizedGravity(robot.model, robot.data, q)
+        expected = d @ a_r + c @ v_r + g
+        if friction:
+            expected += robot.model.damping * v_r + robot.model.friction * np.sign(v)
+        assert np.allclose(y @ theta, expected, rtol=0.0, atol=1e-9)
+        assert np.allclose(robot.slotine_li_regressor(q, v, v, a_r), robot.regressor(q, v, a_r), rtol=0.0, atol=1e-9)
+
+
+def test_coriolis_of_the_regressor_is_skew_consistent(ur5: pa.Robot, rng: np.random.Generator) -> None:
+    """Ḋ − 2C is skew: with C read off Y column by column, xᵀ(Ḋ − 2C)x = 0."""
+    theta = ur5.parameters()
+    q, v = rng.uniform(-np.pi, np.pi, (2, ur5.nv))
+    zero = np.zeros(ur5.nv)
+    g = ur5.slotine_li_regressor(q, v, zero, zero) @ theta
+    c = np.column_stack([ur5.slotine_li_regressor(q, v, e, zero) @ theta - g for e in np.eye(ur5.nv)])
+    h = 1e-6
+    d_dot = (ur5.mass_matrix(q + h * v) - ur5.mass_matrix(q - h * v)) / (2 * h)
+    skew = d_dot - 2 * c
+    assert np.allclose(skew, -skew.T, atol=1e-6)
+
+
+def _balance(sc: pa.Scenario, result: pa.Result) -> list[float]:
+    """(V(t0) − V(t1)) / ∫ sᵀ K_D s dt − 1 per segment: zero when V̇ = −sᵀK_D s."""
+    gains = sc.passivity_gains()
+    out = []
+    for i0, i1 in result.segments()[:-1]:
+        g = gains[result.mode[i0]]
+        e, de = result.error[i0:i1], result.velocity_error[i0:i1]
+        s = de + e @ g.lam.T
+        power = np.einsum("ti,ij,tj->t", s, g.kd, s)
+        out.append((result.V[i0] - result.V[i1 - 1]) / float(simpson(power, x=result.t[i0:i1])) - 1.0)
+    return out
+
+
+# K_D / D sets the fastest pole: the UR5's light wrists take K_D = 10 at dt = 1 ms
+THESIS = {"gamma": 0.001, "gamma_convention": "inverse", "lam": 1.0, "kd": 100.0}
+UR5 = {"gamma": 0.2, "lam": 10.0, "kd": 10.0}
+CASES = [
+    ("thesis_case1_adaptive", "slotine_li_bank", 5e-4, THESIS),
+    ("thesis_case1_adaptive", "slotine_li", 5e-4, THESIS),
+    ("ur5_payload_cycle", "slotine_li_bank", 1e-3, UR5),
+    ("ur5_payload_cycle", "slotine_li", 1e-3, UR5),
+]
+
+
+@pytest.mark.parametrize(("name", "kind", "dt", "extra"), CASES)
+def test_lyapunov_never_increases_inside_a_segment(name: str, kind: str, dt: float, extra: dict[str, object]) -> None:
+    sc = shortened(name, period=1.0, duration=4.0, dt=dt, kind=kind, **extra)
+    result = sc.run()
+    for i0, i1 in result.segments()[:-1]:
+        v = result.V[i0:i1]
+        assert np.diff(v).max() <= 1e-10 * v.max()
+    assert np.abs(_balance(sc, result)).max() < 1e-3
+    assert np.abs(result.theta_hat[-1] - result.theta_hat[0]).max() > 1e-3
+
+
+def test_bank_keeps_inactive_estimates_and_improves_on_returns() -> None:
+    sc = shortened("ur5_payload_cycle", period=1.0, duration=6.0, kind="slotine_li_bank", **UR5)
+    result = sc.run()
+    for i0, i1 in result.segments()[:-1]:
+        inactive = 1 - int(result.slot_of_mode[result.mode[i0]])
+        block = result.theta_hat[i0:i1, inactive]
+        assert np.array_equal(block, np.repeat(block[:1], len(block), axis=0))
+    visits = result.visits()
+    carrying = [v.rms_error for v in visits if v.mode == "carrying"]
+    assert carrying[-1] < carrying[0]
+
+
+def test_the_laws_never_read_the_acceleration(ur5: pa.Robot, rng: np.random.Generator) -> None:
+    sc = shortened("ur5_payload_cycle", period=1.0, duration=1.0, kind="slotine_li_bank", **UR5)
+    ctrl = sc.build_controller()
+    assert isinstance(ctrl, SlotineLi)
+    z = ctrl.begin_segment(1)
+    q, v = rng.uniform(-1, 1, (2, ur5.nv))
+    qd, vd, ad = sc.reference.evaluate(0.2)
+    tau = ctrl.torque(0.2, q, v, z, qd, vd, ad)
+    dz_real = ctrl.state_derivative(q, v, rng.normal(size=ur5.nv), z, qd, vd, ad)
+    dz_nan = ctrl.state_derivative(q, v, np.full(ur5.nv, np.nan), z, qd, vd, ad)
+    assert np.array_equal(dz_real, dz_nan)
+    assert np.all(np.isfinite(tau))
+    # and the cached regressor is the one of this state: recomputing from scratch gives the same update
+    fresh = sc.build_controller()
+    assert isinstance(fresh, SlotineLi)
+    fresh.begin_segment(1)
+    assert np.allclose(fresh.state_derivative(q, v, np.zeros(ur5.nv), z.copy(), qd, vd, ad), dz_real, atol=1e-14)
+
+
+def test_passivity_nominal_converges() -> None:
+    sc = pa.load_scenario("thesis_case1_nominal")
+    sc = sc.replace(controller=dataclasses.replace(sc.controller, kind="passivity_nominal", lam=2.0, kd=50.0))
+    result = sc.replace(duration=20.0).run()
+    last = result.t >= 15.0
+    assert np.abs(result.error[last]).max() < 1e-6
+    v = result.V
+    for i0, i1 in result.segments()[:-1]:
+        assert np.diff(v[i0:i1]).max() <= 1e-10 * v[i0:i1].max() + 1e-15
+
+
+@pytest.mark.parametrize(
+    ("lam", "kd", "error", "match"),
+    [
+        (-1.0, 10.0, pa.ConfigError, "Lambda.*positive-definite"),
+        (1.0, [[1.0, 2.0], [0.0, 1.0]], pa.ConfigError, "KD.*symmetric"),
+        (1.0, [1.0, 2.0, 3.0], pa.ShapeError, "KD"),
+        ([[1.0, 0.0], [0.0, -1.0]], 1.0, pa.ConfigError, "Lambda"),
+    ],
+)
+def test_bad_gains(lam: object, kd: object, error: type[Exception], match: str) -> None:
+    with pytest.raises(error, match=match):
+        PassivityGains.make(lam, kd, 2)  # type: ignore[arg-type]
+    sc = pa.load_scenario("thesis_case1_adaptive")
+    with pytest.raises(error, match=match):
+        sc.replace(controller=dataclasses.replace(sc.controller, kind="slotine_li_bank", lam=lam, kd=kd))
+
+
+def test_unknown_kind_lists_the_laws() -> None:
+    with pytest.raises(pa.UnknownNameError, match="'passivity_nominal', 'slotine_li', 'slotine_li_bank'"):
+        pa.ControllerSettings(kind="slotine")
