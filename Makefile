@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint reproduce bench clean
+.PHONY: demo test lint reproduce compare bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -25,6 +25,10 @@ test: lint
 reproduce: $(STAMP)
 	mkdir -p docs/reproduction
 	$(BIN)/piecewise-adaptive reproduce --out docs/reproduction --report docs/reproduction.md
+
+compare: $(STAMP)
+	mkdir -p docs/comparison
+	$(BIN)/piecewise-adaptive compare --out docs/comparison --report docs/comparison.md
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/step.py

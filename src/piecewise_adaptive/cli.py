@@ -1,4 +1,4 @@
-"""The ``piecewise-adaptive`` command: run, list, demo, reproduce."""
+"""The ``piecewise-adaptive`` command: run, list, demo, reproduce, compare."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from piecewise_adaptive.comparison import compare
 from piecewise_adaptive.errors import PiecewiseAdaptiveError
 from piecewise_adaptive.plotting import plot_error_comparison, plot_result
 from piecewise_adaptive.reproduction import reproduce
@@ -51,7 +52,20 @@ def _parser() -> argparse.ArgumentParser:
     rep.add_argument("--quick", action="store_true", help="every case shortened to 4 s (a smoke run)")
     rep.add_argument("--quiet", action="store_true", help="no progress bar")
     rep.set_defaults(func=_reproduce)
+    cmp_ = sub.add_parser("compare", help="the four adaptive laws at matched bandwidth on the UR5 and the thesis arm")
+    cmp_.add_argument("--out", type=Path, default=Path("out/comparison"), help="folder (default out/comparison)")
+    cmp_.add_argument("--report", type=Path, help="report file (default OUT/COMPARISON.md)")
+    cmp_.add_argument("--duration", type=float, help="shorten every run to this many seconds")
+    cmp_.add_argument("--quiet", action="store_true", help="no progress bar")
+    cmp_.set_defaults(func=_compare)
     return parser
+
+
+def _compare(args: argparse.Namespace) -> int:
+    _check_parent(args.report, "--report")
+    path = compare(args.out, args.report, duration=args.duration, progress=not args.quiet)
+    print(f"wrote {path} and its figures in {args.out}")
+    return 0
 
 
 def _reproduce(args: argparse.Namespace) -> int:

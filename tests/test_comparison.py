@@ -1,0 +1,52 @@
+"""The comparison of the four laws: matched gains really match the poles; the report is complete."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import piecewise_adaptive as pa
+from piecewise_adaptive.comparison import LAWS, SYSTEMS, compare, comparison_scenario, matched_passivity
+
+
+@pytest.mark.parametrize("system", list(SYSTEMS))
+def test_matched_gains_give_the_computed_torque_poles(system: str) -> None:
+    sc = comparison_scenario(system, "slotine_li_bank")
+    centre = sc.reference.offset  # type: ignore[attr-defined]
+    d = sc.robot.mass_matrix(centre)
+    n = sc.robot.nv
+    for gains, pg in zip(sc.mode_gains(), sc.passivity_gains(), strict=True):
+        # linearised Slotine–Li error system: ė = −Λe + s, D ṡ = −K_D s
+        a = np.block([[-pg.lam, np.eye(n)], [np.zeros((n, n)), -np.linalg.solve(d, pg.kd)]])
+        ct = np.concatenate([np.roots([1.0, k1, k0]) for k0, k1 in zip(gains.k0, gains.k1, strict=True)])
+        assert np.allclose(np.sort(np.linalg.eigvals(a).real), np.sort(ct.real), rtol=1e-6, atol=1e-6)
+
+
+def test_matched_gamma_scales_by_p22() -> None:
+    sc = comparison_scenario("ur5", "mode_bank")
+    scaled = matched_passivity(sc, scale_gamma=True)
+    n = sc.robot.nv
+    for mode, gains in zip(sc.modes, sc.mode_gains(), strict=True):
+        p22 = np.mean(np.diagonal(gains.p)[n:])
+        live = sc.gamma_matrix([mode])[0] > 0
+        assert np.allclose(np.asarray(scaled[mode.name].gamma)[live], 0.1 * p22)
+
+
+def test_compare_writes_a_complete_report(tmp_path: Path) -> None:
+    path = compare(tmp_path, duration=0.5, progress=False)
+    text = path.read_text()
+    for _, _, label in LAWS.values():
+        assert label in text
+    for system in SYSTEMS:
+        assert (tmp_path / f"compare_laws_{system}.png").is_file()
+    assert "## Which law when" in text
+    assert sum(line.startswith("| --- |") for line in text.splitlines()) == len(SYSTEMS)
+
+
+def test_unknown_system_or_law() -> None:
+    with pytest.raises(pa.ConfigError, match="ur5"):
+        comparison_scenario("ur7", "mode_bank")
+    with pytest.raises(pa.ConfigError, match="slotine_li_bank"):
+        comparison_scenario("ur5", "pd")
