@@ -177,12 +177,19 @@ def plot_error_comparison(
     ax = fig.subplots()
     first = next(iter(results.values()))
     shade_modes(ax, first)
+    floors = []
     for label, res in results.items():
-        ax.semilogy(res.t, np.maximum(np.linalg.norm(res.error, axis=1), 1e-16), lw=0.9, label=label)
+        norm = np.linalg.norm(res.error, axis=1)
+        ax.semilogy(res.t, np.maximum(norm, 1e-16), lw=0.9, label=label)
+        positive = norm[norm > 0]
+        if positive.size:
+            floors.append(float(np.percentile(positive, 0.5)))
+    if floors:  # an exact start (error 0) would stretch the axis down to 1e-16
+        ax.set_ylim(bottom=0.5 * min(floors))
     ax.set_xlabel("time t [s]")
     ax.set_ylabel("‖q − q_d‖ [rad]")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(loc="upper right", fontsize=8)
+    ax.legend(loc="lower right", fontsize=7, ncol=2, framealpha=0.8)
     ax.set_title(title)
     if path is not None:
         save(fig, path)
