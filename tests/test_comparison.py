@@ -30,8 +30,12 @@ def test_matched_gamma_scales_by_p22() -> None:
     n = sc.robot.nv
     for mode, gains in zip(sc.modes, sc.mode_gains(), strict=True):
         p22 = np.mean(np.diagonal(gains.p)[n:])
-        live = sc.gamma_matrix([mode])[0] > 0
-        assert np.allclose(np.asarray(scaled[mode.name].gamma)[live], 0.1 * p22)
+        body_gain = sc.adaptation([mode]).body_gain
+        if body_gain is not None:  # log-det metric: the per-body gain is scaled
+            assert scaled[mode.name].gamma == pytest.approx(body_gain[0, 0] * p22)
+        else:
+            live = sc.gamma_matrix([mode])[0] > 0
+            assert np.allclose(np.asarray(scaled[mode.name].gamma)[live], sc.gamma_matrix([mode])[0][live] * p22)
 
 
 def test_compare_writes_a_complete_report(tmp_path: Path) -> None:

@@ -23,8 +23,10 @@ def _q_weight(sc: pa.Scenario) -> np.ndarray:
 LYAPUNOV_CASES = [
     ("thesis_case1_adaptive", "mode_bank", 5e-4, {"gamma": 0.001, "gamma_convention": "inverse"}),
     ("thesis_case1_adaptive", "adaptive", 5e-4, {"gamma": 0.001, "gamma_convention": "inverse"}),
-    ("ur5_payload_cycle", "mode_bank", 1e-3, {"gamma": 0.2}),
-    ("ur5_payload_cycle", "adaptive", 1e-3, {"gamma": 0.2}),
+    ("ur5_payload_cycle", "mode_bank", 1e-3, {"gamma": 0.2, "consistency": "none"}),
+    ("ur5_payload_cycle", "adaptive", 1e-3, {"gamma": 0.2, "consistency": "none"}),
+    ("ur5_payload_cycle", "mode_bank", 1e-3, {"gamma": 10.0, "consistency": "logdet"}),  # V with the Bregman term
+    ("ur5_payload_cycle", "adaptive", 1e-3, {"gamma": 10.0, "consistency": "logdet"}),
 ]
 
 
@@ -63,7 +65,7 @@ class _NoInverse(AdaptiveComputedTorque):
         return -self._gamma_active * (self._w.T @ r)
 
 
-@pytest.mark.parametrize(("name", "dt", "extra"), [(c[0], c[2], c[3]) for c in LYAPUNOV_CASES[::2]])
+@pytest.mark.parametrize(("name", "dt", "extra"), [(c[0], c[2], c[3]) for c in LYAPUNOV_CASES[0:4:2]])
 def test_lyapunov_balance_catches_a_law_without_the_inverse_inertia(
     name: str, dt: float, extra: dict[str, object]
 ) -> None:
@@ -132,11 +134,11 @@ def test_switch_table_schedule_runs() -> None:
 
 
 def test_singular_estimate_stops_with_time_and_mode() -> None:
-    sc = shortened("ur5_payload_cycle", period=8.0, duration=1.0, gamma=100.0)
+    sc = shortened("ur5_payload_cycle", period=8.0, duration=1.0, gamma=100.0, consistency="none")
     with pytest.raises(pa.SingularInertiaError, match=r"t = 0\.\d+ s in mode 'empty'.*not positive definite") as info:
         sc.run()
     assert 0.0 < info.value.t < 1.0
-    negative = shortened("ur5_payload_cycle", period=8.0, duration=1.0, estimate_scale=-1.0)
+    negative = shortened("ur5_payload_cycle", period=8.0, duration=1.0, estimate_scale=-1.0, consistency="none")
     with pytest.raises(pa.SingularInertiaError, match="t = 0 s in mode 'empty'"):
         negative.run()
 

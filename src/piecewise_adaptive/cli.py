@@ -8,7 +8,9 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from piecewise_adaptive.comparison import compare
+from piecewise_adaptive.controllers import BankLaw
 from piecewise_adaptive.errors import PiecewiseAdaptiveError
+from piecewise_adaptive.estimators import ModeBank
 from piecewise_adaptive.plotting import plot_error_comparison, plot_result
 from piecewise_adaptive.reproduction import reproduce
 from piecewise_adaptive.robot import Robot
@@ -38,6 +40,8 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--out", type=Path, help="write the Result to this .npz file")
     run.add_argument("--plot", type=Path, help="write the standard figure to this .png file")
     run.add_argument("--duration", type=float, help="override the simulated duration [s]")
+    run.add_argument("--bank-in", type=Path, help="start from the estimates of this saved bank")
+    run.add_argument("--bank-out", type=Path, help="save the estimates reached at the end of the run")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=_run)
     lst = sub.add_parser("list", help="bundled robots and scenarios")
@@ -83,11 +87,19 @@ def _check_parent(path: Path | None, what: str) -> None:
 def _run(args: argparse.Namespace) -> int:
     _check_parent(args.out, "--out")
     _check_parent(args.plot, "--plot")
+    _check_parent(args.bank_out, "--bank-out")
     scenario = load_scenario(args.scenario)
     if args.duration is not None:
         scenario = scenario.replace(duration=args.duration)
-    result = scenario.run(progress=not args.quiet)
+    bank = ModeBank.load(args.bank_in, scenario.robot, scenario.mode_names) if args.bank_in else None
+    controller = scenario.build_controller(bank)
+    if args.bank_out is not None and not isinstance(controller, BankLaw):
+        raise PiecewiseAdaptiveError(f"--bank-out: controller kind {scenario.controller.kind!r} has no estimates")
+    result = scenario.run(progress=not args.quiet, controller=controller)
     print(result.visits())
+    if args.bank_out is not None and isinstance(controller, BankLaw):
+        controller.bank.save(args.bank_out)
+        print(f"wrote {args.bank_out}")
     if args.out is not None:
         result.save(args.out)
         print(f"wrote {args.out}")

@@ -73,9 +73,12 @@ def matched_passivity(sc: Scenario, scale_gamma: bool = False) -> dict[str, Mode
         if scale_gamma:
             n = sc.robot.nv
             p22 = float(np.mean(np.diagonal(gains.p)[n:]))
-            gamma = sc.gamma_matrix([mode])[0]  # effective Γ, convention applied, frozen entries 0
-            live = gamma > 0.0
-            settings = dataclasses.replace(settings, gamma=np.where(live, gamma * p22, 1.0))
+            body_gain = sc.adaptation([mode]).body_gain
+            if body_gain is not None:  # log-det metric: one gain per body, scale it
+                settings = dataclasses.replace(settings, gamma=float(body_gain[0, 0]) * p22)
+            else:
+                gamma = sc.gamma_matrix([mode])[0]  # effective Γ, convention applied, frozen entries 0
+                settings = dataclasses.replace(settings, gamma=np.where(gamma > 0.0, gamma * p22, 1.0))
         out[mode.name] = settings
     return out
 

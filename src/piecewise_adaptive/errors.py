@@ -59,6 +59,10 @@ class ScenarioError(PiecewiseAdaptiveError):
         super().__init__(f"scenario {where}: {reason}")
 
 
+class BankFileError(PiecewiseAdaptiveError):
+    """A saved ModeBank cannot be read, or belongs to another robot or mode set."""
+
+
 class SimulationError(PiecewiseAdaptiveError):
     """A run had to stop: it says when [s], in which mode, and why."""
 
@@ -75,6 +79,14 @@ class SingularInertiaError(SimulationError):
 
 class DivergenceError(SimulationError):
     """The state became non-finite or left the configured bounds."""
+
+
+class InconsistentEstimateError(SimulationError):
+    """An estimate left the physically consistent set (the step is too coarse for the gain)."""
+
+
+class EstimateConsistencyError(PiecewiseAdaptiveError):
+    """Raised by a controller when an estimate is physically inconsistent; the simulator adds t and mode."""
 
 
 class EstimateInertiaError(PiecewiseAdaptiveError):

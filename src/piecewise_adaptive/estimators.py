@@ -1,16 +1,33 @@
-"""ModeBank: one parameter estimate θ̂_i per working mode; a single estimate is a bank of one slot."""
+"""ModeBank: one parameter estimate θ̂_i per working mode; a single estimate is a bank of one slot.
+
+A bank can be saved and loaded (``ModeBank.save`` / ``ModeBank.load``) so that the next shift starts
+from what the last one learnt. The file is versioned JSON that records the robot (name, nv, parameter
+layout) and the modes; it is written atomically (temporary file, fsync, rename), so a killed writer
+never leaves a half-written bank in place.
+"""
 
 from __future__ import annotations
 
+import json
+import os
+import tempfile
 from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from piecewise_adaptive import _checks
-from piecewise_adaptive.errors import ConfigError, ShapeError, UnknownNameError
+from piecewise_adaptive.errors import BankFileError, ConfigError, ShapeError, UnknownNameError
+
+if TYPE_CHECKING:
+    from piecewise_adaptive.robot import Robot
 
 FloatArray = NDArray[np.float64]
+
+FORMAT = "piecewise_adaptive.mode_bank"
+VERSION = 1
 
 
 class ModeBank:
@@ -18,9 +35,19 @@ class ModeBank:
 
     ``ModeBank.per_mode(...)`` gives each mode its own slot (the thesis's eqs. 5.35–5.36);
     ``ModeBank.single(...)`` maps every mode to one shared slot (the "existing" law of sec. 5.5).
+    ``robot_name``, ``nv`` and ``parameter_names`` identify the arm the estimates belong to.
     """
 
-    def __init__(self, mode_names: Sequence[str], slot_of_mode: Sequence[int], estimates: ArrayLike) -> None:
+    def __init__(
+        self,
+        mode_names: Sequence[str],
+        slot_of_mode: Sequence[int],
+        estimates: ArrayLike,
+        *,
+        robot_name: str | None = None,
+        nv: int | None = None,
+        parameter_names: Sequence[str] | None = None,
+    ) -> None:
         self.mode_names = [str(m) for m in mode_names]
         if len(set(self.mode_names)) != len(self.mode_names):
             raise ConfigError("mode names", self.mode_names, "distinct names")
@@ -32,18 +59,25 @@ class ModeBank:
             raise ShapeError("slot_of_mode", self.slot_of_mode.shape, (len(self.mode_names),))
         if self.slot_of_mode.min() < 0 or self.slot_of_mode.max() >= est.shape[0]:
             raise ConfigError("slot_of_mode", self.slot_of_mode.tolist(), f"slots in 0..{est.shape[0] - 1}")
+        if parameter_names is not None and len(parameter_names) != est.shape[1]:
+            raise ShapeError("parameter_names", (len(parameter_names),), (est.shape[1],))
         self.estimates: FloatArray = est
+        self.robot_name = robot_name
+        self.nv = nv
+        self.parameter_names = list(parameter_names) if parameter_names is not None else None
 
     @classmethod
-    def per_mode(cls, initial: Mapping[str, ArrayLike]) -> ModeBank:
+    def per_mode(cls, initial: Mapping[str, ArrayLike], robot: Robot | None = None) -> ModeBank:
         """One slot per mode, starting from ``initial[mode]``."""
         names = list(initial)
-        return cls(names, range(len(names)), np.array([np.asarray(initial[m], dtype=float) for m in names]))
+        est = np.array([np.asarray(initial[m], dtype=float) for m in names])
+        return cls(names, range(len(names)), est, **_identity(robot))  # type: ignore[arg-type]
 
     @classmethod
-    def single(cls, mode_names: Sequence[str], initial: ArrayLike) -> ModeBank:
+    def single(cls, mode_names: Sequence[str], initial: ArrayLike, robot: Robot | None = None) -> ModeBank:
         """One slot shared by every mode."""
-        return cls(mode_names, [0] * len(mode_names), np.atleast_2d(np.asarray(initial, dtype=float)))
+        est = np.atleast_2d(np.asarray(initial, dtype=float))
+        return cls(mode_names, [0] * len(mode_names), est, **_identity(robot))  # type: ignore[arg-type]
 
     @property
     def n_slots(self) -> int:
@@ -77,4 +111,89 @@ class ModeBank:
         self.estimates[self.slot(mode)] = theta
 
     def copy(self) -> ModeBank:
-        return ModeBank(self.mode_names, self.slot_of_mode.tolist(), self.estimates.copy())
+        return ModeBank(
+            self.mode_names, self.slot_of_mode.tolist(), self.estimates.copy(), robot_name=self.robot_name,
+            nv=self.nv, parameter_names=self.parameter_names,
+        )
+
+    # ------------------------------------------------------------------ compatibility
+    def check_compatible(self, robot: Robot, mode_names: Sequence[str]) -> None:
+        """BankFileError unless this bank belongs to ``robot`` with exactly these modes."""
+        if list(mode_names) != self.mode_names:
+            raise BankFileError(f"the bank's modes {self.mode_names} are not the scenario's {list(mode_names)}")
+        if self.robot_name is not None and self.robot_name != robot.name:
+            raise BankFileError(f"the bank was learnt on robot {self.robot_name!r}, not {robot.name!r}")
+        if self.nv is not None and self.nv != robot.nv:
+            raise BankFileError(f"the bank has nv = {self.nv}, the robot {robot.nv}")
+        if self.parameter_names is not None and self.parameter_names != robot.parameter_names():
+            raise BankFileError("the bank's parameter layout differs from the robot's (other links or friction?)")
+        if self.n_parameters != robot.n_parameters:
+            raise BankFileError(f"the bank has {self.n_parameters} parameters, the robot {robot.n_parameters}")
+
+    # ------------------------------------------------------------------ files
+    def to_json(self) -> str:
+        """The versioned JSON text of the bank (floats written exactly)."""
+        return json.dumps(
+            {
+                "format": FORMAT,
+                "version": VERSION,
+                "robot": {"name": self.robot_name, "nv": self.nv, "parameter_names": self.parameter_names},
+                "modes": self.mode_names,
+                "slot_of_mode": self.slot_of_mode.tolist(),
+                "estimates": self.estimates.tolist(),
+            }
+        )
+
+    def save(self, path: str | Path) -> None:
+        """Write the bank atomically: readers see the old file or the new one, never part of one."""
+        path = Path(path)
+        if not path.parent.is_dir():
+            raise ConfigError("bank path", str(path), "a file in an existing folder")
+        text = self.to_json()
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        try:
+            with os.fdopen(fd, "w") as handle:
+                handle.write(text)
+                handle.flush()
+                os.fsync(handle.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        dir_fd = os.open(path.parent, os.O_RDONLY)
+        try:
+            os.fsync(dir_fd)  # make the rename itself durable
+        finally:
+            os.close(dir_fd)
+
+    @classmethod
+    def load(cls, path: str | Path, robot: Robot | None = None, mode_names: Sequence[str] | None = None) -> ModeBank:
+        """Read a bank written by ``save``; with ``robot``/``mode_names``, refuse one that does not match."""
+        path = Path(path)
+        if not path.is_file():
+            raise BankFileError(f"no bank file at {path}")
+        try:
+            data = json.loads(path.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError) as error:
+            raise BankFileError(f"{path} is not a bank file: {error}") from error
+        if not isinstance(data, dict) or data.get("format") != FORMAT:
+            raise BankFileError(f"{path} is not a {FORMAT} file")
+        if data.get("version") != VERSION:
+            raise BankFileError(f"{path} has bank format version {data.get('version')!r}; this library reads {VERSION}")
+        try:
+            info = data["robot"]
+            bank = cls(
+                data["modes"], data["slot_of_mode"], data["estimates"], robot_name=info["name"], nv=info["nv"],
+                parameter_names=info["parameter_names"],
+            )
+        except (KeyError, TypeError) as error:
+            raise BankFileError(f"{path} is missing a field of the bank format: {error}") from error
+        if robot is not None:
+            bank.check_compatible(robot, mode_names if mode_names is not None else bank.mode_names)
+        return bank
+
+
+def _identity(robot: Robot | None) -> dict[str, object]:
+    if robot is None:
+        return {}
+    return {"robot_name": robot.name, "nv": robot.nv, "parameter_names": robot.parameter_names()}

@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 
 from piecewise_adaptive import _checks
 from piecewise_adaptive.controllers import (
+    Adaptation,
     AdaptiveComputedTorque,
     Controller,
     ModeGains,
@@ -26,7 +27,14 @@ from piecewise_adaptive.controllers import (
     PassivityNominal,
     SlotineLi,
 )
-from piecewise_adaptive.errors import ConfigError, PiecewiseAdaptiveError, ScenarioError, UnknownNameError
+from piecewise_adaptive.controllers.bank_law import CONSISTENCY, SIGMA_TARGETS
+from piecewise_adaptive.errors import (
+    BankFileError,
+    ConfigError,
+    PiecewiseAdaptiveError,
+    ScenarioError,
+    UnknownNameError,
+)
 from piecewise_adaptive.estimators import ModeBank
 from piecewise_adaptive.modes import Mode, PeriodicSchedule, Schedule, SwitchTable
 from piecewise_adaptive.reference import Reference, Sinusoid
@@ -72,6 +80,13 @@ class ControllerSettings:
     estimate_source: str = "true"
     estimate_scale: float = 0.8
     modes: Mapping[str, ModeSettings] = field(default_factory=dict)
+    consistency: str = "logdet"
+    gamma_scale: float = 1.0
+    gamma_floor: float = 0.1
+    sigma: float = 0.0
+    sigma_target: str = "entry"
+    dead_zone: float = 0.0
+    bounds: Mapping[str, Sequence[float]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.kind not in CONTROLLER_KINDS:
@@ -81,6 +96,14 @@ class ControllerSettings:
         if self.estimate_source not in ESTIMATE_SOURCES:
             raise UnknownNameError("initial_estimate source", self.estimate_source, ESTIMATE_SOURCES)
         _checks.scalar(self.estimate_scale, "initial_estimate scale")
+        if self.consistency not in CONSISTENCY:
+            raise UnknownNameError("consistency", self.consistency, CONSISTENCY)
+        if self.sigma_target not in SIGMA_TARGETS:
+            raise UnknownNameError("sigma_target", self.sigma_target, SIGMA_TARGETS)
+        _checks.positive(self.gamma_scale, "gamma_scale")
+        _checks.nonnegative(self.gamma_floor, "gamma_floor")
+        _checks.nonnegative(self.sigma, "sigma [1/s]")
+        _checks.nonnegative(self.dead_zone, "dead_zone [rad]")
 
 
 @dataclass(frozen=True)
@@ -148,9 +171,12 @@ class Scenario:
         """The controller this scenario describes (a fresh bank unless one is given)."""
         return CONTROLLER_KINDS[self.controller.kind](self, bank)
 
-    def run(self, progress: bool = False, bank: ModeBank | None = None) -> Result:
-        """Simulate the scenario. ``bank`` (optional) is used and updated in place."""
-        controller = self.build_controller(bank)
+    def run(
+        self, progress: bool = False, bank: ModeBank | None = None, controller: Controller | None = None
+    ) -> Result:
+        """Simulate the scenario. ``bank`` (optional) is used and updated in place; or pass a built controller."""
+        if controller is None:
+            controller = self.build_controller(bank)
         return simulate(
             self.modes, self.schedule, self.reference, controller, self.q0, self.v0, self.simulation,
             progress=progress, name=self.name,
@@ -190,12 +216,23 @@ class Scenario:
         return self.controller.estimate_scale * source.parameters()
 
     def gamma_matrix(self, slot_modes: Sequence[Mode]) -> FloatArray:
-        """Per-slot diagonal gains [n_slots × n_parameters] with the convention and frozen entries applied."""
+        """Per-slot diagonal gains [n_slots × n_parameters] with the convention and frozen entries applied.
+
+        ``gamma = "relative"``: Γ_k = gamma_scale · max(|θ̂_k(0)|, gamma_floor · max_group |θ̂(0)|)², the
+        group being the parameter's kind (masses, first moments, inertias, armatures, frictions).
+        """
         c, p = self.controller, self.robot.n_parameters
         rows = []
         for m in slot_modes:
             ms = c.modes.get(m.name, ModeSettings())
             value = c.gamma if ms.gamma is None else ms.gamma
+            if isinstance(value, str):
+                if value != "relative":
+                    raise UnknownNameError(f"gamma of mode {m.name!r}", value, ["relative", "a number", "a vector"])
+                if c.gamma_convention != "multiply":
+                    raise ConfigError("gamma_convention", c.gamma_convention, "'multiply' with gamma = 'relative'")
+                rows.append(self._relative_gamma(m))
+                continue
             g = _checks.array(value, f"gamma of mode {m.name!r}")
             g = np.full(p, float(g)) if g.ndim == 0 else _checks.vector(g, p, f"gamma of mode {m.name!r}")
             if np.any(g <= 0.0):
@@ -204,6 +241,64 @@ class Scenario:
         gam = np.array(rows)
         gam[:, self.frozen_mask()] = 0.0
         return gam
+
+    def _relative_gamma(self, mode: Mode) -> FloatArray:
+        c = self.controller
+        theta = np.abs(self.initial_estimate(mode))
+        floor = np.empty_like(theta)
+        for idx in self._groups():
+            floor[idx] = c.gamma_floor * theta[idx].max()
+        scale = np.maximum(theta, floor)
+        scale[scale == 0.0] = 1.0  # a group that is zero everywhere (e.g. no armature): unit scale
+        out: FloatArray = _checks.positive(c.gamma_scale, "gamma_scale") * scale**2
+        return out
+
+    def _groups(self) -> list[NDArray[np.intp]]:
+        lay = self.robot.layout
+        body = np.arange(lay.inertial.stop).reshape(-1, 10)
+        groups = [body[:, 0].ravel(), body[:, 1:4].ravel(), body[:, 4:].ravel(), np.arange(lay.armature.start,
+                  lay.armature.stop)]
+        if lay.viscous is not None and lay.coulomb is not None:
+            groups += [np.arange(lay.viscous.start, lay.viscous.stop), np.arange(lay.coulomb.start, lay.coulomb.stop)]
+        return groups
+
+    def adaptation(self, slot_modes: Sequence[Mode]) -> Adaptation:
+        """The modifications of the adaptive law (consistency, leakage, dead zone, bounds) for these slots."""
+        c = self.controller
+        body_gain = None
+        if c.consistency == "logdet":
+            names = self.robot.parameter_names()
+            if any(names.index(f) < self.robot.layout.inertial.stop for f in c.freeze if f in names):
+                raise ConfigError("freeze", list(c.freeze), "no inertial parameter with consistency = 'logdet'")
+            rows = []
+            for m in slot_modes:
+                ms = c.modes.get(m.name, ModeSettings())
+                value = c.gamma if ms.gamma is None else ms.gamma
+                if isinstance(value, str):
+                    rows.append(float(c.gamma_scale))
+                    continue
+                g = _checks.array(value, f"gamma of mode {m.name!r}")
+                if g.ndim != 0:
+                    raise ConfigError(f"gamma of mode {m.name!r}", value,
+                                      "a number or 'relative' with consistency = 'logdet' (its metric sets the scales)")
+                rows.append(1.0 / float(g) if c.gamma_convention == "inverse" else float(g))
+            body_gain = np.repeat(np.array(rows)[:, None], self.robot.model.njoints - 1, axis=1)
+        lower = upper = None
+        if c.bounds:
+            names = self.robot.parameter_names()
+            lower = np.full(self.robot.n_parameters, -np.inf)
+            upper = np.full(self.robot.n_parameters, np.inf)
+            for name, pair in c.bounds.items():
+                if name not in names:
+                    raise UnknownNameError("bounds entry", name, names)
+                lo, hi = (_checks.scalar(x, f"bounds of {name!r}") for x in pair)
+                if lo > hi:
+                    raise ConfigError(f"bounds of {name!r}", list(pair), "[lower, upper] with lower <= upper")
+                lower[names.index(name)], upper[names.index(name)] = lo, hi
+        return Adaptation(
+            consistency=c.consistency, body_gain=body_gain, sigma=c.sigma, sigma_target=c.sigma_target,
+            dead_zone=c.dead_zone, lower=lower, upper=upper,
+        )
 
     def frozen_mask(self) -> NDArray[np.bool_]:
         lay, names = self.robot.layout, self.robot.parameter_names()
@@ -231,48 +326,52 @@ def _passivity_nominal(s: Scenario, bank: ModeBank | None) -> Controller:
     return PassivityNominal([m.robot for m in s.modes], s.passivity_gains())
 
 
-def _single_bank(s: Scenario, bank: ModeBank | None) -> tuple[ModeBank, FloatArray]:
-    """The shared-estimate bank (initial estimate from the first active mode) and its gains."""
+_Bank = tuple[ModeBank, FloatArray, Adaptation]
+
+
+def _single_bank(s: Scenario, bank: ModeBank | None) -> _Bank:
+    """The shared-estimate bank (initial estimate from the first active mode), its gains and modifications."""
+    first = s.modes[s.mode_names.index(s.schedule.segments(s.simulation.duration)[0].mode)]
     if bank is None:
-        first = s.modes[s.mode_names.index(s.schedule.segments(s.simulation.duration)[0].mode)]
-        bank = ModeBank.single(s.mode_names, s.initial_estimate(first))
+        bank = ModeBank.single(s.mode_names, s.initial_estimate(first), robot=s.robot)
     _check_bank(bank, s, 1)
-    return bank, s.gamma_matrix([s.modes[0]])
+    return bank, s.gamma_matrix([first]), s.adaptation([first])
 
 
-def _per_mode_bank(s: Scenario, bank: ModeBank | None) -> tuple[ModeBank, FloatArray]:
-    """One slot per mode and the per-mode gains."""
+def _per_mode_bank(s: Scenario, bank: ModeBank | None) -> _Bank:
+    """One slot per mode, the per-mode gains and the modifications."""
     if bank is None:
-        bank = ModeBank.per_mode({m.name: s.initial_estimate(m) for m in s.modes})
+        bank = ModeBank.per_mode({m.name: s.initial_estimate(m) for m in s.modes}, robot=s.robot)
     _check_bank(bank, s, len(s.modes))
-    return bank, s.gamma_matrix(list(s.modes))
+    return bank, s.gamma_matrix(list(s.modes)), s.adaptation(list(s.modes))
 
 
 def _adaptive(s: Scenario, bank: ModeBank | None) -> Controller:
-    b, gamma = _single_bank(s, bank)
-    return AdaptiveComputedTorque(s.robot, b, s.mode_gains(), gamma, kind="adaptive")
+    b, gamma, ad = _single_bank(s, bank)
+    return AdaptiveComputedTorque(s.robot, b, s.mode_gains(), gamma, kind="adaptive", adaptation=ad)
 
 
 def _mode_bank(s: Scenario, bank: ModeBank | None) -> Controller:
-    b, gamma = _per_mode_bank(s, bank)
-    return AdaptiveComputedTorque(s.robot, b, s.mode_gains(), gamma, kind="mode_bank")
+    b, gamma, ad = _per_mode_bank(s, bank)
+    return AdaptiveComputedTorque(s.robot, b, s.mode_gains(), gamma, kind="mode_bank", adaptation=ad)
 
 
 def _slotine_li(s: Scenario, bank: ModeBank | None) -> Controller:
-    b, gamma = _single_bank(s, bank)
-    return SlotineLi(s.robot, b, s.passivity_gains(), gamma, kind="slotine_li")
+    b, gamma, ad = _single_bank(s, bank)
+    return SlotineLi(s.robot, b, s.passivity_gains(), gamma, kind="slotine_li", adaptation=ad)
 
 
 def _slotine_li_bank(s: Scenario, bank: ModeBank | None) -> Controller:
-    b, gamma = _per_mode_bank(s, bank)
-    return SlotineLi(s.robot, b, s.passivity_gains(), gamma, kind="slotine_li_bank")
+    b, gamma, ad = _per_mode_bank(s, bank)
+    return SlotineLi(s.robot, b, s.passivity_gains(), gamma, kind="slotine_li_bank", adaptation=ad)
 
 
 def _check_bank(bank: ModeBank, s: Scenario, slots: int) -> None:
-    if bank.mode_names != s.mode_names:
-        raise ConfigError("bank modes", bank.mode_names, f"the scenario's modes {s.mode_names}")
-    if bank.n_slots != slots or bank.n_parameters != s.robot.n_parameters:
-        raise ConfigError("bank shape", bank.estimates.shape, f"({slots}, {s.robot.n_parameters})")
+    bank.check_compatible(s.robot, s.mode_names)
+    if bank.n_slots != slots:
+        raise BankFileError(
+            f"the bank has {bank.n_slots} slot(s); controller kind {s.controller.kind!r} needs {slots}"
+        )
 
 
 CONTROLLER_KINDS: dict[str, Callable[[Scenario, ModeBank | None], Controller]] = {
@@ -319,11 +418,12 @@ _SCHEDULE = ("kind", "sequence", "period", "switches")
 _REFERENCE = ("kind", "amplitude", "frequency", "phase", "offset")
 _INITIAL = ("q", "v")
 _CONTROLLER = (
-    "kind", "K0", "K1", "Q", "Lambda", "KD", "gamma", "gamma_convention", "freeze", "initial_estimate", "modes",
+    "kind", "K0", "K1", "Q", "Lambda", "KD", "gamma", "gamma_convention", "gamma_scale", "gamma_floor", "freeze",
+    "initial_estimate", "modes", "consistency", "sigma", "sigma_target", "dead_zone", "bounds",
 )
 _MODE_GAINS = ("K0", "K1", "Lambda", "KD", "gamma")
 _ESTIMATE = ("source", "scale")
-_SIMULATION = ("dt", "duration", "log_every", "max_speed")
+_SIMULATION = ("dt", "duration", "log_every", "max_speed", "viscous", "coulomb", "acceleration_noise", "seed")
 
 
 def _table(data: object, where: str, keys: Sequence[str], required: Sequence[str] = ()) -> Mapping[str, Any]:
@@ -350,6 +450,10 @@ def _parse(data: Mapping[str, Any], base: Path) -> Scenario:
         duration=_checks.positive(sim["duration"], "simulation duration [s]"),
         log_every=sim.get("log_every", 1),
         max_speed=sim.get("max_speed", 1e4),
+        viscous=_number_or_tuple(sim.get("viscous", 0.0)),
+        coulomb=_number_or_tuple(sim.get("coulomb", 0.0)),
+        acceleration_noise=sim.get("acceleration_noise", 0.0),
+        seed=sim.get("seed", 0),
     )
     q0, v0 = _parse_initial(top.get("initial", {}), reference)
     controller = _parse_controller(top.get("controller", {}))
@@ -358,6 +462,12 @@ def _parse(data: Mapping[str, Any], base: Path) -> Scenario:
         simulation=settings, q0=q0, v0=v0, name=str(top.get("name", "scenario")),
         description=str(top.get("description", "")),
     )
+
+
+def _number_or_tuple(value: object) -> float | tuple[float, ...]:
+    if isinstance(value, list):
+        return tuple(float(_checks.scalar(v, "friction coefficient")) for v in value)
+    return _checks.scalar(value, "friction coefficient")
 
 
 def _parse_robot(data: object, base: Path) -> Robot:
@@ -454,4 +564,11 @@ def _parse_controller(data: object) -> ControllerSettings:
         estimate_source=str(est.get("source", defaults.estimate_source)),
         estimate_scale=est.get("scale", defaults.estimate_scale),
         modes=per_mode,
+        consistency=str(c.get("consistency", defaults.consistency)),
+        gamma_scale=c.get("gamma_scale", defaults.gamma_scale),
+        gamma_floor=c.get("gamma_floor", defaults.gamma_floor),
+        sigma=c.get("sigma", defaults.sigma),
+        sigma_target=str(c.get("sigma_target", defaults.sigma_target)),
+        dead_zone=c.get("dead_zone", defaults.dead_zone),
+        bounds=dict(_table(c.get("bounds", {}), "[controller] bounds", tuple(c.get("bounds", {})))),
     )

@@ -18,7 +18,14 @@ from numpy.typing import ArrayLike, NDArray
 
 from piecewise_adaptive import _checks
 from piecewise_adaptive.controllers.base import Controller
-from piecewise_adaptive.errors import ConfigError, DivergenceError, EstimateInertiaError, SingularInertiaError
+from piecewise_adaptive.errors import (
+    ConfigError,
+    DivergenceError,
+    EstimateConsistencyError,
+    EstimateInertiaError,
+    InconsistentEstimateError,
+    SingularInertiaError,
+)
 from piecewise_adaptive.modes import Mode, Schedule
 from piecewise_adaptive.reference import Reference
 from piecewise_adaptive.result import Result
@@ -28,14 +35,28 @@ FloatArray = NDArray[np.float64]
 
 @dataclass(frozen=True)
 class SimulationSettings:
-    """Step dt [s], duration [s], log every n-th step, speed bound [rad/s] that counts as divergence."""
+    """Step dt [s], duration [s], log every n-th step, speed bound [rad/s] that counts as divergence.
+
+    What the model lacks, for robustness studies: ``viscous`` [N·m·s/rad] and ``coulomb`` [N·m] joint
+    friction in the plant only (numbers or one per joint), and Gaussian noise of standard deviation
+    ``acceleration_noise`` [rad/s²] on the q̈ the controller reads (drawn once per step, ``seed``).
+    """
 
     dt: float
     duration: float
     log_every: int = 1
     max_speed: float = 1e4
+    viscous: float | tuple[float, ...] = 0.0
+    coulomb: float | tuple[float, ...] = 0.0
+    acceleration_noise: float = 0.0
+    seed: int = 0
 
     def __post_init__(self) -> None:
+        _checks.nonnegative(self.acceleration_noise, "simulation acceleration_noise [rad/s²]")
+        for name in ("viscous", "coulomb"):
+            value = _checks.array(getattr(self, name), f"simulation {name}")
+            if np.any(value < 0.0):
+                raise ConfigError(f"simulation {name}", getattr(self, name), "numbers >= 0")
         _checks.positive(self.dt, "simulation dt [s]")
         _checks.positive(self.duration, "simulation duration [s]")
         _checks.positive(self.max_speed, "simulation max_speed [rad/s]")
@@ -70,6 +91,9 @@ def simulate(
     theta_true = np.array([m.robot.parameters() for m in modes])
     log = _Log(n_log, n, controller, len(names))
     x = np.concatenate([q0, v0, np.zeros(controller.n_state)])
+    viscous = np.broadcast_to(_checks.array(settings.viscous, "simulation viscous"), (n,)).copy()
+    coulomb = np.broadcast_to(_checks.array(settings.coulomb, "simulation coulomb"), (n,)).copy()
+    rng = np.random.default_rng(settings.seed)
     bar = _Progress(total, name) if progress else None
     done = 0
     t = 0.0
@@ -78,9 +102,11 @@ def simulate(
         plant = modes[mode].robot
         x[2 * n :] = controller.begin_segment(mode)
         h = (seg.end - seg.start) / n_steps
-        rhs = _Dynamics(plant, controller, reference, n)
+        rhs = _Dynamics(plant, controller, reference, n, viscous, coulomb)
         for k in range(n_steps):
             t = seg.start + k * h
+            if settings.acceleration_noise > 0.0:
+                rhs.noise = rng.normal(0.0, settings.acceleration_noise, n)
             try:
                 k1 = rhs(t, x)
                 if done % settings.log_every == 0:
@@ -91,6 +117,10 @@ def simulate(
             except EstimateInertiaError as error:
                 raise SingularInertiaError(t, seg.mode, str(error)) from error
             x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            try:
+                controller.post_step(x[2 * n :])
+            except EstimateConsistencyError as error:
+                raise InconsistentEstimateError(t + h, seg.mode, str(error)) from error
             done += 1
             _check_state(x, n, t + h, seg.mode, settings.max_speed)
             if bar is not None:
@@ -101,7 +131,7 @@ def simulate(
     last = names.index(segments[-1].mode)
     controller.begin_segment(last)
     x_end = x.copy()
-    rhs = _Dynamics(modes[last].robot, controller, reference, n)
+    rhs = _Dynamics(modes[last].robot, controller, reference, n, viscous, coulomb)
     try:
         rhs(t, x_end)
     except EstimateInertiaError as error:
@@ -115,12 +145,18 @@ def simulate(
 class _Dynamics:
     """ẋ = f(t, x) of the closed loop in one mode; keeps the last torque for logging."""
 
-    def __init__(self, plant: object, controller: Controller, reference: Reference, n: int) -> None:
+    def __init__(
+        self, plant: object, controller: Controller, reference: Reference, n: int,
+        viscous: FloatArray, coulomb: FloatArray,
+    ) -> None:
         self.plant = plant
         self.controller = controller
         self.reference = reference
         self.n = n
         self.tau = np.zeros(n)
+        self.friction = bool(np.any(viscous) or np.any(coulomb))
+        self.viscous, self.coulomb = viscous, coulomb
+        self.noise: FloatArray | None = None
 
     def __call__(self, t: float, x: FloatArray) -> FloatArray:
         n = self.n
@@ -128,8 +164,10 @@ class _Dynamics:
         qd, vd, ad = self.reference.evaluate(t)
         tau = self.controller.torque(t, q, v, z, qd, vd, ad)
         self.tau = tau
-        a = self.plant.forward_dynamics_unchecked(q, v, tau)  # type: ignore[attr-defined]
-        dz = self.controller.state_derivative(q, v, a, z, qd, vd, ad)
+        applied = tau - self.viscous * v - self.coulomb * np.sign(v) if self.friction else tau
+        a = self.plant.forward_dynamics_unchecked(q, v, applied)  # type: ignore[attr-defined]
+        measured = a if self.noise is None else a + self.noise
+        dz = self.controller.state_derivative(q, v, measured, z, qd, vd, ad)
         return np.concatenate([v, a, dz])
 
 

@@ -1,25 +1,60 @@
-"""Shared machinery of the adaptive laws: a ModeBank, per-slot gains Γ, and the θ̃ part of V."""
+"""Shared machinery of the adaptive laws: a ModeBank, per-slot gains Γ, robust modifications, the θ̃ part of V."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from piecewise_adaptive import _checks
+from piecewise_adaptive import _checks, consistency
 from piecewise_adaptive.controllers.base import Controller
-from piecewise_adaptive.errors import ConfigError, ShapeError
+from piecewise_adaptive.errors import ConfigError, EstimateConsistencyError, ShapeError
 from piecewise_adaptive.estimators import ModeBank
 from piecewise_adaptive.robot import Robot
 
 FloatArray = NDArray[np.float64]
 
+CONSISTENCY = ("logdet", "none")
+SIGMA_TARGETS = ("entry", "prior")
+
+
+@dataclass(frozen=True)
+class Adaptation:
+    """How the estimate moves beyond the plain gradient law; every modification is off by default.
+
+    ``consistency="logdet"``: the inertial block moves by γ_b H(θ̂)⁻¹ (log-det metric), which keeps every
+    body's pseudo-inertia positive definite; ``body_gain`` [n_slots × n_bodies] holds γ_b.
+    ``sigma`` [1/s]: leakage −σ(θ̂ − θ_ref) towards the estimate at the mode's last entry or the prior.
+    ``dead_zone`` [rad]: no adaptation while ‖q − q_d‖ is below it. ``lower``/``upper``: bounds on θ̂,
+    enforced after every step.
+    """
+
+    consistency: str = "none"
+    body_gain: FloatArray | None = None
+    sigma: float = 0.0
+    sigma_target: str = "entry"
+    dead_zone: float = 0.0
+    lower: FloatArray | None = None
+    upper: FloatArray | None = None
+
+    def __post_init__(self) -> None:
+        if self.consistency not in CONSISTENCY:
+            raise ConfigError("consistency", self.consistency, f"one of {list(CONSISTENCY)}")
+        if self.sigma_target not in SIGMA_TARGETS:
+            raise ConfigError("sigma_target", self.sigma_target, f"one of {list(SIGMA_TARGETS)}")
+        _checks.nonnegative(self.sigma, "sigma [1/s]")
+        _checks.nonnegative(self.dead_zone, "dead_zone [rad]")
+
 
 class BankLaw(Controller):
     """An adaptive law whose state z is the active slot's estimate θ̂, with diagonal gains Γ per slot."""
 
-    def __init__(self, robot: Robot, bank: ModeBank, gains: Sequence[object], gamma: ArrayLike, kind: str) -> None:
+    def __init__(
+        self, robot: Robot, bank: ModeBank, gains: Sequence[object], gamma: ArrayLike, kind: str,
+        adaptation: Adaptation | None = None,
+    ) -> None:
         self.kind = kind
         self.robot = robot
         self.bank = bank
@@ -42,13 +77,60 @@ class BankLaw(Controller):
         self.mode = 0
         self._slot = int(bank.slot_of_mode[0])
         self._gamma_active: FloatArray = gam[self._slot]
+        self.adaptation = adaptation or Adaptation()
+        self._inertial = robot.layout.inertial
+        self._prior = bank.estimates.copy()
+        self._ref = self._prior[self._slot].copy()
+        ad = self.adaptation
+        self._logdet = ad.consistency == "logdet"
+        if self._logdet:
+            nb = robot.model.njoints - 1
+            if ad.body_gain is None or ad.body_gain.shape != (bank.n_slots, nb):
+                shape = () if ad.body_gain is None else ad.body_gain.shape
+                raise ShapeError("body_gain", shape, (bank.n_slots, nb))
+            self._body_gain: FloatArray = np.repeat(np.asarray(ad.body_gain, dtype=float), 10, axis=1)
+            for slot in range(bank.n_slots):
+                lowest = consistency.smallest_eigenvalues(bank.estimates[slot, self._inertial])
+                if lowest.min() <= 0.0:
+                    body = int(np.argmin(lowest))
+                    raise ConfigError(
+                        f"initial estimate of slot {slot}, body {robot.parameter_names()[10 * body].split('.')[0]!r}",
+                        f"pseudo-inertia eigenvalue {lowest.min():.3g}",
+                        "a physically consistent estimate for consistency = 'logdet' (or use 'none')",
+                    )
 
     def begin_segment(self, mode: int) -> FloatArray:
         self.mode = mode
         self._slot = int(self.bank.slot_of_mode[mode])
         self._gamma_active = self.gamma[self._slot]
         z: FloatArray = self.bank.estimates[self._slot].copy()
+        self._ref = z.copy() if self.adaptation.sigma_target == "entry" else self._prior[self._slot]
         return z
+
+    def update(self, z: FloatArray, gradient: FloatArray, error_norm: float) -> FloatArray:
+        """θ̂̇ from the law's gradient g (θ̂̇ = −Γ g for the plain law), with the modifications applied."""
+        ad = self.adaptation
+        if error_norm < ad.dead_zone:
+            dz = np.zeros_like(z)
+        else:
+            dz = -self._gamma_active * gradient
+            if self._logdet:
+                ine = self._inertial
+                dz[ine] = -self._body_gain[self._slot] * consistency.natural_direction(z[ine], gradient[ine])
+        if ad.sigma > 0.0:
+            dz -= ad.sigma * (z - self._ref)
+        return dz
+
+    def post_step(self, z: FloatArray) -> None:
+        """Enforce the bounds on θ̂ in place; EstimateConsistencyError if a body left the consistent set."""
+        ad = self.adaptation
+        if ad.lower is not None or ad.upper is not None:
+            np.clip(z, ad.lower, ad.upper, out=z)
+        if self._logdet and not consistency.is_consistent(z[self._inertial]):
+            raise EstimateConsistencyError(
+                "an estimate left the physically consistent set within one step: the step is too coarse "
+                "for this adaptation gain (lower gamma or dt)"
+            )
 
     def end_segment(self, mode: int, z: FloatArray) -> None:
         self.bank.estimates[int(self.bank.slot_of_mode[mode])] = z
@@ -63,7 +145,10 @@ class BankLaw(Controller):
         return out
 
     def parameter_energy(self, z: FloatArray, theta_true: FloatArray) -> float:
-        """Σ_j θ̃_jᵀ Γ_j⁻¹ θ̃_j over the slots, frozen parameters (Γ = 0) left out (analysis only)."""
+        """Σ_j θ̃_jᵀ Γ_j⁻¹ θ̃_j over the slots, frozen parameters (Γ = 0) left out (analysis only).
+
+        With the log-det metric, the inertial block contributes Σ_b 2 d(π*_b‖π̂_b) / γ_b instead.
+        """
         value = 0.0
         est = self.estimates(z)
         for slot in range(self.bank.n_slots):
@@ -71,5 +156,10 @@ class BankLaw(Controller):
             target = theta_true[self.mode] if self.mode in modes else theta_true[modes[0]]
             err = est[slot] - target
             live = self.gamma[slot] > 0.0
+            if self._logdet:
+                live[self._inertial] = False
+                ine = self._inertial
+                div = consistency.bregman(target[ine], est[slot, ine])
+                value += float(np.sum(2.0 * div / self._body_gain[slot, ine][::10]))
             value += float(np.sum(err[live] ** 2 / self.gamma[slot][live]))
         return value

@@ -42,6 +42,9 @@ class Controller(ABC):
         """ż given the plant's acceleration a [rad/s²] (the simulator calls it right after ``torque``)."""
         return np.zeros(0)
 
+    def post_step(self, z: FloatArray) -> None:  # noqa: B027 (optional hook)
+        """Called by the simulator after every step with the state z, which it may change in place."""
+
     @property
     def estimate_shape(self) -> tuple[int, int]:
         """Shape of ``estimates()``: (n_slots, n_parameters), (0, 0) for a law without estimates."""

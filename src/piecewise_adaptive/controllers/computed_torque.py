@@ -16,7 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import lapack
 
 from piecewise_adaptive import _checks
-from piecewise_adaptive.controllers.bank_law import BankLaw
+from piecewise_adaptive.controllers.bank_law import Adaptation, BankLaw
 from piecewise_adaptive.controllers.base import Controller
 from piecewise_adaptive.errors import EstimateInertiaError
 from piecewise_adaptive.estimators import ModeBank
@@ -90,8 +90,9 @@ class AdaptiveComputedTorque(BankLaw):
         gamma: ArrayLike,
         *,
         kind: str = "mode_bank",
+        adaptation: Adaptation | None = None,
     ) -> None:
-        super().__init__(robot, bank, gains, gamma, kind)
+        super().__init__(robot, bank, gains, gamma, kind, adaptation)
         self.gains = list(gains)
         self._estimate = robot._copy()  # a model that carries θ̂, for D̂(θ̂, q)
         self._w = np.zeros((robot.nv, robot.n_parameters))
@@ -114,8 +115,7 @@ class AdaptiveComputedTorque(BankLaw):
         r = g.btp[:, :n] @ (q - qd) + g.btp[:, n:] @ (v - vd)  # Bᵀ P e
         y = self.solve_inertia(q, z, r)  # D̂⁻¹ Bᵀ P e
         self.robot.regressor_into(self._w, q, v, a)
-        dz: FloatArray = -self._gamma_active * (self._wt @ y)
-        return dz
+        return self.update(z, self._wt @ y, float(np.linalg.norm(q - qd)))
 
     def solve_inertia(self, q: FloatArray, theta: FloatArray, rhs: FloatArray) -> FloatArray:
         """D̂(θ, q)⁻¹ rhs by Cholesky; EstimateInertiaError if D̂ is not positive definite or singular."""

@@ -16,7 +16,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from piecewise_adaptive import _checks
-from piecewise_adaptive.controllers.bank_law import BankLaw
+from piecewise_adaptive.controllers.bank_law import Adaptation, BankLaw
 from piecewise_adaptive.controllers.base import Controller
 from piecewise_adaptive.estimators import ModeBank
 from piecewise_adaptive.robot import Robot, set_model_parameters
@@ -97,8 +97,9 @@ class SlotineLi(BankLaw):
         gamma: ArrayLike,
         *,
         kind: str = "slotine_li_bank",
+        adaptation: Adaptation | None = None,
     ) -> None:
-        super().__init__(robot, bank, gains, gamma, kind)
+        super().__init__(robot, bank, gains, gamma, kind, adaptation)
         self.gains = list(gains)
         self._y = np.zeros((robot.nv, robot.n_parameters))
         self._yt = self._y.T
@@ -126,8 +127,7 @@ class SlotineLi(BankLaw):
         at = self._at
         if at is None or at[0] is not q or at[1] is not v or at[2] is not z:  # not right after torque()
             self.torque(0.0, q, v, z, qd, vd, ad)
-        dz: FloatArray = -self._gamma_active * (self._yt @ self._s)
-        return dz
+        return self.update(z, self._yt @ self._s, float(np.linalg.norm(q - qd)))
 
     def lyapunov(
         self, q: FloatArray, v: FloatArray, z: FloatArray, qd: FloatArray, vd: FloatArray,

@@ -1,0 +1,78 @@
+"""Physical consistency of inertial estimates: pseudo-inertia, the log-det metric, its Bregman divergence.
+
+A body's ten parameters π are physically consistent when its pseudo-inertia J(π) (4×4, linear in π)
+is positive definite (Wensing, Kim & Slotine, RA-L 2017). Adapting with the metric of the log-det
+barrier ψ(π) = −log det J(π) — Hessian H_ij = tr(J⁻¹ E_i J⁻¹ E_j) — keeps J positive definite along
+the continuous-time law, and V keeps its property with θ̃ᵀΓ⁻¹θ̃ replaced by the Bregman divergence
+d(π*‖π̂) = log det(Ĵ J*⁻¹) + tr(Ĵ⁻¹ J*) − 4 (Lee, Wensing & Park, "natural adaptive control").
+H⁻¹ grows like J², so the law respects each parameter's scale by construction. All bodies at once,
+batched in NumPy: no loop over bodies.
+
+H⁻¹ needs no inversion: H = Eᵀ(J⁻¹ ⊗ J⁻¹)E with E the linear map π ↦ vec J, a bijection onto the
+symmetric matrices, on which J⁻¹ ⊗ J⁻¹ has the inverse J ⊗ J. So H⁻¹g = E⁺ vec(J G J) with
+vec G = E(EᵀE)⁻¹ g: three small batched products.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+#: ∂J/∂π_i for Pinocchio's parameter order [m, mc_x, mc_y, mc_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz]
+PSEUDO_BASIS: FloatArray = np.array(
+    [pin.PseudoInertia.FromDynamicParameters(e).toMatrix() for e in np.eye(10)]
+)
+_E = PSEUDO_BASIS.reshape(10, 16).T.copy()  # vec J = _E π
+_ET = _E.T.copy()
+_F_T = (_E @ np.linalg.inv(_E.T @ _E)).T.copy()  # g ↦ vec G
+_E_PINV_T = np.linalg.pinv(_E).T.copy()  # vec Y ↦ π
+
+
+def pseudo_inertias(inertial: FloatArray) -> FloatArray:
+    """J of every body [n_bodies × 4 × 4] from the inertial block of θ [10 n_bodies]."""
+    out: FloatArray = (inertial.reshape(-1, 10) @ _ET).reshape(-1, 4, 4)
+    return out
+
+
+def smallest_eigenvalues(inertial: FloatArray) -> FloatArray:
+    """Smallest eigenvalue of each body's pseudo-inertia [kg·m²]: > 0 means physically consistent."""
+    out: FloatArray = np.asarray(np.linalg.eigvalsh(pseudo_inertias(inertial))[:, 0], dtype=float)
+    return out
+
+
+def is_consistent(inertial: FloatArray) -> bool:
+    """Whether every body's pseudo-inertia is positive definite."""
+    try:
+        np.linalg.cholesky(pseudo_inertias(inertial))
+    except np.linalg.LinAlgError:
+        return False
+    return True
+
+
+def natural_direction(inertial: FloatArray, gradient: FloatArray) -> FloatArray:
+    """H(π)⁻¹ g per body: the log-det metric's answer to the gradient g [10 n_bodies]."""
+    j = pseudo_inertias(inertial)
+    g = (gradient.reshape(-1, 10) @ _F_T).reshape(-1, 4, 4)
+    out: FloatArray = ((j @ g @ j).reshape(-1, 16) @ _E_PINV_T).reshape(-1)
+    return out
+
+
+def hessian(inertial: FloatArray) -> FloatArray:
+    """H_ij = tr(J⁻¹E_i J⁻¹E_j) of every body [n_bodies × 10 × 10] (for checks; the law never forms it)."""
+    j_inv = np.linalg.inv(pseudo_inertias(inertial))
+    b = np.einsum("bxy,iyz->bixz", j_inv, PSEUDO_BASIS)
+    out: FloatArray = np.einsum("bixz,bjzx->bij", b, b)
+    return out
+
+
+def bregman(true: FloatArray, estimate: FloatArray) -> FloatArray:
+    """d(π*‖π̂) of the log-det barrier for every body [-], ≥ 0 and 0 only at π̂ = π*."""
+    j_true, j_hat = pseudo_inertias(true), pseudo_inertias(estimate)
+    _, logdet_hat = np.linalg.slogdet(j_hat)
+    _, logdet_true = np.linalg.slogdet(j_true)
+    trace = np.einsum("bxx->b", np.linalg.solve(j_hat, j_true))
+    out: FloatArray = logdet_hat - logdet_true + trace - 4.0
+    return out
