@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint reproduce compare bench clean
+.PHONY: demo test lint reproduce compare robustness bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -29,6 +29,10 @@ reproduce: $(STAMP)
 compare: $(STAMP)
 	mkdir -p docs/comparison
 	$(BIN)/piecewise-adaptive compare --out docs/comparison --report docs/comparison.md
+
+robustness: $(STAMP)
+	mkdir -p docs
+	$(BIN)/piecewise-adaptive robustness --report docs/robustness.md
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/step.py

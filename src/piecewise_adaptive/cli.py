@@ -1,4 +1,4 @@
-"""The ``piecewise-adaptive`` command: run, list, demo, reproduce, compare."""
+"""The ``piecewise-adaptive`` command: run, list, demo, reproduce, compare, robustness."""
 
 from __future__ import annotations
 
@@ -14,6 +14,7 @@ from piecewise_adaptive.estimators import ModeBank
 from piecewise_adaptive.plotting import plot_error_comparison, plot_result
 from piecewise_adaptive.reproduction import reproduce
 from piecewise_adaptive.robot import Robot
+from piecewise_adaptive.robustness import robustness_report
 from piecewise_adaptive.scenario import bundled_scenarios, load_scenario
 
 
@@ -62,7 +63,21 @@ def _parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--duration", type=float, help="shorten every run to this many seconds")
     cmp_.add_argument("--quiet", action="store_true", help="no progress bar")
     cmp_.set_defaults(func=_compare)
+    rob = sub.add_parser("robustness", help="UR5 gain sweep 0.1x-100x, warm start, drift: a report")
+    rob.add_argument("--report", type=Path, default=Path("out/robustness.md"), help="report file")
+    rob.add_argument("--duration", type=float, default=200.0, help="length of each sweep run [s]")
+    rob.add_argument("--workers", type=int, default=2, help="runs at a time (default 2)")
+    rob.set_defaults(func=_robustness)
     return parser
+
+
+def _robustness(args: argparse.Namespace) -> int:
+    _check_parent(args.report, "--report")
+    if args.workers < 1:
+        raise PiecewiseAdaptiveError(f"--workers {args.workers}: expected an integer >= 1")
+    path = robustness_report(args.report, args.duration, args.workers)
+    print(path.read_text())
+    return 0
 
 
 def _compare(args: argparse.Namespace) -> int:
