@@ -1,14 +1,21 @@
 """piecewise_adaptive: adaptive control of robot arms whose parameters jump between known modes."""
 
 from piecewise_adaptive.controllers import (
+    Adaptation,
     AdaptiveComputedTorque,
+    BankLaw,
     Controller,
     ModeGains,
     NominalComputedTorque,
+    PassivityGains,
+    PassivityNominal,
+    SlotineLi,
 )
 from piecewise_adaptive.errors import (
+    BankFileError,
     ConfigError,
     DivergenceError,
+    InconsistentEstimateError,
     PiecewiseAdaptiveError,
     RobotLoadError,
     ScenarioError,
@@ -28,16 +35,22 @@ from piecewise_adaptive.simulate import SimulationSettings, simulate
 __version__ = "0.1.0"
 
 __all__ = [
+    "Adaptation",
     "AdaptiveComputedTorque",
+    "BankFileError",
+    "BankLaw",
     "ConfigError",
     "Controller",
     "ControllerSettings",
     "DivergenceError",
+    "InconsistentEstimateError",
     "Mode",
     "ModeBank",
     "ModeGains",
     "ModeSettings",
     "NominalComputedTorque",
+    "PassivityGains",
+    "PassivityNominal",
     "PeriodicSchedule",
     "PiecewiseAdaptiveError",
     "Reference",
@@ -53,6 +66,7 @@ __all__ = [
     "SimulationSettings",
     "SingularInertiaError",
     "Sinusoid",
+    "SlotineLi",
     "SwitchTable",
     "UnknownNameError",
     "Visit",

@@ -119,8 +119,6 @@ class ModeBank:
     # ------------------------------------------------------------------ compatibility
     def check_compatible(self, robot: Robot, mode_names: Sequence[str]) -> None:
         """BankFileError unless this bank belongs to ``robot`` with exactly these modes."""
-        if list(mode_names) != self.mode_names:
-            raise BankFileError(f"the bank's modes {self.mode_names} are not the scenario's {list(mode_names)}")
         if self.robot_name is not None and self.robot_name != robot.name:
             raise BankFileError(f"the bank was learnt on robot {self.robot_name!r}, not {robot.name!r}")
         if self.nv is not None and self.nv != robot.nv:
@@ -129,6 +127,8 @@ class ModeBank:
             raise BankFileError("the bank's parameter layout differs from the robot's (other links or friction?)")
         if self.n_parameters != robot.n_parameters:
             raise BankFileError(f"the bank has {self.n_parameters} parameters, the robot {robot.n_parameters}")
+        if list(mode_names) != self.mode_names:
+            raise BankFileError(f"the bank's modes {self.mode_names} are not the scenario's {list(mode_names)}")
 
     # ------------------------------------------------------------------ files
     def to_json(self) -> str:

@@ -1,0 +1,107 @@
+"""Saved banks: exact round trip, refusal of another robot or mode set, atomic writes, warm starts."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import piecewise_adaptive as pa
+from piecewise_adaptive.cli import main
+from piecewise_adaptive.robustness import warm_start
+
+
+def _bank(robot: pa.Robot) -> pa.ModeBank:
+    rng = np.random.default_rng(3)
+    return pa.ModeBank.per_mode({"empty": rng.normal(size=robot.n_parameters),
+                                 "carrying": rng.normal(size=robot.n_parameters)}, robot=robot)
+
+
+def test_round_trip_is_exact(ur5: pa.Robot, tmp_path: Path) -> None:
+    bank = _bank(ur5)
+    bank.save(tmp_path / "b.bank")
+    back = pa.ModeBank.load(tmp_path / "b.bank", ur5, ["empty", "carrying"])
+    assert np.array_equal(back.estimates, bank.estimates)
+    assert back.mode_names == bank.mode_names
+    assert back.robot_name == "ur5"
+    text = json.loads((tmp_path / "b.bank").read_text())
+    assert text["format"] == "piecewise_adaptive.mode_bank"
+    assert text["version"] == 1
+    assert text["robot"]["nv"] == 6
+
+
+def test_other_robot_or_modes_are_refused(ur5: pa.Robot, tmp_path: Path) -> None:
+    _bank(ur5).save(tmp_path / "b.bank")
+    with pytest.raises(pa.BankFileError, match="robot 'ur5', not 'ur3'"):
+        pa.ModeBank.load(tmp_path / "b.bank", pa.Robot.from_example("ur3"))
+    with pytest.raises(pa.BankFileError, match="modes"):
+        pa.ModeBank.load(tmp_path / "b.bank", ur5, ["empty", "tool"])
+    with pytest.raises(pa.BankFileError, match="layout"):
+        pa.ModeBank.load(tmp_path / "b.bank", pa.Robot.from_example("ur5", friction=True).with_parameters(
+            pa.Robot.from_example("ur5", friction=True).parameters()))
+
+
+def test_bad_files_are_refused(tmp_path: Path) -> None:
+    (tmp_path / "garbage.bank").write_text("{not json")
+    with pytest.raises(pa.BankFileError, match="not a bank file"):
+        pa.ModeBank.load(tmp_path / "garbage.bank")
+    (tmp_path / "other.bank").write_text(json.dumps({"format": "piecewise_adaptive.mode_bank", "version": 99}))
+    with pytest.raises(pa.BankFileError, match="version 99"):
+        pa.ModeBank.load(tmp_path / "other.bank")
+    with pytest.raises(pa.BankFileError, match="no bank file"):
+        pa.ModeBank.load(tmp_path / "missing.bank")
+
+
+_WRITER = """
+import sys, numpy as np, piecewise_adaptive as pa
+path, n = sys.argv[1], int(sys.argv[2])
+k = 0
+while True:
+    k += 1
+    pa.ModeBank.per_mode({"a": np.full(n, float(k)), "b": np.full(n, -float(k))}).save(path)
+    print(k, flush=True)
+"""
+
+
+def test_a_killed_writer_never_leaves_a_broken_file(tmp_path: Path) -> None:
+    path = tmp_path / "big.bank"
+    rng = np.random.default_rng(0)
+    kills = 0
+    for _ in range(8):
+        proc = subprocess.Popen(  # noqa: S603 (our own library, a fixed script)
+            [sys.executable, "-c", _WRITER, str(path), "200000"], stdout=subprocess.PIPE, text=True,
+        )
+        assert proc.stdout is not None
+        proc.stdout.readline()  # at least one bank has been written
+        time.sleep(float(rng.uniform(0.0, 0.3)))  # then kill it at a random point of a later write
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+        kills += 1
+        bank = pa.ModeBank.load(path)  # never half a file: it loads, and it is one whole version
+        value = bank.estimates[0, 0]
+        assert np.all(bank.estimates[0] == value)
+        assert np.all(bank.estimates[1] == -value)
+    assert kills == 8
+
+
+def test_warm_start_halves_the_first_visit_error() -> None:
+    cold, warm = warm_start(duration=16.0)
+    for c, w in zip(cold.visits(), warm.visits(), strict=True):
+        assert w.rms_error <= 0.5 * c.rms_error, (c.mode, c.rms_error, w.rms_error)
+
+
+def test_cli_bank_out_then_in(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bank = tmp_path / "shift.bank"
+    assert main(["run", "ur5_payload_cycle", "--duration", "0.5", "--bank-out", str(bank), "--quiet"]) == 0
+    assert bank.is_file()
+    assert main(["run", "ur5_payload_cycle", "--duration", "0.5", "--bank-in", str(bank), "--quiet"]) == 0
+    assert main(["run", "thesis_case1_adaptive", "--duration", "0.5", "--bank-in", str(bank), "--quiet"]) == 2
+    assert "learnt on robot 'ur5'" in capsys.readouterr().err
+    assert main(["run", "thesis_case1_nominal", "--duration", "0.1", "--bank-out", str(bank), "--quiet"]) == 2

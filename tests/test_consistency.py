@@ -1,0 +1,51 @@
+"""Pseudo-inertia, the log-det metric and its Bregman divergence, against Pinocchio and finite differences."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+import piecewise_adaptive as pa
+from piecewise_adaptive import consistency
+
+
+def test_pseudo_inertia_matches_pinocchio(rng: np.random.Generator) -> None:
+    for _ in range(20):
+        pi = rng.normal(size=10)
+        expected = pin.PseudoInertia.FromDynamicParameters(pi).toMatrix()
+        assert np.allclose(consistency.pseudo_inertias(pi)[0], expected, atol=1e-12)
+
+
+def test_bundled_arms_are_consistent_and_a_negative_mass_is_not(ur5: pa.Robot) -> None:
+    inertial = ur5.parameters()[ur5.layout.inertial]
+    assert consistency.is_consistent(inertial)
+    assert consistency.smallest_eigenvalues(inertial).min() > 0
+    bad = inertial.copy()
+    bad[10] = -1.0  # upper_arm_link.m
+    assert not consistency.is_consistent(bad)
+
+
+def test_natural_direction_solves_the_hessian(ur5: pa.Robot, rng: np.random.Generator) -> None:
+    inertial = ur5.parameters()[ur5.layout.inertial]
+    g = rng.normal(size=inertial.size)
+    h = consistency.hessian(inertial)
+    direct = np.concatenate([np.linalg.solve(hb, gb) for hb, gb in zip(h, g.reshape(-1, 10), strict=True)])
+    x = consistency.natural_direction(inertial, g)
+    assert np.allclose(x, direct, rtol=1e-8, atol=1e-8 * np.abs(direct).max())
+
+
+def test_hessian_is_the_second_derivative_of_minus_log_det(ur5: pa.Robot, rng: np.random.Generator) -> None:
+    inertial = ur5.parameters()[ur5.layout.inertial][:10]  # one well-conditioned body
+    d = rng.normal(size=10) * np.abs(inertial)
+    psi = lambda x: -np.linalg.slogdet(consistency.pseudo_inertias(x)[0])[1]  # noqa: E731
+    step = 1e-3
+    second = (psi(inertial + step * d) - 2 * psi(inertial) + psi(inertial - step * d)) / step**2
+    h = consistency.hessian(inertial)[0]
+    assert np.isclose(d @ h @ d, second, rtol=1e-4)
+
+
+def test_bregman_divergence(ur5: pa.Robot) -> None:
+    inertial = ur5.parameters()[ur5.layout.inertial]
+    assert np.allclose(consistency.bregman(inertial, inertial), 0.0, atol=1e-12)
+    assert np.all(consistency.bregman(inertial, 0.8 * inertial) > 0)
+    assert np.all(consistency.bregman(0.8 * inertial, inertial) > 0)
