@@ -44,7 +44,7 @@ LAWS: dict[str, tuple[str, str, str]] = {
 }
 #: system -> (bundled scenario, controller overrides, description)
 SYSTEMS: dict[str, tuple[str, dict[str, object], str]] = {
-    "ur5": ("ur5_payload_cycle", {}, "UR5 payload cycle (empty ↔ 3 kg every 8 s, 80 s), Γ = 0.1"),
+    "ur5": ("ur5_payload_cycle", {}, "UR5 payload cycle (empty ↔ 3 kg every 8 s, 80 s), recommended settings"),
     "two_link": ("thesis_case1_adaptive", {"gamma_convention": "inverse"},
                  "thesis Case I arm (Table 5.3, 100 s), Γ read as eq. 4.23 (gain 1000)"),
 }
