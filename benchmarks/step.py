@@ -5,6 +5,7 @@ A step is what the controller does per control instant: u = W(q, q̇, a_q) θ̂,
 second regressor at the measured q̈). Prints medians [µs] and the ratio. Run ``make bench``.
 """
 
+import dataclasses
 import statistics
 import timeit
 
@@ -12,6 +13,7 @@ import numpy as np
 import pinocchio as pin
 
 import piecewise_adaptive as pa
+from piecewise_adaptive.consistency import natural_direction
 from piecewise_adaptive.controllers.computed_torque import AdaptiveComputedTorque
 from piecewise_adaptive.robot import set_model_parameters
 
@@ -34,18 +36,25 @@ def main() -> None:
     qd, vd, ad = scenario.reference.evaluate(0.3)
     z = ctrl.begin_segment(1)
 
-    def step() -> None:
-        ctrl.torque(0.3, q, v, z, qd, vd, ad)
-        ctrl.state_derivative(q, v, a, z, qd, vd, ad)
+    plain_sc = scenario.replace(controller=dataclasses.replace(scenario.controller, consistency="none", gamma=0.1))
+    plain = plain_sc.build_controller()
+    plain.begin_segment(1)
+
+    def step(c: object = ctrl) -> None:
+        c.torque(0.3, q, v, z, qd, vd, ad)  # type: ignore[attr-defined]
+        c.state_derivative(q, v, a, z, qd, vd, ad)  # type: ignore[attr-defined]
 
     model, data = robot.model, robot.data
+    inertial = z[robot.layout.inertial].copy()
     est = robot.with_parameters(z)
     figures = {
         "mode-bank step (torque + update)": median_us(step),
+        "  same, plain law (consistency = none)": median_us(lambda: step(plain)),
         "  torque u = W(q, q̇, a_q) θ̂": median_us(lambda: ctrl.torque(0.3, q, v, z, qd, vd, ad)),
         "  update θ̂̇ (D̂ solve + W at q̈)": median_us(lambda: ctrl.state_derivative(q, v, a, z, qd, vd, ad)),
         "    write θ̂ into the estimate model": median_us(lambda: set_model_parameters(est.model, est.layout, z)),
         "    D̂⁻¹ r (write θ̂ + CRBA + Cholesky + solve)": median_us(lambda: ctrl.solve_inertia(q, z, a)),
+        "    log-det natural direction H⁻¹g": median_us(lambda: natural_direction(inertial, inertial)),
         "bare pin.computeJointTorqueRegressor": median_us(
             lambda: pin.computeJointTorqueRegressor(model, data, q, v, a)
         ),

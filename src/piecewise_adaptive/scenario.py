@@ -11,7 +11,7 @@ import tomllib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -43,6 +43,7 @@ from piecewise_adaptive.robot import Robot
 from piecewise_adaptive.simulate import SimulationSettings, simulate
 
 FloatArray = NDArray[np.float64]
+_T = TypeVar("_T")
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
 FREEZE_GROUPS = ("armature", "friction")
@@ -184,28 +185,25 @@ class Scenario:
 
     # ------------------------------------------------------------------ controller construction
     def mode_gains(self) -> list[ModeGains]:
+        """K0, K1 and P of every mode (computed torque)."""
         c, n = self.controller, self.robot.nv
-        out = []
-        for m in self.modes:
-            ms = c.modes.get(m.name, ModeSettings())
-            k0 = c.k0 if ms.k0 is None else ms.k0
-            k1 = c.k1 if ms.k1 is None else ms.k1
-            try:
-                out.append(ModeGains.make(k0, k1, c.q_weight, n))
-            except ConfigError as error:
-                error.add_note(f"in the gains of mode {m.name!r}")
-                raise
-        return out
+        return self._per_mode(
+            lambda ms: ModeGains.make(c.k0 if ms.k0 is None else ms.k0, c.k1 if ms.k1 is None else ms.k1, c.q_weight, n)
+        )
 
     def passivity_gains(self) -> list[PassivityGains]:
+        """Λ and K_D of every mode (Slotine–Li)."""
         c, n = self.controller, self.robot.nv
+        return self._per_mode(
+            lambda ms: PassivityGains.make(c.lam if ms.lam is None else ms.lam, c.kd if ms.kd is None else ms.kd, n)
+        )
+
+    def _per_mode(self, make: Callable[[ModeSettings], _T]) -> list[_T]:
+        """``make`` applied to each mode's settings; a bad value's error names the mode."""
         out = []
         for m in self.modes:
-            ms = c.modes.get(m.name, ModeSettings())
-            lam = c.lam if ms.lam is None else ms.lam
-            kd = c.kd if ms.kd is None else ms.kd
             try:
-                out.append(PassivityGains.make(lam, kd, n))
+                out.append(make(self.controller.modes.get(m.name, ModeSettings())))
             except ConfigError as error:
                 error.add_note(f"in the gains of mode {m.name!r}")
                 raise

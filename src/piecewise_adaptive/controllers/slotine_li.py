@@ -44,6 +44,11 @@ class PassivityGains:
         a_r = ad - self.lam @ (v - vd)
         return v_r, a_r, v - v_r
 
+    def sliding(self, q: FloatArray, v: FloatArray, qd: FloatArray, vd: FloatArray) -> FloatArray:
+        """s = q̇ − q̇_r = (q̇ − q̇_d) + Λ(q − q_d)."""
+        s: FloatArray = v - vd + self.lam @ (q - qd)
+        return s
+
 
 def _kinetic(robot: Robot, theta: FloatArray, q: FloatArray, s: FloatArray) -> float:
     """½ sᵀ D(θ, q) s on a model that carries θ (analysis only)."""
@@ -81,8 +86,7 @@ class PassivityNominal(Controller):
         theta_true: FloatArray,
     ) -> float:
         """V = ½ sᵀ D s (eq. 4.31)."""
-        g = self.gains[self.mode]
-        s = v - (vd - g.lam @ (q - qd))
+        s = self.gains[self.mode].sliding(q, v, qd, vd)
         return _kinetic(self._analysis, theta_true[self.mode], q, s)
 
 
@@ -134,6 +138,5 @@ class SlotineLi(BankLaw):
         theta_true: FloatArray,
     ) -> float:
         """V = ½ sᵀ D s + ½ Σ_j θ̃_jᵀ Γ_j⁻¹ θ̃_j (eq. 4.35 with one term per slot)."""
-        g = self.gains[self.mode]
-        s = v - (vd - g.lam @ (q - qd))
+        s = self.gains[self.mode].sliding(q, v, qd, vd)
         return _kinetic(self._analysis, theta_true[self.mode], q, s) + 0.5 * self.parameter_energy(z, theta_true)
