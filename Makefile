@@ -19,7 +19,11 @@ lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/mypy
 
-test: lint
+# the browser tests drive Debian's Chromium headless (software WebGL); install it when missing
+/usr/bin/chromium:
+	apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium
+
+test: lint /usr/bin/chromium
 	$(BIN)/pytest
 
 reproduce: $(STAMP)

@@ -16,6 +16,7 @@ from piecewise_adaptive.reproduction import reproduce
 from piecewise_adaptive.robot import Robot
 from piecewise_adaptive.robustness import robustness_report
 from piecewise_adaptive.scenario import bundled_scenarios, load_scenario
+from piecewise_adaptive.viz import animate
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -41,6 +42,8 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--out", type=Path, help="write the Result to this .npz file")
     run.add_argument("--plot", type=Path, help="write the standard figure to this .png file")
     run.add_argument("--duration", type=float, help="override the simulated duration [s]")
+    run.add_argument("--html", type=Path, help="write a self-contained HTML animation of the run")
+    run.add_argument("--meshcat", action="store_true", help="play the run in a live meshcat viewer (loopback)")
     run.add_argument("--bank-in", type=Path, help="start from the estimates of this saved bank")
     run.add_argument("--bank-out", type=Path, help="save the estimates reached at the end of the run")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -103,6 +106,7 @@ def _run(args: argparse.Namespace) -> int:
     _check_parent(args.out, "--out")
     _check_parent(args.plot, "--plot")
     _check_parent(args.bank_out, "--bank-out")
+    _check_parent(args.html, "--html")
     scenario = load_scenario(args.scenario)
     if args.duration is not None:
         scenario = scenario.replace(duration=args.duration)
@@ -121,6 +125,10 @@ def _run(args: argparse.Namespace) -> int:
     if args.plot is not None:
         plot_result(result, args.plot)
         print(f"wrote {args.plot}")
+    if args.html is not None or args.meshcat:
+        animate(result, args.html, live=args.meshcat)
+        if args.html is not None:
+            print(f"wrote {args.html}")
     return 0
 
 
@@ -146,9 +154,11 @@ def _demo(args: argparse.Namespace) -> int:
         result.save(out / f"{name}.npz")
         print(f"\n{name} ({label}):\n{result.visits()}")
     plot_error_comparison(runs, out / "thesis_case1_comparison.png", "Thesis Case I: mode bank vs single estimate")
+    animate(runs["mode bank"], out / "thesis_case1_adaptive.html")
     ur5 = load_scenario("ur5_payload_cycle").run(progress=progress)
     plot_result(ur5, out / "ur5_payload_cycle.png")
     ur5.save(out / "ur5_payload_cycle.npz")
+    animate(ur5, out / "ur5_payload_cycle.html")
     print(f"\nur5_payload_cycle:\n{ur5.visits()}")
     print(f"\nwrote plots and runs into {out}/")
     return 0

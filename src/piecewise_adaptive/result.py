@@ -118,6 +118,12 @@ class Result:
         slots = self.slot_of_mode[self.mode]
         return self.theta_hat[np.arange(len(self.t)), slots]
 
+    def animate(self, html: str | Path | None = None, live: bool = False) -> Path | None:
+        """Write a self-contained HTML animation of the run and/or play it in a live meshcat viewer."""
+        from piecewise_adaptive import viz  # noqa: PLC0415 (meshcat is imported only when needed)
+
+        return viz.animate(self, html, live=live)
+
     def save(self, path: str | Path) -> None:
         """Write the run to a compressed ``.npz`` file."""
         path = Path(path)

@@ -59,6 +59,7 @@ class Robot:
         self.friction = friction
         self.urdf_xml = urdf_xml
         self.package_dirs = package_dirs
+        self.payloads: tuple[dict[str, object], ...] = ()  # what with_payload added: frame, mass [kg], com [m]
         nb, nv = model.njoints - 1, model.nv
         offset = 10 * nb
         self.layout = ParameterLayout(
@@ -189,13 +190,15 @@ class Robot:
         return robot
 
     def _copy(self, model: pin.Model | None = None) -> Robot:
-        return Robot(
+        robot = Robot(
             model if model is not None else self.model.copy(),
             name=self.name,
             friction=self.friction,
             urdf_xml=self.urdf_xml,
             package_dirs=self.package_dirs,
         )
+        robot.payloads = self.payloads
+        return robot
 
     # ------------------------------------------------------------------ dynamics
     def regressor(self, q: ArrayLike, v: ArrayLike, a: ArrayLike) -> FloatArray:
@@ -297,7 +300,9 @@ class Robot:
         model = self.model.copy()
         added = placed.placement.act(pin.Inertia(mass, com_v, rot))
         model.inertias[placed.parentJoint] = model.inertias[placed.parentJoint] + added
-        return self._copy(model)
+        robot = self._copy(model)
+        robot.payloads = (*self.payloads, {"frame": str(placed.name), "mass": mass, "com": com_v.tolist()})
+        return robot
 
     def with_link_inertia(self, link: str, mass: float, com: ArrayLike, inertia: ArrayLike) -> Robot:
         """This arm with the inertial parameters of one URDF link replaced.

@@ -77,6 +77,7 @@ def simulate(
     *,
     progress: bool = False,
     name: str = "run",
+    meta: dict[str, object] | None = None,
 ) -> Result:
     """Run the closed loop and return the logged Result."""
     names = [m.name for m in modes]
@@ -139,7 +140,22 @@ def simulate(
     log.record(t, x_end, rhs.tau, last, reference, theta_true)
     if bar is not None:
         bar.close()
-    return log.result(names, modes[0].robot.parameter_names(), theta_true, controller, settings, name)
+    result = log.result(names, modes[0].robot.parameter_names(), theta_true, controller, settings, name)
+    result.meta.update(_provenance(modes))
+    result.meta.update(meta or {})
+    return result
+
+
+def _provenance(modes: Sequence[Mode]) -> dict[str, object]:
+    """What the viewer needs to draw the run again: the arm's URDF and each mode's payloads."""
+    robot = modes[0].robot
+    payloads = {m.name: list(m.robot.payloads) for m in modes}
+    frames = [str(p["frame"]) for m in modes for p in m.robot.payloads]
+    return {
+        "robot": {"name": robot.name, "urdf_xml": robot.urdf_xml, "package_dirs": list(robot.package_dirs)},
+        "payloads": payloads,
+        "payload_frame": frames[0] if frames else None,
+    }
 
 
 class _Dynamics:
