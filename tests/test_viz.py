@@ -174,3 +174,31 @@ def test_browser_draws_the_arm_and_animates(tmp_path: Path) -> None:
         differs = np.abs(centre - np.median(empty.reshape(-1, 3), axis=0)).sum(axis=2) > 60
         assert differs.mean() > 0.01  # the arm covers part of the centre
     assert (np.abs(shots[0] - shots[1]).sum(axis=2) > 30).mean() > 0.002  # two times, two poses
+
+
+@pytest.mark.skipif(not CHROMIUM.exists(), reason="needs Debian's chromium (.ci/run and make test install it)")
+def test_live_viewer_page_shows_the_arm_and_follows_display() -> None:
+    from PIL import Image  # noqa: PLC0415
+    from playwright.sync_api import sync_playwright  # noqa: PLC0415
+
+    robot = pa.Robot.from_example("ur5")
+    with viz.Viewer(robot) as viewer, sync_playwright() as p:
+        assert viewer.url.startswith("http://127.0.0.1:")
+        viewer.display(np.array([0.0, -1.2, 1.5, -1.9, -1.57, 0.0]))
+        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=BROWSER_ARGS, headless=True)
+        page = browser.new_page(viewport={"width": 800, "height": 600})
+        page.goto(viewer.url)
+        page.wait_for_function("typeof viewer !== 'undefined'", timeout=60000)
+        time.sleep(3.0)
+        first = page.screenshot()
+        viewer.display(np.array([1.0, -0.6, 0.8, -1.0, -1.0, 0.5]))
+        time.sleep(2.0)
+        second = page.screenshot()
+        browser.close()
+    import io  # noqa: PLC0415
+
+    a = np.asarray(Image.open(io.BytesIO(first)).convert("RGB"), dtype=int)
+    b = np.asarray(Image.open(io.BytesIO(second)).convert("RGB"), dtype=int)
+    background = np.median(a[:, :40].reshape(-1, 3), axis=0)
+    assert (np.abs(a[150:450, 250:550] - background).sum(axis=2) > 60).mean() > 0.01
+    assert (np.abs(a - b).sum(axis=2) > 30).mean() > 0.002

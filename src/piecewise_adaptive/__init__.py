@@ -34,6 +34,15 @@ from piecewise_adaptive.simulate import SimulationSettings, simulate
 
 __version__ = "0.1.0"
 
+
+def __getattr__(name: str) -> object:
+    """``pa.viz`` on first use: it imports meshcat, which the rest of the library does not need."""
+    if name == "viz":
+        import importlib  # noqa: PLC0415
+
+        return importlib.import_module("piecewise_adaptive.viz")
+    raise AttributeError(f"module 'piecewise_adaptive' has no attribute {name!r}")
+
 __all__ = [
     "Adaptation",
     "AdaptiveComputedTorque",
