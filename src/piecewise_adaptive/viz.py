@@ -131,7 +131,10 @@ class Scene:
     def _frame_camera(self) -> None:
         """Point meshcat's default camera at the arm, through the scene tree."""
         model = self.robot.model
-        reach = float(sum(np.linalg.norm(p.translation) for p in model.jointPlacements)) + 0.2
+        last = model.njoints - 1
+        ends = [np.linalg.norm(f.placement.translation) for f in model.frames if f.parentJoint == last]
+        tool = max(ends, default=0.0)
+        reach = float(sum(np.linalg.norm(p.translation) for p in model.jointPlacements) + tool) + 0.2
         target = np.eye(4)
         target[2, 3] = 0.3 * reach  # look at the middle of the arm's height (world z is up)
         self.viewer["/Cameras/default"].set_transform(target)  # type: ignore[index]
