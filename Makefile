@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint reproduce compare robustness bench clean
+.PHONY: demo test lint reproduce compare robustness realtime bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -37,6 +37,10 @@ compare: $(STAMP)
 robustness: $(STAMP)
 	mkdir -p docs
 	$(BIN)/piecewise-adaptive robustness --report docs/robustness.md
+
+realtime: $(STAMP)
+	mkdir -p docs
+	$(BIN)/piecewise-adaptive realtime --report docs/realtime.md
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/step.py

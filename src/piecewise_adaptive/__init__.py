@@ -26,6 +26,7 @@ from piecewise_adaptive.errors import (
 )
 from piecewise_adaptive.estimators import ModeBank
 from piecewise_adaptive.modes import Mode, PeriodicSchedule, Schedule, Segment, SwitchTable
+from piecewise_adaptive.realtime import RealtimeController, make_controller
 from piecewise_adaptive.reference import Reference, Sinusoid
 from piecewise_adaptive.result import Result, Visit, Visits
 from piecewise_adaptive.robot import Robot
@@ -62,6 +63,7 @@ __all__ = [
     "PassivityNominal",
     "PeriodicSchedule",
     "PiecewiseAdaptiveError",
+    "RealtimeController",
     "Reference",
     "Result",
     "Robot",
@@ -83,5 +85,6 @@ __all__ = [
     "__version__",
     "bundled_scenarios",
     "load_scenario",
+    "make_controller",
     "simulate",
 ]

@@ -12,6 +12,7 @@ from piecewise_adaptive.controllers import BankLaw
 from piecewise_adaptive.errors import PiecewiseAdaptiveError
 from piecewise_adaptive.estimators import ModeBank
 from piecewise_adaptive.plotting import plot_error_comparison, plot_result
+from piecewise_adaptive.realtime_study import realtime_report
 from piecewise_adaptive.reproduction import reproduce
 from piecewise_adaptive.robot import Robot
 from piecewise_adaptive.robustness import robustness_report
@@ -71,7 +72,20 @@ def _parser() -> argparse.ArgumentParser:
     rob.add_argument("--duration", type=float, default=200.0, help="length of each sweep run [s]")
     rob.add_argument("--workers", type=int, default=2, help="runs at a time (default 2)")
     rob.set_defaults(func=_robustness)
+    rt = sub.add_parser("realtime", help="the four laws in a digital loop: sampling, noise, friction, limits")
+    rt.add_argument("--report", type=Path, default=Path("out/realtime.md"), help="report file")
+    rt.add_argument("--duration", type=float, help="shorten every run to this many seconds")
+    rt.add_argument("--workers", type=int, default=2, help="runs at a time (default 2)")
+    rt.set_defaults(func=_realtime)
     return parser
+
+
+def _realtime(args: argparse.Namespace) -> int:
+    _check_parent(args.report, "--report")
+    if args.workers < 1:
+        raise PiecewiseAdaptiveError(f"--workers {args.workers}: expected an integer >= 1")
+    print(realtime_report(args.report, args.duration, args.workers).read_text())
+    return 0
 
 
 def _robustness(args: argparse.Namespace) -> int:

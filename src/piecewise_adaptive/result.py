@@ -14,7 +14,9 @@ from piecewise_adaptive.errors import ConfigError
 
 FloatArray = NDArray[np.float64]
 
-_ARRAYS = ("t", "q", "v", "q_des", "v_des", "tau", "mode", "theta_hat", "theta_true", "V", "slot_of_mode")
+_ARRAYS = (
+    "t", "q", "v", "q_des", "v_des", "tau", "mode", "theta_hat", "theta_true", "V", "slot_of_mode", "saturations",
+)
 
 
 @dataclass(frozen=True)
@@ -29,18 +31,20 @@ class Visit:
     rms_error: float  # RMS of ‖q − q_d‖ [rad]
     peak_torque: float  # max |u| over joints [N·m]
     parameter_error: float  # ‖θ̂ − θ*‖ / ‖θ*‖ at the end of the visit (NaN without an estimate)
+    saturations: int = 0  # control samples with a torque at its limit
 
 
 class Visits(list[Visit]):
     """The visits of a run, printed as a table."""
 
     def __str__(self) -> str:
-        head = f"{'mode':<14}{'visit':>6}{'start':>9}{'end':>9}{'peak|e|':>11}{'rms|e|':>11}{'peak|u|':>10}{'θ err':>9}"
+        head = (f"{'mode':<14}{'visit':>6}{'start':>9}{'end':>9}{'peak|e|':>11}{'rms|e|':>11}{'peak|u|':>10}"
+                f"{'θ err':>9}{'sat':>7}")
         rows = [head, "-" * len(head)]
         for v in self:
             rows.append(
                 f"{v.mode:<14}{v.number:>6}{v.start:>9.2f}{v.end:>9.2f}{v.peak_error:>11.3e}"
-                f"{v.rms_error:>11.3e}{v.peak_torque:>10.1f}{v.parameter_error:>9.3f}"
+                f"{v.rms_error:>11.3e}{v.peak_torque:>10.1f}{v.parameter_error:>9.3f}{v.saturations:>7d}"
             )
         return "\n".join(rows)
 
@@ -63,6 +67,11 @@ class Result:
     mode_names: list[str]
     parameter_names: list[str]
     meta: dict[str, object] = field(default_factory=dict)
+    saturations: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+
+    def __post_init__(self) -> None:
+        if self.saturations.shape != self.t.shape:
+            self.saturations = np.zeros(len(self.t), dtype=np.int64)
 
     @property
     def error(self) -> FloatArray:
@@ -100,6 +109,7 @@ class Result:
                     rms_error=float(np.sqrt(np.mean(enorm[i0:i1] ** 2))),
                     peak_torque=float(np.abs(self.tau[i0:i1]).max()),
                     parameter_error=self._parameter_error(last, m),
+                    saturations=int(self.saturations[i0:i1].sum()),
                 )
             )
         return out
@@ -141,9 +151,9 @@ class Result:
         if not path.is_file():
             raise ConfigError("result path", str(path), "an existing .npz file written by Result.save")
         with np.load(path, allow_pickle=False) as data:
-            missing = [k for k in (*_ARRAYS, "meta") if k not in data]
+            missing = [k for k in (*_ARRAYS, "meta") if k not in data and k != "saturations"]
             if missing:
                 raise ConfigError("result file", str(path), f"a Result file (missing {missing})")
             meta = json.loads(str(data["meta"]))
-            arrays = {name: np.array(data[name]) for name in _ARRAYS}
+            arrays = {name: np.array(data[name]) for name in _ARRAYS if name in data}
         return cls(**arrays, mode_names=meta["mode_names"], parameter_names=meta["parameter_names"], meta=meta["meta"])

@@ -40,6 +40,7 @@ from piecewise_adaptive.modes import Mode, PeriodicSchedule, Schedule, SwitchTab
 from piecewise_adaptive.reference import Reference, Sinusoid
 from piecewise_adaptive.result import Result
 from piecewise_adaptive.robot import Robot
+from piecewise_adaptive.sampled import simulate_sampled
 from piecewise_adaptive.simulate import SimulationSettings, simulate
 
 FloatArray = NDArray[np.float64]
@@ -178,6 +179,11 @@ class Scenario:
         """Simulate the scenario. ``bank`` (optional) is used and updated in place; or pass a built controller."""
         if controller is None:
             controller = self.build_controller(bank)
+        if self.simulation.control == "sampled":
+            return simulate_sampled(
+                self.modes, self.schedule, self.reference, controller, self.q0, self.v0, self.simulation,
+                progress=progress, name=self.name,
+            )
         return simulate(
             self.modes, self.schedule, self.reference, controller, self.q0, self.v0, self.simulation,
             progress=progress, name=self.name,
@@ -421,7 +427,10 @@ _CONTROLLER = (
 )
 _MODE_GAINS = ("K0", "K1", "Lambda", "KD", "gamma")
 _ESTIMATE = ("source", "scale")
-_SIMULATION = ("dt", "duration", "log_every", "max_speed", "viscous", "coulomb", "acceleration_noise", "seed")
+_SIMULATION = (
+    "dt", "duration", "log_every", "max_speed", "viscous", "coulomb", "acceleration_noise", "seed", "control",
+    "control_rate", "acceleration", "position_noise", "velocity_noise", "delay", "torque_limit",
+)
 
 
 def _table(data: object, where: str, keys: Sequence[str], required: Sequence[str] = ()) -> Mapping[str, Any]:
@@ -452,6 +461,14 @@ def _parse(data: Mapping[str, Any], base: Path) -> Scenario:
         coulomb=_number_or_tuple(sim.get("coulomb", 0.0)),
         acceleration_noise=sim.get("acceleration_noise", 0.0),
         seed=sim.get("seed", 0),
+        control=str(sim.get("control", "continuous")),
+        control_rate=sim.get("control_rate", 1000.0),
+        acceleration=str(sim.get("acceleration", "exact")),
+        position_noise=sim.get("position_noise", 0.0),
+        velocity_noise=sim.get("velocity_noise", 0.0),
+        delay=sim.get("delay", 0),
+        torque_limit=_number_or_tuple(sim["torque_limit"]) if not isinstance(sim.get("torque_limit", "urdf"), str)
+        else str(sim.get("torque_limit", "urdf")),
     )
     q0, v0 = _parse_initial(top.get("initial", {}), reference)
     controller = _parse_controller(top.get("controller", {}))

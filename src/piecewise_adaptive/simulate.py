@@ -25,12 +25,17 @@ from piecewise_adaptive.errors import (
     EstimateInertiaError,
     InconsistentEstimateError,
     SingularInertiaError,
+    UnknownNameError,
 )
 from piecewise_adaptive.modes import Mode, Schedule
 from piecewise_adaptive.reference import Reference
 from piecewise_adaptive.result import Result
 
 FloatArray = NDArray[np.float64]
+
+
+CONTROL_MODES = ("continuous", "sampled")
+ACCELERATIONS = ("exact", "finite_difference", "noisy")
 
 
 @dataclass(frozen=True)
@@ -50,8 +55,26 @@ class SimulationSettings:
     coulomb: float | tuple[float, ...] = 0.0
     acceleration_noise: float = 0.0
     seed: int = 0
+    control: str = "continuous"
+    control_rate: float = 1000.0
+    acceleration: str = "exact"
+    position_noise: float = 0.0
+    velocity_noise: float = 0.0
+    delay: int = 0
+    torque_limit: str | float | tuple[float, ...] = "urdf"
 
     def __post_init__(self) -> None:
+        if self.control not in CONTROL_MODES:
+            raise UnknownNameError("simulation control", self.control, CONTROL_MODES)
+        if self.acceleration not in ACCELERATIONS:
+            raise UnknownNameError("simulation acceleration", self.acceleration, ACCELERATIONS)
+        _checks.positive(self.control_rate, "simulation control_rate [Hz]")
+        _checks.nonnegative(self.position_noise, "simulation position_noise [rad]")
+        _checks.nonnegative(self.velocity_noise, "simulation velocity_noise [rad/s]")
+        if self.delay not in (0, 1):
+            raise ConfigError("simulation delay", self.delay, "0 or 1 (samples)")
+        if isinstance(self.torque_limit, str) and self.torque_limit not in ("urdf", "none"):
+            raise UnknownNameError("simulation torque_limit", self.torque_limit, ("urdf", "none", "a number"))
         _checks.nonnegative(self.acceleration_noise, "simulation acceleration_noise [rad/s²]")
         for name in ("viscous", "coulomb"):
             value = _checks.array(getattr(self, name), f"simulation {name}")
@@ -211,6 +234,7 @@ class _Log:
         self.mode = np.empty(rows, dtype=np.int64)
         self.V = np.empty(rows)
         self.theta = np.empty((rows, *shape)) if shape != (0, 0) else None
+        self.saturations = np.zeros(rows, dtype=np.int64)
         self.controller = controller
 
     def record(
@@ -240,7 +264,9 @@ class _Log:
             mode=self.mode[:k].copy(), theta_hat=theta.copy(), theta_true=theta_true,
             V=self.V[:k].copy(), slot_of_mode=np.asarray(slots, dtype=np.int64),
             mode_names=names, parameter_names=pnames,
-            meta={"controller": controller.kind, "dt": settings.dt, "duration": settings.duration, "name": name},
+            meta={"controller": controller.kind, "dt": settings.dt, "duration": settings.duration, "name": name,
+                  "control": settings.control},
+            saturations=self.saturations[:k].copy(),
         )
 
 

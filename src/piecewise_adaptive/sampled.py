@@ -1,0 +1,147 @@
+"""Sampled (digital) control: the controller's ``step`` at ``control_rate``, torques held in between.
+
+The plant (ABA of the active mode, plant-only friction) is integrated with RK4 substeps of at most
+dt between samples, and a mode switch inside a sampling period is applied to the plant exactly at its
+instant; the controller reads the mode, like q and q̇, at its samples. Measurements: position and
+velocity noise, an optional one-sample delay, and q̈ exact (the plant's at the sample), noisy, or a
+backward difference of the measured velocities. Torques are clipped to the limits and each clipped
+sample counted.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from piecewise_adaptive import _checks
+from piecewise_adaptive.controllers import Controller
+from piecewise_adaptive.errors import (
+    ConfigError,
+    EstimateConsistencyError,
+    EstimateInertiaError,
+    InconsistentEstimateError,
+    SingularInertiaError,
+)
+from piecewise_adaptive.modes import Mode, Schedule
+from piecewise_adaptive.realtime import RealtimeController
+from piecewise_adaptive.reference import Reference
+from piecewise_adaptive.result import Result
+from piecewise_adaptive.robot import Robot
+from piecewise_adaptive.simulate import SimulationSettings, _check_state, _Log, _Progress, _provenance
+
+FloatArray = NDArray[np.float64]
+
+
+def torque_limits(robot: Robot, setting: str | float | tuple[float, ...]) -> FloatArray:
+    """Limits [N·m] per joint: the URDF's effort limits ("urdf", 0 meaning none), "none", or given values."""
+    n = robot.nv
+    if setting == "none":
+        return np.full(n, np.inf)
+    if setting == "urdf":
+        lim = robot.effort_limit.copy()
+        lim[lim <= 0.0] = np.inf
+        return lim
+    value = np.broadcast_to(_checks.array(setting, "simulation torque_limit [N·m]"), (n,)).copy()
+    if np.any(value <= 0.0):
+        raise ConfigError("simulation torque_limit [N·m]", setting, "positive numbers")
+    return value
+
+
+def simulate_sampled(
+    modes: Sequence[Mode],
+    schedule: Schedule,
+    reference: Reference,
+    controller: Controller,
+    q0: FloatArray,
+    v0: FloatArray,
+    settings: SimulationSettings,
+    *,
+    progress: bool = False,
+    name: str = "run",
+) -> Result:
+    """Run the loop of a digital controller at ``settings.control_rate`` and return the Result."""
+    names = [m.name for m in modes]
+    schedule.check_modes(names)
+    n = modes[0].robot.nv
+    q = _checks.vector(q0, n, "initial q [rad]").copy()
+    v = _checks.vector(v0, n, "initial v [rad/s]").copy()
+    period = 1.0 / settings.control_rate
+    samples = math.floor(settings.duration * settings.control_rate + 1e-9)
+    substeps = max(1, math.ceil(period / settings.dt - 1e-9))
+    segments = schedule.segments(settings.duration)
+    switches = np.array([s.start for s in segments[1:]])
+    plant_modes = [names.index(s.mode) for s in segments]
+    theta_true = np.array([m.robot.parameters() for m in modes])
+    limits = torque_limits(modes[0].robot, settings.torque_limit)
+    viscous = np.broadcast_to(_checks.array(settings.viscous, "simulation viscous"), (n,)).copy()
+    coulomb = np.broadcast_to(_checks.array(settings.coulomb, "simulation coulomb"), (n,)).copy()
+    rng = np.random.default_rng(settings.seed)
+    loop = RealtimeController(controller, reference, names)
+    log = _Log(samples // settings.log_every + 2, n, controller, len(names))
+    bar = _Progress(samples, name) if progress else None
+    previous: tuple[FloatArray, FloatArray] | None = None
+    a_plant = np.zeros(n)
+    tau = np.zeros(n)
+    saturated_since_log = 0
+
+    def accel(robot: Robot, qq: FloatArray, vv: FloatArray, u: FloatArray) -> FloatArray:
+        return robot.forward_dynamics_unchecked(qq, vv, u - viscous * vv - coulomb * np.sign(vv))
+
+    for k in range(samples + 1):
+        t = k * period
+        seg = int(np.searchsorted(switches, t, side="right"))
+        mode = plant_modes[seg]
+        plant = modes[mode].robot
+        measured = (q + rng.normal(0.0, settings.position_noise, n) if settings.position_noise else q.copy(),
+                    v + rng.normal(0.0, settings.velocity_noise, n) if settings.velocity_noise else v.copy())
+        q_meas, v_meas = previous if settings.delay and previous is not None else measured
+        previous = measured
+        a_meas: FloatArray | None = None
+        if settings.acceleration != "finite_difference" and k > 0:
+            a_meas = a_plant + (rng.normal(0.0, settings.acceleration_noise, n)
+                                if settings.acceleration == "noisy" else 0.0)
+        try:
+            tau = np.clip(loop.step(t, q_meas, v_meas, names[mode], a_meas), -limits, limits)
+        except EstimateInertiaError as error:
+            raise SingularInertiaError(t, names[mode], str(error)) from error
+        except EstimateConsistencyError as error:
+            raise InconsistentEstimateError(t, names[mode], str(error)) from error
+        raw_limit_hit = bool(np.any(np.abs(tau) >= limits))
+        saturated_since_log += int(raw_limit_hit)
+        if k % settings.log_every == 0 or k == samples:
+            z = loop.estimate
+            log.record(t, np.concatenate([q, v, z]), tau, mode, reference, theta_true)
+            log.saturations[log.i - 1] = saturated_since_log
+            saturated_since_log = 0
+        if k == samples:
+            break
+        # the plant over one period, torque held, split exactly at a switch inside it
+        t_end = t + period
+        cuts = [t, *[s for s in switches if t < s < t_end], t_end]
+        for a, b in itertools.pairwise(cuts):
+            seg = int(np.searchsorted(switches, a, side="right"))
+            plant = modes[plant_modes[seg]].robot
+            m = max(1, math.ceil(substeps * (b - a) / period - 1e-9))
+            h = (b - a) / m
+            for _ in range(m):
+                k1v, k1a = v, accel(plant, q, v, tau)
+                k2v, k2a = v + 0.5 * h * k1a, accel(plant, q + 0.5 * h * k1v, v + 0.5 * h * k1a, tau)
+                k3v, k3a = v + 0.5 * h * k2a, accel(plant, q + 0.5 * h * k2v, v + 0.5 * h * k2a, tau)
+                k4v, k4a = v + h * k3a, accel(plant, q + h * k3v, v + h * k3a, tau)
+                q = q + (h / 6.0) * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+                v = v + (h / 6.0) * (k1a + 2.0 * k2a + 2.0 * k3a + k4a)
+        a_plant = accel(plant, q, v, tau)
+        _check_state(np.concatenate([q, v, loop.estimate]), n, t_end, names[mode], settings.max_speed)
+        if bar is not None:
+            bar.update(k + 1)
+    if bar is not None:
+        bar.close()
+    loop.flush()
+    result = log.result(names, modes[0].robot.parameter_names(), theta_true, controller, settings, name)
+    result.meta.update(_provenance(modes))
+    return result
+
