@@ -65,6 +65,17 @@ def main() -> None:
         print(f"{name:<{width}}  {value:8.2f} µs")
     ratio = figures["mode-bank step (torque + update)"] / figures["bare pin.computeJointTorqueRegressor"]
     print(f"{'ratio step / bare regressor':<{width}}  {ratio:8.2f}")
+    print()
+    print("RealtimeController.step() (input checks, reference, torque, discrete update), every law:")
+    for kind in ("nominal", "adaptive", "mode_bank", "passivity_nominal", "slotine_li", "slotine_li_bank"):
+        loop = pa.make_controller(scenario.replace(controller=dataclasses.replace(scenario.controller, kind=kind)))
+        clock = iter(range(10**9))
+        loop.step(0.0, q, v, "carrying")
+
+        def one(loop: pa.RealtimeController = loop, clock: object = clock) -> None:
+            loop.step(1e-3 * (1 + next(clock)), q, v, "carrying")  # type: ignore[call-overload]
+
+        print(f"  {kind:<{width - 2}}  {median_us(one):8.2f} µs")
 
 
 if __name__ == "__main__":
