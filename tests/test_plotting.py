@@ -26,6 +26,13 @@ def test_standard_figure(runs: dict[str, pa.Result], tmp_path: Path) -> None:
     assert len(plot_result(runs["nominal"]).axes) == 3  # no estimate panel without an estimate
 
 
+def test_saturation_is_marked_on_the_input_panel(runs: dict[str, pa.Result]) -> None:
+    result = runs["adaptive"]
+    result.saturations[5:10] = 1
+    labels = [t.get_text() for t in plot_result(result).axes[2].get_legend().get_texts()]
+    assert "torque limit hit" in labels
+
+
 def test_comparison_figure(runs: dict[str, pa.Result], tmp_path: Path) -> None:
     fig = plot_error_comparison(runs, tmp_path / "c.png")
     labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]

@@ -66,25 +66,32 @@ def test_fast_sampling_reproduces_the_continuous_law(kind: str) -> None:
 
 def test_step_does_not_grow_memory() -> None:
     ctrl, sc = _warm("slotine_li_bank")
-    q, v = sc.q0.copy(), sc.v0.copy()
+
+    def run(k0: int, k1: int) -> None:
+        for k in range(k0, k1):
+            t = k * 1e-3
+            q, v, _ = sc.reference.evaluate(t)  # no plant here: measurements on the reference
+            ctrl.step(t, q, v, mode="empty" if (k // 500) % 2 else "carrying")
+
     tracemalloc.start()
-    for k in range(5, 1005):
-        ctrl.step(k * 1e-3, q, v, mode="empty" if k < 500 else "carrying")
-    first = tracemalloc.get_traced_memory()[0]
-    for k in range(1005, 3005):
-        ctrl.step(k * 1e-3, q, v, mode="empty" if k < 2000 else "carrying")
-    second = tracemalloc.get_traced_memory()[0]
-    tracemalloc.stop()
+    try:
+        run(5, 1005)
+        first = tracemalloc.get_traced_memory()[0]
+        run(1005, 3005)
+        second = tracemalloc.get_traced_memory()[0]
+    finally:
+        tracemalloc.stop()
     assert second - first < 20_000  # bytes: nothing accumulates with the number of steps
 
 
 def test_torque_limits_clip_and_are_counted() -> None:
-    sc = condition_scenario("mode_bank", "b", duration=1.0)
-    sc = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, torque_limit=5.0))
+    sc = condition_scenario("slotine_li_bank", "b", duration=1.0)
+    sc = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, torque_limit=40.0))
     result = sc.run()
-    assert np.abs(result.tau).max() <= 5.0 + 1e-12
+    assert np.abs(result.tau).max() <= 40.0 + 1e-12
     assert result.saturations.sum() > 0
     assert sum(v.saturations for v in result.visits()) == result.saturations.sum()
+    assert result.saturations.sum() < len(result.t) * sc.simulation.log_every  # not every sample
     assert "sat" in str(result.visits()).splitlines()[0]
 
 

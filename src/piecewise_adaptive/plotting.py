@@ -46,6 +46,11 @@ def plot_result(result: Result, path: str | Path | None = None, title: str | Non
             ax.plot(result.t, data[:, j], lw=0.8, label=f"joint {j + 1}")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
+    hit = result.saturations > 0
+    if np.any(hit):  # samples with a clipped torque, along the input panel's lower edge
+        low = float(result.tau.min())
+        axes[2].plot(result.t[hit], np.full(int(hit.sum()), low), "|", color="red", ms=6, label="torque limit hit")
+        axes[2].legend(loc="upper right", fontsize=7)
     axes[0].legend(loc="upper right", fontsize=7, ncol=min(n + len(result.mode_names), 8))
     if rows == 4:
         ax = axes[3]

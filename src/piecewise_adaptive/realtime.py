@@ -30,7 +30,11 @@ FloatArray = NDArray[np.float64]
 class RealtimeController:
     """A control law with its own state for a sampled loop: ``tau = ctrl.step(t, q, v, mode=...)``."""
 
-    def __init__(self, law: Controller, reference: Reference, mode_names: list[str]) -> None:
+    def __init__(
+        self, law: Controller, reference: Reference, mode_names: list[str], torque_limit: ArrayLike | None = None
+    ) -> None:
+        """``torque_limit`` [N·m] per joint (None: none): torques are clipped, and adaptation pauses on a
+        clipped sample (anti-windup: the law's error model does not hold while the actuator saturates)."""
         self.law = law
         self.reference = reference
         self.mode_names = list(mode_names)
@@ -39,6 +43,9 @@ class RealtimeController:
         self._z = np.zeros(law.n_state)
         self._t: float | None = None
         self._v_prev = np.zeros(self.n)
+        self.limit = np.full(self.n, np.inf) if torque_limit is None else np.broadcast_to(
+            np.asarray(torque_limit, dtype=float), (self.n,)).copy()
+        self.saturated = False
 
     @property
     def bank(self) -> ModeBank | None:
@@ -75,8 +82,10 @@ class RealtimeController:
             self._z = law.begin_segment(index)
             self._mode = index
         qd, vd, ad = self.reference.evaluate(float(t))
-        tau = law.torque(float(t), q_, v_, self._z, qd, vd, ad)
-        if self._t is not None and law.n_state:
+        raw = law.torque(float(t), q_, v_, self._z, qd, vd, ad)
+        tau: FloatArray = np.clip(raw, -self.limit, self.limit)
+        self.saturated = bool(np.any(tau != raw))
+        if self._t is not None and law.n_state and not self.saturated:
             h = float(t) - self._t
             a = a_ if a_ is not None else (v_ - self._v_prev) / h
             self._z += h * law.state_derivative(q_, v_, a, self._z, qd, vd, ad)

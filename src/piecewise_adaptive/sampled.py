@@ -80,7 +80,7 @@ def simulate_sampled(
     viscous = np.broadcast_to(_checks.array(settings.viscous, "simulation viscous"), (n,)).copy()
     coulomb = np.broadcast_to(_checks.array(settings.coulomb, "simulation coulomb"), (n,)).copy()
     rng = np.random.default_rng(settings.seed)
-    loop = RealtimeController(controller, reference, names)
+    loop = RealtimeController(controller, reference, names, torque_limit=limits)
     log = _Log(samples // settings.log_every + 2, n, controller, len(names))
     bar = _Progress(samples, name) if progress else None
     previous: tuple[FloatArray, FloatArray] | None = None
@@ -105,13 +105,12 @@ def simulate_sampled(
             a_meas = a_plant + (rng.normal(0.0, settings.acceleration_noise, n)
                                 if settings.acceleration == "noisy" else 0.0)
         try:
-            tau = np.clip(loop.step(t, q_meas, v_meas, names[mode], a_meas), -limits, limits)
+            tau = loop.step(t, q_meas, v_meas, names[mode], a_meas)
         except EstimateInertiaError as error:
             raise SingularInertiaError(t, names[mode], str(error)) from error
         except EstimateConsistencyError as error:
             raise InconsistentEstimateError(t, names[mode], str(error)) from error
-        raw_limit_hit = bool(np.any(np.abs(tau) >= limits))
-        saturated_since_log += int(raw_limit_hit)
+        saturated_since_log += int(loop.saturated)
         if k % settings.log_every == 0 or k == samples:
             z = loop.estimate
             log.record(t, np.concatenate([q, v, z]), tau, mode, reference, theta_true)
