@@ -66,14 +66,18 @@ def main() -> None:
     ratio = figures["mode-bank step (torque + update)"] / figures["bare pin.computeJointTorqueRegressor"]
     print(f"{'ratio step / bare regressor':<{width}}  {ratio:8.2f}")
     print()
-    print("RealtimeController.step() (input checks, reference, torque, discrete update), every law:")
+    print("RealtimeController.step() (input checks, reference, torque, discrete update), every law")
+    print("(each call also evaluates the reference once more for its fake measurement):")
     for kind in ("nominal", "adaptive", "mode_bank", "passivity_nominal", "slotine_li", "slotine_li_bank"):
         loop = pa.make_controller(scenario.replace(controller=dataclasses.replace(scenario.controller, kind=kind)))
         clock = iter(range(10**9))
-        loop.step(0.0, q, v, "carrying")
+        loop.step(0.0, qd, vd, "carrying")
 
         def one(loop: pa.RealtimeController = loop, clock: object = clock) -> None:
-            loop.step(1e-3 * (1 + next(clock)), q, v, "carrying")  # type: ignore[call-overload]
+            # no plant here: the measurements sit on the reference (the law's work is the same)
+            t = 1e-3 * (1 + next(clock))  # type: ignore[call-overload]
+            qt, vt, _ = scenario.reference.evaluate(t)
+            loop.step(t, qt, vt, "carrying")
 
         print(f"  {kind:<{width - 2}}  {median_us(one):8.2f} µs")
 
