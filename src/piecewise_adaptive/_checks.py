@@ -7,7 +7,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from piecewise_adaptive.errors import ConfigError, ShapeError
+from piecewise_adaptive.errors import ConfigError, ShapeError, UnknownNameError
 
 FloatArray = NDArray[np.float64]
 
@@ -99,3 +99,14 @@ def inertia_matrix(value: ArrayLike | None, what: str) -> FloatArray:
     if np.linalg.eigvalsh(out).min() < -1e-12:
         raise ConfigError(what, value, "a positive semi-definite matrix")
     return out
+
+
+def mode_index(mode: object, names: list[str]) -> int:
+    """Index of a mode given by name or index, or UnknownNameError listing the valid ones."""
+    if isinstance(mode, (int, np.integer)) and not isinstance(mode, bool):
+        if 0 <= int(mode) < len(names):
+            return int(mode)
+        raise UnknownNameError("mode index", mode, [str(i) for i in range(len(names))])
+    if mode not in names:
+        raise UnknownNameError("mode", mode, names)
+    return names.index(str(mode))

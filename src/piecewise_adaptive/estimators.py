@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from piecewise_adaptive import _checks
-from piecewise_adaptive.errors import BankFileError, ConfigError, ShapeError, UnknownNameError
+from piecewise_adaptive.errors import BankFileError, ConfigError, ShapeError
 
 if TYPE_CHECKING:
     from piecewise_adaptive.robot import Robot
@@ -89,13 +89,7 @@ class ModeBank:
 
     def index(self, mode: str | int) -> int:
         """Index of a mode given by name or index."""
-        if isinstance(mode, (int, np.integer)) and not isinstance(mode, bool):
-            if 0 <= int(mode) < len(self.mode_names):
-                return int(mode)
-            raise UnknownNameError("mode index", mode, [str(i) for i in range(len(self.mode_names))])
-        if mode not in self.mode_names:
-            raise UnknownNameError("mode", mode, self.mode_names)
-        return self.mode_names.index(str(mode))
+        return _checks.mode_index(mode, self.mode_names)
 
     def slot(self, mode: str | int) -> int:
         """The slot a mode reads and updates."""

@@ -16,8 +16,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from piecewise_adaptive import _checks
 from piecewise_adaptive.controllers import BankLaw, Controller
-from piecewise_adaptive.errors import ConfigError, ShapeError, UnknownNameError
+from piecewise_adaptive.errors import ConfigError, ShapeError
 from piecewise_adaptive.estimators import ModeBank
 from piecewise_adaptive.reference import Reference
 
@@ -103,13 +104,7 @@ class RealtimeController:
         return out
 
     def _index(self, mode: str | int) -> int:
-        if isinstance(mode, (int, np.integer)) and not isinstance(mode, bool):
-            if 0 <= int(mode) < len(self.mode_names):
-                return int(mode)
-            raise UnknownNameError("mode index", mode, [str(i) for i in range(len(self.mode_names))])
-        if mode not in self.mode_names:
-            raise UnknownNameError("mode", mode, self.mode_names)
-        return self.mode_names.index(str(mode))
+        return _checks.mode_index(mode, self.mode_names)
 
 
 def make_controller(scenario: Scenario | str | Path, bank: ModeBank | None = None) -> RealtimeController:
