@@ -177,7 +177,7 @@ def test_browser_draws_the_arm_and_animates(tmp_path: Path) -> None:
 
 
 @pytest.mark.skipif(not CHROMIUM.exists(), reason="needs Debian's chromium (.ci/run and make test install it)")
-def test_live_viewer_page_shows_the_arm_and_follows_display() -> None:
+def test_live_viewer_page_shows_the_arm_and_follows_display(tmp_path: Path) -> None:
     from PIL import Image  # noqa: PLC0415
     from playwright.sync_api import sync_playwright  # noqa: PLC0415
 
@@ -190,10 +190,10 @@ def test_live_viewer_page_shows_the_arm_and_follows_display() -> None:
         page.goto(viewer.url)
         page.wait_for_function("typeof viewer !== 'undefined'", timeout=60000)
         time.sleep(3.0)
-        first = page.screenshot()
+        first = page.screenshot(path=str(tmp_path / "live_first.png"))
         viewer.display(np.array([1.0, -0.6, 0.8, -1.0, -1.0, 0.5]))
         time.sleep(2.0)
-        second = page.screenshot()
+        second = page.screenshot(path=str(tmp_path / "live_second.png"))
         browser.close()
     import io  # noqa: PLC0415
 
