@@ -77,8 +77,7 @@ def simulate_sampled(
     plant_modes = [names.index(s.mode) for s in segments]
     theta_true = np.array([m.robot.parameters() for m in modes])
     limits = torque_limits(modes[0].robot, settings.torque_limit)
-    viscous = np.broadcast_to(_checks.array(settings.viscous, "simulation viscous"), (n,)).copy()
-    coulomb = np.broadcast_to(_checks.array(settings.coulomb, "simulation coulomb"), (n,)).copy()
+    viscous, coulomb = settings.plant_friction(n)
     rng = np.random.default_rng(settings.seed)
     loop = RealtimeController(controller, reference, names, torque_limit=limits)
     log = _Log(samples // settings.log_every + 2, n, controller, len(names))

@@ -88,6 +88,12 @@ class SimulationSettings:
         if self.dt > self.duration:
             raise ConfigError("simulation dt [s]", self.dt, f"at most the duration ({self.duration} s)")
 
+    def plant_friction(self, n: int) -> tuple[FloatArray, FloatArray]:
+        """Plant-only viscous [N·m·s/rad] and Coulomb [N·m] coefficients, one per joint."""
+        viscous = np.broadcast_to(_checks.array(self.viscous, "simulation viscous"), (n,)).copy()
+        coulomb = np.broadcast_to(_checks.array(self.coulomb, "simulation coulomb"), (n,)).copy()
+        return viscous, coulomb
+
 
 def simulate(
     modes: Sequence[Mode],
@@ -115,8 +121,7 @@ def simulate(
     theta_true = np.array([m.robot.parameters() for m in modes])
     log = _Log(n_log, n, controller, len(names))
     x = np.concatenate([q0, v0, np.zeros(controller.n_state)])
-    viscous = np.broadcast_to(_checks.array(settings.viscous, "simulation viscous"), (n,)).copy()
-    coulomb = np.broadcast_to(_checks.array(settings.coulomb, "simulation coulomb"), (n,)).copy()
+    viscous, coulomb = settings.plant_friction(n)
     rng = np.random.default_rng(settings.seed)
     bar = _Progress(total, name) if progress else None
     done = 0
