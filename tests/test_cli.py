@@ -6,23 +6,38 @@ import shutil
 import subprocess
 from pathlib import Path
 
+import numpy as np
 import pytest
+from helpers import record_figures
 
 import piecewise_adaptive as pa
 from piecewise_adaptive.cli import main
 
 
-def test_run_writes_result_and_plot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_run_writes_result_and_plot(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch,
+) -> None:
     out, plot = tmp_path / "run.npz", tmp_path / "run.png"
+    figures = record_figures(monkeypatch)
     args = ["run", "thesis_case1_adaptive", "--duration", "0.3", "--out", str(out), "--plot", str(plot)]
     code = main([*args, "--quiet"])
     assert code == 0
     printed = capsys.readouterr().out
-    assert "heavy" in printed
-    assert "rms|e|" in printed
     result = pa.Result.load(out)
     assert result.t[-1] == pytest.approx(0.3)
-    assert plot.stat().st_size > 10_000
+    # the printed table is the saved run's visit table, number for number
+    assert str(result.visits()) in printed
+    assert [line.split()[:2] for line in str(result.visits()).splitlines()[2:]] == [["heavy", "1"]]
+    # the figure is the run's: its first panel plots q − q_d of each joint against t
+    assert [path for _, path in figures] == [plot]
+    fig = figures[0][0]
+    lines = fig.axes[0].get_lines()  # type: ignore[attr-defined]
+    assert len(lines) == 2
+    for j, line in enumerate(lines):
+        assert np.array_equal(line.get_xdata(), result.t)
+        assert np.array_equal(line.get_ydata(), result.error[:, j])
+    assert np.array_equal(fig.axes[2].get_lines()[1].get_ydata(), result.tau[:, 1])  # type: ignore[attr-defined]
+    assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_run_accepts_a_path(tmp_path: Path) -> None:

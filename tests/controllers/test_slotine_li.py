@@ -86,9 +86,19 @@ def test_bank_keeps_inactive_estimates_and_improves_on_returns() -> None:
         inactive = 1 - int(result.slot_of_mode[result.mode[i0]])
         block = result.theta_hat[i0:i1, inactive]
         assert np.array_equal(block, np.repeat(block[:1], len(block), axis=0))
-    visits = result.visits()
-    carrying = [v.rms_error for v in visits if v.mode == "carrying"]
-    assert carrying[-1] < carrying[0]
+    # improves on return, in both modes: measured third/first visit 0.169 (empty) and 0.192 (carrying); at most
+    # 0.3 (1.6× margin), so a learner half as good (0.34, 0.38) fails
+    rms = result.visits().rms_by_mode()
+    for mode, values in rms.items():
+        assert len(values) == 3
+        assert values[2] <= 0.3 * values[0], (mode, values)
+    # and it is the bank that does it: the single estimate re-learns at every switch (its returns measured at
+    # 1.2–2.3× its first visits); the bank's returns were at most 0.195 of the single estimate's (empty, 2nd
+    # visit): asserted at 0.35 (1.8× margin)
+    single = shortened("ur5_payload_cycle", period=1.0, duration=6.0, kind="slotine_li", **UR5).run()
+    for b, s in zip(result.visits(), single.visits(), strict=True):
+        if b.number >= 2:
+            assert b.rms_error <= 0.35 * s.rms_error, (b.mode, b.number, b.rms_error, s.rms_error)
 
 
 def test_the_laws_never_read_the_acceleration(ur5: pa.Robot, rng: np.random.Generator) -> None:
