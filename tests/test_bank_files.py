@@ -107,6 +107,8 @@ def test_a_killed_writer_never_leaves_a_broken_file(tmp_path: Path) -> None:
 def test_warm_start_halves_the_first_visit_error() -> None:
     cold, warm = warm_start(duration=16.0)
     for c, w in zip(cold.visits(), warm.visits(), strict=True):
+        # measured: warm/cold 0.373 (empty) and 0.362 (carrying) in the first visits; at most 0.5 (1.34×
+        # margin), so a warm start worth half as much (0.73) fails
         assert w.rms_error <= 0.5 * c.rms_error, (c.mode, c.rms_error, w.rms_error)
 
 

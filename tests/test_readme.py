@@ -28,8 +28,9 @@ def _improves(table: str) -> None:
             rms.setdefault(parts[0], []).append(float(parts[5]))
     assert set(rms) == {"empty", "carrying"}
     for mode, values in rms.items():
-        # measured: 0.0146 -> 0.0051 (empty) and 0.0184 -> 0.0047 rad (carrying); a 2x worse learner fails
-        assert values[1] <= 0.6 * values[0], (mode, values)
+        # measured: 0.0146 -> 0.0051 (empty, 0.35) and 0.0184 -> 0.0047 rad (carrying, 0.26); bounds 0.5 and 0.4
+        # (1.4× and 1.6× margins), so a learner half as good (0.70, 0.51) fails in either mode
+        assert values[1] <= {"empty": 0.5, "carrying": 0.4}[mode] * values[0], (mode, values)
 
 
 @pytest.mark.slow

@@ -146,5 +146,7 @@ def test_pick_and_place_bank_beats_the_single_estimate(pick_and_place: dict[str,
         if b.number >= 2:
             assert b.rms_error < s.rms_error, (bank, b.mode, b.number)
         if b.number >= 3:
-            # measured: at most 0.30 (computed torque, empty, 3rd visit) and 0.03 (Slotine–Li)
-            assert b.rms_error <= 0.5 * s.rms_error, (bank, b.mode, b.number, b.rms_error / s.rms_error)
+            # measured: at most 0.30 (computed torque, empty, 3rd visit) and 0.03 (Slotine–Li); bounds 0.5 and
+            # 0.05 (1.7× margins), so a bank half as good fails for either law
+            limit = 0.5 if bank == "mode_bank" else 0.05
+            assert b.rms_error <= limit * s.rms_error, (bank, b.mode, b.number, b.rms_error / s.rms_error)

@@ -16,8 +16,10 @@ def test_sigma_modification_keeps_a_long_run_bounded() -> None:
     result = drift_scenario(0.1).run()
     assert result.t[-1] == pytest.approx(1000.0)
     norms = np.linalg.norm(result.theta_hat, axis=2)
-    assert np.all(norms.max(axis=0) <= 1.5 * norms[0])
-    assert np.abs(result.error).max() < 0.5
+    # measured over the 1000 s: ‖θ̂‖ at most 1.147 and 1.189 of its start (the two slots), max|e| 0.197 rad.
+    # Bounds: 1.3 (a drift of twice the measured 0.19 fails) and 0.3 rad (1.5× margin; twice the error fails)
+    assert np.all(norms.max(axis=0) <= 1.3 * norms[0])
+    assert np.abs(result.error).max() < 0.3
 
 
 def test_sigma_leaks_towards_the_entry_estimate() -> None:

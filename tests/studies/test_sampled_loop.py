@@ -18,12 +18,17 @@ def sampled_b() -> pa.Result:
 
 def test_slotine_li_bank_learns_under_sampling(sampled_b: pa.Result) -> None:
     for mode, values in sampled_b.visits().rms_by_mode().items():
-        assert values[4] <= 0.25 * values[0], (mode, values)
+        # measured: fifth/first 0.225 (empty) and 0.195 (carrying); at most 0.3 (1.3× margin), so a learner
+        # half as good (0.45, 0.39) fails
+        assert values[4] <= 0.3 * values[0], (mode, values)
 
 
 @pytest.mark.parametrize("law", LAWS)
 def test_every_law_stays_bounded_with_noise_friction_and_sigma(law: str) -> None:
     result = condition_scenario(law, "c", duration=40.0).run()
     assert result.t[-1] == pytest.approx(40.0)
-    assert np.abs(result.error).max() < 0.5
+    # measured max|e| [rad]: mode_bank 0.424, computed_torque 0.318, slotine_li_bank 0.0101, slotine_li 0.0203;
+    # bounds 1.4–1.5× those, so twice the error fails for every law
+    limit = {"mode_bank": 0.6, "computed_torque": 0.45, "slotine_li_bank": 0.015, "slotine_li": 0.03}[law]
+    assert np.abs(result.error).max() < limit, law
 
