@@ -33,9 +33,9 @@ def _scenario(robot: dict[str, str], arm: pa.Robot, kind: str, base: Path) -> pa
 def _check(result: pa.Result, name: str) -> None:
     assert result.t[-1] == pytest.approx(8.0)
     rms = result.visits().rms_by_mode()
-    # measured on every arm: RMS 1e-3 to 0.4 rad per visit (so100 empty, first visit, the largest); a run
-    # that goes unstable without stopping would exceed 1 rad
-    assert max(max(v) for v in rms.values()) < 1.0, (name, rms)
+    # measured on every arm: RMS 1e-3 to 0.4 rad per visit (so100 empty, first visit, the largest); at most
+    # 0.6 rad (1.5× margin), so twice the worst arm's error fails, as does a run going unstable without stopping
+    assert max(max(v) for v in rms.values()) < 0.6, (name, rms)
     assert np.all(np.isfinite(result.theta_hat))
 
 

@@ -27,11 +27,13 @@ def test_dormand_prince_meets_its_tolerance_and_lands_on_the_end() -> None:
     solver = _solver(_linear)
     x, f = solver.segment(0.0, 0.7331, x0, _linear(0.0, x0), lambda t, h, a, b: ends.append(t + h))
     exact = scipy.linalg.expm(0.7331 * A) @ x0
-    assert np.allclose(x, exact, rtol=0.0, atol=1e-8)
+    # measured: 3.4e-10 from expm at rtol = 1e-8; at most 6e-10 (1.75× margin), so twice the error fails
+    assert np.allclose(x, exact, rtol=0.0, atol=6e-10)
     assert ends[-1] == 0.7331  # exactly, so that no step straddles a switch
     assert np.allclose(f, A @ x)
     assert solver.accepted == len(ends)
-    assert 10 < solver.accepted < 200  # it adapts: neither one step nor thousands
+    # it adapts: measured 73 accepted steps; 50–100 (±35 %), so a controller taking twice or half as many fails
+    assert 50 <= solver.accepted <= 100
 
 
 def test_dense_output_inside_a_step() -> None:

@@ -49,7 +49,9 @@ def test_the_sampled_loop_says_which_rate_works(tmp_path: Path) -> None:
     with pytest.raises(pa.ConfigError, match=r"control_rate \[Hz\]: got 200.0, expected at least") as info:
         sampled.run()
     rate = float(re.search(r"at least ([0-9.e+-]+) Hz", str(info.value)).group(1))  # type: ignore[union-attr]
-    assert 400.0 <= rate <= 2000.0  # 400 1/s at q0, faster where the arm folds
+    # at least 400 1/s (K_D/D at q0), faster where the arm folds: measured 460 Hz; at most 600 (1.3× margin),
+    # so a rate estimate twice too high fails
+    assert 400.0 <= rate <= 600.0
     follow = dataclasses.replace(sampled, simulation=dataclasses.replace(sampled.simulation, control_rate=rate))
     assert follow.run().t[-1] == pytest.approx(0.1, abs=1.0 / rate)
 
