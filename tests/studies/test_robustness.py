@@ -25,15 +25,20 @@ def runs() -> dict[str, pa.Result]:
 
 @pytest.mark.parametrize("law", ["mode_bank", "slotine_li_bank"])
 def test_bank_fifth_visit_is_at_most_a_quarter_of_the_first(runs: dict[str, pa.Result], law: str) -> None:
+    # measured fifth/first: mode_bank 0.155 (empty) and 0.123 (carrying), slotine_li_bank 0.231 and 0.202; bounds
+    # 0.22 and 0.3 (1.4× and 1.3× margins), so a learner half as good fails for either law
+    limit = {"mode_bank": 0.22, "slotine_li_bank": 0.3}[law]
     for mode, rms in _rms(runs[law]).items():
         assert len(rms) == 5
-        assert rms[4] <= 0.25 * rms[0], (law, mode, rms)
+        assert rms[4] <= limit * rms[0], (law, mode, rms)
 
 
 def test_single_estimate_stays_above_the_bank_after_the_first_two_visits(runs: dict[str, pa.Result]) -> None:
     bank, single = runs["mode_bank"].visits(), runs["computed_torque"].visits()
     for b, s in list(zip(bank, single, strict=True))[2:]:
-        assert s.rms_error > b.rms_error, (b.mode, b.number)
+        # measured single/bank from the second visits on: 2.41 (empty, 2nd) to 20.8 (carrying, 5th); at least 1.6
+        # (1.5× margin), so a bank half as good on its worst return fails
+        assert s.rms_error >= 1.6 * b.rms_error, (b.mode, b.number, s.rms_error / b.rms_error)
 
 
 @pytest.mark.parametrize("law", ["mode_bank", "computed_torque", "slotine_li_bank"])
@@ -41,8 +46,8 @@ def test_every_logged_estimate_is_physically_consistent(runs: dict[str, pa.Resul
     result = runs[law]
     inertial = result.theta_hat[:, :, : 10 * 6]
     lowest = np.linalg.eigvalsh(consistency.pseudo_inertias(inertial.reshape(-1)))[:, 0]
-    assert lowest.min() > 0.0
-    assert len(result.t) > 10_000
+    assert lowest.min() > 0.0  # measured 1.8e-4 kg·m² for every law
+    assert len(result.t) == 16_001  # every logged sample checked: 80 s at dt · log_every = 5 ms, and t = 0
 
 
 def test_without_the_metric_a_tenth_of_the_gain_breaks_the_estimate() -> None:
