@@ -1,10 +1,12 @@
 """``make mutate``: mutmut over the core, one worker, module by module; then docs/mutation.md.
 
-    python tests/mutation_run.py run MODULE...   # mutants of each module that have no result yet (cached in mutants/)
+    python tests/mutation_run.py run MODULE...   # mutants of each module without a verdict yet (cached in mutants/)
     python tests/mutation_run.py report PATH     # the report from the results and tests/mutation_notes.toml
 
-A module is a dotted name under ``piecewise_adaptive`` ("robot", "controllers", "simulation.sampled"). The verdicts
-live in mutants/**/*.meta (mutmut's own cache). A survivor is explained in tests/mutation_notes.toml: either
+A module is a dotted name under ``piecewise_adaptive`` ("robot", "controllers", "simulation.sampled"); each runs in
+its own working copy mutants/<module>/, whose pyproject narrows [tool.mutmut] to that module and the test files of
+``TESTS``, so that a surviving mutant costs the time of those files only. The verdicts live in mutmut's own cache
+(mutants/<module>/mutants/**/*.meta). A survivor is explained in tests/mutation_notes.toml: either
 ``equivalent = "why"`` (no test can tell it from the original) or ``killed_by = "test id"`` (a test written since the
 run kills it; the next run checks that). Run at a clean commit: the report names it.
 """
@@ -13,6 +15,7 @@ from __future__ import annotations
 
 import datetime
 import json
+import shutil
 import subprocess
 import sys
 import tomllib
@@ -20,20 +23,41 @@ from collections import Counter
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-MUTANTS = ROOT / "mutants" / "src" / "piecewise_adaptive"
+WORK = ROOT / "mutants"  # one working copy per module: mutants/<module>/ (mutmut keeps its own mutants/ there)
 NOTES = ROOT / "tests" / "mutation_notes.toml"
 MUTMUT = Path(sys.executable).with_name("mutmut")
+#: the fast tests that a module's mutants run against (mutmut then picks, per mutated function, those that reach it)
+TESTS = {
+    "parameters": ["tests/test_parameters.py", "tests/test_robot.py"],
+    "lyapunov": ["tests/test_lyapunov.py", "tests/simulation/test_continuous.py"],
+    "consistency": ["tests/test_consistency.py", "tests/controllers/test_bank_law.py"],
+    "simulation.integrators": ["tests/simulation/test_integrators.py", "tests/simulation/test_continuous.py"],
+    "controllers": ["tests/controllers/"],
+    "estimators": ["tests/test_estimators.py", "tests/test_bank_files.py"],
+    "realtime": ["tests/test_realtime.py"],
+    "simulation.sampled": ["tests/simulation/test_sampled.py"],
+    "simulation.continuous": ["tests/simulation/test_continuous.py"],
+    "urdf": ["tests/test_urdf.py", "tests/test_robot.py"],
+    "robot": ["tests/test_robot.py", "tests/test_payloads.py", "tests/test_two_link.py"],
+}
+COPIED = ("src", "tests", "urdf", "scenarios", "examples")
 #: mutmut's exit codes (mutmut.stats.status_by_exit_code), as the report counts them
 STATUS = {1: "killed", 3: "killed", 0: "survived", 5: "no tests", 33: "no tests", 34: "skipped", 36: "timeout",
           -24: "timeout", 24: "timeout", 152: "timeout", 255: "timeout", 37: "killed", -11: "crashed", -9: "crashed",
           None: "not run"}
 
 
+def _source(module: str) -> Path:
+    path = Path("src", "piecewise_adaptive", *module.split("."))
+    return path if (ROOT / path).is_dir() else path.with_suffix(".py")
+
+
 def _meta_files(module: str) -> list[Path]:
-    path = MUTANTS.joinpath(*module.split("."))
-    if path.is_dir():
-        return sorted(p for p in path.rglob("*.py.meta") if p.name != "__init__.py.meta")
-    return [path.with_suffix(".py.meta")] if path.with_suffix(".py.meta").is_file() else []
+    mutated = WORK / module / "mutants" / _source(module)
+    if mutated.is_dir():
+        return sorted(p for p in mutated.rglob("*.py.meta") if p.name != "__init__.py.meta")
+    meta = mutated.with_name(mutated.name + ".meta")
+    return [meta] if meta.is_file() else []
 
 
 def results(module: str) -> dict[str, int | None]:
@@ -44,16 +68,29 @@ def results(module: str) -> dict[str, int | None]:
     return out
 
 
+def _config(module: str) -> str:
+    """pyproject.toml of the module's working copy: ours, with [tool.mutmut] narrowed to the module and its tests."""
+    text = (ROOT / "pyproject.toml").read_text()
+    head, _, rest = text.partition("[tool.mutmut]")
+    base = tomllib.loads(text)["tool"]["mutmut"]
+    source = _source(module)
+    base["only_mutate"] = [f"{source}/*" if source.suffix == "" else str(source)]
+    base["pytest_add_cli_args_test_selection"] = TESTS[module]
+    tail = rest[rest.find("\n[", 1):] if "\n[" in rest else ""
+    body = "\n".join(f"{key} = {json.dumps(value)}" for key, value in base.items())
+    return f"{head}[tool.mutmut]\n{body}\n{tail}"
+
+
 def run(modules: list[str]) -> None:
     for module in modules:
-        if not _meta_files(module):  # first run: let mutmut generate the mutants (and collect its stats)
-            subprocess.run([str(MUTMUT), "run", "--max-children", "1", "piecewise_adaptive.no_such_mutant"],  # noqa: S603
-                           cwd=ROOT, check=False)
-        todo = [name for name, code in results(module).items() if code is None]
-        print(f"{module}: {len(todo)} mutants to run", flush=True)
-        for start in range(0, len(todo), 400):  # mutmut reruns exactly the mutants it is given
-            subprocess.run([str(MUTMUT), "run", "--max-children", "1", *todo[start:start + 400]],  # noqa: S603
-                           cwd=ROOT, check=True)
+        work = WORK / module
+        work.mkdir(parents=True, exist_ok=True)
+        for name in COPIED:  # the checkout as it is now (mutmut re-mutates what changed, keeps other verdicts)
+            shutil.copytree(ROOT / name, work / name, dirs_exist_ok=True,
+                            ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
+        (work / "pyproject.toml").write_text(_config(module))
+        print(f"{module}: mutmut against {' '.join(TESTS[module])}", flush=True)
+        subprocess.run([str(MUTMUT), "run", "--max-children", "1"], cwd=work, check=True)  # noqa: S603
 
 
 def _status(code: int | None) -> str:
@@ -71,15 +108,16 @@ def report(path: Path, modules: list[str]) -> None:
         "# Mutation testing of the core",
         "",
         f"Generated by `make mutate` (mutmut, one worker) at commit {commit}"
-        f"{' with uncommitted changes' if dirty else ''} on {stamp}. Each mutant runs against the fast tests "
-        "(`-m 'not slow'`) that reach the mutated function, among the test files listed in `[tool.mutmut]` of "
-        "pyproject.toml; error-message text (`raise` statements) is not mutated. A survivor is *equivalent* when "
-        "no test could tell it from the original (the reason is given), or *killed since* when a test written "
-        "after the run kills it (named); the score is killed / (mutants − equivalent), timeouts counting as "
-        "killed (a mutant that hangs the loop is caught).",
+        f"{' with uncommitted changes' if dirty else ''} on {stamp}. " + " ".join([
+            "Each mutant runs against the fast tests (`-m 'not slow'`) that reach the mutated function, among the",
+            "module's test files (the table; `TESTS` in tests/mutation_run.py); error-message text (`raise`",
+            "statements) is not mutated. A survivor is *equivalent* when no test could tell it from the original",
+            "(the reason is given), or *killed since* when a test written after the run kills it (named). The score",
+            "is killed / (mutants − equivalent), timeouts counting as killed (a mutant that hangs the loop is caught).",
+        ]),
         "",
-        "| module | mutants | killed | timeout | survived | equivalent | killed since | not run | score |",
-        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+        "| module | test files | mutants | killed | timeout | survived | equivalent | killed since | not run | score |",
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     survivors: list[str] = []
     for module in modules:
@@ -91,7 +129,8 @@ def report(path: Path, modules: list[str]) -> None:
         killed = count["killed"] + count["timeout"] + len(since)
         judged = len(res) - count["not run"] - len(equivalent)
         score = f"{100.0 * killed / judged:.1f} %" if judged and not count["not run"] else "–"
-        lines.append(f"| `{module}` | {len(res)} | {count['killed']} | {count['timeout']} | {len(surv)} | "
+        files = ", ".join(f.removeprefix("tests/") for f in TESTS[module])
+        lines.append(f"| `{module}` | {files} | {len(res)} | {count['killed']} | {count['timeout']} | {len(surv)} | "
                      f"{len(equivalent)} | {len(since)} | {count['not run']} | {score} |")
         for name in surv:
             note = notes.get(name, {})
