@@ -204,6 +204,9 @@ def test_a_duration_too_long_to_check_is_refused() -> None:
         (["simulation", "seed"], 1.5, "seed"),
         (["simulation", "seed"], -1, "seed"),
         (["modes", "links"], 3, "'links' and 'payloads' must be lists"),
+        (["schedule", "period"], None, "schedule period"),
+        (["controller", "modes"], None, "expected a table"),
+        (["controller", "bounds"], None, "expected a table"),
     ],
 )
 def test_fuzzed_inputs_are_refused_by_our_errors(path: list[str], value: object, match: str) -> None:

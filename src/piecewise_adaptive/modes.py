@@ -8,6 +8,8 @@ from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numpy as np
+
 from piecewise_adaptive import _checks
 from piecewise_adaptive.errors import ConfigError, UnknownNameError
 from piecewise_adaptive.robot import Robot
@@ -62,7 +64,7 @@ class PeriodicSchedule(Schedule):
         if len(sequence) == 0:
             raise ConfigError("schedule sequence", list(sequence), "at least one mode name")
         self.sequence = [str(s) for s in sequence]
-        periods = [period] * len(self.sequence) if isinstance(period, (int, float)) else list(period)
+        periods = [period] * len(self.sequence) if np.ndim(period) == 0 else list(period)  # type: ignore[arg-type]
         if len(periods) != len(self.sequence):
             raise ConfigError("schedule period", period, f"one number or {len(self.sequence)} numbers")
         self.periods = [_checks.positive(p, "schedule period [s]") for p in periods]

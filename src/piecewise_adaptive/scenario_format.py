@@ -180,10 +180,10 @@ def parse_controller(data: object) -> ControllerSettings:
             raise ScenarioError("[controller] freeze", f"expected a list of names, got {freeze!r}")
         values["freeze"] = tuple(freeze)
     if "bounds" in c:
-        values["bounds"] = dict(table(c["bounds"], "[controller] bounds", tuple(c["bounds"])))
+        values["bounds"] = dict(table(c["bounds"], "[controller] bounds", _keys(c["bounds"])))
     if "modes" in c:
         per_mode = {}
-        for name, gains in table(c["modes"], "[controller.modes]", tuple(c["modes"])).items():
+        for name, gains in table(c["modes"], "[controller.modes]", _keys(c["modes"])).items():
             g = table(gains, f"[controller.modes.{name}]", tuple(MODE_GAINS))
             _one_kd(g, f"[controller.modes.{name}]")
             per_mode[str(name)] = ModeSettings(**{MODE_GAINS[k]: v for k, v in g.items()})
@@ -195,3 +195,8 @@ def _one_kd(gains: Mapping[str, Any], where: str) -> None:
     if "KD" in gains and "KD_bandwidth" in gains:
         raise ScenarioError(where, "give KD (absolute, N·m·s/rad) or KD_bandwidth (1/s, K_D = KD_bandwidth · D(q0)), "
                                    "not both")
+
+
+def _keys(data: object) -> tuple[str, ...]:
+    """The keys of a table whose keys are free (mode names, parameter names); none if it is not a table."""
+    return tuple(data) if isinstance(data, Mapping) else ()
