@@ -51,8 +51,9 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/step.py
 
 # mutation testing of the core, not part of CI (hours on 2 cores): mutmut, ONE worker, module by module, each mutant
-# against the fast tests that reach its function. Verdicts are cached in mutants/: a second run only does the mutants
-# without one (delete mutants/ to start over). Then docs/mutation.md from the verdicts and tests/mutation_notes.toml.
+# against the fast tests of its module that reach its function. Verdicts are cached in mutants/: a second run redoes
+# the survivors and the mutants without one (delete mutants/ to start over). Then docs/mutation.md from the
+# verdicts and tests/mutation_notes.toml.
 MUTATE_MODULES ?= parameters lyapunov consistency simulation.integrators controllers estimators realtime \
 	simulation.sampled simulation.continuous urdf robot
 mutate: $(STAMP)

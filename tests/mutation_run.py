@@ -47,6 +47,9 @@ STATUS = {1: "killed", 3: "killed", 0: "survived", 5: "no tests", 33: "no tests"
           None: "not run"}
 
 
+UNKILLED = ("survived", "no tests", "suspicious", "crashed")
+
+
 def _source(module: str) -> Path:
     path = Path("src", "piecewise_adaptive", *module.split("."))
     return path if (ROOT / path).is_dir() else path.with_suffix(".py")
@@ -90,6 +93,10 @@ def run(modules: list[str]) -> None:
                             ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
         (work / "pyproject.toml").write_text(_config(module))
         print(f"{module}: mutmut against {' '.join(TESTS[module])}", flush=True)
+        # the survivors of an earlier run first: tests may have been written since (mutmut reruns what it is named)
+        again = [name for name, code in results(module).items() if _status(code) in UNKILLED]
+        if again:
+            subprocess.run([str(MUTMUT), "run", "--max-children", "1", *again], cwd=work, check=True)  # noqa: S603
         subprocess.run([str(MUTMUT), "run", "--max-children", "1"], cwd=work, check=True)  # noqa: S603
 
 
@@ -123,7 +130,7 @@ def report(path: Path, modules: list[str]) -> None:
     for module in modules:
         res = results(module)
         count = Counter(_status(c) for c in res.values())
-        surv = sorted(n for n, c in res.items() if _status(c) in ("survived", "no tests", "suspicious", "crashed"))
+        surv = sorted(n for n, c in res.items() if _status(c) in UNKILLED)
         equivalent = [n for n in surv if "equivalent" in notes.get(n, {})]
         since = [n for n in surv if "killed_by" in notes.get(n, {})]
         killed = count["killed"] + count["timeout"] + len(since)

@@ -49,3 +49,12 @@ def test_bregman_divergence(ur5: pa.Robot) -> None:
     assert np.allclose(consistency.bregman(inertial, inertial), 0.0, atol=1e-12)
     assert np.all(consistency.bregman(inertial, 0.8 * inertial) > 0)
     assert np.all(consistency.bregman(0.8 * inertial, inertial) > 0)
+
+
+def test_smallest_eigenvalues_are_the_smallest(rng: np.random.Generator) -> None:
+    """Per body, the lowest eigenvalue of J (not another one): random bodies, most of them inconsistent."""
+    inertial = rng.normal(size=40)
+    expected = [np.linalg.eigvalsh(pin.PseudoInertia.FromDynamicParameters(pi).toMatrix()).min()
+                for pi in inertial.reshape(-1, 10)]
+    assert np.allclose(consistency.smallest_eigenvalues(inertial), expected, rtol=0.0, atol=1e-12)
+    assert min(expected) < 0.0 < max(np.linalg.eigvalsh(consistency.pseudo_inertias(inertial))[:, 1])

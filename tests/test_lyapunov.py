@@ -26,3 +26,19 @@ def test_non_hurwitz_is_refused() -> None:
     a = np.array([[0.0, 1.0], [1.0, 0.0]])
     with pytest.raises(ConfigError, match="Hurwitz"):
         lyapunov_matrix(a, np.eye(2))
+
+
+@pytest.mark.parametrize(("k0", "k1"), [(0.0, 1.0), (-0.1, 1.0)])
+def test_a_marginal_or_slowly_unstable_error_system_is_refused(k0: float, k1: float) -> None:
+    """K0 = 0 puts an eigenvalue exactly at 0; K0 = −0.1 one at +0.092 1/s: neither is Hurwitz."""
+    a, _ = error_matrices(np.array([k0]), np.array([k1]))
+    with pytest.raises(ConfigError, match="Hurwitz"):
+        lyapunov_matrix(a, np.eye(2))
+
+
+def test_a_q_that_is_not_positive_definite_is_refused() -> None:
+    a, _ = error_matrices(np.array([100.0]), np.array([20.0]))
+    with pytest.raises(ConfigError, match="not positive definite"):
+        lyapunov_matrix(a, np.zeros((2, 2)))  # P = 0 exactly
+    with pytest.raises(ConfigError, match="not positive definite"):
+        lyapunov_matrix(a, -np.eye(2))
