@@ -115,8 +115,20 @@ def test_warm_start_halves_the_first_visit_error() -> None:
 def test_cli_bank_out_then_in(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     bank = tmp_path / "shift.bank"
     assert main(["run", "ur5_payload_cycle", "--duration", "0.5", "--bank-out", str(bank), "--quiet"]) == 0
-    assert bank.is_file()
-    assert main(["run", "ur5_payload_cycle", "--duration", "0.5", "--bank-in", str(bank), "--quiet"]) == 0
+    # the file holds what the run learnt: the same run in Python ends with exactly these estimates, which moved
+    sc = pa.load_scenario("ur5_payload_cycle").replace(duration=0.5)
+    law = sc.build_controller()
+    sc.run(controller=law)
+    saved = pa.ModeBank.load(bank, sc.robot, sc.mode_names)
+    assert law.bank is not None  # type: ignore[attr-defined]
+    assert np.array_equal(saved.estimates, law.bank.estimates)  # type: ignore[attr-defined]
+    fresh = sc.build_controller().bank  # type: ignore[attr-defined]
+    assert not np.array_equal(saved.estimates[saved.slot_of_mode[0]], fresh.estimates[fresh.slot_of_mode[0]])
+    # and the next shift starts from it
+    second = tmp_path / "second.npz"
+    assert main(["run", "ur5_payload_cycle", "--duration", "0.5", "--bank-in", str(bank), "--out", str(second),
+                 "--quiet"]) == 0
+    assert np.array_equal(pa.Result.load(second).theta_hat[0], saved.estimates)
     assert main(["run", "thesis_case1_adaptive", "--duration", "0.5", "--bank-in", str(bank), "--quiet"]) == 2
     assert "learnt on robot 'ur5'" in capsys.readouterr().err
     assert main(["run", "thesis_case1_nominal", "--duration", "0.1", "--bank-out", str(bank), "--quiet"]) == 2

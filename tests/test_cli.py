@@ -77,13 +77,17 @@ def test_console_script_is_installed(tmp_path: Path) -> None:
         capture_output=True, text=True, check=False, timeout=120,
     )
     assert done.returncode == 0, done.stderr
-    assert out.is_file()
+    result = pa.Result.load(out)
+    assert result.t[-1] == pytest.approx(0.05)
+    assert result.info.name == "thesis_case1_nominal"
 
 
 @pytest.mark.slow
 def test_reproduce_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["reproduce", "--quick", "--out", str(tmp_path), "--quiet"]) == 0
-    assert (tmp_path / "REPORT.md").is_file()
-    assert (tmp_path / "fig_5_14_inverse.png").is_file()
+    text = (tmp_path / "REPORT.md").read_text()
+    assert "## Mode bank against the single estimate" in text
+    assert "(fig_5_14_inverse.png)" in text  # the report shows the figure it wrote
+    assert (tmp_path / "fig_5_14_inverse.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "wrote" in capsys.readouterr().out
     assert main(["reproduce", "--quick", "--report", str(tmp_path / "no" / "R.md"), "--quiet"]) == 2

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import record_figures
 
 import piecewise_adaptive as pa
 from piecewise_adaptive.studies.comparison import LAWS, SYSTEMS, compare, comparison_scenario, matched_passivity
@@ -39,15 +40,30 @@ def test_matched_gamma_scales_by_p22() -> None:
             assert np.allclose(np.asarray(scaled[mode.name].gamma)[live], effective[live] * p22)
 
 
-def test_compare_writes_a_complete_report(tmp_path: Path) -> None:
+def test_compare_writes_a_complete_report(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    figures = record_figures(monkeypatch)
     path = compare(tmp_path, duration=0.5, progress=False)
     text = path.read_text()
     for _, _, label in LAWS.values():
         assert label in text
-    for system in SYSTEMS:
-        assert (tmp_path / f"compare_laws_{system}.png").is_file()
     assert "## Which law when" in text
-    assert sum(line.startswith("| --- |") for line in text.splitlines()) == len(SYSTEMS)
+    lines = text.splitlines()
+    assert sum(line.startswith("| --- |") for line in lines) == len(SYSTEMS)
+    assert sorted(p.name for _, p in figures) == sorted(f"compare_laws_{system}.png" for system in SYSTEMS)
+    for system in SYSTEMS:
+        # the table's first row and the figure's curves are the runs themselves: rerun two of the laws
+        header = next(i for i, line in enumerate(lines) if line.startswith("| mode |") and
+                      f"Scenario `{SYSTEMS[system][0]}`" in "\n".join(lines[max(0, i - 3):i]))
+        labels = [c.strip() for c in lines[header].strip("|").split("|")]
+        row = [c.strip() for c in lines[header + 2].strip("|").split("|")]
+        fig = next(f for f, p in figures if p.name == f"compare_laws_{system}.png")
+        curves = {line.get_label(): line for line in fig.axes[0].get_lines()}  # type: ignore[attr-defined]
+        for law in ("computed_torque", "slotine_li_bank"):
+            result = comparison_scenario(system, LAWS[law][0]).replace(duration=0.5).run()
+            label = LAWS[law][2]
+            assert row[labels.index(label)] == f"{result.visits()[0].rms_error:.2e}", (system, law)
+            assert np.allclose(curves[label].get_ydata(), np.maximum(np.linalg.norm(result.error, axis=1), 1e-16),
+                               rtol=1e-12, atol=0.0), (system, law)
 
 
 def test_unknown_system_or_law() -> None:
