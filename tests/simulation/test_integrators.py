@@ -3,11 +3,14 @@ rejected stage retried smaller, the step floor naming its component; RK4's order
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 import scipy.linalg
 
 from piecewise_adaptive.errors import EstimateInertiaError
+from piecewise_adaptive.simulation import integrators
 from piecewise_adaptive.simulation.integrators import DormandPrince, StepSizeError, rk4_step
 
 A = np.array([[0.0, 1.0], [-100.0, -20.0]])  # a double pole at -10 1/s, like K0 = 100, K1 = 20
@@ -72,6 +75,34 @@ def test_the_step_floor_names_the_component_that_forces_it() -> None:
         solver.segment(0.0, 2.0, np.array([0.0, 1.0]), blow_up(0.0, np.zeros(2)), lambda *args: None)
     assert info.value.component == 1
     assert 0.99 < info.value.t < 1.0
+    assert info.value.cause is None  # no stage failed: the error alone forced the step down
+    found = re.fullmatch(r"step ([0-9.e+-]+) s at t = ([0-9.e+-]+) s", str(info.value))
+    assert found is not None
+    assert float(found.group(1)) == pytest.approx(info.value.h, rel=1e-2)
+    assert float(found.group(2)) == pytest.approx(info.value.t, rel=1e-5)
+
+
+def test_a_projection_is_kept_and_its_rate_evaluated_again() -> None:
+    """accept() may move x_new (bounds on θ̂): the step goes on from the moved state, whose rate is computed anew."""
+    def rhs(t: float, x: np.ndarray) -> np.ndarray:
+        return np.array([1.0 + t, -x[1] + t * x[0]])
+
+    ceiling = 0.3
+    moved = []
+
+    def project(t: float, h: float, x_old: np.ndarray, x_new: np.ndarray) -> np.ndarray | None:
+        if x_new[0] <= ceiling:
+            return None
+        moved.append(t + h)
+        return np.array([ceiling, x_new[1]])
+
+    solver = _solver(rhs, max_step=0.05)
+    x, f = solver.segment(0.0, 1.0, np.zeros(2), rhs(0.0, np.zeros(2)), project)
+    assert moved  # the projection was exercised
+    assert x[0] == ceiling
+    assert np.array_equal(f, rhs(1.0, x))  # the rate at the projected end state, not the unprojected one
+    t_hit = -1.0 + np.sqrt(1.0 + 2.0 * ceiling)  # x0 = t + t²/2 reaches the ceiling at 0.2649 s
+    assert t_hit < moved[0] < t_hit + 0.05  # at the end of the step that crosses it (max_step 0.05 s)
 
 
 @pytest.mark.parametrize("h", [0.1, 0.05])
@@ -85,3 +116,21 @@ def test_rk4_is_fourth_order(h: float) -> None:
         x = rk4_step(grow, k * h, h, x, grow(k * h, x))
     error = abs(float(x[0]) - np.e)
     assert error == pytest.approx(np.e * h**4 / 120.0, rel=0.3)  # the leading term of the global error
+
+
+@pytest.mark.parametrize("rtol", [1e-4, 1e-6, 1e-8])
+def test_every_accepted_step_meets_the_tolerance(rtol: float) -> None:
+    """The embedded error of each accepted step, recomputed from its stages, is within atol + rtol·|x|; at
+    rtol = 1e-4 a rejected step's error ratio is 1.22, so accepting up to 2 would fail."""
+    ratios: list[float] = []
+    solver = _solver(_linear, rtol=rtol)
+
+    def accept(t: float, h: float, x_old: np.ndarray, x_new: np.ndarray) -> None:
+        err = h * (integrators._E @ solver.k)
+        ratios.append(float((np.abs(err) / (solver.atol + solver.rtol * np.maximum(abs(x_old), abs(x_new)))).max()))
+
+    x0 = np.array([1.0, -3.0])
+    solver.segment(0.0, 3.0, x0, _linear(0.0, x0), accept)
+    assert len(ratios) > 20
+    assert max(ratios) <= 1.0
+    assert max(ratios) > 0.5  # and the steps are not needlessly small (measured 0.84, 0.88, 0.71)
