@@ -60,22 +60,25 @@ def _balance(sc: pa.Scenario, result: pa.Result) -> list[float]:
 # K_D / D sets the fastest pole: the UR5's light wrists take K_D = 10 at dt = 1 ms
 THESIS = {"gamma": 0.001, "gamma_convention": "inverse", "lam": 1.0, "kd": 100.0}
 UR5 = {"gamma": 0.2, "lam": 10.0, "kd": 10.0}
+# (scenario, law, step [s], overrides, |balance| measured: each bound is 1.6× it, so twice the error fails)
 CASES = [
-    ("thesis_case1_adaptive", "slotine_li_bank", 5e-4, THESIS),
-    ("thesis_case1_adaptive", "slotine_li", 5e-4, THESIS),
-    ("ur5_payload_cycle", "slotine_li_bank", 1e-3, UR5),
-    ("ur5_payload_cycle", "slotine_li", 1e-3, UR5),
+    ("thesis_case1_adaptive", "slotine_li_bank", 5e-4, THESIS, 4.98e-5),
+    ("thesis_case1_adaptive", "slotine_li", 5e-4, THESIS, 1.22e-6),
+    ("ur5_payload_cycle", "slotine_li_bank", 1e-3, UR5, 2.82e-9),
+    ("ur5_payload_cycle", "slotine_li", 1e-3, UR5, 2.82e-9),
 ]
 
 
-@pytest.mark.parametrize(("name", "kind", "dt", "extra"), CASES)
-def test_lyapunov_never_increases_inside_a_segment(name: str, kind: str, dt: float, extra: dict[str, object]) -> None:
+@pytest.mark.parametrize(("name", "kind", "dt", "extra", "measured"), CASES)
+def test_lyapunov_never_increases_inside_a_segment(
+    name: str, kind: str, dt: float, extra: dict[str, object], measured: float,
+) -> None:
     sc = shortened(name, period=1.0, duration=4.0, dt=dt, kind=kind, **extra)
     result = sc.run()
     for i0, i1 in result.segments()[:-1]:
         v = result.V[i0:i1]
         assert np.diff(v).max() <= 1e-10 * v.max()
-    assert np.abs(_balance(sc, result)).max() < 1e-3
+    assert np.abs(_balance(sc, result)).max() < 1.6 * measured
     assert np.abs(result.theta_hat[-1] - result.theta_hat[0]).max() > 1e-3
 
 
@@ -132,7 +135,7 @@ def test_passivity_nominal_converges() -> None:
     sc = sc.replace(controller=dataclasses.replace(sc.controller, kind="passivity_nominal", lam=2.0, kd=50.0))
     result = sc.replace(duration=20.0).run()
     last = result.t >= 15.0
-    assert np.abs(result.error[last]).max() < 1e-6
+    assert np.abs(result.error[last]).max() < 1e-10  # measured 5.8e-11 rad after 15 s (1.7× margin)
     v = result.V
     for i0, i1 in result.segments()[:-1]:
         assert np.diff(v[i0:i1]).max() <= 1e-10 * v[i0:i1].max() + 1e-15

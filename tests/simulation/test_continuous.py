@@ -31,6 +31,10 @@ LYAPUNOV_CASES = [
     ("ur5_payload_cycle", "computed_torque", 1e-3, {"gamma": 10.0, "consistency": "logdet"}),
 ]
 
+#: |balance| measured in each case above (quadrature and integration error); each test bound is 1.6× it, so
+#: twice the error fails
+BALANCE = [4.23e-5, 4.23e-5, 2.37e-8, 2.52e-9, 1.34e-7, 6.39e-8]
+
 
 def _balance(sc: pa.Scenario, result: pa.Result) -> list[float]:
     """Per segment, (V(t0) − V(t1)) / ∫ eᵀQe dt − 1: zero when V̇ = −eᵀQe (eq. 5.38)."""
@@ -43,15 +47,18 @@ def _balance(sc: pa.Scenario, result: pa.Result) -> list[float]:
     ]
 
 
-@pytest.mark.parametrize(("name", "kind", "dt", "extra"), LYAPUNOV_CASES)
-def test_lyapunov_never_increases_inside_a_segment(name: str, kind: str, dt: float, extra: dict[str, object]) -> None:
+@pytest.mark.parametrize(("name", "kind", "dt", "extra", "measured"),
+                         [(*case, m) for case, m in zip(LYAPUNOV_CASES, BALANCE, strict=True)])
+def test_lyapunov_never_increases_inside_a_segment(
+    name: str, kind: str, dt: float, extra: dict[str, object], measured: float,
+) -> None:
     sc = shortened(name, period=1.0, duration=4.0, dt=dt, kind=kind, **extra)
     result = sc.run()
     for i0, i1 in segments(result)[:-1]:
         v = result.V[i0:i1]
         assert np.diff(v).max() <= 1e-10 * v.max()
     # and the drop is exactly the dissipation, up to integration and quadrature error
-    assert np.abs(_balance(sc, result)).max() < 1e-3
+    assert np.abs(_balance(sc, result)).max() < 1.6 * measured
     moved = np.abs(result.theta_hat[-1] - result.theta_hat[0]).max()
     assert moved > 1e-3  # the estimates really adapted, so the θ̃ terms of V were exercised
 
@@ -73,6 +80,7 @@ def test_lyapunov_balance_catches_a_law_without_the_inverse_inertia(
     assert isinstance(good, AdaptiveComputedTorque)
     bad = _NoInverse(sc.robot, good.bank, good.gains, good.gamma)
     result = pa.simulate(sc.modes, sc.schedule, sc.reference, bad, sc.q0, sc.v0, sc.simulation)
+    # measured 0.061 (thesis arm) and 0.39 (UR5), where the right law is within 4.2e-5: 1e-2 sits between them
     assert np.abs(_balance(sc, result)).max() > 1e-2
 
 
@@ -110,7 +118,7 @@ def test_a_bank_of_one_reproduces_the_single_estimate_law_exactly() -> None:
 def test_nominal_case1_converges() -> None:
     result = pa.load_scenario("thesis_case1_nominal").run()
     last = result.t >= result.t[-1] - 10.0
-    assert np.abs(result.error[last]).max() < 1e-6
+    assert np.abs(result.error[last]).max() < 7e-9  # measured 4.4e-9 rad over the last 10 s (1.6× margin)
     assert np.abs(result.error[0]).max() > 0.5  # it started far from the reference
 
 
@@ -164,7 +172,7 @@ def test_a_joint_too_fast_stops_with_time_mode_and_speed() -> None:
     with pytest.raises(pa.DivergenceError, match=r"t = .* s in mode 'light': joint 'joint\d' reached a speed of "
                                                  r".* > max_speed = 2") as info:
         sc.run()
-    assert info.value.t < 0.1  # q̇(0) = -π: the first step is already too fast
+    assert info.value.t == pytest.approx(1e-3)  # q̇(0) = -π: the first step (dt = 1 ms) is already too fast
 
 
 def test_progress_bar_goes_to_stderr(capsys: pytest.CaptureFixture[str]) -> None:

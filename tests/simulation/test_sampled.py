@@ -19,8 +19,11 @@ def test_fast_sampling_reproduces_the_continuous_law(kind: str) -> None:
     continuous = sc.run()
     sampled = dataclasses.replace(sc, simulation=dataclasses.replace(
         sc.simulation, control="sampled", control_rate=2000.0, acceleration="exact", torque_limit="none")).run()
+    # measured: within 5.2e-4 (mode_bank, exact q̈) and 3.2e-2 (slotine_li_bank) of the continuous visit RMS;
+    # bounds 1e-3 and 0.05 (1.9× and 1.6×), so twice the discrepancy fails
+    rel = {"mode_bank": 1e-3, "slotine_li_bank": 0.05}[kind]
     for c, s in zip(continuous.visits(), sampled.visits(), strict=True):
-        assert s.rms_error == pytest.approx(c.rms_error, rel=0.05)
+        assert s.rms_error == pytest.approx(c.rms_error, rel=rel)
 
 
 def test_torque_limits_clip_and_are_counted() -> None:
