@@ -6,7 +6,9 @@ import os
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
+from helpers import record_figures
 
 from piecewise_adaptive.cli import main
 
@@ -34,17 +36,27 @@ def _improves(table: str) -> None:
 
 
 @pytest.mark.slow
-def test_the_python_block_runs_as_written(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_the_python_block_runs_as_written(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                         monkeypatch: pytest.MonkeyPatch) -> None:
+    figures = record_figures(monkeypatch)
     here = Path.cwd()
     os.chdir(tmp_path)
+    names: dict[str, object] = {}
     try:
-        exec(compile(_block("own-arm-python"), "README.md", "exec"), {})  # noqa: S102 (our own README)
+        exec(compile(_block("own-arm-python"), "README.md", "exec"), names)  # noqa: S102 (our own README)
     finally:
         os.chdir(here)
     out = capsys.readouterr().out
     assert out.splitlines()[0] == "7 panda_hand_tcp"
     _improves(out)
-    assert (tmp_path / "panda_part.png").stat().st_size > 20_000
+    # the figure is the block's run: its first panel plots q − q_d of the seven joints against t
+    result = names["result"]
+    assert [p.name for _, p in figures] == ["panda_part.png"]
+    lines = figures[0][0].axes[0].get_lines()  # type: ignore[attr-defined]
+    assert len(lines) == 7
+    for j, line in enumerate(lines):
+        assert np.array_equal(line.get_ydata(), result.error[:, j])  # type: ignore[attr-defined]
+    assert (tmp_path / "panda_part.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 @pytest.mark.slow

@@ -70,7 +70,9 @@ def test_step_does_not_grow_memory() -> None:
         second = tracemalloc.get_traced_memory()[0]
     finally:
         tracemalloc.stop()
-    assert second - first < 20_000  # bytes: nothing accumulates with the number of steps
+    # nothing accumulates with the number of steps: measured 32 bytes more after 2000 more steps (and 32 after
+    # 4000); at most 1000, so a leak of one byte per step fails
+    assert second - first < 1_000
 
 
 def test_example_runs(tmp_path: Path) -> None:
