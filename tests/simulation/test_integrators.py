@@ -62,7 +62,7 @@ def test_a_failing_stage_is_retried_with_a_smaller_step() -> None:
     solver.h = 10.0
     x0 = np.array([1.0, 1.0])
     x, _ = solver.segment(0.0, 2.0, x0, decay(0.0, x0), lambda *args: None)
-    assert solver.rejected > 0
+    assert solver.rejected == 2  # measured: the failed stage, then one step too coarse for the tolerance
     assert np.allclose(x, np.exp(-2.0), rtol=1e-7)
 
 
@@ -134,3 +134,50 @@ def test_every_accepted_step_meets_the_tolerance(rtol: float) -> None:
     assert len(ratios) > 20
     assert max(ratios) <= 1.0
     assert max(ratios) > 0.5  # and the steps are not needlessly small (measured 0.84, 0.88, 0.71)
+
+
+@pytest.mark.parametrize(("rtol", "accepted"), [(1e-4, 47), (1e-6, 96), (1e-8, 187)])
+def test_the_step_control_takes_the_measured_steps(rtol: float, accepted: int) -> None:
+    """The step sequence of the controller (safety 0.9, growth ≤ 5, cut ≥ 0.2, exponent 1/5) on the double pole
+    over 3 s, as measured: any change to its constants or its bookkeeping changes these counts."""
+    solver = _solver(_linear, rtol=rtol)
+    x0 = np.array([1.0, -3.0])
+    solver.segment(0.0, 3.0, x0, _linear(0.0, x0), lambda *args: None)
+    assert (solver.accepted, solver.rejected) == (accepted, 2)
+
+
+def test_an_exact_step_grows_by_the_largest_factor() -> None:
+    """x' = 0: every step's error is exactly 0, so the step grows by 5 (capped by max_step) and never fails."""
+    solver = _solver(lambda t, x: np.zeros(2), max_step=0.4)
+    solver.h = 0.01
+    sizes: list[float] = []
+    x, _ = solver.segment(0.0, 1.0, np.ones(2), np.zeros(2), lambda t, h, a, b: sizes.append(h))
+    assert np.array_equal(x, np.ones(2))
+    assert sizes[:3] == [0.01, 0.05, 0.25]
+    assert solver.rejected == 0
+
+
+def test_a_failed_stage_cuts_the_step_to_a_quarter() -> None:
+    calls = 0
+
+    def once(t: float, x: np.ndarray) -> np.ndarray:
+        nonlocal calls
+        calls += 1
+        if calls == 1:  # the first stage of the first trial step
+            raise EstimateInertiaError("trial stage outside the valid set")
+        return np.zeros(2)
+
+    solver = _solver(once, max_step=10.0)
+    solver.h = 8.0
+    sizes: list[float] = []
+    solver.segment(0.0, 20.0, np.ones(2), np.zeros(2), lambda t, h, a, b: sizes.append(h))
+    assert solver.rejected == 1
+    assert sizes[0] == 2.0  # 8 s × 0.25
+
+
+def test_a_first_step_that_cannot_get_small_enough_has_no_cause() -> None:
+    solver = DormandPrince(_linear, np.full(2, 1e-14), 1e-12, 0.1, 0.05)  # min_step 0.05: one cut is too many
+    with pytest.raises(StepSizeError) as info:
+        solver.segment(0.0, 1.0, np.array([1.0, -3.0]), _linear(0.0, np.array([1.0, -3.0])), lambda *args: None)
+    assert info.value.cause is None
+    assert info.value.t == 0.0
