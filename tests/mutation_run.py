@@ -32,13 +32,15 @@ TESTS = {
     "lyapunov": ["tests/test_lyapunov.py", "tests/simulation/test_continuous.py"],
     "consistency": ["tests/test_consistency.py", "tests/controllers/test_bank_law.py"],
     "simulation.integrators": ["tests/simulation/test_integrators.py", "tests/simulation/test_continuous.py"],
-    "controllers": ["tests/controllers/"],
-    "estimators": ["tests/test_estimators.py", "tests/test_bank_files.py"],
-    "realtime": ["tests/test_realtime.py"],
+    "controllers": ["tests/controllers/", "tests/simulation/test_continuous.py", "tests/test_realtime.py",
+                    "tests/test_scenario.py", "tests/test_bad_inputs.py", "tests/test_bank_files.py"],
+    "estimators": ["tests/test_estimators.py", "tests/test_bank_files.py", "tests/test_realtime.py"],
+    "realtime": ["tests/test_realtime.py", "tests/simulation/test_sampled.py"],
     "simulation.sampled": ["tests/simulation/test_sampled.py"],
-    "simulation.continuous": ["tests/simulation/test_continuous.py"],
-    "urdf": ["tests/test_urdf.py", "tests/test_robot.py"],
-    "robot": ["tests/test_robot.py", "tests/test_payloads.py", "tests/test_two_link.py"],
+    "simulation.continuous": ["tests/simulation/test_continuous.py", "tests/controllers/test_slotine_li.py",
+                              "tests/test_two_link.py"],
+    "urdf": ["tests/test_urdf.py", "tests/test_robot.py", "tests/test_payloads.py", "tests/test_bad_inputs.py"],
+    "robot": ["tests/test_robot.py", "tests/test_payloads.py", "tests/test_two_link.py", "tests/test_urdf.py"],
 }
 COPIED = ("src", "tests", "urdf", "scenarios", "examples")
 #: mutmut's exit codes (mutmut.stats.status_by_exit_code), as the report counts them
