@@ -205,6 +205,7 @@ def test_a_duration_too_long_to_check_is_refused() -> None:
         (["simulation", "seed"], -1, "seed"),
         (["modes", "links"], 3, "'links' and 'payloads' must be lists"),
         (["schedule", "period"], None, "schedule period"),
+        (["schedule", "period"], [[1.0, 2.0], [3.0]], "schedule period"),
         (["controller", "modes"], None, "expected a table"),
         (["controller", "bounds"], None, "expected a table"),
     ],

@@ -64,7 +64,8 @@ class PeriodicSchedule(Schedule):
         if len(sequence) == 0:
             raise ConfigError("schedule sequence", list(sequence), "at least one mode name")
         self.sequence = [str(s) for s in sequence]
-        periods = [period] * len(self.sequence) if np.ndim(period) == 0 else list(period)  # type: ignore[arg-type]
+        several = isinstance(period, (list, tuple, np.ndarray))  # anything else is one period, checked below
+        periods = list(period) if several else [period] * len(self.sequence)  # type: ignore[arg-type]
         if len(periods) != len(self.sequence):
             raise ConfigError("schedule period", period, f"one number or {len(self.sequence)} numbers")
         self.periods = [_checks.positive(p, "schedule period [s]") for p in periods]
