@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
+from helpers import shortened
 
 import piecewise_adaptive as pa
+from piecewise_adaptive.controllers.base import Trace
 
 
 def test_loop_state_refers_and_counts() -> None:
@@ -42,3 +45,37 @@ def test_default_hooks_of_a_law_without_estimates() -> None:
     assert law.estimate_shape == (0, 0)
     assert law.state_derivative(pa.LoopState(2), np.zeros(0)).shape == (0,)
     assert not law.reads_acceleration
+
+
+@pytest.mark.parametrize(("scenario", "kind", "consistency"), [
+    ("ur5_payload_cycle", "mode_bank", "logdet"), ("ur5_payload_cycle", "computed_torque", "logdet"),
+    ("ur5_payload_cycle", "slotine_li_bank", "logdet"), ("ur5_payload_cycle", "slotine_li", "logdet"),
+    ("thesis_case1_adaptive", "mode_bank", "none"), ("thesis_case1_adaptive", "slotine_li", "none"),
+    ("ur5_payload_cycle", "nominal", "none"), ("thesis_case1_adaptive", "passivity_nominal", "none"),
+])
+def test_the_batched_lyapunov_function_equals_the_one_sample_at_a_time(scenario: str, kind: str,
+                                                                       consistency: str) -> None:
+    """Each law's batched V over a run (what Result.V holds) equals its ``lyapunov`` evaluated sample by sample
+    (eᵀPe or ½sᵀDs, plus Σ θ̃ᵀΓ⁻¹θ̃ or the Bregman term) with the bank as it was at that sample: two codes, one V.
+    Without a bank, the loop is the base class's own ``lyapunov_many``."""
+    sc = shortened(scenario, period=0.25, duration=0.6, kind=kind, consistency=consistency)
+    law = sc.build_controller()
+    result = sc.run(controller=law)
+    trace = Trace(result.t, result.q, result.v, result.q_des, result.v_des, result.mode, result.theta_hat)
+    batched = law.lyapunov_many(trace, result.theta_true)
+    assert np.array_equal(batched, result.V)
+    bank = getattr(law, "bank", None)
+    if bank is None or bank.n_slots == 1:
+        one_by_one = pa.Controller.lyapunov_many(law, trace, result.theta_true)
+    else:  # the bank's other slots as logged at each sample (the base loop would see the bank's final state)
+        state, slots, out = pa.LoopState(sc.robot.nv), law.slot_of_mode(), []
+        for k in range(len(result.t)):
+            bank.estimates[:] = result.theta_hat[k]
+            law.begin_segment(int(result.mode[k]))  # the active mode and its slot
+            out.append(law.lyapunov(state.set(float(result.t[k]), result.q[k], result.v[k], result.q_des[k],
+                                              result.v_des[k], np.zeros(sc.robot.nv)),
+                                    result.theta_hat[k, slots[law.mode]], result.theta_true))
+        one_by_one = np.array(out)
+    assert np.allclose(one_by_one, batched, rtol=1e-9, atol=1e-12 * np.abs(batched).max())
+    assert np.unique(batched).size > len(batched) // 2  # V moves: the check is not vacuous
+    assert len(set(result.mode.tolist())) == 2  # and both modes (both slots) are in it
