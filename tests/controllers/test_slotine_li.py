@@ -161,3 +161,24 @@ def test_bad_gains(lam: object, kd: object, error: type[Exception], match: str) 
 def test_unknown_kind_lists_the_laws() -> None:
     with pytest.raises(pa.UnknownNameError, match="'passivity_nominal', 'slotine_li', 'slotine_li_bank'"):
         pa.ControllerSettings(kind="slotine")
+
+
+@pytest.mark.parametrize("mode", [0, 1])
+def test_passivity_nominal_includes_the_models_friction(mode: int, rng: np.random.Generator) -> None:
+    """u = Y(q, q̇, q̇_r, q̈_r) θ*_i − K_D s, friction columns included (F_v q̇_r + F_c sign q̇)."""
+    arm = pa.Robot.from_example("ur5", friction=True)
+    theta = arm.parameters()
+    assert arm.layout.viscous is not None
+    assert arm.layout.coulomb is not None
+    theta[arm.layout.viscous], theta[arm.layout.coulomb] = np.linspace(0.5, 1.0, 6), np.linspace(1.5, 0.4, 6)
+    arm = arm.with_parameters(theta)
+    modes = {"empty": arm, "part": arm.with_payload(2.0, [0.0, 0.0, 0.1])}
+    law = pa.make_controller(robot=arm, modes=modes, settings=pa.ControllerSettings(kind="passivity_nominal")).law
+    law.begin_segment(mode)
+    q, v, qd, vd, ad = rng.uniform(-1.0, 1.0, (5, 6))
+    state = pa.LoopState(6).set(0.1, q, v, qd, vd, ad)
+    gains = law.gains[mode]  # type: ignore[attr-defined]
+    v_r, a_r, s = gains.reference(state)
+    robot = list(modes.values())[mode]
+    expected = robot.slotine_li_regressor(q, v, v_r, a_r) @ robot.parameters() - gains.kd @ s
+    assert np.allclose(law.torque(state, np.zeros(0)), expected, rtol=1e-12, atol=1e-9)
