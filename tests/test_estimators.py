@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -43,3 +45,40 @@ def test_unknown_mode_and_bad_shapes() -> None:
         pa.ModeBank(["a", "b"], [0, 2], np.zeros((2, 3)))
     with pytest.raises(pa.ConfigError, match="distinct"):
         pa.ModeBank(["a", "a"], [0, 1], np.zeros((2, 3)))
+
+
+def test_a_bank_knows_its_arm_through_copies_files_and_single_slots(ur5: pa.Robot, tmp_path: Path) -> None:
+    theta = ur5.parameters()
+    banks = [pa.ModeBank.per_mode({"empty": theta, "part": 1.1 * theta}, robot=ur5),
+             pa.ModeBank.single(["empty", "part"], theta, robot=ur5)]
+    banks.append(banks[0].copy())
+    banks[0].save(tmp_path / "b.bank")
+    banks.append(pa.ModeBank.load(tmp_path / "b.bank"))
+    for bank in banks:
+        assert (bank.robot_name, bank.nv, bank.parameter_names) == ("ur5", 6, ur5.parameter_names())
+        assert np.issubdtype(bank.slot_of_mode.dtype, np.integer)
+    assert banks[2].estimates is not banks[0].estimates  # a copy, not a view
+    assert pa.ModeBank.load(tmp_path / "b.bank", ur5).mode_names == ["empty", "part"]  # modes as saved
+
+
+def test_a_bank_of_another_size_or_layout_is_refused(ur5: pa.Robot) -> None:
+    theta = ur5.parameters()
+    names = ["empty", "part"]
+    with pytest.raises(pa.BankFileError, match="nv = 7, the robot 6"):
+        pa.ModeBank(names, [0, 0], [theta], nv=7).check_compatible(ur5, names)
+    with pytest.raises(pa.BankFileError, match="parameter layout differs"):
+        pa.ModeBank(names, [0, 0], [theta], parameter_names=list("x" * theta.size)).check_compatible(ur5, names)
+    with pytest.raises(pa.BankFileError, match="has 3 parameters, the robot 66"):
+        pa.ModeBank(names, [0, 0], [[1.0, 2.0, 3.0]]).check_compatible(ur5, names)
+    slots = pa.ModeBank(names, [0.0, 0.0], [theta]).slot_of_mode  # type: ignore[list-item]
+    assert np.issubdtype(slots.dtype, np.integer)
+
+
+def test_bank_errors_name_what_is_wrong(tmp_path: Path) -> None:
+    with pytest.raises(pa.ConfigError, match="estimates"):
+        pa.ModeBank(["a"], [0], [[np.nan]])
+    with pytest.raises(pa.ConfigError, match="bank path"):
+        pa.ModeBank(["a"], [0], [[1.0]]).save(tmp_path / "missing" / "b.bank")
+    (tmp_path / "list.bank").write_text("[1, 2]")
+    with pytest.raises(pa.BankFileError, match=r"is not a piecewise_adaptive\.mode_bank file"):
+        pa.ModeBank.load(tmp_path / "list.bank")
