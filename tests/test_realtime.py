@@ -150,7 +150,7 @@ def _failing_step(kind: str) -> tuple[pa.RealtimeController, dict[str, object], 
                                     robot=sc.robot)
         ctrl = pa.make_controller(plain, bank=bank)
         warmed = _warmed(ctrl, q, v, mode="empty")
-        return warmed, {"t": 0.01, "q": q, "v": v, "mode": "carrying"}, pa.EstimateInertiaError
+        return warmed, {"t": 0.01, "q": q, "v": v, "mode": "carrying"}, pa.EstimateInertiaError  # at joint 1
     ctrl = pa.make_controller(sc)  # non-finite: an acceleration that overflows the update
     return _warmed(ctrl, q, v), {"t": 0.01, "q": q, "v": v, "mode": "carrying",
                                  "a_meas": np.full(6, 1e308)}, pa.PiecewiseAdaptiveError
@@ -167,8 +167,11 @@ def _warmed(ctrl: pa.RealtimeController, q: np.ndarray, v: np.ndarray, mode: str
 def test_a_failed_step_changes_nothing_and_the_loop_goes_on(kind: str) -> None:
     ctrl, call, error = _failing_step(kind)
     before = _snapshot(ctrl)
-    with pytest.raises(error):
+    with pytest.raises(error) as info:
         ctrl.step(**call)  # type: ignore[arg-type]
+    if kind == "singular":  # the Cholesky factorisation fails at the first pivot: D̂[0, 0] < 0
+        assert str(info.value).startswith("D̂ is not positive definite at joint 'shoulder_pan_joint': body "
+                                          "'wrist_3_link' is not physically consistent (mass -2.55 kg")
     _same(before, _snapshot(ctrl))
     q, v = call["q"], call["v"]
     tau = ctrl.step(0.004, q, v, "empty")  # type: ignore[arg-type]

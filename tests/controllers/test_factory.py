@@ -41,3 +41,23 @@ def test_bad_adaptation_settings(changes: dict[str, object], error: type[Excepti
     with pytest.raises(error, match=match):
         sc.replace(controller=dataclasses.replace(sc.controller, **changes)).build_controller()  # type: ignore[arg-type]
 
+
+
+@pytest.mark.parametrize("kind", ["computed_torque", "mode_bank", "slotine_li", "slotine_li_bank"])
+def test_each_adaptive_kind_is_built_as_asked(kind: str) -> None:
+    """The law has the kind asked for, uses the bank it is given, and a fresh single estimate starts from the
+    schedule's first mode (here "carrying") and knows its arm."""
+    sc = pa.load_scenario("ur5_payload_cycle")
+    sc = dataclasses.replace(sc, schedule=pa.PeriodicSchedule(["carrying", "empty"], 8.0))
+    sc = sc.replace(controller=dataclasses.replace(sc.controller, kind=kind))  # type: ignore[arg-type]
+    law = sc.build_controller()
+    assert law.kind == kind
+    bank = law.bank  # type: ignore[attr-defined]
+    assert (bank.robot_name, bank.nv) == ("ur5", 6)
+    carrying = sc.builder.initial_estimate(sc.modes[1])
+    if kind in ("computed_torque", "slotine_li"):
+        assert bank.n_slots == 1
+        assert np.array_equal(bank.estimates[0], carrying)
+    given = bank.copy()
+    given.estimates *= 1.01
+    assert sc.build_controller(given).bank is given  # type: ignore[attr-defined]
