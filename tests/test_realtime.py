@@ -284,3 +284,31 @@ def test_random_call_sequences_leave_the_bank_alone_on_every_failure(
     tau = ctrl.step(t, q, np.zeros(6), "empty", q_des=q, v_des=np.zeros(6), a_des=np.zeros(6))
     assert np.isfinite(tau).all()
     assert ctrl.mode == "empty"
+
+
+def test_errors_name_the_input_at_fault() -> None:
+    ctrl, _ = _warm()
+    good = np.zeros(6)
+    for q, v, a, match in [(np.zeros(5), good, None, r"q \[rad\]"), (good, np.zeros(5), None, r"v \[rad/s\]"),
+                           (good, good, np.zeros(2), r"a_meas \[rad/s²\]")]:
+        with pytest.raises(pa.ShapeError, match=match):
+            ctrl.step(0.01, q, v, "empty", a)
+    with pytest.raises(pa.ConfigError, match=r"max_gap \[periods\]"):
+        pa.RealtimeController(ctrl.law, ctrl.reference, ctrl.mode_names, max_gap=0.0)
+
+
+def test_limits_none_or_given_as_integers() -> None:
+    sc = pa.load_scenario("ur5_payload_cycle")
+    law = sc.build_controller()
+    free = pa.RealtimeController(law, sc.reference, sc.mode_names)
+    assert not free.saturated  # before any step
+    assert np.array_equal(free.limit, np.full(6, np.inf))
+    q, v, _ = sc.reference.evaluate(0.0)
+    tau = free.step(0.0, q + 1.0, v, "empty")  # a large error: no limit, no clipping
+    assert not free.saturated
+    assert np.abs(tau).max() > 150.0
+    given = pa.RealtimeController(sc.build_controller(), sc.reference, sc.mode_names, torque_limit=[150] * 6)
+    assert given.limit.dtype == np.float64
+    clipped = given.step(0.0, q + 1.0, v, "empty")
+    assert given.saturated
+    assert np.abs(clipped).max() == 150.0
