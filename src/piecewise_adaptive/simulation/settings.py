@@ -82,7 +82,7 @@ class SimulationSettings:
         _checks.positive(self.max_speed, "simulation max_speed [rad/s]")
         if not isinstance(self.log_every, int) or isinstance(self.log_every, bool) or self.log_every < 1:
             raise ConfigError("simulation log_every", self.log_every, "an integer >= 1")
-        if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
+        if not isinstance(self.seed, (int, np.integer)) or isinstance(self.seed, bool) or self.seed < 0:
             raise ConfigError("simulation seed", self.seed, "an integer >= 0")
         if self.dt > self.duration:
             raise ConfigError("simulation dt [s]", self.dt, f"at most the duration ({self.duration} s)")
