@@ -307,8 +307,62 @@ def test_limits_none_or_given_as_integers() -> None:
     tau = free.step(0.0, q + 1.0, v, "empty")  # a large error: no limit, no clipping
     assert not free.saturated
     assert np.abs(tau).max() > 150.0
-    given = pa.RealtimeController(sc.build_controller(), sc.reference, sc.mode_names, torque_limit=[150] * 6)
+    given = pa.RealtimeController(sc.build_controller(), sc.reference, sc.mode_names, torque_limit=[50] * 6)
     assert given.limit.dtype == np.float64
-    clipped = given.step(0.0, q + 1.0, v, "empty")
+    error = np.array([1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
+    unclipped = pa.RealtimeController(sc.build_controller(), sc.reference, sc.mode_names).step(0.0, q + error, v,
+                                                                                             "empty")
+    clipped = given.step(0.0, q + error, v, "empty")
     assert given.saturated
-    assert np.abs(clipped).max() == 150.0
+    assert unclipped.min() < -50.0 < 50.0 < unclipped.max()  # both limits are reached (measured -79 and 140 N·m)
+    assert np.array_equal(clipped, np.clip(unclipped, -50.0, 50.0))
+
+
+def test_without_a_measured_acceleration_the_law_reads_the_backward_difference() -> None:
+    sc = pa.load_scenario("ur5_payload_cycle")
+    sc = sc.replace(controller=dataclasses.replace(sc.controller, kind="mode_bank"))  # a law that reads q̈
+    own, given = pa.make_controller(sc), pa.make_controller(sc)
+    q0, v0, _ = sc.reference.evaluate(0.0)
+    v_prev, t_prev = v0, 0.0
+    own.step(0.0, q0, v0, "carrying")
+    given.step(0.0, q0, v0, "carrying", np.zeros(6))
+    for k in range(1, 6):
+        t = 1e-3 * k
+        q, v = q0 + 0.01 * k, v0 + 0.05 * np.sin(k + np.arange(6))
+        own.step(t, q, v, "carrying")
+        given.step(t, q, v, "carrying", (v - v_prev) / (t - t_prev))
+        v_prev, t_prev = v, t
+    assert own.bank is not None
+    assert given.bank is not None
+    assert np.array_equal(own.bank.estimates, given.bank.estimates)
+    assert not np.array_equal(own.bank.estimates, pa.make_controller(sc).bank.estimates)  # type: ignore[union-attr]
+
+
+def test_a_planners_bad_desired_state_is_named() -> None:
+    ctrl, _ = _warm()
+    q, z = np.zeros(6), np.zeros(6)
+    for kwargs, match in [({"q_des": np.zeros(5), "v_des": z, "a_des": z}, r"q_des \[rad\]"),
+                          ({"q_des": z, "v_des": np.zeros(5), "a_des": z}, r"v_des \[rad/s\]"),
+                          ({"q_des": z, "v_des": z, "a_des": np.zeros(5)}, r"a_des \[rad/s²\]")]:
+        with pytest.raises(pa.ShapeError, match=match):
+            ctrl.step(0.01, q, z, "empty", **kwargs)
+    with pytest.raises(pa.ConfigError, match=r"\['q_des', 'a_des'\]"):
+        ctrl.step(0.01, q, z, "empty", q_des=z, a_des=z)
+
+
+@pytest.mark.parametrize(("periods", "gap", "skipped"), [
+    ([5e-3] * 5 + [1e-3] * 5, 20e-3, 1),  # the last nine periods: median 1 ms, so 20 ms is a gap
+    ([1e-3] * 4 + [5e-3] * 5, 20e-3, 0),  # median 5 ms (the middle one of nine, not a lower quantile): not a gap
+])
+def test_a_gap_is_judged_against_the_median_of_the_last_nine_periods(periods: list[float], gap: float,
+                                                                      skipped: int) -> None:
+    sc = pa.load_scenario("ur5_payload_cycle")
+    ctrl = pa.make_controller(sc)
+    ctrl.limit[:] = np.inf
+    q, v, _ = sc.reference.evaluate(0.0)
+    t = 0.0
+    ctrl.step(t, q, v, "carrying")
+    for h in [*periods, gap]:
+        t += h
+        ctrl.step(t, q, v + 0.01, "carrying")
+    assert ctrl.skipped == skipped
