@@ -366,3 +366,25 @@ def test_a_gap_is_judged_against_the_median_of_the_last_nine_periods(periods: li
         t += h
         ctrl.step(t, q, v + 0.01, "carrying")
     assert ctrl.skipped == skipped
+
+
+def test_sigma_leaks_towards_the_estimate_of_the_modes_entry() -> None:
+    """σ-modification in the loop: while the error is inside the dead zone only the leakage acts, pulling θ̂ back
+    towards the estimate the mode was entered with (not towards the last step's)."""
+    sc = pa.load_scenario("ur5_payload_cycle")
+    sc = sc.replace(controller=dataclasses.replace(sc.controller, kind="slotine_li_bank", sigma=5.0, dead_zone=0.05))
+    ctrl = pa.make_controller(sc)
+    ctrl.limit[:] = np.inf
+    q, v, _ = sc.reference.evaluate(0.0)
+    entry = ctrl.law.bank.estimate("carrying")  # type: ignore[attr-defined]
+    t = 0.0
+    for _ in range(5):  # outside the dead zone: the gradient moves θ̂
+        ctrl.step(t, q + 0.1, v + 0.1, "carrying")
+        t += 1e-3
+    moved = ctrl.estimate.copy()
+    for _ in range(5):  # inside it: only the leakage
+        ctrl.step(t, q, v, "carrying")
+        t += 1e-3
+    before, after = np.linalg.norm(moved - entry), np.linalg.norm(ctrl.estimate - entry)
+    assert before > 0.0
+    assert after < before * (1.0 - 0.5 * 4 * 5.0 * 1e-3)  # about (1 − σ h)⁴ of it, at least half that pull
