@@ -388,3 +388,17 @@ def test_sigma_leaks_towards_the_estimate_of_the_modes_entry() -> None:
     before, after = np.linalg.norm(moved - entry), np.linalg.norm(ctrl.estimate - entry)
     assert before > 0.0
     assert after < before * (1.0 - 0.5 * 4 * 5.0 * 1e-3)  # about (1 − σ h)⁴ of it, at least half that pull
+
+
+def test_measurements_as_lists_of_integers_work_like_float_arrays() -> None:
+    sc = pa.load_scenario("ur5_payload_cycle")
+    a, b, c = pa.make_controller(sc), pa.make_controller(sc), pa.make_controller(sc)
+    q = [0, -1, 1, -2, -1, 0]
+    for k, v in enumerate(([0, 0, 0, 0, 0, 1], [1, 0, 0, 0, 0, 1])):
+        tau_lists = a.step(1e-3 * k, q, v, "empty", [0] * 6)
+        tau_ints = c.step(1e-3 * k, np.array(q), np.array(v), "empty", np.zeros(6, dtype=int))
+        tau_floats = b.step(1e-3 * k, np.array(q, dtype=float), np.array(v, dtype=float), "empty", np.zeros(6))
+        assert np.array_equal(tau_lists, tau_floats)
+        assert np.array_equal(tau_ints, tau_floats)
+    assert np.array_equal(a.bank.estimates, b.bank.estimates)  # type: ignore[union-attr]
+    assert np.array_equal(c.bank.estimates, b.bank.estimates)  # type: ignore[union-attr]
