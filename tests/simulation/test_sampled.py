@@ -6,8 +6,10 @@ import dataclasses
 
 import numpy as np
 import pytest
+from helpers import arm_urdf
 
 import piecewise_adaptive as pa
+from piecewise_adaptive.simulation.sampled import simulate_sampled, torque_limits
 from piecewise_adaptive.studies.sampled_loop import condition_scenario
 
 
@@ -102,3 +104,27 @@ def test_a_switch_inside_a_sampling_period_reaches_the_plant_at_its_instant() ->
     q_late, v_late = _replay(result, robots, 0.101, 16)
     assert np.abs(q_late - result.q[-1]).max() > 1e-4
     assert np.abs(v_late - result.v[-1]).max() > 1e-3
+
+
+def test_torque_limits_from_the_urdf_none_or_numbers() -> None:
+    text = arm_urdf(3).replace('effort="150"', 'effort="0"', 1)  # joint 1: no limit given (0)
+    text = text.replace('effort="150"', 'effort="0.5"', 1)  # joint 2: a small one, still a limit
+    arm = pa.Robot.from_urdf_text(text)
+    assert np.array_equal(torque_limits(arm, "urdf"), [np.inf, 0.5, 150.0])
+    assert np.array_equal(torque_limits(arm, "none"), [np.inf] * 3)
+    assert np.array_equal(torque_limits(arm, 0.5), [0.5] * 3)
+    assert np.array_equal(torque_limits(arm, (1.0, 2.0, 3.0)), [1.0, 2.0, 3.0])
+    for bad in (0.0, -1.0, (1.0, 0.0, 1.0)):
+        with pytest.raises(pa.ConfigError, match=r"simulation torque_limit \[N·m\]"):
+            torque_limits(arm, bad)
+
+
+def test_the_sampled_loop_checks_its_start_and_is_quiet_by_default(capsys: pytest.CaptureFixture[str]) -> None:
+    sc = condition_scenario("slotine_li_bank", "b", duration=0.01)
+    args = (sc.modes, sc.schedule, sc.reference, sc.build_controller())
+    for q0, v0, match in [(np.zeros(5), sc.v0, r"initial q \[rad\]"), (sc.q0, np.zeros(7), r"initial v \[rad/s\]")]:
+        with pytest.raises(pa.ShapeError, match=match):
+            simulate_sampled(*args, q0, v0, sc.simulation)
+    result = simulate_sampled(*args, sc.q0, sc.v0, sc.simulation)
+    assert result.info.name == "run"
+    assert capsys.readouterr().err == ""  # no progress bar unless asked
