@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -55,19 +56,25 @@ def test_delay_and_noise_are_seeded() -> None:
     assert 1.3e-5 < np.abs(a.q - variant(position_noise=0.0, velocity_noise=0.0).q).max() < 2.6e-5
     # and the delay is applied: measured 1.26e-3 rad from the same run without it, asserted above a half
     assert np.abs(a.q - variant(delay=0).q).max() > 6e-4
+    # position noise alone counts too (1e-5 rad through Λ·K_D)
+    quiet = variant(position_noise=0.0, velocity_noise=0.0).q
+    assert not np.array_equal(variant(velocity_noise=0.0).q, quiet)
 
 
 
-def _replay(result: pa.Result, robots: dict[str, pa.Robot], switch: float, substeps: int) -> tuple[np.ndarray, ...]:
+def _replay(result: pa.Result, robots: dict[str, pa.Robot], switch: float, substeps: int,
+            *, per_period: bool = False) -> tuple[np.ndarray, ...]:
     """(q, q̇) at the end of ``result``, re-integrated from its logged (held) torques by our own RK4 of
-    ``Robot.forward_dynamics``, ``substeps`` per piece, the plant changing from "empty" to "carrying" at ``switch``."""
+    ``Robot.forward_dynamics``, ``substeps`` per piece (or, ``per_period``, per period: a piece of a period gets
+    its share, rounded up), the plant changing from "empty" to "carrying" at ``switch``."""
     q, v = result.q[0].copy(), result.v[0].copy()
     for k in range(len(result.t) - 1):
         a, b = float(result.t[k]), float(result.t[k + 1])
         pieces = [(a, switch), (switch, b)] if a < switch < b else [(a, b)]
         for s0, s1 in pieces:
-            robot, tau, h = robots["empty" if s0 < switch else "carrying"], result.tau[k], (s1 - s0) / substeps
-            for _ in range(substeps):
+            m = max(1, math.ceil(substeps * (s1 - s0) / (b - a) - 1e-9)) if per_period else substeps
+            robot, tau, h = robots["empty" if s0 < switch else "carrying"], result.tau[k], (s1 - s0) / m
+            for _ in range(m):
                 a1 = robot.forward_dynamics(q, v, tau)
                 v2 = v + 0.5 * h * a1
                 a2 = robot.forward_dynamics(q + 0.5 * h * v, v2, tau)
@@ -106,6 +113,23 @@ def test_a_switch_inside_a_sampling_period_reaches_the_plant_at_its_instant() ->
     assert np.abs(v_late - result.v[-1]).max() > 1e-3
 
 
+@pytest.mark.parametrize(("dt", "substeps"), [(1e-3, 1), (2.5e-4, 4), (3e-4, 4)])
+def test_the_plant_takes_whole_rk4_substeps_of_at_most_dt(dt: float, substeps: int) -> None:
+    """ceil(period / dt) RK4 substeps per period, a piece cut by the switch getting its share rounded up: the same
+    replay lands on the run's final state to rounding (measured at most 6.7e-16 rad and 7.8e-16 rad/s); one
+    substep more per period moves it by 3.8e-15 rad and 1.6e-14 rad/s (4 → 5) or 6e-13 and 2e-12 (1 → 2)."""
+    sc = pa.load_scenario("ur5_payload_cycle")
+    sc = dataclasses.replace(
+        sc, schedule=pa.SwitchTable([(0.0, "empty"), (0.1003, "carrying")]),
+        simulation=pa.SimulationSettings(duration=0.2, dt=dt, control="sampled", control_rate=1000.0,
+                                         torque_limit="none", log_every=1))
+    result = sc.run()
+    robots = {m.name: m.robot for m in sc.modes}
+    q, v = _replay(result, robots, 0.1003, substeps, per_period=True)
+    assert np.abs(q - result.q[-1]).max() < 2e-15  # 3× the rounding measured
+    assert np.abs(v - result.v[-1]).max() < 3e-15
+
+
 def test_torque_limits_from_the_urdf_none_or_numbers() -> None:
     text = arm_urdf(3).replace('effort="150"', 'effort="0"', 1)  # joint 1: no limit given (0)
     text = text.replace('effort="150"', 'effort="0.5"', 1)  # joint 2: a small one, still a limit
@@ -127,4 +151,24 @@ def test_the_sampled_loop_checks_its_start_and_is_quiet_by_default(capsys: pytes
             simulate_sampled(*args, q0, v0, sc.simulation)
     result = simulate_sampled(*args, sc.q0, sc.v0, sc.simulation)
     assert result.info.name == "run"
+    assert result.saturations.sum() == 0  # no limit, nothing clipped
     assert capsys.readouterr().err == ""  # no progress bar unless asked
+    simulate_sampled(*args, sc.q0, sc.v0, sc.simulation, progress=True, name="mine")
+    err = capsys.readouterr().err
+    assert "mine" in err
+    assert "100%" in err
+
+
+def test_the_law_reads_the_plants_acceleration_or_a_difference_as_asked() -> None:
+    sc = condition_scenario("mode_bank", "b", duration=0.05)  # computed torque: a law that reads q̈
+    exact = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, acceleration="exact")).run()
+    difference = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation,
+                                                                         acceleration="finite_difference")).run()
+    assert not np.array_equal(exact.theta_hat, difference.theta_hat)
+
+
+def test_a_sampled_run_that_diverges_names_the_joint() -> None:
+    sc = condition_scenario("slotine_li_bank", "b", duration=0.05)
+    sc = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, max_speed=0.05))
+    with pytest.raises(pa.DivergenceError, match=r"joint '\w+_joint' reached a speed of"):
+        sc.run()
