@@ -72,37 +72,63 @@ while True:
 
 @pytest.mark.slow
 def test_a_killed_writer_never_leaves_a_broken_file(tmp_path: Path) -> None:
+    """SIGKILL while a save is under way (its temporary file exists), at a random point of that write:
+    the bank on disk is always one whole earlier version. The deterministic kill at a chosen byte is in
+    tests/test_files.py; this one kills a real writer from outside."""
     path = tmp_path / "big.bank"
     rng = np.random.default_rng(0)
-    kills = 0
+    mid_write = 0
     for _ in range(8):
         proc = subprocess.Popen(  # noqa: S603 (our own library, a fixed script)
             [sys.executable, "-c", _WRITER, str(path), "200000"], stdout=subprocess.PIPE, text=True,
         )
         assert proc.stdout is not None
         proc.stdout.readline()  # at least one bank has been written
-        time.sleep(float(rng.uniform(0.0, 0.3)))  # then kill it at a random point of a later write
+        deadline = time.monotonic() + 10.0
+        while not list(tmp_path.glob(".big.bank.*.tmp")):  # the next save is writing its temporary file
+            assert time.monotonic() < deadline, "no save went through a temporary file within 10 s"
+            time.sleep(1e-3)
+        time.sleep(float(rng.uniform(0.0, 2e-3)))  # at a random point of that write (it takes a few ms)
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait()
-        kills += 1
+        left = list(tmp_path.glob(".big.bank.*.tmp"))
+        mid_write += bool(left)  # the kill landed inside a write: its temporary file is left behind
+        for p in left:
+            p.unlink()
         bank = pa.ModeBank.load(path)  # never half a file: it loads, and it is one whole version
         value = bank.estimates[0, 0]
         assert np.all(bank.estimates[0] == value)
         assert np.all(bank.estimates[1] == -value)
-    assert kills == 8
+    # measured: 8, 7 and 7 of the 8 kills landed inside a write (three runs); at least 6 must, or the test no
+    # longer kills writers mid-write
+    assert mid_write >= 6
 
 
 def test_warm_start_halves_the_first_visit_error() -> None:
     cold, warm = warm_start(duration=16.0)
     for c, w in zip(cold.visits(), warm.visits(), strict=True):
+        # measured: warm/cold 0.373 (empty) and 0.362 (carrying) in the first visits; at most 0.5 (1.34×
+        # margin), so a warm start worth half as much (0.73) fails
         assert w.rms_error <= 0.5 * c.rms_error, (c.mode, c.rms_error, w.rms_error)
 
 
 def test_cli_bank_out_then_in(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     bank = tmp_path / "shift.bank"
     assert main(["run", "ur5_payload_cycle", "--duration", "0.5", "--bank-out", str(bank), "--quiet"]) == 0
-    assert bank.is_file()
-    assert main(["run", "ur5_payload_cycle", "--duration", "0.5", "--bank-in", str(bank), "--quiet"]) == 0
+    # the file holds what the run learnt: the same run in Python ends with exactly these estimates, which moved
+    sc = pa.load_scenario("ur5_payload_cycle").replace(duration=0.5)
+    law = sc.build_controller()
+    sc.run(controller=law)
+    saved = pa.ModeBank.load(bank, sc.robot, sc.mode_names)
+    assert law.bank is not None  # type: ignore[attr-defined]
+    assert np.array_equal(saved.estimates, law.bank.estimates)  # type: ignore[attr-defined]
+    fresh = sc.build_controller().bank  # type: ignore[attr-defined]
+    assert not np.array_equal(saved.estimates[saved.slot_of_mode[0]], fresh.estimates[fresh.slot_of_mode[0]])
+    # and the next shift starts from it
+    second = tmp_path / "second.npz"
+    assert main(["run", "ur5_payload_cycle", "--duration", "0.5", "--bank-in", str(bank), "--out", str(second),
+                 "--quiet"]) == 0
+    assert np.array_equal(pa.Result.load(second).theta_hat[0], saved.estimates)
     assert main(["run", "thesis_case1_adaptive", "--duration", "0.5", "--bank-in", str(bank), "--quiet"]) == 2
     assert "learnt on robot 'ur5'" in capsys.readouterr().err
     assert main(["run", "thesis_case1_nominal", "--duration", "0.1", "--bank-out", str(bank), "--quiet"]) == 2

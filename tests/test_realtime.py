@@ -11,6 +11,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import event, given, settings
+from hypothesis import strategies as st
 
 import piecewise_adaptive as pa
 
@@ -51,8 +53,6 @@ def test_bad_input_raises_and_leaves_the_bank_unchanged(args: tuple[object, ...]
         ctrl.step(0.02, np.zeros(6), np.zeros(6), "empty", a_meas=np.zeros(3))
 
 
-
-
 def test_step_does_not_grow_memory() -> None:
     ctrl, sc = _warm("slotine_li_bank")
 
@@ -70,17 +70,9 @@ def test_step_does_not_grow_memory() -> None:
         second = tracemalloc.get_traced_memory()[0]
     finally:
         tracemalloc.stop()
-    assert second - first < 20_000  # bytes: nothing accumulates with the number of steps
-
-
-
-
-
-
-
-
-
-
+    # nothing accumulates with the number of steps: measured 32 bytes more after 2000 more steps (and 32 after
+    # 4000); at most 1000, so a leak of one byte per step fails
+    assert second - first < 1_000
 
 
 def test_example_runs(tmp_path: Path) -> None:
@@ -158,7 +150,7 @@ def _failing_step(kind: str) -> tuple[pa.RealtimeController, dict[str, object], 
                                     robot=sc.robot)
         ctrl = pa.make_controller(plain, bank=bank)
         warmed = _warmed(ctrl, q, v, mode="empty")
-        return warmed, {"t": 0.01, "q": q, "v": v, "mode": "carrying"}, pa.EstimateInertiaError
+        return warmed, {"t": 0.01, "q": q, "v": v, "mode": "carrying"}, pa.EstimateInertiaError  # at joint 1
     ctrl = pa.make_controller(sc)  # non-finite: an acceleration that overflows the update
     return _warmed(ctrl, q, v), {"t": 0.01, "q": q, "v": v, "mode": "carrying",
                                  "a_meas": np.full(6, 1e308)}, pa.PiecewiseAdaptiveError
@@ -175,8 +167,11 @@ def _warmed(ctrl: pa.RealtimeController, q: np.ndarray, v: np.ndarray, mode: str
 def test_a_failed_step_changes_nothing_and_the_loop_goes_on(kind: str) -> None:
     ctrl, call, error = _failing_step(kind)
     before = _snapshot(ctrl)
-    with pytest.raises(error):
+    with pytest.raises(error) as info:
         ctrl.step(**call)  # type: ignore[arg-type]
+    if kind == "singular":  # the Cholesky factorisation fails at the first pivot: D̂[0, 0] < 0
+        assert str(info.value).startswith("D̂ is not positive definite at joint 'shoulder_pan_joint': body "
+                                          "'wrist_3_link' is not physically consistent (mass -2.55 kg")
     _same(before, _snapshot(ctrl))
     q, v = call["q"], call["v"]
     tau = ctrl.step(0.004, q, v, "empty")  # type: ignore[arg-type]
@@ -198,3 +193,212 @@ def test_the_planners_desired_state_replaces_the_reference() -> None:
     assert np.all(np.isfinite(tau))
     assert ctrl.mode == "part"
     assert follows.reference is not None
+
+
+# ---------------------------------------------------------------- random call sequences (Hypothesis)
+_SCENARIOS: dict[str, pa.Scenario] = {}
+
+
+def _scenario(kind: str) -> pa.Scenario:
+    if kind not in _SCENARIOS:
+        sc = pa.load_scenario("ur5_payload_cycle")
+        _SCENARIOS[kind] = sc.replace(controller=dataclasses.replace(sc.controller, kind=kind))
+    return _SCENARIOS[kind]
+
+
+_FINITE = st.floats(-1.0, 1.0)
+_BAD = ["short q", "long v", "nan v", "inf q", "text q", "unknown mode", "mode index", "negative index", "t back",
+        "t same", "t nan", "t text", "t bool", "partial desired", "short a_meas", "nan a_meas", "nan q_des"]
+
+
+@st.composite
+def _calls(draw: st.DrawFn) -> list[tuple[str, dict[str, object]]]:
+    """A sequence of step() calls: good ones (time going on by 0.5–50 ms, small states, either mode, with or
+    without a_meas or a planner's desired state; some violent) mixed with bad ones."""
+    out: list[tuple[str, dict[str, object]]] = []
+    for _ in range(draw(st.integers(1, 12))):
+        q = np.array([draw(_FINITE) for _ in range(6)])
+        v = np.array([draw(_FINITE) for _ in range(6)]) * draw(st.sampled_from([1.0, 10.0, 1e4]))
+        call: dict[str, object] = {"dt": draw(st.sampled_from([5e-4, 1e-3, 2e-3, 0.05])), "q": q, "v": v,
+                                   "mode": draw(st.sampled_from(["empty", "carrying", 0, 1]))}
+        if draw(st.booleans()):
+            call["a_meas"] = np.array([draw(_FINITE) for _ in range(6)]) * draw(st.sampled_from([1.0, 1e6]))
+        if draw(st.booleans()):
+            call.update(q_des=q * 0.9, v_des=v * 0.9, a_des=np.zeros(6))
+        out.append((draw(st.sampled_from(["good", "good", *_BAD])), call))
+    return out
+
+
+def _spoil(bad: str, call: dict[str, object], t_last: float | None) -> dict[str, object]:
+    """The call made bad in one way."""
+    c = dict(call)
+    q, v = np.asarray(c["q"]), np.asarray(c["v"])
+    change: dict[str, object] = {
+        "short q": {"q": q[:5]}, "long v": {"v": np.append(v, 0.0)}, "nan v": {"v": np.where(np.arange(6) == 2,
+        np.nan, v)}, "inf q": {"q": np.where(np.arange(6) == 0, np.inf, q)}, "text q": {"q": "0 0 0 0 0 0"},
+        "unknown mode": {"mode": "tool"}, "mode index": {"mode": 2}, "negative index": {"mode": -1},
+        "t back": {"t": (t_last or 0.0) - 1e-3}, "t same": {"t": t_last},
+        "t nan": {"t": float("nan")}, "t text": {"t": "0.1"}, "t bool": {"t": True},
+        "partial desired": {"q_des": q, "v_des": None, "a_des": None}, "short a_meas": {"a_meas": np.zeros(3)},
+        "nan a_meas": {"a_meas": np.full(6, np.nan)},
+        "nan q_des": {"q_des": np.full(6, np.nan), "v_des": np.zeros(6), "a_des": np.zeros(6)},
+    }[bad]  # type: ignore[assignment]
+    c.update(change)  # type: ignore[arg-type]
+    return c
+
+
+@pytest.mark.parametrize("kind", ["mode_bank", "slotine_li_bank"])
+@settings(max_examples=300)  # ~2 s each
+@given(calls=_calls())
+def test_random_call_sequences_leave_the_bank_alone_on_every_failure(
+    kind: str, calls: list[tuple[str, dict[str, object]]],
+) -> None:
+    """Every call returns finite torques or raises our error; a call that raised changed nothing, bit for bit
+    (bank, active estimate, previous velocity, clock, mode, periods); and after all of it the loop still runs."""
+    sc = _scenario(kind)
+    ctrl = pa.make_controller(sc)
+    t_last: float | None = None
+    for drawn, call in calls:
+        t = (t_last or 0.0) + float(call["dt"])  # type: ignore[arg-type]
+        args = {k: val for k, val in call.items() if k != "dt"}
+        args["t"] = t
+        what = "good" if drawn in ("t back", "t same") and t_last is None else drawn  # any first time is fine
+        if what != "good":
+            args = _spoil(what, args, t_last)
+        before = _snapshot(ctrl)
+        try:
+            tau = ctrl.step(**args)  # type: ignore[arg-type]
+        except pa.PiecewiseAdaptiveError as error:
+            event(f"{'refused' if what != 'good' else 'failed inside'}: {type(error).__name__}")
+            _same(before, _snapshot(ctrl))
+            continue
+        except Exception as error:  # noqa: BLE001 (what this test is about)
+            pytest.fail(f"{type(error).__name__}: {error} from step({args})")
+        assert what == "good", (what, args)  # every spoiled call is refused
+        assert tau.shape == (6,)
+        assert np.isfinite(tau).all()
+        t_last = ctrl._t
+    # still usable: a sample on its own desired state (zero error, so no update can fail)
+    t = (t_last or 0.0) + 1e-3
+    q = sc.q0.copy()
+    tau = ctrl.step(t, q, np.zeros(6), "empty", q_des=q, v_des=np.zeros(6), a_des=np.zeros(6))
+    assert np.isfinite(tau).all()
+    assert ctrl.mode == "empty"
+
+
+def test_errors_name_the_input_at_fault() -> None:
+    ctrl, _ = _warm()
+    good = np.zeros(6)
+    for q, v, a, match in [(np.zeros(5), good, None, r"q \[rad\]"), (good, np.zeros(5), None, r"v \[rad/s\]"),
+                           (good, good, np.zeros(2), r"a_meas \[rad/s²\]")]:
+        with pytest.raises(pa.ShapeError, match=match):
+            ctrl.step(0.01, q, v, "empty", a)
+    with pytest.raises(pa.ConfigError, match=r"max_gap \[periods\]"):
+        pa.RealtimeController(ctrl.law, ctrl.reference, ctrl.mode_names, max_gap=0.0)
+
+
+def test_limits_none_or_given_as_integers() -> None:
+    sc = pa.load_scenario("ur5_payload_cycle")
+    law = sc.build_controller()
+    free = pa.RealtimeController(law, sc.reference, sc.mode_names)
+    assert not free.saturated  # before any step
+    assert np.array_equal(free.limit, np.full(6, np.inf))
+    q, v, _ = sc.reference.evaluate(0.0)
+    tau = free.step(0.0, q + 1.0, v, "empty")  # a large error: no limit, no clipping
+    assert not free.saturated
+    assert np.abs(tau).max() > 150.0
+    given = pa.RealtimeController(sc.build_controller(), sc.reference, sc.mode_names, torque_limit=[50] * 6)
+    assert given.limit.dtype == np.float64
+    error = np.array([1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
+    unclipped = pa.RealtimeController(sc.build_controller(), sc.reference, sc.mode_names).step(0.0, q + error, v,
+                                                                                             "empty")
+    clipped = given.step(0.0, q + error, v, "empty")
+    assert given.saturated
+    assert unclipped.min() < -50.0 < 50.0 < unclipped.max()  # both limits are reached (measured -79 and 140 N·m)
+    assert np.array_equal(clipped, np.clip(unclipped, -50.0, 50.0))
+
+
+def test_without_a_measured_acceleration_the_law_reads_the_backward_difference() -> None:
+    sc = pa.load_scenario("ur5_payload_cycle")
+    sc = sc.replace(controller=dataclasses.replace(sc.controller, kind="mode_bank"))  # a law that reads q̈
+    own, given = pa.make_controller(sc), pa.make_controller(sc)
+    q0, v0, _ = sc.reference.evaluate(0.0)
+    v_prev, t_prev = v0, 0.0
+    own.step(0.0, q0, v0, "carrying")
+    given.step(0.0, q0, v0, "carrying", np.zeros(6))
+    for k in range(1, 6):
+        t = 1e-3 * k
+        q, v = q0 + 0.01 * k, v0 + 0.05 * np.sin(k + np.arange(6))
+        own.step(t, q, v, "carrying")
+        given.step(t, q, v, "carrying", (v - v_prev) / (t - t_prev))
+        v_prev, t_prev = v, t
+    assert own.bank is not None
+    assert given.bank is not None
+    assert np.array_equal(own.bank.estimates, given.bank.estimates)
+    assert not np.array_equal(own.bank.estimates, pa.make_controller(sc).bank.estimates)  # type: ignore[union-attr]
+
+
+def test_a_planners_bad_desired_state_is_named() -> None:
+    ctrl, _ = _warm()
+    q, z = np.zeros(6), np.zeros(6)
+    for kwargs, match in [({"q_des": np.zeros(5), "v_des": z, "a_des": z}, r"q_des \[rad\]"),
+                          ({"q_des": z, "v_des": np.zeros(5), "a_des": z}, r"v_des \[rad/s\]"),
+                          ({"q_des": z, "v_des": z, "a_des": np.zeros(5)}, r"a_des \[rad/s²\]")]:
+        with pytest.raises(pa.ShapeError, match=match):
+            ctrl.step(0.01, q, z, "empty", **kwargs)
+    with pytest.raises(pa.ConfigError, match=r"\['q_des', 'a_des'\]"):
+        ctrl.step(0.01, q, z, "empty", q_des=z, a_des=z)
+
+
+@pytest.mark.parametrize(("periods", "gap", "skipped"), [
+    ([5e-3] * 5 + [1e-3] * 5, 20e-3, 1),  # the last nine periods: median 1 ms, so 20 ms is a gap
+    ([1e-3] * 4 + [5e-3] * 5, 20e-3, 0),  # median 5 ms (the middle one of nine, not a lower quantile): not a gap
+])
+def test_a_gap_is_judged_against_the_median_of_the_last_nine_periods(periods: list[float], gap: float,
+                                                                      skipped: int) -> None:
+    sc = pa.load_scenario("ur5_payload_cycle")
+    ctrl = pa.make_controller(sc)
+    ctrl.limit[:] = np.inf
+    q, v, _ = sc.reference.evaluate(0.0)
+    t = 0.0
+    ctrl.step(t, q, v, "carrying")
+    for h in [*periods, gap]:
+        t += h
+        ctrl.step(t, q, v + 0.01, "carrying")
+    assert ctrl.skipped == skipped
+
+
+def test_sigma_leaks_towards_the_estimate_of_the_modes_entry() -> None:
+    """σ-modification in the loop: while the error is inside the dead zone only the leakage acts, pulling θ̂ back
+    towards the estimate the mode was entered with (not towards the last step's)."""
+    sc = pa.load_scenario("ur5_payload_cycle")
+    sc = sc.replace(controller=dataclasses.replace(sc.controller, kind="slotine_li_bank", sigma=5.0, dead_zone=0.05))
+    ctrl = pa.make_controller(sc)
+    ctrl.limit[:] = np.inf
+    q, v, _ = sc.reference.evaluate(0.0)
+    entry = ctrl.law.bank.estimate("carrying")  # type: ignore[attr-defined]
+    t = 0.0
+    for _ in range(5):  # outside the dead zone: the gradient moves θ̂
+        ctrl.step(t, q + 0.1, v + 0.1, "carrying")
+        t += 1e-3
+    moved = ctrl.estimate.copy()
+    for _ in range(5):  # inside it: only the leakage
+        ctrl.step(t, q, v, "carrying")
+        t += 1e-3
+    before, after = np.linalg.norm(moved - entry), np.linalg.norm(ctrl.estimate - entry)
+    assert before > 0.0
+    assert after < before * (1.0 - 0.5 * 4 * 5.0 * 1e-3)  # about (1 − σ h)⁴ of it, at least half that pull
+
+
+def test_measurements_as_lists_of_integers_work_like_float_arrays() -> None:
+    sc = pa.load_scenario("ur5_payload_cycle")
+    a, b, c = pa.make_controller(sc), pa.make_controller(sc), pa.make_controller(sc)
+    q = [0, -1, 1, -2, -1, 0]
+    for k, v in enumerate(([0, 0, 0, 0, 0, 1], [1, 0, 0, 0, 0, 1])):
+        tau_lists = a.step(1e-3 * k, q, v, "empty", [0] * 6)
+        tau_ints = c.step(1e-3 * k, np.array(q), np.array(v), "empty", np.zeros(6, dtype=int))
+        tau_floats = b.step(1e-3 * k, np.array(q, dtype=float), np.array(v, dtype=float), "empty", np.zeros(6))
+        assert np.array_equal(tau_lists, tau_floats)
+        assert np.array_equal(tau_ints, tau_floats)
+    assert np.array_equal(a.bank.estimates, b.bank.estimates)  # type: ignore[union-attr]
+    assert np.array_equal(c.bank.estimates, b.bank.estimates)  # type: ignore[union-attr]

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import piecewise_adaptive as pa
+from piecewise_adaptive.controllers.bank_law import estimate_fault
 from piecewise_adaptive.studies.robustness import drift_scenario, sweep_scenario
 
 
@@ -16,8 +17,10 @@ def test_sigma_modification_keeps_a_long_run_bounded() -> None:
     result = drift_scenario(0.1).run()
     assert result.t[-1] == pytest.approx(1000.0)
     norms = np.linalg.norm(result.theta_hat, axis=2)
-    assert np.all(norms.max(axis=0) <= 1.5 * norms[0])
-    assert np.abs(result.error).max() < 0.5
+    # measured over the 1000 s: ‖θ̂‖ at most 1.147 and 1.189 of its start (the two slots), max|e| 0.197 rad.
+    # Bounds: 1.3 (a drift of twice the measured 0.19 fails) and 0.3 rad (1.5× margin; twice the error fails)
+    assert np.all(norms.max(axis=0) <= 1.3 * norms[0])
+    assert np.abs(result.error).max() < 0.3
 
 
 def test_sigma_leaks_towards_the_entry_estimate() -> None:
@@ -59,3 +62,21 @@ def _controller(**changes: object) -> pa.BankLaw:
     assert isinstance(ctrl, pa.BankLaw)
     return ctrl
 
+
+
+def test_the_fault_of_an_unusable_estimate_is_named(ur5: pa.Robot) -> None:
+    """Which bodies are inconsistent (eigenvalue <= 0 included) and which armatures negative, by name and value."""
+    theta = ur5.parameters().copy()
+    theta[20] = -1.0  # forearm_link.m
+    theta[ur5.layout.armature.start + 3] = -0.1  # wrist_1_joint.armature
+    theta[50:60] = 0.0  # wrist_3_link: no mass, no inertia (pseudo-inertia eigenvalue exactly 0)
+    advice = ("Use consistency = 'logdet' (the default), which keeps every body consistent and the armatures >= 0, "
+              "or a lower gamma")
+    assert estimate_fault(ur5, theta, "D̂ is not positive definite") == (
+        "D̂ is not positive definite: body 'forearm_link' is not physically consistent (mass -1 kg, pseudo-inertia "
+        "eigenvalue -1.23); body 'wrist_3_link' is not physically consistent (mass 0 kg, pseudo-inertia eigenvalue "
+        f"0); the armature of joint 'wrist_1_joint' is -0.1 kg·m². {advice}")
+    # the UR5's armatures are 0: not a fault
+    assert estimate_fault(ur5, ur5.parameters(), "D̂ is singular") == (
+        f"D̂ is singular: every body is consistent but D̂ is numerically singular. {advice}")
+    assert "not finite" in estimate_fault(ur5, np.full(ur5.n_parameters, np.nan), "D̂")

@@ -60,22 +60,25 @@ def _balance(sc: pa.Scenario, result: pa.Result) -> list[float]:
 # K_D / D sets the fastest pole: the UR5's light wrists take K_D = 10 at dt = 1 ms
 THESIS = {"gamma": 0.001, "gamma_convention": "inverse", "lam": 1.0, "kd": 100.0}
 UR5 = {"gamma": 0.2, "lam": 10.0, "kd": 10.0}
+# (scenario, law, step [s], overrides, |balance| measured: each bound is 1.6× it, so twice the error fails)
 CASES = [
-    ("thesis_case1_adaptive", "slotine_li_bank", 5e-4, THESIS),
-    ("thesis_case1_adaptive", "slotine_li", 5e-4, THESIS),
-    ("ur5_payload_cycle", "slotine_li_bank", 1e-3, UR5),
-    ("ur5_payload_cycle", "slotine_li", 1e-3, UR5),
+    ("thesis_case1_adaptive", "slotine_li_bank", 5e-4, THESIS, 4.98e-5),
+    ("thesis_case1_adaptive", "slotine_li", 5e-4, THESIS, 1.22e-6),
+    ("ur5_payload_cycle", "slotine_li_bank", 1e-3, UR5, 2.82e-9),
+    ("ur5_payload_cycle", "slotine_li", 1e-3, UR5, 2.82e-9),
 ]
 
 
-@pytest.mark.parametrize(("name", "kind", "dt", "extra"), CASES)
-def test_lyapunov_never_increases_inside_a_segment(name: str, kind: str, dt: float, extra: dict[str, object]) -> None:
+@pytest.mark.parametrize(("name", "kind", "dt", "extra", "measured"), CASES)
+def test_lyapunov_never_increases_inside_a_segment(
+    name: str, kind: str, dt: float, extra: dict[str, object], measured: float,
+) -> None:
     sc = shortened(name, period=1.0, duration=4.0, dt=dt, kind=kind, **extra)
     result = sc.run()
     for i0, i1 in result.segments()[:-1]:
         v = result.V[i0:i1]
         assert np.diff(v).max() <= 1e-10 * v.max()
-    assert np.abs(_balance(sc, result)).max() < 1e-3
+    assert np.abs(_balance(sc, result)).max() < 1.6 * measured
     assert np.abs(result.theta_hat[-1] - result.theta_hat[0]).max() > 1e-3
 
 
@@ -86,9 +89,19 @@ def test_bank_keeps_inactive_estimates_and_improves_on_returns() -> None:
         inactive = 1 - int(result.slot_of_mode[result.mode[i0]])
         block = result.theta_hat[i0:i1, inactive]
         assert np.array_equal(block, np.repeat(block[:1], len(block), axis=0))
-    visits = result.visits()
-    carrying = [v.rms_error for v in visits if v.mode == "carrying"]
-    assert carrying[-1] < carrying[0]
+    # improves on return, in both modes: measured third/first visit 0.169 (empty) and 0.192 (carrying); at most
+    # 0.3 (1.6× margin), so a learner half as good (0.34, 0.38) fails
+    rms = result.visits().rms_by_mode()
+    for mode, values in rms.items():
+        assert len(values) == 3
+        assert values[2] <= 0.3 * values[0], (mode, values)
+    # and it is the bank that does it: the single estimate re-learns at every switch (its returns measured at
+    # 1.2–2.3× its first visits); the bank's returns were at most 0.195 of the single estimate's (empty, 2nd
+    # visit): asserted at 0.35 (1.8× margin)
+    single = shortened("ur5_payload_cycle", period=1.0, duration=6.0, kind="slotine_li", **UR5).run()
+    for b, s in zip(result.visits(), single.visits(), strict=True):
+        if b.number >= 2:
+            assert b.rms_error <= 0.35 * s.rms_error, (b.mode, b.number, b.rms_error, s.rms_error)
 
 
 def test_the_laws_never_read_the_acceleration(ur5: pa.Robot, rng: np.random.Generator) -> None:
@@ -122,7 +135,7 @@ def test_passivity_nominal_converges() -> None:
     sc = sc.replace(controller=dataclasses.replace(sc.controller, kind="passivity_nominal", lam=2.0, kd=50.0))
     result = sc.replace(duration=20.0).run()
     last = result.t >= 15.0
-    assert np.abs(result.error[last]).max() < 1e-6
+    assert np.abs(result.error[last]).max() < 1e-10  # measured 5.8e-11 rad after 15 s (1.7× margin)
     v = result.V
     for i0, i1 in result.segments()[:-1]:
         assert np.diff(v[i0:i1]).max() <= 1e-10 * v[i0:i1].max() + 1e-15
@@ -148,3 +161,24 @@ def test_bad_gains(lam: object, kd: object, error: type[Exception], match: str) 
 def test_unknown_kind_lists_the_laws() -> None:
     with pytest.raises(pa.UnknownNameError, match="'passivity_nominal', 'slotine_li', 'slotine_li_bank'"):
         pa.ControllerSettings(kind="slotine")
+
+
+@pytest.mark.parametrize("mode", [0, 1])
+def test_passivity_nominal_includes_the_models_friction(mode: int, rng: np.random.Generator) -> None:
+    """u = Y(q, q̇, q̇_r, q̈_r) θ*_i − K_D s, friction columns included (F_v q̇_r + F_c sign q̇)."""
+    arm = pa.Robot.from_example("ur5", friction=True)
+    theta = arm.parameters()
+    assert arm.layout.viscous is not None
+    assert arm.layout.coulomb is not None
+    theta[arm.layout.viscous], theta[arm.layout.coulomb] = np.linspace(0.5, 1.0, 6), np.linspace(1.5, 0.4, 6)
+    arm = arm.with_parameters(theta)
+    modes = {"empty": arm, "part": arm.with_payload(2.0, [0.0, 0.0, 0.1])}
+    law = pa.make_controller(robot=arm, modes=modes, settings=pa.ControllerSettings(kind="passivity_nominal")).law
+    law.begin_segment(mode)
+    q, v, qd, vd, ad = rng.uniform(-1.0, 1.0, (5, 6))
+    state = pa.LoopState(6).set(0.1, q, v, qd, vd, ad)
+    gains = law.gains[mode]  # type: ignore[attr-defined]
+    v_r, a_r, s = gains.reference(state)
+    robot = list(modes.values())[mode]
+    expected = robot.slotine_li_regressor(q, v, v_r, a_r) @ robot.parameters() - gains.kd @ s
+    assert np.allclose(law.torque(state, np.zeros(0)), expected, rtol=1e-12, atol=1e-9)

@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
+from helpers import arm_urdf
 
 import piecewise_adaptive as pa
+from piecewise_adaptive.simulation.sampled import simulate_sampled, torque_limits
 from piecewise_adaptive.studies.sampled_loop import condition_scenario
 
 
@@ -19,8 +22,11 @@ def test_fast_sampling_reproduces_the_continuous_law(kind: str) -> None:
     continuous = sc.run()
     sampled = dataclasses.replace(sc, simulation=dataclasses.replace(
         sc.simulation, control="sampled", control_rate=2000.0, acceleration="exact", torque_limit="none")).run()
+    # measured: within 5.2e-4 (mode_bank, exact q̈) and 3.2e-2 (slotine_li_bank) of the continuous visit RMS;
+    # bounds 1e-3 and 0.05 (1.9× and 1.6×), so twice the discrepancy fails
+    rel = {"mode_bank": 1e-3, "slotine_li_bank": 0.05}[kind]
     for c, s in zip(continuous.visits(), sampled.visits(), strict=True):
-        assert s.rms_error == pytest.approx(c.rms_error, rel=0.05)
+        assert s.rms_error == pytest.approx(c.rms_error, rel=rel)
 
 
 def test_torque_limits_clip_and_are_counted() -> None:
@@ -40,3 +46,129 @@ def test_delay_and_noise_are_seeded() -> None:
     a, b = sc.run(), sc.run()
     assert np.array_equal(a.q, b.q)
 
+    def variant(**change: object) -> pa.Result:
+        return dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, **change)).run()
+
+    # the noise is really drawn, from the seed: measured, another seed moves q by 2.7e-5 rad, no noise at all
+    # by 1.9e-5 rad (1e-5 rad and 1e-3 rad/s of noise through K_D); the window [1.3e-5, 2.6e-5] (±35 %) fails
+    # noise ignored (0), noise of half or twice the standard deviation
+    assert np.abs(a.q - variant(seed=sc.simulation.seed + 1).q).max() > 1.3e-5
+    assert 1.3e-5 < np.abs(a.q - variant(position_noise=0.0, velocity_noise=0.0).q).max() < 2.6e-5
+    # and the delay is applied: measured 1.26e-3 rad from the same run without it, asserted above a half
+    assert np.abs(a.q - variant(delay=0).q).max() > 6e-4
+    # position noise alone counts too (1e-5 rad through Λ·K_D)
+    quiet = variant(position_noise=0.0, velocity_noise=0.0).q
+    assert not np.array_equal(variant(velocity_noise=0.0).q, quiet)
+
+
+
+def _replay(result: pa.Result, robots: dict[str, pa.Robot], switch: float, substeps: int,
+            *, per_period: bool = False) -> tuple[np.ndarray, ...]:
+    """(q, q̇) at the end of ``result``, re-integrated from its logged (held) torques by our own RK4 of
+    ``Robot.forward_dynamics``, ``substeps`` per piece (or, ``per_period``, per period: a piece of a period gets
+    its share, rounded up), the plant changing from "empty" to "carrying" at ``switch``."""
+    q, v = result.q[0].copy(), result.v[0].copy()
+    for k in range(len(result.t) - 1):
+        a, b = float(result.t[k]), float(result.t[k + 1])
+        pieces = [(a, switch), (switch, b)] if a < switch < b else [(a, b)]
+        for s0, s1 in pieces:
+            m = max(1, math.ceil(substeps * (s1 - s0) / (b - a) - 1e-9)) if per_period else substeps
+            robot, tau, h = robots["empty" if s0 < switch else "carrying"], result.tau[k], (s1 - s0) / m
+            for _ in range(m):
+                a1 = robot.forward_dynamics(q, v, tau)
+                v2 = v + 0.5 * h * a1
+                a2 = robot.forward_dynamics(q + 0.5 * h * v, v2, tau)
+                v3 = v + 0.5 * h * a2
+                a3 = robot.forward_dynamics(q + 0.5 * h * v2, v3, tau)
+                v4 = v + h * a3
+                a4 = robot.forward_dynamics(q + h * v3, v4, tau)
+                q, v = q + h / 6.0 * (v + 2.0 * (v2 + v3) + v4), v + h / 6.0 * (a1 + 2.0 * (a2 + a3) + a4)
+    return q, v
+
+
+def test_a_switch_inside_a_sampling_period_reaches_the_plant_at_its_instant() -> None:
+    """The payload is gripped at 0.1003 s, inside the period [0.100, 0.101) of a 1 kHz loop. Replaying the
+    logged held torques through a fine RK4 (16 substeps a piece) whose plant switches at 0.1003 s must land
+    on the run's final state; one switching at the next sample (0.101 s) must not."""
+    sc = pa.load_scenario("ur5_payload_cycle")
+    sc = dataclasses.replace(
+        sc, schedule=pa.SwitchTable([(0.0, "empty"), (0.1003, "carrying")]),
+        simulation=pa.SimulationSettings(duration=0.2, dt=1e-3, control="sampled", control_rate=1000.0,
+                                         torque_limit="none", log_every=1))
+    result = sc.run()
+    assert result.t.size == 201  # every held torque is logged
+    assert np.allclose(np.diff(result.t), 1e-3)
+    # the controller sees the switch at its next sample
+    assert [sc.mode_names[m] for m in result.mode[100:102]] == ["empty", "carrying"]
+    robots = {m.name: m.robot for m in sc.modes}
+    q, v = _replay(result, robots, 0.1003, 16)
+    # measured: 6.4e-13 rad and 2.3e-12 rad/s (the run's one RK4 step per piece against 16); bounds at ~1.6×
+    # and ~1.8× those, so that the plant integrating twice as badly fails
+    assert np.abs(q - result.q[-1]).max() < 1e-12
+    assert np.abs(v - result.v[-1]).max() < 4e-12
+    # the plant switching at the next sample instead: measured 1.2e-3 rad and 1.1e-2 rad/s away, 1e9 times
+    # the tolerance; asserted at 1e-4 rad and 1e-3 rad/s (a tenth of the measurement)
+    q_late, v_late = _replay(result, robots, 0.101, 16)
+    assert np.abs(q_late - result.q[-1]).max() > 1e-4
+    assert np.abs(v_late - result.v[-1]).max() > 1e-3
+
+
+@pytest.mark.parametrize(("dt", "substeps"), [(1e-3, 1), (2.5e-4, 4), (3e-4, 4)])
+def test_the_plant_takes_whole_rk4_substeps_of_at_most_dt(dt: float, substeps: int) -> None:
+    """ceil(period / dt) RK4 substeps per period, a piece cut by the switch getting its share rounded up: the same
+    replay lands on the run's final state to rounding (measured at most 6.7e-16 rad and 7.8e-16 rad/s); one
+    substep more per period moves it by 3.8e-15 rad and 1.6e-14 rad/s (4 → 5) or 6e-13 and 2e-12 (1 → 2)."""
+    sc = pa.load_scenario("ur5_payload_cycle")
+    sc = dataclasses.replace(
+        sc, schedule=pa.SwitchTable([(0.0, "empty"), (0.1003, "carrying")]),
+        simulation=pa.SimulationSettings(duration=0.2, dt=dt, control="sampled", control_rate=1000.0,
+                                         torque_limit="none", log_every=1))
+    result = sc.run()
+    robots = {m.name: m.robot for m in sc.modes}
+    q, v = _replay(result, robots, 0.1003, substeps, per_period=True)
+    assert np.abs(q - result.q[-1]).max() < 2e-15  # 3× the rounding measured
+    assert np.abs(v - result.v[-1]).max() < 3e-15
+
+
+def test_torque_limits_from_the_urdf_none_or_numbers() -> None:
+    text = arm_urdf(3).replace('effort="150"', 'effort="0"', 1)  # joint 1: no limit given (0)
+    text = text.replace('effort="150"', 'effort="0.5"', 1)  # joint 2: a small one, still a limit
+    arm = pa.Robot.from_urdf_text(text)
+    assert np.array_equal(torque_limits(arm, "urdf"), [np.inf, 0.5, 150.0])
+    assert np.array_equal(torque_limits(arm, "none"), [np.inf] * 3)
+    assert np.array_equal(torque_limits(arm, 0.5), [0.5] * 3)
+    assert np.array_equal(torque_limits(arm, (1.0, 2.0, 3.0)), [1.0, 2.0, 3.0])
+    for bad in (0.0, -1.0, (1.0, 0.0, 1.0)):
+        with pytest.raises(pa.ConfigError, match=r"simulation torque_limit \[N·m\]"):
+            torque_limits(arm, bad)
+
+
+def test_the_sampled_loop_checks_its_start_and_is_quiet_by_default(capsys: pytest.CaptureFixture[str]) -> None:
+    sc = condition_scenario("slotine_li_bank", "b", duration=0.01)
+    args = (sc.modes, sc.schedule, sc.reference, sc.build_controller())
+    for q0, v0, match in [(np.zeros(5), sc.v0, r"initial q \[rad\]"), (sc.q0, np.zeros(7), r"initial v \[rad/s\]")]:
+        with pytest.raises(pa.ShapeError, match=match):
+            simulate_sampled(*args, q0, v0, sc.simulation)
+    result = simulate_sampled(*args, sc.q0, sc.v0, sc.simulation)
+    assert result.info.name == "run"
+    assert result.saturations.sum() == 0  # no limit, nothing clipped
+    assert capsys.readouterr().err == ""  # no progress bar unless asked
+    simulate_sampled(*args, sc.q0, sc.v0, sc.simulation, progress=True, name="mine")
+    err = capsys.readouterr().err
+    assert "mine" in err
+    assert "100%" in err
+
+
+def test_the_law_reads_the_plants_acceleration_or_a_difference_as_asked() -> None:
+    sc = condition_scenario("mode_bank", "b", duration=0.05)  # computed torque: a law that reads q̈
+    exact = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, acceleration="exact")).run()
+    difference = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation,
+                                                                         acceleration="finite_difference")).run()
+    assert not np.array_equal(exact.theta_hat, difference.theta_hat)
+
+
+def test_a_sampled_run_that_diverges_names_the_joint() -> None:
+    sc = condition_scenario("slotine_li_bank", "b", duration=0.05)
+    sc = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, max_speed=0.05))
+    with pytest.raises(pa.DivergenceError, match=r"joint '\w+_joint' reached a speed of"):
+        sc.run()

@@ -1,0 +1,157 @@
+"""``make mutate``: mutmut over the core, one worker, module by module; then docs/mutation.md.
+
+    python tests/mutation_run.py run MODULE...   # mutants of each module without a verdict yet (cached in mutants/)
+    python tests/mutation_run.py report PATH     # the report from the results and tests/mutation_notes.toml
+
+A module is a dotted name under ``piecewise_adaptive`` ("robot", "controllers", "simulation.sampled"); each runs in
+its own working copy mutants/<module>/, whose pyproject narrows [tool.mutmut] to that module and the test files of
+``TESTS``, so that a surviving mutant costs the time of those files only. The verdicts live in mutmut's own cache
+(mutants/<module>/mutants/**/*.meta). A survivor is explained in tests/mutation_notes.toml: either
+``equivalent = "why"`` (no test can tell it from the original) or ``killed_by = "test id"`` (a test written since the
+run kills it; the next run checks that). Run at a clean commit: the report names it.
+"""
+
+from __future__ import annotations
+
+import datetime
+import json
+import shutil
+import subprocess
+import sys
+import tomllib
+from collections import Counter
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+WORK = ROOT / "mutants"  # one working copy per module: mutants/<module>/ (mutmut keeps its own mutants/ there)
+NOTES = ROOT / "tests" / "mutation_notes.toml"
+MUTMUT = Path(sys.executable).with_name("mutmut")
+#: the fast tests that a module's mutants run against (mutmut then picks, per mutated function, those that reach it)
+TESTS = {
+    "parameters": ["tests/test_parameters.py", "tests/test_robot.py"],
+    "lyapunov": ["tests/test_lyapunov.py", "tests/simulation/test_continuous.py"],
+    "consistency": ["tests/test_consistency.py", "tests/controllers/test_bank_law.py"],
+    "simulation.integrators": ["tests/simulation/test_integrators.py", "tests/simulation/test_continuous.py"],
+    "controllers": ["tests/controllers/", "tests/simulation/test_continuous.py", "tests/test_realtime.py",
+                    "tests/test_scenario.py", "tests/test_bad_inputs.py", "tests/test_bank_files.py"],
+    "estimators": ["tests/test_estimators.py", "tests/test_bank_files.py", "tests/test_realtime.py"],
+    "realtime": ["tests/test_realtime.py", "tests/simulation/test_sampled.py"],
+    "simulation.sampled": ["tests/simulation/test_sampled.py"],
+    "simulation.continuous": ["tests/simulation/test_continuous.py", "tests/controllers/test_slotine_li.py",
+                              "tests/test_two_link.py"],
+    "urdf": ["tests/test_urdf.py", "tests/test_robot.py", "tests/test_payloads.py", "tests/test_bad_inputs.py"],
+    "robot": ["tests/test_robot.py", "tests/test_payloads.py", "tests/test_two_link.py", "tests/test_urdf.py"],
+}
+COPIED = ("src", "tests", "urdf", "scenarios", "examples")
+#: mutmut's exit codes (mutmut.stats.status_by_exit_code), as the report counts them
+STATUS = {1: "killed", 3: "killed", 0: "survived", 5: "no tests", 33: "no tests", 34: "skipped", 36: "timeout",
+          -24: "timeout", 24: "timeout", 152: "timeout", 255: "timeout", 37: "killed", -11: "crashed", -9: "crashed",
+          None: "not run"}
+
+
+UNKILLED = ("survived", "no tests", "suspicious", "crashed")
+
+
+def _source(module: str) -> Path:
+    path = Path("src", "piecewise_adaptive", *module.split("."))
+    return path if (ROOT / path).is_dir() else path.with_suffix(".py")
+
+
+def _meta_files(module: str) -> list[Path]:
+    mutated = WORK / module / "mutants" / _source(module)
+    if mutated.is_dir():
+        return sorted(p for p in mutated.rglob("*.py.meta") if p.name != "__init__.py.meta")
+    meta = mutated.with_name(mutated.name + ".meta")
+    return [meta] if meta.is_file() else []
+
+
+def results(module: str) -> dict[str, int | None]:
+    """mutant name -> mutmut's exit code (None: not run yet) for every mutant of ``module``."""
+    out: dict[str, int | None] = {}
+    for meta in _meta_files(module):
+        out.update(json.loads(meta.read_text())["exit_code_by_key"])
+    return out
+
+
+def _config(module: str) -> str:
+    """pyproject.toml of the module's working copy: ours, with [tool.mutmut] narrowed to the module and its tests."""
+    text = (ROOT / "pyproject.toml").read_text()
+    head, _, rest = text.partition("[tool.mutmut]")
+    base = tomllib.loads(text)["tool"]["mutmut"]
+    source = _source(module)
+    base["only_mutate"] = [f"{source}/*" if source.suffix == "" else str(source)]
+    base["pytest_add_cli_args_test_selection"] = TESTS[module]
+    tail = rest[rest.find("\n[", 1):] if "\n[" in rest else ""
+    body = "\n".join(f"{key} = {json.dumps(value)}" for key, value in base.items())
+    return f"{head}[tool.mutmut]\n{body}\n{tail}"
+
+
+def run(modules: list[str]) -> None:
+    for module in modules:
+        work = WORK / module
+        work.mkdir(parents=True, exist_ok=True)
+        for name in COPIED:  # the checkout as it is now (mutmut re-mutates what changed, keeps other verdicts)
+            shutil.copytree(ROOT / name, work / name, dirs_exist_ok=True,
+                            ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
+        (work / "pyproject.toml").write_text(_config(module))
+        print(f"{module}: mutmut against {' '.join(TESTS[module])}", flush=True)
+        # the survivors of an earlier run first: tests may have been written since (mutmut reruns what it is named)
+        again = [name for name, code in results(module).items() if _status(code) in UNKILLED]
+        if again:
+            subprocess.run([str(MUTMUT), "run", "--max-children", "1", *again], cwd=work, check=True)  # noqa: S603
+        subprocess.run([str(MUTMUT), "run", "--max-children", "1"], cwd=work, check=True)  # noqa: S603
+
+
+def _status(code: int | None) -> str:
+    return STATUS.get(code, "suspicious")
+
+
+def report(path: Path, modules: list[str]) -> None:
+    notes = tomllib.loads(NOTES.read_text()) if NOTES.is_file() else {}
+    commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short=12", "HEAD"],  # noqa: S603, S607
+                            capture_output=True, text=True, check=True).stdout.strip()
+    dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "--untracked-files=no"],  # noqa: S603, S607
+                           capture_output=True, text=True, check=True).stdout.strip()
+    stamp = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
+    lines = [
+        "# Mutation testing of the core",
+        "",
+        f"Generated by `make mutate` (mutmut, one worker) at commit {commit}"
+        f"{' with uncommitted changes' if dirty else ''} on {stamp}. " + " ".join([
+            "Each mutant runs against the fast tests (`-m 'not slow'`) that reach the mutated function, among the",
+            "module's test files (the table; `TESTS` in tests/mutation_run.py); error-message text (`raise`",
+            "statements) is not mutated. A survivor is *equivalent* when no test could tell it from the original",
+            "(the reason is given), or *killed since* when a test written after the run kills it (named). The score",
+            "is killed / (mutants − equivalent), timeouts counting as killed (a mutant that hangs the loop is caught).",
+        ]),
+        "",
+        "| module | test files | mutants | killed | timeout | survived | equivalent | killed since | not run | score |",
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    survivors: list[str] = []
+    for module in modules:
+        res = results(module)
+        count = Counter(_status(c) for c in res.values())
+        surv = sorted(n for n, c in res.items() if _status(c) in UNKILLED)
+        equivalent = [n for n in surv if "equivalent" in notes.get(n, {})]
+        since = [n for n in surv if "killed_by" in notes.get(n, {})]
+        killed = count["killed"] + count["timeout"] + len(since)
+        judged = len(res) - count["not run"] - len(equivalent)
+        score = f"{100.0 * killed / judged:.1f} %" if judged and not count["not run"] else "–"
+        files = ", ".join(f.removeprefix("tests/") for f in TESTS[module])
+        lines.append(f"| `{module}` | {files} | {len(res)} | {count['killed']} | {count['timeout']} | {len(surv)} | "
+                     f"{len(equivalent)} | {len(since)} | {count['not run']} | {score} |")
+        for name in surv:
+            note = notes.get(name, {})
+            why = (f"equivalent: {note['equivalent']}" if "equivalent" in note else
+                   f"killed since by `{note['killed_by']}`" if "killed_by" in note else "**unexplained**")
+            survivors.append(f"- `{name.removeprefix('piecewise_adaptive.')}` ({_status(res[name])}): {why}")
+    lines += ["", "## Survivors", "", *(survivors or ["None."]), ""]
+    path.write_text("\n".join(lines))
+
+
+if __name__ == "__main__":
+    if sys.argv[1] == "run":
+        run(sys.argv[2:])
+    else:
+        report(Path(sys.argv[2]), sys.argv[3:])
