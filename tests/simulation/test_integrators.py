@@ -10,7 +10,6 @@ import pytest
 import scipy.linalg
 
 from piecewise_adaptive.errors import EstimateInertiaError
-from piecewise_adaptive.simulation import integrators
 from piecewise_adaptive.simulation.integrators import DormandPrince, StepSizeError, rk4_step
 
 A = np.array([[0.0, 1.0], [-100.0, -20.0]])  # a double pole at -10 1/s, like K0 = 100, K1 = 20
