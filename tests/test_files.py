@@ -202,8 +202,6 @@ def test_a_failed_fsync_of_a_save_leaves_the_previous_file(
     read(path)
 
 
-@pytest.mark.xfail(strict=True, reason="plotting.save writes the figure in place (Figure.savefig on the path): "
-                   "a write stopped part-way destroys the previous figure; reported, not changed here")
 def test_a_figure_write_stopped_part_way_leaves_the_previous_figure(tmp_path: Path) -> None:
     from matplotlib.figure import Figure  # noqa: PLC0415
 

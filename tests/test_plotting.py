@@ -157,3 +157,19 @@ def test_sliding_joints_are_in_metres_and_newtons(runs: dict[str, pa.Result], tm
     legend = fig.axes[0].get_legend()
     assert legend is not None
     assert [t.get_text() for t in legend.get_texts()][:2] == ["joint 1 [rad]", "joint 2 [m]"]
+
+
+def test_a_figure_path_with_an_unknown_format_or_folder_is_refused_and_nothing_is_written(tmp_path: Path) -> None:
+    from piecewise_adaptive.plotting import save  # noqa: PLC0415
+
+    fig = Figure(figsize=(2, 2))
+    fig.subplots().plot([0.0, 1.0])
+    with pytest.raises(pa.ConfigError, match=r"fig\.xyz.*\.png") as err:
+        save(fig, tmp_path / "fig.xyz")
+    assert ".svg" in str(err.value)
+    assert ".pdf" in str(err.value)
+    with pytest.raises(pa.ConfigError, match="does not exist"):
+        save(fig, tmp_path / "missing" / "fig.png")
+    assert list(tmp_path.iterdir()) == []
+    save(fig, tmp_path / "fig.SVG")  # the suffix's case does not matter
+    assert (tmp_path / "fig.SVG").read_bytes().lstrip().startswith(b"<?xml")

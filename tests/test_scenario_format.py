@@ -184,14 +184,14 @@ def _start(path: Path) -> pa.Result:
     return sc.replace(duration=min(sc.simulation.duration, 0.01)).run()
 
 
-@pytest.mark.xfail(strict=True, raises=ValueError, reason="reported: a log NumPy cannot allocate is not refused first")
 def test_a_step_too_small_to_log_is_refused() -> None:
-    _build_and_start(_with(["simulation", "dt"], 1e-300))
+    with pytest.raises(pa.ConfigError, match=r"simulation duration.*at most 1e\+07 samples.*raise log_every"):
+        _build_and_start(_with(["simulation", "dt"], 1e-300))
 
 
-@pytest.mark.xfail(strict=True, raises=ValueError, reason="reported: the limit check samples any duration at 1 ms")
 def test_a_duration_too_long_to_check_is_refused() -> None:
-    pa.Scenario.from_dict(_with(["simulation", "duration"], 1e300), SCENARIO_DIR)
+    with pytest.raises(pa.ConfigError, match="simulation duration"):
+        pa.Scenario.from_dict(_with(["simulation", "duration"], 1e300), SCENARIO_DIR)
 
 
 # found by the fuzzers above (each raised a TypeError or a NumPy error before the fix)

@@ -19,6 +19,7 @@ from matplotlib.figure import Figure
 from matplotlib.transforms import blended_transform_factory
 from numpy.typing import NDArray
 
+from piecewise_adaptive._files import atomic_write
 from piecewise_adaptive.errors import ConfigError, UnknownNameError
 from piecewise_adaptive.plotting_axes import (
     GROUP_COLOURS,
@@ -282,8 +283,10 @@ def plot_error_comparison(
 
 
 def save(fig: Figure, path: str | Path, dpi: int = 90) -> None:
-    """Write a figure; ConfigError if the folder does not exist."""
+    """Write a figure atomically (the previous file survives any failure); ConfigError for a bad path or format."""
     path = Path(path)
-    if not path.parent.is_dir():
-        raise ConfigError("plot path", str(path), "a file in an existing folder")
-    fig.savefig(path, dpi=dpi)
+    formats = fig.canvas.get_supported_filetypes()
+    fmt = path.suffix[1:].lower()
+    if fmt not in formats:
+        raise ConfigError("plot path", str(path), f"a file ending in one of .{', .'.join(sorted(formats))}")
+    atomic_write(path, lambda handle: fig.savefig(handle, dpi=dpi, format=fmt), "plot path")

@@ -8,8 +8,10 @@ import numpy as np
 import pytest
 
 import piecewise_adaptive as pa
+from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.errors import ConfigError
 from piecewise_adaptive.reference import Fourier, Segments, Sinusoid, Waypoints, check_limits, joint_limits
+from piecewise_adaptive.reference.base import Reference
 
 URDF = """<?xml version="1.0"?>
 <robot name="slider_arm">
@@ -152,3 +154,41 @@ def test_fourier_formula() -> None:
     v = sum(a[0, k] * np.cos(w * (k + 1) * t) + b[0, k] * np.sin(w * (k + 1) * t) for k in range(2))
     np.testing.assert_allclose(f.evaluate(t)[0], [q], rtol=1e-14)
     np.testing.assert_allclose(f.evaluate(t)[1], [v], rtol=1e-14)
+
+
+class _Blips(Reference):
+    """Still at q = (0, 0.1, 0) except within 10 µs of the given instants [s], where the shoulder is at 1.6 rad;
+    the knots are the instants, or those given."""
+
+    def __init__(self, blips: list[float], knots: list[float] | None = None) -> None:
+        self.n, self.blips = 3, np.asarray(blips)
+        self._knots = self.blips if knots is None else np.asarray(knots)
+
+    def knots(self) -> FloatArray:
+        return self._knots
+
+    def evaluate(self, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        q, v, a = self.evaluate_many(np.array([t]))
+        return q[0], v[0], a[0]
+
+    def evaluate_many(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        q = np.tile([0.0, 0.1, 0.0], (t.size, 1))
+        q[(np.abs(t[:, None] - self.blips[None, :]) < 1e-5).any(axis=1), 0] = 1.6
+        return q, np.zeros_like(q), np.zeros_like(q)
+
+
+def test_a_long_check_finds_the_first_violation_past_its_first_chunk_and_refuses_an_endless_one(
+    arm: pa.Robot,
+) -> None:
+    # 400 s at 1 ms is four chunks of samples: blips at 250.0004 s (off the grid, in the third chunk) and at
+    # 390.0004 s; the earlier is named, so each chunk is checked with its own knots, in time order
+    with pytest.raises(ConfigError, match=r"t = 250 s: joint 'shoulder' position \[rad\]: got 1.6"):
+        check_limits(_Blips([390.0004, 250.0004]), arm, 400.0)
+    with pytest.raises(ConfigError, match=r"t = 400 s"):  # the very end, exactly on the last sample
+        check_limits(_Blips([400.0]), arm, 400.0)
+    check_limits(_Blips([400.0001]), arm, 400.0)  # after the end: not checked
+    # a grid sample at 150 s (second chunk) comes before the knot at 250.0004 s: the knots stay in their chunks
+    with pytest.raises(ConfigError, match=r"t = 150 s"):
+        check_limits(_Blips([150.0, 250.0004], knots=[250.0004]), arm, 400.0)
+    with pytest.raises(ConfigError, match=r"limit check duration.*at most 100000 s sampled every 0.001 s"):
+        check_limits(inside(), arm, 1e300)

@@ -13,12 +13,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from piecewise_adaptive import _checks
+from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.errors import ConfigError
 from piecewise_adaptive.reference.base import Reference
 from piecewise_adaptive.robot import Robot
 
 _NO_LIMIT = 1e300  # Pinocchio's "unlimited" is the largest double
 _CHUNK = 100_000  # times evaluated at once by check_limits
+_MAX_SAMPLES = 100_000_001  # the longest grid check_limits samples (27.8 h at 1 ms: minutes of evaluation)
 
 
 @dataclass(frozen=True)
@@ -101,13 +103,21 @@ def check_limits(
     lower, upper = lower + shrink, upper - shrink
     speed = (1.0 - frac) * np.array([lim.velocity for lim in limits])
 
-    grid = np.linspace(0.0, end, max(2, math.ceil(end / dt) + 1))
+    count = max(2, math.ceil(end / dt) + 1)
+    if count > _MAX_SAMPLES:
+        raise ConfigError("limit check duration [s]", duration,
+                          f"at most {(_MAX_SAMPLES - 1) * dt:.6g} s sampled every {dt:g} s (shorten the run)")
     knots = getattr(reference, "knots", None)
-    if callable(knots):
-        extra = np.asarray(knots(), dtype=float)
-        grid = np.union1d(grid, extra[(extra >= 0.0) & (extra <= end)])
-    for i0 in range(0, grid.size, _CHUNK):
-        times = grid[i0 : i0 + _CHUNK]
+    extra = np.asarray(knots(), dtype=float) if callable(knots) else np.empty(0)
+    extra = extra[(extra >= 0.0) & (extra <= end)]
+    step_t = end / (count - 1)
+    for i0 in range(0, count, _CHUNK):  # the grid made chunk by chunk, each with the knots inside it, in time order
+        i1 = min(i0 + _CHUNK, count)
+        times: FloatArray = np.arange(i0, i1, dtype=float) * step_t
+        if i1 == count:
+            times[-1] = end
+        inside = (extra >= times[0]) & ((extra <= end) if i1 == count else (extra < i1 * step_t))
+        times = np.union1d(times, extra[inside]).astype(float, copy=False)
         q, v, _ = reference.evaluate_many(times)
         bad = (q < lower) | (q > upper) | (np.abs(v) > speed)
         if not bad.any():

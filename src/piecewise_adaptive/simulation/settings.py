@@ -18,6 +18,9 @@ from piecewise_adaptive._typing import (
 )
 from piecewise_adaptive.errors import ConfigError, UnknownNameError
 
+#: the longest log a run keeps (samples): beyond it the arrays alone take tens of gigabytes
+MAX_LOG_SAMPLES = 10_000_000
+
 
 @dataclass(frozen=True)
 class SimulationSettings:
@@ -86,6 +89,13 @@ class SimulationSettings:
             raise ConfigError("simulation seed", self.seed, "an integer >= 0")
         if self.dt > self.duration:
             raise ConfigError("simulation dt [s]", self.dt, f"at most the duration ({self.duration} s)")
+        samples = self.duration / (self.dt * self.log_every)
+        if samples > MAX_LOG_SAMPLES:
+            raise ConfigError(
+                "simulation duration [s]", self.duration,
+                f"a log of at most {MAX_LOG_SAMPLES:.0e} samples ({samples:.3g} at dt = {self.dt:g} s and log_every = "
+                f"{self.log_every}): raise log_every or dt, or split the run",
+            )
 
     def plant_friction(self, n: int) -> tuple[FloatArray, FloatArray]:
         """Plant-only viscous [N·m·s/rad] and Coulomb [N·m] coefficients, one per joint."""
