@@ -198,16 +198,17 @@ def trees(max_bodies: int = 6):  # type: ignore[no-untyped-def]
 
 
 def record_figures(monkeypatch: object) -> list[tuple[object, Path]]:
-    """Every matplotlib Figure saved from now on (by the library, a command or an example run in this
-    process), with its path, so that a test can read the data on its axes; the files are still written."""
-    from matplotlib.figure import Figure  # noqa: PLC0415
+    """Every matplotlib Figure saved from now on through ``plotting.save`` (by the library, a command or an
+    example run in this process), with its path, so that a test can read the data on its axes; the files
+    are still written."""
+    from piecewise_adaptive import plotting  # noqa: PLC0415
 
     saved: list[tuple[object, Path]] = []
-    original = Figure.savefig
+    original = plotting.save
 
-    def savefig(self: Figure, fname: object, *args: object, **kwargs: object) -> None:
-        saved.append((self, Path(str(fname))))
-        original(self, fname, *args, **kwargs)  # type: ignore[arg-type]
+    def save(fig: object, path: object, *args: object, **kwargs: object) -> None:
+        saved.append((fig, Path(str(path))))
+        original(fig, path, *args, **kwargs)  # type: ignore[arg-type]
 
-    monkeypatch.setattr(Figure, "savefig", savefig)  # type: ignore[attr-defined]
+    monkeypatch.setattr(plotting, "save", save)  # type: ignore[attr-defined]
     return saved
