@@ -6,8 +6,10 @@ import dataclasses
 
 import numpy as np
 import pytest
+from helpers import arm_urdf
 
 import piecewise_adaptive as pa
+from piecewise_adaptive.controllers.factory import ControllerBuilder
 from piecewise_adaptive.studies.robustness import sweep_scenario
 
 
@@ -61,3 +63,30 @@ def test_each_adaptive_kind_is_built_as_asked(kind: str) -> None:
     given = bank.copy()
     given.estimates *= 1.01
     assert sc.build_controller(given).bank is given  # type: ignore[attr-defined]
+
+
+def test_kd_bandwidth_sets_every_modes_own_rate_from_the_model_it_starts_with() -> None:
+    """K_D = k·D̂(q0) with D̂ the model the law starts the mode with: on an arm of our own whose 0.2 kg wrist
+    carries 1.5 kg in one mode, D(q0)⁻¹K_D has every eigenvalue at 0.8·k in each mode for the bank (its
+    slots start at 0.8 θ*_i), at k for the nominal law, and the single estimate uses the first mode's
+    model everywhere (the 1.5 kg is unknown to it); a per-mode KD_bandwidth replaces k for its mode."""
+    robot = pa.Robot.from_urdf_text(arm_urdf(4, masses=(3.0, 2.0, 1.0, 0.2)))
+    modes = [pa.Mode("empty", robot), pa.Mode("carrying", robot.with_payload(1.5, [0.0, 0.0, 0.03]))]
+    q0 = np.array([0.1, 0.6, -0.8, 0.4])
+    true_d = [m.robot.mass_matrix(q0) for m in modes]
+
+    def rates(kind: str, **changes: object) -> list[np.ndarray]:
+        settings = pa.ControllerSettings(kind=kind, kd_bandwidth=6.0, **changes)  # type: ignore[arg-type]
+        gains = ControllerBuilder(settings, robot, modes, q0=q0).passivity_gains()
+        return [np.sort(np.linalg.eigvals(np.linalg.solve(d, g.kd)).real) for d, g in zip(true_d, gains, strict=True)]
+
+    for r in rates("slotine_li_bank"):
+        np.testing.assert_allclose(r, 0.8 * 6.0, rtol=1e-9)
+    for r in rates("passivity_nominal"):
+        np.testing.assert_allclose(r, 6.0, rtol=1e-9)
+    empty, carrying = rates("slotine_li")
+    np.testing.assert_allclose(empty, 0.8 * 6.0, rtol=1e-9)
+    assert carrying.min() < 0.1 * 4.8  # the wrist with the unknown part: far slower (measured 0.14 1/s)
+    per_mode = rates("slotine_li_bank", modes={"carrying": pa.ModeSettings(kd_bandwidth=20.0)})
+    np.testing.assert_allclose(per_mode[0], 4.8, rtol=1e-9)
+    np.testing.assert_allclose(per_mode[1], 0.8 * 20.0, rtol=1e-9)

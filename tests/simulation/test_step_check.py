@@ -38,7 +38,7 @@ def test_an_absolute_kd_on_a_light_wrist_is_refused_and_the_advice_works(tmp_pat
 
 
 def test_the_default_bandwidth_fits_the_default_step(tmp_path: Path) -> None:
-    result = _scenario(tmp_path).run()  # K_D = 10 · D(q0): 10 1/s on every joint
+    result = _scenario(tmp_path).run()  # K_D = 10 · D̂_i(q0): about 10 1/s on every joint, in every mode
     assert result.t[-1] == pytest.approx(0.1)
 
 
@@ -49,9 +49,10 @@ def test_the_sampled_loop_says_which_rate_works(tmp_path: Path) -> None:
     with pytest.raises(pa.ConfigError, match=r"control_rate \[Hz\]: got 200.0, expected at least") as info:
         sampled.run()
     rate = float(re.search(r"at least ([0-9.e+-]+) Hz", str(info.value)).group(1))  # type: ignore[union-attr]
-    # at least 400 1/s (K_D/D at q0), faster where the arm folds: measured 460 Hz; at most 600 (1.3× margin),
-    # so a rate estimate twice too high fails
-    assert 400.0 <= rate <= 600.0
+    # at least 320 1/s (K_D/D at q0: 400 · D̂/D with the slots starting at 0.8 θ*), faster where the arm folds:
+    # measured 610 Hz (460 before K_D took each mode's payload into account); at most 800 (1.3× margin), so a
+    # rate estimate twice too high fails
+    assert 320.0 <= rate <= 800.0
     follow = dataclasses.replace(sampled, simulation=dataclasses.replace(sampled.simulation, control_rate=rate))
     assert follow.run().t[-1] == pytest.approx(0.1, abs=1.0 / rate)
 

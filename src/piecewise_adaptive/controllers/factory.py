@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, TypeVar
+from typing import Any, Literal, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -57,36 +57,57 @@ class ControllerBuilder:
     def mode_gains(self) -> list[ModeGains]:
         """K0, K1 and P of every mode (computed torque)."""
         c, n = self.settings, self.robot.nv
-        def make(mode: ModeSettings) -> ModeGains:
+        def make(_: Mode, mode: ModeSettings) -> ModeGains:
             return ModeGains.make(c.k0 if mode.k0 is None else mode.k0, c.k1 if mode.k1 is None else mode.k1,
                                   c.q_weight, n)
 
         return self._per_mode(make)
 
-    def passivity_gains(self) -> list[PassivityGains]:
-        """Λ and K_D of every mode (Slotine–Li): K_D absolute where given, else bandwidth · D(q0)."""
-        c, n = self.settings, self.robot.nv
+    def passivity_gains(self, start: Literal["bank", "shared", "true"] | None = None) -> list[PassivityGains]:
+        """Λ and K_D of every mode (Slotine–Li): K_D absolute where given, else bandwidth · D̂(q0).
 
-        def make(mode: ModeSettings) -> PassivityGains:
-            kd = c.kd if mode.kd is None else mode.kd
-            if kd is None or mode.kd_bandwidth is not None:
-                bandwidth = c.kd_bandwidth if mode.kd_bandwidth is None else mode.kd_bandwidth
-                kd = _checks.positive(bandwidth, "KD_bandwidth [1/s]") * self.reference_inertia()
-            return PassivityGains.make(c.lam if mode.lam is None else mode.lam, kd, n)
+        D̂ is the inertia of the model the law starts the mode with, what the controller knows before it
+        runs: ``start`` "bank" the mode's own initial estimate (``slotine_li_bank``), "shared" the first
+        mode's (``slotine_li``, a single estimate), "true" the mode's true model (``passivity_nominal``);
+        None: the one of the settings' kind.
+        """
+        c, n = self.settings, self.robot.nv
+        first = self._first()
+        kind_start: dict[str, Literal["bank", "shared", "true"]] = {"slotine_li_bank": "bank", "slotine_li": "shared"}
+        begin = kind_start.get(c.kind, "true") if start is None else start
+
+        def make(mode: Mode, settings: ModeSettings) -> PassivityGains:
+            kd = c.kd if settings.kd is None else settings.kd
+            if kd is None or settings.kd_bandwidth is not None:
+                bandwidth = c.kd_bandwidth if settings.kd_bandwidth is None else settings.kd_bandwidth
+                model = {"bank": mode, "shared": first}.get(begin)
+                theta = mode.robot.parameters() if model is None else self.initial_estimate(model)
+                kd = _checks.positive(bandwidth, "KD_bandwidth [1/s]") * self.starting_inertia(theta)
+            return PassivityGains.make(c.lam if settings.lam is None else settings.lam, kd, n)
 
         return self._per_mode(make)
 
-    def reference_inertia(self) -> FloatArray:
-        """D(q0) [kg·m²] of the arm as loaded (no mode's payload, which the controller is not told)."""
-        q0 = np.zeros(self.robot.nv) if self.q0 is None else self.q0
-        return self.robot.mass_matrix(q0)
+    def starting_inertia(self, theta: FloatArray) -> FloatArray:
+        """D̂(q0) [kg·m²] of the model with parameters θ (armature included)."""
+        return self.robot.with_parameters(theta).mass_matrix(self._q0())
 
-    def _per_mode(self, make: Callable[[ModeSettings], _T]) -> list[_T]:
-        """``make`` applied to each mode's settings; a bad value's error names the mode."""
+    def reference_inertia(self) -> FloatArray:
+        """D(q0) [kg·m²] of the arm as loaded (no mode's payload): the scale of the positive parameters."""
+        return self.robot.mass_matrix(self._q0())
+
+    def _q0(self) -> FloatArray:
+        return np.zeros(self.robot.nv) if self.q0 is None else self.q0
+
+    def _first(self) -> Mode:
+        """The mode active at t = 0."""
+        return self.modes[self.mode_names.index(self.first_mode)] if self.first_mode else self.modes[0]
+
+    def _per_mode(self, make: Callable[[Mode, ModeSettings], _T]) -> list[_T]:
+        """``make`` applied to each mode and its settings; a bad value's error names the mode."""
         out = []
         for m in self.modes:
             try:
-                out.append(make(self.settings.modes.get(m.name, ModeSettings())))
+                out.append(make(m, self.settings.modes.get(m.name, ModeSettings())))
             except ConfigError as error:
                 error.add_note(f"in the gains of mode {m.name!r}")
                 raise
@@ -235,7 +256,7 @@ class ControllerBuilder:
     # ------------------------------------------------------------------ banks
     def single_bank(self, bank: ModeBank | None) -> tuple[ModeBank, FloatArray, Adaptation]:
         """The shared-estimate bank (initial estimate from the first active mode), its gains and modifications."""
-        first = self.modes[self.mode_names.index(self.first_mode)] if self.first_mode else self.modes[0]
+        first = self._first()
         if bank is None:
             bank = ModeBank.single(self.mode_names, self.initial_estimate(first), robot=self.robot)
         self._check_bank(bank, 1)
@@ -261,7 +282,7 @@ def _nominal(b: ControllerBuilder, bank: ModeBank | None) -> Controller:
 
 
 def _passivity_nominal(b: ControllerBuilder, bank: ModeBank | None) -> Controller:
-    return PassivityNominal([m.robot for m in b.modes], b.passivity_gains())
+    return PassivityNominal([m.robot for m in b.modes], b.passivity_gains("true"))
 
 
 def _computed_torque(b: ControllerBuilder, bank: ModeBank | None) -> Controller:
@@ -276,12 +297,12 @@ def _mode_bank(b: ControllerBuilder, bank: ModeBank | None) -> Controller:
 
 def _slotine_li(b: ControllerBuilder, bank: ModeBank | None) -> Controller:
     est, gamma, adaptation = b.single_bank(bank)
-    return SlotineLi(b.robot, est, b.passivity_gains(), gamma, kind="slotine_li", adaptation=adaptation)
+    return SlotineLi(b.robot, est, b.passivity_gains("shared"), gamma, kind="slotine_li", adaptation=adaptation)
 
 
 def _slotine_li_bank(b: ControllerBuilder, bank: ModeBank | None) -> Controller:
     est, gamma, adaptation = b.per_mode_bank(bank)
-    return SlotineLi(b.robot, est, b.passivity_gains(), gamma, kind="slotine_li_bank", adaptation=adaptation)
+    return SlotineLi(b.robot, est, b.passivity_gains("bank"), gamma, kind="slotine_li_bank", adaptation=adaptation)
 
 
 #: kind -> builder of the law (the keys are ``ControllerKind``).

@@ -43,8 +43,9 @@ class ControllerSettings:
     """Which law and its gains; the Python names of the TOML ``[controller]`` keys.
 
     ``k0`` = K0 [1/s²], ``k1`` = K1 [1/s], ``q_weight`` = Q (computed torque); ``lam`` = Lambda [1/s],
-    ``kd_bandwidth`` = KD_bandwidth [1/s]: K_D = kd_bandwidth · D(q0), the arm's inertia at the start, so
-    that s decays at that rate on any arm; ``kd`` = KD [N·m·s/rad], an absolute K_D that, when given,
+    ``kd_bandwidth`` = KD_bandwidth [1/s]: K_D = kd_bandwidth · D̂_i(q0), the inertia of the model mode i
+    starts with (its slot's θ̂_i(0); the first mode's for a single estimate), so that s decays at that
+    rate on any arm; ``kd`` = KD [N·m·s/rad], an absolute K_D that, when given,
     replaces the bandwidth (Slotine–Li); ``gamma`` = Γ, which multiplies in θ̂̇ = −Γ(D̂⁻¹W)ᵀBᵀPe
     (or divides, ``gamma_convention = "inverse"``); ``estimate_source``/``estimate_scale`` =
     ``initial_estimate = {source, scale}``; ``modes`` = ``[controller.modes.NAME]``. The other
