@@ -49,6 +49,7 @@ from piecewise_adaptive.robot import Payload, Robot
 from piecewise_adaptive.scenario import Scenario, bundled_scenarios, load_scenario, make_controller
 from piecewise_adaptive.simulation import SimulationSettings, simulate, simulate_sampled
 from piecewise_adaptive.sweep import SweepRun, SweepTable, draws, grid, sweep
+from piecewise_adaptive.validation import ValidationVisit, ValidationVisits, validation_errors, validation_motion
 
 __version__ = _distribution_version("piecewise_adaptive")
 
@@ -115,6 +116,8 @@ __all__ = [
     "SweepTable",
     "SwitchTable",
     "UnknownNameError",
+    "ValidationVisit",
+    "ValidationVisits",
     "Visit",
     "Visits",
     "VizError",
@@ -128,4 +131,6 @@ __all__ = [
     "simulate",
     "simulate_sampled",
     "sweep",
+    "validation_errors",
+    "validation_motion",
 ]
