@@ -96,6 +96,13 @@ MIMIC = ('<link name="finger"><inertial><mass value="0.1"/><inertia ixx="1e-5" i
                                                           r"value in \[-3, 3\]"),
         (arm_urdf(2), {"locked_joints": {"joint1": 0.0, "joint2": 0.0}}, "no moving joint is left"),
         ("<robot name='x'><link name='a'/>", {}, "not valid XML"),
+        # urdfdom prints to stderr and raises "not a valid URDF model" for these, naming nothing
+        (arm_urdf(3).replace('effort="150" ', "", 1), {}, "joint 'joint1': <limit> lacks effort"),
+        (arm_urdf(3).replace(' velocity="3"', "", 2), {}, "joint 'joint1': <limit> lacks velocity"),
+        (arm_urdf(3).replace('<limit lower="-3.0" upper="3.0" effort="150" velocity="3"/>', "", 1), {},
+         r"joint 'joint1' \(revolute\) has no <limit>"),
+        (arm_urdf(3, prismatic=(1,)).replace('lower="-0.2" ', "", 1), {}, "joint 'joint2': <limit> lacks lower"),
+        (arm_urdf(3).replace('upper="3.0"', 'upper="x"', 1), {}, "joint 'joint1' limit upper is 'x', not a number"),
         (arm_urdf(3), {"tool_frame": "gripper"}, "unknown frame 'gripper'"),
     ],
 )

@@ -58,6 +58,7 @@ def _check_joints(root: ET.Element, where: str, locked: Mapping[str, float]) -> 
                 where, f"joint {name!r} is of type {kind!r}: only fixed-base arms with revolute, continuous, "
                        f"prismatic and fixed joints are supported ({', '.join(CONTROLLED_TYPES)})"
             )
+        _check_limit(joint, name, kind, where)
         mimic = joint.find("mimic")
         if mimic is not None and kind != "fixed" and name not in locked:
             leader = mimic.get("joint", "?")
@@ -65,6 +66,26 @@ def _check_joints(root: ET.Element, where: str, locked: Mapping[str, float]) -> 
                 where, f"joint {name!r} mimics joint {leader!r}: mimic joints are not controlled independently; "
                        f"lock it (locked_joints={{{name!r}: position}}, and {leader!r} too for a fixed gripper)"
             )
+
+
+def _check_limit(joint: ET.Element, name: str, kind: str, where: str) -> None:
+    """The <limit> URDF requires (urdfdom's own message names neither the joint nor the attribute)."""
+    limit = joint.find("limit")
+    if limit is None:
+        if kind in ("revolute", "prismatic"):
+            raise RobotLoadError(where, f"joint {name!r} ({kind}) has no <limit>: URDF requires "
+                                        '<limit lower="..." upper="..." effort="..." velocity="..."/> for it')
+        return
+    needed = ("effort", "velocity") + (("lower", "upper") if kind in ("revolute", "prismatic") else ())
+    missing = [key for key in needed if limit.get(key) is None]
+    if kind == "revolute" and missing == ["lower", "upper"]:
+        missing = []  # urdfdom reads a revolute joint without range as [0, 0]: allowed, if unusual
+    if missing:
+        raise RobotLoadError(where, f"joint {name!r}: <limit> lacks {', '.join(missing)} (URDF requires effort [N·m or "
+                                    "N] and velocity [rad/s or m/s]; 0 leaves a limit open here)")
+    for key in ("effort", "velocity", "lower", "upper"):
+        if limit.get(key) is not None:
+            _number(limit.get(key), where, f"joint {name!r} limit {key}")
 
 
 def _check_inertials(root: ET.Element, where: str) -> None:
