@@ -50,7 +50,7 @@ def test_choice_and_mode_index() -> None:
     names = ["empty", "carrying"]
     assert _checks.mode_index("carrying", names) == 1
     assert _checks.mode_index(np.int64(0), names) == 0
-    with pytest.raises(pa.UnknownNameError, match="mode index"):
+    with pytest.raises(pa.UnknownNameError, match=r"mode index 2; valid choices: .0 \(empty\)., .1 \(carrying\)."):
         _checks.mode_index(2, names)
     with pytest.raises(pa.UnknownNameError, match="'carrying', 'empty'"):
         _checks.mode_index("tool", names)

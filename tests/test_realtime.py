@@ -36,7 +36,7 @@ def _warm(kind: str = "mode_bank") -> tuple[pa.RealtimeController, pa.Scenario]:
         ((0.01, np.full(6, np.nan), np.zeros(6), "empty"), pa.ConfigError, "finite"),
         ((0.01, np.zeros(6), np.zeros(6), "tool"), pa.UnknownNameError, "'carrying', 'empty'"),
         ((0.01, np.zeros(6), np.zeros(6), 7), pa.UnknownNameError, "mode index"),
-        ((0.002, np.zeros(6), np.zeros(6), "empty"), pa.ConfigError, "cannot go back"),
+        ((0.002, np.zeros(6), np.zeros(6), "empty"), pa.ConfigError, "strictly later than the previous step"),
         ((float("inf"), np.zeros(6), np.zeros(6), "empty"), pa.ConfigError, "finite"),
     ],
 )

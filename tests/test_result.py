@@ -61,3 +61,25 @@ def test_save_and_load_errors(tmp_path: Path) -> None:
     np.savez(other, x=np.zeros(2))
     with pytest.raises(pa.ResultFileError, match=r"not a piecewise_adaptive\.result file"):
         pa.Result.load(other)
+
+
+def test_a_saved_run_records_each_modes_payload_whole(tmp_path: Path) -> None:
+    """The record of a run with a payload of mass, centre of mass and inertia rebuilds the mode's θ* exactly
+    from the saved file (the inertia used to be dropped)."""
+    from piecewise_adaptive.viz import robot_of  # noqa: PLC0415
+
+    arm = pa.Robot.from_example("two_link")
+    inertia = np.array([[2e-3, 1e-4, 0.0], [1e-4, 3e-3, 0.0], [0.0, 0.0, 4e-3]])
+    part = arm.with_payload(0.7, [0.01, 0.0, 0.02], inertia)
+    sc = pa.Scenario(
+        robot=arm, modes=[pa.Mode("empty", arm), pa.Mode("part", part)],
+        schedule=pa.PeriodicSchedule(["empty", "part"], 0.02), reference=pa.Sinusoid(2),
+        controller=pa.ControllerSettings(), q0=np.zeros(2), v0=np.zeros(2),
+        simulation=pa.SimulationSettings(duration=0.04), name="record",
+    )
+    loaded = pa.Result.load(sc.run().save(tmp_path / "run.npz"))
+    rebuilt = robot_of(loaded)
+    for p in loaded.info.payloads_of("part"):
+        rebuilt = rebuilt.with_payload(p.mass, p.com, np.reshape(p.inertia, (3, 3)), p.frame)
+    np.testing.assert_array_equal(rebuilt.parameters(), loaded.theta_true[1])
+    assert not np.array_equal(part.parameters(), arm.with_payload(0.7, [0.01, 0.0, 0.02]).parameters())

@@ -42,10 +42,11 @@ from piecewise_adaptive.errors import (
 )
 from piecewise_adaptive.estimators import ModeBank
 from piecewise_adaptive.modes import Mode, PeriodicSchedule, Schedule, Segment, SwitchTable
+from piecewise_adaptive.payloads import Payload
 from piecewise_adaptive.realtime import RealtimeController
 from piecewise_adaptive.reference import Reference, Sinusoid
 from piecewise_adaptive.result import Result, RobotRecord, RunInfo, Visit, Visits
-from piecewise_adaptive.robot import Payload, Robot
+from piecewise_adaptive.robot import Robot
 from piecewise_adaptive.scenario import Scenario, bundled_scenarios, load_scenario, make_controller
 from piecewise_adaptive.simulation import SimulationSettings, simulate, simulate_sampled
 from piecewise_adaptive.sweep import SweepRun, SweepTable, draws, grid, sweep

@@ -108,7 +108,7 @@ def mode_index(mode: object, names: list[str]) -> int:
     if isinstance(mode, (int, np.integer)) and not isinstance(mode, bool):
         if 0 <= int(mode) < len(names):
             return int(mode)
-        raise UnknownNameError("mode index", mode, [str(i) for i in range(len(names))])
+        raise UnknownNameError("mode index", mode, [f"{i} ({name})" for i, name in enumerate(names)])
     if mode not in names:
         raise UnknownNameError("mode", mode, names)
     return names.index(str(mode))

@@ -2,10 +2,23 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import pinocchio as pin
 
 from piecewise_adaptive.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class Payload:
+    """A rigid payload ``with_payload`` added: its frame, mass [kg], centre of mass [m] and inertia [kg·m²,
+    about the centre of mass, row by row; zeros for a point mass], in the frame's axes."""
+
+    frame: str
+    mass: float
+    com: tuple[float, ...]
+    inertia: tuple[float, ...] = (0.0,) * 9
 
 
 def add_payload(model: pin.Model, frame: int, inertia: pin.Inertia) -> pin.Model:

@@ -88,7 +88,7 @@ class RealtimeController:
             raise ConfigError("t [s]", t, "a finite number")
         t = float(t)
         if self._t is not None and t <= self._t:
-            raise ConfigError("t [s]", t, f"a time after the previous step's {self._t!r} (time cannot go back)")
+            raise ConfigError("t [s]", t, f"a time strictly later than the previous step's {self._t!r} s")
         desired = self._desired(t, q_des, v_des, a_des)
         # every check passed: the step is computed on the side and committed only if all of it succeeds
         law = self.law

@@ -16,7 +16,7 @@ import numpy as np
 from piecewise_adaptive import _files
 from piecewise_adaptive._typing import FloatArray, IntArray
 from piecewise_adaptive.errors import ConfigError, ResultFileError
-from piecewise_adaptive.robot import Payload
+from piecewise_adaptive.payloads import Payload
 
 _ARRAYS = (
     "t", "q", "v", "q_des", "v_des", "tau", "mode", "theta_hat", "theta_true", "V", "slot_of_mode", "saturations",
@@ -63,7 +63,8 @@ class RunInfo:
             locked_joints=tuple((str(j), float(x)) for j, x in robot.get("locked_joints", ())),
         )
         payloads = tuple(
-            (str(mode), tuple(Payload(str(p["frame"]), float(p["mass"]), tuple(p["com"])) for p in items))
+            (str(mode), tuple(Payload(str(p["frame"]), float(p["mass"]), tuple(p["com"]),
+                                      tuple(p.get("inertia", (0.0,) * 9))) for p in items))
             for mode, items in data.get("payloads", ())
         )
         return cls(

@@ -4,7 +4,6 @@ W(q, q̇, q̈), with ``W(q, q̇, q̈) @ θ == inverse_dynamics(q, q̇, q̈)`` ex
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -15,15 +14,7 @@ from piecewise_adaptive import _checks, _examples, payloads, urdf
 from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.errors import ConfigError, RobotLoadError, UnknownNameError
 from piecewise_adaptive.parameters import BODY_PARAMETER_NAMES, ParameterLayout, set_model_parameters
-
-
-@dataclass(frozen=True)
-class Payload:
-    """A rigid payload ``with_payload`` added: its frame, mass [kg] and centre of mass [m] in the frame's axes."""
-
-    frame: str
-    mass: float
-    com: tuple[float, ...]
+from piecewise_adaptive.payloads import Payload
 
 
 class Robot:
@@ -371,7 +362,7 @@ class Robot:
         name = frame if frame is not None else self.tool_frame
         model = payloads.add_payload(self.model, self.frame_index(name), pin.Inertia(mass, com_v, rot))
         robot = self.copy(model)
-        robot.payloads = (*self.payloads, Payload(name, mass, tuple(com_v.tolist())))
+        robot.payloads = (*self.payloads, Payload(name, mass, tuple(com_v.tolist()), tuple(rot.ravel().tolist())))
         return robot
 
     def with_link_inertia(self, link: str, mass: float, com: ArrayLike, inertia: ArrayLike) -> Robot:
