@@ -157,6 +157,32 @@ def test_singular_estimate_stops_with_time_mode_joint_and_body() -> None:
         negative.run()
 
 
+def test_a_step_floor_names_the_state_component_and_its_advice_works() -> None:
+    """A min_step (5 ms) that the loop cannot keep at rtol = 1e-6 stops at the first step, naming what forces
+    it, the mode and the settings; the advice, followed (a lower min_step), runs to the end."""
+    sc = shortened("thesis_case1_adaptive", period=0.5, duration=1.0)
+    floor = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, min_step=0.005))
+    with pytest.raises(pa.DivergenceError, match=r"the step fell below min_step = 0.005 s: the (estimate of parameter "
+                                                 r"'link2\.\w+' \(mode 'heavy'\)|velocity of joint 'joint\d') changes "
+                                                 r"faster than rtol = 1e-06 can follow; .*or lower min_step") as info:
+        floor.run()
+    assert (info.value.t, info.value.mode) == (0.0, "heavy")
+    assert sc.run().t[-1] == pytest.approx(1.0)  # min_step back at its default
+
+
+def test_a_stage_that_keeps_failing_names_the_bodies_and_its_advice_works() -> None:
+    """The plain law at Γ = 1e4 on the UR5 takes D̂ out of the positive definite set within 9 ms: every retried
+    stage fails, and the stop names the bodies; each remedy it gives, followed, runs."""
+    sc = shortened("ur5_payload_cycle", period=0.5, duration=0.3, gamma=1e4, consistency="none")
+    with pytest.raises(pa.SingularInertiaError, match=r"in mode 'empty': D̂ is not positive definite at joint "
+                                                      r"'wrist_3_joint': body 'upper_arm_link' is not physically "
+                                                      r"consistent.*Use consistency = 'logdet'.*or a lower gamma"):
+        sc.run()
+    assert shortened("ur5_payload_cycle", period=0.5, duration=0.3, gamma=100.0, consistency="none").run().t[-1] \
+        == pytest.approx(0.3)
+    assert shortened("ur5_payload_cycle", period=0.5, duration=0.3, gamma=1e4).run().t[-1] == pytest.approx(0.3)
+
+
 def test_a_step_too_coarse_for_the_gains_is_refused_before_the_run() -> None:
     # K0 = K1 = 1000 in the heavy mode: poles at -1 and -999 1/s, which RK4 at 10 ms cannot follow
     sc = pa.load_scenario("thesis_case1_nominal").replace(dt=0.01, duration=15.0)

@@ -212,7 +212,7 @@ class _Run:
             error.t, seg.mode,
             f"the step fell below min_step = {self.settings.min_step:g} s: {what} changes faster than "
             f"rtol = {self.settings.rtol:g} can follow{cause}; lower the adaptation gain or the gain "
-            "that drives it, or raise rtol",
+            "that drives it, raise rtol, or lower min_step",
         )
 
 
