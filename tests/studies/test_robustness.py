@@ -74,3 +74,20 @@ def test_without_the_metric_a_tenth_of_the_gain_breaks_the_estimate() -> None:
 
 
 
+
+
+def test_the_report_compares_every_single_estimate_with_its_bank() -> None:
+    """One verdict line per single-estimate law against its bank (the computed-torque line was lost when the law
+    was renamed from 'adaptive'): built from given per-visit RMS, the ratios are the table's."""
+    from piecewise_adaptive.studies.robustness import LAWS, GainRun, _floor_verdicts  # noqa: PLC0415
+
+    rms = {"mode_bank": [4.0, 1.0, 0.5], "computed_torque": [4.0, 3.0, 2.0],
+           "slotine_li_bank": [2.0, 0.5, 0.4], "slotine_li": [2.0, 1.0, 1.6]}
+    runs = [GainRun(law, 1.0, {"empty": rms[law]}, None) for law in LAWS]
+    lines = [line for line in _floor_verdicts(runs) if " against " in line]
+    assert lines == [
+        "- computed_torque against mode_bank at 1×, every return visit: the single estimate's RMS is above the "
+        "bank's (ratios 3.00–4.00).",
+        "- slotine_li against slotine_li_bank at 1×, every return visit: the single estimate's RMS is above the "
+        "bank's (ratios 2.00–4.00).",
+    ]

@@ -32,7 +32,7 @@ from piecewise_adaptive.studies import _report
 from piecewise_adaptive.sweep import SweepRun, sweep
 
 LAWS: tuple[ControllerKind, ...] = ("mode_bank", "computed_torque", "slotine_li_bank", "slotine_li")
-BANK_OF = {"adaptive": "mode_bank", "slotine_li": "slotine_li_bank"}
+BANK_OF = {"computed_torque": "mode_bank", "slotine_li": "slotine_li_bank"}
 MULTIPLIERS = (0.1, 1.0, 10.0, 100.0)
 
 
