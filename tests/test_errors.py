@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import inspect
+import pickle
+
+import pytest
 
 import piecewise_adaptive as pa
 from piecewise_adaptive import errors
@@ -28,3 +31,34 @@ def test_messages_carry_what_is_needed() -> None:
     long = pa.ConfigError("x", list(range(100)), "short")
     assert "..." in str(long)
     assert len(str(long)) < 200
+
+
+@pytest.mark.parametrize(
+    "error",
+    [
+        pa.ConfigError("simulation dt [s]", 0.5, "at most 0.1"),
+        pa.ShapeError("q [rad]", (2,), (6,)),
+        pa.UnknownNameError("mode", "tool", ["empty", "carrying"]),
+        pa.RobotLoadError("arm.urdf", "no joints"),
+        pa.ScenarioError("[schedule]", "missing key"),
+        pa.BankFileError("another robot"),
+        pa.SingularInertiaError(1.5, "carrying", "D̂ is not positive definite"),
+        pa.DivergenceError(0.2, "empty", "joint 'elbow' too fast"),
+    ],
+)
+def test_every_error_survives_pickling_whole(error: pa.PiecewiseAdaptiveError) -> None:
+    """A run that stops in a joblib or Dask worker reaches the caller as itself (the default pickling re-calls
+    __init__ with the message alone, which failed: 'BrokenProcessPool: a result has failed to un-serialize')."""
+    error.add_note("in the gains of mode 'carrying'")
+    back = pickle.loads(pickle.dumps(error))  # noqa: S301 (our own bytes)
+    assert type(back) is type(error)
+    assert str(back) == str(error)
+    assert back.__dict__ == error.__dict__  # the attributes (t, mode, value, choices...) and the note
+
+
+def test_a_sweep_run_refused_in_a_worker_raises_our_error_in_the_caller() -> None:
+    bad = {"robot": {"example": "two_link"}, "modes": [{"name": "only"}],
+           "schedule": {"kind": "periodic", "sequence": ["only"], "period": 1.0},
+           "reference": {"kind": "sinusoid"}, "simulation": {"duration": 0.01, "dt": 0.5}}
+    with pytest.raises(pa.ConfigError, match=r"simulation dt \[s\]: got 0.5"):
+        pa.sweep([bad, bad], n_jobs=2)

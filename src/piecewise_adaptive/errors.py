@@ -8,6 +8,18 @@ from collections.abc import Iterable, Sequence
 class PiecewiseAdaptiveError(Exception):
     """Root of every error this library raises on purpose."""
 
+    def __reduce__(self) -> tuple[object, ...]:
+        # pickled whole (message, attributes, notes), not re-built from the message through __init__: a run that
+        # stops in a joblib or Dask worker reaches the caller as itself
+        return _rebuild, (type(self), self.args, self.__dict__)
+
+
+def _rebuild(cls: type[PiecewiseAdaptiveError], args: tuple[object, ...], state: dict[str, object]) -> Exception:
+    error = cls.__new__(cls)
+    error.args = args
+    error.__dict__.update(state)
+    return error
+
 
 class ConfigError(PiecewiseAdaptiveError, ValueError):
     """A value given by the user is out of its valid range or has the wrong shape."""
