@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -32,3 +34,14 @@ def test_every_law_stays_bounded_with_noise_friction_and_sigma(law: str) -> None
     limit = {"mode_bank": 0.6, "computed_torque": 0.45, "slotine_li_bank": 0.015, "slotine_li": 0.03}[law]
     assert np.abs(result.error).max() < limit, law
 
+
+
+def test_the_report_runs_every_law_under_every_condition_in_workers(tmp_path: Path) -> None:
+    """The study itself, shortened, on two workers: a row per law and condition, all bounded (condition (d) used
+    to be refused by the pre-run check in a worker, which reached the caller as joblib's BrokenProcessPool)."""
+    from piecewise_adaptive.studies.sampled_loop import CONDITIONS, realtime_report  # noqa: PLC0415
+
+    text = realtime_report(tmp_path / "realtime.md", duration=1.0, workers=2).read_text()
+    rows = [line for line in text.splitlines() if line.startswith("| ") and line.endswith(" | yes |")]
+    assert len(rows) == len(LAWS) * len(CONDITIONS)
+    assert "Runs that did not stay bounded: none." in text

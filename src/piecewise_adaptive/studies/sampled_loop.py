@@ -2,7 +2,9 @@
 
 (a) continuous time, exact q̈ (the thesis's setting); (b) sampled at 1 kHz, q̈ by finite differences;
 (c) (b) with encoder noise, velocity noise, joint friction the model omits, and σ-modification on;
-(d) (c) at 500 Hz with the URDF's torque limits.
+(d) (c) at 500 Hz with the URDF's torque limits; Slotine–Li's K_D by bandwidth (KD_bandwidth = 10, the
+default), since the cycle's absolute K_D = 10 puts a 597 1/s pole on the wrist, which the pre-run check
+refuses at 500 Hz.
 """
 
 from __future__ import annotations
@@ -24,7 +26,8 @@ CONDITIONS = {
     "a": "continuous time, exact q̈",
     "b": "sampled 1 kHz, finite-difference q̈",
     "c": "(b) + noise (q 1e-5 rad, q̇ 1e-3 rad/s) + unmodelled friction (0.5 N·m·s/rad, 0.5 N·m), σ = 0.05 1/s",
-    "d": "(c) at 500 Hz with the URDF's torque limits",
+    "d": "(c) at 500 Hz with the URDF's torque limits; Slotine–Li's K_D = 10·D̂_i(q0) (KD_bandwidth, the default) "
+         "instead of the cycle's absolute K_D = 10, whose 597 1/s wrist pole the pre-run check refuses at 500 Hz",
 }
 
 
@@ -43,6 +46,7 @@ def condition_scenario(law: ControllerKind, condition: str, duration: float | No
         controller = dataclasses.replace(controller, sigma=0.05)
     if condition == "d":
         sim = dataclasses.replace(sim, control_rate=500.0, torque_limit="urdf")
+        controller = dataclasses.replace(controller, kd=None)
     scenario = dataclasses.replace(scenario, controller=controller, simulation=sim)
     return scenario.replace(name=f"{law} ({condition})", duration=duration)
 
@@ -88,8 +92,8 @@ def _render(runs: list[ConditionRun], seconds: float) -> str:
     lines.append("")
     by = {(r.law, r.condition): r for r in runs}
     sl = by.get(("slotine_li_bank", "b"))
-    if sl and not sl.stopped:
-        ratios = {m: v[4] / v[0] for m, v in sl.rms.items() if len(v) > 4}
+    ratios = {m: v[4] / v[0] for m, v in sl.rms.items() if len(v) > 4} if sl and not sl.stopped else {}
+    if ratios:  # a shortened run may have no fifth visit
         lines.append("- Under (b), `slotine_li_bank` fifth / first visit: "
                      + ", ".join(f"{m} {x:.3f}" for m, x in ratios.items())
                      + (" — within the 25 % floor." if all(x <= 0.25 for x in ratios.values()) else " — ABOVE 25 %."))
