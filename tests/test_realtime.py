@@ -402,3 +402,22 @@ def test_measurements_as_lists_of_integers_work_like_float_arrays() -> None:
         assert np.array_equal(tau_ints, tau_floats)
     assert np.array_equal(a.bank.estimates, b.bank.estimates)  # type: ignore[union-attr]
     assert np.array_equal(c.bank.estimates, b.bank.estimates)  # type: ignore[union-attr]
+
+
+def test_kd_is_set_where_the_given_reference_starts() -> None:
+    """Without q0, make_controller sets K_D = k·D̂(q0) at the reference's start (not at q = 0, a folded pose
+    for many arms); without a reference, at q = 0; a q0 given wins."""
+    arm = pa.load_scenario("ur5_payload_cycle").robot
+    start = np.array([0.3, -1.2, 1.5, -0.8, 0.4, 0.2])
+    ref = pa.Sinusoid(6, amplitude=0.1, frequency=0.5, offset=start)
+    settings = pa.ControllerSettings(kind="slotine_li_bank")
+    modes = {"empty": arm}
+
+    def kd(**kwargs: object) -> np.ndarray:
+        law = pa.make_controller(robot=arm, modes=modes, settings=settings, **kwargs).law  # type: ignore[arg-type]
+        return law.gains[0].kd  # type: ignore[attr-defined, no-any-return]
+
+    np.testing.assert_allclose(kd(reference=ref), 10.0 * 0.8 * arm.mass_matrix(start), rtol=1e-12)
+    np.testing.assert_allclose(kd(), 10.0 * 0.8 * arm.mass_matrix(np.zeros(6)), rtol=1e-12)
+    np.testing.assert_allclose(kd(reference=ref, q0=np.zeros(6)), kd(), rtol=1e-12)
+    assert not np.allclose(kd(reference=ref), kd(), rtol=1e-3)

@@ -14,6 +14,7 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from numpy.typing import ArrayLike
 
 from piecewise_adaptive import _checks, scenario_format
@@ -136,7 +137,8 @@ def make_controller(
     mode, e.g. ``{"empty": arm, "part": arm.with_payload(1.5, [0, 0, 0.05])}``) with ``settings``
     (default: ``ControllerSettings()``, the mode bank of computed torque) and optionally a ``reference``
     (without one, every ``step`` is given the desired state). ``q0`` [rad] is where K_D's bandwidth is set
-    (default q = 0); ``torque_limit``: "urdf" (effort limits), "none", or [N·m] per joint.
+    (default: where the reference starts, else q = 0); ``torque_limit``: "urdf" (effort limits), "none",
+    or [N·m] per joint.
     """
     if scenario is not None:
         if robot is not None or modes is not None or settings is not None:
@@ -151,10 +153,14 @@ def make_controller(
     mode_list = [Mode(str(k), v) for k, v in modes.items()] if isinstance(modes, Mapping) else list(modes)
     if not mode_list:
         raise ConfigError("modes", [], "at least one mode")
-    start = None if q0 is None else _checks.vector(q0, robot.nv, "q0 [rad]")
-    builder = ControllerBuilder(settings or ControllerSettings(), robot, mode_list, q0=start)
     if reference is not None and reference.n != robot.nv:
         raise ConfigError("reference", f"{reference.n} joints", f"{robot.nv} joints")
+    start: FloatArray | None = None  # q = 0
+    if q0 is not None:
+        start = _checks.vector(q0, robot.nv, "q0 [rad]")
+    elif reference is not None:  # where the reference starts
+        start = np.asarray(reference.evaluate(0.0)[0], dtype=float)
+    builder = ControllerBuilder(settings or ControllerSettings(), robot, mode_list, q0=start)
     return RealtimeController(builder.build(bank), reference, [m.name for m in mode_list], n=robot.nv,
                               torque_limit=torque_limits(robot, torque_limit))
 
