@@ -152,7 +152,8 @@ class BankLaw(Controller):
         if self._logdet and not consistency.is_consistent(z[self._inertial]):
             raise EstimateConsistencyError(
                 "an estimate left the physically consistent set within one step: the step is too coarse "
-                "for this adaptation gain (lower gamma or dt)"
+                "for this adaptation gain (lower gamma, or shorten the step: dt, or raise control_rate in a "
+                "sampled loop)"
             )
 
     def end_segment(self, mode: int, z: FloatArray) -> None:
