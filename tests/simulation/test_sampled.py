@@ -172,3 +172,48 @@ def test_a_sampled_run_that_diverges_names_the_joint() -> None:
     sc = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, max_speed=0.05))
     with pytest.raises(pa.DivergenceError, match=r"joint '\w+_joint' reached a speed of"):
         sc.run()
+
+
+def _cycle(**simulation: object) -> pa.Scenario:
+    sc = pa.load_scenario("ur5_payload_cycle")
+    sc = dataclasses.replace(sc, schedule=pa.PeriodicSchedule(["empty", "carrying"], 0.5)).replace(duration=1.0,
+                                                                                                    dt=5e-4)
+    return dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, **simulation))
+
+
+@pytest.mark.parametrize(("viscous", "coulomb", "rel"), [(0.5, 0.0, 3e-3), (0.0, 0.5, 2e-2)])
+def test_the_plants_own_friction_acts_in_the_sampled_loop_as_in_the_continuous_one(
+    viscous: float, coulomb: float, rel: float
+) -> None:
+    """Friction the model lacks, viscous alone or Coulomb alone, in both plants (continuous by fixed-step RK4, whose
+    steps follow Coulomb's sign changes): the visit RMS agree (measured 1.4e-3 and 1.0e-2 apart; bounds 2×), while
+    the friction itself moves them by 2.5–3.7× (a sign error or a friction left out fails)."""
+    friction = {"viscous": viscous, "coulomb": coulomb}
+    continuous = _cycle(integrator="rk4", **friction).run().visits()
+    sampled = _cycle(control="sampled", control_rate=2000.0, acceleration="exact", torque_limit="none",
+                     **friction).run().visits()
+    frictionless = _cycle(integrator="rk4").run().visits()
+    for c, s, f in zip(continuous, sampled, frictionless, strict=True):
+        assert s.rms_error == pytest.approx(c.rms_error, rel=rel)
+        assert c.rms_error > 1.5 * f.rms_error
+
+
+def test_a_noisy_acceleration_is_seeded_and_a_difference_follows_the_plant() -> None:
+    """q̈ for computed torque: 'noisy' adds seeded noise to the plant's (the same seed gives the same run, another
+    seed another), 'finite_difference' differentiates v: its estimate ends within 1.2e-4 of the exact-q̈ run's
+    (measured, against a learnt change of 0.73; bound 1e-3, so feeding anything but a q̈ close to the plant's fails)."""
+    sc = condition_scenario("mode_bank", "b", duration=0.5)
+
+    def run(**simulation: object) -> pa.Result:
+        return dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, **simulation)).run()
+
+    exact = run(acceleration="exact")
+    learnt = np.linalg.norm(exact.theta_hat[-1] - exact.theta_hat[0])
+    difference = run(acceleration="finite_difference")
+    assert np.linalg.norm(difference.theta_hat[-1] - exact.theta_hat[-1]) < 1e-3 * learnt
+    noisy = run(acceleration="noisy", acceleration_noise=0.5)
+    assert np.array_equal(noisy.theta_hat, run(acceleration="noisy", acceleration_noise=0.5).theta_hat)
+    other = run(acceleration="noisy", acceleration_noise=0.5, seed=4)
+    # measured: the noise moves the estimate by 9.9e-4 from the exact run's, another seed by 9.2e-4
+    assert np.linalg.norm(noisy.theta_hat[-1] - exact.theta_hat[-1]) > 3e-4
+    assert np.linalg.norm(other.theta_hat[-1] - noisy.theta_hat[-1]) > 3e-4

@@ -20,6 +20,8 @@ import piecewise_adaptive as pa
         ({"delay": 2}, pa.ConfigError, "delay"),
         ({"torque_limit": "max"}, pa.UnknownNameError, "urdf"),
         ({"control_rate": -1.0}, pa.ConfigError, "control_rate"),
+        ({"coulomb": (0.0, 0.2)}, pa.ConfigError,
+         r"coulomb \[N·m\]: got .* use integrator = 'rk4'.* or control = 'sampled'"),
     ],
 )
 def test_bad_settings(changes: dict[str, object], error: type[Exception], match: str) -> None:
@@ -28,6 +30,7 @@ def test_bad_settings(changes: dict[str, object], error: type[Exception], match:
 
 
 def test_plant_friction_per_joint() -> None:
-    viscous, coulomb = pa.SimulationSettings(dt=1e-3, duration=1.0, viscous=0.5, coulomb=(0.1, 0.2)).plant_friction(2)
+    viscous, coulomb = pa.SimulationSettings(dt=1e-3, duration=1.0, viscous=0.5, coulomb=(0.1, 0.2),
+                                             integrator="rk4").plant_friction(2)
     assert np.array_equal(viscous, [0.5, 0.5])
     assert np.array_equal(coulomb, [0.1, 0.2])

@@ -32,7 +32,8 @@ class SimulationSettings:
     one sample every ``log_every`` · ``dt`` [s] either way. ``max_speed`` [rad/s] counts as divergence.
 
     What the model lacks, for robustness studies: ``viscous`` [N·m·s/rad] and ``coulomb`` [N·m] joint
-    friction in the plant only (numbers or one per joint), and Gaussian noise of standard deviation
+    friction in the plant only (numbers or one per joint; Coulomb with ``integrator = "rk4"`` or the sampled loop,
+    since error control cannot follow its jumps), and Gaussian noise of standard deviation
     ``acceleration_noise`` [rad/s²] on the q̈ the controller reads (drawn once per step, ``seed``).
     """
 
@@ -89,6 +90,12 @@ class SimulationSettings:
             raise ConfigError("simulation seed", self.seed, "an integer >= 0")
         if self.dt > self.duration:
             raise ConfigError("simulation dt [s]", self.dt, f"at most the duration ({self.duration} s)")
+        if self.control == "continuous" and self.integrator == "rk45" and np.any(np.asarray(self.coulomb) != 0.0):
+            raise ConfigError(
+                "simulation coulomb [N·m]", self.coulomb,
+                "0 with integrator = 'rk45': the plant's F_c·sign(q̇) jumps at every velocity reversal, where error "
+                "control cannot get small enough; use integrator = 'rk4' (fixed steps of dt) or control = 'sampled'",
+            )
         samples = self.duration / (self.dt * self.log_every)
         if samples > MAX_LOG_SAMPLES:
             raise ConfigError(
