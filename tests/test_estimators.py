@@ -82,3 +82,11 @@ def test_bank_errors_name_what_is_wrong(tmp_path: Path) -> None:
     (tmp_path / "list.bank").write_text("[1, 2]")
     with pytest.raises(pa.BankFileError, match=r"is not a piecewise_adaptive\.mode_bank file"):
         pa.ModeBank.load(tmp_path / "list.bank")
+
+
+def test_bank_errors_name_the_estimates_and_the_path(tmp_path: Path) -> None:
+    with pytest.raises(pa.ConfigError, match=r"^estimates: got"):
+        pa.ModeBank(["empty"], [0], [["a", "b"]])
+    bank = pa.ModeBank.single(["empty", "carrying"], np.ones(3))
+    with pytest.raises(pa.ConfigError, match=r"^bank path: got .*does not exist"):
+        bank.save(tmp_path / "missing" / "x.bank")

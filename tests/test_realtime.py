@@ -4,6 +4,7 @@ no growing memory, saturation counts, and the floors of the sampled UR5 cycle.""
 from __future__ import annotations
 
 import dataclasses
+import re
 import subprocess
 import sys
 import tracemalloc
@@ -421,3 +422,26 @@ def test_kd_is_set_where_the_given_reference_starts() -> None:
     np.testing.assert_allclose(kd(), 10.0 * 0.8 * arm.mass_matrix(np.zeros(6)), rtol=1e-12)
     np.testing.assert_allclose(kd(reference=ref, q0=np.zeros(6)), kd(), rtol=1e-12)
     assert not np.allclose(kd(reference=ref), kd(), rtol=1e-3)
+
+
+@pytest.mark.parametrize("bad", ["q", "v", "a_meas", "q_des", "v_des", "a_des"])
+def test_a_bad_vector_is_named_with_its_unit(bad: str) -> None:
+    """Each input of step() is named in its error, with its unit, for a wrong length and for a NaN."""
+    unit = {"q": "rad", "v": "rad/s", "a_meas": "rad/s²", "q_des": "rad", "v_des": "rad/s", "a_des": "rad/s²"}[bad]
+    ctrl, _ = _warm()
+    for value, error in [(np.zeros(5), pa.ShapeError), (np.full(6, np.nan), pa.ConfigError)]:
+        kwargs: dict[str, object] = {"q": np.zeros(6), "v": np.zeros(6), "a_meas": np.zeros(6)}
+        if bad.endswith("_des"):
+            kwargs.update(q_des=np.zeros(6), v_des=np.zeros(6), a_des=np.zeros(6))
+        kwargs[bad] = value
+        with pytest.raises(error, match=rf"^{re.escape(bad)} \[{re.escape(unit)}\]: got "):
+            ctrl.step(0.01, mode="empty", **kwargs)  # type: ignore[arg-type]
+
+
+def test_a_partial_desired_state_names_what_was_given_and_a_bad_gap_rule_is_named() -> None:
+    ctrl, _ = _warm()
+    with pytest.raises(pa.ConfigError, match=r"got \['v_des'\], expected all of q_des, v_des, a_des, or none"):
+        ctrl.step(0.01, np.zeros(6), np.zeros(6), "empty", v_des=np.zeros(6))
+    sc = pa.load_scenario("ur5_payload_cycle")
+    with pytest.raises(pa.ConfigError, match=r"^max_gap \[periods\]: got 0"):
+        pa.RealtimeController(sc.build_controller(), sc.reference, sc.mode_names, max_gap=0.0)
