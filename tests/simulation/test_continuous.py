@@ -224,3 +224,30 @@ def test_switches_off_the_step_grid_follow_the_exact_error_dynamics(integrator: 
     # -999 1/s pole of the heavy mode); a straddled switch is off by about 1e-3
     assert np.abs(result.error[-1] - e[:2]).max() < 5e-8
     assert np.abs(result.velocity_error[-1] - e[2:]).max() < 1e-5
+
+
+def test_fixed_steps_keep_the_bounds_log_every_nth_step_and_draw_seeded_noise() -> None:
+    """The RK4 path (mutation survivors): a bound holds after every step and binds (the estimate sits on it), the log
+    keeps every log_every-th step exactly, and q̈ noise is drawn per step with the seed."""
+    sc = shortened("ur5_payload_cycle", period=0.1, duration=0.3, integrator="rk4")
+    j = sc.robot.parameter_names().index("wrist_3_link.m")
+    bounded = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller,
+                                                                     bounds={"wrist_3_link.m": [0.16, 2.5]})).run()
+    # the active slot after each step (the slots start at 0.150 and 2.55 kg, outside; unbounded: up to 2.78 kg)
+    stepped = np.ones(bounded.t.size, dtype=bool)
+    stepped[[i0 for i0, _ in bounded.segments()]] = False
+    mass = bounded.active_estimate()[stepped, j]
+    assert mass.min() == 0.16
+    assert mass.max() == 2.5
+    every = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, log_every=3)).run()
+    np.testing.assert_allclose(np.diff(every.t), 3e-3, rtol=0, atol=1e-12)
+    assert every.t.size == 101  # 300 steps, every third and the end
+
+    def noisy(seed: int, noise: float = 0.5) -> pa.Result:
+        return dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, acceleration_noise=noise,
+                                                                      seed=seed)).run()
+
+    quiet, a, b = sc.run(), noisy(1), noisy(2)
+    assert np.array_equal(a.theta_hat, noisy(1).theta_hat)
+    for x, y in [(a, quiet), (b, a)]:
+        assert np.abs(x.theta_hat[-1] - y.theta_hat[-1]).max() > 1e-6
