@@ -54,7 +54,7 @@ UNKILLED = ("survived", "no tests", "suspicious", "crashed")
 
 def _source(module: str) -> Path:
     path = Path("src", "piecewise_adaptive", *module.split("."))
-    return path if (ROOT / path).is_dir() else path.with_suffix(".py")
+    return path if (ROOT / path / "__init__.py").is_file() else path.with_suffix(".py")  # urdf/ holds data
 
 
 def _meta_files(module: str) -> list[Path]:
