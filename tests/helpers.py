@@ -77,6 +77,17 @@ def arm_urdf(
     return "\n".join(parts)
 
 
+def friction_arm() -> tuple[pa.Robot, dict[str, pa.Robot]]:
+    """The UR5 with viscous and Coulomb friction in its model, and its modes: empty and a 2 kg part."""
+    arm = pa.Robot.from_example("ur5", friction=True)
+    theta = arm.parameters()
+    assert arm.layout.viscous is not None
+    assert arm.layout.coulomb is not None
+    theta[arm.layout.viscous], theta[arm.layout.coulomb] = np.linspace(0.5, 1.0, 6), np.linspace(1.5, 0.4, 6)
+    arm = arm.with_parameters(theta)
+    return arm, {"empty": arm, "part": arm.with_payload(2.0, [0.0, 0.0, 0.1])}
+
+
 def sample_data(m: int = 41, n: int = 2) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     t = np.linspace(0.0, 2.0, m)
     q = np.stack([0.4 * np.sin(2.0 * t + j) for j in range(n)], axis=1)

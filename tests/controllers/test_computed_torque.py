@@ -7,6 +7,7 @@ import dataclasses
 import numpy as np
 import pinocchio as pin
 import pytest
+from helpers import friction_arm
 
 import piecewise_adaptive as pa
 
@@ -56,20 +57,9 @@ def test_nominal_is_rnea_at_the_commanded_acceleration(ur5: pa.Robot, rng: np.ra
     assert np.allclose(law.torque(state, np.zeros(0)), expected, atol=1e-10)
 
 
-def _friction_arm() -> tuple[pa.Robot, dict[str, pa.Robot]]:
-    """The UR5 with viscous and Coulomb friction in its model, and a payload mode."""
-    arm = pa.Robot.from_example("ur5", friction=True)
-    theta = arm.parameters()
-    assert arm.layout.viscous is not None
-    assert arm.layout.coulomb is not None
-    theta[arm.layout.viscous], theta[arm.layout.coulomb] = np.linspace(0.5, 1.0, 6), np.linspace(1.5, 0.4, 6)
-    arm = arm.with_parameters(theta)
-    return arm, {"empty": arm, "part": arm.with_payload(2.0, [0.0, 0.0, 0.1])}
-
-
 @pytest.mark.parametrize("mode", [0, 1])
 def test_nominal_computed_torque_includes_the_models_friction(mode: int, rng: np.random.Generator) -> None:
-    arm, modes = _friction_arm()
+    arm, modes = friction_arm()
     law = pa.make_controller(robot=arm, modes=modes, settings=pa.ControllerSettings(kind="nominal")).law
     law.begin_segment(mode)
     q, v, qd, vd, ad = rng.uniform(-1.0, 1.0, (5, 6))

@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import shortened
+from helpers import friction_arm, shortened
 from scipy.integrate import simpson
 
 import piecewise_adaptive as pa
@@ -166,13 +166,7 @@ def test_unknown_kind_lists_the_laws() -> None:
 @pytest.mark.parametrize("mode", [0, 1])
 def test_passivity_nominal_includes_the_models_friction(mode: int, rng: np.random.Generator) -> None:
     """u = Y(q, q̇, q̇_r, q̈_r) θ*_i − K_D s, friction columns included (F_v q̇_r + F_c sign q̇)."""
-    arm = pa.Robot.from_example("ur5", friction=True)
-    theta = arm.parameters()
-    assert arm.layout.viscous is not None
-    assert arm.layout.coulomb is not None
-    theta[arm.layout.viscous], theta[arm.layout.coulomb] = np.linspace(0.5, 1.0, 6), np.linspace(1.5, 0.4, 6)
-    arm = arm.with_parameters(theta)
-    modes = {"empty": arm, "part": arm.with_payload(2.0, [0.0, 0.0, 0.1])}
+    arm, modes = friction_arm()
     law = pa.make_controller(robot=arm, modes=modes, settings=pa.ControllerSettings(kind="passivity_nominal")).law
     law.begin_segment(mode)
     q, v, qd, vd, ad = rng.uniform(-1.0, 1.0, (5, 6))
