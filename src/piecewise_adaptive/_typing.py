@@ -23,6 +23,8 @@ EstimateSource = Literal["true", "robot"]
 ControlMode = Literal["continuous", "sampled"]
 AccelerationSource = Literal["exact", "finite_difference", "noisy"]
 Integrator = Literal["rk45", "rk4"]
+#: How a slot learns: the tracking error only, + the filtered power balance, + a history stack per slot.
+LearningMethod = Literal["gradient", "composite", "concurrent"]
 
 CONTROLLER_KINDS: tuple[str, ...] = get_args(ControllerKind)
 CONSISTENCIES: tuple[str, ...] = get_args(Consistency)
@@ -32,6 +34,7 @@ ESTIMATE_SOURCES: tuple[str, ...] = get_args(EstimateSource)
 CONTROL_MODES: tuple[str, ...] = get_args(ControlMode)
 ACCELERATION_SOURCES: tuple[str, ...] = get_args(AccelerationSource)
 INTEGRATORS: tuple[str, ...] = get_args(Integrator)
+LEARNING_METHODS: tuple[str, ...] = get_args(LearningMethod)
 
 #: Old names still accepted, with a FutureWarning: old -> new.
 RENAMED_KINDS: dict[str, str] = {"adaptive": "computed_torque"}

@@ -2,7 +2,8 @@
 
 A bank can be saved and loaded (``ModeBank.save`` / ``ModeBank.load``) so that the next shift starts
 from what the last one learnt. The file is versioned JSON that records the robot (name, nv, parameter
-layout) and the modes; it is written atomically (temporary file, fsync, rename), so a killed writer
+layout), the modes and, from version 2, each slot's history stack of concurrent learning (version 1
+files still load, with empty stacks); it is written atomically (temporary file, fsync, rename), so a killed writer
 never leaves a half-written bank in place.
 """
 
@@ -10,6 +11,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, TYPE_CHECKING
 
@@ -25,7 +27,26 @@ if TYPE_CHECKING:
 FloatArray = NDArray[np.float64]
 
 FORMAT = "piecewise_adaptive.mode_bank"
-VERSION = 1
+VERSION = 2
+#: the versions ``load`` reads
+READABLE = (1, 2)
+
+
+@dataclass(frozen=True)
+class Stack:
+    """A slot's history stack: rows φ_k [W per unit parameter, normalised] and y_k [W, same normalisation] of
+    the filtered power balance φ_k θ* = y_k, recorded while the slot's mode was active."""
+
+    phi: FloatArray
+    y: FloatArray
+
+    @classmethod
+    def empty(cls, n_parameters: int) -> Stack:
+        return cls(np.zeros((0, n_parameters)), np.zeros(0))
+
+    @property
+    def rows(self) -> int:
+        return int(self.y.shape[0])
 
 
 class ModeBank:
@@ -60,6 +81,8 @@ class ModeBank:
         if parameter_names is not None and len(parameter_names) != est.shape[1]:
             raise ShapeError("parameter_names", (len(parameter_names),), (est.shape[1],))
         self.estimates: FloatArray = est
+        #: one history stack per slot (concurrent learning); replaced, never changed in place
+        self.stacks: list[Stack] = [Stack.empty(est.shape[1]) for _ in range(est.shape[0])]
         self.robot_name = robot_name
         self.nv = nv
         self.parameter_names = list(parameter_names) if parameter_names is not None else None
@@ -103,10 +126,12 @@ class ModeBank:
         self.estimates[self.slot(mode)] = theta
 
     def copy(self) -> ModeBank:
-        return ModeBank(
+        out = ModeBank(
             self.mode_names, self.slot_of_mode.tolist(), self.estimates.copy(), robot_name=self.robot_name,
             nv=self.nv, parameter_names=self.parameter_names,
         )
+        out.stacks = list(self.stacks)  # stacks are immutable
+        return out
 
     # ------------------------------------------------------------------ compatibility
     def check_compatible(self, robot: Robot, mode_names: Sequence[str]) -> None:
@@ -133,6 +158,7 @@ class ModeBank:
                 "modes": self.mode_names,
                 "slot_of_mode": self.slot_of_mode.tolist(),
                 "estimates": self.estimates.tolist(),
+                "stacks": [{"phi": st.phi.tolist(), "y": st.y.tolist()} for st in self.stacks],
             }
         )
 
@@ -158,21 +184,40 @@ class ModeBank:
             raise BankFileError(f"{path} is not a readable bank file: {error}") from error
         if not isinstance(data, dict) or data.get("format") != FORMAT:
             raise BankFileError(f"{path} is not a {FORMAT} file")
-        if data.get("version") != VERSION:
-            raise BankFileError(f"{path} has bank format version {data.get('version')!r}; this library reads {VERSION}")
+        if data.get("version") not in READABLE:
+            raise BankFileError(f"{path} has bank format version {data.get('version')!r}; this library reads "
+                                f"{', '.join(map(str, READABLE))}")
         try:
             info = data["robot"]
             bank = cls(
                 data["modes"], data["slot_of_mode"], data["estimates"], robot_name=info["name"], nv=info["nv"],
                 parameter_names=info["parameter_names"],
             )
-        except (KeyError, TypeError) as error:
-            raise BankFileError(f"{path} is missing a field of the bank format: {error}") from error
+            if data["version"] >= 2:
+                bank.stacks = _stacks(data["stacks"], bank.n_slots, bank.n_parameters, path)
         except ConfigError as error:
             raise BankFileError(f"{path} holds a malformed bank: {error}") from error
+        except (KeyError, TypeError) as error:
+            raise BankFileError(f"{path} is missing a field of the bank format: {error}") from error
+        except ValueError as error:  # a stack's rows of the wrong length
+            raise BankFileError(f"{path} holds a malformed stack: {error}") from error
         if robot is not None:
             bank.check_compatible(robot, mode_names if mode_names is not None else bank.mode_names)
         return bank
+
+
+def _stacks(entries: object, slots: int, p: int, path: Path) -> list[Stack]:
+    """The stacks of a version-2 file, checked: one per slot, rows of p finite numbers and as many values."""
+    if not isinstance(entries, list) or len(entries) != slots:
+        raise BankFileError(f"{path}: 'stacks' must hold one entry per slot ({slots})")
+    out = []
+    for slot, entry in enumerate(entries):
+        phi = np.asarray(entry["phi"], dtype=float).reshape(-1, p) if entry["phi"] else np.zeros((0, p))
+        y = np.asarray(entry["y"], dtype=float).reshape(-1)
+        if phi.shape[0] != y.shape[0] or not (np.isfinite(phi).all() and np.isfinite(y).all()):
+            raise BankFileError(f"{path}: the stack of slot {slot} is malformed (rows {phi.shape}, values {y.shape})")
+        out.append(Stack(phi, y))
+    return out
 
 
 def _identity(robot: Robot | None) -> dict[str, object]:

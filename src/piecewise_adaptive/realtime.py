@@ -48,6 +48,10 @@ class RealtimeController:
         self._z = np.zeros(law.n_state)
         self._t: float | None = None
         self._v_prev = np.zeros(self.n)
+        self._q_prev = np.zeros(self.n)
+        self._tau_prev = np.zeros(self.n)
+        self._p = law.estimate_shape[1]
+        self._learns = law.n_state > self._p  # z carries the power balance's integrals: the law learns from it
         self._periods: list[float] = []
         self._state = LoopState(self.n)
         self.limit = np.full(self.n, np.inf) if torque_limit is None else np.broadcast_to(
@@ -65,7 +69,7 @@ class RealtimeController:
     @property
     def estimate(self) -> FloatArray:
         """The active estimate θ̂ (empty for a law without one)."""
-        return self._z
+        return self._z[: self._p]
 
     @property
     def mode(self) -> str | None:
@@ -97,6 +101,11 @@ class RealtimeController:
         z = law.begin_segment(index) if switching else self._z
         try:
             state = self._state.set(t, q_, v_, *desired)
+            if self._learns:
+                if switching or self._t is None:
+                    law.restart(q_, v_, z)
+                else:  # the torque held since the last step did the work u_prevᵀ(q − q_prev), exactly
+                    law.observe(q_, v_, z, t - self._t, self._work(q_, v_, t - self._t))
             tau: FloatArray = law.torque(state, z)
             if not _finite(tau):
                 raise EstimateConsistencyError(f"the torque became non-finite ({tau.tolist()})")
@@ -128,7 +137,15 @@ class RealtimeController:
         self._mode, self._t, self.saturated = index, t, saturated
         self.skipped += int(skipped)
         self._v_prev[:] = v_
+        self._q_prev[:] = q_
+        self._tau_prev[:] = tau
         return tau
+
+    def _work(self, q: FloatArray, v: FloatArray, h: float) -> tuple[float, FloatArray | None]:
+        """(u_prevᵀ(q − q_prev) [J], (∫q̇², ∫|q̇|) per joint by the trapezoid rule) over the last period."""
+        work = float(self._tau_prev @ (q - self._q_prev))
+        v0 = self._v_prev
+        return work, np.concatenate([0.5 * h * (v0 * v0 + v * v), 0.5 * h * (np.abs(v0) + np.abs(v))])
 
     def _desired(
         self, t: float, q_des: ArrayLike | None, v_des: ArrayLike | None, a_des: ArrayLike | None

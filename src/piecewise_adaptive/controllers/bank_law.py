@@ -4,13 +4,16 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any, cast
 
 import numpy as np
+import scipy.linalg
 from numpy.typing import ArrayLike
 
 from piecewise_adaptive import _checks, consistency
 from piecewise_adaptive._typing import CONSISTENCIES, SIGMA_TARGETS, Consistency, FloatArray, IntArray, SigmaTarget
-from piecewise_adaptive.controllers.base import Controller, LoopState, Trace
+from piecewise_adaptive.controllers.base import Controller, LoopState, Trace, Work
+from piecewise_adaptive.controllers.learning import Learner, Learning
 from piecewise_adaptive.errors import ConfigError, EstimateConsistencyError, ShapeError
 from piecewise_adaptive.estimators import ModeBank
 from piecewise_adaptive.robot import Robot
@@ -43,11 +46,16 @@ class Adaptation:
 
 
 class BankLaw(Controller):
-    """An adaptive law whose state z is the active slot's estimate θ̂, with diagonal gains Γ per slot."""
+    """An adaptive law whose state z is the active slot's estimate θ̂, with diagonal gains Γ per slot.
+
+    With ``learning`` other than "gradient", z = (θ̂, the integrals of the power balance over the segment:
+    work [J], then ∫q̇² and ∫|q̇| per joint with friction columns), and the gradient gains the prediction
+    terms of ``controllers.learning``.
+    """
 
     def __init__(
         self, robot: Robot, bank: ModeBank, gains: Sequence[object], gamma: ArrayLike, kind: str,
-        adaptation: Adaptation | None = None,
+        adaptation: Adaptation | None = None, learning: Learning | None = None,
     ) -> None:
         self.kind = kind
         self.robot = robot
@@ -67,7 +75,13 @@ class BankLaw(Controller):
         if np.any(gam < 0.0):
             raise ConfigError("gamma", gamma, "entries >= 0 (0 freezes a parameter)")
         self.gamma: FloatArray = gam
-        self.n_state = p
+        self.learning = learning or Learning()
+        self.learner: Learner | None = None
+        if self.learning.method != "gradient":
+            self.learner = Learner(robot, self.learning, bank)
+        self._p = p
+        self.n_state = p + (self.learner.tail if self.learner is not None else 0)
+        self._tau = np.zeros(robot.nv)
         self.mode = 0
         self._slot = int(bank.slot_of_mode[0])
         self._gamma_active: FloatArray = gam[self._slot]
@@ -101,15 +115,76 @@ class BankLaw(Controller):
         self.mode = mode
         self._slot = int(self.bank.slot_of_mode[mode])
         self._gamma_active = self.gamma[self._slot]
-        z: FloatArray = self.bank.estimates[self._slot].copy()
-        self._ref = z.copy() if self.adaptation.sigma_target == "entry" else self._prior[self._slot]
+        theta = self.bank.estimates[self._slot]
+        self._ref = theta.copy() if self.adaptation.sigma_target == "entry" else self._prior[self._slot]
+        z = np.zeros(self.n_state)
+        z[: self._p] = theta
         return z
 
+    def restart(self, q: FloatArray, v: FloatArray, z: FloatArray) -> None:
+        if self.learner is not None:
+            self.learner.restart(self._slot, q, v, self.direction, self.metric_roots, z[: self._p])
+
+    def observe(
+        self, q: FloatArray, v: FloatArray, z: FloatArray, h: float, work: Work | None = None,
+    ) -> bool:
+        learner = self.learner
+        if learner is None:
+            return False
+        if work is None:  # a continuous loop: the integrals are in z's tail
+            tail = z[self._p :]
+            step = tail - learner.tail_last
+            learner.tail_last = tail.copy()
+            learner.observe(q, v, h, float(step[0]), step[1:] if learner.friction else None, self.direction,
+                            self.metric_roots, z[: self._p])
+        else:
+            learner.observe(q, v, h, work[0], work[1], self.direction, self.metric_roots, z[: self._p])
+        return True
+
+    def direction(self, theta: FloatArray, gradient: FloatArray) -> FloatArray:
+        """Γ g for the active slot: the diagonal gains, and on the inertial block the log-det metric's γ_b H(θ̂)⁻¹ g."""
+        out: FloatArray = self._gamma_active * gradient
+        if self._logdet:
+            inertial = self._inertial
+            out[inertial] = self._body_gain[self._slot, inertial] * consistency.natural_direction(
+                theta[inertial], gradient[inertial])
+        return out
+
+    def metric_roots(self, theta: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Γ^½ and the pseudo-inverse of Γ^½ [p × p] for the active slot at θ̂ (block diagonal: with the log-det
+        metric, γ_b H_b(θ̂)⁻¹ per body; frozen parameters, Γ = 0, get 0 in both)."""
+        gam = self._gamma_active
+        root = np.sqrt(gam)
+        half = np.diag(root)
+        inverse = np.diag(np.where(gam > 0.0, 1.0 / np.where(gam > 0.0, root, 1.0), 0.0))
+        if self._logdet:
+            inertial = self._inertial
+            nb = (inertial.stop - inertial.start) // 10
+            basis = np.zeros(10 * nb)
+            columns = np.empty((10, nb, 10))
+            for i in range(10):  # H_b⁻¹ e_i for every body at once
+                basis[:] = 0.0
+                basis[i::10] = 1.0
+                columns[i] = consistency.natural_direction(theta[inertial], basis).reshape(nb, 10)
+            blocks = columns.transpose(1, 2, 0) * self._body_gain[self._slot, inertial][::10, None, None]
+            val, vec = np.linalg.eigh(0.5 * (blocks + blocks.transpose(0, 2, 1)))
+            val = np.maximum(val, 0.0)
+            root_b = np.sqrt(val)
+            inv_b = np.where(val > 0.0, 1.0 / np.where(val > 0.0, root_b, 1.0), 0.0)
+            half[inertial, inertial] = scipy.linalg.block_diag(*((vec * root_b[:, None, :]) @ vec.transpose(0, 2, 1)))
+            inverse[inertial, inertial] = scipy.linalg.block_diag(
+                *((vec * inv_b[:, None, :]) @ vec.transpose(0, 2, 1)))
+        return half, inverse
+
     def segment_state(self) -> object:
-        return (self.mode, self._slot, self._gamma_active, self._ref)
+        learner = self.learner.snapshot() if self.learner is not None else None
+        return (self.mode, self._slot, self._gamma_active, self._ref, learner)
 
     def restore_segment(self, saved: object) -> None:
-        self.mode, self._slot, self._gamma_active, self._ref = saved  # type: ignore[misc]
+        values = cast("tuple[Any, ...]", saved)
+        self.mode, self._slot, self._gamma_active, self._ref, learning = values
+        if self.learner is not None:
+            self.learner.restore(learning)
 
     def error_norm(self, state: LoopState) -> float:
         """‖q − q_d‖ [rad] where a dead zone needs it, else +inf (no work)."""
@@ -117,12 +192,20 @@ class BankLaw(Controller):
             return float(np.linalg.norm(state.q - state.q_des))
         return float("inf")
 
-    def update(self, z: FloatArray, gradient: FloatArray, error_norm: float = float("inf")) -> FloatArray:
-        """θ̂̇ from the law's gradient g (θ̂̇ = −Γ g for the plain law), with the modifications applied;
-        ``error_norm`` ‖q − q_d‖ [rad] for the dead zone."""
+    def update(
+        self, z: FloatArray, gradient: FloatArray, error_norm: float = float("inf"), v: FloatArray | None = None,
+    ) -> FloatArray:
+        """ż: θ̂̇ from the law's gradient g (θ̂̇ = −Γ g for the plain law) with the learning terms and the
+        modifications applied (``error_norm`` ‖q − q_d‖ [rad] for the dead zone), then the rates of z's tail
+        (the power balance's integrals, from q̇ = ``v`` [rad/s]) where it has one."""
         adaptation = self.adaptation
+        learner = self.learner
+        p = self._p
+        theta = z[:p]
+        if learner is not None:
+            learner.add_gradient(theta, gradient)
         if error_norm < adaptation.dead_zone:
-            dz = np.zeros_like(z)
+            dz = np.zeros(p)
         else:
             dz = -self._gamma_active * gradient
             if self._logdet:
@@ -130,25 +213,29 @@ class BankLaw(Controller):
                 natural = consistency.natural_direction(z[inertial], gradient[inertial])
                 dz[inertial] = -self._body_gain[self._slot] * natural
         if adaptation.sigma > 0.0:
-            dz -= adaptation.sigma * (z - self._ref)
+            dz -= adaptation.sigma * (theta - self._ref)
         if self._bounded.size:  # the projection onto the bounds, in continuous time: no push across one
             index = self._bounded
             value, rate = z[index], dz[index]
             blocked = ((value <= self._lower) & (rate < 0.0)) | ((value >= self._upper) & (rate > 0.0))
             if blocked.any():
                 dz[index[blocked]] = 0.0
-        return dz
+        if learner is None:
+            return dz
+        return np.concatenate([dz, learner.tail_rate(np.zeros(self.robot.nv) if v is None else v, self._tau)])
 
     def project(self, z: FloatArray) -> None:
         adaptation = self.adaptation
         if adaptation.lower is not None or adaptation.upper is not None:
-            np.clip(z, adaptation.lower, adaptation.upper, out=z)
+            theta = z[: self._p]
+            np.clip(theta, adaptation.lower, adaptation.upper, out=theta)
 
     def post_step(self, z: FloatArray) -> None:
         """Enforce the bounds on θ̂ in place; EstimateConsistencyError if a body left the consistent set."""
         adaptation = self.adaptation
         if adaptation.lower is not None or adaptation.upper is not None:
-            np.clip(z, adaptation.lower, adaptation.upper, out=z)
+            theta = z[: self._p]
+            np.clip(theta, adaptation.lower, adaptation.upper, out=theta)
         if self._logdet and not consistency.is_consistent(z[self._inertial]):
             raise EstimateConsistencyError(
                 "an estimate left the physically consistent set within one step: the step is too coarse "
@@ -157,7 +244,7 @@ class BankLaw(Controller):
             )
 
     def end_segment(self, mode: int, z: FloatArray) -> None:
-        self.bank.estimates[int(self.bank.slot_of_mode[mode])] = z
+        self.bank.estimates[int(self.bank.slot_of_mode[mode])] = z[: self._p]
 
     @property
     def estimate_shape(self) -> tuple[int, int]:
@@ -165,7 +252,7 @@ class BankLaw(Controller):
 
     def estimates(self, z: FloatArray) -> FloatArray:
         out = self.bank.estimates.copy()
-        out[self._slot] = z
+        out[self._slot] = z[: self._p]
         return out
 
     def slot_of_mode(self) -> IntArray:

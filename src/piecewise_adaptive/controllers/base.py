@@ -9,6 +9,9 @@ import numpy as np
 
 from piecewise_adaptive._typing import FloatArray, IntArray
 
+#: (the joint torques' work [J] over a step, with friction columns (∫q̇², ∫|q̇|) per joint, else None)
+Work = tuple[float, FloatArray | None]
+
 
 class LoopState:
     """What a law sees at one instant: t [s], measured q [rad], q̇ [rad/s], the desired q_d, q̇_d, q̈_d
@@ -85,6 +88,17 @@ class Controller(ABC):
         """Make ``mode`` the active one; return the state z it starts from."""
         self.mode = mode
         return np.zeros(0)
+
+    def restart(self, q: FloatArray, v: FloatArray, z: FloatArray) -> None:  # noqa: B027 (optional hook)
+        """The segment ``begin_segment`` started begins at (q [rad], q̇ [rad/s]) with state z."""
+
+    def observe(
+        self, q: FloatArray, v: FloatArray, z: FloatArray, h: float, work: Work | None = None,
+    ) -> bool:
+        """A step of h [s] ended at (q, q̇) with state z. ``work``: (the joint torques' work [J], with friction
+        columns (∫q̇², ∫|q̇|) per joint) over the step where the loop knows it (a digital loop, torque held:
+        uᵀΔq); None where z carries the integrals (a continuous loop). True if ż's law changed (learning)."""
+        return False
 
     def end_segment(self, mode: int, z: FloatArray) -> None:  # noqa: B027 (optional hook)
         """Store the state reached at the end of the mode's segment."""

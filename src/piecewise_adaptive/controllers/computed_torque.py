@@ -19,6 +19,7 @@ from piecewise_adaptive import _checks
 from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.controllers.bank_law import Adaptation, BankLaw, estimate_fault
 from piecewise_adaptive.controllers.base import Controller, LoopState, Trace
+from piecewise_adaptive.controllers.learning import Learning
 from piecewise_adaptive.errors import EstimateInertiaError
 from piecewise_adaptive.estimators import ModeBank
 from piecewise_adaptive.lyapunov import error_matrices, lyapunov_matrix
@@ -117,8 +118,9 @@ class AdaptiveComputedTorque(BankLaw):
         *,
         kind: str = "mode_bank",
         adaptation: Adaptation | None = None,
+        learning: Learning | None = None,
     ) -> None:
-        super().__init__(robot, bank, gains, gamma, kind, adaptation)
+        super().__init__(robot, bank, gains, gamma, kind, adaptation, learning)
         self.gains = list(gains)
         self.reads_acceleration = True
         self._estimate = robot.copy()  # a model that carries θ̂: RNEA gives W θ̂, ABA without gravity D̂⁻¹
@@ -147,6 +149,7 @@ class AdaptiveComputedTorque(BankLaw):
         lay = est.layout
         if lay.viscous is not None and lay.coulomb is not None:
             tau = tau + z[lay.viscous] * v + z[lay.coulomb] * np.sign(v)
+        self._tau = tau
         return tau
 
     def state_derivative(self, state: LoopState, z: FloatArray) -> FloatArray:
@@ -171,7 +174,7 @@ class AdaptiveComputedTorque(BankLaw):
         if lay.viscous is not None and lay.coulomb is not None:
             np.multiply(v, y, out=gradient[lay.viscous])
             np.multiply(np.sign(v), y, out=gradient[lay.coulomb])
-        return self.update(z, gradient, self.error_norm(state))
+        return self.update(z, gradient, self.error_norm(state), state.v)
 
     def solve_inertia(self, q: FloatArray, theta: FloatArray, rhs: FloatArray) -> FloatArray:
         """D̂(θ, q)⁻¹ rhs; EstimateInertiaError naming the joint and the body at fault if D̂ is not positive definite.

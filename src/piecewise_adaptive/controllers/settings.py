@@ -19,8 +19,11 @@ from piecewise_adaptive._typing import (
     ControllerKind,
     EstimateSource,
     GammaConvention,
+    LearningMethod,
     SigmaTarget,
 )
+from piecewise_adaptive.controllers.learning import Learning
+from piecewise_adaptive.errors import ConfigError
 
 #: Groups ``freeze`` accepts besides single parameter names.
 FREEZE_GROUPS = ("armature", "friction")
@@ -72,6 +75,11 @@ class ControllerSettings:
     sigma_target: SigmaTarget = "entry"
     dead_zone: float = 0.0
     bounds: Mapping[str, Sequence[float]] = field(default_factory=dict)
+    learning: LearningMethod = "gradient"
+    filter_bandwidth: float = 10.0
+    prediction_rate: float = 5.0
+    stack_size: int = 0
+    stack_rate: float = 5.0
 
     def __post_init__(self) -> None:
         if isinstance(self.kind, str) and self.kind in RENAMED_KINDS:  # a list would not hash
@@ -91,6 +99,13 @@ class ControllerSettings:
         _checks.nonnegative(self.gamma_floor, "gamma_floor")
         _checks.nonnegative(self.sigma, "sigma [1/s]")
         _checks.nonnegative(self.dead_zone, "dead_zone [rad]")
+        if self.learning != "gradient" and not self.is_adaptive:
+            raise ConfigError("learning", self.learning, f"'gradient' for controller kind {self.kind!r} (no estimate)")
+        self.learning_settings()  # checks the learning keys
+
+    def learning_settings(self) -> Learning:
+        """The ``learning`` keys as the laws take them."""
+        return Learning(self.learning, self.filter_bandwidth, self.prediction_rate, self.stack_size, self.stack_rate)
 
     @property
     def is_bank(self) -> bool:

@@ -20,6 +20,7 @@ from piecewise_adaptive import _checks
 from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.controllers.bank_law import Adaptation, BankLaw
 from piecewise_adaptive.controllers.base import Controller, LoopState, Trace
+from piecewise_adaptive.controllers.learning import Learning
 from piecewise_adaptive.estimators import ModeBank
 from piecewise_adaptive.robot import Robot
 
@@ -126,8 +127,9 @@ class SlotineLi(BankLaw):
         *,
         kind: str = "slotine_li_bank",
         adaptation: Adaptation | None = None,
+        learning: Learning | None = None,
     ) -> None:
-        super().__init__(robot, bank, gains, gamma, kind, adaptation)
+        super().__init__(robot, bank, gains, gamma, kind, adaptation, learning)
         self.gains = list(gains)
         lay = robot.layout
         self._block = np.zeros((robot.nv, lay.inertial.stop))  # the inertial block of Y
@@ -159,6 +161,7 @@ class SlotineLi(BankLaw):
         tau -= self.gains[self.mode].kd @ self._s
         if lay.viscous is not None and lay.coulomb is not None:
             tau += z[lay.viscous] * self._v_r + z[lay.coulomb] * self._sign
+        self._tau = tau
         return tau
 
     def state_derivative(self, state: LoopState, z: FloatArray) -> FloatArray:
@@ -170,7 +173,7 @@ class SlotineLi(BankLaw):
         if lay.viscous is not None and lay.coulomb is not None:
             np.multiply(self._v_r, s, out=gradient[lay.viscous])
             np.multiply(self._sign, s, out=gradient[lay.coulomb])
-        return self.update(z, gradient, self.error_norm(state))
+        return self.update(z, gradient, self.error_norm(state), state.v)
 
     def fastest_rate(self, mode: int, inertia: FloatArray) -> tuple[float, str]:
         return self.gains[mode].fastest_rate(inertia)

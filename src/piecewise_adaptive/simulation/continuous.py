@@ -95,6 +95,7 @@ class _Run:
         mode = self.names.index(seg.mode)
         x = x.copy()
         x[2 * self.n :] = self.controller.begin_segment(mode)
+        self.controller.restart(x[: self.n], x[self.n : 2 * self.n], x[2 * self.n :])
         rhs = ClosedLoop(self.modes[mode].robot, self.controller, self.reference, self.viscous, self.coulomb)
         step = self._rk4 if self.settings.integrator == "rk4" else self._rk45
         x = step(seg, mode, rhs, x)
@@ -122,6 +123,7 @@ class _Run:
                 self.controller.post_step(x[2 * n :])
             except EstimateConsistencyError as error:
                 raise InconsistentEstimateError(t + h, seg.mode, str(error)) from error
+            self.controller.observe(x[:n], x[n : 2 * n], x[2 * n :], h)
             self.done_steps += 1
             check_state(x, n, t + h, seg.mode, settings.max_speed, self.state_names)
         return x
@@ -150,7 +152,8 @@ class _Run:
             except EstimateConsistencyError as error:
                 raise InconsistentEstimateError(t + h, seg.mode, str(error)) from error
             check_state(x_new, n, t + h, seg.mode, settings.max_speed, self.state_names)
-            return x_new if not np.array_equal(z, before) else None
+            learnt = self.controller.observe(x_new[:n], x_new[n : 2 * n], z, h)  # then f(x_new) is stale
+            return x_new if learnt or not np.array_equal(z, before) else None
 
         try:
             x, _ = solver.segment(seg.start, seg.end, x, f0, accept)
@@ -171,7 +174,9 @@ class _Run:
             for group in [slice(i, lay.inertial.stop, 10) for i in range(10)]:
                 scale[group] = max(float(theta[group].max()), 1e-12)
             scale[lay.inertial.stop :] = np.maximum(theta[lay.inertial.stop :].max(), floor)
-            atol[2 * self.n :] = self.settings.rtol * scale
+            p = scale.shape[0]
+            atol[2 * self.n : 2 * self.n + p] = self.settings.rtol * scale
+            atol[2 * self.n + p :] = np.inf  # the power balance's integrals: read only as differences over a step
         return atol
 
     def _log_until(

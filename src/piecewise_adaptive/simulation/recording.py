@@ -58,7 +58,9 @@ class StateNames:
             return f"the position of joint {self.joints[k]!r}"
         if k < 2 * n:
             return f"the velocity of joint {self.joints[k - n]!r}"
-        return f"the estimate of parameter {self.parameters[k - 2 * n]!r}"
+        if k - 2 * n < len(self.parameters):
+            return f"the estimate of parameter {self.parameters[k - 2 * n]!r}"
+        return "an integral of the power balance (learning)"
 
 
 class Progress:
