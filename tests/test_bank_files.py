@@ -132,3 +132,32 @@ def test_cli_bank_out_then_in(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     assert main(["run", "thesis_case1_adaptive", "--duration", "0.5", "--bank-in", str(bank), "--quiet"]) == 2
     assert "learnt on robot 'ur5'" in capsys.readouterr().err
     assert main(["run", "thesis_case1_nominal", "--duration", "0.1", "--bank-out", str(bank), "--quiet"]) == 2
+
+
+def test_the_stacks_of_concurrent_learning_are_saved_with_the_bank(ur5: pa.Robot, tmp_path: Path) -> None:
+    """Format 2 keeps each slot's history stack exactly; a version-1 file still loads (stacks empty); a stack that
+    does not fit the bank is refused with our error."""
+    from piecewise_adaptive.estimators import Stack  # noqa: PLC0415
+
+    bank = _bank(ur5)
+    rng = np.random.default_rng(5)
+    bank.stacks[1] = Stack(rng.normal(size=(7, ur5.n_parameters)), rng.normal(size=7))
+    bank.save(tmp_path / "b.bank")
+    back = pa.ModeBank.load(tmp_path / "b.bank", ur5, ["empty", "carrying"])
+    assert back.stacks[0].rows == 0
+    assert np.array_equal(back.stacks[1].phi, bank.stacks[1].phi)
+    assert np.array_equal(back.stacks[1].y, bank.stacks[1].y)
+    text = json.loads((tmp_path / "b.bank").read_text())
+    old = {key: value for key, value in text.items() if key != "stacks"} | {"version": 1}
+    (tmp_path / "v1.bank").write_text(json.dumps(old))
+    first = pa.ModeBank.load(tmp_path / "v1.bank", ur5, ["empty", "carrying"])
+    assert np.array_equal(first.estimates, bank.estimates)
+    assert [s.rows for s in first.stacks] == [0, 0]
+    text["stacks"][1]["y"] = text["stacks"][1]["y"][:-1]  # one value fewer than rows
+    (tmp_path / "bad.bank").write_text(json.dumps(text))
+    with pytest.raises(pa.BankFileError, match="stack of slot 1"):
+        pa.ModeBank.load(tmp_path / "bad.bank")
+    text["stacks"][1]["phi"][0] = text["stacks"][1]["phi"][0][:-1]  # a row too short
+    (tmp_path / "bad.bank").write_text(json.dumps(text))
+    with pytest.raises(pa.BankFileError, match="stack"):
+        pa.ModeBank.load(tmp_path / "bad.bank")

@@ -80,7 +80,7 @@ class Learning:
     bandwidth: float = 10.0
     rate: float = 5.0
     stack_size: int = 0
-    stack_rate: float = 5.0
+    stack_rate: float = 20.0
 
     def __post_init__(self) -> None:
         _checks.choice(self.method, LEARNING_METHODS, "learning")

@@ -79,7 +79,7 @@ class ControllerSettings:
     filter_bandwidth: float = 10.0
     prediction_rate: float = 5.0
     stack_size: int = 0
-    stack_rate: float = 5.0
+    stack_rate: float = 20.0
 
     def __post_init__(self) -> None:
         if isinstance(self.kind, str) and self.kind in RENAMED_KINDS:  # a list would not hash

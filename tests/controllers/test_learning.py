@@ -1,0 +1,253 @@
+"""Composite and concurrent learning: the filtered power balance is exact, V keeps its balance with the learning
+terms, only the active slot (and its stack) moves, a failed step undoes the learning state, the settings."""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pytest
+from helpers import segments, shortened
+from scipy.integrate import simpson
+
+import piecewise_adaptive as pa
+from piecewise_adaptive.controllers.bank_law import BankLaw
+from piecewise_adaptive.controllers.learning import Learning
+from piecewise_adaptive.errors import EstimateConsistencyError
+
+
+def _watch(ctrl: BankLaw, theta_true: np.ndarray, record: Callable[[BankLaw, np.ndarray, float], None]) -> None:
+    """Call ``record(law, θ̂, h)`` after every observe (the learner has just absorbed a step of h [s])."""
+    observe = ctrl.observe
+
+    def wrapped(q, v, z, h, work=None):  # type: ignore[no-untyped-def]
+        out = observe(q, v, z, h, work)
+        record(ctrl, z[: ctrl.robot.n_parameters], h)
+        return out
+
+    ctrl.observe = wrapped  # type: ignore[method-assign]
+
+
+def _run(sc: pa.Scenario, ctrl: pa.Controller) -> pa.Result:
+    run = pa.simulate_sampled if sc.simulation.control == "sampled" else pa.simulate
+    return run(sc.modes, sc.schedule, sc.reference, ctrl, sc.q0, sc.v0, sc.simulation)
+
+
+# (integrator or loop, measured max |φθ* − y| / max |y| over the run): the bound is 10× it (float round-off
+# accumulates with the number of steps; rk45's integrals carry its error tolerance), far below what a real
+# error gives (the wrist's mass 1 % off: 4.3e-3)
+IDENTITY = [("rk45", 2.4e-9), ("rk4", 2.8e-11), ("sampled", 6.4e-14)]
+
+
+@pytest.mark.parametrize(("loop", "measured"), IDENTITY)
+def test_the_filtered_power_balance_holds_exactly_along_a_run(loop: str, measured: float) -> None:
+    sc = shortened("ur5_payload_cycle", period=1.0, duration=2.0, kind="mode_bank", learning="composite",
+                   integrator="rk4" if loop == "rk4" else "rk45")
+    if loop == "sampled":
+        sc = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, control="sampled"))
+    ctrl = sc.build_controller()
+    assert isinstance(ctrl, BankLaw)
+    theta = np.array([m.robot.parameters() for m in sc.modes])
+    residual, size, wrong = [], [], []
+    heavier = theta.copy()
+    heavier[:, 50] *= 1.01  # the wrist body's mass, 1 % off
+
+    def record(law: BankLaw, _: np.ndarray, __: float) -> None:
+        learner = law.learner
+        assert learner is not None
+        residual.append(abs(learner.phi @ theta[law.mode] - learner.y))
+        wrong.append(abs(learner.phi @ heavier[law.mode] - learner.y))
+        size.append(abs(learner.y))
+
+    _watch(ctrl, theta, record)
+    _run(sc, ctrl)
+    scale = max(size)
+    assert scale > 1.0  # [W]: the arm really moved
+    assert max(residual) / scale < 10 * measured
+    assert max(wrong) / scale > 1e-4
+
+
+def _balance_terms(ctrl: BankLaw, theta: np.ndarray) -> list[list[tuple[float, float, float]]]:
+    """Per segment, (h, learning dissipation at the step's end before the learner's update, after it)."""
+    segments_: list[list[tuple[float, float, float]]] = []
+    restart = ctrl.restart
+
+    def restarted(q, v, z):  # type: ignore[no-untyped-def]
+        restart(q, v, z)
+        assert ctrl.learner is not None
+        first = ctrl.learner.dissipation(z[: ctrl.robot.n_parameters], theta[ctrl.mode])
+        segments_.append([(0.0, first, first)])
+
+    observe = ctrl.observe
+
+    def observed(q, v, z, h, work=None):  # type: ignore[no-untyped-def]
+        learner, th = ctrl.learner, z[: ctrl.robot.n_parameters]
+        assert learner is not None
+        before = learner.dissipation(th, theta[ctrl.mode])
+        out = observe(q, v, z, h, work)
+        segments_[-1].append((h, before, learner.dissipation(th, theta[ctrl.mode])))
+        return out
+
+    ctrl.restart = restarted  # type: ignore[method-assign]
+    ctrl.observe = observed  # type: ignore[method-assign]
+    return segments_
+
+
+# (law, learning, |balance| measured on a 2 s run, RK4 at 0.5 ms, log-det metric): bounds are 2× it; the
+# composite term with its sign flipped is off by 1.78 (the test below)
+BALANCE_CASES = [("mode_bank", "composite", 9.1e-6), ("mode_bank", "concurrent", 7.9e-5),
+                 ("slotine_li_bank", "concurrent", 9.7e-5)]
+
+
+@pytest.mark.parametrize(("kind", "learning", "measured"), BALANCE_CASES)
+def test_lyapunov_balance_includes_the_prediction_terms(kind: str, learning: str, measured: float) -> None:
+    """V(t0) − V(t1) = ∫(the law's dissipation + c (ρ ε² + κ_c θ̃ᵀA_wθ̃)) inside each segment, c = 2 for computed
+    torque (V = eᵀPe + θ̃ᵀΓ⁻¹θ̃), 1 for Slotine–Li (½ sᵀDs + ½ θ̃ᵀΓ⁻¹θ̃)."""
+    sc = shortened("ur5_payload_cycle", period=1.0, duration=2.0, dt=5e-4, integrator="rk4", kind=kind,
+                   learning=learning)
+    ctrl = sc.build_controller()
+    assert isinstance(ctrl, BankLaw)
+    theta = np.array([m.robot.parameters() for m in sc.modes])
+    terms = _balance_terms(ctrl, theta)
+    result = _run(sc, ctrl)
+    e = np.hstack([result.error, result.velocity_error])
+    if kind == "mode_bank":
+        power, c = np.einsum("ti,ti->t", e, e), 2.0  # eᵀQe with Q = I
+    else:
+        s = result.velocity_error + sc.controller.lam * result.error
+        kd = [g.kd for g in ctrl.gains]  # type: ignore[attr-defined]
+        power = np.array([s[k] @ kd[int(result.mode[k])] @ s[k] for k in range(len(s))])
+        c = 1.0
+    balances, learnt = [], []
+    for (i0, i1), steps in zip(segments(result)[:-1], terms, strict=False):
+        h, before, after = (np.array(x) for x in zip(*steps, strict=True))
+        learning_part = float(np.sum(h[1:] * 0.5 * (after[:-1] + before[1:])))
+        learnt.append(learning_part)
+        drop = result.V[i0] - result.V[i1 - 1]
+        balances.append(drop / (float(simpson(power[i0:i1], x=result.t[i0:i1])) + c * learning_part) - 1.0)
+    assert max(learnt) > 0.0  # the learning terms did dissipate
+    assert np.abs(balances).max() < 2 * measured
+
+
+def test_a_sign_error_in_the_prediction_term_breaks_the_balance() -> None:
+    """The balance test above is not blind: the composite term with the wrong sign leaves it off by far more."""
+    sc = shortened("ur5_payload_cycle", period=1.0, duration=1.0, dt=5e-4, integrator="rk4", kind="mode_bank",
+                   learning="composite")
+    ctrl = sc.build_controller()
+    assert isinstance(ctrl, BankLaw)
+    assert ctrl.learner is not None
+    learner = ctrl.learner
+    original = learner.add_gradient
+
+    def flipped(theta: np.ndarray, gradient: np.ndarray) -> None:
+        saved = gradient.copy()
+        original(theta, gradient)
+        gradient[:] = 2.0 * saved - gradient  # −ρ ε φ instead of +ρ ε φ
+
+    learner.add_gradient = flipped  # type: ignore[method-assign]
+    theta = np.array([m.robot.parameters() for m in sc.modes])
+    terms = _balance_terms(ctrl, theta)
+    result = _run(sc, ctrl)
+    e = np.hstack([result.error, result.velocity_error])
+    power = np.einsum("ti,ti->t", e, e)
+    h, before, after = (np.array(x) for x in zip(*terms[0], strict=True))
+    learning_part = float(np.sum(h[1:] * 0.5 * (after[:-1] + before[1:])))
+    drop = result.V[0] - result.V[-1]
+    assert abs(drop / (float(simpson(power, x=result.t)) + 2.0 * learning_part) - 1.0) > 1e-2
+
+
+def test_only_the_active_slot_and_its_stack_move() -> None:
+    sc = shortened("ur5_payload_cycle", period=0.75, duration=3.0, kind="mode_bank", learning="concurrent")
+    ctrl = sc.build_controller()
+    assert isinstance(ctrl, BankLaw)
+    stacks_at_entry: list[tuple[int, list[object]]] = []
+    restart = ctrl.restart
+
+    def restarted(q, v, z):  # type: ignore[no-untyped-def]
+        stacks_at_entry.append((ctrl.mode, list(ctrl.bank.stacks)))
+        restart(q, v, z)
+
+    ctrl.restart = restarted  # type: ignore[method-assign]
+    result = _run(sc, ctrl)
+    for i0, i1 in segments(result)[:-1]:
+        active = int(result.slot_of_mode[result.mode[i0]])
+        other = 1 - active
+        assert np.array_equal(result.theta_hat[i0:i1, other], np.broadcast_to(result.theta_hat[i0, other],
+                                                                               result.theta_hat[i0:i1, other].shape))
+        assert np.abs(result.theta_hat[i1 - 1, active] - result.theta_hat[i0, active]).max() > 1e-6
+    # between two entries, only the stack of the mode that was active in between changed
+    for (mode, before), (_, after) in itertools.pairwise(stacks_at_entry):
+        assert after[1 - mode] is before[1 - mode]
+    assert ctrl.bank.stacks[0].rows > 0
+    assert ctrl.bank.stacks[1].rows > 0
+
+
+def test_a_failed_step_leaves_the_learning_state_as_it_was() -> None:
+    sc = shortened("ur5_payload_cycle", period=1.0, duration=1.0, kind="slotine_li_bank", learning="concurrent")
+    ctrl = sc.build_controller()
+    assert isinstance(ctrl, BankLaw)
+    assert ctrl.learner is not None
+    loop = pa.RealtimeController(ctrl, sc.reference, [m.name for m in sc.modes])
+    for k in range(400):  # a perfectly tracked motion: the learner absorbs 400 steps, the stack fills
+        t = k * 1e-3
+        q, v, _ = sc.reference.evaluate(t)
+        loop.step(t, q + 1e-3 * np.sin(7.0 * t), v, "empty")
+    learner = ctrl.learner
+    assert learner.bank.stacks[0].rows > 0
+    snapshot = learner.snapshot()
+    estimates = ctrl.bank.estimates.copy()
+    torque = ctrl.torque
+
+    def failing(state, z):  # type: ignore[no-untyped-def]
+        raise EstimateConsistencyError("injected")
+
+    ctrl.torque = failing  # type: ignore[method-assign]
+    q, v, _ = sc.reference.evaluate(0.4)
+    with pytest.raises(EstimateConsistencyError):
+        loop.step(0.4, q, v, "empty")
+    with pytest.raises(EstimateConsistencyError):
+        loop.step(0.4, q, v, "carrying")  # a switch: restart ran before the failure
+    ctrl.torque = torque  # type: ignore[method-assign]
+    after = learner.snapshot()
+    for a, b in zip(snapshot, after, strict=True):  # type: ignore[call-overload]
+        if isinstance(a, np.ndarray):
+            assert np.array_equal(a, b)
+        elif isinstance(a, list):
+            assert all(x is y for x, y in zip(a, b, strict=True))
+        else:
+            assert a == b
+    assert np.array_equal(ctrl.bank.estimates, estimates)
+    loop.step(0.4, q, v, "empty")  # and the loop goes on
+
+
+def test_learning_settings_are_checked() -> None:
+    with pytest.raises(pa.UnknownNameError, match="learning"):
+        pa.ControllerSettings(learning="fast")  # type: ignore[arg-type]
+    with pytest.raises(pa.ConfigError, match="filter_bandwidth"):
+        pa.ControllerSettings(learning="composite", filter_bandwidth=0.0)
+    with pytest.raises(pa.ConfigError, match="stack_size"):
+        pa.ControllerSettings(learning="concurrent", stack_size=2.5)  # type: ignore[arg-type]
+    with pytest.raises(pa.ConfigError, match="nominal"):
+        pa.ControllerSettings(kind="nominal", learning="composite")
+    assert Learning().method == "gradient"
+
+
+def test_the_scenario_file_takes_the_learning_keys(tmp_path: Path) -> None:
+    data = {"robot": {"example": "two_link"}, "modes": [{"name": "a"}],
+            "schedule": {"kind": "periodic", "sequence": ["a"], "period": 1.0},
+            "reference": {"kind": "sinusoid", "amplitude": [0.2, 0.2], "frequency": [0.5, 0.5]},
+            "controller": {"kind": "slotine_li_bank", "learning": "concurrent", "filter_bandwidth": 20.0,
+                           "prediction_rate": 3.0, "stack_size": 40, "stack_rate": 2.0},
+            "simulation": {"duration": 0.5}}
+    built = pa.Scenario.from_dict(data, tmp_path)
+    ctrl = built.build_controller()
+    assert isinstance(ctrl, BankLaw)
+    assert ctrl.learner is not None
+    assert ctrl.learning == Learning("concurrent", 20.0, 3.0, 40, 2.0)
+    assert ctrl.n_state == built.robot.n_parameters + 1  # θ̂ and the work integral (no friction columns)
+    result = built.run()
+    assert result.theta_hat.shape[2] == built.robot.n_parameters
+
