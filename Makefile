@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint browser docs pictures reproduce compare robustness realtime montecarlo bench mutate clean
+.PHONY: demo test lint browser docs pictures reproduce compare robustness realtime montecarlo learning bench mutate clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -54,6 +54,10 @@ realtime: $(STAMP)
 montecarlo: $(STAMP)
 	mkdir -p docs
 	$(BIN)/piecewise-adaptive montecarlo --report docs/montecarlo.md
+
+learning: $(STAMP)
+	mkdir -p docs
+	$(BIN)/piecewise-adaptive learning --report docs/learning.md
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/speed.py

@@ -99,7 +99,22 @@ def _parser() -> argparse.ArgumentParser:
     mc.add_argument("--duration", type=float, help="shorten every run to this many seconds")
     mc.add_argument("--workers", type=int, default=-1, help="runs at a time (default -1: every core)")
     mc.set_defaults(func=_montecarlo)
+    le = sub.add_parser("learning", help="gradient vs composite vs concurrent learning for the four laws: a report")
+    le.add_argument("--report", type=Path, default=Path("out/learning.md"), help="report file")
+    le.add_argument("--duration", type=float, help="shorten every run to this many seconds")
+    le.add_argument("--workers", type=int, default=-1, help="runs at a time (default -1: every core)")
+    le.set_defaults(func=_learning)
     return parser
+
+
+def _learning(args: argparse.Namespace) -> int:
+    from piecewise_adaptive.studies.learning import learning_report  # noqa: PLC0415
+
+    _check_parent(args.report, "--report")
+    if args.workers == 0 or args.workers < -1:
+        raise ConfigError("--workers", args.workers, "an integer >= 1, or -1 for every core")
+    print(learning_report(args.report, args.duration, args.workers).read_text())
+    return 0
 
 
 def _realtime(args: argparse.Namespace) -> int:

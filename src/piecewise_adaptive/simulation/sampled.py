@@ -138,18 +138,20 @@ def simulate_sampled(
 
 
 class _HeldTorque:
-    """The plant under a torque held over a period: ABA of each mode's model, the plant's own friction."""
+    """The plant under a torque held over a period: ABA of each mode's model with the model's own joint friction
+    (a robot loaded with ``friction = true``, as the continuous loop's plant), plus the plant-only friction."""
 
     def __init__(self, robots: Sequence[Robot], viscous: FloatArray, coulomb: FloatArray) -> None:
         self.models = [(r.model, r.data) for r in robots]
-        self.viscous, self.coulomb = viscous, coulomb
-        self.friction = bool(np.any(viscous) or np.any(coulomb))
+        self.viscous = [viscous + (r.model.damping if r.friction else 0.0) for r in robots]
+        self.coulomb = [coulomb + (r.model.friction if r.friction else 0.0) for r in robots]
+        self.friction = [bool(np.any(a) or np.any(b)) for a, b in zip(self.viscous, self.coulomb, strict=True)]
 
     def accel(self, mode: int, q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
         """q̈ [rad/s²] of ``mode``'s plant."""
         model, data = self.models[mode]
-        if self.friction:
-            tau = tau - self.viscous * v - self.coulomb * np.sign(v)
+        if self.friction[mode]:
+            tau = tau - self.viscous[mode] * v - self.coulomb[mode] * np.sign(v)
         return np.asarray(pin.aba(model, data, q, v, tau))
 
     def rk4(self, mode: int, q: FloatArray, v: FloatArray, tau: FloatArray, h: float) -> tuple[FloatArray, FloatArray]:

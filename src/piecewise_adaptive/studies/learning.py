@@ -1,0 +1,195 @@
+"""Learning the model: gradient vs composite vs concurrent learning for the four adaptive laws.
+
+``learning_report(path)`` runs, in parallel (joblib), the UR5 payload cycle (80 s) and the thesis's Case I
+arm with every law and learning method, then the bank laws under the digital-loop conditions of
+docs/realtime.md: (b) sampled at 1 kHz with finite-difference q̈; (c) (b) with measurement noise and
+plant friction, the controller's model including friction (its columns adapted and kept ≥ 0); and (c)
+with a model *without* friction, where the power balance is biased by the friction's power, with and
+without the σ-modification and dead-zone remedies. It reports per-visit RMS, the validation error of
+each mode's estimate per visit (``validation_errors``), the time each mode's first visit takes to bring
+it below 2 %, and the peak parameter error of the biased runs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+import tomllib
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import joblib
+import numpy as np
+
+from piecewise_adaptive._typing import ControllerKind, LearningMethod
+from piecewise_adaptive.errors import ConfigError, SimulationError
+from piecewise_adaptive.robot import Robot
+from piecewise_adaptive.scenario import SCENARIO_DIR, Scenario, load_scenario
+from piecewise_adaptive.studies import _report
+from piecewise_adaptive.studies.sampled_loop import condition_scenario
+from piecewise_adaptive.validation import prediction_error, stacked_regressor, validation_errors, validation_motion
+
+LAWS: tuple[ControllerKind, ...] = ("mode_bank", "computed_torque", "slotine_li_bank", "slotine_li")
+METHODS: tuple[LearningMethod, ...] = ("gradient", "composite", "concurrent")
+BANK_LAWS: tuple[ControllerKind, ...] = ("mode_bank", "slotine_li_bank")
+#: case -> what it is, for the report
+CASES = {
+    "ur5": "UR5 payload cycle, continuous time, 80 s",
+    "case1": "thesis Case I arm (two links, payload switching), its own settings",
+    "b": "UR5 cycle, condition (b): sampled 1 kHz, finite-difference q̈",
+    "c_model": "UR5 cycle, condition (c) (noise q 1e-5 rad, q̇ 1e-3 rad/s, plant friction 0.5 N·m·s/rad and 0.5 N·m, "
+               "σ = 0.05 1/s) with the friction in the controller's model",
+    "c_biased": "UR5 cycle, condition (c) with a model without friction: τ_f biased by the friction's power",
+}
+#: remedies tried on the biased case: label -> controller overrides
+REMEDIES: dict[str, dict[str, float]] = {"none": {"sigma": 0.0}, "σ = 0.05 1/s": {"sigma": 0.05},
+                                         "dead zone 2 mrad": {"sigma": 0.0, "dead_zone": 0.002}}
+
+
+@dataclass(frozen=True)
+class LearningRun:
+    """One run's figures: per mode, the visits' RMS [rad] and validation errors [-], the time [s] its first visit
+    took to bring the validation error below 2 % (None: never), and the peak ‖θ̂ − θ*‖/‖θ*‖ over the run."""
+
+    case: str
+    law: str
+    method: str
+    remedy: str
+    rms: dict[str, list[float]]
+    validation: dict[str, list[float]]
+    to_two_percent: dict[str, float | None]
+    peak_parameter_error: float
+    stopped: str | None
+    seconds: float
+
+
+def scenario_for(case: str, law: ControllerKind, method: LearningMethod, remedy: str = "none",
+                 duration: float | None = None) -> Scenario:
+    """The scenario of one run of the study."""
+    if case == "ur5":
+        sc = load_scenario("ur5_payload_cycle")
+    elif case == "case1":
+        sc = load_scenario("thesis_case1_adaptive")
+    elif case == "c_model":  # the plant's friction in every mode's model (θ* has it), none plant-only
+        data = tomllib.loads((SCENARIO_DIR / "ur5_payload_cycle.toml").read_text())
+        data["robot"]["friction"] = True
+        plain = condition_scenario(law, "c")
+        sc = Scenario.from_dict(data, SCENARIO_DIR)
+        sim = plain.simulation
+        modes = [dataclasses.replace(m, robot=_with_friction(m.robot, sim.viscous, sim.coulomb)) for m in sc.modes]
+        sc = dataclasses.replace(sc, robot=_with_friction(sc.robot, sim.viscous, sim.coulomb), modes=modes,
+                                 simulation=dataclasses.replace(sim, viscous=0.0, coulomb=0.0),
+                                 controller=plain.controller)
+    else:
+        sc = condition_scenario(law, "b" if case == "b" else "c")
+    controller = dataclasses.replace(sc.controller, kind=law, learning=method)
+    if case == "c_biased":
+        controller = dataclasses.replace(controller, **REMEDIES[remedy])  # type: ignore[arg-type]
+    return sc.replace(controller=controller, duration=duration, name=f"{case} {law} {method} {remedy}")
+
+
+def _with_friction(robot: Robot, viscous: float | tuple[float, ...], coulomb: float | tuple[float, ...]) -> Robot:
+    """``robot`` (loaded with friction = true) with these joint friction coefficients in its parameters."""
+    theta = robot.parameters()
+    lay = robot.layout
+    if lay.viscous is None or lay.coulomb is None:
+        raise ConfigError("robot", robot.name, "a robot loaded with friction = true")
+    theta[lay.viscous] = np.broadcast_to(np.asarray(viscous, dtype=float), (robot.nv,))
+    theta[lay.coulomb] = np.broadcast_to(np.asarray(coulomb, dtype=float), (robot.nv,))
+    return robot.with_parameters(theta)
+
+
+def run_one(case: str, law: ControllerKind, method: LearningMethod, remedy: str = "none",
+            duration: float | None = None) -> LearningRun:
+    """Run one scenario of the study and reduce it to its figures (in the worker: Results stay there)."""
+    start = time.perf_counter()
+    sc = scenario_for(case, law, method, remedy, duration)
+    try:
+        result = sc.run()
+    except SimulationError as error:
+        return LearningRun(case, law, method, remedy, {}, {}, {}, float("nan"), str(error), time.perf_counter() - start)
+    validation = validation_errors(result, sc.robot).by_mode()
+    motion = validation_motion(sc.robot)
+    w = stacked_regressor(sc.robot, motion, float(getattr(motion, "period", 10.0)), 200)
+    first: dict[str, float | None] = {}
+    for i0, i1 in result.segments():
+        mode = int(result.mode[i0])
+        name = result.mode_names[mode]
+        if name in first:
+            continue
+        rows = np.arange(i0, i1, max(1, (i1 - i0) // 200))
+        est = result.theta_hat[rows, result.slot_of_mode[mode]]
+        err = prediction_error(w, est, result.theta_true[mode])
+        below = np.flatnonzero(err <= 0.02)
+        first[name] = float(result.t[rows[below[0]]] - result.t[i0]) if below.size else None
+    true = result.theta_true[result.mode]
+    active = result.theta_hat[np.arange(len(result.t)), result.slot_of_mode[result.mode]]
+    peak = float(np.max(np.linalg.norm(active - true, axis=1) / np.linalg.norm(true, axis=1)))
+    return LearningRun(case, law, method, remedy, result.visits().rms_by_mode(), validation, first, peak, None,
+                       time.perf_counter() - start)
+
+
+def study_runs() -> list[tuple[str, ControllerKind, LearningMethod, str]]:
+    """Every (case, law, method, remedy) of the study."""
+    out: list[tuple[str, ControllerKind, LearningMethod, str]] = []
+    out += [(case, law, m, "none") for case in ("ur5", "case1") for law in LAWS for m in METHODS]
+    out += [(case, law, m, "none") for case in ("b", "c_model") for law in BANK_LAWS
+            for m in ("gradient", "concurrent")]
+    out += [("c_biased", law, "concurrent", r) for law in BANK_LAWS for r in REMEDIES]
+    return out
+
+
+def learning_report(path: str | Path, duration: float | None = None, workers: int = -1) -> Path:
+    """Run the study and write the report to ``path``."""
+    path = _report.check_path(path)
+    start = time.perf_counter()
+    jobs = study_runs()
+    runs: list[LearningRun] = joblib.Parallel(n_jobs=workers)(
+        joblib.delayed(run_one)(case, law, m, r, duration) for case, law, m, r in jobs)
+    return _report.write(path, render(runs, time.perf_counter() - start))
+
+
+def _pct(values: Sequence[float]) -> str:
+    return " → ".join(f"{100 * v:.2f}" for v in values) if values else "–"
+
+
+def _mrad(values: Sequence[float]) -> str:
+    return " → ".join(f"{1e3 * v:.2f}" for v in values) if values else "–"
+
+
+def render(runs: list[LearningRun], seconds: float) -> str:
+    """The report's Markdown."""
+    lines = ["# Learning the model: gradient, composite, concurrent", "",
+             _report.generated("piecewise-adaptive learning", seconds) + " Cases:", ""]
+    lines += [f"- **{k}**: {v}" for k, v in CASES.items()]
+    lines += ["", "Validation error: ‖W(θ̂_i − θ*_i)‖/‖Wθ*_i‖ of each mode's estimate at the end of each visit, on a "
+              "Fourier motion the controller never tracked (`pa.validation_errors`). *To 2 %*: the time [s] the "
+              "mode's first visit takes to bring it below 2 % (– : never within the visit). RMS of ‖q − q_d‖ per "
+              "visit [mrad]. Modes in the order of the run; arrows run over visits.", ""]
+    for case, title in CASES.items():
+        rows = [r for r in runs if r.case == case]
+        if not rows:
+            continue
+        lines += [f"## {title}", ""]
+        if case == "c_biased":
+            lines += ["| law | remedy | validation error per visit [%] | RMS per visit [mrad] | peak ‖θ̃‖/‖θ*‖ |",
+                      "| --- | --- | --- | --- | ---: |"]
+        else:
+            lines += ["| law | learning | validation error per visit [%] | to 2 % [s] | RMS per visit [mrad] |",
+                      "| --- | --- | --- | --- | --- |"]
+        for r in rows:
+            if r.stopped is not None:
+                lines.append(f"| {r.law} | {r.method if case != 'c_biased' else r.remedy} | stopped: "
+                             f"{r.stopped.splitlines()[0][:160]} | | |")
+                continue
+            val = "; ".join(f"{m}: {_pct(v)}" for m, v in r.validation.items())
+            rms = "; ".join(f"{m}: {_mrad(v)}" for m, v in r.rms.items())
+            if case == "c_biased":
+                lines.append(f"| {r.law} | {r.remedy} | {val} | {rms} | {r.peak_parameter_error:.3g} |")
+            else:
+                two = "; ".join(f"{m}: {'–' if t is None else f'{t:.2f}'}" for m, t in r.to_two_percent.items())
+                lines.append(f"| {r.law} | {r.method} | {val} | {two} | {rms} |")
+        lines.append("")
+    lines += ["Regenerate with `make learning` (writes this file) at a clean commit.", ""]
+    return "\n".join(lines)
