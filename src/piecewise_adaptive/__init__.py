@@ -14,6 +14,7 @@ from piecewise_adaptive.controllers import (
     BankLaw,
     Controller,
     ControllerSettings,
+    Learning,
     LoopState,
     ModeGains,
     ModeSettings,
@@ -23,6 +24,7 @@ from piecewise_adaptive.controllers import (
     SlotineLi,
     build_controller,
 )
+from piecewise_adaptive.energy import energy_regressor, friction_power_regressor
 from piecewise_adaptive.errors import (
     BankFileError,
     ConfigError,
@@ -40,7 +42,7 @@ from piecewise_adaptive.errors import (
     UnknownNameError,
     VizError,
 )
-from piecewise_adaptive.estimators import ModeBank
+from piecewise_adaptive.estimators import ModeBank, Stack
 from piecewise_adaptive.modes import Mode, PeriodicSchedule, Schedule, Segment, SwitchTable
 from piecewise_adaptive.payloads import Payload
 from piecewise_adaptive.realtime import RealtimeController
@@ -84,6 +86,7 @@ __all__ = [
     "EstimateConsistencyError",
     "EstimateInertiaError",
     "InconsistentEstimateError",
+    "Learning",
     "LoopState",
     "Mode",
     "ModeBank",
@@ -113,6 +116,7 @@ __all__ = [
     "SingularInertiaError",
     "Sinusoid",
     "SlotineLi",
+    "Stack",
     "SweepRun",
     "SweepTable",
     "SwitchTable",
@@ -126,6 +130,8 @@ __all__ = [
     "build_controller",
     "bundled_scenarios",
     "draws",
+    "energy_regressor",
+    "friction_power_regressor",
     "grid",
     "load_scenario",
     "make_controller",

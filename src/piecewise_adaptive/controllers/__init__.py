@@ -8,6 +8,7 @@ from piecewise_adaptive.controllers.computed_torque import (
     NominalComputedTorque,
 )
 from piecewise_adaptive.controllers.factory import LAWS, ControllerBuilder, build_controller
+from piecewise_adaptive.controllers.learning import Learner, Learning
 from piecewise_adaptive.controllers.settings import ControllerSettings, ModeSettings
 from piecewise_adaptive.controllers.slotine_li import PassivityGains, PassivityNominal, SlotineLi
 
@@ -19,6 +20,8 @@ __all__ = [
     "Controller",
     "ControllerBuilder",
     "ControllerSettings",
+    "Learner",
+    "Learning",
     "LoopState",
     "ModeGains",
     "ModeSettings",

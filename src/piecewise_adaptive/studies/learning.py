@@ -27,7 +27,7 @@ from piecewise_adaptive.errors import ConfigError, SimulationError
 from piecewise_adaptive.robot import Robot
 from piecewise_adaptive.scenario import SCENARIO_DIR, Scenario, load_scenario
 from piecewise_adaptive.studies import _report
-from piecewise_adaptive.studies.sampled_loop import condition_scenario
+from piecewise_adaptive.studies._conditions import condition_scenario
 from piecewise_adaptive.validation import prediction_error, stacked_regressor, validation_errors, validation_motion
 
 LAWS: tuple[ControllerKind, ...] = ("mode_bank", "computed_torque", "slotine_li_bank", "slotine_li")

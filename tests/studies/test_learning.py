@@ -1,0 +1,52 @@
+"""The learning study: one run reduced to its figures, the biased case's remedies, the report's tables."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from piecewise_adaptive.studies import learning
+
+
+def test_one_run_gives_validation_errors_and_the_time_to_two_percent() -> None:
+    run = learning.run_one("ur5", "mode_bank", "concurrent", duration=6.0)
+    assert run.stopped is None
+    assert list(run.validation) == ["empty"]
+    # measured: 0.56 % after the 6 s of the first visit, below 2 % after 1.0 s; the gradient law is at 10 % then
+    assert run.validation["empty"][0] < 0.012
+    assert run.to_two_percent["empty"] is not None
+    assert 0.0 < run.to_two_percent["empty"] < 3.0
+    gradient = learning.run_one("ur5", "mode_bank", "gradient", duration=6.0)
+    assert gradient.validation["empty"][0] > 5 * run.validation["empty"][0]
+    assert gradient.to_two_percent["empty"] is None  # never within the visit
+
+
+def test_the_model_with_friction_knows_the_plants_friction() -> None:
+    sc = learning.scenario_for("c_model", "slotine_li_bank", "concurrent", duration=0.5)
+    lay = sc.robot.layout
+    assert lay.viscous is not None
+    assert lay.coulomb is not None
+    for mode in sc.modes:  # θ* has the friction; the plant gets it from the modes, none plant-only
+        assert np.all(mode.robot.parameters()[lay.viscous] == 0.5)
+        assert np.all(mode.robot.parameters()[lay.coulomb] == 0.5)
+    assert sc.simulation.viscous == 0.0
+    assert sc.simulation.control == "sampled"
+    biased = learning.scenario_for("c_biased", "mode_bank", "concurrent", "dead zone 2 mrad")
+    assert biased.controller.dead_zone == 0.002
+    assert biased.controller.sigma == 0.0
+    assert biased.simulation.viscous == 0.5
+
+
+def test_the_report_tabulates_every_run(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    jobs = [("ur5", "slotine_li_bank", "composite", "none"), ("c_biased", "mode_bank", "concurrent", "σ = 0.05 1/s")]
+    monkeypatch.setattr(learning, "study_runs", lambda: jobs)
+    path = learning.learning_report(tmp_path / "learning.md", duration=1.0, workers=1)
+    text = path.read_text()
+    row = next(line for line in text.splitlines() if line.startswith("| slotine_li_bank | composite |"))
+    direct = learning.run_one("ur5", "slotine_li_bank", "composite", duration=1.0)
+    assert f"empty: {100 * direct.validation['empty'][0]:.2f}" in row
+    biased = next(line for line in text.splitlines() if line.startswith("| mode_bank | σ = 0.05 1/s |"))
+    assert float(biased.rstrip(" |").rsplit("|", 1)[1]) > 0.0  # the peak parameter error
+    assert "## UR5 payload cycle" in text
