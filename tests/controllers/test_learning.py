@@ -302,3 +302,23 @@ def test_the_ur5_cycle_learns_within_one_short_visit() -> None:
     sc = shortened("ur5_payload_cycle", period=3.0, duration=6.0, learning="concurrent")
     errors = pa.validation_errors(sc.run(), sc.robot).by_mode()
     assert max(e[0] for e in errors.values()) <= 0.02, errors
+
+
+def test_a_single_estimate_restarts_its_stack_with_every_mode() -> None:
+    """Rows of the last mode hold other parameters: kept, they made the single estimates diverge (the learning
+    study measured 111 % validation error on computed_torque's second visit). Each segment starts empty."""
+    sc = shortened("ur5_payload_cycle", period=1.0, duration=3.0, kind="computed_torque", learning="concurrent")
+    ctrl = sc.build_controller()
+    assert isinstance(ctrl, BankLaw)
+    rows: list[int] = []
+    restart = ctrl.restart
+
+    def restarted(q, v, z):  # type: ignore[no-untyped-def]
+        rows.append(ctrl.bank.stacks[0].rows)  # what the last segment recorded
+        restart(q, v, z)
+        assert ctrl.bank.stacks[0].rows == 0
+
+    ctrl.restart = restarted  # type: ignore[method-assign]
+    _run(sc, ctrl)
+    assert len(rows) == 3
+    assert min(rows[1:]) > 0  # each segment did record rows

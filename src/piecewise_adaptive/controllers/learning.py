@@ -112,6 +112,9 @@ class Learner:
         self._p, self._n = p, n
         self._scale = _scale(robot, bank.estimates)
         self.bank = bank
+        #: slots several modes share (a single estimate): their stack restarts with every segment, since the rows
+        #: of the last mode hold other parameters (kept across visits, it made the single estimates diverge)
+        self._shared = np.bincount(bank.slot_of_mode, minlength=bank.n_slots) > 1
         # the filter (one per law: only the active slot's mode runs)
         self.e_last = np.zeros(p)
         self.tail_last = np.zeros(self.tail)
@@ -140,6 +143,8 @@ class Learner:
     ) -> None:
         """A segment of ``slot``'s mode starts at (q, q̇): the filter starts empty, the stack is the slot's."""
         self.slot = slot
+        if self._shared[slot]:  # one estimate for several modes: the stack holds the current parameters only
+            self.bank.stacks[slot] = Stack.empty(self._p)
         self.e_last = energy_regressor_into(self.robot, np.zeros(self._p), q, v)
         self.tail_last = np.zeros(self.tail)
         self.phi, self.y, self.rho, self.since = np.zeros(self._p), 0.0, 0.0, 0.0
