@@ -1,14 +1,20 @@
-"""Modes detected, not told: the bank's estimates as a bank of models, the best predictor of the power balance
+"""Modes detected, not told: the bank's estimates as a bank of models, the best predictor of the measured torques
 taken as the active mode (multiple-model identification, Narendra & Balakrishnan, IEEE TAC 1997).
 
-Each mode i's estimate predicts the filtered power balance (``power_filter``; a filter of its own, never
-restarted, bandwidth ``bandwidth``): ε_i = φ θ̂_i − y [W], normalised by the running RMS of y so that the
-indices are dimensionless, e_i = ε_i / rms(y). The performance index is
+Each mode i's model predicts the torque through the momentum balance ṗ = u − β_i(q, q̇), p = D_i(q) q̇,
+β_i = g_i(q) + F_i(q̇) − C_i(q, q̇)ᵀq̇ (Pinocchio's C, for which Ḋ = C + Cᵀ), which needs no q̈: over each step
+of a digital loop, Δp_i = u h − ∫β_i dt with u the torque held over it. The residual of each model is the
+same exponentially weighted average of these step equations as ``power_filter`` uses (bandwidth
+``bandwidth``, never restarted), ε_i = avg(Δp_i/h) + avg(β_i) − avg(u) [N·m], an n-vector that is zero for
+the true model up to the trapezoid rule on β. Unlike the scalar power balance it sees a payload at rest
+(through gravity). The squared residual is normalised by the running mean of ‖avg(u)‖², e_i = ‖ε_i‖²/‖u‖²,
+and the performance index is
 
     J_i(t) = α e_i(t)² + β m_i(t),   ṁ_i = −λ m_i + λ e_i²   (m_i: e_i² averaged over the last 1/λ seconds)
 
 and the controller uses the mode with the smallest J_i among the candidates (all modes, or those a hint
-allows), switching only when it beats the one in use by the factor ``1 − hysteresis`` and at least
+allows), switching only when it beats the one in use by the factor ``1 − hysteresis``, by more than
+``margin`` times the noise floor (the running mean of the best index over the last second), and at least
 ``dwell`` seconds after the last switch, so that it never chatters. Only the slot in use adapts.
 """
 
@@ -17,13 +23,15 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any, cast
 
 import numpy as np
+import pinocchio as pin
 
 from piecewise_adaptive import _checks
 from piecewise_adaptive._typing import FloatArray, IntArray
-from piecewise_adaptive.controllers.power_filter import PowerFilter
 from piecewise_adaptive.errors import ConfigError, UnknownNameError
+from piecewise_adaptive.parameters import set_model_parameters
 from piecewise_adaptive.robot import Robot
 
 
@@ -40,6 +48,7 @@ class Detection:
     hysteresis: float = 0.3
     dwell: float = 0.05
     bandwidth: float = 40.0
+    margin: float = 3.0
     hints: Mapping[str, Sequence[str]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -54,6 +63,7 @@ class Detection:
         _checks.positive(self.bandwidth, "detection bandwidth [1/s]")
         if not (0.0 <= self.hysteresis < 1.0):
             raise ConfigError("detection hysteresis", self.hysteresis, "a number in [0, 1)")
+        _checks.nonnegative(self.margin, "detection margin [noise floors]")
 
     def candidates(self, mode_names: Sequence[str]) -> dict[str, IntArray]:
         """Each hint's allowed mode indices; UnknownNameError for a mode the scenario does not have."""
@@ -67,57 +77,108 @@ class Detection:
 
 
 class Detector:
-    """The indices J_i of every mode and the decision; state replaced, never changed in place."""
+    """The residuals and indices J_i of every mode and the decision; state replaced, never changed in place."""
 
     def __init__(self, robot: Robot, settings: Detection, mode_names: Sequence[str]) -> None:
         self.settings = settings
+        self.robot = robot
         self.mode_names = list(mode_names)
-        self.filter = PowerFilter(robot, settings.bandwidth)
         self.allowed = settings.candidates(self.mode_names)
-        n = len(self.mode_names)
-        self.memory = np.zeros(n)
-        self.index = np.zeros(n)  # J_i
-        self.power = 0.0  # running mean of y² [W²]
-        self.since = math.inf  # [s] since the last switch
-        self.mode = 0
+        self._models = [robot.copy() for _ in self.mode_names]  # mode i's model carries θ̂_i
+        self._loaded = np.full((len(self.mode_names), robot.n_parameters), np.nan)
         self.started = False
+        self.mode = 0
+        self._reset(np.zeros(robot.nv), np.zeros(robot.nv), np.zeros((len(self.mode_names), robot.n_parameters)))
 
-    def restart(self, q: FloatArray, v: FloatArray, mode: int) -> None:
-        """The loop starts at (q, q̇) using ``mode``."""
-        self.filter.restart(q, v)
-        n = len(self.mode_names)
-        self.memory, self.index, self.power, self.since = np.zeros(n), np.zeros(n), 0.0, math.inf
+    def _reset(self, q: FloatArray, v: FloatArray, estimates: FloatArray) -> None:
+        k, n = len(self.mode_names), self.robot.nv
+        self._load(estimates)
+        self.p_last = np.array([self._momentum(i, q, v) for i in range(k)])
+        self.beta_last = np.array([self._beta(i, q, v) for i in range(k)])
+        self.w_p = np.zeros((k, n))
+        self.w_beta = np.zeros((k, n))
+        self.w_u = np.zeros(n)
+        self.memory = np.zeros(k)
+        self.index = np.zeros(k)  # J_i
+        self.power = 0.0  # running mean of ‖avg u‖² [N²·m²]
+        self.floor = 0.0  # running mean of the best index
+        self.since = math.inf  # [s] since the last switch
+        self.age = 0.0  # [s] since the start
+
+    def _load(self, estimates: FloatArray) -> None:
+        """Write each mode's θ̂ into its model where it changed (the inactive slots never do)."""
+        for i in range(len(self.mode_names)):
+            if not np.array_equal(self._loaded[i], estimates[i]):
+                set_model_parameters(self._models[i].model, self._models[i].layout, estimates[i])
+                self._loaded[i] = estimates[i]
+
+    def _momentum(self, i: int, q: FloatArray, v: FloatArray) -> FloatArray:
+        """p = D_i(q) q̇ (armature included)."""
+        r = self._models[i]
+        upper = pin.crba(r.model, r.data, q)
+        out: FloatArray = np.triu(upper) @ v + np.triu(upper, 1).T @ v
+        return out
+
+    def _beta(self, i: int, q: FloatArray, v: FloatArray) -> FloatArray:
+        """β_i = g_i(q) + F_i(q̇) − C_i(q, q̇)ᵀq̇ [N·m]."""
+        r = self._models[i]
+        out: FloatArray = pin.computeGeneralizedGravity(r.model, r.data, q) - pin.computeCoriolisMatrix(
+            r.model, r.data, q, v).T @ v
+        if r.friction:
+            out = out + r.model.damping * v + r.model.friction * np.sign(v)
+        return out
+
+    def restart(self, q: FloatArray, v: FloatArray, mode: int, estimates: FloatArray) -> None:
+        """The loop starts at (q, q̇) using ``mode``; ``estimates`` [modes × parameters] is each mode's θ̂."""
+        self._reset(q, v, estimates)
         self.mode, self.started = mode, True
 
     def observe(
-        self, q: FloatArray, v: FloatArray, h: float, work: float, friction: FloatArray | None,
-        estimates: FloatArray, hint: str | None = None,
+        self, q: FloatArray, v: FloatArray, h: float, torque: FloatArray, estimates: FloatArray,
+        hint: str | None = None,
     ) -> int:
-        """Absorb a step of h [s] and return the mode to use; ``estimates`` [modes × parameters] is each mode's θ̂."""
+        """Absorb a step of h [s] under the held ``torque`` [N·m] that ended at (q, q̇); return the mode to use."""
         if hint is not None and hint not in self.allowed:
             raise UnknownNameError("detection hint", hint, sorted(self.allowed))
-        f = self.filter
-        f.step(q, v, h, work, friction)
         s = self.settings
-        keep = math.exp(-s.forgetting * h)
-        self.power = keep * self.power + (1.0 - keep) * f.y * f.y
-        scale = math.sqrt(self.power) + 1e-12
-        e2 = ((estimates @ f.phi - f.y) / scale) ** 2
-        self.memory = keep * self.memory + (1.0 - keep) * e2
+        k = len(self.mode_names)
+        self._load(estimates)
+        p = np.array([self._momentum(i, q, v) for i in range(k)])
+        beta = np.array([self._beta(i, q, v) for i in range(k)])
+        keep = math.exp(-s.bandwidth * h)
+        self.w_p = keep * self.w_p + ((1.0 - keep) / h) * (p - self.p_last)
+        self.w_beta = keep * self.w_beta + (1.0 - keep) * 0.5 * (beta + self.beta_last)
+        self.w_u = keep * self.w_u + (1.0 - keep) * torque
+        self.p_last, self.beta_last = p, beta
+        residual = self.w_p + self.w_beta - self.w_u
+        forget = math.exp(-s.forgetting * h)
+        self.power = forget * self.power + (1.0 - forget) * float(self.w_u @ self.w_u)
+        e2 = np.einsum("ij,ij->i", residual, residual) / (self.power + 1e-12)
+        self.memory = forget * self.memory + (1.0 - forget) * e2
         self.index = s.alpha * e2 + s.beta * self.memory
         self.since += h
-        candidates = self.allowed[hint] if hint is not None else np.arange(len(self.mode_names))
+        self.age += h
+        slow = math.exp(-h)  # the noise floor: the best index over the last second
+        self.floor = slow * self.floor + (1.0 - slow) * float(self.index.min())
+        if self.age < 1.0 / s.bandwidth + 1.0 / s.forgetting:  # the filters are still filling
+            return self.mode
+        candidates = self.allowed[hint] if hint is not None else np.arange(k)
         best = int(candidates[np.argmin(self.index[candidates])])
-        current_allowed = self.mode in candidates
-        better = self.index[best] < (1.0 - s.hysteresis) * self.index[self.mode]
-        if best != self.mode and (not current_allowed or (better and self.since >= s.dwell)):
+        if best == self.mode:
+            return self.mode
+        current_allowed = bool(np.any(candidates == self.mode))
+        gain = self.index[self.mode] - self.index[best]
+        better = self.index[best] < (1.0 - s.hysteresis) * self.index[self.mode] and gain > s.margin * self.floor
+        if not current_allowed or (better and self.since >= s.dwell):
             self.mode, self.since = best, 0.0
         return self.mode
 
     def snapshot(self) -> object:
-        return (self.filter.snapshot(), self.memory, self.index, self.power, self.since, self.mode, self.started)
+        return (self.p_last, self.beta_last, self.w_p, self.w_beta, self.w_u, self.memory, self.index, self.power,
+                self.floor, self.since, self.age, self.mode, self.started, self._loaded.copy())
 
     def restore(self, saved: object) -> None:
-        values = saved if isinstance(saved, tuple) else ()
-        flt, self.memory, self.index, self.power, self.since, self.mode, self.started = values
-        self.filter.restore(flt)
+        values = cast("tuple[Any, ...]", saved)
+        (self.p_last, self.beta_last, self.w_p, self.w_beta, self.w_u, self.memory, self.index, self.power,
+         self.floor, self.since, self.age, self.mode, self.started, loaded) = values
+        self._loaded = np.full_like(loaded, np.nan)  # reloaded on the next step

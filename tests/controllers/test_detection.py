@@ -1,0 +1,121 @@
+"""Detection on its own: fed the exact power balance of a switching arm, the detector finds each switch within
+100 ms, never chatters, obeys a hint, and its settings are checked."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import piecewise_adaptive as pa
+from piecewise_adaptive.controllers.detection import Detection, Detector
+
+
+def _rate(plant: pa.Robot, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+    return np.concatenate([x[6:], plant.forward_dynamics_unchecked(x[:6], x[6:], u)])
+
+
+def _switching_run(
+    detector: Detector, estimates: np.ndarray, truth: list[pa.Robot], switches: list[float], duration: float,
+    noise: float = 0.0, hint: list[str | None] | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(t, true mode, detected mode): the arm (ABA of the true mode) under a torque held for 1 ms at a time,
+    computed torque with mode 0's model on a sinusoid; ``noise`` [N·m] on the torque the detector is told."""
+    arm = detector.robot
+    reference = pa.Sinusoid(arm.nv, amplitude=0.4, frequency=0.6, offset=[0.0, -1.2, 1.5, -1.9, -1.5, 0.0])
+    rng = np.random.default_rng(1)
+    q, v, _ = reference.evaluate(0.0)
+    detector.restart(q, v, 0, estimates)
+    ts, true, used = [], [], []
+    h, sub = 1e-3, 2
+    for k in range(1, round(duration / h) + 1):
+        t = k * h
+        mode = int(np.searchsorted(switches, t - h / 2)) % 2
+        qd, vd, _ = reference.evaluate(t - h)
+        u = truth[0].inverse_dynamics(q, v, 100.0 * (qd - q) + 20.0 * (vd - v))  # computed torque, mode 0's model
+        plant = truth[mode]
+        for _ in range(sub):  # RK4 substeps of the plant under the held torque
+            x = np.concatenate([q, v])
+            k1 = _rate(plant, x, u)
+            k2 = _rate(plant, x + h / sub / 2 * k1, u)
+            k3 = _rate(plant, x + h / sub / 2 * k2, u)
+            k4 = _rate(plant, x + h / sub * k3, u)
+            x = x + h / sub / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            q, v = x[:6], x[6:]
+        ts.append(t)
+        true.append(mode)
+        told = u + rng.normal(0.0, noise, arm.nv)
+        used.append(detector.observe(q, v, h, told, estimates, None if hint is None else hint[mode]))
+    return np.array(ts), np.array(true), np.array(used)
+
+
+@pytest.fixture(scope="module")
+def plants() -> list[pa.Robot]:
+    arm = pa.Robot.from_example("ur5")
+    return [arm, arm.with_payload(3.0, [0.0, 0.0, 0.12])]
+
+
+@pytest.fixture(scope="module")
+def modes(plants: list[pa.Robot]) -> np.ndarray:
+    return np.array([p.parameters() for p in plants])
+
+
+def _delays(t: np.ndarray, true: np.ndarray, used: np.ndarray, switches: list[float]) -> list[float]:
+    out = []
+    for s in switches:
+        after = (t > s + 1e-9) & (used == true)
+        out.append(float(t[np.flatnonzero(after)[0]] - s))
+    return out
+
+
+def test_each_switch_is_found_within_100_ms_and_only_once(modes: np.ndarray, plants: list[pa.Robot]) -> None:
+    arm = pa.Robot.from_example("ur5")
+    detector = Detector(arm, Detection(enabled=True), ["empty", "carrying"])
+    estimates = modes * np.array([[1.002], [0.998]])  # estimates a little off, as after a few visits
+    switches = [1.0, 2.0, 3.0]
+    t, true, used = _switching_run(detector, estimates, plants, switches, 3.5)
+    delays = _delays(t, true, used, switches)
+    # measured: 60, 26 and 47 ms (the filter's 25 ms time constant, then the hysteresis); the floor is 100 ms
+    assert max(delays) <= 0.1
+    assert np.count_nonzero(np.diff(used)) == len(switches)  # one decision per switch: no chatter
+
+
+def test_noise_causes_no_false_switch_where_a_naive_rule_chatters() -> None:
+    """Two modes 0.2 kg apart and 5 N·m of noise per joint and sample on the torque the detector is told: with the
+    hysteresis, the noise-floor margin and the dwell, no switch in 3 s; without them (the smallest index wins at
+    every sample) the same run switched 50 times (measured), so the test can tell."""
+    arm = pa.Robot.from_example("ur5")
+    plants = [arm, arm.with_payload(0.2, [0.0, 0.0, 0.12])]
+    modes = np.array([p.parameters() for p in plants])
+    counts = []
+    for settings in (Detection(enabled=True), Detection(enabled=True, hysteresis=0.0, margin=0.0, dwell=0.0)):
+        _, true, used = _switching_run(Detector(arm, settings, ["empty", "part"]), modes, plants, [], 3.0, noise=5.0)
+        assert np.all(true == 0)
+        counts.append(int(np.count_nonzero(np.diff(used))))
+    assert counts[0] == 0
+    assert counts[1] > 10
+
+
+def test_a_hint_restricts_the_candidates(modes: np.ndarray, plants: list[pa.Robot]) -> None:
+    arm = pa.Robot.from_example("ur5")
+    settings = Detection(enabled=True, hints={"open": ["empty"], "closed": ["carrying"]})
+    detector = Detector(arm, settings, ["empty", "carrying"])
+    wrong = modes[::-1].copy()  # the estimates swapped: only the hint keeps the right slot
+    _, true, used = _switching_run(detector, wrong, plants, [1.0], 2.0, hint=["open", "closed"])
+    assert np.array_equal(used, true)
+    with pytest.raises(pa.UnknownNameError, match="hint"):
+        detector.observe(*_state(arm), 1e-3, np.zeros(6), wrong, "half-open")
+
+
+def _state(arm: pa.Robot) -> tuple[np.ndarray, np.ndarray]:
+    return np.zeros(arm.nv), np.zeros(arm.nv)
+
+
+def test_detection_settings_are_checked() -> None:
+    with pytest.raises(pa.ConfigError, match="hysteresis"):
+        Detection(hysteresis=1.0)
+    with pytest.raises(pa.ConfigError, match="alpha"):
+        Detection(alpha=0.0, beta=0.0)
+    with pytest.raises(pa.ConfigError, match="forgetting"):
+        Detection(forgetting=-1.0)
+    with pytest.raises(pa.UnknownNameError, match="closed"):
+        Detection(hints={"closed": ["tool"]}).candidates(["empty", "carrying"])
