@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint browser docs pictures reproduce compare robustness realtime montecarlo learning bench mutate clean
+.PHONY: demo test lint browser docs pictures reproduce compare robustness realtime montecarlo learning detect bench mutate clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -58,6 +58,10 @@ montecarlo: $(STAMP)
 learning: $(STAMP)
 	mkdir -p docs
 	$(BIN)/piecewise-adaptive learning --report docs/learning.md
+
+detect: $(STAMP)
+	mkdir -p docs/detection
+	$(BIN)/piecewise-adaptive detect --report docs/detection.md --out docs/detection
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/speed.py

@@ -104,7 +104,23 @@ def _parser() -> argparse.ArgumentParser:
     le.add_argument("--duration", type=float, help="shorten every run to this many seconds")
     le.add_argument("--workers", type=int, default=-1, help="runs at a time (default -1: every core)")
     le.set_defaults(func=_learning)
+    de = sub.add_parser("detect", help="modes detected, not told: told vs detected vs detected with a hint, a report")
+    de.add_argument("--report", type=Path, default=Path("out/detection.md"), help="report file")
+    de.add_argument("--out", type=Path, default=Path("out/detection"), help="directory for the figures")
+    de.add_argument("--duration", type=float, help="shorten every run to this many seconds")
+    de.add_argument("--workers", type=int, default=-1, help="runs at a time (default -1: every core)")
+    de.set_defaults(func=_detect)
     return parser
+
+
+def _detect(args: argparse.Namespace) -> int:
+    from piecewise_adaptive.studies.detection import detection_report  # noqa: PLC0415
+
+    _check_parent(args.report, "--report")
+    if args.workers == 0 or args.workers < -1:
+        raise ConfigError("--workers", args.workers, "an integer >= 1, or -1 for every core")
+    print(detection_report(args.report, args.out, args.duration, args.workers).read_text())
+    return 0
 
 
 def _learning(args: argparse.Namespace) -> int:

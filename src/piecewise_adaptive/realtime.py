@@ -19,7 +19,7 @@ from piecewise_adaptive import _checks
 from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.controllers.bank_law import BankLaw
 from piecewise_adaptive.controllers.base import Controller, LoopState
-from piecewise_adaptive.errors import ConfigError, EstimateConsistencyError, ShapeError
+from piecewise_adaptive.errors import ConfigError, EstimateConsistencyError, ShapeError, UnknownNameError
 from piecewise_adaptive.estimators import ModeBank
 from piecewise_adaptive.reference import Reference
 
@@ -73,21 +73,44 @@ class RealtimeController:
 
     @property
     def mode(self) -> str | None:
-        """The mode of the last step (None before the first)."""
+        """The mode of the last step (None before the first): the one told, or the one detected."""
         return None if self._mode is None else self.mode_names[self._mode]
 
+    @property
+    def mode_used(self) -> int | None:
+        """Index of the mode the last step used (None before the first)."""
+        return self._mode
+
+    @property
+    def indices(self) -> FloatArray | None:
+        """The detection indices J_i of every mode at the last step [-] (None without detection)."""
+        detector = getattr(self.law, "detector", None)
+        return None if detector is None else np.asarray(detector.index).copy()
+
     def step(
-        self, t: float, q: ArrayLike, v: ArrayLike, mode: str | int, a_meas: ArrayLike | None = None, *,
-        q_des: ArrayLike | None = None, v_des: ArrayLike | None = None, a_des: ArrayLike | None = None,
+        self, t: float, q: ArrayLike, v: ArrayLike, mode: str | int | None = None, a_meas: ArrayLike | None = None,
+        *, q_des: ArrayLike | None = None, v_des: ArrayLike | None = None, a_des: ArrayLike | None = None,
+        hint: str | None = None,
     ) -> FloatArray:
         """Joint torques u [N·m] for time t [s], measured q [rad] and q̇ [rad/s], in ``mode`` (name or index).
 
         ``q_des``, ``v_des``, ``a_des``: the desired state from your planner (all three, or none to use the
-        controller's reference). ``a_meas`` [rad/s²]: measured q̈ for the laws that read it.
+        controller's reference). ``a_meas`` [rad/s²]: measured q̈ for the laws that read it. A controller built
+        with detection takes ``mode=None`` (it decides; ``mode_used`` and ``indices`` say what it chose) and an
+        optional ``hint`` (one of its detection hints, e.g. "closed"); a mode given to it is taken as told.
         """
         q_, v_ = self._vector(q, "q [rad]"), self._vector(v, "v [rad/s]")
         a_ = None if a_meas is None else self._vector(a_meas, "a_meas [rad/s²]")
-        index = _checks.mode_index(mode, self.mode_names)
+        detector = getattr(self.law, "detector", None)
+        if mode is None:
+            if detector is None:
+                raise ConfigError("mode", None, "a mode name or index (this controller is told its mode; build it "
+                                                "with [detection] enabled = true to let it detect)")
+            index = self._mode if self._mode is not None else self.law.mode
+        else:
+            index = _checks.mode_index(mode, self.mode_names)
+        if hint is not None and (detector is None or hint not in detector.allowed):
+            raise UnknownNameError("detection hint", hint, sorted(detector.allowed) if detector is not None else [])
         if not isinstance(t, (int, float)) or isinstance(t, bool) or not math.isfinite(t):
             raise ConfigError("t [s]", t, "a finite number")
         t = float(t)
@@ -98,14 +121,16 @@ class RealtimeController:
         law = self.law
         switching = index != self._mode
         saved = law.segment_state()
-        z = law.begin_segment(index) if switching else self._z
+        z = law.begin_segment(index) if switching else (self._z.copy() if detector is not None else self._z)
         try:
             state = self._state.set(t, q_, v_, *desired)
-            if self._learns:
+            if self._learns or detector is not None:
                 if switching or self._t is None:
                     law.restart(q_, v_, z)
                 else:  # the torque held since the last step did the work u_prevᵀ(q − q_prev), exactly
-                    law.observe(q_, v_, z, t - self._t, self._work(q_, v_, t - self._t))
+                    work = self._work(q_, v_, t - self._t) if self._learns else None
+                    law.observe(q_, v_, z, t - self._t, work, self._tau_prev, hint)
+                    index = law.mode  # the mode a detecting law chose
             tau: FloatArray = law.torque(state, z)
             if not _finite(tau):
                 raise EstimateConsistencyError(f"the torque became non-finite ({tau.tolist()})")

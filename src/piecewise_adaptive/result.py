@@ -21,6 +21,8 @@ from piecewise_adaptive.payloads import Payload
 _ARRAYS = (
     "t", "q", "v", "q_des", "v_des", "tau", "mode", "theta_hat", "theta_true", "V", "slot_of_mode", "saturations",
 )
+#: arrays written since a later release: a file without them loads with their default
+_OPTIONAL = ("mode_used",)
 FORMAT = "piecewise_adaptive.result"
 VERSION = 2
 
@@ -87,6 +89,8 @@ class Visit:
     peak_torque: float  # max |u| over joints [N·m]
     parameter_error: float  # ‖θ̂ − θ*‖ / ‖θ*‖ at the end of the visit (NaN without an estimate)
     saturations: int = 0  # control samples with a torque at its limit
+    detection_delay: float = 0.0  # [s] from the visit's start until the controller used its mode (0: told)
+    wrong_time: float = 0.0  # [s] of the visit the controller spent on another mode
 
 
 class Visits(list[Visit]):
@@ -130,10 +134,14 @@ class Result:
     parameter_names: list[str]
     info: RunInfo = field(default_factory=RunInfo)
     saturations: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    #: the mode the controller used at each sample: the true ``mode`` unless it detected modes itself
+    mode_used: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
     def __post_init__(self) -> None:
         if self.saturations.shape != self.t.shape:
             self.saturations = np.zeros(len(self.t), dtype=np.int64)
+        if self.mode_used.shape != self.t.shape:
+            self.mode_used = self.mode.copy()
 
     def __getattr__(self, name: str) -> object:
         if name == "animate":
@@ -193,9 +201,22 @@ class Result:
                     peak_torque=float(np.abs(self.tau[i0:i1]).max()),
                     parameter_error=self._parameter_error(i1 - 1, m),
                     saturations=int(self.saturations[i0:i1].sum()),
+                    **self._detection(i0, i1, m),
                 )
             )
         return out
+
+    def _detection(self, i0: int, i1: int, mode: int) -> dict[str, float]:
+        """The visit's detection delay [s] (until the controller first used the true mode; inf if never) and the
+        time [s] it spent on another mode; both 0 where the mode was told."""
+        used = self.mode_used[i0:i1]
+        if np.array_equal(used, self.mode[i0:i1]):
+            return {"detection_delay": 0.0, "wrong_time": 0.0}
+        t = self.t[i0:i1]
+        right = np.flatnonzero(used == mode)
+        delay = float(t[right[0]] - t[0]) if right.size else float("inf")
+        dt = np.diff(np.append(t, self.t[i1] if i1 < len(self.t) else t[-1]))
+        return {"detection_delay": delay, "wrong_time": float(np.sum(dt[used != mode]))}
 
     def _parameter_error(self, index: int, mode: int) -> float:
         if self.theta_hat.shape[1] == 0:
@@ -217,7 +238,7 @@ class Result:
         """Write the run to a compressed ``.npz`` file, atomically (a failed save leaves the old file whole)."""
         head = {"format": FORMAT, "version": VERSION, "mode_names": self.mode_names,
                 "parameter_names": self.parameter_names, "info": self.info.to_dict()}
-        arrays = {name: getattr(self, name) for name in _ARRAYS}
+        arrays = {name: getattr(self, name) for name in (*_ARRAYS, *_OPTIONAL)}
 
         def write(handle: IO[bytes]) -> None:
             np.savez_compressed(handle, header=np.array(json.dumps(head)), **arrays)
@@ -244,6 +265,7 @@ class Result:
                 if missing:
                     raise ResultFileError(f"{path} is missing the arrays {missing}")
                 arrays = {name: np.array(data[name]) for name in _ARRAYS}
+                arrays |= {name: np.array(data[name]) for name in _OPTIONAL if name in data}
             return cls(**arrays, mode_names=list(head["mode_names"]), parameter_names=list(head["parameter_names"]),
                        info=RunInfo.from_dict(head["info"]))
         except ResultFileError:

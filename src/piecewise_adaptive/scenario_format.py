@@ -13,6 +13,7 @@ from typing import Any
 
 from piecewise_adaptive import _checks
 from piecewise_adaptive._typing import FloatArray
+from piecewise_adaptive.controllers.detection import Detection
 from piecewise_adaptive.controllers.settings import ControllerSettings, ModeSettings
 from piecewise_adaptive.errors import ScenarioError, UnknownNameError
 from piecewise_adaptive.modes import Mode, PeriodicSchedule, Schedule, SwitchTable
@@ -20,7 +21,10 @@ from piecewise_adaptive.reference import Reference, from_table, schedule_of
 from piecewise_adaptive.robot import Robot
 from piecewise_adaptive.simulation.settings import SimulationSettings
 
-TOP = ("name", "description", "robot", "modes", "schedule", "reference", "initial", "controller", "simulation")
+TOP = ("name", "description", "robot", "modes", "schedule", "reference", "initial", "controller", "simulation",
+       "detection")
+DETECTION = ("enabled", "alpha", "beta", "forgetting", "hysteresis", "dwell", "bandwidth", "margin", "hints",
+             "give_hint")
 ROBOT = ("example", "urdf", "package_dirs", "gravity", "friction", "locked_joints", "tool_frame", "check")
 MODE = ("name", "links", "payloads")
 LINK = ("link", "mass", "com", "inertia")
@@ -69,7 +73,9 @@ def parse(data: Mapping[str, Any], base: Path) -> dict[str, Any]:
     q0, v0 = parse_initial(top.get("initial", {}), reference)
     return {
         "robot": robot, "modes": modes, "schedule": tied or parse_schedule(top["schedule"]), "reference": reference,
-        "controller": parse_controller(top.get("controller", {})), "simulation": parse_simulation(top["simulation"]),
+        "controller": dataclasses.replace(parse_controller(top.get("controller", {})),
+                                          detection=parse_detection(top.get("detection", {}))),
+        "simulation": parse_simulation(top["simulation"]),
         "q0": q0, "v0": v0, "name": str(top.get("name", "scenario")), "description": str(top.get("description", "")),
     }
 
@@ -158,6 +164,18 @@ def parse_initial(data: object, reference: Reference) -> tuple[FloatArray, Float
     q0 = qd if q == "reference" else _checks.vector(q, reference.n, "initial q [rad]")
     v0 = vd if v == "reference" else _checks.vector(v, reference.n, "initial v [rad/s]")
     return q0, v0
+
+
+def parse_detection(data: object) -> Detection:
+    """[detection]: the keys are the fields of Detection; ``hints`` a table of lists of mode names."""
+    d = dict(table(data, "[detection]", DETECTION))
+    if "hints" in d:
+        hints = table(d["hints"], "[detection] hints", _keys(d["hints"]))
+        for name, modes in hints.items():
+            if not isinstance(modes, list) or not all(isinstance(m, str) for m in modes):
+                raise ScenarioError(f"[detection] hints.{name}", f"expected a list of mode names, got {modes!r}")
+        d["hints"] = {str(k): tuple(v) for k, v in hints.items()}
+    return Detection(**d)
 
 
 def parse_controller(data: object) -> ControllerSettings:

@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -24,7 +26,7 @@ def _switching_run(
     reference = pa.Sinusoid(arm.nv, amplitude=0.4, frequency=0.6, offset=[0.0, -1.2, 1.5, -1.9, -1.5, 0.0])
     rng = np.random.default_rng(1)
     q, v, _ = reference.evaluate(0.0)
-    detector.restart(q, v, 0, estimates)
+    detector.restart(q, v, 0, estimates, learnt=[True] * len(truth))  # a bank learnt in an earlier shift
     ts, true, used = [], [], []
     h, sub = 1e-3, 2
     for k in range(1, round(duration / h) + 1):
@@ -119,3 +121,46 @@ def test_detection_settings_are_checked() -> None:
         Detection(forgetting=-1.0)
     with pytest.raises(pa.UnknownNameError, match="closed"):
         Detection(hints={"closed": ["tool"]}).candidates(["empty", "carrying"])
+
+
+def test_the_loops_refuse_detection_where_it_cannot_work(tmp_path: Path) -> None:
+    import dataclasses  # noqa: PLC0415
+
+    sc = pa.load_scenario("ur5_payload_cycle").replace(duration=0.2)
+    detecting = dataclasses.replace(sc.controller, detection=Detection(enabled=True))
+    with pytest.raises(pa.ConfigError, match="sampled"):  # continuous time: no held torque to detect from
+        dataclasses.replace(sc, controller=detecting).run()
+    with pytest.raises(pa.ConfigError, match="one estimate per mode"):
+        dataclasses.replace(sc, controller=dataclasses.replace(detecting, kind="computed_torque")).build_controller()
+    told = pa.RealtimeController(sc.build_controller(), sc.reference, sc.mode_names)
+    q, v, _ = sc.reference.evaluate(0.0)
+    with pytest.raises(pa.ConfigError, match="detection"):
+        told.step(0.0, q, v)  # no mode, and no detection
+    loop = pa.RealtimeController(dataclasses.replace(sc, controller=detecting).build_controller(), sc.reference,
+                                 sc.mode_names)
+    loop.step(0.0, q, v)  # the first mode by default
+    assert loop.mode == "empty"
+    assert loop.indices is not None
+    with pytest.raises(pa.UnknownNameError, match="hint"):
+        loop.step(0.001, q, v, hint="closed")
+
+
+def test_a_run_keeps_the_mode_used_and_its_file_too(tmp_path: Path) -> None:
+    import dataclasses  # noqa: PLC0415
+
+    sc = pa.load_scenario("ur5_payload_cycle").replace(duration=8.5)
+    sim = dataclasses.replace(sc.simulation, control="sampled", control_rate=1000.0)
+    # detection compares models: with the gradient law's first-visit model (8 % off) the empty mode's residual
+    # floor hides a 3 kg part; concurrent learning's (0.2 %) does not
+    detecting = dataclasses.replace(sc.controller, learning="concurrent", detection=Detection(enabled=True))
+    result = dataclasses.replace(sc, controller=detecting, simulation=sim).run()
+    assert result.mode[-1] == 1
+    assert result.mode_used[-1] == 1  # the payload found
+    switch = int(np.flatnonzero(np.diff(result.mode))[0]) + 1
+    assert result.mode_used[switch] == 0  # not at once: the residual needs a few filter time constants
+    visits = result.visits()
+    assert visits[1].detection_delay == pytest.approx(visits[1].wrong_time)
+    assert 0.0 < visits[1].detection_delay < 0.2
+    result.save(tmp_path / "run.npz")
+    back = pa.Result.load(tmp_path / "run.npz")
+    assert np.array_equal(back.mode_used, result.mode_used)

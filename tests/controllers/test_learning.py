@@ -23,8 +23,8 @@ def _watch(ctrl: BankLaw, theta_true: np.ndarray, record: Callable[[BankLaw, np.
     """Call ``record(law, θ̂, h)`` after every observe (the learner has just absorbed a step of h [s])."""
     observe = ctrl.observe
 
-    def wrapped(q, v, z, h, work=None):  # type: ignore[no-untyped-def]
-        out = observe(q, v, z, h, work)
+    def wrapped(q, v, z, h, *rest):  # type: ignore[no-untyped-def]
+        out = observe(q, v, z, h, *rest)
         record(ctrl, z[: ctrl.robot.n_parameters], h)
         return out
 
@@ -83,11 +83,11 @@ def _balance_terms(ctrl: BankLaw, theta: np.ndarray) -> list[list[tuple[float, f
 
     observe = ctrl.observe
 
-    def observed(q, v, z, h, work=None):  # type: ignore[no-untyped-def]
+    def observed(q, v, z, h, *rest):  # type: ignore[no-untyped-def]
         learner, th = ctrl.learner, z[: ctrl.robot.n_parameters]
         assert learner is not None
         before = learner.dissipation(th, theta[ctrl.mode])
-        out = observe(q, v, z, h, work)
+        out = observe(q, v, z, h, *rest)
         segments_[-1].append((h, before, learner.dissipation(th, theta[ctrl.mode])))
         return out
 

@@ -13,6 +13,7 @@ from numpy.typing import ArrayLike
 from piecewise_adaptive import _checks, consistency
 from piecewise_adaptive._typing import CONSISTENCIES, SIGMA_TARGETS, Consistency, FloatArray, IntArray, SigmaTarget
 from piecewise_adaptive.controllers.base import Controller, LoopState, Trace, Work
+from piecewise_adaptive.controllers.detection import Detection, Detector
 from piecewise_adaptive.controllers.learning import Learner, Learning
 from piecewise_adaptive.errors import ConfigError, EstimateConsistencyError, ShapeError
 from piecewise_adaptive.estimators import ModeBank
@@ -55,7 +56,7 @@ class BankLaw(Controller):
 
     def __init__(
         self, robot: Robot, bank: ModeBank, gains: Sequence[object], gamma: ArrayLike, kind: str,
-        adaptation: Adaptation | None = None, learning: Learning | None = None,
+        adaptation: Adaptation | None = None, learning: Learning | None = None, detection: Detection | None = None,
     ) -> None:
         self.kind = kind
         self.robot = robot
@@ -79,6 +80,15 @@ class BankLaw(Controller):
         self.learner: Learner | None = None
         if self.learning.method != "gradient":
             self.learner = Learner(robot, self.learning, bank)
+        self.detection = detection or Detection()
+        self.detector: Detector | None = None
+        if self.detection.enabled:
+            if len(set(bank.slot_of_mode.tolist())) != len(bank.mode_names):
+                raise ConfigError("[detection] enabled", True,
+                                  f"a law with one estimate per mode (mode_bank, slotine_li_bank), not {kind!r}")
+            self.detector = Detector(robot, self.detection, bank.mode_names)
+        self._adapting = True  # False while a detecting law distrusts the mode in use (no adaptation, no rows)
+        self._trusted = bank.estimates[int(bank.slot_of_mode[0])].copy()  # the estimate at the last trusted step
         self._p = p
         self.n_state = p + (self.learner.tail if self.learner is not None else 0)
         self._tau = np.zeros(robot.nv)
@@ -117,6 +127,7 @@ class BankLaw(Controller):
         self._gamma_active = self.gamma[self._slot]
         theta = self.bank.estimates[self._slot]
         self._ref = theta.copy() if self.adaptation.sigma_target == "entry" else self._prior[self._slot]
+        self._trusted, self._adapting = theta.copy(), True
         z = np.zeros(self.n_state)
         z[: self._p] = theta
         return z
@@ -124,10 +135,41 @@ class BankLaw(Controller):
     def restart(self, q: FloatArray, v: FloatArray, z: FloatArray) -> None:
         if self.learner is not None:
             self.learner.restart(self._slot, q, v, self.direction, self.metric_roots, z[: self._p])
+        detector = self.detector
+        if detector is not None:
+            if detector.started:  # told a mode: the detector follows
+                detector.mode = self.mode
+            else:
+                learnt = [self.bank.stacks[int(slot)].rows > 0 for slot in self.bank.slot_of_mode]  # a saved bank's
+                detector.restart(q, v, self.mode, self._mode_estimates(z), learnt)
+
+    def _mode_estimates(self, z: FloatArray) -> FloatArray:
+        """Each mode's θ̂ [modes × parameters], the active one from z."""
+        out: FloatArray = self.bank.estimates[self.bank.slot_of_mode]
+        out[self.mode] = z[: self._p]
+        return out
 
     def observe(
         self, q: FloatArray, v: FloatArray, z: FloatArray, h: float, work: Work | None = None,
+        torque: FloatArray | None = None, hint: str | None = None,
     ) -> bool:
+        changed = self._learn(q, v, z, h, work)
+        detector = self.detector
+        if detector is None or torque is None:
+            return changed
+        mode = detector.observe(q, v, h, torque, self._mode_estimates(z), hint)
+        if mode != self.mode:  # detected: the slot in use changes, z with it; the old slot gets back the estimate
+            self.end_segment(self.mode, self._trusted)  # it had before its prediction went bad (rolled back)
+            z[:] = self.begin_segment(mode)
+            if self.learner is not None:
+                self.learner.restart(self._slot, q, v, self.direction, self.metric_roots, z[: self._p])
+            changed = True
+        self._adapting = detector.trusts
+        if self._adapting:
+            self._trusted = z[: self._p].copy()
+        return changed
+
+    def _learn(self, q: FloatArray, v: FloatArray, z: FloatArray, h: float, work: Work | None) -> bool:
         learner = self.learner
         if learner is None:
             return False
@@ -136,9 +178,9 @@ class BankLaw(Controller):
             step = tail - learner.tail_last
             learner.tail_last = tail.copy()
             learner.observe(q, v, h, float(step[0]), step[1:] if learner.friction else None, self.direction,
-                            self.metric_roots, z[: self._p])
+                            self.metric_roots, z[: self._p], self._adapting)
         else:
-            learner.observe(q, v, h, work[0], work[1], self.direction, self.metric_roots, z[: self._p])
+            learner.observe(q, v, h, work[0], work[1], self.direction, self.metric_roots, z[: self._p], self._adapting)
         return True
 
     def direction(self, theta: FloatArray, gradient: FloatArray) -> FloatArray:
@@ -178,13 +220,18 @@ class BankLaw(Controller):
 
     def segment_state(self) -> object:
         learner = self.learner.snapshot() if self.learner is not None else None
-        return (self.mode, self._slot, self._gamma_active, self._ref, learner)
+        detector = self.detector.snapshot() if self.detector is not None else None
+        return (self.mode, self._slot, self._gamma_active, self._ref, learner, detector, self._adapting,
+                self._trusted)
 
     def restore_segment(self, saved: object) -> None:
         values = cast("tuple[Any, ...]", saved)
-        self.mode, self._slot, self._gamma_active, self._ref, learning = values
+        self.mode, self._slot, self._gamma_active, self._ref, learning, detection = values[:6]
+        self._adapting, self._trusted = values[6:]
         if self.learner is not None:
             self.learner.restore(learning)
+        if self.detector is not None:
+            self.detector.restore(detection)
 
     def error_norm(self, state: LoopState) -> float:
         """‖q − q_d‖ [rad] where a dead zone needs it, else +inf (no work)."""
@@ -204,7 +251,7 @@ class BankLaw(Controller):
         theta = z[:p]
         if learner is not None:
             learner.add_gradient(theta, gradient)
-        if error_norm < adaptation.dead_zone:
+        if error_norm < adaptation.dead_zone or not self._adapting:
             dz = np.zeros(p)
         else:
             dz = -self._gamma_active * gradient

@@ -94,10 +94,13 @@ class Controller(ABC):
 
     def observe(
         self, q: FloatArray, v: FloatArray, z: FloatArray, h: float, work: Work | None = None,
+        torque: FloatArray | None = None, hint: str | None = None,
     ) -> bool:
-        """A step of h [s] ended at (q, q̇) with state z. ``work``: (the joint torques' work [J], with friction
-        columns (∫q̇², ∫|q̇|) per joint) over the step where the loop knows it (a digital loop, torque held:
-        uᵀΔq); None where z carries the integrals (a continuous loop). True if ż's law changed (learning)."""
+        """A step of h [s] ended at (q, q̇) with state z, which a detecting law may change (the slot in use).
+        ``work``: (the joint torques' work [J], with friction columns (∫q̇², ∫|q̇|) per joint) over the step where
+        the loop knows it (a digital loop, torque held: uᵀΔq); None where z carries the integrals (a continuous
+        loop). ``torque`` [N·m]: the torque held over the step (digital loops; what detection needs); ``hint``:
+        the detection hint. True if ż's law or z changed (learning, detection)."""
         return False
 
     def end_segment(self, mode: int, z: FloatArray) -> None:  # noqa: B027 (optional hook)

@@ -19,6 +19,7 @@ from piecewise_adaptive import _checks
 from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.controllers.bank_law import Adaptation, BankLaw, estimate_fault
 from piecewise_adaptive.controllers.base import Controller, LoopState, Trace
+from piecewise_adaptive.controllers.detection import Detection
 from piecewise_adaptive.controllers.learning import Learning
 from piecewise_adaptive.errors import EstimateInertiaError
 from piecewise_adaptive.estimators import ModeBank
@@ -119,8 +120,9 @@ class AdaptiveComputedTorque(BankLaw):
         kind: str = "mode_bank",
         adaptation: Adaptation | None = None,
         learning: Learning | None = None,
+        detection: Detection | None = None,
     ) -> None:
-        super().__init__(robot, bank, gains, gamma, kind, adaptation, learning)
+        super().__init__(robot, bank, gains, gamma, kind, adaptation, learning, detection)
         self.gains = list(gains)
         self.reads_acceleration = True
         self._estimate = robot.copy()  # a model that carries θ̂: RNEA gives W θ̂, ABA without gravity D̂⁻¹

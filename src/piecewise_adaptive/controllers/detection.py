@@ -39,7 +39,12 @@ from piecewise_adaptive.robot import Robot
 class Detection:
     """The ``[detection]`` settings. ``alpha``, ``beta``: weights of the instantaneous and the averaged normalised
     prediction error; ``forgetting`` λ [1/s]; ``hysteresis`` [-] in [0, 1); ``dwell`` [s]; ``bandwidth`` [1/s] of
-    the detection filter; ``hints``: hint name -> the modes it allows (e.g. {"closed": ["part", "tool"]})."""
+    the detection filter; ``margin``: how many noise floors a better index must win by; ``hints``: hint name ->
+    the modes it allows (e.g. {"closed": ["part", "tool"]}); ``give_hint``: in a simulation, the controller is
+    given the hint the true mode belongs to (the gripper's open/closed signal of a real cell). A mode is a
+    candidate once it has been in use for ``learn_time`` [s] (its model learnt); when the mode in use and every
+    learnt candidate predict worse than ``novelty`` noise floors for ``novelty_dwell`` [s], the next mode never
+    used yet is taken (a payload not seen before), and learns from its prior."""
 
     enabled: bool = False
     alpha: float = 1.0
@@ -49,11 +54,16 @@ class Detection:
     dwell: float = 0.05
     bandwidth: float = 40.0
     margin: float = 3.0
+    give_hint: bool = False
+    learn_time: float = 2.0
+    novelty: float = 10.0
+    novelty_dwell: float = 0.1
     hints: Mapping[str, Sequence[str]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.enabled, bool):
-            raise ConfigError("detection enabled", self.enabled, "true or false")
+        for name in ("enabled", "give_hint"):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError(f"detection {name}", getattr(self, name), "true or false")
         _checks.nonnegative(self.alpha, "detection alpha")
         _checks.nonnegative(self.beta, "detection beta")
         if self.alpha + self.beta <= 0.0:
@@ -64,6 +74,13 @@ class Detection:
         if not (0.0 <= self.hysteresis < 1.0):
             raise ConfigError("detection hysteresis", self.hysteresis, "a number in [0, 1)")
         _checks.nonnegative(self.margin, "detection margin [noise floors]")
+        _checks.nonnegative(self.learn_time, "detection learn_time [s]")
+        _checks.positive(self.novelty, "detection novelty [noise floors]")
+        _checks.nonnegative(self.novelty_dwell, "detection novelty_dwell [s]")
+
+    def hint_of(self, mode: str) -> str | None:
+        """The first hint whose modes include ``mode`` (None if none does)."""
+        return next((hint for hint, modes in self.hints.items() if mode in modes), None)
 
     def candidates(self, mode_names: Sequence[str]) -> dict[str, IntArray]:
         """Each hint's allowed mode indices; UnknownNameError for a mode the scenario does not have."""
@@ -104,6 +121,8 @@ class Detector:
         self.floor = 0.0  # running mean of the best index
         self.since = math.inf  # [s] since the last switch
         self.age = 0.0  # [s] since the start
+        self.used_for = np.zeros(k)  # [s] each mode has been in use
+        self.unexplained = 0.0  # [s] every learnt model has predicted worse than the novelty threshold
 
     def _load(self, estimates: FloatArray) -> None:
         """Write each mode's θ̂ into its model where it changed (the inactive slots never do)."""
@@ -128,9 +147,14 @@ class Detector:
             out = out + r.model.damping * v + r.model.friction * np.sign(v)
         return out
 
-    def restart(self, q: FloatArray, v: FloatArray, mode: int, estimates: FloatArray) -> None:
-        """The loop starts at (q, q̇) using ``mode``; ``estimates`` [modes × parameters] is each mode's θ̂."""
+    def restart(
+        self, q: FloatArray, v: FloatArray, mode: int, estimates: FloatArray, learnt: Sequence[bool] | None = None,
+    ) -> None:
+        """The loop starts at (q, q̇) using ``mode``; ``estimates`` [modes × parameters] is each mode's θ̂;
+        ``learnt``: the modes whose estimates were learnt before (a bank from an earlier shift), candidates at once."""
         self._reset(q, v, estimates)
+        if learnt is not None:
+            self.used_for = np.where(np.asarray(learnt, dtype=bool), self.settings.learn_time, 0.0)
         self.mode, self.started = mode, True
 
     def observe(
@@ -158,27 +182,54 @@ class Detector:
         self.index = s.alpha * e2 + s.beta * self.memory
         self.since += h
         self.age += h
-        slow = math.exp(-h)  # the noise floor: the best index over the last second
-        self.floor = slow * self.floor + (1.0 - slow) * float(self.index.min())
+        slow = math.exp(-h)
+        self.used_for[self.mode] += h
         if self.age < 1.0 / s.bandwidth + 1.0 / s.forgetting:  # the filters are still filling
+            self.floor = float(self.index[self.mode])
             return self.mode
-        candidates = self.allowed[hint] if hint is not None else np.arange(k)
+        allowed = self.allowed[hint] if hint is not None else np.arange(k)
+        learnt = allowed[self.used_for[allowed] >= s.learn_time]
+        if not np.any(allowed == self.mode):  # the hint rules the mode in use out: the best mode it allows, now
+            pool = learnt if learnt.size else allowed
+            self.mode, self.since, self.unexplained = int(pool[np.argmin(self.index[pool])]), 0.0, 0.0
+            return self.mode
+        candidates = np.union1d(learnt, [self.mode])
+        fits = self.index[self.mode] <= s.novelty * self.floor
+        if fits:  # the noise floor: the index of a model that explains the motion, over the last second
+            self.floor = slow * self.floor + (1.0 - slow) * float(self.index[self.mode])
+        explained = candidates.size and float(self.index[candidates].min()) <= s.novelty * self.floor
+        self.unexplained = 0.0 if explained else self.unexplained + h
+        fresh = allowed[self.used_for[allowed] == 0.0]
+        if self.unexplained >= s.novelty_dwell and fresh.size:  # a mode never used yet: a new payload
+            self.mode, self.since, self.unexplained = int(fresh[0]), 0.0, 0.0
+            return self.mode
         best = int(candidates[np.argmin(self.index[candidates])])
         if best == self.mode:
             return self.mode
-        current_allowed = bool(np.any(candidates == self.mode))
         gain = self.index[self.mode] - self.index[best]
         better = self.index[best] < (1.0 - s.hysteresis) * self.index[self.mode] and gain > s.margin * self.floor
-        if not current_allowed or (better and self.since >= s.dwell):
+        if self.used_for[self.mode] < s.learn_time:  # a mode still being learnt is left only for one that explains
+            better = better and self.index[best] <= s.novelty * self.floor
+        if better and self.since >= s.dwell:
             self.mode, self.since = best, 0.0
         return self.mode
 
+    @property
+    def trusts(self) -> bool:
+        """Whether the mode in use explains the motion (its index within ``novelty`` noise floors), or is still being
+        learnt (in use for less than ``learn_time``): only then may its slot adapt. A learnt mode whose prediction
+        goes bad is probably no longer the active one: learning from that data would corrupt it."""
+        s = self.settings
+        if self.age < 1.0 / s.bandwidth + 1.0 / s.forgetting or self.used_for[self.mode] < s.learn_time:
+            return True
+        return bool(self.index[self.mode] <= s.novelty * self.floor)
+
     def snapshot(self) -> object:
         return (self.p_last, self.beta_last, self.w_p, self.w_beta, self.w_u, self.memory, self.index, self.power,
-                self.floor, self.since, self.age, self.mode, self.started, self._loaded.copy())
+                self.floor, self.since, self.age, self.mode, self.started, self.used_for.copy(), self.unexplained)
 
     def restore(self, saved: object) -> None:
         values = cast("tuple[Any, ...]", saved)
         (self.p_last, self.beta_last, self.w_p, self.w_beta, self.w_u, self.memory, self.index, self.power,
-         self.floor, self.since, self.age, self.mode, self.started, loaded) = values
-        self._loaded = np.full_like(loaded, np.nan)  # reloaded on the next step
+         self.floor, self.since, self.age, self.mode, self.started, self.used_for, self.unexplained) = values
+        self._loaded = np.full_like(self._loaded, np.nan)  # reloaded on the next step

@@ -288,25 +288,25 @@ def _passivity_nominal(b: ControllerBuilder, bank: ModeBank | None) -> Controlle
 def _computed_torque(b: ControllerBuilder, bank: ModeBank | None) -> Controller:
     est, gamma, adaptation = b.single_bank(bank)
     return AdaptiveComputedTorque(b.robot, est, b.mode_gains(), gamma, kind="computed_torque", adaptation=adaptation,
-                                        learning=b.settings.learning_settings())
+                                        learning=b.settings.learning_settings(), detection=b.settings.detection)
 
 
 def _mode_bank(b: ControllerBuilder, bank: ModeBank | None) -> Controller:
     est, gamma, adaptation = b.per_mode_bank(bank)
     return AdaptiveComputedTorque(b.robot, est, b.mode_gains(), gamma, kind="mode_bank", adaptation=adaptation,
-                                        learning=b.settings.learning_settings())
+                                        learning=b.settings.learning_settings(), detection=b.settings.detection)
 
 
 def _slotine_li(b: ControllerBuilder, bank: ModeBank | None) -> Controller:
     est, gamma, adaptation = b.single_bank(bank)
     return SlotineLi(b.robot, est, b.passivity_gains("shared"), gamma, kind="slotine_li", adaptation=adaptation,
-                     learning=b.settings.learning_settings())
+                     learning=b.settings.learning_settings(), detection=b.settings.detection)
 
 
 def _slotine_li_bank(b: ControllerBuilder, bank: ModeBank | None) -> Controller:
     est, gamma, adaptation = b.per_mode_bank(bank)
     return SlotineLi(b.robot, est, b.passivity_gains("bank"), gamma, kind="slotine_li_bank", adaptation=adaptation,
-                     learning=b.settings.learning_settings())
+                     learning=b.settings.learning_settings(), detection=b.settings.detection)
 
 
 #: kind -> builder of the law (the keys are ``ControllerKind``).

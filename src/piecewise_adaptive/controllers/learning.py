@@ -153,10 +153,10 @@ class Learner:
 
     def observe(
         self, q: FloatArray, v: FloatArray, h: float, work: float, friction: FloatArray | None,
-        direction: Direction, roots: Roots, z: FloatArray,
+        direction: Direction, roots: Roots, z: FloatArray, record: bool = True,
     ) -> None:
         """One step of length h [s] ended at (q, q̇) with ``work`` [J] done by the joint torques and, with friction
-        columns, ``friction`` = (∫q̇² [rad²/s], ∫|q̇| [rad]) per joint over it."""
+        columns, ``friction`` = (∫q̇² [rad²/s], ∫|q̇| [rad]) per joint over it; ``record``: may offer a stack row."""
         if h <= 0.0:
             return
         e = energy_regressor_into(self.robot, np.zeros(self._p), q, v)
@@ -177,7 +177,8 @@ class Learner:
             self.loaded += h
             if self.since >= 1.0 / self.settings.bandwidth:
                 self.since = 0.0
-                self._offer()
+                if record:  # not while a detecting law distrusts the mode in use
+                    self._offer()
             if self.stale and self.loaded >= _RELOAD / self.settings.bandwidth:
                 self._load_stack(roots, z)
 

@@ -22,6 +22,7 @@ from piecewise_adaptive._typing import (
     LearningMethod,
     SigmaTarget,
 )
+from piecewise_adaptive.controllers.detection import Detection
 from piecewise_adaptive.controllers.learning import Learning
 from piecewise_adaptive.errors import ConfigError
 
@@ -80,6 +81,7 @@ class ControllerSettings:
     prediction_rate: float = 5.0
     stack_size: int = 0
     stack_rate: float = 20.0
+    detection: Detection = field(default_factory=Detection)
 
     def __post_init__(self) -> None:
         if isinstance(self.kind, str) and self.kind in RENAMED_KINDS:  # a list would not hash

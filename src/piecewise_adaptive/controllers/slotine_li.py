@@ -20,6 +20,7 @@ from piecewise_adaptive import _checks
 from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.controllers.bank_law import Adaptation, BankLaw
 from piecewise_adaptive.controllers.base import Controller, LoopState, Trace
+from piecewise_adaptive.controllers.detection import Detection
 from piecewise_adaptive.controllers.learning import Learning
 from piecewise_adaptive.estimators import ModeBank
 from piecewise_adaptive.robot import Robot
@@ -128,8 +129,9 @@ class SlotineLi(BankLaw):
         kind: str = "slotine_li_bank",
         adaptation: Adaptation | None = None,
         learning: Learning | None = None,
+        detection: Detection | None = None,
     ) -> None:
-        super().__init__(robot, bank, gains, gamma, kind, adaptation, learning)
+        super().__init__(robot, bank, gains, gamma, kind, adaptation, learning, detection)
         self.gains = list(gains)
         lay = robot.layout
         self._block = np.zeros((robot.nv, lay.inertial.stop))  # the inertial block of Y

@@ -19,6 +19,7 @@ from piecewise_adaptive import _checks
 from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.controllers.base import Controller, LoopState
 from piecewise_adaptive.errors import (
+    ConfigError,
     DivergenceError,
     EstimateConsistencyError,
     EstimateInertiaError,
@@ -51,6 +52,9 @@ def simulate(
     """Run the closed loop and return the logged Result."""
     names = [m.name for m in modes]
     schedule.check_modes(names)
+    if getattr(controller, "detector", None) is not None:
+        raise ConfigError("[detection] enabled", True, "[simulation] control = 'sampled': the controller decides at "
+                                                       "its samples, from the torque it held over each")
     check_step(modes, schedule, reference, controller, settings)
     run = _Run(modes, reference, controller, settings, progress, name)
     x = np.concatenate([_checks.vector(q0, run.n, "initial q [rad]"), _checks.vector(v0, run.n, "initial v [rad/s]"),

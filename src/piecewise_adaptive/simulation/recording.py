@@ -97,18 +97,22 @@ class Log:
         self.v = np.empty((rows, n))
         self.tau = np.full((rows, n), np.nan)
         self.mode = np.empty(rows, dtype=np.int64)
+        self.used = np.empty(rows, dtype=np.int64)
         self.theta = np.empty((rows, *shape)) if shape != (0, 0) else None
         self.saturations = np.zeros(rows, dtype=np.int64)
         self.controller = controller
 
     def record(
         self, t: float, x: FloatArray, mode: int, tau: FloatArray | None = None, saturations: int = 0,
+        used: int | None = None,
     ) -> None:
-        """One sample: time [s], x = (q, q̇, z) with z the active estimate, the active mode, the applied
-        torque if known, and the clipped samples since the last one."""
+        """One sample: time [s], x = (q, q̇, z) with z the active estimate, the active (true) mode, the applied
+        torque if known, the clipped samples since the last one, and the mode the controller used (detection;
+        the true one by default)."""
         i, n = self.i, self.q.shape[1]
         self.t[i], self.q[i], self.v[i] = t, x[:n], x[n : 2 * n]
         self.mode[i], self.saturations[i] = mode, saturations
+        self.used[i] = mode if used is None else used
         if tau is not None:
             self.tau[i] = tau
         if self.theta is not None:
@@ -136,6 +140,7 @@ class Log:
             mode=self.mode[:k].copy(), theta_hat=theta, theta_true=theta_true,
             V=law.lyapunov_many(trace, theta_true), slot_of_mode=np.asarray(slots, dtype=np.int64),
             mode_names=names, parameter_names=pnames, info=info, saturations=self.saturations[:k].copy(),
+            mode_used=self.used[:k].copy(),
         )
 
 

@@ -93,6 +93,8 @@ def simulate_sampled(
     cut = 0  # index of the next switch in ``switches``
     noisy_q, noisy_v = settings.position_noise > 0.0, settings.velocity_noise > 0.0
     exact = settings.acceleration != "finite_difference"
+    detector = getattr(controller, "detector", None)
+    detection = getattr(controller, "detection", None) if detector is not None else None
     for k in range(samples + 1):
         t = k * period
         while cut < switches.size and switches[cut] <= t:
@@ -106,15 +108,17 @@ def simulate_sampled(
         if exact and k > 0:
             a_meas = a_plant + (rng.normal(0.0, settings.acceleration_noise, n)
                                 if settings.acceleration == "noisy" else 0.0)
-        try:
-            tau = loop.step(t, q_meas, v_meas, names[mode], a_meas)
+        try:  # a detecting controller is told only the first mode (and, if set, the hint of the true one)
+            told = names[mode] if detection is None or k == 0 else None
+            hint = detection.hint_of(names[mode]) if detection is not None and detection.give_hint else None
+            tau = loop.step(t, q_meas, v_meas, told, a_meas, hint=hint)
         except EstimateInertiaError as error:
             raise SingularInertiaError(t, names[mode], str(error)) from error
         except EstimateConsistencyError as error:
             raise InconsistentEstimateError(t, names[mode], str(error)) from error
         saturated_since_log += int(loop.saturated)
         if k % settings.log_every == 0 or k == samples:
-            log.record(t, np.concatenate([q, v, loop.estimate]), mode, tau, saturated_since_log)
+            log.record(t, np.concatenate([q, v, loop.estimate]), mode, tau, saturated_since_log, loop.mode_used)
             saturated_since_log = 0
         if k == samples:
             break

@@ -1,0 +1,163 @@
+"""Modes detected, not told: the bank laws on the UR5 cycle (and the thesis's arms) told, detected, and detected
+with the gripper's open/closed hint, in a 1 kHz digital loop, clean and with measurement noise.
+
+``detection_report(path, out_dir)`` runs every case in parallel (joblib) and writes the report: per visit the
+RMS ‖q − q_d‖, the detection delay and the time on a wrong slot, the number of false switches, and for one
+run per law a figure of the true and detected mode strips, the indices J_i and the tracking error.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import joblib
+import numpy as np
+from matplotlib.figure import Figure
+
+from piecewise_adaptive._typing import ControllerKind
+from piecewise_adaptive.controllers.bank_law import BankLaw
+from piecewise_adaptive.controllers.detection import Detection
+from piecewise_adaptive.errors import SimulationError
+from piecewise_adaptive.plotting import save
+from piecewise_adaptive.result import Result
+from piecewise_adaptive.scenario import Scenario, load_scenario
+from piecewise_adaptive.simulation import simulate_sampled
+from piecewise_adaptive.studies import _report
+
+LAWS: tuple[ControllerKind, ...] = ("mode_bank", "slotine_li_bank")
+HOW = ("told", "detected", "detected + hint")
+#: case -> (bundled scenario, what it is)
+CASES = {"ur5": ("ur5_payload_cycle", "UR5 payload cycle, 80 s, concurrent learning, clean measurements"),
+         "ur5_noise": ("ur5_payload_cycle", "UR5 payload cycle with noise (q 1e-4 rad, q̇ 1e-3 rad/s)"),
+         "case1": ("thesis_case1_adaptive", "thesis Case I arm, its own settings"),
+         "case2": ("thesis_case2_adaptive", "thesis Case II arm, its own settings")}
+
+
+@dataclass(frozen=True)
+class DetectionRun:
+    """One run's figures per visit (mode, RMS [rad], detection delay [s], wrong time [s]) and its false switches."""
+
+    case: str
+    law: str
+    how: str
+    visits: list[tuple[str, float, float, float]]
+    false_switches: int
+    stopped: str | None
+    figure: str | None
+
+
+def scenario_for(case: str, law: ControllerKind, how: str, duration: float | None = None) -> Scenario:
+    """The scenario of one run: sampled at 1 kHz, the law, concurrent learning on the UR5, detection as ``how``."""
+    name, _ = CASES[case]
+    sc = load_scenario(name)
+    noise = case == "ur5_noise"
+    sim = dataclasses.replace(sc.simulation, control="sampled", control_rate=1000.0,
+                              position_noise=1e-4 if noise else 0.0, velocity_noise=1e-3 if noise else 0.0, seed=1)
+    names = [m.name for m in sc.modes]
+    detection = Detection(enabled=how != "told", give_hint=how == "detected + hint",
+                          hints={"open": names[:1], "closed": names[1:]})
+    learning = "concurrent" if case.startswith("ur5") else sc.controller.learning
+    controller = dataclasses.replace(sc.controller, kind=law, learning=learning, detection=detection)
+    sc = dataclasses.replace(sc, controller=controller, simulation=sim)
+    return sc.replace(duration=duration, name=f"{case} {law} {how}")
+
+
+def run_one(case: str, law: ControllerKind, how: str, out_dir: Path | None, duration: float | None = None
+            ) -> DetectionRun:
+    """Run one case and reduce it to its figures (and a figure for the detected UR5 runs)."""
+    sc = scenario_for(case, law, how, duration)
+    ctrl = sc.build_controller()
+    indices: list[np.ndarray] = []
+    if isinstance(ctrl, BankLaw) and ctrl.detector is not None:
+        detector = ctrl.detector
+        observe = detector.observe
+
+        def recorded(*args: object, **kwargs: object) -> int:
+            mode = observe(*args, **kwargs)  # type: ignore[arg-type]
+            indices.append(detector.index.copy())
+            return mode
+
+        detector.observe = recorded  # type: ignore[method-assign]
+    try:
+        result = simulate_sampled(sc.modes, sc.schedule, sc.reference, ctrl, sc.q0, sc.v0, sc.simulation)
+    except SimulationError as error:
+        return DetectionRun(case, law, how, [], 0, str(error), None)
+    visits = [(v.mode, v.rms_error, v.detection_delay, v.wrong_time) for v in result.visits()]
+    used_switches = int(np.count_nonzero(np.diff(result.mode_used)))
+    true_switches = int(np.count_nonzero(np.diff(result.mode)))
+    figure = None
+    if out_dir is not None and case == "ur5" and how == "detected":
+        figure = f"detection_{law}.png"
+        _figure(result, np.array(indices), sc.simulation.control_rate, out_dir / figure)
+    return DetectionRun(case, law, how, visits, max(0, used_switches - true_switches), None, figure)
+
+
+def _figure(result: Result, indices: np.ndarray, rate: float, path: Path) -> None:
+    """True and detected mode strips, the indices J_i, and ‖q − q_d‖ over the run."""
+    fig = Figure(figsize=(11, 7), layout="constrained")
+    ax = fig.subplots(3, 1, sharex=True)
+    ax[0].step(result.t, result.mode, where="post", label="true mode", lw=2)
+    ax[0].step(result.t, result.mode_used + 0.05, where="post", label="mode used (detected)", lw=1)
+    ax[0].set_yticks(range(len(result.mode_names)), result.mode_names)
+    ax[0].legend(loc="upper right", fontsize=8)
+    t_index = np.arange(1, len(indices) + 1) / rate
+    for i, name in enumerate(result.mode_names):
+        ax[1].semilogy(t_index, np.maximum(indices[:, i], 1e-12), lw=0.8, label=f"J of {name}")
+    ax[1].set_ylabel("index J_i [-]")
+    ax[1].legend(loc="upper right", fontsize=8)
+    ax[2].plot(result.t, 1e3 * np.linalg.norm(result.error, axis=1), lw=0.8)
+    ax[2].set_ylabel("‖q − q_d‖ [mrad]")
+    ax[2].set_xlabel("time t [s]")
+    for a in ax:
+        a.grid(alpha=0.3)
+    fig.suptitle(f"{result.info.name}: true vs detected mode, indices, tracking error")
+    save(fig, path)
+
+
+def detection_report(path: str | Path, out_dir: str | Path, duration: float | None = None, workers: int = -1
+                     ) -> Path:
+    """Run every case and write the report to ``path``, figures in ``out_dir``."""
+    path = _report.check_path(path)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    jobs = [(case, law, how) for case in CASES for law in LAWS for how in HOW]
+    runs: list[DetectionRun] = joblib.Parallel(n_jobs=workers)(
+        joblib.delayed(run_one)(case, law, how, out, duration) for case, law, how in jobs)
+    rel = Path(out.name) if out.parent == path.parent else out
+    return _report.write(path, render(runs, time.perf_counter() - start, rel))
+
+
+def _row(values: Sequence[float], scale: float, digits: int = 1) -> str:
+    return " → ".join("∞" if not np.isfinite(v) else f"{scale * v:.{digits}f}" for v in values)
+
+
+def render(runs: list[DetectionRun], seconds: float, figures: Path) -> str:
+    """The report's Markdown."""
+    lines = ["# Modes detected, not told", "",
+             _report.generated("piecewise-adaptive detect", seconds) + " Sampled at 1 kHz; the detected runs are "
+             "told only the first mode; *+ hint* runs also get the gripper's open/closed signal (open: the first "
+             "mode, closed: the others). Per visit, in time order: RMS ‖q − q_d‖ [mrad], detection delay [ms] "
+             "(until the controller uses the true mode), time on a wrong slot [ms]; false switches = switches of "
+             "the mode used beyond the true ones.", ""]
+    for case, (_, title) in CASES.items():
+        rows = [r for r in runs if r.case == case]
+        lines += [f"## {title}", "", "| law | mode | RMS [mrad] | delay [ms] | wrong [ms] | false switches |",
+                  "| --- | --- | --- | --- | --- | ---: |"]
+        for r in rows:
+            if r.stopped is not None:
+                lines.append(f"| {r.law} | {r.how} | stopped: {r.stopped.splitlines()[0][:150]} | | | |")
+                continue
+            lines.append(f"| {r.law} | {r.how} | {_row([v[1] for v in r.visits], 1e3, 2)} | "
+                         f"{_row([v[2] for v in r.visits], 1e3, 0)} | {_row([v[3] for v in r.visits], 1e3, 0)} | "
+                         f"{r.false_switches} |")
+        lines.append("")
+        for r in rows:
+            if r.figure is not None:
+                lines += [f"![{r.law}, detected]({(figures / r.figure).as_posix()})", ""]
+    lines += ["Regenerate with `make detect` at a clean commit.", ""]
+    return "\n".join(lines)

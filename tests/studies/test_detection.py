@@ -1,0 +1,55 @@
+"""The detection study: one run reduced to its figures, its figure, the report; and the floors on the UR5 cycle."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from piecewise_adaptive.studies import detection
+
+
+@pytest.mark.slow
+def test_a_new_payload_is_taken_up_and_the_report_says_so(tmp_path: Path) -> None:
+    """9 s of the UR5 cycle: the first mode told, the payload at 8 s never seen: measured 105 ms until the
+    unexplained residual hands the payload to the unused slot (bound 150 ms), no false switch."""
+    run = detection.run_one("ur5", "mode_bank", "detected", tmp_path, duration=9.0)
+    assert run.stopped is None
+    assert [v[0] for v in run.visits] == ["empty", "carrying"]
+    assert run.visits[0][2] == 0.0
+    assert 0.0 < run.visits[1][2] <= 0.15
+    assert run.false_switches == 0
+    assert run.figure is not None
+    assert (tmp_path / run.figure).stat().st_size > 10_000
+    text = detection.render([run], 1.0, Path("figs"))
+    row = next(line for line in text.splitlines() if line.startswith("| mode_bank | detected |"))
+    assert f"{1e3 * run.visits[1][2]:.0f}" in row.split("|")[4]
+    assert "figs/detection_mode_bank.png" in text
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("case", "law"), [("ur5", "mode_bank"), ("ur5_noise", "slotine_li_bank")])
+def test_detection_floors_on_the_ur5_cycle(case: str, law: str) -> None:
+    """The issue's floors: from each mode's 2nd visit on, a delay ≤ 100 ms after every switch; no false switch in
+    80 s, with the noise of q 1e-4 rad and q̇ 1e-3 rad/s. Measured: 35–65 ms (mode_bank, clean), 40–60 ms
+    (slotine_li_bank, noisy), no false switch."""
+    run = detection.run_one(case, law, "detected", None)  # type: ignore[arg-type]
+    assert run.stopped is None
+    later = [v[2] for v in run.visits[2:]]
+    assert len(later) == 8
+    assert max(later) <= 0.1
+    assert run.false_switches == 0
+    assert np.isfinite(later).all()
+
+
+def test_every_case_builds_a_sampled_scenario_with_the_hint_it_says() -> None:
+    for case in detection.CASES:
+        told = detection.scenario_for(case, "slotine_li_bank", "told", duration=0.1)
+        hinted = detection.scenario_for(case, "slotine_li_bank", "detected + hint", duration=0.1)
+        assert told.simulation.control == hinted.simulation.control == "sampled"
+        assert not told.controller.detection.enabled
+        assert hinted.controller.detection.give_hint
+        assert hinted.controller.detection.hint_of(hinted.mode_names[0]) == "open"
+        assert hinted.controller.detection.hint_of(hinted.mode_names[1]) == "closed"
+    assert detection.scenario_for("ur5_noise", "mode_bank", "told").simulation.position_noise == 1e-4
