@@ -108,15 +108,19 @@ def test_friction_in_every_dynamics_path(rng: np.random.Generator) -> None:
 
 
 def test_a_copy_is_independent_and_keeps_what_the_arm_was_loaded_with(tmp_path: Path) -> None:
-    arm = pa.Robot.from_urdf_text(arm_urdf(3), name="mine", friction=True, locked_joints={"joint3": 0.5},
-                                  package_dirs=[tmp_path], tool_frame="link1").with_payload(1.5, [0.0, 0.0, 0.1])
-    for copy in (arm.copy(), arm.with_parameters(arm.parameters())):
-        assert (copy.name, copy.friction, copy.urdf_xml, copy.package_dirs, copy.locked_joints, copy.payloads,
-                copy.tool_frame) == (arm.name, arm.friction, arm.urdf_xml, arm.package_dirs, arm.locked_joints,
-                                     arm.payloads, arm.tool_frame)
-        assert copy.n_parameters == arm.n_parameters
+    text = arm_urdf(3)
+    loaded = pa.Robot.from_urdf_text(text, name="mine", friction=True, locked_joints={"joint3": 0.5},
+                                     package_dirs=[tmp_path], tool_frame="link1")
+    arm = loaded.with_payload(1.5, [0.0, 0.0, 0.1])  # a copy too
+    assert loaded.urdf_xml is not None
+    assert '<joint name="joint3" type="fixed">' in loaded.urdf_xml  # as loaded: the locked joint folded in
+    for copy in (arm, arm.copy(), arm.with_parameters(arm.parameters())):
+        assert (copy.name, copy.friction, copy.urdf_xml, copy.package_dirs, copy.locked_joints, copy.tool_frame) == (
+            "mine", True, loaded.urdf_xml, (str(tmp_path),), {"joint3": 0.5}, "link1")
+        assert copy.payloads == (Payload("link1", 1.5, (0.0, 0.0, 0.1), (0.0,) * 9),)
+        assert copy.n_parameters == 2 * 10 + 3 * 2
         assert np.array_equal(copy.parameters(), arm.parameters())
-        assert copy.model is not arm.model
+    assert arm.copy().model is not arm.model
     theta = arm.parameters()
     other = arm.copy().assign_parameters(2.0 * theta)
     assert np.allclose(other.parameters(), 2.0 * theta, rtol=1e-12, atol=0.0)
