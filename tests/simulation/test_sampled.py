@@ -10,6 +10,7 @@ import pytest
 from helpers import arm_urdf
 
 import piecewise_adaptive as pa
+from piecewise_adaptive.controllers.base import Controller, LoopState
 from piecewise_adaptive.simulation.sampled import simulate_sampled, torque_limits
 from piecewise_adaptive.studies.sampled_loop import condition_scenario
 
@@ -138,17 +139,19 @@ def test_torque_limits_from_the_urdf_none_or_numbers() -> None:
     assert np.array_equal(torque_limits(arm, "none"), [np.inf] * 3)
     assert np.array_equal(torque_limits(arm, 0.5), [0.5] * 3)
     assert np.array_equal(torque_limits(arm, (1.0, 2.0, 3.0)), [1.0, 2.0, 3.0])
-    for bad in (0.0, -1.0, (1.0, 0.0, 1.0)):
-        with pytest.raises(pa.ConfigError, match=r"simulation torque_limit \[N·m\]"):
+    for bad in (0.0, -1.0, (1.0, 0.0, 1.0), (1.0, np.nan, 1.0), "strong"):
+        with pytest.raises(pa.ConfigError) as info:
             torque_limits(arm, bad)
+        assert info.value.what == "simulation torque_limit [N·m]"
 
 
 def test_the_sampled_loop_checks_its_start_and_is_quiet_by_default(capsys: pytest.CaptureFixture[str]) -> None:
     sc = condition_scenario("slotine_li_bank", "b", duration=0.01)
     args = (sc.modes, sc.schedule, sc.reference, sc.build_controller())
-    for q0, v0, match in [(np.zeros(5), sc.v0, r"initial q \[rad\]"), (sc.q0, np.zeros(7), r"initial v \[rad/s\]")]:
-        with pytest.raises(pa.ShapeError, match=match):
+    for q0, v0, what in [(np.zeros(5), sc.v0, "initial q [rad]"), (sc.q0, np.zeros(7), "initial v [rad/s]")]:
+        with pytest.raises(pa.ShapeError) as info:
             simulate_sampled(*args, q0, v0, sc.simulation)
+        assert info.value.what == what
     result = simulate_sampled(*args, sc.q0, sc.v0, sc.simulation)
     assert result.info.name == "run"
     assert result.saturations.sum() == 0  # no limit, nothing clipped
@@ -170,8 +173,10 @@ def test_the_law_reads_the_plants_acceleration_or_a_difference_as_asked() -> Non
 def test_a_sampled_run_that_diverges_names_the_joint() -> None:
     sc = condition_scenario("slotine_li_bank", "b", duration=0.05)
     sc = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, max_speed=0.05))
-    with pytest.raises(pa.DivergenceError, match=r"joint '\w+_joint' reached a speed of"):
+    with pytest.raises(pa.DivergenceError, match=r"joint '\w+_joint' reached a speed of") as info:
         sc.run()
+    assert info.value.mode == "empty"
+    assert 0.0 < info.value.t < 0.05
 
 
 def _cycle(**simulation: object) -> pa.Scenario:
@@ -217,3 +222,105 @@ def test_a_noisy_acceleration_is_seeded_and_a_difference_follows_the_plant() -> 
     # measured: the noise moves the estimate by 9.9e-4 from the exact run's, another seed by 9.2e-4
     assert np.linalg.norm(noisy.theta_hat[-1] - exact.theta_hat[-1]) > 3e-4
     assert np.linalg.norm(other.theta_hat[-1] - noisy.theta_hat[-1]) > 3e-4
+
+
+class _Spy:
+    """What a law is handed at each sample: the measured q and q̇ (``torque``) and q̈ (``state_derivative``,
+    by sample index), recorded by wrapping the two methods of one law instance."""
+
+    def __init__(self, law: Controller) -> None:
+        self.q: list[np.ndarray] = []
+        self.v: list[np.ndarray] = []
+        self.a: dict[int, np.ndarray] = {}
+        torque, derivative = law.torque, law.state_derivative
+
+        def spy_torque(state: LoopState, z: np.ndarray) -> np.ndarray:
+            self.q.append(state.q.copy())
+            self.v.append(state.v.copy())
+            return torque(state, z)
+
+        def spy_derivative(state: LoopState, z: np.ndarray) -> np.ndarray:
+            assert state.a is not None
+            self.a[len(self.q) - 1] = state.a.copy()
+            return derivative(state, z)
+
+        law.torque = spy_torque  # type: ignore[method-assign]
+        law.state_derivative = spy_derivative  # type: ignore[method-assign]
+
+
+def _spied(**simulation: object) -> tuple[pa.Scenario, pa.Result, _Spy]:
+    """100 samples at 1 kHz of computed torque (a law that reads q̈) on the UR5, every sample logged."""
+    sc = condition_scenario("mode_bank", "b", duration=0.1)
+    sc = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, log_every=1, **simulation))
+    law = sc.build_controller()
+    spy = _Spy(law)
+    result = simulate_sampled(sc.modes, sc.schedule, sc.reference, law, sc.q0, sc.v0, sc.simulation)
+    return sc, result, spy
+
+
+def _plant_acceleration(sc: pa.Scenario, result: pa.Result, k: int) -> np.ndarray:
+    """q̈ of the plant at sample k: its state there under the torque held over the period before."""
+    return sc.modes[int(result.mode[k])].robot.forward_dynamics(result.q[k], result.v[k], result.tau[k - 1])
+
+
+def test_the_law_reads_the_plants_acceleration_exact_noisy_or_differenced() -> None:
+    sc, exact, spy = _spied(acceleration="exact")
+    samples = exact.t.size
+    assert samples == 101
+    assert exact.parameter_names == sc.robot.parameter_names()
+    assert sorted(spy.a) == list(range(1, samples))  # every sample but the first adapts
+    for k in range(1, samples):
+        assert np.allclose(spy.a[k], _plant_acceleration(sc, exact, k), rtol=0.0, atol=1e-9)
+    # 'noisy': the plant's plus N(0, 0.5²) per joint and sample; of 600 draws measured std 0.498 and mean -0.011;
+    # bounds: std within 10 % (3.5 standard errors), mean within 0.1 (5 standard errors)
+    _, noisy, spy_n = _spied(acceleration="noisy", acceleration_noise=0.5)
+    noise = np.array([spy_n.a[k] - _plant_acceleration(sc, noisy, k) for k in range(1, samples)])
+    assert noise.std() == pytest.approx(0.5, rel=0.1)
+    assert abs(noise.mean()) < 0.1
+    assert np.ptp(noise, axis=1).min() > 0.0  # each joint its own draw
+    # 'finite_difference': the backward difference of the measured velocities over the period
+    _, _, spy_d = _spied(acceleration="finite_difference")
+    for k in range(1, samples):
+        assert np.allclose(spy_d.a[k], (spy_d.v[k] - spy_d.v[k - 1]) / 1e-3, rtol=1e-12, atol=1e-9)
+
+
+def test_measurement_noise_is_gaussian_per_joint_and_the_delay_is_one_sample() -> None:
+    _, result, spy = _spied(position_noise=1e-4, velocity_noise=1e-3)
+    k = result.t.size
+    dq, dv = np.array(spy.q[:k]) - result.q, np.array(spy.v[:k]) - result.v
+    # 606 draws each: measured std 0.98e-4 and 0.98e-3, means -3e-6 and -4e-5; bounds: std within 10 % (3.5
+    # standard errors), means within 5 standard errors (0.2 σ)
+    assert dq.std() == pytest.approx(1e-4, rel=0.1)
+    assert dv.std() == pytest.approx(1e-3, rel=0.1)
+    assert abs(dq.mean()) < 2e-5
+    assert abs(dv.mean()) < 2e-4
+    assert np.ptp(dq, axis=1).min() > 0.0
+    assert np.ptp(dv, axis=1).min() > 0.0
+    # a channel without noise is measured exactly
+    _, quiet, spy_q = _spied(velocity_noise=1e-3)
+    assert np.array_equal(np.array(spy_q.q[: quiet.t.size]), quiet.q)
+    # delay = 1: each sample the law reads the previous sample's measurement (the first: its own)
+    _, late, spy_l = _spied(delay=1)
+    assert np.array_equal(np.array(spy_l.q[: late.t.size]), np.vstack([late.q[:1], late.q[:-1]]))
+    assert np.array_equal(np.array(spy_l.v[: late.t.size]), np.vstack([late.v[:1], late.v[:-1]]))
+
+
+def test_clipped_samples_are_counted_whatever_the_logging() -> None:
+    sc = condition_scenario("slotine_li_bank", "b", duration=0.3)
+    counts = []
+    for log_every in (1, 5):
+        run = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, torque_limit=40.0,
+                                                                     log_every=log_every)).run()
+        counts.append(int(run.saturations.sum()))
+    assert counts[0] > 0  # measured: 17 clipped samples in 0.3 s
+    assert counts[1] == counts[0]
+
+
+def test_coulomb_friction_from_rest_stays_finite() -> None:
+    """sign(0) = 0: a joint at rest feels no Coulomb torque (the plant does not divide by the sign)."""
+    sc = condition_scenario("slotine_li_bank", "b", duration=0.02)
+    sc = dataclasses.replace(sc, v0=np.zeros(sc.robot.nv),
+                             simulation=dataclasses.replace(sc.simulation, coulomb=0.5, acceleration="exact"))
+    result = sc.run()
+    assert np.isfinite(result.v).all()
+    assert np.abs(result.v[-1]).max() > 0.0
