@@ -264,7 +264,7 @@ def _plant_acceleration(sc: pa.Scenario, result: pa.Result, k: int) -> np.ndarra
 
 
 def test_the_law_reads_the_plants_acceleration_exact_noisy_or_differenced() -> None:
-    sc, exact, spy = _spied(acceleration="exact")
+    sc, exact, spy = _spied(acceleration="exact", acceleration_noise=0.5)  # the noise is for 'noisy' only
     samples = exact.t.size
     assert samples == 101
     assert exact.parameter_names == sc.robot.parameter_names()
