@@ -251,3 +251,20 @@ def test_fixed_steps_keep_the_bounds_log_every_nth_step_and_draw_seeded_noise() 
     assert np.array_equal(a.theta_hat, noisy(1).theta_hat)
     for x, y in [(a, quiet), (b, a)]:
         assert np.abs(x.theta_hat[-1] - y.theta_hat[-1]).max() > 1e-6
+
+
+def test_error_control_logs_every_estimate_inside_the_bounds_after_a_segments_start() -> None:
+    """With rk45, a logged sample after a segment's first is an estimate the run kept: inside the bounds, whether
+    it falls on a step's end (logged after the projection; before the fix the first step's end, t = dt, showed the
+    estimate still outside) or inside a step (the interpolant projected). At a segment's start the log shows the
+    slot as stored (the slots start at 0.150 and 2.55 kg, outside [0.16, 2.5])."""
+    sc = shortened("ur5_payload_cycle", period=0.1, duration=0.3)
+    sc = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, log_every=1),
+                             controller=dataclasses.replace(sc.controller, bounds={"wrist_3_link.m": [0.16, 2.5]}))
+    result = sc.run()
+    mass = result.active_estimate()[:, sc.robot.parameter_names().index("wrist_3_link.m")]
+    starts = [i0 for i0, _ in result.segments()]
+    assert mass[starts[:2]] == pytest.approx([0.15032, 2.55032])
+    later = np.delete(mass, starts)
+    assert later.min() == 0.16
+    assert later.max() == 2.5

@@ -141,14 +141,14 @@ class _Run:
         self._log_until(solver, seg, mode, rhs, seg.start, 0.0, x, x, include_start=True)
 
         def accept(t: float, h: float, x_old: FloatArray, x_new: FloatArray) -> FloatArray | None:
-            self._log_until(solver, seg, mode, rhs, t, h, x_old, x_new, include_start=False)
-            self.bar.update(round((t + h) * 1000))
             z = x_new[2 * n :]
             before = z.copy()
             try:
-                self.controller.post_step(z)
+                self.controller.post_step(z)  # before logging: an output time at the step's end logs x_new as kept
             except EstimateConsistencyError as error:
                 raise InconsistentEstimateError(t + h, seg.mode, str(error)) from error
+            self._log_until(solver, seg, mode, rhs, t, h, x_old, x_new, include_start=False)
+            self.bar.update(round((t + h) * 1000))
             check_state(x_new, n, t + h, seg.mode, settings.max_speed, self.state_names)
             return x_new if not np.array_equal(z, before) else None
 
