@@ -11,8 +11,12 @@ from helpers import segments, shortened
 from scipy.integrate import simpson
 
 import piecewise_adaptive as pa
+from piecewise_adaptive.controllers.base import Controller, LoopState
 from piecewise_adaptive.controllers.computed_torque import AdaptiveComputedTorque
+from piecewise_adaptive.errors import EstimateConsistencyError
 from piecewise_adaptive.lyapunov import error_matrices
+from piecewise_adaptive.simulation.continuous import ClosedLoop
+from piecewise_adaptive.simulation.integrators import rk4_step
 
 
 def _q_weight(sc: pa.Scenario) -> np.ndarray:
@@ -268,3 +272,167 @@ def test_error_control_logs_every_estimate_inside_the_bounds_after_a_segments_st
     later = np.delete(mass, starts)
     assert later.min() == 0.16
     assert later.max() == 2.5
+
+
+def test_the_closed_loop_rate_applies_the_plants_friction_and_feeds_the_noise_to_the_law_only() -> None:
+    """ẋ = (q̇, FD(q, q̇, τ − F_v q̇ − F_c sign q̇), θ̂̇) with τ the law's torque (kept for the log); the q̈ noise
+    reaches the q̈ the law reads, not the plant; a joint at rest feels no Coulomb torque."""
+    sc = pa.load_scenario("thesis_case1_adaptive")
+    robot, law = sc.modes[0].robot, sc.build_controller()
+    z = law.begin_segment(0)
+    q, v = np.array([0.3, -0.4]), np.array([0.0, 1.5])  # joint 1 at rest
+    x = np.concatenate([q, v, z])
+    read: list[np.ndarray] = []
+    derivative = law.state_derivative
+
+    def spy(state: LoopState, z_: np.ndarray) -> np.ndarray:
+        assert state.a is not None
+        read.append(state.a.copy())
+        return derivative(state, z_)
+
+    law.state_derivative = spy  # type: ignore[method-assign]
+    torque = law.torque(LoopState(2).set(0.25, q, v, *sc.reference.evaluate(0.25)), z).copy()
+    for viscous, coulomb in [(0.7, 0.0), (0.0, 0.9), (0.7, 0.9), (0.0, 0.0)]:
+        f_v, f_c = np.array([viscous, 0.5 * viscous]), np.full(2, coulomb)
+        rhs = ClosedLoop(robot, law, sc.reference, f_v, f_c)
+        dx = rhs(0.25, x)
+        assert np.array_equal(rhs.tau, torque)
+        plant = robot.forward_dynamics(q, v, torque - f_v * v - f_c * np.sign(v))
+        assert np.array_equal(dx[:2], v)
+        assert np.allclose(dx[2:4], plant, rtol=0.0, atol=1e-12)
+        assert np.allclose(read[-1], plant, rtol=0.0, atol=1e-12)
+    rhs.noise = np.array([0.5, -0.25])
+    dx = rhs(0.25, x)
+    assert np.allclose(dx[2:4], plant, rtol=0.0, atol=1e-12)
+    assert np.allclose(read[-1], plant + rhs.noise, rtol=0.0, atol=1e-12)
+
+
+def test_a_fixed_step_run_is_rk4_of_the_closed_loop_with_the_plants_friction() -> None:
+    """Five RK4 steps of the run against five of our own on ClosedLoop, the plant's friction given per joint."""
+    sc = shortened("thesis_case1_adaptive", period=0.5, duration=0.005, integrator="rk4")
+    f_v, f_c = np.array([0.7, 0.2]), np.array([0.0, 0.9])
+    sc = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, viscous=tuple(f_v), coulomb=tuple(f_c),
+                                                                log_every=1))
+    result = sc.run()
+    law = sc.build_controller()
+    mode = sc.mode_names.index(sc.schedule.segments(0.005)[0].mode)
+    rhs = ClosedLoop(sc.modes[mode].robot, law, sc.reference, f_v, f_c)
+    x = np.concatenate([sc.q0, sc.v0, law.begin_segment(mode)])
+    for k in range(5):
+        x = rk4_step(rhs, k * 1e-3, 1e-3, x, rhs(k * 1e-3, x))
+        law.post_step(x[4:])
+    assert np.allclose(result.q[-1], x[:2], rtol=0.0, atol=1e-13)
+    assert np.allclose(result.v[-1], x[2:4], rtol=0.0, atol=1e-12)
+    assert np.allclose(result.active_estimate()[-1], x[4:], rtol=0.0, atol=1e-12)
+
+
+def test_error_control_logs_every_output_time_on_the_exact_error_trajectory() -> None:
+    """rk45 logs at k·dt·log_every and at the end; under the nominal law every logged e is
+    Π expm(A_i τ_i) e(0) (interpolated inside the steps), in the mode of its segment."""
+    sc = shortened("thesis_case1_nominal", period=0.3337, duration=1.0)
+    sc = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, log_every=3))
+    result = sc.run()
+    grid = 3e-3 * np.arange(334)
+    assert np.allclose(result.t, np.append(grid, 1.0), rtol=0.0, atol=1e-12)
+    gains = sc.builder.mode_gains()
+    e = np.concatenate([sc.q0 - result.q_des[0], sc.v0 - result.v_des[0]])
+    worst = np.zeros(2)
+    for seg in sc.schedule.segments(1.0):
+        m = sc.mode_names.index(seg.mode)
+        a, _ = error_matrices(gains[m].k0, gains[m].k1)
+        for k in np.flatnonzero((result.t >= seg.start) & (result.t < seg.end)):
+            assert result.mode[k] == m
+            expected = scipy.linalg.expm(a * (result.t[k] - seg.start)) @ e
+            worst = np.maximum(worst, [np.abs(result.error[k] - expected[:2]).max(),
+                                       np.abs(result.velocity_error[k] - expected[2:]).max()])
+        e = scipy.linalg.expm(a * (seg.end - seg.start)) @ e
+    # measured: 1.5e-8 rad and 1.3e-6 rad/s at worst (rtol = 1e-6 on the heavy mode's -999 1/s pole, the
+    # interpolant's 4th order inside the steps); bounds 2×, far below what the state at a step's start or end
+    # would miss by (q̇ · 3 ms, about 1e-3 rad)
+    assert worst[0] < 3e-8
+    assert worst[1] < 2.6e-6
+
+
+@pytest.mark.parametrize("integrator", ["rk4", "rk45"])
+def test_a_run_is_quiet_unless_asked_and_its_bar_ends_on_the_simulated_time(
+    integrator: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    sc = shortened("thesis_case1_adaptive", period=0.4, duration=1.0, integrator=integrator)
+    args = (sc.modes, sc.schedule, sc.reference, sc.build_controller(), sc.q0, sc.v0, sc.simulation)
+    result = pa.simulate(*args)
+    assert capsys.readouterr().err == ""
+    assert result.info.name == "run"
+    assert result.parameter_names == sc.robot.parameter_names()
+    named = pa.simulate(*args, progress=True, name="mine")
+    assert named.info.name == "mine"
+    assert named.info.controller == sc.controller.kind
+    final = capsys.readouterr().err.split("\r")[-1]
+    assert final.startswith("mine")
+    assert "1000/1000" in final  # the bar counts ms of simulated time
+    short = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, duration=1e-3))
+    pa.simulate(*args[:-1], short.simulation, progress=True)
+    assert "1/1 " in capsys.readouterr().err.split("\r")[-1]
+
+
+def test_a_bad_initial_state_is_refused_by_name() -> None:
+    sc = pa.load_scenario("thesis_case1_nominal")
+    args = (sc.modes, sc.schedule, sc.reference, sc.build_controller())
+    for q0, v0, what in [(np.zeros(3), sc.v0, "initial q [rad]"), (sc.q0, [0.0, np.nan], "initial v [rad/s]")]:
+        with pytest.raises(pa.ConfigError) as info:
+            pa.simulate(*args, q0, v0, sc.simulation)
+        assert info.value.what == what
+
+
+def test_error_control_stops_a_joint_too_fast_at_the_steps_end_naming_it() -> None:
+    sc = shortened("thesis_case1_nominal", period=0.5, duration=1.0)  # rk45
+    sc = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, max_speed=2.0))
+    with pytest.raises(pa.DivergenceError, match=r"in mode 'light': joint 'joint\d' reached a speed of") as info:
+        sc.run()
+    assert info.value.mode == "light"
+    assert info.value.t == pytest.approx(1e-3)  # q̇(0) = -π: the first step (h = dt) is already too fast
+
+
+def test_a_segment_shorter_than_dt_is_one_fixed_step() -> None:
+    sc = shortened("thesis_case1_nominal", period=0.5, duration=0.004, integrator="rk4")
+    table = pa.SwitchTable([(0.0, "light"), (0.0010, "heavy"), (0.0015, "light")])
+    result = dataclasses.replace(sc, schedule=table).run()
+    # every step is logged (log_every = 1): 1 ms, one step of 0.5 ms, then 2.5 ms in 3 steps of 5/6 ms
+    expected = np.concatenate([[0.0, 0.001], 0.0015 + 0.0025 / 3 * np.arange(3), [0.004]])
+    assert np.allclose(result.t, expected, rtol=0.0, atol=1e-15)
+
+
+def _failing_after(law: Controller, t_fail: float, error: Exception | None) -> None:
+    """From t_fail on, the law's θ̂̇ raises ``error`` (None: its torque turns NaN): a stage that keeps failing."""
+    derivative, torque = law.state_derivative, law.torque
+
+    def failing_derivative(state: LoopState, z: np.ndarray) -> np.ndarray:
+        if error is not None and state.t >= t_fail:
+            raise error
+        return derivative(state, z)
+
+    def failing_torque(state: LoopState, z: np.ndarray) -> np.ndarray:
+        return torque(state, z) * (np.nan if error is None and state.t >= t_fail else 1.0)
+
+    law.state_derivative = failing_derivative  # type: ignore[method-assign]
+    law.torque = failing_torque  # type: ignore[method-assign]
+
+
+def test_a_stage_that_keeps_failing_stops_the_run_with_its_cause() -> None:
+    """A law's own stage error that retrying smaller cannot cure: an inconsistent estimate stops with its message,
+    the time and the mode; a stage that turns non-finite stops naming it as a stage, with why."""
+    sc = shortened("thesis_case1_adaptive", period=0.5, duration=0.2)
+    args = (sc.modes, sc.schedule, sc.reference)
+    law = sc.build_controller()
+    _failing_after(law, 0.05, EstimateConsistencyError("body 'link2' left the consistent set"))
+    with pytest.raises(pa.InconsistentEstimateError, match="body 'link2' left the consistent set") as info:
+        pa.simulate(*args, law, sc.q0, sc.v0, sc.simulation)
+    assert info.value.mode == sc.schedule.segments(0.2)[0].mode
+    assert 0.04 < info.value.t <= 0.05
+    law = sc.build_controller()
+    _failing_after(law, 0.05, None)
+    with pytest.raises(pa.DivergenceError, match=r"the step fell below min_step = 1e-09 s: a stage of the step "
+                                                 r"changes faster than rtol = 1e-06 can follow \(a stage became "
+                                                 r"non-finite\); lower the adaptation gain or the gain that drives "
+                                                 r"it, raise rtol, or lower min_step$") as stop:
+        pa.simulate(*args, law, sc.q0, sc.v0, sc.simulation)
+    assert 0.04 < stop.value.t <= 0.05
