@@ -436,3 +436,22 @@ def test_a_stage_that_keeps_failing_stops_the_run_with_its_cause() -> None:
                                                  r"it, raise rtol, or lower min_step$") as stop:
         pa.simulate(*args, law, sc.q0, sc.v0, sc.simulation)
     assert 0.04 < stop.value.t <= 0.05
+
+
+def test_a_step_floor_forced_by_the_first_estimate_names_it_with_its_mode() -> None:
+    """A law whose θ̂̇ of the first parameter oscillates at 1e6 rad/s: the floor names that estimate (component 2n,
+    the first of θ̂) and the mode whose slot it is."""
+    sc = shortened("thesis_case1_adaptive", period=0.5, duration=0.2)
+    sc = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, min_step=1e-4))
+    law = sc.build_controller()
+    derivative = law.state_derivative
+
+    def oscillating(state: LoopState, z: np.ndarray) -> np.ndarray:
+        out = derivative(state, z).copy()
+        out[0] += 1e3 * np.sin(1e6 * state.t)
+        return out
+
+    law.state_derivative = oscillating  # type: ignore[method-assign]
+    with pytest.raises(pa.DivergenceError, match=r"min_step = 0.0001 s: the estimate of parameter 'link1\.m' \(mode "
+                                                 r"'heavy'\) changes faster"):
+        pa.simulate(sc.modes, sc.schedule, sc.reference, law, sc.q0, sc.v0, sc.simulation)
