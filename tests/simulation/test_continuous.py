@@ -134,6 +134,16 @@ def test_steps_end_exactly_on_switch_instants() -> None:
     assert np.diff(result.t).max() <= 1e-3 + 1e-15
 
 
+def test_many_segments_off_the_step_grid_are_logged_whole() -> None:
+    """60 segments of 33.7 ms at dt = 1 ms: rk4 takes 34 steps in each (the last, 11.7 ms, 12), every one logged.
+    The log used to be sized for one rounded-up step per mode, not per segment, and overflowed (IndexError)."""
+    sc = shortened("thesis_case1_nominal", period=0.0337, duration=2.0, integrator="rk4")
+    result = sc.run()
+    assert result.t.size == 59 * 34 + 12 + 1
+    switches = result.t[np.flatnonzero(np.diff(result.mode) != 0) + 1]
+    assert np.allclose(switches, 0.0337 * np.arange(1, 60), rtol=0.0, atol=1e-12)
+
+
 def test_switch_table_schedule_runs() -> None:
     sc = pa.load_scenario("thesis_case1_nominal")
     table = pa.SwitchTable([(0.0, "light"), (0.25, "heavy"), (0.7, "light")])

@@ -52,10 +52,10 @@ def simulate(
     names = [m.name for m in modes]
     schedule.check_modes(names)
     check_step(modes, schedule, reference, controller, settings)
-    run = _Run(modes, reference, controller, settings, progress, name)
+    segments = schedule.segments(settings.duration)
+    run = _Run(modes, reference, controller, settings, progress, name, len(segments))
     x = np.concatenate([_checks.vector(q0, run.n, "initial q [rad]"), _checks.vector(v0, run.n, "initial v [rad/s]"),
                         np.zeros(controller.n_state)])
-    segments = schedule.segments(settings.duration)
     for seg in segments:
         x = run.segment(seg, x)
     # a last sample at the end of the run, in the last mode
@@ -72,7 +72,7 @@ class _Run:
 
     def __init__(
         self, modes: Sequence[Mode], reference: Reference, controller: Controller, settings: SimulationSettings,
-        progress: bool, name: str,
+        progress: bool, name: str, n_segments: int,
     ) -> None:
         self.modes, self.reference, self.controller, self.settings = modes, reference, controller, settings
         self.names = [m.name for m in modes]
@@ -83,7 +83,8 @@ class _Run:
         self.rng = np.random.default_rng(settings.seed)
         self.interval = settings.dt * settings.log_every  # [s] between logged samples
         rows = math.floor(settings.duration / self.interval + 1e-9) + 2
-        fixed_steps = math.ceil(settings.duration / settings.dt - 1e-9) + len(modes) + 2
+        # rk4: whole steps per segment, each segment's count rounded up
+        fixed_steps = math.ceil(settings.duration / settings.dt - 1e-9) + n_segments + 2
         self.log = Log(max(rows, fixed_steps // settings.log_every + 2), self.n, controller)
         self.bar = Progress(max(1, round(settings.duration * 1000)), name, progress)  # in ms of simulated time
         self.state_names = StateNames(robot.joint_names, robot.parameter_names() if controller.n_state else [])
