@@ -144,6 +144,17 @@ def test_many_segments_off_the_step_grid_are_logged_whole() -> None:
     assert np.allclose(switches, 0.0337 * np.arange(1, 60), rtol=0.0, atol=1e-12)
 
 
+@pytest.mark.parametrize("log_every", [1, 2])
+def test_segments_just_over_a_step_are_logged_whole(log_every: int) -> None:
+    """The worst case of rounding up: 20 segments of 1.001 ms at dt = 1 ms take two steps each (40 in 20 ms),
+    all logged every log_every-th step and at the end."""
+    sc = shortened("thesis_case1_nominal", period=1.001e-3, duration=0.02002, integrator="rk4")
+    sc = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, log_every=log_every))
+    result = sc.run()
+    steps = 0.5005e-3 * np.arange(40)
+    assert np.allclose(result.t, np.append(steps[::log_every], 0.02002), rtol=0.0, atol=1e-15)
+
+
 def test_switch_table_schedule_runs() -> None:
     sc = pa.load_scenario("thesis_case1_nominal")
     table = pa.SwitchTable([(0.0, "light"), (0.25, "heavy"), (0.7, "light")])
@@ -448,20 +459,61 @@ def test_a_stage_that_keeps_failing_stops_the_run_with_its_cause() -> None:
     assert 0.04 < stop.value.t <= 0.05
 
 
-def test_a_step_floor_forced_by_the_first_estimate_names_it_with_its_mode() -> None:
-    """A law whose θ̂̇ of the first parameter oscillates at 1e6 rad/s: the floor names that estimate (component 2n,
-    the first of θ̂) and the mode whose slot it is."""
-    sc = shortened("thesis_case1_adaptive", period=0.5, duration=0.2)
+@pytest.mark.parametrize(("name", "forced", "named"), [
+    # component 2n, the first of θ̂
+    ("thesis_case1_adaptive", "estimate", r"the estimate of parameter 'link1\.m' \(mode 'heavy'\)"),
+    ("thesis_case1_nominal", "torque", r"the velocity of joint 'joint2'"),  # a joint's velocity: no mode
+])
+def test_a_step_floor_names_the_component_that_forces_it(name: str, forced: str, named: str) -> None:
+    """A law whose θ̂̇ of the first parameter, or (the nominal law, without estimates) whose torque on joint 2,
+    oscillates at 1e6 rad/s: the floor names that component, with the mode whose slot it is for an estimate."""
+    sc = shortened(name, period=0.5, duration=0.2)
     sc = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, min_step=1e-4))
     law = sc.build_controller()
-    derivative = law.state_derivative
+    derivative, torque = law.state_derivative, law.torque
 
-    def oscillating(state: LoopState, z: np.ndarray) -> np.ndarray:
+    def oscillating_derivative(state: LoopState, z: np.ndarray) -> np.ndarray:
         out = derivative(state, z).copy()
         out[0] += 1e3 * np.sin(1e6 * state.t)
         return out
 
-    law.state_derivative = oscillating  # type: ignore[method-assign]
-    with pytest.raises(pa.DivergenceError, match=r"min_step = 0.0001 s: the estimate of parameter 'link1\.m' \(mode "
-                                                 r"'heavy'\) changes faster"):
+    def oscillating_torque(state: LoopState, z: np.ndarray) -> np.ndarray:
+        out = torque(state, z).copy()
+        out[1] += 1e3 * np.sin(1e6 * state.t)
+        return out
+
+    if forced == "estimate":
+        law.state_derivative = oscillating_derivative  # type: ignore[method-assign]
+    else:
+        law.torque = oscillating_torque  # type: ignore[method-assign]
+    with pytest.raises(pa.DivergenceError, match=f"min_step = 0.0001 s: {named} changes faster"):
         pa.simulate(sc.modes, sc.schedule, sc.reference, law, sc.q0, sc.v0, sc.simulation)
+
+
+def test_fixed_step_noise_is_drawn_per_step_and_joint_with_the_set_deviation() -> None:
+    """rk4 with acceleration_noise = 0.5 rad/s²: the law reads the plant's q̈ plus one N(0, 0.5²) draw per joint
+    and step, the same at the step's four stages."""
+    sc = shortened("thesis_case1_adaptive", period=0.5, duration=0.2, integrator="rk4")
+    sc = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, acceleration_noise=0.5, seed=7))
+    law = sc.build_controller()
+    robots = {m.name: m.robot for m in sc.modes}
+    mode = sc.schedule.segments(0.2)[0].mode
+    derivative = law.state_derivative
+    noise: list[np.ndarray] = []
+
+    def spy(state: LoopState, z: np.ndarray) -> np.ndarray:
+        assert state.a is not None
+        tau = law.torque(state, z)
+        noise.append(state.a - robots[mode].forward_dynamics(state.q, state.v, tau))
+        return derivative(state, z)
+
+    law.state_derivative = spy  # type: ignore[method-assign]
+    pa.simulate(sc.modes, sc.schedule, sc.reference, law, sc.q0, sc.v0, sc.simulation)
+    stages = np.array(noise).reshape(200, 4, 2)
+    assert np.allclose(stages, stages[:, :1], rtol=0.0, atol=1e-9)  # one draw per step
+    draws = stages[:, 0]
+    # 400 draws (seed 7): measured std 0.461 (-7.7 %) and mean -0.053; bounds 2.4-2.6× those: std within 20 %,
+    # mean within 0.125 (5 standard errors), while a deviation of n (2) or a mean of 1 fails
+    assert draws.std() == pytest.approx(0.5, rel=0.2)
+    assert abs(draws.mean()) < 0.125
+    assert np.ptp(draws, axis=1).min() > 0.0  # each joint its own draw
