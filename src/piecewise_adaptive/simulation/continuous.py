@@ -56,10 +56,10 @@ def simulate(
         raise ConfigError("[detection] enabled", True, "[simulation] control = 'sampled': the controller decides at "
                                                        "its samples, from the torque it held over each")
     check_step(modes, schedule, reference, controller, settings)
-    run = _Run(modes, reference, controller, settings, progress, name)
+    segments = schedule.segments(settings.duration)
+    run = _Run(modes, reference, controller, settings, progress, name, len(segments))
     x = np.concatenate([_checks.vector(q0, run.n, "initial q [rad]"), _checks.vector(v0, run.n, "initial v [rad/s]"),
                         np.zeros(controller.n_state)])
-    segments = schedule.segments(settings.duration)
     for seg in segments:
         x = run.segment(seg, x)
     # a last sample at the end of the run, in the last mode
@@ -76,7 +76,7 @@ class _Run:
 
     def __init__(
         self, modes: Sequence[Mode], reference: Reference, controller: Controller, settings: SimulationSettings,
-        progress: bool, name: str,
+        progress: bool, name: str, n_segments: int,
     ) -> None:
         self.modes, self.reference, self.controller, self.settings = modes, reference, controller, settings
         self.names = [m.name for m in modes]
@@ -87,7 +87,8 @@ class _Run:
         self.rng = np.random.default_rng(settings.seed)
         self.interval = settings.dt * settings.log_every  # [s] between logged samples
         rows = math.floor(settings.duration / self.interval + 1e-9) + 2
-        fixed_steps = math.ceil(settings.duration / settings.dt - 1e-9) + len(modes) + 2
+        # rk4: whole steps per segment, each segment's count rounded up
+        fixed_steps = math.ceil(settings.duration / settings.dt - 1e-9) + n_segments + 2
         self.log = Log(max(rows, fixed_steps // settings.log_every + 2), self.n, controller)
         self.bar = Progress(max(1, round(settings.duration * 1000)), name, progress)  # in ms of simulated time
         self.state_names = StateNames(robot.joint_names, robot.parameter_names() if controller.n_state else [])
@@ -147,14 +148,14 @@ class _Run:
         self._log_until(solver, seg, mode, rhs, seg.start, 0.0, x, x, include_start=True)
 
         def accept(t: float, h: float, x_old: FloatArray, x_new: FloatArray) -> FloatArray | None:
-            self._log_until(solver, seg, mode, rhs, t, h, x_old, x_new, include_start=False)
-            self.bar.update(round((t + h) * 1000))
             z = x_new[2 * n :]
             before = z.copy()
             try:
-                self.controller.post_step(z)
+                self.controller.post_step(z)  # before logging: an output time at the step's end logs x_new as kept
             except EstimateConsistencyError as error:
                 raise InconsistentEstimateError(t + h, seg.mode, str(error)) from error
+            self._log_until(solver, seg, mode, rhs, t, h, x_old, x_new, include_start=False)
+            self.bar.update(round((t + h) * 1000))
             check_state(x_new, n, t + h, seg.mode, settings.max_speed, self.state_names)
             learnt = self.controller.observe(x_new[:n], x_new[n : 2 * n], z, h)  # then f(x_new) is stale
             return x_new if learnt or not np.array_equal(z, before) else None
