@@ -264,6 +264,7 @@ def _hide(page: object, *paths: str) -> None:
     time.sleep(0.5)
 
 
+@pytest.mark.slow  # a headless browser or a notebook kernel: 5–11 s
 def test_browser_shows_a_lit_arm_standing_on_a_floor(tmp_path: Path, chromium: Path) -> None:
     from playwright.sync_api import sync_playwright  # noqa: PLC0415
 

@@ -53,6 +53,7 @@ def test_an_explicit_browser_wins_and_a_wrong_one_is_named(monkeypatch: pytest.M
     assert capsys.readouterr().out == "browser tests will be skipped: PA_BROWSER=/no/such/chrome is not a file\n"
 
 
+@pytest.mark.slow  # a headless browser or a notebook kernel: 5–11 s
 def test_a_screenshot_shows_the_scene(tmp_path: Path) -> None:
     browser.require()
     result = pa.load_scenario("thesis_case1_adaptive").replace(duration=1.0).run()
@@ -68,6 +69,7 @@ def test_a_screenshot_shows_the_scene(tmp_path: Path) -> None:
     assert arm.mean() > 0.001  # measured 0.33 %: thin 4 cm links 1 m long, seen whole
 
 
+@pytest.mark.slow  # a headless browser or a notebook kernel: 5–11 s
 def test_the_readme_pictures_script_writes_small_pictures(tmp_path: Path) -> None:
     import subprocess  # noqa: PLC0415
     import sys  # noqa: PLC0415

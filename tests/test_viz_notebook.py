@@ -7,6 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import nbformat
+import pytest
 from nbclient import NotebookClient
 
 import piecewise_adaptive as pa
@@ -18,6 +19,7 @@ def _outputs(cell: nbformat.NotebookNode, kind: str) -> str:
     return "".join(str(out.get("data", {}).get(kind, "")) + str(out.get("text", "")) for out in cell.outputs)
 
 
+@pytest.mark.slow  # a headless browser or a notebook kernel: 5–11 s
 def test_the_example_notebook_runs_and_shows_result_figure_and_viewer(tmp_path: Path) -> None:
     notebook = nbformat.read(NOTEBOOK, as_version=4)
     setup = notebook.cells[1]
