@@ -211,16 +211,24 @@ def test_a_failed_step_leaves_the_learning_state_as_it_was() -> None:
     with pytest.raises(EstimateConsistencyError):
         loop.step(0.4, q, v, "carrying")  # a switch: restart ran before the failure
     ctrl.torque = torque  # type: ignore[method-assign]
-    after = learner.snapshot()
-    for a, b in zip(snapshot, after, strict=True):  # type: ignore[call-overload]
-        if isinstance(a, np.ndarray):
-            assert np.array_equal(a, b)
-        elif isinstance(a, list):
-            assert all(x is y for x, y in zip(a, b, strict=True))
-        else:
-            assert a == b
+    _assert_same(snapshot, learner.snapshot())
     assert np.array_equal(ctrl.bank.estimates, estimates)
     loop.step(0.4, q, v, "empty")  # and the loop goes on
+
+
+def _assert_same(a: object, b: object) -> None:
+    """Two snapshots hold equal arrays and numbers, and the very same stacks."""
+    if isinstance(a, np.ndarray):
+        assert np.array_equal(a, b)  # type: ignore[arg-type]
+    elif isinstance(a, tuple):
+        assert isinstance(b, tuple)
+        for x, y in zip(a, b, strict=True):
+            _assert_same(x, y)
+    elif isinstance(a, list):
+        assert isinstance(b, list)
+        assert all(x is y for x, y in zip(a, b, strict=True))
+    else:
+        assert a == b
 
 
 def test_learning_settings_are_checked() -> None:

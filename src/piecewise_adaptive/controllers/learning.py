@@ -40,7 +40,6 @@ once), if it raises it by more than 5 %.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, cast
@@ -50,7 +49,7 @@ import scipy.linalg
 
 from piecewise_adaptive import _checks
 from piecewise_adaptive._typing import LEARNING_METHODS, FloatArray, LearningMethod
-from piecewise_adaptive.energy import energy_regressor_into
+from piecewise_adaptive.controllers.power_filter import PowerFilter
 from piecewise_adaptive.errors import ConfigError
 from piecewise_adaptive.estimators import ModeBank, Stack
 from piecewise_adaptive.robot import Robot
@@ -115,11 +114,8 @@ class Learner:
         #: slots several modes share (a single estimate): their stack restarts with every segment, since the rows
         #: of the last mode hold other parameters (kept across visits, it made the single estimates diverge)
         self._shared = np.bincount(bank.slot_of_mode, minlength=bank.n_slots) > 1
-        # the filter (one per law: only the active slot's mode runs)
-        self.e_last = np.zeros(p)
+        self.filter = PowerFilter(robot, settings.bandwidth)  # one per law: only the active slot's mode runs
         self.tail_last = np.zeros(self.tail)
-        self.phi = np.zeros(p)
-        self.y = 0.0
         self.rho = 0.0
         self.since = 0.0
         self.peak = 0.0
@@ -130,6 +126,16 @@ class Learner:
         self.a_matrix = np.zeros((0, 0))
         self.b_vector = np.zeros(0)
         self.rho_c = 0.0
+
+    @property
+    def phi(self) -> FloatArray:
+        """The filtered regressor φ [W per unit parameter]."""
+        return self.filter.phi
+
+    @property
+    def y(self) -> float:
+        """The filtered power y [W]: φ θ* = y inside a mode."""
+        return self.filter.y
 
     # ------------------------------------------------------------------ the loop's side
     def tail_rate(self, v: FloatArray, tau: FloatArray) -> FloatArray:
@@ -145,9 +151,9 @@ class Learner:
         self.slot = slot
         if self._shared[slot]:  # one estimate for several modes: the stack holds the current parameters only
             self.bank.stacks[slot] = Stack.empty(self._p)
-        self.e_last = energy_regressor_into(self.robot, np.zeros(self._p), q, v)
+        self.filter.restart(q, v)
         self.tail_last = np.zeros(self.tail)
-        self.phi, self.y, self.rho, self.since = np.zeros(self._p), 0.0, 0.0, 0.0
+        self.rho, self.since = 0.0, 0.0
         self.stale, self.loaded = False, 0.0
         self._load_stack(roots, z)
 
@@ -159,16 +165,7 @@ class Learner:
         columns, ``friction`` = (∫q̇² [rad²/s], ∫|q̇| [rad]) per joint over it; ``record``: may offer a stack row."""
         if h <= 0.0:
             return
-        e = energy_regressor_into(self.robot, np.zeros(self._p), q, v)
-        increment = e - self.e_last
-        if self.friction and friction is not None:
-            lay = self.robot.layout
-            increment[lay.viscous] += friction[: self._n]
-            increment[lay.coulomb] += friction[self._n :]
-        keep = math.exp(-self.settings.bandwidth * h)
-        self.phi = keep * self.phi + ((1.0 - keep) / h) * increment
-        self.y = keep * self.y + (1.0 - keep) * work / h
-        self.e_last = e
+        self.filter.step(q, v, h, work, friction)
         seen = float(self.phi @ direction(z, self.phi))
         self.peak = max(self.peak, seen)
         self.rho = self.settings.rate / (seen + 1e-6 * self.peak) if seen > 0.0 else 0.0
@@ -204,13 +201,14 @@ class Learner:
         return out
 
     def snapshot(self) -> object:
-        return (self.slot, self.e_last, self.tail_last, self.phi, self.y, self.rho, self.since, self.peak,
+        return (self.slot, self.filter.snapshot(), self.tail_last, self.rho, self.since, self.peak,
                 self.stale, self.loaded, self.a_matrix, self.b_vector, self.rho_c, list(self.bank.stacks))
 
     def restore(self, saved: object) -> None:
         values = cast("tuple[Any, ...]", saved)
-        (self.slot, self.e_last, self.tail_last, self.phi, self.y, self.rho, self.since, self.peak,
+        (self.slot, flt, self.tail_last, self.rho, self.since, self.peak,
          self.stale, self.loaded, self.a_matrix, self.b_vector, self.rho_c, stacks) = values
+        self.filter.restore(flt)
         self.bank.stacks[:] = stacks
 
     # ------------------------------------------------------------------ the stack
