@@ -109,8 +109,11 @@ class RealtimeController:
             index = self._mode if self._mode is not None else self.law.mode
         else:
             index = _checks.mode_index(mode, self.mode_names)
-        if hint is not None and (detector is None or hint not in detector.allowed):
-            raise UnknownNameError("detection hint", hint, sorted(detector.allowed) if detector is not None else [])
+        if hint is not None and detector is None:
+            raise ConfigError("hint", hint, "None: this controller does not detect modes (build it with [detection] "
+                                            "enabled = true and hints)")
+        if hint is not None and detector is not None and hint not in detector.allowed:
+            raise UnknownNameError("detection hint", hint, sorted(detector.allowed))
         if not isinstance(t, (int, float)) or isinstance(t, bool) or not math.isfinite(t):
             raise ConfigError("t [s]", t, "a finite number")
         t = float(t)

@@ -23,8 +23,7 @@ from piecewise_adaptive.simulation.settings import SimulationSettings
 
 TOP = ("name", "description", "robot", "modes", "schedule", "reference", "initial", "controller", "simulation",
        "detection")
-DETECTION = ("enabled", "alpha", "beta", "forgetting", "hysteresis", "dwell", "bandwidth", "margin", "hints",
-             "give_hint")
+DETECTION = tuple(f.name for f in dataclasses.fields(Detection))
 ROBOT = ("example", "urdf", "package_dirs", "gravity", "friction", "locked_joints", "tool_frame", "check")
 MODE = ("name", "links", "payloads")
 LINK = ("link", "mass", "com", "inertia")

@@ -164,3 +164,37 @@ def test_a_run_keeps_the_mode_used_and_its_file_too(tmp_path: Path) -> None:
     result.save(tmp_path / "run.npz")
     back = pa.Result.load(tmp_path / "run.npz")
     assert np.array_equal(back.mode_used, result.mode_used)
+
+
+def test_a_hint_acts_from_the_first_samples_and_needs_detection() -> None:
+    """Found by the independent check: a hint that ruled the mode in use out waited for the filters to fill (75
+    samples); it now switches at once. A hint to a controller that does not detect is refused as such."""
+    import dataclasses  # noqa: PLC0415
+
+    sc = pa.load_scenario("ur5_payload_cycle")
+    settings = Detection(enabled=True, hints={"open": ["empty"], "closed": ["carrying"]})
+    loop = pa.RealtimeController(dataclasses.replace(sc, controller=dataclasses.replace(
+        sc.controller, detection=settings)).build_controller(), sc.reference, sc.mode_names)
+    q, v, _ = sc.reference.evaluate(0.0)
+    loop.step(0.0, q, v)
+    loop.step(0.001, q, v, hint="closed")
+    assert loop.mode == "carrying"
+    told = pa.RealtimeController(sc.build_controller(), sc.reference, sc.mode_names)
+    with pytest.raises(pa.ConfigError, match="does not detect"):
+        told.step(0.0, q, v, "empty", hint="closed")
+
+
+def test_the_scenario_file_takes_every_detection_key(tmp_path: Path) -> None:
+    """Found by the independent check: learn_time, novelty and novelty_dwell were documented but refused."""
+    data = {"robot": {"example": "two_link"}, "modes": [{"name": "a"}, {"name": "b"}],
+            "schedule": {"kind": "periodic", "sequence": ["a", "b"], "period": 1.0},
+            "reference": {"kind": "sinusoid", "amplitude": [0.2, 0.2], "frequency": [0.5, 0.5]},
+            "detection": {"enabled": True, "learn_time": 1.0, "novelty": 5.0, "novelty_dwell": 0.2,
+                          "hints": {"closed": ["b"]}, "give_hint": True},
+            "simulation": {"duration": 0.5, "control": "sampled"}}
+    detection = pa.Scenario.from_dict(data, tmp_path).controller.detection
+    assert (detection.learn_time, detection.novelty, detection.novelty_dwell) == (1.0, 5.0, 0.2)
+    assert detection.hints == {"closed": ("b",)}
+    data["detection"] = {"enabled": True, "learn_tme": 1.0}
+    with pytest.raises(pa.ScenarioError, match="learn_time"):  # the valid keys are listed
+        pa.Scenario.from_dict(data, tmp_path)

@@ -184,14 +184,14 @@ class Detector:
         self.age += h
         slow = math.exp(-h)
         self.used_for[self.mode] += h
-        if self.age < 1.0 / s.bandwidth + 1.0 / s.forgetting:  # the filters are still filling
-            self.floor = float(self.index[self.mode])
-            return self.mode
         allowed = self.allowed[hint] if hint is not None else np.arange(k)
         learnt = allowed[self.used_for[allowed] >= s.learn_time]
         if not np.any(allowed == self.mode):  # the hint rules the mode in use out: the best mode it allows, now
             pool = learnt if learnt.size else allowed
             self.mode, self.since, self.unexplained = int(pool[np.argmin(self.index[pool])]), 0.0, 0.0
+            return self.mode
+        if self.age < 1.0 / s.bandwidth + 1.0 / s.forgetting:  # the filters are still filling
+            self.floor = float(self.index[self.mode])
             return self.mode
         candidates = np.union1d(learnt, [self.mode])
         fits = self.index[self.mode] <= s.novelty * self.floor
