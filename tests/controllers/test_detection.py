@@ -198,3 +198,16 @@ def test_the_scenario_file_takes_every_detection_key(tmp_path: Path) -> None:
     data["detection"] = {"enabled": True, "learn_tme": 1.0}
     with pytest.raises(pa.ScenarioError, match="learn_time"):  # the valid keys are listed
         pa.Scenario.from_dict(data, tmp_path)
+
+
+@pytest.mark.slow
+def test_an_own_arm_with_three_payloads_finds_every_switch_without_chatter() -> None:
+    """The independent check's 5-joint arm (benchmarks/detection_own_arm): the first version chattered 8 times in
+    2.3 s, never used the third mode and corrupted a slot to 59 %. Measured now: 5 switches for 5, delays 6–113 ms,
+    every slot within 0.17 % validation error (told: 0.17 % at worst); bounds: no extra switch, 150 ms, 0.5 %."""
+    root = Path(__file__).resolve().parents[2] / "benchmarks" / "detection_own_arm"
+    sc = pa.load_scenario(root / "arm5.toml")
+    result = sc.run()
+    assert np.count_nonzero(np.diff(result.mode_used)) == np.count_nonzero(np.diff(result.mode))
+    assert max(v.detection_delay for v in result.visits()[1:]) <= 0.15
+    assert max(v.prediction_error for v in pa.validation_errors(result, sc.robot)) <= 0.005

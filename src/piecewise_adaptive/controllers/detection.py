@@ -14,8 +14,10 @@ and the performance index is
 
 and the controller uses the mode with the smallest J_i among the candidates (all modes, or those a hint
 allows), switching only when it beats the one in use by the factor ``1 − hysteresis``, by more than
-``margin`` times the noise floor (the running mean of the best index over the last second), and at least
-``dwell`` seconds after the last switch, so that it never chatters. Only the slot in use adapts.
+``margin`` times the noise floor (the index of a learnt mode that explains the motion, averaged over about a
+second; a mode still being learnt never sets it), and at least ``dwell`` seconds after the last switch. A mode
+being learnt is left only for one that explains the motion, and never for another new one. Only the slot in use
+adapts.
 """
 
 from __future__ import annotations
@@ -118,7 +120,7 @@ class Detector:
         self.memory = np.zeros(k)
         self.index = np.zeros(k)  # J_i
         self.power = 0.0  # running mean of ‖avg u‖² [N²·m²]
-        self.floor = 0.0  # running mean of the best index
+        self.floor = math.nan  # the index of a learnt mode that explains the motion, averaged over ~1 s (NaN: none yet)
         self.since = math.inf  # [s] since the last switch
         self.age = 0.0  # [s] since the start
         self.used_for = np.zeros(k)  # [s] each mode has been in use
@@ -191,14 +193,18 @@ class Detector:
             self.mode, self.since, self.unexplained = int(pool[np.argmin(self.index[pool])]), 0.0, 0.0
             return self.mode
         if self.age < 1.0 / s.bandwidth + 1.0 / s.forgetting:  # the filters are still filling
-            self.floor = float(self.index[self.mode])
             return self.mode
         candidates = np.union1d(learnt, [self.mode])
-        fits = self.index[self.mode] <= s.novelty * self.floor
-        if fits:  # the noise floor: the index of a model that explains the motion, over the last second
-            self.floor = slow * self.floor + (1.0 - slow) * float(self.index[self.mode])
-        explained = candidates.size and float(self.index[candidates].min()) <= s.novelty * self.floor
-        self.unexplained = 0.0 if explained else self.unexplained + h
+        current = float(self.index[self.mode])
+        if self.used_for[self.mode] >= s.learn_time:  # the noise floor, from learnt models only (not one being learnt)
+            if math.isnan(self.floor):
+                self.floor = current
+            elif current <= s.novelty * self.floor:
+                self.floor = slow * self.floor + (1.0 - slow) * current
+        floor = 0.0 if math.isnan(self.floor) else self.floor
+        explained = math.isnan(self.floor) or float(self.index[candidates].min()) <= s.novelty * floor
+        learning = self.used_for[self.mode] < s.learn_time  # a mode being learnt is expected to predict badly
+        self.unexplained = 0.0 if explained or learning else self.unexplained + h
         fresh = allowed[self.used_for[allowed] == 0.0]
         if self.unexplained >= s.novelty_dwell and fresh.size:  # a mode never used yet: a new payload
             self.mode, self.since, self.unexplained = int(fresh[0]), 0.0, 0.0
@@ -207,9 +213,9 @@ class Detector:
         if best == self.mode:
             return self.mode
         gain = self.index[self.mode] - self.index[best]
-        better = self.index[best] < (1.0 - s.hysteresis) * self.index[self.mode] and gain > s.margin * self.floor
+        better = self.index[best] < (1.0 - s.hysteresis) * self.index[self.mode] and gain > s.margin * floor
         if self.used_for[self.mode] < s.learn_time:  # a mode still being learnt is left only for one that explains
-            better = better and self.index[best] <= s.novelty * self.floor
+            better = better and (math.isnan(self.floor) or self.index[best] <= s.novelty * floor)
         if better and self.since >= s.dwell:
             self.mode, self.since = best, 0.0
         return self.mode
@@ -222,7 +228,7 @@ class Detector:
         s = self.settings
         if self.age < 1.0 / s.bandwidth + 1.0 / s.forgetting or self.used_for[self.mode] < s.learn_time:
             return True
-        return bool(self.index[self.mode] <= s.novelty * self.floor)
+        return math.isnan(self.floor) or bool(self.index[self.mode] <= s.novelty * self.floor)
 
     def snapshot(self) -> object:
         return (self.p_last, self.beta_last, self.w_p, self.w_beta, self.w_u, self.memory, self.index, self.power,
