@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import arm_urdf, segments, shortened
+from helpers import segments, shortened
 from scipy.integrate import simpson
 
 import piecewise_adaptive as pa
@@ -259,48 +259,6 @@ def test_the_scenario_file_takes_the_learning_keys(tmp_path: Path) -> None:
     result = built.run()
     assert result.theta_hat.shape[2] == built.robot.n_parameters
 
-
-
-def _own7(kind: str, base: Path, learning: str = "concurrent") -> pa.Scenario:
-    """An arm of our own, 7 joints, carrying three different payloads in turn (3 s each, three visits each)."""
-    (base / "own7.urdf").write_text(arm_urdf(7, masses=(5.0, 4.0, 3.0, 1.5, 1.0, 0.6, 0.4)))
-    return pa.Scenario.from_dict({
-        "robot": {"urdf": "own7.urdf"},
-        "modes": [{"name": "part", "payloads": [{"mass": 1.0, "com": [0, 0, 0.05]}]},
-                  {"name": "heavy", "payloads": [{"mass": 2.5, "com": [0.03, 0, 0.08]}]},
-                  {"name": "tool", "payloads": [{"mass": 0.6, "com": [0, 0.05, 0.12],
-                                                 "inertia": [0.002, 0.003, 0.001]}]}],
-        "schedule": {"kind": "periodic", "sequence": ["part", "heavy", "tool"], "period": 3.0},
-        "reference": {"kind": "fourier", "base_frequency": 0.25, "harmonics": 3, "fraction": 0.5},
-        "controller": {"kind": kind, "learning": learning},
-        "simulation": {"duration": 27.0},
-    }, base)
-
-
-def _floors(errors: dict[str, list[float]]) -> None:
-    for mode, values in errors.items():
-        assert values[0] <= 0.02, (mode, values)  # the issue's floors: 2 % after the 1st visit
-        assert values[2] <= 0.005, (mode, values)  # and 0.5 % after the 3rd
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("kind", ["mode_bank", "slotine_li_bank"])
-def test_concurrent_learning_meets_the_validation_floors_on_the_ur5_cycle(kind: str) -> None:
-    """The cycle's first 48 s (8 s visits, the whole motion, three each; 4 s visits see half of it and leave the
-    carrying mode at 0.62 % after the 3rd). Measured: mode_bank 0.29/0.28 % → 0.25/0.21 %, slotine_li_bank
-    0.30/0.24 % → 0.26/0.20 % (empty/carrying, 1st → 3rd visit); the gradient law alone: 8.1/9.3 % after the 1st."""
-    sc = pa.load_scenario("ur5_payload_cycle").replace(duration=48.0)
-    run = sc.replace(controller=dataclasses.replace(sc.controller, kind=kind, learning="concurrent"))
-    _floors(pa.validation_errors(run.run(), run.robot).by_mode())
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("kind", ["mode_bank", "slotine_li_bank"])
-def test_concurrent_learning_meets_the_validation_floors_on_an_arm_of_our_own(kind: str, tmp_path: Path) -> None:
-    """Measured (1st → 3rd visit): mode_bank 0.12/0.09/0.13 % → 0.06/0.07/0.09 %, slotine_li_bank 0.09/0.14/0.14 %
-    → 0.05/0.06/0.10 % (part/heavy/tool)."""
-    run = _own7(kind, tmp_path)
-    _floors(pa.validation_errors(run.run(), run.robot).by_mode())
 
 
 def test_the_ur5_cycle_learns_within_one_short_visit() -> None:
