@@ -124,6 +124,7 @@ class Detector:
         self.since = math.inf  # [s] since the last switch
         self.age = 0.0  # [s] since the start
         self.used_for = np.zeros(k)  # [s] each mode has been in use
+        self.alone = False
         self.unexplained = 0.0  # [s] every learnt model has predicted worse than the novelty threshold
 
     def _load(self, estimates: FloatArray) -> None:
@@ -187,6 +188,7 @@ class Detector:
         slow = math.exp(-h)
         self.used_for[self.mode] += h
         allowed = self.allowed[hint] if hint is not None else np.arange(k)
+        self.alone = allowed.size == 1  # the hint leaves no other mode: nothing to distrust the one in use for
         learnt = allowed[self.used_for[allowed] >= s.learn_time]
         if not np.any(allowed == self.mode):  # the hint rules the mode in use out: the best mode it allows, now
             pool = learnt if learnt.size else allowed
@@ -226,16 +228,18 @@ class Detector:
         learnt (in use for less than ``learn_time``): only then may its slot adapt. A learnt mode whose prediction
         goes bad is probably no longer the active one: learning from that data would corrupt it."""
         s = self.settings
-        if self.age < 1.0 / s.bandwidth + 1.0 / s.forgetting or self.used_for[self.mode] < s.learn_time:
+        if self.age < 1.0 / s.bandwidth + 1.0 / s.forgetting or self.used_for[self.mode] < s.learn_time or self.alone:
             return True
         return math.isnan(self.floor) or bool(self.index[self.mode] <= s.novelty * self.floor)
 
     def snapshot(self) -> object:
         return (self.p_last, self.beta_last, self.w_p, self.w_beta, self.w_u, self.memory, self.index, self.power,
-                self.floor, self.since, self.age, self.mode, self.started, self.used_for.copy(), self.unexplained)
+                self.floor, self.since, self.age, self.mode, self.started, self.used_for.copy(), self.unexplained,
+                self.alone)
 
     def restore(self, saved: object) -> None:
         values = cast("tuple[Any, ...]", saved)
         (self.p_last, self.beta_last, self.w_p, self.w_beta, self.w_u, self.memory, self.index, self.power,
-         self.floor, self.since, self.age, self.mode, self.started, self.used_for, self.unexplained) = values
+         self.floor, self.since, self.age, self.mode, self.started, self.used_for, self.unexplained,
+         self.alone) = values
         self._loaded = np.full_like(self._loaded, np.nan)  # reloaded on the next step
