@@ -6,6 +6,7 @@ does not flatten (with what was cut off written on the axes), legends outside th
 from __future__ import annotations
 
 import functools
+import itertools
 from collections.abc import Sequence
 from typing import Literal
 
@@ -38,7 +39,8 @@ MODE_STYLES = ("-", "--", ":", "-.")
 
 
 def shade_modes(ax: Axes, result: Result, strip: bool = True) -> None:
-    """Shade the background of ``ax`` by active mode, with a stronger strip along its bottom edge."""
+    """Shade the background of ``ax`` by active mode, with a stronger strip along its bottom edge; where the
+    controller detected its modes, a second strip above it shows the mode it used."""
     along = blended_transform_factory(ax.transData, ax.transAxes)
     for i0, i1 in result.segments():
         m = int(result.mode[i0])
@@ -47,6 +49,13 @@ def shade_modes(ax: Axes, result: Result, strip: bool = True) -> None:
         if strip:
             ax.fill_between([start, end], 0.0, 0.025, transform=along, color=STRIP_COLOURS[m % len(STRIP_COLOURS)],
                             lw=0, zorder=1)
+    if strip and not np.array_equal(result.mode_used, result.mode):
+        change = np.flatnonzero(np.diff(result.mode_used)) + 1
+        for i0, i1 in itertools.pairwise([0, *change.tolist(), len(result.t)]):
+            m = int(result.mode_used[i0])
+            start, end = result.t[i0], result.t[min(i1, len(result.t) - 1)]
+            ax.fill_between([start, end], 0.03, 0.055, transform=along, color=STRIP_COLOURS[m % len(STRIP_COLOURS)],
+                            lw=0, zorder=1, hatch="//", alpha=0.8)
     ax.set_xlim(result.t[0], result.t[-1])
 
 

@@ -104,13 +104,15 @@ class Visits(list[Visit]):
         return out
 
     def __str__(self) -> str:
+        detected = any(v.detection_delay != 0.0 or v.wrong_time != 0.0 for v in self)
         head = (f"{'mode':<14}{'visit':>6}{'start':>9}{'end':>9}{'peak|e|':>11}{'rms|e|':>11}{'peak|u|':>10}"
-                f"{'θ err':>9}{'sat':>7}")
+                f"{'θ err':>9}{'sat':>7}" + (f"{'delay':>9}{'wrong':>9}" if detected else ""))
         rows = [head, "-" * len(head)]
         for v in self:
             rows.append(
                 f"{v.mode:<14}{v.number:>6}{v.start:>9.2f}{v.end:>9.2f}{v.peak_error:>11.3e}"
                 f"{v.rms_error:>11.3e}{v.peak_torque:>10.1f}{v.parameter_error:>9.3f}{v.saturations:>7d}"
+                + (f"{v.detection_delay:>9.3f}{v.wrong_time:>9.3f}" if detected else "")
             )
         return "\n".join(rows)
 

@@ -164,6 +164,19 @@ def test_a_run_keeps_the_mode_used_and_its_file_too(tmp_path: Path) -> None:
     result.save(tmp_path / "run.npz")
     back = pa.Result.load(tmp_path / "run.npz")
     assert np.array_equal(back.mode_used, result.mode_used)
+    table = str(visits)
+    assert "delay" in table.splitlines()[0]
+    assert f"{visits[1].detection_delay:.3f}" in table.splitlines()[3]
+    # the plots show the mode used as a second strip above the true one: one band per stretch of mode_used
+    from matplotlib.figure import Figure  # noqa: PLC0415
+
+    from piecewise_adaptive.plotting_axes import shade_modes  # noqa: PLC0415
+
+    told, detected = Figure().subplots(), Figure().subplots()
+    shade_modes(told, dataclasses.replace(result, mode_used=result.mode.copy()))
+    shade_modes(detected, result)
+    stretches = np.count_nonzero(np.diff(result.mode_used)) + 1
+    assert len(detected.collections) == len(told.collections) + stretches
 
 
 def test_a_hint_acts_from_the_first_samples_and_needs_detection() -> None:
