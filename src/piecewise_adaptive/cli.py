@@ -117,18 +117,22 @@ def _detect(args: argparse.Namespace) -> int:
     from piecewise_adaptive.studies.detection import detection_report  # noqa: PLC0415
 
     _check_parent(args.report, "--report")
-    if args.workers == 0 or args.workers < -1:
-        raise ConfigError("--workers", args.workers, "an integer >= 1, or -1 for every core")
+    _check_workers(args.workers)
     print(detection_report(args.report, args.out, args.duration, args.workers).read_text())
     return 0
+
+
+def _check_workers(workers: int) -> None:
+    """ConfigError unless --workers is a count of runs at a time or -1 (every core)."""
+    if workers == 0 or workers < -1:
+        raise ConfigError("--workers", workers, "an integer >= 1, or -1 for every core")
 
 
 def _learning(args: argparse.Namespace) -> int:
     from piecewise_adaptive.studies.learning import learning_report  # noqa: PLC0415
 
     _check_parent(args.report, "--report")
-    if args.workers == 0 or args.workers < -1:
-        raise ConfigError("--workers", args.workers, "an integer >= 1, or -1 for every core")
+    _check_workers(args.workers)
     print(learning_report(args.report, args.duration, args.workers).read_text())
     return 0
 
@@ -137,8 +141,7 @@ def _realtime(args: argparse.Namespace) -> int:
     from piecewise_adaptive.studies.sampled_loop import realtime_report  # noqa: PLC0415
 
     _check_parent(args.report, "--report")
-    if args.workers == 0 or args.workers < -1:
-        raise ConfigError("--workers", args.workers, "an integer >= 1, or -1 for every core")
+    _check_workers(args.workers)
     print(realtime_report(args.report, args.duration, args.workers).read_text())
     return 0
 
@@ -157,8 +160,7 @@ def _robustness(args: argparse.Namespace) -> int:
     from piecewise_adaptive.studies.robustness import robustness_report  # noqa: PLC0415
 
     _check_parent(args.report, "--report")
-    if args.workers == 0 or args.workers < -1:
-        raise ConfigError("--workers", args.workers, "an integer >= 1, or -1 for every core")
+    _check_workers(args.workers)
     path = robustness_report(args.report, args.duration, args.workers)
     print(path.read_text())
     return 0

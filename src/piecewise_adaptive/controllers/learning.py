@@ -187,10 +187,6 @@ class Learner:
         if self.rho_c > 0.0:
             gradient += self.rho_c * (self.a_matrix @ theta - self.b_vector)
 
-    def prediction_error(self, theta: FloatArray) -> float:
-        """ε = φ θ̂ − y [W] of the filtered power balance at the last step."""
-        return float(self.phi @ theta) - self.y
-
     def dissipation(self, theta: FloatArray, theta_true: FloatArray) -> float:
         """ρ ε² + ρ_c Σ_k (φ_k θ̃)² [per unit of V̇]: what the learning terms take from V (analysis only)."""
         eps = float(self.phi @ theta) - self.y
