@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -90,3 +91,52 @@ def test_kd_bandwidth_sets_every_modes_own_rate_from_the_model_it_starts_with() 
     per_mode = rates("slotine_li_bank", modes={"carrying": pa.ModeSettings(kd_bandwidth=20.0)})
     np.testing.assert_allclose(per_mode[0], 4.8, rtol=1e-9)
     np.testing.assert_allclose(per_mode[1], 0.8 * 20.0, rtol=1e-9)
+
+
+def _friction_arm_of_our_own(base: Path, kind: str, **controller: object) -> pa.Scenario:
+    """5 joints, light wrist (0.6 and 0.3 kg links), viscous 0.4 N·m·s/rad and Coulomb 0.3 N·m on every joint."""
+    text = arm_urdf(5, masses=(4.0, 3.0, 1.5, 0.6, 0.3)).replace(
+        "</joint>", '<dynamics damping="0.4" friction="0.3"/></joint>')
+    (base / "own5.urdf").write_text(text)
+    return pa.Scenario.from_dict({
+        "robot": {"urdf": "own5.urdf", "friction": True},
+        "modes": [{"name": "empty"}, {"name": "part", "payloads": [{"mass": 0.8, "com": [0, 0, 0.05]}]}],
+        "schedule": {"kind": "periodic", "sequence": ["empty", "part"], "period": 4.0},
+        "reference": {"kind": "fourier", "base_frequency": 0.25, "harmonics": 3, "fraction": 0.5},
+        "controller": {"kind": kind, **controller},
+        "simulation": {"duration": 16.0, "control": "sampled", "control_rate": 1000.0},
+    }, base)
+
+
+@pytest.mark.parametrize(("kind", "kd"), [("slotine_li_bank", None), ("slotine_li", 4.0), ("mode_bank", None)])
+def test_positive_parameters_adapt_with_the_laws_own_joint_scale(kind: str, kd: float | None, tmp_path: Path) -> None:
+    """Γ of an armature or friction parameter = γ · K_D,jj for Slotine–Li (s ≈ K_D⁻¹Wθ̃), γ · D_jj(q0)² for
+    computed torque (its regressor is D̂⁻¹W)."""
+    sc = _friction_arm_of_our_own(tmp_path, kind, **({} if kd is None else {"KD": kd}))
+    d = np.diag(sc.builder.reference_inertia())
+    per_joint = {"slotine_li_bank": 10.0 * d, "slotine_li": np.full(5, 4.0), "mode_bank": d**2}[kind]
+    gam = sc.builder.gamma_matrix([sc.modes[0]])[0]
+    lay = sc.robot.layout
+    assert lay.viscous is not None
+    assert lay.coulomb is not None
+    for block in (lay.armature, lay.viscous, lay.coulomb):
+        assert np.allclose(gam[block], per_joint, rtol=1e-12)
+
+
+def test_slotine_li_learns_a_light_wrists_friction(tmp_path: Path) -> None:
+    """With Γ ∝ D_jj² (the computed-torque scale) the wrist's friction hardly moved: after 16 s its estimates were
+    still 19.9 % and 20.0 % off (they start 20 % low) and the 2nd-visit RMS was 48.9/35.7 mrad (empty/part). With
+    Γ ∝ K_D,jj the last two joints' estimates end 0.4–13.3 % off and the 2nd-visit RMS is 25.2/18.2 mrad. Bounds:
+    18 % off (the old scale's 19.9 % fails it) and 1.3× the RMS (the old scale's is 1.9×)."""
+    sc = _friction_arm_of_our_own(tmp_path, "slotine_li_bank")
+    result = sc.run()
+    lay = sc.robot.layout
+    assert lay.viscous is not None
+    assert lay.coulomb is not None
+    true, end = result.theta_true[0], result.theta_hat[-1, 0]
+    for block in (lay.viscous, lay.coulomb):
+        off = np.abs(end[block] - true[block]) / true[block]
+        assert np.all(off[3:] <= 0.18), off  # measured 0.036 and 0.133 (viscous), 0.004 and 0.133 (Coulomb)
+    rms = result.visits().rms_by_mode()
+    assert rms["empty"][1] <= 1.3 * 0.0252, rms
+    assert rms["part"][1] <= 1.3 * 0.0182, rms

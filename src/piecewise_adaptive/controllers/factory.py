@@ -144,23 +144,36 @@ class ControllerBuilder:
             rows.append(1.0 / g if c.gamma_convention == "inverse" else g)
         gam = np.array(rows)
         if c.consistency == "logdet":  # the positive scalars get their scale (see positive_scales)
-            gam[:, self.robot.layout.inertial.stop:] *= self.positive_scales() ** 2
+            gam[:, self.robot.layout.inertial.stop:] *= self.positive_gains()
         gam[:, self.frozen_mask()] = 0.0
         return gam
 
-    def positive_scales(self) -> FloatArray:
-        """Scale of each armature [kg·m²], viscous [N·m·s/rad] and Coulomb [N·m] parameter: D_jj(q0) of its joint.
+    def positive_gains(self) -> FloatArray:
+        """The factor of γ in Γ for each armature [kg·m²], viscous [N·m·s/rad] and Coulomb [N·m] parameter.
 
-        With ``consistency = "logdet"`` these parameters adapt with Γ = γ · scale² (γ the same dimensionless
-        number as the inertial block's, 1 s⁻¹ and 1 s⁻² folded into the friction scales) and are kept ≥ 0 by
-        projection (a bound at 0 after each step), so that one γ means the same on every joint of any arm, a
-        parameter that starts at 0 can still grow, and the Lyapunov balance holds (a component held at 0 whose
-        true value is 0 has θ̃ = 0 and leaves V̇ unchanged).
+        With ``consistency = "logdet"`` these parameters adapt with Γ = γ · this factor (γ the same dimensionless
+        number as the inertial block's, units of 1 s folded in) and are kept ≥ 0 by projection (a bound at 0 after
+        each step), so that one γ means the same on every joint of any arm, a parameter that starts at 0 can still
+        grow, and the Lyapunov balance holds (a component held at 0 whose true value is 0 has θ̃ = 0 and leaves V̇
+        unchanged). The factor follows how the law's regressor column reaches the tracking error:
+
+        - computed torque: D_jj(q0)² of the joint, the arm as loaded (its regressor is D̂⁻¹W, so the column of a
+          joint's parameter scales like 1/D_jj and the adaptation rate like Γ_jj / D_jj²);
+        - Slotine–Li: K_D,jj of the joint (K_D absolute where given, else KD_bandwidth · D_jj(q0)): s settles to
+          about K_D⁻¹Wθ̃, so the rate of the parameter is about Γ_jj E[W_j²] / K_D,jj. (A factor D_jj² here made a
+          wrist's friction adapt about 10⁻³ times slower than a shoulder's: friction hardly moved in 40 s.)
         """
+        c = self.settings
         diag = np.diag(self.reference_inertia())
+        if c.kind in ("slotine_li", "slotine_li_bank", "passivity_nominal"):
+            if c.kd is None:
+                per_joint = _checks.positive(c.kd_bandwidth, "KD_bandwidth [1/s]") * diag
+            else:
+                per_joint = np.diag(PassivityGains.make(c.lam, c.kd, self.robot.nv).kd).copy()
+        else:
+            per_joint = diag**2
         lay = self.robot.layout
-        groups = 3 if lay.viscous is not None else 1
-        out: FloatArray = np.tile(diag, groups)
+        out: FloatArray = np.tile(per_joint, 3 if lay.viscous is not None else 1)
         return out
 
     def _gamma_of(self, mode: Mode) -> Any:  # noqa: ANN401 (a number, a vector or "relative", checked by the caller)
