@@ -50,3 +50,21 @@ def test_the_report_tabulates_every_run(tmp_path: Path, monkeypatch: pytest.Monk
     biased = next(line for line in text.splitlines() if line.startswith("| mode_bank | σ = 0.05 1/s |"))
     assert float(biased.rstrip(" |").rsplit("|", 1)[1]) > 0.0  # the peak parameter error
     assert "## UR5 payload cycle" in text
+
+
+def test_condition_c_is_set_against_b_and_the_error_located_joint_by_joint() -> None:
+    def run(case: str, rms: list[float], law: str = "mode_bank") -> learning.LearningRun:
+        return learning.LearningRun(case, law, "gradient", "none", {"empty": rms}, {"empty": [0.05, 0.03, 0.015]},
+                                    {"empty": None}, 0.1, None, 1.0, (0.001, 0.06), (2.0, 0.02),
+                                    (0.01, -0.09), (0.02, -0.08), (1.0 / 200.0, 1.0 / 2.0))
+    runs = [run("b", [4e-3, 2e-3, 1e-3, 1e-3]), run("c_model", [8e-3, 4e-3, 2.5e-3, 3.5e-3])]
+    text = "\n".join(learning._real_conditions(runs))
+    row = next(line for line in text.splitlines() if line.startswith("| mode_bank | gradient |"))
+    assert "empty: 3.50×" in row  # the worst visit from the 3rd on: 3.5/1, not 2.5/1
+    assert "empty: 1.50" in row  # validation after the 3rd visit [%]
+    assert "1.00 60.00" in row  # per-joint RMS [mrad]
+    assert "+0.010 -0.090" in row
+    assert "on each joint costs, in mrad:" in text
+    assert "- mode_bank: 0.05 5.00" in text  # 0.01 N·m × sensitivity [rad/(N·m)] in mrad
+    assert "light joint 2" in text
+    assert learning._real_conditions([runs[1]]) == []  # no (b) run to set it against

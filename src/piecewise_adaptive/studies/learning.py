@@ -50,7 +50,11 @@ REMEDIES: dict[str, dict[str, float]] = {"none": {"sigma": 0.0}, "σ = 0.05 1/s"
 @dataclass(frozen=True)
 class LearningRun:
     """One run's figures: per mode, the visits' RMS [rad] and validation errors [-], the time [s] its first visit
-    took to bring the validation error below 2 % (None: never), and the peak ‖θ̂ − θ*‖/‖θ*‖ over the run."""
+    took to bring the validation error below 2 % (None: never), the peak ‖θ̂ − θ*‖/‖θ*‖ over the run, and where
+    the error sits: per joint, the RMS of q − q_d [rad] over the run's second half, D_jj(q0) [kg·m²], the tracking
+    error a steady torque error makes [rad/(N·m)] (computed torque 1/(K0_j D_jj), Slotine–Li 1/(K_D,jj Λ_jj), the
+    first mode's gains), and (a model with friction) the errors of the last mode's viscous [N·m·s/rad] and Coulomb
+    [N·m] estimates at the end."""
 
     case: str
     law: str
@@ -62,6 +66,11 @@ class LearningRun:
     peak_parameter_error: float
     stopped: str | None
     seconds: float
+    joint_rms: tuple[float, ...] = ()
+    inertia: tuple[float, ...] = ()
+    viscous_error: tuple[float, ...] = ()
+    coulomb_error: tuple[float, ...] = ()
+    sensitivity: tuple[float, ...] = ()  # per joint, the tracking error a steady torque error makes [rad/(N·m)]
 
 
 def scenario_for(case: str, law: ControllerKind, method: LearningMethod, remedy: str = "none",
@@ -126,8 +135,21 @@ def run_one(case: str, law: ControllerKind, method: LearningMethod, remedy: str 
     true = result.theta_true[result.mode]
     active = result.theta_hat[np.arange(len(result.t)), result.slot_of_mode[result.mode]]
     peak = float(np.max(np.linalg.norm(active - true, axis=1) / np.linalg.norm(true, axis=1)))
+    late = result.t >= 0.5 * result.t[-1]
+    joint_rms = tuple(float(x) for x in np.sqrt(np.mean((result.q - result.q_des)[late] ** 2, axis=0)))
+    lay, last = sc.robot.layout, int(result.mode[-1])
+    end = result.theta_hat[-1, result.slot_of_mode[last]] - result.theta_true[last]
+    viscous = () if lay.viscous is None else tuple(float(x) for x in end[lay.viscous])
+    coulomb = () if lay.coulomb is None else tuple(float(x) for x in end[lay.coulomb])
+    d = np.diag(sc.builder.reference_inertia())
+    if law in ("slotine_li", "slotine_li_bank"):
+        g = sc.builder.passivity_gains()[0]
+        per_torque = 1.0 / (np.diag(g.kd) * np.diag(g.lam))
+    else:
+        per_torque = 1.0 / (sc.builder.mode_gains()[0].k0 * d)
+    inertia, sensitivity = tuple(float(x) for x in d), tuple(float(x) for x in per_torque)
     return LearningRun(case, law, method, remedy, result.visits().rms_by_mode(), validation, first, peak, None,
-                       time.perf_counter() - start)
+                       time.perf_counter() - start, joint_rms, inertia, viscous, coulomb, sensitivity)
 
 
 def study_runs() -> list[tuple[str, ControllerKind, LearningMethod, str]]:
@@ -191,5 +213,54 @@ def render(runs: list[LearningRun], seconds: float) -> str:
                 two = "; ".join(f"{m}: {'–' if t is None else f'{t:.2f}'}" for m, t in r.to_two_percent.items())
                 lines.append(f"| {r.law} | {r.method} | {val} | {two} | {rms} |")
         lines.append("")
+    lines += _real_conditions(runs)
     lines += ["Regenerate with `make learning` (writes this file) at a clean commit.", ""]
     return "\n".join(lines)
+
+
+def _ratio_from_third(c: Sequence[float], b: Sequence[float]) -> float:
+    """The largest RMS ratio (c)/(b) over the visits from the 3rd on (NaN: fewer than three)."""
+    pairs = [x / y for x, y in zip(c[2:], b[2:], strict=False) if y > 0.0]
+    return max(pairs) if pairs else float("nan")
+
+
+def _real_conditions(runs: list[LearningRun]) -> list[str]:
+    """Condition (c) against (b), law by law, and where the error of each (c) run sits joint by joint."""
+    by_key = {(r.case, r.law, r.method): r for r in runs if r.stopped is None}
+    pairs = [(by_key[("c_model", law, m)], by_key[("b", law, m)]) for (case, law, m) in list(by_key)
+             if case == "c_model" and ("b", law, m) in by_key]
+    if not pairs:
+        return []
+    lines = ["## Condition (c) against (b), and where the error sits", "",
+             "*(c)/(b)*: the largest ratio of the per-visit RMS under (c), friction modelled, to the same law's under "
+             "(b), over the visits from the 3rd on (the issue's floor is 3×); *validation after the 3rd visit* under "
+             "(c), friction included (floor 2 %). Per joint, over the run's second half: the RMS of q − q_d [mrad], "
+             "and at the end the error of the last mode's viscous [N·m·s/rad] and Coulomb [N·m] estimates.", "",
+             "| law | learning | (c)/(b) per mode | validation after the 3rd visit [%] | RMS per joint (c) [mrad] | "
+             "RMS per joint (b) [mrad] | viscous error | Coulomb error |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for c, b in pairs:
+        ratio = "; ".join(f"{m}: {_ratio_from_third(c.rms[m], b.rms.get(m, [])):.2f}×" for m in c.rms)
+        third = "; ".join(f"{m}: {100 * v[2]:.2f}" if len(v) > 2 else f"{m}: –" for m, v in c.validation.items())
+        joints = " ".join(f"{1e3 * x:.2f}" for x in c.joint_rms)
+        joints_b = " ".join(f"{1e3 * x:.2f}" for x in b.joint_rms)
+        visc = " ".join(f"{x:+.3f}" for x in c.viscous_error) or "–"
+        coul = " ".join(f"{x:+.3f}" for x in c.coulomb_error) or "–"
+        lines.append(f"| {c.law} | {c.method} | {ratio} | {third} | {joints} | {joints_b} | {visc} | {coul} |")
+    inertia = pairs[0][0].inertia
+    light = int(np.argmin(inertia))
+    per = {c.law: c.sensitivity for c, _ in pairs}
+    lines += ["", f"D_jj(q0) [kg·m²], joint by joint: {' '.join(f'{x:.4f}' for x in inertia)}. A steady torque error "
+              f"Δτ_j on joint j makes a tracking error of about Δτ_j/(K0_j·D_jj) under computed torque (K0 e = D̂⁻¹Δτ) "
+              f"and Δτ_j/(K_D,jj·Λ_jj) under Slotine–Li (K_D s = Δτ, e ≈ Λ⁻¹s). With the cycle's gains, 0.01 N·m "
+              f"of friction error on each joint costs, in mrad:", ""]
+    lines += [f"- {law}: {' '.join(f'{10.0 * x:.2f}' for x in values)}" for law, values in per.items()]
+    lines += ["", f"Computed torque divides by the inertia, so its light joint {light + 1} needs a friction estimate "
+              "many times finer than Slotine–Li's with an absolute K_D. It also learns that joint's friction more "
+              "slowly. Its gradient term is driven by BᵀPe, a small multiple of the tracking error. Its concurrent "
+              "term's power balance is one scalar equation per sample, in which a light joint's friction power is a "
+              "small part. The data then pin that friction only loosely (the table's last columns), while the "
+              "validation error, dominated by the heavy joints' torques, stays low. **What to pick** under noise "
+              "and friction: `slotine_li_bank`, with the friction in the model. A computed-torque law needs the "
+              "friction of its light joints known in advance.", ""]
+    return lines
