@@ -68,3 +68,17 @@ def test_condition_c_is_set_against_b_and_the_error_located_joint_by_joint() -> 
     assert "- mode_bank: 0.05 5.00" in text  # 0.01 N·m × sensitivity [rad/(N·m)] in mrad
     assert "light joint 2" in text
     assert learning._real_conditions([runs[1]]) == []  # no (b) run to set it against
+
+
+def test_case_one_learns_in_the_logdet_metric_and_its_plain_law_stops_with_advice_that_works() -> None:
+    """The thesis's consistency = "none" with concurrent learning stops at 1.007 s (D̂ indefinite); its advice,
+    consistency = "logdet", runs and learns: measured 1.58 % validation error after 3 s (the gradient law, with the
+    thesis's Γ = 0.001, stays at the initial 20 %); bound 4 %."""
+    assert learning.scenario_for("case1", "mode_bank", "concurrent").controller.consistency == "logdet"
+    plain = learning.run_one("case1_plain", "mode_bank", "concurrent", duration=1.5)
+    assert plain.stopped is not None
+    assert "not positive definite" in plain.stopped
+    assert "Use consistency = 'logdet'" in plain.stopped
+    followed = learning.run_one("case1", "mode_bank", "concurrent", duration=3.0)
+    assert followed.stopped is None
+    assert followed.validation["heavy"][0] <= 0.04

@@ -36,7 +36,10 @@ BANK_LAWS: tuple[ControllerKind, ...] = ("mode_bank", "slotine_li_bank")
 #: case -> what it is, for the report
 CASES = {
     "ur5": "UR5 payload cycle, continuous time, 80 s",
-    "case1": "thesis Case I arm (two links, payload switching), its own settings",
+    "case1": "thesis Case I arm (two links, payload switching), its own settings but consistency = \"logdet\"",
+    "case1_plain": "thesis Case I arm with its own consistency = \"none\" (the thesis's plain law): the prediction "
+                   "terms drive a computed-torque law's D̂ indefinite, and the run stops with the advice to use "
+                   "consistency = \"logdet\" (the rows above follow it)",
     "b": "UR5 cycle, condition (b): sampled 1 kHz, finite-difference q̈",
     "c_model": "UR5 cycle, condition (c) (noise q 1e-5 rad, q̇ 1e-3 rad/s, plant friction 0.5 N·m·s/rad and 0.5 N·m, "
                "σ = 0.05 1/s) with the friction in the controller's model",
@@ -78,8 +81,10 @@ def scenario_for(case: str, law: ControllerKind, method: LearningMethod, remedy:
     """The scenario of one run of the study."""
     if case == "ur5":
         sc = load_scenario("ur5_payload_cycle")
-    elif case == "case1":
+    elif case in ("case1", "case1_plain"):
         sc = load_scenario("thesis_case1_adaptive")
+        if case == "case1":
+            sc = sc.replace(controller=dataclasses.replace(sc.controller, consistency="logdet"))
     elif case == "c_model":  # the plant's friction in every mode's model (θ* has it), none plant-only
         data = tomllib.loads((SCENARIO_DIR / "ur5_payload_cycle.toml").read_text())
         data["robot"]["friction"] = True
@@ -156,6 +161,7 @@ def study_runs() -> list[tuple[str, ControllerKind, LearningMethod, str]]:
     """Every (case, law, method, remedy) of the study."""
     out: list[tuple[str, ControllerKind, LearningMethod, str]] = []
     out += [(case, law, m, "none") for case in ("ur5", "case1") for law in LAWS for m in METHODS]
+    out += [("case1_plain", law, "concurrent", "none") for law in ("mode_bank", "computed_torque")]
     out += [(case, law, m, "none") for case in ("b", "c_model") for law in BANK_LAWS
             for m in ("gradient", "concurrent")]
     out += [("c_biased", law, "concurrent", r) for law in BANK_LAWS for r in REMEDIES]
