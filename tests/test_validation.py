@@ -74,6 +74,7 @@ def test_a_run_reports_each_visit_from_its_last_estimate_and_the_bank_learns() -
         assert errors[1] <= 0.8 * errors[0]
         assert 0.01 < errors[0] < 0.2  # measured 0.081 (empty) and 0.093 (carrying)
     assert "pred. err" in str(table)
+    assert result.validation_errors(sc.robot) == table  # the method next to visits() is the same table
 
 
 def test_bad_inputs_are_refused(arm: pa.Robot) -> None:

@@ -9,7 +9,7 @@ import json
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -17,6 +17,11 @@ from piecewise_adaptive import _files
 from piecewise_adaptive._typing import FloatArray, IntArray
 from piecewise_adaptive.errors import ConfigError, ResultFileError
 from piecewise_adaptive.payloads import Payload
+from piecewise_adaptive.validation import ValidationVisits, validation_errors
+
+if TYPE_CHECKING:
+    from piecewise_adaptive.reference import Reference
+    from piecewise_adaptive.robot import Robot
 
 _ARRAYS = (
     "t", "q", "v", "q_des", "v_des", "tau", "mode", "theta_hat", "theta_true", "V", "slot_of_mode", "saturations",
@@ -182,6 +187,13 @@ class Result:
         change = np.flatnonzero(np.diff(self.mode) != 0) + 1
         bounds = np.concatenate([[0], change, [len(self.t)]])
         return [(int(a), int(b)) for a, b in itertools.pairwise(bounds)]
+
+    def validation_errors(
+        self, robot: Robot, reference: Reference | None = None, *, duration: float | None = None, samples: int = 500,
+    ) -> ValidationVisits:
+        """Per visit, what the visited slot knows of its mode's dynamics: ‖W(θ̂_i − θ*_i)‖/‖Wθ*_i‖ [-] at the visit's
+        end on a motion the run never tracked (``pa.validation_errors``; ``robot`` the run's model)."""
+        return validation_errors(self, robot, reference, duration=duration, samples=samples)
 
     def visits(self) -> Visits:
         """One row per visit of a mode, in time order."""

@@ -14,15 +14,32 @@ the model has them). It measures only the identifiable part of θ: a parameter t
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any, Protocol
 
 import numpy as np
 
-from piecewise_adaptive._typing import FloatArray
+from piecewise_adaptive._typing import FloatArray, IntArray
 from piecewise_adaptive.errors import ConfigError
 from piecewise_adaptive.reference import Fourier, Reference
-from piecewise_adaptive.result import Result
 from piecewise_adaptive.robot import Robot
+
+
+class Run(Protocol):
+    """What ``validation_errors`` reads of a run: a ``pa.Result`` (which offers it as a method, so this module may
+    not import it)."""
+
+    theta_hat: FloatArray
+    theta_true: FloatArray
+    slot_of_mode: IntArray
+    mode_names: list[str]
+    parameter_names: list[str]
+    info: Any
+
+    def segments(self) -> list[tuple[int, int]]: ...
+
+    def visits(self) -> Sequence[Any]: ...
 
 
 @dataclass(frozen=True)
@@ -81,7 +98,7 @@ def prediction_error(w: FloatArray, theta_hat: FloatArray, theta_true: FloatArra
 
 
 def validation_errors(
-    result: Result, robot: Robot, reference: Reference | None = None, *, duration: float | None = None,
+    result: Run, robot: Robot, reference: Reference | None = None, *, duration: float | None = None,
     samples: int = 500,
 ) -> ValidationVisits:
     """Per visit, the prediction error of the visited mode's estimate at the visit's end.
