@@ -99,7 +99,8 @@ def _balance_terms(ctrl: BankLaw, theta: np.ndarray) -> list[list[tuple[float, f
 # (law, learning, |balance| measured on a 2 s run, RK4 at 0.5 ms, log-det metric): bounds are 2× it; the
 # composite term with its sign flipped is off by 1.78 (the test below)
 BALANCE_CASES = [("mode_bank", "composite", 9.1e-6), ("mode_bank", "concurrent", 7.9e-5),
-                 ("slotine_li_bank", "concurrent", 9.7e-5)]
+                 ("slotine_li_bank", "concurrent", 9.7e-5), ("computed_torque", "concurrent", 7.9e-5),
+                 ("slotine_li", "composite", 5.3e-6)]  # the single-estimate laws too
 
 
 @pytest.mark.parametrize(("kind", "learning", "measured"), BALANCE_CASES)
@@ -114,7 +115,7 @@ def test_lyapunov_balance_includes_the_prediction_terms(kind: str, learning: str
     terms = _balance_terms(ctrl, theta)
     result = _run(sc, ctrl)
     e = np.hstack([result.error, result.velocity_error])
-    if kind == "mode_bank":
+    if kind in ("mode_bank", "computed_torque"):
         power, c = np.einsum("ti,ti->t", e, e), 2.0  # eᵀQe with Q = I
     else:
         s = result.velocity_error + sc.controller.lam * result.error
