@@ -4,8 +4,10 @@
 
 Prints the switches of the mode the controller used against the true ones, the visits and each mode's validation
 error. The first version (mode_bank): part found after 187 ms, tool never, eight switches between empty and part
-in 2.3 s, the empty slot corrupted to 59 % validation error. Now: every switch found in 6–113 ms, no false switch,
-validation errors 0.05–0.17 % (told: 0.04–0.17 %), RMS on the part's visits 0.11 and 0.14 rad (told: 0.011, 0.0055).
+in 2.3 s, the empty slot corrupted to 59 % validation error. Now: every switch found, the two payloads never seen
+after 100 ms (novelty_dwell) and the later switches in 1–47 ms (6–113 ms with the detection filter's earlier
+40 1/s), no false switch, validation errors 0.05–0.17 % (told: 0.04–0.17 %), RMS on the part's visits 0.105 and
+0.046 rad (0.11 and 0.14 with the earlier filter; told: 0.011, 0.0055).
 """
 
 from __future__ import annotations

@@ -76,8 +76,9 @@ def test_each_switch_is_found_within_100_ms_and_only_once(modes: np.ndarray, pla
     switches = [1.0, 2.0, 3.0]
     t, true, used = _switching_run(detector, estimates, plants, switches, 3.5)
     delays = _delays(t, true, used, switches)
-    # measured: 60, 26 and 47 ms (the filter's 25 ms time constant, then the hysteresis); the floor is 100 ms
-    assert max(delays) <= 0.1
+    # measured: 13, 5 and 14 ms (the filter's 5 ms time constant, then the hysteresis; 60, 26 and 47 ms with the
+    # earlier 25 ms one); the issue's floor is 100 ms, the bound 2× the slowest
+    assert max(delays) <= 0.03
     assert np.count_nonzero(np.diff(used)) == len(switches)  # one decision per switch: no chatter
 
 
@@ -216,11 +217,15 @@ def test_the_scenario_file_takes_every_detection_key(tmp_path: Path) -> None:
 @pytest.mark.slow
 def test_an_own_arm_with_three_payloads_finds_every_switch_without_chatter() -> None:
     """The independent check's 5-joint arm (benchmarks/detection_own_arm): the first version chattered 8 times in
-    2.3 s, never used the third mode and corrupted a slot to 59 %. Measured now: 5 switches for 5, delays 6–113 ms,
-    every slot within 0.17 % validation error (told: 0.17 % at worst); bounds: no extra switch, 150 ms, 0.5 %."""
+    2.3 s, never used the third mode and corrupted a slot to 59 %. Measured now: 5 switches for 5, delays 100 and
+    100 ms for the two payloads never seen (novelty_dwell), then 1, 47 and 8 ms (6–113 ms with the detection filter's
+    earlier 40 1/s), every slot within 0.17 % validation error (told: 0.17 % at worst); bounds: no extra switch,
+    150 ms for a new payload, 2× the slowest after, 0.5 %."""
     root = Path(__file__).resolve().parents[2] / "benchmarks" / "detection_own_arm"
     sc = pa.load_scenario(root / "arm5.toml")
     result = sc.run()
     assert np.count_nonzero(np.diff(result.mode_used)) == np.count_nonzero(np.diff(result.mode))
-    assert max(v.detection_delay for v in result.visits()[1:]) <= 0.15
+    visits = result.visits()
+    assert max(v.detection_delay for v in visits[1:3]) <= 0.15
+    assert max(v.detection_delay for v in visits[3:]) <= 0.1
     assert max(v.prediction_error for v in pa.validation_errors(result, sc.robot)) <= 0.005

@@ -41,7 +41,9 @@ from piecewise_adaptive.robot import Robot
 class Detection:
     """The ``[detection]`` settings. ``alpha``, ``beta``: weights of the instantaneous and the averaged normalised
     prediction error; ``forgetting`` λ [1/s]; ``hysteresis`` [-] in [0, 1); ``dwell`` [s]; ``bandwidth`` [1/s] of
-    the detection filter; ``margin``: how many noise floors a better index must win by; ``hints``: hint name ->
+    the detection filter (well above the tracking loop's ~10 1/s and at most about a fifth of the control rate:
+    200 1/s is 5 samples at 1 kHz; with the earlier 40 1/s and λ = 20 1/s the delays were 35–65 ms instead of
+    5–15 ms on the UR5 cycle, with no false switch under noise either way); ``margin``: how many noise floors a better index must win by; ``hints``: hint name ->
     the modes it allows (e.g. {"closed": ["part", "tool"]}); ``give_hint``: in a simulation, the controller is
     given the hint the true mode belongs to (the gripper's open/closed signal of a real cell). A mode is a
     candidate once it has been in use for ``learn_time`` [s] (its model learnt); when the mode in use and every
@@ -51,10 +53,10 @@ class Detection:
     enabled: bool = False
     alpha: float = 1.0
     beta: float = 1.0
-    forgetting: float = 20.0
+    forgetting: float = 100.0
     hysteresis: float = 0.3
     dwell: float = 0.05
-    bandwidth: float = 40.0
+    bandwidth: float = 200.0
     margin: float = 3.0
     give_hint: bool = False
     learn_time: float = 2.0
