@@ -41,14 +41,14 @@ from piecewise_adaptive.robot import Robot
 class Detection:
     """The ``[detection]`` settings. ``alpha``, ``beta``: weights of the instantaneous and the averaged normalised
     prediction error; ``forgetting`` λ [1/s]; ``hysteresis`` [-] in [0, 1); ``dwell`` [s]; ``bandwidth`` [1/s] of
-    the detection filter (well above the tracking loop's ~10 1/s and at most about a fifth of the control rate:
-    200 1/s is 5 samples at 1 kHz; with the earlier 40 1/s and λ = 20 1/s the delays were 35–65 ms instead of
-    5–15 ms on the UR5 cycle, with no false switch under noise either way); ``margin``: how many noise floors a better index must win by; ``hints``: hint name ->
-    the modes it allows (e.g. {"closed": ["part", "tool"]}); ``give_hint``: in a simulation, the controller is
-    given the hint the true mode belongs to (the gripper's open/closed signal of a real cell). A mode is a
-    candidate once it has been in use for ``learn_time`` [s] (its model learnt); when the mode in use and every
-    learnt candidate predict worse than ``novelty`` noise floors for ``novelty_dwell`` [s], the next mode never
-    used yet is taken (a payload not seen before), and learns from its prior."""
+    the detection filter (well above the tracking loop's ~10 1/s and at most about a fifth of the control rate: 200
+    1/s is 5 samples at 1 kHz; with the earlier 40 1/s and λ = 20 1/s the delays were 35–65 ms instead of 5–15 ms on
+    the UR5 cycle, with no false switch under noise either way); ``margin``: how many noise floors a better index
+    must win by; ``hints``: hint name -> the modes it allows (e.g. {"closed": ["part", "tool"]}); ``give_hint``: in
+    a simulation, the controller is given the hint the true mode belongs to (the gripper's open/closed signal of a
+    real cell). A mode is a candidate once it has been in use for ``learn_time`` [s] (its model learnt); when the
+    mode in use and every learnt candidate predict worse than ``novelty`` noise floors for ``novelty_dwell`` [s],
+    the next mode never used yet is taken (a payload not seen before), and learns from its prior."""
 
     enabled: bool = False
     alpha: float = 1.0
