@@ -229,3 +229,14 @@ def test_an_own_arm_with_three_payloads_finds_every_switch_without_chatter() -> 
     assert max(v.detection_delay for v in visits[1:3]) <= 0.15
     assert max(v.detection_delay for v in visits[3:]) <= 0.1
     assert max(v.prediction_error for v in pa.validation_errors(result, sc.robot)) <= 0.005
+
+
+def test_with_no_better_mode_and_no_new_one_the_best_is_trusted_again(modes: np.ndarray) -> None:
+    """A 1.5 kg payload that neither learnt mode (empty, 3 kg) explains, and no mode left unused: the detector uses
+    the better of the two and, after ``novelty_dwell`` without a better one, takes its level as the floor and
+    trusts it again (it adapts). Before, it stayed distrusted for good: measured trusts at 2.5 s, False."""
+    arm = pa.Robot.from_example("ur5")
+    detector = Detector(arm, Detection(enabled=True), ["empty", "carrying"])
+    _, _, used = _switching_run(detector, modes, [arm, arm.with_payload(1.5, [0.0, 0.0, 0.12])], [1.0], 2.5)
+    assert detector.trusts
+    assert np.count_nonzero(np.diff(used)) <= 1  # no chatter between the two wrong models

@@ -14,10 +14,13 @@ and the performance index is
 
 and the controller uses the mode with the smallest J_i among the candidates (all modes, or those a hint
 allows), switching only when it beats the one in use by the factor ``1 − hysteresis``, by more than
-``margin`` times the noise floor (the index of a learnt mode that explains the motion, averaged over about a
-second; a mode still being learnt never sets it), and at least ``dwell`` seconds after the last switch. A mode
-being learnt is left only for one that explains the motion, and never for another new one. Only the slot in use
-adapts.
+``margin`` times the noise floor, and at least ``dwell`` seconds after the last switch. Each learnt mode has a
+floor, its own index while it explains the motion, averaged over about a second (a mode still being learnt
+never sets one); the noise floor is the smallest. A mode is judged against its own floor, since a model is as
+good as it has been: beyond ``novelty`` floors it is distrusted and does not adapt. When no candidate does
+better and no mode is left unused, the motion changed, not the mode: after ``novelty_dwell`` its level becomes
+its floor and it adapts again. A mode being learnt is left only for one that explains the motion, and never
+for another new one. Only the slot in use adapts.
 """
 
 from __future__ import annotations
@@ -122,7 +125,7 @@ class Detector:
         self.memory = np.zeros(k)
         self.index = np.zeros(k)  # J_i
         self.power = 0.0  # running mean of ‖avg u‖² [N²·m²]
-        self.floor = math.nan  # the index of a learnt mode that explains the motion, averaged over ~1 s (NaN: none yet)
+        self.floors = np.full(k, np.nan)  # each learnt mode's index while it explains the motion, over ~1 s (NaN: none)
         self.since = math.inf  # [s] since the last switch
         self.age = 0.0  # [s] since the start
         self.used_for = np.zeros(k)  # [s] each mode has been in use
@@ -200,26 +203,29 @@ class Detector:
             return self.mode
         candidates = np.union1d(learnt, [self.mode])
         current = float(self.index[self.mode])
-        if self.used_for[self.mode] >= s.learn_time:  # the noise floor, from learnt models only (not one being learnt)
-            if math.isnan(self.floor):
-                self.floor = current
-            elif current <= s.novelty * self.floor:
-                self.floor = slow * self.floor + (1.0 - slow) * current
-        floor = 0.0 if math.isnan(self.floor) else self.floor
-        explained = math.isnan(self.floor) or float(self.index[candidates].min()) <= s.novelty * floor
+        if self.used_for[self.mode] >= s.learn_time:  # its floor, from learnt models only (not one being learnt)
+            own = float(self.floors[self.mode])
+            if math.isnan(own) or current <= s.novelty * own:
+                self._set_floor(self.mode, current if math.isnan(own) else slow * own + (1.0 - slow) * current)
+        floor = self.noise
+        explained = bool(np.any(self.index[candidates] <= s.novelty * self._reference(candidates)))
         learning = self.used_for[self.mode] < s.learn_time  # a mode being learnt is expected to predict badly
         self.unexplained = 0.0 if explained or learning else self.unexplained + h
         fresh = allowed[self.used_for[allowed] == 0.0]
-        if self.unexplained >= s.novelty_dwell and fresh.size:  # a mode never used yet: a new payload
-            self.mode, self.since, self.unexplained = int(fresh[0]), 0.0, 0.0
-            return self.mode
+        if self.unexplained >= s.novelty_dwell:
+            if fresh.size:  # a mode never used yet: a new payload
+                self.mode, self.since, self.unexplained = int(fresh[0]), 0.0, 0.0
+                return self.mode
+            if int(candidates[np.argmin(self.index[candidates])]) == self.mode:  # none better, none new: the motion
+                self._set_floor(self.mode, current)  # changed, not the mode; its model is the best there is
+                self.unexplained = 0.0
         best = int(candidates[np.argmin(self.index[candidates])])
         if best == self.mode:
             return self.mode
         gain = self.index[self.mode] - self.index[best]
         better = self.index[best] < (1.0 - s.hysteresis) * self.index[self.mode] and gain > s.margin * floor
         if self.used_for[self.mode] < s.learn_time:  # a mode still being learnt is left only for one that explains
-            better = better and (math.isnan(self.floor) or self.index[best] <= s.novelty * floor)
+            better = better and bool(self.index[best] <= s.novelty * self._reference(np.array([best]))[0])
         if better and self.since >= s.dwell:
             self.mode, self.since = best, 0.0
         return self.mode
@@ -232,16 +238,36 @@ class Detector:
         s = self.settings
         if self.age < 1.0 / s.bandwidth + 1.0 / s.forgetting or self.used_for[self.mode] < s.learn_time or self.alone:
             return True
-        return math.isnan(self.floor) or bool(self.index[self.mode] <= s.novelty * self.floor)
+        return bool(self.index[self.mode] <= s.novelty * self._reference(np.array([self.mode]))[0])
+
+    @property
+    def noise(self) -> float:
+        """The noise floor: the smallest of the learnt modes' floors (0 while none has one)."""
+        known = self.floors[~np.isnan(self.floors)]
+        return float(known.min()) if known.size else 0.0
+
+    def _set_floor(self, mode: int, value: float) -> None:
+        floors = self.floors.copy()  # replaced, never changed in place (snapshots hold the old array)
+        floors[mode] = value
+        self.floors = floors
+
+    def _reference(self, modes: IntArray) -> FloatArray:
+        """What each mode's index is judged against: its own floor (a model is as good as it has been), the noise
+        floor for a mode with none yet, and +inf while no mode has one (everything explains the motion then)."""
+        if np.all(np.isnan(self.floors)):
+            return np.full(modes.shape, np.inf)
+        own = self.floors[modes]
+        out: FloatArray = np.where(np.isnan(own), self.noise, own)
+        return out
 
     def snapshot(self) -> object:
         return (self.p_last, self.beta_last, self.w_p, self.w_beta, self.w_u, self.memory, self.index, self.power,
-                self.floor, self.since, self.age, self.mode, self.started, self.used_for.copy(), self.unexplained,
+                self.floors, self.since, self.age, self.mode, self.started, self.used_for.copy(), self.unexplained,
                 self.alone)
 
     def restore(self, saved: object) -> None:
         values = cast("tuple[Any, ...]", saved)
         (self.p_last, self.beta_last, self.w_p, self.w_beta, self.w_u, self.memory, self.index, self.power,
-         self.floor, self.since, self.age, self.mode, self.started, self.used_for, self.unexplained,
+         self.floors, self.since, self.age, self.mode, self.started, self.used_for, self.unexplained,
          self.alone) = values
         self._loaded = np.full_like(self._loaded, np.nan)  # reloaded on the next step
