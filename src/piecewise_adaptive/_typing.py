@@ -25,6 +25,8 @@ AccelerationSource = Literal["exact", "finite_difference", "noisy"]
 Integrator = Literal["rk45", "rk4"]
 #: How a slot learns: the tracking error only, + the filtered power balance, + a history stack per slot.
 LearningMethod = Literal["gradient", "composite", "concurrent"]
+#: Where a mode taken up as a new payload starts: the closest learnt mode's estimate, or its own initial one.
+NewModeStart = Literal["closest", "prior"]
 
 CONTROLLER_KINDS: tuple[str, ...] = get_args(ControllerKind)
 CONSISTENCIES: tuple[str, ...] = get_args(Consistency)
@@ -35,6 +37,7 @@ CONTROL_MODES: tuple[str, ...] = get_args(ControlMode)
 ACCELERATION_SOURCES: tuple[str, ...] = get_args(AccelerationSource)
 INTEGRATORS: tuple[str, ...] = get_args(Integrator)
 LEARNING_METHODS: tuple[str, ...] = get_args(LearningMethod)
+NEW_MODE_STARTS: tuple[str, ...] = get_args(NewModeStart)
 
 #: Old names still accepted, with a FutureWarning: old -> new.
 RENAMED_KINDS: dict[str, str] = {"adaptive": "computed_torque"}

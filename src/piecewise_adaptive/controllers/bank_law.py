@@ -121,11 +121,12 @@ class BankLaw(Controller):
                         "a physically consistent estimate for consistency = 'logdet' (or use 'none')",
                     )
 
-    def begin_segment(self, mode: int) -> FloatArray:
+    def begin_segment(self, mode: int, start: FloatArray | None = None) -> FloatArray:
+        """z at the start of a segment of ``mode``: its slot's estimate, or ``start`` (a new payload's first)."""
         self.mode = mode
         self._slot = int(self.bank.slot_of_mode[mode])
         self._gamma_active = self.gamma[self._slot]
-        theta = self.bank.estimates[self._slot]
+        theta = self.bank.estimates[self._slot] if start is None else start
         self._ref = theta.copy() if self.adaptation.sigma_target == "entry" else self._prior[self._slot]
         self._trusted, self._adapting = theta.copy(), True
         z = np.zeros(self.n_state)
@@ -160,7 +161,9 @@ class BankLaw(Controller):
         mode = detector.observe(q, v, h, torque, self._mode_estimates(z), hint)
         if mode != self.mode:  # detected: the slot in use changes, z with it; the old slot gets back the estimate
             self.end_segment(self.mode, self._trusted)  # it had before its prediction went bad (rolled back)
-            z[:] = self.begin_segment(mode)
+            closest = detector.new_payload and self.detection.new_from == "closest"  # a new payload: it starts
+            start = self.bank.estimates[int(self.bank.slot_of_mode[detector.closest])] if closest else None  # from
+            z[:] = self.begin_segment(mode, None if start is None else start.copy())  # the closest learnt model
             if self.learner is not None:
                 self.learner.restart(self._slot, q, v, self.direction, self.metric_roots, z[: self._p])
             changed = True

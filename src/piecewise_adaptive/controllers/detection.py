@@ -34,7 +34,7 @@ import numpy as np
 import pinocchio as pin
 
 from piecewise_adaptive import _checks
-from piecewise_adaptive._typing import FloatArray, IntArray
+from piecewise_adaptive._typing import NEW_MODE_STARTS, FloatArray, IntArray, NewModeStart
 from piecewise_adaptive.errors import ConfigError, UnknownNameError
 from piecewise_adaptive.parameters import set_model_parameters
 from piecewise_adaptive.robot import Robot
@@ -51,7 +51,9 @@ class Detection:
     a simulation, the controller is given the hint the true mode belongs to (the gripper's open/closed signal of a
     real cell). A mode is a candidate once it has been in use for ``learn_time`` [s] (its model learnt); when the
     mode in use and every learnt candidate predict worse than ``novelty`` noise floors for ``novelty_dwell`` [s],
-    the next mode never used yet is taken (a payload not seen before), and learns from its prior."""
+    the next mode never used yet is taken (a payload not seen before); ``new_from``: it starts from its own initial
+    estimate ("prior", as a told mode does: the user declared its payload) or from the estimate of the learnt mode
+    that predicts best then ("closest": for a spare mode whose declared payload is only a placeholder)."""
 
     enabled: bool = False
     alpha: float = 1.0
@@ -65,6 +67,7 @@ class Detection:
     learn_time: float = 2.0
     novelty: float = 10.0
     novelty_dwell: float = 0.1
+    new_from: NewModeStart = "prior"
     hints: Mapping[str, Sequence[str]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -84,6 +87,7 @@ class Detection:
         _checks.nonnegative(self.learn_time, "detection learn_time [s]")
         _checks.positive(self.novelty, "detection novelty [noise floors]")
         _checks.nonnegative(self.novelty_dwell, "detection novelty_dwell [s]")
+        _checks.choice(self.new_from, NEW_MODE_STARTS, "detection new_from")
 
     def hint_of(self, mode: str) -> str | None:
         """The first hint whose modes include ``mode`` (None if none does)."""
@@ -131,6 +135,8 @@ class Detector:
         self.used_for = np.zeros(k)  # [s] each mode has been in use
         self.alone = False
         self.unexplained = 0.0  # [s] every learnt model has predicted worse than the novelty threshold
+        self.closest = -1  # the learnt mode that predicted best when the last new payload was taken up (-1: none)
+        self.new_payload = False  # whether the last observe took up a new payload (a mode never used)
 
     def _load(self, estimates: FloatArray) -> None:
         """Write each mode's θ̂ into its model where it changed (the inactive slots never do)."""
@@ -174,6 +180,7 @@ class Detector:
             raise UnknownNameError("detection hint", hint, sorted(self.allowed))
         s = self.settings
         k = len(self.mode_names)
+        self.new_payload = False
         self._load(estimates)
         p = np.array([self._momentum(i, q, v) for i in range(k)])
         beta = np.array([self._beta(i, q, v) for i in range(k)])
@@ -213,8 +220,9 @@ class Detector:
         self.unexplained = 0.0 if explained or learning else self.unexplained + h
         fresh = allowed[self.used_for[allowed] == 0.0]
         if self.unexplained >= s.novelty_dwell:
-            if fresh.size:  # a mode never used yet: a new payload
-                self.mode, self.since, self.unexplained = int(fresh[0]), 0.0, 0.0
+            if fresh.size:  # a mode never used yet: a new payload, from the closest learnt mode's estimate
+                self.closest = int(candidates[np.argmin(self.index[candidates])])
+                self.mode, self.since, self.unexplained, self.new_payload = int(fresh[0]), 0.0, 0.0, True
                 return self.mode
             if int(candidates[np.argmin(self.index[candidates])]) == self.mode:  # none better, none new: the motion
                 self._set_floor(self.mode, current)  # changed, not the mode; its model is the best there is

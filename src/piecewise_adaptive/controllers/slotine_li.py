@@ -184,9 +184,9 @@ class SlotineLi(BankLaw):
         super().select_mode(mode)
         self._key = (0, -1)  # the gains change with the mode
 
-    def begin_segment(self, mode: int) -> FloatArray:
+    def begin_segment(self, mode: int, start: FloatArray | None = None) -> FloatArray:
         self._key = (0, -1)  # the gains change with the mode
-        return super().begin_segment(mode)
+        return super().begin_segment(mode, start)
 
     def lyapunov(self, state: LoopState, z: FloatArray, theta_true: FloatArray) -> float:
         """V = ½ sᵀ D s + ½ Σ_j θ̃_jᵀ Γ_j⁻¹ θ̃_j (eq. 4.35 with one term per slot)."""
