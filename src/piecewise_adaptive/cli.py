@@ -8,6 +8,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from piecewise_adaptive import _interrupt
 from piecewise_adaptive._files import check_writable
 from piecewise_adaptive.controllers import BankLaw
 from piecewise_adaptive.errors import ConfigError, PiecewiseAdaptiveError, SimulationError
@@ -27,8 +28,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     parser = _parser()
     args = parser.parse_args(argv)
+    _interrupt.install()
     try:
-        return int(args.func(args))
+        status = int(args.func(args))
+        _interrupt.check()  # pressed, but its KeyboardInterrupt lost in a finaliser: still an interrupted run
+        return status
     except SimulationError as error:
         print(f"stopped: {_one_line(error)}", file=sys.stderr)
         return 1

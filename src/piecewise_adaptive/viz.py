@@ -21,6 +21,7 @@ import meshcat
 import numpy as np
 from numpy.typing import NDArray
 
+from piecewise_adaptive import _interrupt
 from piecewise_adaptive.errors import ConfigError, VizError
 from piecewise_adaptive.result import Result
 from piecewise_adaptive.robot import Robot
@@ -76,6 +77,7 @@ class Viewer:
         carrying = _carrying(result)
         start = time.perf_counter()
         for i in idx:
+            _interrupt.check()  # a Ctrl-C whose KeyboardInterrupt a finaliser swallowed
             wait = result.t[i] / speed - (time.perf_counter() - start)
             if wait > 0:
                 time.sleep(wait)
