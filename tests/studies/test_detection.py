@@ -31,14 +31,15 @@ def test_a_new_payload_is_taken_up_and_the_report_says_so(tmp_path: Path) -> Non
 @pytest.mark.slow
 @pytest.mark.parametrize(("case", "law"), [("ur5", "mode_bank"), ("ur5_noise", "slotine_li_bank")])
 def test_detection_floors_on_the_ur5_cycle(case: str, law: str) -> None:
-    """The issue's floors on 40 s of the cycle (the study runs 80 s): from each mode's 2nd visit on, a delay ≤ 100
+    """The issue's floors on 32 s of the cycle (each mode's 2nd visit; the study runs 80 s, and 40 s here put the whole
+    suite past 5 minutes): from each mode's 2nd visit on, a delay ≤ 100
     ms after every switch; no false switch, with the noise of q 1e-4 rad and q̇ 1e-3 rad/s. Measured (40 s): 5–15 ms
     (mode_bank, clean), 10–15 ms (slotine_li_bank, noisy), no false switch (35–65 ms with the detection filter's
     earlier 40 1/s); bound the issue's 100 ms and 2× the slowest."""
-    run = detection.run_one(case, law, "detected", None, duration=40.0)  # type: ignore[arg-type]
+    run = detection.run_one(case, law, "detected", None, duration=32.0)  # type: ignore[arg-type]
     assert run.stopped is None
     later = [v[2] for v in run.visits[2:]]
-    assert len(later) == 3
+    assert len(later) == 2
     assert max(later) <= 0.03
     assert run.false_switches == 0
     assert np.isfinite(later).all()
