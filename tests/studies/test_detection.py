@@ -55,3 +55,17 @@ def test_every_case_builds_a_sampled_scenario_with_the_hint_it_says() -> None:
         assert hinted.controller.detection.hint_of(hinted.mode_names[0]) == "open"
         assert hinted.controller.detection.hint_of(hinted.mode_names[1]) == "closed"
     assert detection.scenario_for("ur5_noise", "mode_bank", "told").simulation.position_noise == 1e-4
+
+
+def test_the_unseen_payload_case_and_its_validation_line() -> None:
+    """The payload never seen before comes at 40 s and 64 s; the report lists each visit's validation error."""
+    sc = detection.scenario_for("ur5_unseen", "mode_bank", "detected")
+    assert sc.mode_names == ["empty", "carrying", "unseen"]
+    segments = sc.schedule.segments(80.0)
+    assert [s.start for s in segments if s.mode == "unseen"] == [40.0, 64.0]
+    assert sc.controller.detection.new_from == "closest"
+    run = detection.DetectionRun("ur5_unseen", "mode_bank", "detected", [("empty", 1e-3, 0.0, 0.0),
+                                 ("unseen", 2e-3, 0.1, 0.1)], 0, None, None, (0.0023, 0.0079))
+    text = detection.render([run], 1.0, Path("figures"))
+    assert "Validation error [%] of the visited slot at the end of each visit (empty → unseen):" in text
+    assert "- mode_bank, detected: 0.23 → 0.79" in text

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,15 +25,19 @@ from piecewise_adaptive.controllers.detection import Detection
 from piecewise_adaptive.errors import SimulationError
 from piecewise_adaptive.plotting import save
 from piecewise_adaptive.result import Result
-from piecewise_adaptive.scenario import Scenario, load_scenario
+from piecewise_adaptive.scenario import SCENARIO_DIR, Scenario, load_scenario
 from piecewise_adaptive.simulation import simulate_sampled
 from piecewise_adaptive.studies import _report
+from piecewise_adaptive.validation import validation_errors
 
 LAWS: tuple[ControllerKind, ...] = ("mode_bank", "slotine_li_bank")
 HOW = ("told", "detected", "detected + hint")
 #: case -> (bundled scenario, what it is)
 CASES = {"ur5": ("ur5_payload_cycle", "UR5 payload cycle, 80 s, concurrent learning, clean measurements"),
          "ur5_noise": ("ur5_payload_cycle", "UR5 payload cycle with noise (q 1e-4 rad, q̇ 1e-3 rad/s)"),
+         "ur5_unseen": ("ur5_payload_cycle", "UR5 cycle with a payload never seen before (1.5 kg, its centre of mass "
+                        "off the axis) at 40 s and 64 s, taken by a spare mode; with new_from = \"closest\" every mode "
+                        "taken up as new starts from the learnt one that predicts best, clean measurements"),
          "case1": ("thesis_case1_adaptive", "thesis Case I arm, its own settings"),
          "case2": ("thesis_case2_adaptive", "thesis Case II arm, its own settings")}
 
@@ -48,22 +53,34 @@ class DetectionRun:
     false_switches: int
     stopped: str | None
     figure: str | None
+    validation: tuple[float, ...] = ()  # per visit, the visited slot's validation error at its end [-]
 
 
 def scenario_for(case: str, law: ControllerKind, how: str, duration: float | None = None) -> Scenario:
     """The scenario of one run: sampled at 1 kHz, the law, concurrent learning on the UR5, detection as ``how``."""
     name, _ = CASES[case]
-    sc = load_scenario(name)
+    sc = _with_unseen_payload() if case == "ur5_unseen" else load_scenario(name)
     noise = case == "ur5_noise"
     sim = dataclasses.replace(sc.simulation, control="sampled", control_rate=1000.0,
                               position_noise=1e-4 if noise else 0.0, velocity_noise=1e-3 if noise else 0.0, seed=1)
     names = [m.name for m in sc.modes]
     detection = Detection(enabled=how != "told", give_hint=how == "detected + hint",
-                          hints={"open": names[:1], "closed": names[1:]})
+                          hints={"open": names[:1], "closed": names[1:]},
+                          new_from="closest" if case == "ur5_unseen" else "prior")
     learning = "concurrent" if case.startswith("ur5") else sc.controller.learning
     controller = dataclasses.replace(sc.controller, kind=law, learning=learning, detection=detection)
     sc = dataclasses.replace(sc, controller=controller, simulation=sim)
     return sc.replace(duration=duration, name=f"{case} {law} {how}")
+
+
+def _with_unseen_payload() -> Scenario:
+    """The cycle with a third mode, a 1.5 kg payload off the axis, first at 40 s and again at 64 s."""
+    data = tomllib.loads((SCENARIO_DIR / "ur5_payload_cycle.toml").read_text(encoding="utf-8"))
+    data["modes"].append({"name": "unseen", "payloads": [{"mass": 1.5, "com": [0.04, 0.02, 0.06],
+                                                          "inertia": [0.002, 0.003, 0.002], "frame": "tool0"}]})
+    data["schedule"]["sequence"] = ["empty", "carrying", "empty", "carrying", "empty", "unseen", "empty", "carrying",
+                                    "unseen", "empty"]
+    return Scenario.from_dict(data, SCENARIO_DIR)
 
 
 def run_one(case: str, law: ControllerKind, how: str, out_dir: Path | None, duration: float | None = None
@@ -87,13 +104,14 @@ def run_one(case: str, law: ControllerKind, how: str, out_dir: Path | None, dura
     except SimulationError as error:
         return DetectionRun(case, law, how, [], 0, str(error), None)
     visits = [(v.mode, v.rms_error, v.detection_delay, v.wrong_time) for v in result.visits()]
+    validation = tuple(v.prediction_error for v in validation_errors(result, sc.robot)) if case == "ur5_unseen" else ()
     used_switches = int(np.count_nonzero(np.diff(result.mode_used)))
     true_switches = int(np.count_nonzero(np.diff(result.mode)))
     figure = None
     if out_dir is not None and case == "ur5" and how == "detected":
         figure = f"detection_{law}.png"
         _figure(result, np.array(indices), sc.simulation.control_rate, out_dir / figure)
-    return DetectionRun(case, law, how, visits, max(0, used_switches - true_switches), None, figure)
+    return DetectionRun(case, law, how, visits, max(0, used_switches - true_switches), None, figure, validation)
 
 
 def _figure(result: Result, indices: np.ndarray, rate: float, path: Path) -> None:
@@ -156,6 +174,12 @@ def render(runs: list[DetectionRun], seconds: float, figures: Path) -> str:
                          f"{_row([v[2] for v in r.visits], 1e3, 0)} | {_row([v[3] for v in r.visits], 1e3, 0)} | "
                          f"{r.false_switches} |")
         lines.append("")
+        checked = [r for r in rows if r.validation]
+        if checked:
+            modes = " → ".join(v[0] for v in checked[0].visits)
+            lines += [f"Validation error [%] of the visited slot at the end of each visit ({modes}):", ""]
+            lines += [f"- {r.law}, {r.how}: {_row(r.validation, 100.0, 2)}" for r in checked]
+            lines.append("")
         for r in rows:
             if r.figure is not None:
                 lines += [f"![{r.law}, detected]({(figures / r.figure).as_posix()})", ""]
