@@ -1,5 +1,6 @@
-"""Concurrent learning on an arm of our own: the 7-joint arm of tests/controllers/test_learning_floors.py (three
-payloads, 3 s visits), run for five visits each (45 s). Prints the per-visit RMS and validation errors.
+"""Concurrent learning on an arm of our own: the 7-joint arm of the learning floors (tests/helpers.py,
+three_payload_arm: three payloads, 3 s visits), run for five visits each (45 s).
+Prints the per-visit RMS and validation errors.
 
     .venv/bin/python benchmarks/learning_own_arm.py [mode_bank|slotine_li_bank]
 
@@ -19,24 +20,12 @@ import numpy as np
 import piecewise_adaptive as pa
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from helpers import arm_urdf  # the tests' URDF writer, so that the arm is the tests' own
+from helpers import three_payload_arm  # the tests' own arm, so that this is the floors' arm
 
 
 def main(law: str = "mode_bank") -> None:
     with tempfile.TemporaryDirectory() as tmp:
-        base = Path(tmp)
-        (base / "own7.urdf").write_text(arm_urdf(7, masses=(5.0, 4.0, 3.0, 1.5, 1.0, 0.6, 0.4)))
-        sc = pa.Scenario.from_dict({
-            "robot": {"urdf": "own7.urdf"},
-            "modes": [{"name": "part", "payloads": [{"mass": 1.0, "com": [0, 0, 0.05]}]},
-                      {"name": "heavy", "payloads": [{"mass": 2.5, "com": [0.03, 0, 0.08]}]},
-                      {"name": "tool", "payloads": [{"mass": 0.6, "com": [0, 0.05, 0.12],
-                                                     "inertia": [0.002, 0.003, 0.001]}]}],
-            "schedule": {"kind": "periodic", "sequence": ["part", "heavy", "tool"], "period": 3.0},
-            "reference": {"kind": "fourier", "base_frequency": 0.25, "harmonics": 3, "fraction": 0.5},
-            "controller": {"kind": law, "learning": "concurrent"},
-            "simulation": {"duration": 45.0},
-        }, base)
+        sc = three_payload_arm(law, Path(tmp), duration=45.0)
         result = sc.run()
         print(result.visits())
         print(pa.validation_errors(result, sc.robot))

@@ -77,6 +77,24 @@ def arm_urdf(
     return "\n".join(parts)
 
 
+def three_payload_arm(kind: str, base: Path, learning: str = "concurrent", duration: float = 27.0
+                      ) -> pa.Scenario:
+    """An arm of our own, 7 joints, carrying three different payloads in turn, 3 s each (the default 27 s: three
+    visits of each)."""
+    (base / "own7.urdf").write_text(arm_urdf(7, masses=(5.0, 4.0, 3.0, 1.5, 1.0, 0.6, 0.4)))
+    return pa.Scenario.from_dict({
+        "robot": {"urdf": "own7.urdf"},
+        "modes": [{"name": "part", "payloads": [{"mass": 1.0, "com": [0, 0, 0.05]}]},
+                  {"name": "heavy", "payloads": [{"mass": 2.5, "com": [0.03, 0, 0.08]}]},
+                  {"name": "tool", "payloads": [{"mass": 0.6, "com": [0, 0.05, 0.12],
+                                                 "inertia": [0.002, 0.003, 0.001]}]}],
+        "schedule": {"kind": "periodic", "sequence": ["part", "heavy", "tool"], "period": 3.0},
+        "reference": {"kind": "fourier", "base_frequency": 0.25, "harmonics": 3, "fraction": 0.5},
+        "controller": {"kind": kind, "learning": learning},
+        "simulation": {"duration": duration},
+    }, base)
+
+
 def friction_arm() -> tuple[pa.Robot, dict[str, pa.Robot]]:
     """The UR5 with viscous and Coulomb friction in its model, and its modes: empty and a 2 kg part."""
     arm = pa.Robot.from_example("ur5", friction=True)

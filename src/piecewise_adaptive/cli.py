@@ -5,8 +5,9 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 from piecewise_adaptive import _interrupt
 from piecewise_adaptive._files import check_writable
@@ -87,34 +88,33 @@ def _parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--duration", type=float, help="shorten every run to this many seconds")
     cmp_.add_argument("--quiet", action="store_true", help="no progress bar")
     cmp_.set_defaults(func=_compare)
-    rob = sub.add_parser("robustness", help="UR5 gain sweep 0.1x-100x, warm start, drift: a report")
-    rob.add_argument("--report", type=Path, default=Path("out/robustness.md"), help="report file")
-    rob.add_argument("--duration", type=float, default=200.0, help="length of each sweep run [s]")
-    rob.add_argument("--workers", type=int, default=-1, help="runs at a time (default -1: every core)")
-    rob.set_defaults(func=_robustness)
-    rt = sub.add_parser("realtime", help="the four laws in a digital loop: sampling, noise, friction, limits")
-    rt.add_argument("--report", type=Path, default=Path("out/realtime.md"), help="report file")
-    rt.add_argument("--duration", type=float, help="shorten every run to this many seconds")
-    rt.add_argument("--workers", type=int, default=-1, help="runs at a time (default -1: every core)")
-    rt.set_defaults(func=_realtime)
-    mc = sub.add_parser("montecarlo", help="the UR5 cycle with random payloads and initial estimates: a report")
-    mc.add_argument("--report", type=Path, default=Path("out/montecarlo.md"), help="report file (and .csv beside it)")
+    _report_command(sub, "robustness", "UR5 gain sweep 0.1x-100x, warm start, drift: a report", "robustness.md",
+                    _robustness, duration=200.0, duration_help="length of each sweep run [s]")
+    _report_command(sub, "realtime", "the four laws in a digital loop: sampling, noise, friction, limits",
+                    "realtime.md", _realtime)
+    mc = _report_command(sub, "montecarlo", "the UR5 cycle with random payloads and initial estimates: a report",
+                         "montecarlo.md", _montecarlo, report_help="report file (and .csv beside it)")
     mc.add_argument("--runs", type=int, default=200, help="draws (default 200), each run with both bank laws")
-    mc.add_argument("--duration", type=float, help="shorten every run to this many seconds")
-    mc.add_argument("--workers", type=int, default=-1, help="runs at a time (default -1: every core)")
-    mc.set_defaults(func=_montecarlo)
-    le = sub.add_parser("learning", help="gradient vs composite vs concurrent learning for the four laws: a report")
-    le.add_argument("--report", type=Path, default=Path("out/learning.md"), help="report file")
-    le.add_argument("--duration", type=float, help="shorten every run to this many seconds")
-    le.add_argument("--workers", type=int, default=-1, help="runs at a time (default -1: every core)")
-    le.set_defaults(func=_learning)
-    de = sub.add_parser("detect", help="modes detected, not told: told vs detected vs detected with a hint, a report")
-    de.add_argument("--report", type=Path, default=Path("out/detection.md"), help="report file")
+    _report_command(sub, "learning", "gradient vs composite vs concurrent learning for the four laws: a report",
+                    "learning.md", _learning)
+    de = _report_command(sub, "detect", "modes detected, not told: told vs detected vs detected with a hint, a report",
+                         "detection.md", _detect)
     de.add_argument("--out", type=Path, default=Path("out/detection"), help="directory for the figures")
-    de.add_argument("--duration", type=float, help="shorten every run to this many seconds")
-    de.add_argument("--workers", type=int, default=-1, help="runs at a time (default -1: every core)")
-    de.set_defaults(func=_detect)
     return parser
+
+
+def _report_command(
+    sub: Any, name: str, help_: str, report: str, func: Callable[[argparse.Namespace], int], *,  # noqa: ANN401
+    report_help: str = "report file", duration: float | None = None,
+    duration_help: str = "shorten every run to this many seconds",
+) -> argparse.ArgumentParser:
+    """A study command that writes a report: --report (default out/REPORT), --duration, --workers."""
+    command: argparse.ArgumentParser = sub.add_parser(name, help=help_)
+    command.add_argument("--report", type=Path, default=Path("out") / report, help=report_help)
+    command.add_argument("--duration", type=float, default=duration, help=duration_help)
+    command.add_argument("--workers", type=int, default=-1, help="runs at a time (default -1: every core)")
+    command.set_defaults(func=func)
+    return command
 
 
 def _detect(args: argparse.Namespace) -> int:

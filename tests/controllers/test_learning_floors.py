@@ -7,25 +7,9 @@ import dataclasses
 from pathlib import Path
 
 import pytest
-from helpers import arm_urdf
+from helpers import three_payload_arm
 
 import piecewise_adaptive as pa
-
-
-def _own7(kind: str, base: Path, learning: str = "concurrent") -> pa.Scenario:
-    """An arm of our own, 7 joints, carrying three different payloads in turn (3 s each, three visits each)."""
-    (base / "own7.urdf").write_text(arm_urdf(7, masses=(5.0, 4.0, 3.0, 1.5, 1.0, 0.6, 0.4)))
-    return pa.Scenario.from_dict({
-        "robot": {"urdf": "own7.urdf"},
-        "modes": [{"name": "part", "payloads": [{"mass": 1.0, "com": [0, 0, 0.05]}]},
-                  {"name": "heavy", "payloads": [{"mass": 2.5, "com": [0.03, 0, 0.08]}]},
-                  {"name": "tool", "payloads": [{"mass": 0.6, "com": [0, 0.05, 0.12],
-                                                 "inertia": [0.002, 0.003, 0.001]}]}],
-        "schedule": {"kind": "periodic", "sequence": ["part", "heavy", "tool"], "period": 3.0},
-        "reference": {"kind": "fourier", "base_frequency": 0.25, "harmonics": 3, "fraction": 0.5},
-        "controller": {"kind": kind, "learning": learning},
-        "simulation": {"duration": 27.0},
-    }, base)
 
 
 def _floors(errors: dict[str, list[float]]) -> None:
@@ -51,5 +35,5 @@ def test_concurrent_learning_meets_the_validation_floors_on_the_ur5_cycle(kind: 
 def test_concurrent_learning_meets_the_validation_floors_on_an_arm_of_our_own(kind: str, tmp_path: Path) -> None:
     """Measured (1st → 3rd visit): mode_bank 0.12/0.09/0.13 % → 0.06/0.07/0.09 %, slotine_li_bank 0.09/0.14/0.14 %
     → 0.05/0.06/0.10 % (part/heavy/tool)."""
-    run = _own7(kind, tmp_path)
+    run = three_payload_arm(kind, tmp_path)
     _floors(pa.validation_errors(run.run(), run.robot).by_mode())

@@ -233,7 +233,7 @@ class Detector:
         gain = self.index[self.mode] - self.index[best]
         better = self.index[best] < (1.0 - s.hysteresis) * self.index[self.mode] and gain > s.margin * floor
         if self.used_for[self.mode] < s.learn_time:  # a mode still being learnt is left only for one that explains
-            better = better and bool(self.index[best] <= s.novelty * self._reference(np.array([best]))[0])
+            better = better and bool(self.index[best] <= s.novelty * self._reference_of(best))
         if better and self.since >= s.dwell:
             self.mode, self.since = best, 0.0
         return self.mode
@@ -246,7 +246,7 @@ class Detector:
         s = self.settings
         if self.age < 1.0 / s.bandwidth + 1.0 / s.forgetting or self.used_for[self.mode] < s.learn_time or self.alone:
             return True
-        return bool(self.index[self.mode] <= s.novelty * self._reference(np.array([self.mode]))[0])
+        return bool(self.index[self.mode] <= s.novelty * self._reference_of(self.mode))
 
     @property
     def noise(self) -> float:
@@ -267,6 +267,13 @@ class Detector:
         own = self.floors[modes]
         out: FloatArray = np.where(np.isnan(own), self.noise, own)
         return out
+
+    def _reference_of(self, mode: int) -> float:
+        """``_reference`` of one mode, without building arrays (it runs at every control sample)."""
+        own = float(self.floors[mode])
+        if not math.isnan(own):
+            return own
+        return math.inf if np.all(np.isnan(self.floors)) else self.noise
 
     def snapshot(self) -> object:
         return (self.p_last, self.beta_last, self.w_p, self.w_beta, self.w_u, self.memory, self.index, self.power,
