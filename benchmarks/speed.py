@@ -33,14 +33,19 @@ def bare_regressor_us(robot: pa.Robot) -> float:
     return min(runs) / 2000 * 1e6
 
 
-def step_us(ctrl: pa.RealtimeController, scenario: pa.Scenario, mode: str) -> float:
-    """One RealtimeController.step [µs], best of 7 × 2000, on measurements 1 mrad off the reference at 1 kHz
-    (precomputed, so that only the step is timed; the torques stay below their limits, so every step adapts)."""
-    t = 1e-3 * np.arange(7 * 2000 + 2)
-    qs, vs, _ = scenario.reference.evaluate_many(t)
-    qs, vs = qs + 1e-3, vs + 1e-3
+def step_us(scenario: pa.Scenario, mode: str) -> float:
+    """One RealtimeController.step of ``scenario``'s law [µs], best of 7 × 2000, on the measurements of a closed-loop run of the same
+    law in the sampled loop at 1 kHz, held in ``mode`` (precomputed, so that only the step is timed). Closed-loop
+    measurements keep the estimate where a real loop keeps it: offsets added to the reference instead make the
+    Slotine–Li estimates drift until the torques saturate, and a saturated step does not adapt."""
+    steps = 7 * 2000 + 2
+    held = dataclasses.replace(scenario, schedule=pa.PeriodicSchedule([mode], 1e3))
+    run = _sampled(held.replace(duration=steps * 1e-3))
+    run = dataclasses.replace(run, simulation=dataclasses.replace(run.simulation, dt=1e-3, log_every=1)).run()
+    qs, vs, t = run.q, run.v, run.t
+    ctrl = pa.make_controller(scenario)
     clock = [0]
-    ctrl.step(0.0, qs[0], vs[0], mode)
+    ctrl.step(float(t[0]), qs[0], vs[0], mode)
 
     def one() -> None:
         clock[0] += 1
@@ -86,12 +91,12 @@ def floors(quick: bool) -> list[tuple[str, float, float, bool]]:
                  sampled >= FLOORS["sampled"]))
     unit = bare_regressor_us(ur5.robot)
     for kind in LAWS:
-        cost = step_us(pa.make_controller(_kind(ur5, kind)), ur5, "carrying") / unit
+        cost = step_us(_kind(ur5, kind), "carrying") / unit
         rows.append((f"RealtimeController.step, {kind}: bare regressor calls", cost, FLOORS["step"],
                      cost <= FLOORS["step"]))
-    two = step_us(pa.make_controller(_kind(ur5, "mode_bank")), ur5, "carrying")
+    two = step_us(_kind(ur5, "mode_bank"), "carrying")
     many = _many_modes(ur5, 50)
-    fifty = step_us(pa.make_controller(many), many, "m49")
+    fifty = step_us(many, "m49")
     rows.append(("step with 50 modes / with 2 modes", fifty / two, FLOORS["modes"], fifty / two <= FLOORS["modes"]))
     return rows
 
@@ -124,10 +129,12 @@ def dof_table(quick: bool) -> list[tuple[str, int, float, float, float]]:
         q0, v0, _ = reference.evaluate(0.0)
         scenario = pa.Scenario(robot=arm, modes=modes, schedule=pa.PeriodicSchedule(["empty", "part"], 2.0),
                                reference=reference, controller=pa.ControllerSettings(),
-                               simulation=pa.SimulationSettings(duration=4.0 if quick else 8.0), q0=q0, v0=v0,
-                               name=name)
+                               # no torque limits: Baxter's URDF efforts (50 N·m at the shoulders; the real arm
+                               # holds its weight on springs) saturate on every sample with this payload
+                               simulation=pa.SimulationSettings(duration=4.0 if quick else 8.0, torque_limit="none"),
+                               q0=q0, v0=v0, name=name)
         unit = bare_regressor_us(arm)
-        cost = step_us(pa.make_controller(scenario), scenario, "part") / unit
+        cost = step_us(scenario, "part") / unit
         rows.append((name, arm.nv, unit, cost, real_time_factor(scenario, 1)))
     return rows
 
