@@ -22,10 +22,16 @@ The terms added to the law's gradient g (then θ̂̇ = −Γ g, or the log-det m
 - concurrent: κ_c A_w(θ̂ − θ_s), the gradient of ½ κ_c θ̃ᵀA_wθ̃ where A = Σ φ_kᵀφ_k is the slot's history
   stack of filtered pairs recorded while its mode was active, whitened in the metric Γ at the stack's last
   change (Γ^½ A_w Γ^½ = U diag(λ/(λ+ε)) Uᵀ from Γ^½ A Γ^½ = U diag(λ) Uᵀ), and A_w θ_s is what the stack
-  says A_w θ* is. Plain concurrent learning (A itself) converges at κ_c λ_i/λ_max along each eigenvector;
-  on the UR5 cycle λ spans ten decades, which left the stack's information unused (1.3 % validation error
-  where the stack's least-squares fit was at 0.2 %). Whitened, every identified direction converges at
-  about κ_c, and the term is still the gradient of a fixed quadratic form, so V keeps its property.
+  says A_w θ* is. Plain concurrent learning (A itself) converges at κ_c λ_i/λ_max along each eigenvector; on
+  the UR5 cycle λ spans ten decades, which left the stack's information unused (1.3 % validation error where
+  the stack's least-squares fit was at 0.2 %). Whitened, every identified direction converges at about κ_c,
+  and the term is still the gradient of a fixed quadratic form, so V keeps its property.
+
+  The ridge ε weighs the stack's noise against a prior (ε = σ̂²/s², ridge regression's Bayes choice, inflated
+  for the noise in the rows themselves): a direction converges at full rate where the stack knows it better
+  than the prior does. A fixed ε = 10⁻⁴ λ_max left a light wrist's directions (10⁻⁸ to 10⁻¹² λ_max, yet known
+  to 10⁻⁷ on clean data) unlearnt: the own 7-joint arm's computed-torque bank stayed at 13–15 mrad over five
+  visits, at validation errors of 0.1 %.
 
 V gains nothing and loses more: V̇ = (the law's) − c ρ ε² − c κ_c θ̃ᵀA_wθ̃ (c = 2 for computed torque,
 1 for Slotine–Li), since ε = φ θ̃ and A_w θ_s = A_w θ* inside the mode.
@@ -61,8 +67,18 @@ _RIDGE = 1e-6
 _ADD, _SWAP = 0.05, 1.05
 #: A_w is recomputed at most every _RELOAD filter time constants (1/a) while the stack changes
 _RELOAD = 5.0
-#: directions of the stack below this fraction of its best-seen one converge more slowly (λ/(λ+ε)): noise
+#: a stack with fewer rows than twice its rank cannot tell its noise: directions below this fraction of its largest
+#: eigenvalue then converge more slowly (λ/(λ+ε))
 _WHITEN = 1e-4
+#: the ridge ε = _NOISE σ̂² / s² of a stack that can tell its noise: σ̂² its least-squares residual per degree of
+#: freedom [normalised W²], s² the prior variance of a whitened parameter (_PRIOR² ‖G^-½ θ̂‖² / p: a 20 % error).
+#: The residual misses the noise in the rows φ themselves (errors in variables) and the rows the D-optimal selection
+#: kept because they fit: _NOISE inflates it. Measured window: at 10 the UR5 under noise and friction degrades
+#: (validation 0.8 → 3.8 %), at 1000 the own 7-joint arm's computed-torque bank is at 0.5–1.0 mrad on its 5th
+#: visits (0.1–0.3 at 100).
+_NOISE, _PRIOR = 100.0, 0.2
+#: eigenvalues below this fraction of the largest are rounding, not information
+_RANK = 1e-12
 
 
 @dataclass(frozen=True)
@@ -220,11 +236,21 @@ class Learner:
         half, inverse_half = roots(z)
         lam, u = np.linalg.eigh(half @ a @ half)
         lam = np.maximum(lam, 0.0)
-        ridge = _WHITEN * max(float(lam.max()), 1e-300)
-        # Ā_w = U diag(λ/(λ+ε)) Uᵀ and Ā_w ξ* = U diag(1/(λ+ε)) Uᵀ G^½ b, back in θ: A_w = G^-½ Ā_w G^-½
+        top = max(float(lam.max()), 1e-300)
+        w = u.T @ (half @ b)
+        seen = lam > _RANK * top
+        rank = int(seen.sum())
+        if stack.rows >= 2 * rank:
+            noise = max(float(stack.y @ stack.y - np.sum(w[seen] ** 2 / lam[seen])), 0.0) / (stack.rows - rank)
+            xi = inverse_half @ z[: self._p]
+            prior = _PRIOR * _PRIOR * max(float(xi @ xi), 1e-300) / self._p
+            ridge = max(_NOISE * noise / prior, _RANK * top)
+        else:
+            ridge = _WHITEN * top
         back = inverse_half @ u
+        # Ā_w = U diag(λ/(λ+ε)) Uᵀ and Ā_w ξ* = U diag(1/(λ+ε)) Uᵀ G^½ b, back in θ: A_w = G^-½ Ā_w G^-½
         self.a_matrix = (back * (lam / (lam + ridge))) @ back.T
-        self.b_vector = (back * (1.0 / (lam + ridge))) @ (u.T @ (half @ b))
+        self.b_vector = (back * (1.0 / (lam + ridge))) @ w
         self.rho_c = self.settings.stack_rate
 
     def _offer(self) -> None:
