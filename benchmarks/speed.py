@@ -34,10 +34,11 @@ def bare_regressor_us(robot: pa.Robot) -> float:
 
 
 def step_us(scenario: pa.Scenario, mode: str) -> float:
-    """One RealtimeController.step of ``scenario``'s law [µs], best of 7 × 2000, on the measurements of a closed-loop run of the same
-    law in the sampled loop at 1 kHz, held in ``mode`` (precomputed, so that only the step is timed). Closed-loop
-    measurements keep the estimate where a real loop keeps it: offsets added to the reference instead make the
-    Slotine–Li estimates drift until the torques saturate, and a saturated step does not adapt."""
+    """One RealtimeController.step of ``scenario``'s law [µs], best of 7 × 2000, on the measurements of a
+    closed-loop run of the same law in the sampled loop at 1 kHz, held in ``mode`` (precomputed, so that only the
+    step is timed). Closed-loop measurements keep the estimate where a real loop keeps it: offsets added to the
+    reference instead make the Slotine–Li estimates drift until the torques saturate, and a saturated step does
+    not adapt."""
     steps = 7 * 2000 + 2
     held = dataclasses.replace(scenario, schedule=pa.PeriodicSchedule([mode], 1e3))
     run = _sampled(held.replace(duration=steps * 1e-3))

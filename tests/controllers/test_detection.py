@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import piecewise_adaptive as pa
-from piecewise_adaptive.controllers.detection import Detection, Detector
+from piecewise_adaptive.controllers.detection import RESOLUTION, Detection, Detector
 
 
 def _rate(plant: pa.Robot, x: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -18,7 +18,7 @@ def _rate(plant: pa.Robot, x: np.ndarray, u: np.ndarray) -> np.ndarray:
 
 def _switching_run(
     detector: Detector, estimates: np.ndarray, truth: list[pa.Robot], switches: list[float], duration: float,
-    noise: float = 0.0, hint: list[str | None] | None = None,
+    noise: float = 0.0, hint: list[str | None] | None = None, learnt: list[bool] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(t, true mode, detected mode): the arm (ABA of the true mode) under a torque held for 1 ms at a time,
     computed torque with mode 0's model on a sinusoid; ``noise`` [N·m] on the torque the detector is told."""
@@ -26,7 +26,8 @@ def _switching_run(
     reference = pa.Sinusoid(arm.nv, amplitude=0.4, frequency=0.6, offset=[0.0, -1.2, 1.5, -1.9, -1.5, 0.0])
     rng = np.random.default_rng(1)
     q, v, _ = reference.evaluate(0.0)
-    detector.restart(q, v, 0, estimates, learnt=[True] * len(truth))  # a bank learnt in an earlier shift
+    learnt = [True] * len(truth) if learnt is None else learnt  # a bank learnt in an earlier shift
+    detector.restart(q, v, 0, estimates, learnt=learnt)
     ts, true, used = [], [], []
     h, sub = 1e-3, 2
     for k in range(1, round(duration / h) + 1):
@@ -240,3 +241,37 @@ def test_with_no_better_mode_and_no_new_one_the_best_is_trusted_again(modes: np.
     _, _, used = _switching_run(detector, modes, [arm, arm.with_payload(1.5, [0.0, 0.0, 0.12])], [1.0], 2.5)
     assert detector.trusts
     assert np.count_nonzero(np.diff(used)) <= 1  # no chatter between the two wrong models
+
+
+def test_exact_models_do_not_take_a_spare_mode_after_a_switch(modes: np.ndarray, plants: list[pa.Robot]) -> None:
+    """Two exact models and a spare mode never used: after each switch the filters forget the old mode at 100 1/s,
+    and against an exact model's floor that outlasted novelty_dwell, so the spare was taken up for a payload that
+    was not there, and then used up for a real one (the unseen-payload study lost its payload that way once
+    concurrent learning got its models to 0.02 %). An index still falling that fast no longer counts as
+    unexplained: measured, the spare is never used (before: taken up after the first switch)."""
+    arm = plants[0]
+    spare = arm.with_payload(1.5, [0.04, 0.02, 0.06]).parameters()
+    detector = Detector(arm, Detection(enabled=True), ["empty", "carrying", "spare"])
+    restart = detector.restart
+
+    def restart_learnt(*args: object, **kwargs: object) -> None:  # the floors a long shift gives exact models
+        restart(*args, **kwargs)  # type: ignore[arg-type]
+        for mode in (0, 1):
+            detector._set_floor(mode, 1e-11)
+
+    detector.restart = restart_learnt  # type: ignore[method-assign]
+    switches = [1.0, 2.0, 3.0]
+    t, true, used = _switching_run(detector, np.vstack([modes, spare]), plants, switches, 4.0,
+                                   learnt=[True, True, False])
+    assert not np.any(used == 2)
+    assert max(_delays(t, true, used, switches)) <= 0.03
+
+
+def test_no_floor_is_below_the_resolution() -> None:
+    """However well a model has predicted, its floor stays at RESOLUTION or above, so that a steady residual a few
+    times a near-exact model's (2e-7 on the UR5 cycle) is not taken for a new payload."""
+    arm = pa.Robot.from_example("ur5")
+    detector = Detector(arm, Detection(enabled=True), ["empty", "carrying"])
+    detector._set_floor(0, 1e-11)
+    detector._set_floor(1, 3e-5)
+    assert detector.floors.tolist() == [RESOLUTION, 3e-5]

@@ -22,9 +22,10 @@ def _floors(errors: dict[str, list[float]]) -> None:
 @pytest.mark.parametrize("kind", ["mode_bank", "slotine_li_bank"])
 def test_concurrent_learning_meets_the_validation_floors_on_the_ur5_cycle(kind: str) -> None:
     """The cycle's first 48 s (8 s visits, the whole motion, three each; 4 s visits see half of it and leave the
-    carrying mode at 0.62 % after the 3rd). Measured (make learning, the same first
-    48 s): mode_bank 0.24/0.24 % → 0.20/0.19 %, slotine_li_bank 0.29/0.24 % → 0.24/0.21 % (empty/carrying, 1st → 3rd
-    visit); the gradient law alone: 8.1/9.3 % after the 1st."""
+    carrying mode at 0.62 % after the 3rd, with the old fixed ridge). Measured (make learning, the same
+    first 48 s): mode_bank 0.02/0.01 % → 0.02/0.01 %, slotine_li_bank 0.02/0.01 % → 0.02/0.01 % (empty/carrying,
+    1st → 3rd visit; 0.24/0.24 % → 0.20/0.19 % with the old fixed ridge); the gradient law alone: 8.1/9.3 %
+    after the 1st."""
     sc = pa.load_scenario("ur5_payload_cycle").replace(duration=48.0)
     run = sc.replace(controller=dataclasses.replace(sc.controller, kind=kind, learning="concurrent"))
     _floors(pa.validation_errors(run.run(), run.robot).by_mode())

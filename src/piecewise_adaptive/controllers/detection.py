@@ -39,6 +39,12 @@ from piecewise_adaptive.errors import ConfigError, UnknownNameError
 from piecewise_adaptive.parameters import set_model_parameters
 from piecewise_adaptive.robot import Robot
 
+#: the lowest floor [-]: no model is trusted to predict the torque better than 0.1 % of its RMS (an index of 1e-6),
+#: however well it has done. Learnt to 0.02 % (a floor of 2e-7 on the UR5 cycle), a model's ordinary residual
+#: after a switch stayed above 10 floors for longer than novelty_dwell, and a spare mode was taken up for a payload
+#: that was not there.
+RESOLUTION = 1e-6
+
 
 @dataclass(frozen=True)
 class Detection:
@@ -194,6 +200,7 @@ class Detector:
         self.power = forget * self.power + (1.0 - forget) * float(self.w_u @ self.w_u)
         e2 = np.einsum("ij,ij->i", residual, residual) / (self.power + 1e-12)
         self.memory = forget * self.memory + (1.0 - forget) * e2
+        before = float(self.index[self.mode])
         self.index = s.alpha * e2 + s.beta * self.memory
         self.since += h
         self.age += h
@@ -217,7 +224,13 @@ class Detector:
         floor = self.noise
         explained = bool(np.any(self.index[candidates] <= s.novelty * self._reference(candidates)))
         learning = self.used_for[self.mode] < s.learn_time  # a mode being learnt is expected to predict badly
-        self.unexplained = 0.0 if explained or learning else self.unexplained + h
+        # an index still falling at half the forgetting rate or faster is the filters forgetting the last switch:
+        # the better the model, the lower its floor and the longer that takes (about 0.1 s for 1e5 floors)
+        settling = current < before * math.exp(-0.5 * s.forgetting * h)
+        if explained or learning:
+            self.unexplained = 0.0
+        elif not settling:
+            self.unexplained += h
         fresh = allowed[self.used_for[allowed] == 0.0]
         if self.unexplained >= s.novelty_dwell:
             if fresh.size:  # a mode never used yet: a new payload, from the closest learnt mode's estimate
@@ -256,7 +269,7 @@ class Detector:
 
     def _set_floor(self, mode: int, value: float) -> None:
         floors = self.floors.copy()  # replaced, never changed in place (snapshots hold the old array)
-        floors[mode] = value
+        floors[mode] = max(value, RESOLUTION)
         self.floors = floors
 
     def _reference(self, modes: IntArray) -> FloatArray:

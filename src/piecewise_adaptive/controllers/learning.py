@@ -240,13 +240,13 @@ class Learner:
         w = u.T @ (half @ b)
         seen = lam > _RANK * top
         rank = int(seen.sum())
-        if stack.rows >= 2 * rank:
+        ridge = _WHITEN * top
+        if stack.rows > rank:  # the residual tells the noise: trusted in full from twice the rank in rows
             noise = max(float(stack.y @ stack.y - np.sum(w[seen] ** 2 / lam[seen])), 0.0) / (stack.rows - rank)
             xi = inverse_half @ z[: self._p]
             prior = _PRIOR * _PRIOR * max(float(xi @ xi), 1e-300) / self._p
-            ridge = max(_NOISE * noise / prior, _RANK * top)
-        else:
-            ridge = _WHITEN * top
+            trust = min((stack.rows - rank) / rank, 1.0)
+            ridge = ridge ** (1.0 - trust) * max(_NOISE * noise / prior, _RANK * top) ** trust
         back = inverse_half @ u
         # Ā_w = U diag(λ/(λ+ε)) Uᵀ and Ā_w ξ* = U diag(1/(λ+ε)) Uᵀ G^½ b, back in θ: A_w = G^-½ Ā_w G^-½
         self.a_matrix = (back * (lam / (lam + ridge))) @ back.T
