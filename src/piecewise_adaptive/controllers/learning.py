@@ -77,6 +77,10 @@ _WHITEN = 1e-4
 #: (validation 0.8 → 3.8 %), at 1000 the own 7-joint arm's computed-torque bank is at 0.5–1.0 mrad on its 5th
 #: visits (0.1–0.3 at 100).
 _NOISE, _PRIOR = 100.0, 0.2
+#: the ridge falls at most by this factor per reload of the stack (every _RELOAD filter time constants while it
+#: changes): freed all at once, a light wrist's directions moved the estimate so fast that a detecting law took
+#: the transient for a new payload
+_EASE = 0.01
 #: eigenvalues below this fraction of the largest are rounding, not information
 _RANK = 1e-12
 
@@ -142,6 +146,7 @@ class Learner:
         self.a_matrix = np.zeros((0, 0))
         self.b_vector = np.zeros(0)
         self.rho_c = 0.0
+        self.ridges = np.zeros(bank.n_slots)  # each slot's last ridge ε (0: none yet), replaced, never changed in place
 
     @property
     def phi(self) -> FloatArray:
@@ -167,6 +172,7 @@ class Learner:
         self.slot = slot
         if self._shared[slot]:  # one estimate for several modes: the stack holds the current parameters only
             self.bank.stacks[slot] = Stack.empty(self._p)
+            self.ridges = _set(self.ridges, slot, 0.0)
         self.filter.restart(q, v)
         self.tail_last = np.zeros(self.tail)
         self.rho, self.since = 0.0, 0.0
@@ -214,12 +220,12 @@ class Learner:
 
     def snapshot(self) -> object:
         return (self.slot, self.filter.snapshot(), self.tail_last, self.rho, self.since, self.peak,
-                self.stale, self.loaded, self.a_matrix, self.b_vector, self.rho_c, list(self.bank.stacks))
+                self.stale, self.loaded, self.a_matrix, self.b_vector, self.rho_c, list(self.bank.stacks), self.ridges)
 
     def restore(self, saved: object) -> None:
         values = cast("tuple[Any, ...]", saved)
         (self.slot, flt, self.tail_last, self.rho, self.since, self.peak,
-         self.stale, self.loaded, self.a_matrix, self.b_vector, self.rho_c, stacks) = values
+         self.stale, self.loaded, self.a_matrix, self.b_vector, self.rho_c, stacks, self.ridges) = values
         self.filter.restore(flt)
         self.bank.stacks[:] = stacks
 
@@ -240,13 +246,17 @@ class Learner:
         w = u.T @ (half @ b)
         seen = lam > _RANK * top
         rank = int(seen.sum())
-        ridge = _WHITEN * top
-        if stack.rows > rank:  # the residual tells the noise: trusted in full from twice the rank in rows
+        if stack.rows >= 2 * rank:  # the residual can tell the noise
             noise = max(float(stack.y @ stack.y - np.sum(w[seen] ** 2 / lam[seen])), 0.0) / (stack.rows - rank)
             xi = inverse_half @ z[: self._p]
             prior = _PRIOR * _PRIOR * max(float(xi @ xi), 1e-300) / self._p
-            trust = min((stack.rows - rank) / rank, 1.0)
-            ridge = ridge ** (1.0 - trust) * max(_NOISE * noise / prior, _RANK * top) ** trust
+            ridge = max(_NOISE * noise / prior, _RANK * top)
+        else:
+            ridge = _WHITEN * top
+        last = float(self.ridges[self.slot])
+        if last > 0.0:  # eased down, a factor _EASE per reload: the directions it frees are learnt a few at a time
+            ridge = max(ridge, _EASE * last)
+        self.ridges = _set(self.ridges, self.slot, ridge)
         back = inverse_half @ u
         # Ā_w = U diag(λ/(λ+ε)) Uᵀ and Ā_w ξ* = U diag(1/(λ+ε)) Uᵀ G^½ b, back in θ: A_w = G^-½ Ā_w G^-½
         self.a_matrix = (back * (lam / (lam + ridge))) @ back.T
@@ -286,6 +296,12 @@ class Learner:
             new = Stack(phi, y)
         self.bank.stacks[self.slot] = new
         self.stale = True
+
+
+def _set(values: FloatArray, index: int, value: float) -> FloatArray:
+    out = values.copy()
+    out[index] = value
+    return out
 
 
 def _scale(robot: Robot, estimates: FloatArray) -> FloatArray:
