@@ -21,12 +21,13 @@ def _floors(errors: dict[str, list[float]]) -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize("kind", ["mode_bank", "slotine_li_bank"])
 def test_concurrent_learning_meets_the_validation_floors_on_the_ur5_cycle(kind: str) -> None:
-    """The cycle's first 48 s (8 s visits, the whole motion, three each; 4 s visits see half of it and leave the
-    carrying mode at 0.62 % after the 3rd, with the old fixed ridge). Measured (make learning, the same
-    first 48 s): mode_bank 0.02/0.01 % → 0.02/0.01 %, slotine_li_bank 0.02/0.01 % → 0.02/0.01 % (empty/carrying,
-    1st → 3rd visit; 0.24/0.24 % → 0.20/0.19 % with the old fixed ridge); the gradient law alone: 8.1/9.3 %
-    after the 1st."""
-    sc = pa.load_scenario("ur5_payload_cycle").replace(duration=48.0)
+    """The cycle with 4 s visits, three each (24 s): each visit sees half of the motion, so the floors are met on
+    less data than the cycle's 8 s visits give (make learning, 80 s: 0.02/0.01 % after the 1st visit for both
+    laws). Measured (empty/carrying, 1st → 3rd visit): mode_bank 0.50/0.65 % → 0.017/0.012 %, slotine_li_bank
+    0.49/0.50 % → 0.021/0.011 %; with the stack's old fixed ridge the 4 s visits left carrying at 0.62 % after
+    the 3rd; the gradient law alone is at 8.1/9.3 % after a whole 8 s 1st visit."""
+    sc = pa.load_scenario("ur5_payload_cycle")
+    sc = dataclasses.replace(sc, schedule=pa.PeriodicSchedule(["empty", "carrying"], 4.0)).replace(duration=24.0)
     run = sc.replace(controller=dataclasses.replace(sc.controller, kind=kind, learning="concurrent"))
     _floors(pa.validation_errors(run.run(), run.robot).by_mode())
 
