@@ -289,3 +289,32 @@ def test_a_single_estimate_restarts_its_stack_with_every_mode() -> None:
     _run(sc, ctrl)
     assert len(rows) == 3
     assert min(rows[1:]) > 0  # each segment did record rows
+
+
+def test_the_stack_ridge_follows_the_data_noise_and_eases_down() -> None:
+    """Clean data: once the stack has twice its rank in rows, the ridge ε is its own noise (far below the fixed
+    10⁻⁴ λ_max, which left a light wrist's directions unlearnt), reached by steps of at most 100× (freed at once,
+    the directions' transient looked like a new payload to a detecting law). Measured on a 10 s UR5 visit: ε at
+    1e-4 λ_max for 11 reloads, then 8.6e-7, 8.2e-9, 8.1e-11, and 2.5e-11 to 7.6e-11 to the end; bound 1.5e-10 (2×)."""
+    sc = shortened("ur5_payload_cycle", period=10.0, duration=10.0, learning="concurrent")
+    ctrl = sc.build_controller()
+    assert isinstance(ctrl, BankLaw)
+    learner = ctrl.learner
+    assert learner is not None
+    seen: list[tuple[float, float]] = []  # (ε, λ_max) after each reload
+    load = learner._load_stack
+
+    def loaded(roots, z):  # type: ignore[no-untyped-def]
+        load(roots, z)
+        stack = learner.bank.stacks[learner.slot]
+        if stack.rows:
+            half, _ = roots(z)
+            top = float(np.linalg.eigvalsh(half @ (stack.phi.T @ stack.phi) @ half).max())
+            seen.append((float(learner.ridges[learner.slot]), top))
+
+    learner._load_stack = loaded  # type: ignore[method-assign]
+    _run(sc, ctrl)
+    ridges = np.array([r for r, _ in seen])
+    assert ridges[0] / seen[0][1] == pytest.approx(1e-4)  # a stack too small to tell its noise: the fixed ridge
+    assert np.all(ridges[1:] >= 0.01 * ridges[:-1] * (1.0 - 1e-12))  # eased down, 100× per reload at most
+    assert ridges[-1] / seen[-1][1] < 1.5e-10  # the noise of clean data
