@@ -299,6 +299,7 @@ class Learner:
 
 
 def _set(values: FloatArray, index: int, value: float) -> FloatArray:
+    """A copy of ``values`` with ``values[index] = value`` (snapshots keep the old array)."""
     out = values.copy()
     out[index] = value
     return out
