@@ -35,6 +35,7 @@ def test_concurrent_learning_meets_the_validation_floors_on_the_ur5_cycle(kind: 
 #: the 5th-visit RMS bound [rad] per law on the own arm: about 2× the worst mode measured, so that a 2× regression
 #: fails (issue 13's floor for the computed-torque bank is 1.5 mrad)
 FIFTH_VISIT = {"mode_bank": 6e-4, "slotine_li_bank": 1.3e-3}
+SINGLE = {"mode_bank": "computed_torque", "slotine_li_bank": "slotine_li"}
 
 
 @pytest.mark.slow
@@ -47,6 +48,12 @@ def test_concurrent_learning_meets_the_floors_on_an_arm_of_our_own(kind: str, tm
     run = three_payload_arm(kind, tmp_path, duration=45.0)
     result = run.run()
     _floors(pa.validation_errors(result, run.robot).by_mode())
-    for mode, rms in result.visits().rms_by_mode().items():
+    bank = result.visits().rms_by_mode()
+    for mode, rms in bank.items():
         assert len(rms) == 5, (mode, rms)
         assert rms[4] <= FIFTH_VISIT[kind], (mode, rms)
+    # the single estimate with the same learning loses to the bank on every return, by 15–60× measured (computed
+    # torque 183–475 mrad, slotine_li 191–549 mrad on returns): at least 7× (half the smallest ratio)
+    single = three_payload_arm(SINGLE[kind], tmp_path, duration=45.0).run().visits().rms_by_mode()
+    for mode, rms in bank.items():
+        assert all(s >= 7.0 * b for s, b in zip(single[mode][1:], rms[1:], strict=True)), (mode, single[mode], rms)
