@@ -77,8 +77,9 @@ def test_a_killed_writer_never_leaves_a_broken_file(tmp_path: Path) -> None:
     tests/test_files.py; this one kills a real writer from outside."""
     path = tmp_path / "big.bank"
     rng = np.random.default_rng(0)
-    mid_write = 0
-    for _ in range(8):
+    mid_write, attempts = 0, 0
+    while mid_write < 6 and attempts < 40:  # kills until six landed inside a write (a loaded machine misses some)
+        attempts += 1
         proc = subprocess.Popen(  # noqa: S603 (our own library, a fixed script)
             [sys.executable, "-c", _WRITER, str(path), "200000"], stdout=subprocess.PIPE, text=True,
         )
@@ -99,9 +100,9 @@ def test_a_killed_writer_never_leaves_a_broken_file(tmp_path: Path) -> None:
         value = bank.estimates[0, 0]
         assert np.all(bank.estimates[0] == value)
         assert np.all(bank.estimates[1] == -value)
-    # measured: 8, 7 and 7 of the 8 kills landed inside a write (three runs); at least 6 must, or the test no
-    # longer kills writers mid-write
-    assert mid_write >= 6
+    # measured: 8, 7 and 7 of 8 kills landed inside a write on a quiet machine, 4 of 8 once under a full test run;
+    # six within 40 kills, or the test no longer kills writers mid-write
+    assert mid_write >= 6, f"only {mid_write} of {attempts} kills landed inside a write"
 
 
 def test_warm_start_halves_the_first_visit_error() -> None:
