@@ -226,7 +226,7 @@ class Detector:
         learning = self.used_for[self.mode] < s.learn_time  # a mode being learnt is expected to predict badly
         # an index still falling at half the forgetting rate or faster is the filters forgetting the last switch:
         # the better the model, the lower its floor and the longer that takes (about 0.1 s for 1e5 floors)
-        settling = current < before * math.exp(-0.5 * s.forgetting * h)
+        settling = current < before * math.sqrt(forget)  # sqrt(exp(−λh)): half the forgetting rate
         if explained or learning:
             self.unexplained = 0.0
         elif not settling:
