@@ -4,9 +4,10 @@ Prints the per-visit RMS and validation errors.
 
     .venv/bin/python benchmarks/learning_own_arm.py [mode_bank|slotine_li_bank]
 
-Measured (mode_bank): validation errors 0.04–0.13 %, well inside issue 13's floors, but a 5th-visit RMS of
-13.0–14.6 mrad, not the 1.5 mrad the issue asks of the computed-torque bank. The error sits on joints 6 and 7
-(D_jj of 1e-3 and 6e-4 kg·m²), where computed torque turns 0.005 N·m of torque error into about 80 mrad.
+Measured (mode_bank): 5th-visit RMS 0.14–0.28 mrad, validation errors 0.010–0.039 % after the 3rd visit; the
+5th visits' error per joint is 0.01–0.19 mrad, largest on joint 6 (D_jj 1e-3 kg·m²). With the stack's earlier
+fixed ridge (10⁻⁴ λ_max) the light wrist's directions were never learnt: 13.0–14.6 mrad, 8.2 and 10.4 mrad of it
+on joints 6 and 7, at validation errors of 0.04–0.13 %.
 """
 
 from __future__ import annotations
