@@ -33,7 +33,7 @@ def test_round_trip_is_exact(ur5: pa.Robot, tmp_path: Path) -> None:
     assert back.robot_name == "ur5"
     text = json.loads((tmp_path / "b.bank").read_text())
     assert text["format"] == "piecewise_adaptive.mode_bank"
-    assert text["version"] == 2
+    assert text["version"] == 3
     assert text["robot"]["nv"] == 6
 
 
@@ -162,3 +162,20 @@ def test_the_stacks_of_concurrent_learning_are_saved_with_the_bank(ur5: pa.Robot
     (tmp_path / "bad.bank").write_text(json.dumps(text))
     with pytest.raises(pa.BankFileError, match="stack"):
         pa.ModeBank.load(tmp_path / "bad.bank")
+
+
+def test_the_slots_detection_created_are_marked_found_in_the_file(ur5: pa.Robot, tmp_path: Path) -> None:
+    """Format 3 records which slots detection created (``found``; the others were told); a version-2 file loads
+    with none found; a found name that is not a mode of the bank, or twice, is refused with our error."""
+    bank = pa.ModeBank.per_mode({"empty": ur5.parameters(), "auto-1": ur5.parameters()}, robot=ur5)
+    bank.found = ("auto-1",)
+    bank.save(tmp_path / "b.bank")
+    assert pa.ModeBank.load(tmp_path / "b.bank").found == ("auto-1",)
+    text = json.loads((tmp_path / "b.bank").read_text())
+    old = {key: value for key, value in text.items() if key != "found"} | {"version": 2}
+    (tmp_path / "v2.bank").write_text(json.dumps(old))
+    assert pa.ModeBank.load(tmp_path / "v2.bank").found == ()
+    for bad in (["auto-2"], ["auto-1", "auto-1"], "auto-1"):
+        (tmp_path / "bad.bank").write_text(json.dumps(text | {"found": bad}))
+        with pytest.raises(pa.BankFileError, match="'found' must list distinct modes of the bank"):
+            pa.ModeBank.load(tmp_path / "bad.bank")

@@ -3,7 +3,8 @@
 A bank can be saved and loaded (``ModeBank.save`` / ``ModeBank.load``) so that the next shift starts
 from what the last one learnt. The file is versioned JSON that records the robot (name, nv, parameter
 layout), the modes and, from version 2, each slot's history stack of concurrent learning (version 1
-files still load, with empty stacks); it is written atomically (temporary file, fsync, rename), so a killed writer
+files still load, with empty stacks), and from version 3 the modes whose slots detection created (``found``:
+the others were told); it is written atomically (temporary file, fsync, rename), so a killed writer
 never leaves a half-written bank in place.
 """
 
@@ -27,9 +28,9 @@ if TYPE_CHECKING:
 FloatArray = NDArray[np.float64]
 
 FORMAT = "piecewise_adaptive.mode_bank"
-VERSION = 2
+VERSION = 3
 #: the versions ``load`` reads
-READABLE = (1, 2)
+READABLE = (1, 2, 3)
 
 
 @dataclass(frozen=True)
@@ -86,6 +87,8 @@ class ModeBank:
         self.robot_name = robot_name
         self.nv = nv
         self.parameter_names = list(parameter_names) if parameter_names is not None else None
+        #: the modes whose slots detection created and took up for a payload no declared mode explained (version 3)
+        self.found: tuple[str, ...] = ()
 
     @classmethod
     def per_mode(cls, initial: Mapping[str, ArrayLike], robot: Robot | None = None) -> ModeBank:
@@ -131,6 +134,7 @@ class ModeBank:
             nv=self.nv, parameter_names=self.parameter_names,
         )
         out.stacks = list(self.stacks)  # stacks are immutable
+        out.found = self.found
         return out
 
     # ------------------------------------------------------------------ compatibility
@@ -159,6 +163,7 @@ class ModeBank:
                 "slot_of_mode": self.slot_of_mode.tolist(),
                 "estimates": self.estimates.tolist(),
                 "stacks": [{"phi": st.phi.tolist(), "y": st.y.tolist()} for st in self.stacks],
+                "found": list(self.found),
             }
         )
 
@@ -195,6 +200,8 @@ class ModeBank:
             )
             if data["version"] >= 2:
                 bank.stacks = _stacks(data["stacks"], bank.n_slots, bank.n_parameters, path)
+            if data["version"] >= 3:
+                bank.found = _found(data["found"], bank.mode_names, path)
         except ConfigError as error:
             raise BankFileError(f"{path} holds a malformed bank: {error}") from error
         except (KeyError, TypeError) as error:
@@ -218,6 +225,15 @@ def _stacks(entries: object, slots: int, p: int, path: Path) -> list[Stack]:
             raise BankFileError(f"{path}: the stack of slot {slot} is malformed (rows {phi.shape}, values {y.shape})")
         out.append(Stack(phi, y))
     return out
+
+
+def _found(entry: object, modes: Sequence[str], path: Path) -> tuple[str, ...]:
+    """The found modes of a version-3 file, checked: distinct names of the bank's modes."""
+    if not isinstance(entry, list) or not all(isinstance(m, str) and m in modes for m in entry) or len(
+            set(entry)) != len(entry):
+        raise BankFileError(f"{path}: 'found' must list distinct modes of the bank ({', '.join(modes)}), "
+                            f"got {entry!r}")
+    return tuple(entry)
 
 
 def _identity(robot: Robot | None) -> dict[str, object]:

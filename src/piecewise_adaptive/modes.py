@@ -17,10 +17,13 @@ from piecewise_adaptive.robot import Robot
 
 @dataclass(frozen=True)
 class Mode:
-    """A working mode: its name and the arm's true dynamics while it is active."""
+    """A working mode: its name and the arm's true dynamics while it is active. ``declared``: whether the controller
+    is told the mode exists; a mode that is not (a payload never seen) is the plant's only, and only a detecting bank
+    law with slots to create (``[detection] new_slots``) can take it up."""
 
     name: str
     robot: Robot
+    declared: bool = True
 
 
 @dataclass(frozen=True)

@@ -42,7 +42,8 @@ class RealtimeController:
             raise ConfigError("RealtimeController", "neither a reference nor n", "a reference or the number of joints")
         self.law = law
         self.reference = reference
-        self.mode_names = list(mode_names)
+        created = getattr(law, "detector", None)  # a detecting law's created slots come after the declared modes
+        self.mode_names = list(mode_names) + ([] if created is None else created.mode_names[len(mode_names):])
         self.n = int(n if n is not None else reference.n)  # type: ignore[union-attr]
         self._mode: int | None = None
         self._z = np.zeros(law.n_state)

@@ -27,7 +27,7 @@ _ARRAYS = (
     "t", "q", "v", "q_des", "v_des", "tau", "mode", "theta_hat", "theta_true", "V", "slot_of_mode", "saturations",
 )
 #: arrays written since a later release: a file without them loads with their default
-_OPTIONAL = ("mode_used",)
+_OPTIONAL = ("mode_used", "found_as")
 FORMAT = "piecewise_adaptive.result"
 VERSION = 2
 
@@ -143,8 +143,13 @@ class Result:
     saturations: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     #: the mode the controller used at each sample: the true ``mode`` unless it detected modes itself
     mode_used: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    #: per mode, the mode that is right for it: itself, or for a mode the controller was not told the slot it created
+    #: for it (-1: none); a run's ``mode_names`` are the plant's modes, then the slots the controller created
+    found_as: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
     def __post_init__(self) -> None:
+        if self.found_as.shape != (len(self.mode_names),):
+            self.found_as = np.arange(len(self.mode_names), dtype=np.int64)
         if self.saturations.shape != self.t.shape:
             self.saturations = np.zeros(len(self.t), dtype=np.int64)
         if self.mode_used.shape != self.t.shape:
@@ -227,6 +232,7 @@ class Result:
         if np.array_equal(used, self.mode[i0:i1]):
             return {"detection_delay": 0.0, "wrong_time": 0.0}
         t = self.t[i0:i1]
+        mode = int(self.found_as[mode])  # a mode the controller was not told: the slot it created for it is right
         right = np.flatnonzero(used == mode)
         delay = float(t[right[0]] - t[0]) if right.size else float("inf")
         dt = np.diff(np.append(t, self.t[i1] if i1 < len(self.t) else t[-1]))

@@ -25,7 +25,7 @@ TOP = ("name", "description", "robot", "modes", "schedule", "reference", "initia
        "detection")
 DETECTION = tuple(f.name for f in dataclasses.fields(Detection))
 ROBOT = ("example", "urdf", "package_dirs", "gravity", "friction", "locked_joints", "tool_frame", "check")
-MODE = ("name", "links", "payloads")
+MODE = ("name", "links", "payloads", "declared")
 LINK = ("link", "mass", "com", "inertia")
 PAYLOAD = ("mass", "com", "inertia", "frame")
 SCHEDULE = ("kind", "sequence", "period", "switches")
@@ -130,7 +130,10 @@ def parse_modes(data: object, robot: Robot) -> list[Mode]:
         for j, pay in enumerate(m.get("payloads", [])):
             pl = table(pay, f"mode {m['name']!r} payload #{j + 1}", PAYLOAD, ("mass", "com"))
             variant = variant.with_payload(pl["mass"], pl["com"], pl.get("inertia"), pl.get("frame"))
-        modes.append(Mode(str(m["name"]), variant))
+        declared = m.get("declared", True)
+        if not isinstance(declared, bool):
+            raise ScenarioError(f"mode {m['name']!r} declared", f"expected true or false, got {declared!r}")
+        modes.append(Mode(str(m["name"]), variant, declared))
     return modes
 
 

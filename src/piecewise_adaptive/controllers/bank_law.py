@@ -161,9 +161,12 @@ class BankLaw(Controller):
         mode = detector.observe(q, v, h, torque, self._mode_estimates(z), hint)
         if mode != self.mode:  # detected: the slot in use changes, z with it; the old slot gets back the estimate
             self.end_segment(self.mode, self._trusted)  # it had before its prediction went bad (rolled back)
-            closest = detector.new_payload and self.detection.new_from == "closest"  # a new payload: it starts
-            start = self.bank.estimates[int(self.bank.slot_of_mode[detector.closest])] if closest else None  # from
-            z[:] = self.begin_segment(mode, None if start is None else start.copy())  # the closest learnt model
+            created = detector.new_payload and bool(detector.auto[mode])  # a slot created: no declared payload
+            closest = detector.new_payload and (created or self.detection.new_from == "closest")  # a new payload:
+            start = self.bank.estimates[int(self.bank.slot_of_mode[detector.closest])] if closest else None  # it
+            z[:] = self.begin_segment(mode, None if start is None else start.copy())  # starts from the closest model
+            if created:
+                self.bank.found = (*self.bank.found, self.bank.mode_names[mode])
             if self.learner is not None:
                 self.learner.restart(self._slot, q, v, self.direction, self.metric_roots, z[: self._p])
             changed = True
@@ -225,12 +228,12 @@ class BankLaw(Controller):
         learner = self.learner.snapshot() if self.learner is not None else None
         detector = self.detector.snapshot() if self.detector is not None else None
         return (self.mode, self._slot, self._gamma_active, self._ref, learner, detector, self._adapting,
-                self._trusted)
+                self._trusted, self.bank.found)
 
     def restore_segment(self, saved: object) -> None:
         values = cast("tuple[Any, ...]", saved)
         self.mode, self._slot, self._gamma_active, self._ref, learning, detection = values[:6]
-        self._adapting, self._trusted = values[6:]
+        self._adapting, self._trusted, self.bank.found = values[6:]
         if self.learner is not None:
             self.learner.restore(learning)
         if self.detector is not None:

@@ -44,6 +44,15 @@ from piecewise_adaptive.robot import Robot
 #: after a switch stayed above 10 floors for longer than novelty_dwell, and a spare mode was taken up for a payload
 #: that was not there.
 RESOLUTION = 1e-6
+#: the most slots detection may create (each costs a model evaluation per step once it is used)
+MAX_NEW = 16
+#: the names of the created slots: auto-1, auto-2, ...
+AUTO_PREFIX = "auto-"
+
+
+def auto_names(count: int) -> list[str]:
+    """The names of ``count`` created slots."""
+    return [f"{AUTO_PREFIX}{i + 1}" for i in range(count)]
 
 
 @dataclass(frozen=True)
@@ -59,7 +68,11 @@ class Detection:
     mode in use and every learnt candidate predict worse than ``novelty`` noise floors for ``novelty_dwell`` [s],
     the next mode never used yet is taken (a payload not seen before); ``new_from``: it starts from its own initial
     estimate ("prior", as a told mode does: the user declared its payload) or from the estimate of the learnt mode
-    that predicts best then ("closest": for a spare mode whose declared payload is only a placeholder)."""
+    that predicts best then ("closest": for a spare mode whose declared payload is only a placeholder).
+    ``new_slots``: how many slots the controller may create beyond the declared modes, named ``auto-1``,
+    ``auto-2``, ... and taken, once the declared modes are all used, for a payload no mode explains; a created slot
+    starts from the estimate of the learnt mode that predicts best (there is no declared payload to start from).
+    They are reserved when the controller is built, so that the loop's state keeps its size."""
 
     enabled: bool = False
     alpha: float = 1.0
@@ -74,6 +87,7 @@ class Detection:
     novelty: float = 10.0
     novelty_dwell: float = 0.1
     new_from: NewModeStart = "prior"
+    new_slots: int = 0
     hints: Mapping[str, Sequence[str]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -94,6 +108,12 @@ class Detection:
         _checks.positive(self.novelty, "detection novelty [noise floors]")
         _checks.nonnegative(self.novelty_dwell, "detection novelty_dwell [s]")
         _checks.choice(self.new_from, NEW_MODE_STARTS, "detection new_from")
+        slots = self.new_slots
+        if isinstance(slots, bool) or not isinstance(slots, int) or not 0 <= slots <= MAX_NEW:
+            raise ConfigError("detection new_slots", self.new_slots, f"a whole number in 0..{MAX_NEW}")
+        if self.new_slots and not self.enabled:
+            raise ConfigError("detection new_slots", self.new_slots, "0 unless detection is enabled (only a "
+                                                                     "detecting controller creates slots)")
 
     def hint_of(self, mode: str) -> str | None:
         """The first hint whose modes include ``mode`` (None if none does)."""
@@ -117,6 +137,10 @@ class Detector:
         self.settings = settings
         self.robot = robot
         self.mode_names = list(mode_names)
+        k = len(self.mode_names)
+        #: the slots detection may create (the last ``new_slots`` modes), and the declared ones
+        self.auto = np.arange(k) >= k - settings.new_slots
+        self.declared = np.flatnonzero(~self.auto)
         self.allowed = settings.candidates(self.mode_names)
         self._models = [robot.copy() for _ in self.mode_names]  # mode i's model carries θ̂_i
         self._loaded = np.full((len(self.mode_names), robot.n_parameters), np.nan)
@@ -142,6 +166,7 @@ class Detector:
         self.alone = False
         self.unexplained = 0.0  # [s] every learnt model has predicted worse than the novelty threshold
         self.closest = -1  # the learnt mode that predicted best when the last new payload was taken up (-1: none)
+        self.created_under: tuple[str | None, ...] = (None,) * k  # the hint under which each created slot was taken
         self.new_payload = False  # whether the last observe took up a new payload (a mode never used)
 
     def _load(self, estimates: FloatArray) -> None:
@@ -188,8 +213,7 @@ class Detector:
         k = len(self.mode_names)
         self.new_payload = False
         self._load(estimates)
-        p = np.array([self._momentum(i, q, v) for i in range(k)])
-        beta = np.array([self._beta(i, q, v) for i in range(k)])
+        p, beta = self._models_at(q, v)
         keep = math.exp(-s.bandwidth * h)
         self.w_p = keep * self.w_p + ((1.0 - keep) / h) * (p - self.p_last)
         self.w_beta = keep * self.w_beta + (1.0 - keep) * 0.5 * (beta + self.beta_last)
@@ -206,7 +230,7 @@ class Detector:
         self.age += h
         slow = math.exp(-h)
         self.used_for[self.mode] += h
-        allowed = self.allowed[hint] if hint is not None else np.arange(k)
+        allowed = self._allowed(hint, k)
         self.alone = allowed.size == 1  # the hint leaves no other mode: nothing to distrust the one in use for
         learnt = allowed[self.used_for[allowed] >= s.learn_time]
         if not np.any(allowed == self.mode):  # the hint rules the mode in use out: the best mode it allows, now
@@ -236,6 +260,8 @@ class Detector:
             if fresh.size:  # a mode never used yet: a new payload, from the closest learnt mode's estimate
                 self.closest = int(candidates[np.argmin(self.index[candidates])])
                 self.mode, self.since, self.unexplained, self.new_payload = int(fresh[0]), 0.0, 0.0, True
+                if self.auto[self.mode]:
+                    self._create(self.mode, self.closest, hint)
                 return self.mode
             if int(candidates[np.argmin(self.index[candidates])]) == self.mode:  # none better, none new: the motion
                 self._set_floor(self.mode, current)  # changed, not the mode; its model is the best there is
@@ -250,6 +276,38 @@ class Detector:
         if better and self.since >= s.dwell:
             self.mode, self.since = best, 0.0
         return self.mode
+
+    def _models_at(self, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """p_i and β_i of every mode's model at (q, q̇); a created slot not taken up yet keeps its (copied) values."""
+        if not self.settings.new_slots:
+            k = len(self.mode_names)
+            return (np.array([self._momentum(i, q, v) for i in range(k)]),
+                    np.array([self._beta(i, q, v) for i in range(k)]))
+        p, beta = self.p_last.copy(), self.beta_last.copy()
+        live = ~self.auto | (self.used_for > 0.0)
+        live[self.mode] = True  # a slot just taken up (in use for no time yet)
+        for i in np.flatnonzero(live).tolist():
+            p[i], beta[i] = self._momentum(i, q, v), self._beta(i, q, v)
+        return p, beta
+
+    def _allowed(self, hint: str | None, k: int) -> IntArray:
+        """The modes a hint allows: its declared ones, the created slots taken up under it, the slots not taken up."""
+        if hint is None:
+            return np.arange(k)
+        if not self.settings.new_slots:
+            return self.allowed[hint]
+        mine = [i for i in np.flatnonzero(self.auto) if self.used_for[i] == 0.0 or self.created_under[i] == hint]
+        return np.union1d(self.allowed[hint], np.array(mine, dtype=np.int64))
+
+    def _create(self, slot: int, source: int, hint: str | None) -> None:
+        """A created slot taken up: its model will carry ``source``'s estimate, so its filters start from source's."""
+        for name in ("p_last", "beta_last", "w_p", "w_beta", "memory", "index"):
+            values = getattr(self, name).copy()  # replaced, never changed in place (snapshots hold the old arrays)
+            values[slot] = values[source]
+            setattr(self, name, values)
+        under = list(self.created_under)
+        under[slot] = hint
+        self.created_under = tuple(under)
 
     @property
     def trusts(self) -> bool:
@@ -291,11 +349,11 @@ class Detector:
     def snapshot(self) -> object:
         return (self.p_last, self.beta_last, self.w_p, self.w_beta, self.w_u, self.memory, self.index, self.power,
                 self.floors, self.since, self.age, self.mode, self.started, self.used_for.copy(), self.unexplained,
-                self.alone)
+                self.alone, self.created_under)
 
     def restore(self, saved: object) -> None:
         values = cast("tuple[Any, ...]", saved)
         (self.p_last, self.beta_last, self.w_p, self.w_beta, self.w_u, self.memory, self.index, self.power,
          self.floors, self.since, self.age, self.mode, self.started, self.used_for, self.unexplained,
-         self.alone) = values
+         self.alone, self.created_under) = values
         self._loaded = np.full_like(self._loaded, np.nan)  # reloaded on the next step

@@ -14,6 +14,7 @@ from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.controllers.bank_law import Adaptation
 from piecewise_adaptive.controllers.base import Controller
 from piecewise_adaptive.controllers.computed_torque import AdaptiveComputedTorque, ModeGains, NominalComputedTorque
+from piecewise_adaptive.controllers.detection import auto_names
 from piecewise_adaptive.controllers.settings import FREEZE_GROUPS, ControllerSettings, ModeSettings
 from piecewise_adaptive.controllers.slotine_li import PassivityGains, PassivityNominal, SlotineLi
 from piecewise_adaptive.errors import BankFileError, ConfigError, UnknownNameError
@@ -38,6 +39,26 @@ class ControllerBuilder:
     q0: FloatArray | None = None  # [rad] where D(q0) sets K_D from its bandwidth (default: q = 0)
 
     def __post_init__(self) -> None:
+        created = auto_names(self.settings.detection.new_slots)
+        clash = [m.name for m in self.modes if m.name in created]
+        if clash:
+            raise ConfigError("mode name", clash[0], f"a name other than {', '.join(created)} (the names of the slots "
+                                                     "detection creates)")
+        hidden = [m.name for m in self.modes if not m.declared]
+        if hidden and not (self.settings.detection.enabled and created):
+            raise ConfigError(f"mode {hidden[0]!r} declared", False, "true, or [detection] enabled = true with "
+                                                                     "new_slots >= 1 (only a detecting bank law can "
+                                                                     "take up a mode it is not told)")
+        if self.first_mode in hidden:
+            raise ConfigError("first mode", self.first_mode, f"a declared mode (the controller is told it at t = 0): "
+                                                              f"{[m.name for m in self.modes if m.declared]}")
+        declared = [m for m in self.modes if m.declared]
+        if not declared:
+            raise ConfigError("modes", [m.name for m in self.modes], "at least one declared mode")
+        if created:  # reserved slots, each a placeholder until detection takes it up (then: the closest estimate)
+            first = next((m for m in declared if m.name == self.first_mode), declared[0])
+            declared += [Mode(n, first.robot) for n in created]
+        object.__setattr__(self, "modes", declared)
         names = [m.name for m in self.modes]
         for key in self.settings.modes:
             if key not in names:

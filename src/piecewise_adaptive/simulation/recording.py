@@ -14,6 +14,7 @@ from piecewise_adaptive.errors import DivergenceError
 from piecewise_adaptive.modes import Mode
 from piecewise_adaptive.reference import Reference
 from piecewise_adaptive.result import Result, RobotRecord, RunInfo
+from piecewise_adaptive.simulation.mode_map import ModeMap
 from piecewise_adaptive.simulation.settings import SimulationSettings
 
 
@@ -121,27 +122,94 @@ class Log:
 
     def result(
         self, names: list[str], pnames: list[str], theta_true: FloatArray, info: RunInfo, reference: Reference,
+        modes: ModeMap | None = None,
     ) -> Result:
-        """The logged samples as a Result, with q_d, the torques not recorded and V computed now."""
+        """The logged samples as a Result, with q_d, the torques not recorded and V computed now. ``names`` and
+        ``theta_true`` are the plant's modes; ``modes`` maps them to the controller's (the mode used is logged as
+        the controller's index), when the controller has modes the plant does not or the other way round."""
         k, law = self.i, self.controller
         p = theta_true.shape[1]
         theta = self.theta[:k].copy() if self.theta is not None else np.zeros((k, 0, p))
         qd, vd, ad = reference.evaluate_many(self.t[:k])
-        trace = Trace(self.t[:k], self.q[:k], self.v[:k], qd, vd, self.mode[:k], theta)
+        mode, used = self.mode[:k].copy(), self.used[:k].copy()
+        own = _ControllerView.make(modes, mode, used, theta_true) if modes is not None else None
+        trace = Trace(self.t[:k], self.q[:k], self.v[:k], qd, vd, mode if own is None else own.mode, theta)
         tau = self.tau[:k].copy()
         missing = np.flatnonzero(np.isnan(tau[:, 0]))
         if missing.size:
             tau[missing] = _torques(law, trace, ad, missing)
-        slots = law.slot_of_mode() if theta.shape[1] else np.zeros(len(names), dtype=np.int64)
-        if slots.shape[0] != len(names):
-            slots = np.zeros(len(names), dtype=np.int64)
+        count = len(names) if modes is None else len(modes.controller)
+        slots = law.slot_of_mode() if theta.shape[1] else np.zeros(count, dtype=np.int64)
+        if slots.shape[0] != count:
+            slots = np.zeros(count, dtype=np.int64)
+        found_as = np.arange(len(names), dtype=np.int64)
+        v_law = law.lyapunov_many(trace, theta_true if own is None else own.theta_true)
+        if own is not None and modes is not None:
+            names, theta_true, slots, found_as = modes.names, own.run_theta_true(modes), own.run_slots(modes, slots), \
+                own.found_as(modes)
+            used = modes.of_controller[used]
         return Result(
             t=self.t[:k].copy(), q=self.q[:k].copy(), v=self.v[:k].copy(), q_des=qd, v_des=vd, tau=tau,
-            mode=self.mode[:k].copy(), theta_hat=theta, theta_true=theta_true,
-            V=law.lyapunov_many(trace, theta_true), slot_of_mode=np.asarray(slots, dtype=np.int64),
+            mode=mode, theta_hat=theta, theta_true=theta_true, V=v_law, slot_of_mode=np.asarray(slots, dtype=np.int64),
             mode_names=names, parameter_names=pnames, info=info, saturations=self.saturations[:k].copy(),
-            mode_used=self.used[:k].copy(),
+            mode_used=used, found_as=found_as,
         )
+
+
+@dataclass(frozen=True)
+class _ControllerView:
+    """A run seen in the controller's modes: ``mode`` the controller's index of the true mode at each sample (the
+    one used where the true mode is hidden from it), ``theta_true`` per controller mode (a created slot: the true
+    parameters of the hidden mode it was found for, else its placeholder's), ``found`` hidden plant index -> the
+    controller's created slot used most while that mode was active (-1: none was)."""
+
+    mode: IntArray
+    theta_true: FloatArray
+    found: dict[int, int]
+    most: dict[int, int]  # hidden plant index -> the controller mode used most while it was active
+    plant_theta: FloatArray
+
+    @classmethod
+    def make(cls, modes: ModeMap, plant_mode: IntArray, used: IntArray, theta_true: FloatArray) -> _ControllerView:
+        of_plant = np.array([modes.controller.index(n) if n in modes.controller else -1 for n in modes.plant])
+        told = of_plant[plant_mode]
+        created = np.array([n not in modes.plant for n in modes.controller])
+        found, most = {}, {}
+        for h in modes.hidden:
+            active = used[plant_mode == h]
+            taken = active[created[active]]
+            found[h] = int(np.bincount(taken).argmax()) if taken.size else -1
+            most[h] = int(np.bincount(active).argmax()) if active.size else 0
+        placeholder = theta_true[int(np.flatnonzero(of_plant >= 0)[0])]
+        own = np.array([theta_true[modes.plant.index(n)] if n in modes.plant else placeholder
+                        for n in modes.controller])
+        for h, c in found.items():
+            if c >= 0:
+                own[c] = theta_true[h]
+        return cls(np.where(told >= 0, told, used), own, found, most, theta_true)
+
+    def run_theta_true(self, modes: ModeMap) -> FloatArray:
+        """θ* per run mode: the plant's, then each created slot's (as in ``theta_true``)."""
+        extra = [self.theta_true[modes.controller.index(n)] for n in modes.names[len(modes.plant):]]
+        return np.concatenate([self.plant_theta, np.array(extra).reshape(-1, self.plant_theta.shape[1])])
+
+    def run_slots(self, modes: ModeMap, slots: IntArray) -> IntArray:
+        """The slot of each run mode: a hidden mode's is the slot of the created one found for it (or, if none was,
+        the slot the controller used most while it was active)."""
+        out = np.zeros(len(modes.names), dtype=np.int64)
+        for c, r in enumerate(modes.of_controller):
+            out[r] = slots[c]
+        for h in modes.hidden:
+            out[h] = slots[self.found[h] if self.found[h] >= 0 else self.most[h]]
+        return out
+
+    def found_as(self, modes: ModeMap) -> IntArray:
+        """Per run mode, the run mode that is right for it: itself, or for a hidden one the created slot found for it
+        (-1: none)."""
+        out = np.arange(len(modes.names), dtype=np.int64)
+        for h, c in self.found.items():
+            out[h] = modes.of_controller[c] if c >= 0 else -1
+        return out
 
 
 def _torques(law: Controller, trace: Trace, a_des: FloatArray, rows: IntArray) -> FloatArray:

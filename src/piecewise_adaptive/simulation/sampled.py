@@ -31,6 +31,7 @@ from piecewise_adaptive.realtime import RealtimeController
 from piecewise_adaptive.reference import Reference
 from piecewise_adaptive.result import Result
 from piecewise_adaptive.robot import Robot
+from piecewise_adaptive.simulation.mode_map import ModeMap
 from piecewise_adaptive.simulation.recording import Log, Progress, StateNames, check_state, run_info
 from piecewise_adaptive.simulation.settings import SimulationSettings
 from piecewise_adaptive.simulation.step_check import check_step
@@ -66,6 +67,7 @@ def simulate_sampled(
     """Run the loop of a digital controller at ``settings.control_rate`` and return the Result."""
     names = [m.name for m in modes]
     schedule.check_modes(names)
+    mode_map = ModeMap.make(modes, controller)
     check_step(modes, schedule, reference, controller, settings)
     n = modes[0].robot.nv
     q = _checks.vector(q0, n, "initial q [rad]").copy()
@@ -76,11 +78,14 @@ def simulate_sampled(
     segments = schedule.segments(settings.duration)
     switches = np.array([s.start for s in segments[1:]])
     plant_modes = [names.index(s.mode) for s in segments]
+    if plant_modes[0] in mode_map.hidden:
+        raise ConfigError("first mode of the schedule", names[plant_modes[0]],
+                          f"a declared mode (the controller is told it at t = 0): {mode_map.controller}")
     theta_true = np.array([m.robot.parameters() for m in modes])
     limits = torque_limits(modes[0].robot, settings.torque_limit)
     viscous, coulomb = settings.plant_friction(n)
     rng = np.random.default_rng(settings.seed)
-    loop = RealtimeController(controller, reference, names, torque_limit=limits)
+    loop = RealtimeController(controller, reference, mode_map.controller, torque_limit=limits)
     log = Log(samples // settings.log_every + 2, n, controller)
     bar = Progress(samples, name, progress)
     robot = modes[0].robot
@@ -138,7 +143,7 @@ def simulate_sampled(
         bar.update(k + 1)
     bar.close()
     info = run_info(modes, controller, settings, name)
-    return log.result(names, modes[0].robot.parameter_names(), theta_true, info, reference)
+    return log.result(names, modes[0].robot.parameter_names(), theta_true, info, reference, mode_map)
 
 
 class _HeldTorque:

@@ -18,6 +18,7 @@ from piecewise_adaptive.controllers.base import Controller
 from piecewise_adaptive.errors import ConfigError
 from piecewise_adaptive.modes import Mode, Schedule
 from piecewise_adaptive.reference import Reference
+from piecewise_adaptive.simulation.mode_map import ModeMap
 from piecewise_adaptive.simulation.settings import SimulationSettings
 
 RK4_LIMIT = 2.5
@@ -30,13 +31,14 @@ def fastest_rate(
 ) -> tuple[float, str, str]:
     """(rate [1/s], mode, gain) of the fastest closed-loop mode over the modes the schedule uses."""
     names = [m.name for m in modes]
+    mode_map = ModeMap.make(modes, controller)
     q = reference.evaluate_many(np.linspace(0.0, duration, SAMPLES))[0]
     best = (0.0, names[0], "")
     for name in schedule.mode_names():
         index = names.index(name)
         robot = modes[index].robot
         for qk in q:
-            rate, gain = controller.fastest_rate(index, robot.mass_matrix(qk))
+            rate, gain = controller.fastest_rate(mode_map.controller_index(index), robot.mass_matrix(qk))
             if rate > best[0]:
                 if "#" in gain:
                     gain = f"{gain.split(' #')[0]} (K_D/D on joint {robot.joint_names[int(gain.split('#')[1])]!r})"
