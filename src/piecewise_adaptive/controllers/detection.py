@@ -72,7 +72,8 @@ class Detection:
     ``new_slots``: how many slots the controller may create beyond the declared modes, named ``auto-1``,
     ``auto-2``, ... and taken, once the declared modes are all used, for a payload no mode explains; a created slot
     starts from the estimate of the learnt mode that predicts best (there is no declared payload to start from).
-    They are reserved when the controller is built, so that the loop's state keeps its size."""
+    They are reserved when the controller is built, so that the loop's state keeps its size. ``settle`` [s]: after a
+    switch to a learnt mode, its slot waits this long before it adapts again (see ``Detector.trusts``)."""
 
     enabled: bool = False
     alpha: float = 1.0
@@ -88,6 +89,7 @@ class Detection:
     novelty_dwell: float = 0.1
     new_from: NewModeStart = "prior"
     new_slots: int = 0
+    settle: float = 1.0
     hints: Mapping[str, Sequence[str]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -107,6 +109,7 @@ class Detection:
         _checks.nonnegative(self.learn_time, "detection learn_time [s]")
         _checks.positive(self.novelty, "detection novelty [noise floors]")
         _checks.nonnegative(self.novelty_dwell, "detection novelty_dwell [s]")
+        _checks.nonnegative(self.settle, "detection settle [s]")
         _checks.choice(self.new_from, NEW_MODE_STARTS, "detection new_from")
         slots = self.new_slots
         if isinstance(slots, bool) or not isinstance(slots, int) or not 0 <= slots <= MAX_NEW:
@@ -151,6 +154,7 @@ class Detector:
     def _reset(self, q: FloatArray, v: FloatArray, estimates: FloatArray) -> None:
         k, n = len(self.mode_names), self.robot.nv
         self._load(estimates)
+        self.q_last, self.v_last = q.copy(), v.copy()
         self.p_last = np.array([self._momentum(i, q, v) for i in range(k)])
         self.beta_last = np.array([self._beta(i, q, v) for i in range(k)])
         self.w_p = np.zeros((k, n))
@@ -169,12 +173,15 @@ class Detector:
         self.created_under: tuple[str | None, ...] = (None,) * k  # the hint under which each created slot was taken
         self.new_payload = False  # whether the last observe took up a new payload (a mode never used)
 
-    def _load(self, estimates: FloatArray) -> None:
-        """Write each mode's θ̂ into its model where it changed (the inactive slots never do)."""
+    def _load(self, estimates: FloatArray) -> list[int]:
+        """Write each mode's θ̂ into its model where it changed (the inactive slots never do); the modes changed."""
+        changed = []
         for i in range(len(self.mode_names)):
             if not np.array_equal(self._loaded[i], estimates[i]):
                 set_model_parameters(self._models[i].model, self._models[i].layout, estimates[i])
                 self._loaded[i] = estimates[i]
+                changed.append(i)
+        return changed
 
     def _momentum(self, i: int, q: FloatArray, v: FloatArray) -> FloatArray:
         """p = D_i(q) q̇ (armature included)."""
@@ -212,13 +219,19 @@ class Detector:
         s = self.settings
         k = len(self.mode_names)
         self.new_payload = False
-        self._load(estimates)
+        changed = self._load(estimates)
+        if changed:  # a model that adapted: its last p and β again, with the new θ̂, so that Δp is the motion's only
+            p_last, beta_last = self.p_last.copy(), self.beta_last.copy()  # (θ̂'s own change is not a torque)
+            for i in changed:
+                p_last[i] = self._momentum(i, self.q_last, self.v_last)
+                beta_last[i] = self._beta(i, self.q_last, self.v_last)
+            self.p_last, self.beta_last = p_last, beta_last
         p, beta = self._models_at(q, v)
         keep = math.exp(-s.bandwidth * h)
         self.w_p = keep * self.w_p + ((1.0 - keep) / h) * (p - self.p_last)
         self.w_beta = keep * self.w_beta + (1.0 - keep) * 0.5 * (beta + self.beta_last)
         self.w_u = keep * self.w_u + (1.0 - keep) * torque
-        self.p_last, self.beta_last = p, beta
+        self.p_last, self.beta_last, self.q_last, self.v_last = p, beta, q.copy(), v.copy()
         residual = self.w_p + self.w_beta - self.w_u
         forget = math.exp(-s.forgetting * h)
         self.power = forget * self.power + (1.0 - forget) * float(self.w_u @ self.w_u)
@@ -313,10 +326,17 @@ class Detector:
     def trusts(self) -> bool:
         """Whether the mode in use explains the motion (its index within ``novelty`` noise floors), or is still being
         learnt (in use for less than ``learn_time``): only then may its slot adapt. A learnt mode whose prediction
-        goes bad is probably no longer the active one: learning from that data would corrupt it."""
+        goes bad is probably no longer the active one: learning from that data would corrupt it. For ``settle`` [s]
+        after a switch to a learnt mode it does not adapt either: the tracking error that the detection delay left
+        behind would otherwise drive the adaptation (Slotine–Li's gradient turns the energy of s into parameter
+        error), and it takes a few closed-loop time constants to die out. On the UR5
+        cycle ‖s‖ was 0.065 right after a switch found in 6 ms, against 2.5e-4 told, and fell at about 4 1/s; the
+        empty slot adapting 0.09 s and 0.38 s after it moved 0.7–0.9 % away from what it had learnt."""
         s = self.settings
         if self.age < 1.0 / s.bandwidth + 1.0 / s.forgetting or self.used_for[self.mode] < s.learn_time or self.alone:
             return True
+        if self.since < s.settle:  # a learnt mode just switched to: the tracking error the delay left must die out
+            return False
         return bool(self.index[self.mode] <= s.novelty * self._reference_of(self.mode))
 
     @property
@@ -347,13 +367,15 @@ class Detector:
         return math.inf if np.all(np.isnan(self.floors)) else self.noise
 
     def snapshot(self) -> object:
-        return (self.p_last, self.beta_last, self.w_p, self.w_beta, self.w_u, self.memory, self.index, self.power,
+        return (self.p_last, self.beta_last, self.q_last, self.v_last, self.w_p, self.w_beta, self.w_u, self.memory,
+                self.index, self.power,
                 self.floors, self.since, self.age, self.mode, self.started, self.used_for.copy(), self.unexplained,
                 self.alone, self.created_under)
 
     def restore(self, saved: object) -> None:
         values = cast("tuple[Any, ...]", saved)
-        (self.p_last, self.beta_last, self.w_p, self.w_beta, self.w_u, self.memory, self.index, self.power,
+        (self.p_last, self.beta_last, self.q_last, self.v_last, self.w_p, self.w_beta, self.w_u, self.memory,
+         self.index, self.power,
          self.floors, self.since, self.age, self.mode, self.started, self.used_for, self.unexplained,
          self.alone, self.created_under) = values
         self._loaded = np.full_like(self._loaded, np.nan)  # reloaded on the next step
