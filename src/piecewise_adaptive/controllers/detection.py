@@ -154,7 +154,6 @@ class Detector:
     def _reset(self, q: FloatArray, v: FloatArray, estimates: FloatArray) -> None:
         k, n = len(self.mode_names), self.robot.nv
         self._load(estimates)
-        self.q_last, self.v_last = q.copy(), v.copy()
         self.p_last = np.array([self._momentum(i, q, v) for i in range(k)])
         self.beta_last = np.array([self._beta(i, q, v) for i in range(k)])
         self.w_p = np.zeros((k, n))
@@ -173,15 +172,12 @@ class Detector:
         self.created_under: tuple[str | None, ...] = (None,) * k  # the hint under which each created slot was taken
         self.new_payload = False  # whether the last observe took up a new payload (a mode never used)
 
-    def _load(self, estimates: FloatArray) -> list[int]:
-        """Write each mode's θ̂ into its model where it changed (the inactive slots never do); the modes changed."""
-        changed = []
+    def _load(self, estimates: FloatArray) -> None:
+        """Write each mode's θ̂ into its model where it changed (the inactive slots never do)."""
         for i in range(len(self.mode_names)):
             if not np.array_equal(self._loaded[i], estimates[i]):
                 set_model_parameters(self._models[i].model, self._models[i].layout, estimates[i])
                 self._loaded[i] = estimates[i]
-                changed.append(i)
-        return changed
 
     def _momentum(self, i: int, q: FloatArray, v: FloatArray) -> FloatArray:
         """p = D_i(q) q̇ (armature included)."""
@@ -219,19 +215,13 @@ class Detector:
         s = self.settings
         k = len(self.mode_names)
         self.new_payload = False
-        changed = self._load(estimates)
-        if changed:  # a model that adapted: its last p and β again, with the new θ̂, so that Δp is the motion's only
-            p_last, beta_last = self.p_last.copy(), self.beta_last.copy()  # (θ̂'s own change is not a torque)
-            for i in changed:
-                p_last[i] = self._momentum(i, self.q_last, self.v_last)
-                beta_last[i] = self._beta(i, self.q_last, self.v_last)
-            self.p_last, self.beta_last = p_last, beta_last
+        self._load(estimates)
         p, beta = self._models_at(q, v)
         keep = math.exp(-s.bandwidth * h)
         self.w_p = keep * self.w_p + ((1.0 - keep) / h) * (p - self.p_last)
         self.w_beta = keep * self.w_beta + (1.0 - keep) * 0.5 * (beta + self.beta_last)
         self.w_u = keep * self.w_u + (1.0 - keep) * torque
-        self.p_last, self.beta_last, self.q_last, self.v_last = p, beta, q.copy(), v.copy()
+        self.p_last, self.beta_last = p, beta
         residual = self.w_p + self.w_beta - self.w_u
         forget = math.exp(-s.forgetting * h)
         self.power = forget * self.power + (1.0 - forget) * float(self.w_u @ self.w_u)
@@ -367,15 +357,13 @@ class Detector:
         return math.inf if np.all(np.isnan(self.floors)) else self.noise
 
     def snapshot(self) -> object:
-        return (self.p_last, self.beta_last, self.q_last, self.v_last, self.w_p, self.w_beta, self.w_u, self.memory,
-                self.index, self.power,
+        return (self.p_last, self.beta_last, self.w_p, self.w_beta, self.w_u, self.memory, self.index, self.power,
                 self.floors, self.since, self.age, self.mode, self.started, self.used_for.copy(), self.unexplained,
                 self.alone, self.created_under)
 
     def restore(self, saved: object) -> None:
         values = cast("tuple[Any, ...]", saved)
-        (self.p_last, self.beta_last, self.q_last, self.v_last, self.w_p, self.w_beta, self.w_u, self.memory,
-         self.index, self.power,
+        (self.p_last, self.beta_last, self.w_p, self.w_beta, self.w_u, self.memory, self.index, self.power,
          self.floors, self.since, self.age, self.mode, self.started, self.used_for, self.unexplained,
          self.alone, self.created_under) = values
         self._loaded = np.full_like(self._loaded, np.nan)  # reloaded on the next step
