@@ -146,7 +146,8 @@ def make_controller(
         scenario = load_scenario(scenario) if isinstance(scenario, (str, Path)) else scenario
         limits = torque_limits(scenario.robot, scenario.simulation.torque_limit)
         law = scenario.build_controller(bank)
-        return RealtimeController(law, scenario.reference, scenario.mode_names, torque_limit=limits)
+        declared = [m.name for m in scenario.modes if m.declared]  # the loop adds the slots detection may create
+        return RealtimeController(law, scenario.reference, declared, torque_limit=limits)
     if robot is None or modes is None:
         raise ConfigError("make_controller", "neither a scenario nor robot and modes",
                           "a scenario, or robot= and modes=")
@@ -161,7 +162,7 @@ def make_controller(
     elif reference is not None:  # where the reference starts
         start = np.asarray(reference.evaluate(0.0)[0], dtype=float)
     builder = ControllerBuilder(settings or ControllerSettings(), robot, mode_list, q0=start)
-    return RealtimeController(builder.build(bank), reference, [m.name for m in mode_list], n=robot.nv,
+    return RealtimeController(builder.build(bank), reference, [m.name for m in mode_list if m.declared], n=robot.nv,
                               torque_limit=torque_limits(robot, torque_limit))
 
 

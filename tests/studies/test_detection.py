@@ -61,9 +61,14 @@ def test_the_unseen_payload_case_and_its_validation_line() -> None:
     """The payload never seen before comes at 40 s and 64 s; the report lists each visit's validation error."""
     sc = detection.scenario_for("ur5_unseen", "mode_bank", "detected")
     assert sc.mode_names == ["empty", "carrying", "unseen"]
+    assert [m.declared for m in sc.modes] == [True, True, False]  # the detecting controller is not told it
     segments = sc.schedule.segments(80.0)
     assert [s.start for s in segments if s.mode == "unseen"] == [40.0, 64.0]
-    assert sc.controller.detection.new_from == "closest"
+    assert sc.controller.detection.new_slots == 1
+    assert sc.controller.detection.new_from == "prior"  # the created slot starts from the closest model anyway
+    told = detection.scenario_for("ur5_unseen", "mode_bank", "told")
+    assert [m.declared for m in told.modes] == [True, True, True]
+    assert told.controller.detection.new_slots == 0
     run = detection.DetectionRun("ur5_unseen", "mode_bank", "detected", [("empty", 1e-3, 0.0, 0.0),
                                  ("unseen", 2e-3, 0.1, 0.1)], 0, None, None, (0.0023, 0.0079))
     text = detection.render([run], 1.0, Path("figures"))

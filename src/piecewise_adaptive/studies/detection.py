@@ -36,8 +36,9 @@ HOW = ("told", "detected", "detected + hint")
 CASES = {"ur5": ("ur5_payload_cycle", "UR5 payload cycle, 80 s, concurrent learning, clean measurements"),
          "ur5_noise": ("ur5_payload_cycle", "UR5 payload cycle with noise (q 1e-4 rad, q̇ 1e-3 rad/s)"),
          "ur5_unseen": ("ur5_payload_cycle", "UR5 cycle with a payload never seen before (1.5 kg, its centre of mass "
-                        "off the axis) at 40 s and 64 s, taken by a spare mode; with new_from = \"closest\" every mode "
-                        "taken up as new starts from the learnt one that predicts best, clean measurements"),
+                        "off the axis) at 40 s and 64 s, a mode the detecting controller is not told (declared = "
+                        "false): it has one slot to create (new_slots = 1), which starts from the learnt mode that "
+                        "predicts best; clean measurements (the told runs are told it)"),
          "case1": ("thesis_case1_adaptive", "thesis Case I arm, its own settings"),
          "case2": ("thesis_case2_adaptive", "thesis Case II arm, its own settings")}
 
@@ -59,27 +60,30 @@ class DetectionRun:
 def scenario_for(case: str, law: ControllerKind, how: str, duration: float | None = None) -> Scenario:
     """The scenario of one run: sampled at 1 kHz, the law, concurrent learning on the UR5, detection as ``how``."""
     name, _ = CASES[case]
-    sc = _with_unseen_payload() if case == "ur5_unseen" else load_scenario(name)
+    sc = _with_unseen_payload(declared=how == "told") if case == "ur5_unseen" else load_scenario(name)
     noise = case == "ur5_noise"
     sim = dataclasses.replace(sc.simulation, control="sampled", control_rate=1000.0,
                               position_noise=1e-4 if noise else 0.0, velocity_noise=1e-3 if noise else 0.0, seed=1)
-    names = [m.name for m in sc.modes]
+    names = [m.name for m in sc.modes if m.declared]
     detection = Detection(enabled=how != "told", give_hint=how == "detected + hint",
                           hints={"open": names[:1], "closed": names[1:]},
-                          new_from="closest" if case == "ur5_unseen" else "prior")
+                          new_slots=1 if case == "ur5_unseen" and how != "told" else 0)
     learning = "concurrent" if case.startswith("ur5") else sc.controller.learning
     controller = dataclasses.replace(sc.controller, kind=law, learning=learning, detection=detection)
     sc = dataclasses.replace(sc, controller=controller, simulation=sim)
     return sc.replace(duration=duration, name=f"{case} {law} {how}")
 
 
-def _with_unseen_payload() -> Scenario:
-    """The cycle with a third mode, a 1.5 kg payload off the axis, first at 40 s and again at 64 s."""
+def _with_unseen_payload(declared: bool) -> Scenario:
+    """The cycle with a third mode, a 1.5 kg payload off the axis, first at 40 s and again at 64 s; ``declared``:
+    whether the controller is told it exists."""
     data = tomllib.loads((SCENARIO_DIR / "ur5_payload_cycle.toml").read_text(encoding="utf-8"))
-    data["modes"].append({"name": "unseen", "payloads": [{"mass": 1.5, "com": [0.04, 0.02, 0.06],
+    data["modes"].append({"name": "unseen", "declared": declared, "payloads": [{"mass": 1.5, "com": [0.04, 0.02, 0.06],
                                                           "inertia": [0.002, 0.003, 0.002], "frame": "tool0"}]})
     data["schedule"]["sequence"] = ["empty", "carrying", "empty", "carrying", "empty", "unseen", "empty", "carrying",
                                     "unseen", "empty"]
+    if not declared:  # a controller that is not told it must detect, with a slot to create
+        data["detection"] = {"enabled": True, "new_slots": 1}
     return Scenario.from_dict(data, SCENARIO_DIR)
 
 
