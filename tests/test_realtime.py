@@ -445,3 +445,45 @@ def test_a_partial_desired_state_names_what_was_given_and_a_bad_gap_rule_is_name
     sc = pa.load_scenario("ur5_payload_cycle")
     with pytest.raises(pa.ConfigError, match=r"^max_gap \[periods\]: got 0"):
         pa.RealtimeController(sc.build_controller(), sc.reference, sc.mode_names, max_gap=0.0)
+
+
+def test_what_numpy_cannot_make_numbers_of_is_refused_with_our_error() -> None:
+    """A vector of None (NumPy makes NaN of it) or of words is our ConfigError naming the input, never NumPy's
+    TypeError."""
+    ctrl, _ = _warm()
+    for bad in ([None] * 6, ["a"] * 6):
+        with pytest.raises(pa.ConfigError, match=r"^q \[rad\]: got .*, expected (6|finite) numbers"):
+            ctrl.step(0.01, bad, np.zeros(6), "empty")  # type: ignore[arg-type]
+        with pytest.raises(pa.ConfigError, match=r"^a_meas \[rad/s²\]: got .*, expected (6|finite) numbers"):
+            ctrl.step(0.01, np.zeros(6), np.zeros(6), "empty", a_meas=bad)  # type: ignore[arg-type]
+
+
+def test_a_learning_law_is_handed_the_work_the_held_torque_did() -> None:
+    """With concurrent learning, each step hands the law u_prevᵀ(q − q_prev) [J] (exactly: the torque was held) and
+    the trapezoid integrals of q̇² and |q̇| over the period; a gradient law is handed nothing. Before the first step
+    the loop reports no saturation."""
+    sc = pa.load_scenario("ur5_payload_cycle")
+    for learning, learns in (("concurrent", True), ("gradient", False)):
+        ctrl = pa.make_controller(sc.replace(controller=dataclasses.replace(sc.controller, learning=learning)))
+        assert ctrl.saturated is False
+        seen: list[object] = []
+        observe = ctrl.law.observe
+
+        def spy(*args: object, _observe: object = observe, _seen: list[object] = seen) -> bool:
+            _seen.append(args[4])  # (q, v, z, h, work, torque, hint)
+            return _observe(*args)  # type: ignore[operator, no-any-return]
+
+        ctrl.law.observe = spy  # type: ignore[method-assign]
+        rng = np.random.default_rng(3)
+        q, v = sc.q0.copy(), sc.v0.copy()
+        tau = ctrl.step(0.0, q, v, "empty")
+        for k in range(1, 4):
+            q_next, v_next = q + 1e-3 * v + rng.normal(0.0, 1e-4, 6), v + rng.normal(0.0, 1e-2, 6)
+            tau_next = ctrl.step(k * 1e-3, q_next, v_next, "empty")
+            if learns:
+                work, integrals = seen[-1]  # type: ignore[misc]
+                assert work == float(tau @ (q_next - q))
+                np.testing.assert_array_equal(integrals, np.concatenate(
+                    [0.5e-3 * (v * v + v_next * v_next), 0.5e-3 * (np.abs(v) + np.abs(v_next))]))
+            q, v, tau = q_next, v_next, tau_next
+        assert (len(seen) == 3) is learns
