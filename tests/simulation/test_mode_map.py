@@ -112,3 +112,24 @@ def test_new_slots_needs_detection_and_declared_a_boolean(tmp_path: Path) -> Non
     data["modes"][2]["declared"] = "no"
     with pytest.raises(pa.ScenarioError, match=r"declared.*expected true or false"):
         pa.Scenario.from_dict(data, tmp_path)
+
+
+@pytest.mark.slow
+def test_two_modes_that_cannot_be_told_apart_are_merged(tmp_path: Path) -> None:
+    """A declared "twin" with exactly the part's payload: once the part is learnt, it explains the twin's motion, so
+    the twin is served by the part's slot (measured 99 % of its samples, on both of its visits; bound 95 %) and its
+    own slot never moves from its prior; visits() says so with an infinite delay. Merged, not kept apart: harmless
+    for control, but the twin's slot is never learnt."""
+    data = own_scenario(tmp_path)
+    data["modes"] = [*data["modes"][:2], {"name": "twin", "payloads": data["modes"][1]["payloads"]}]
+    data["schedule"]["sequence"] = ["empty", "part", "empty", "twin"]
+    data["simulation"]["duration"] = 12.0
+    data["detection"] = {"enabled": True}
+    sc = pa.Scenario.from_dict(data, tmp_path)
+    ctrl = sc.build_controller()
+    prior = ctrl.bank.estimates[2].copy()  # type: ignore[attr-defined]
+    result = sc.run(controller=ctrl)
+    twin = result.mode == 2
+    assert np.mean(result.mode_used[twin] == 1) >= 0.95
+    assert np.array_equal(ctrl.bank.estimates[2], prior)  # type: ignore[attr-defined]
+    assert result.visits()[-1].detection_delay == float("inf")
