@@ -354,6 +354,8 @@ def test_a_planners_bad_desired_state_is_named() -> None:
 @pytest.mark.parametrize(("periods", "gap", "skipped"), [
     ([5e-3] * 5 + [1e-3] * 5, 20e-3, 1),  # the last nine periods: median 1 ms, so 20 ms is a gap
     ([1e-3] * 4 + [5e-3] * 5, 20e-3, 0),  # median 5 ms (the middle one of nine, not a lower quantile): not a gap
+    ([2.0**-10] * 9, 10 * 2.0**-10, 0),  # exactly max_gap = 10 periods (binary fractions: no rounding): not a gap
+    ([2.0**-10] * 9, 11 * 2.0**-10, 1),
 ])
 def test_a_gap_is_judged_against_the_median_of_the_last_nine_periods(periods: list[float], gap: float,
                                                                       skipped: int) -> None:
@@ -487,3 +489,20 @@ def test_a_learning_law_is_handed_the_work_the_held_torque_did() -> None:
                     [0.5e-3 * (v * v + v_next * v_next), 0.5e-3 * (np.abs(v) + np.abs(v_next))]))
             q, v, tau = q_next, v_next, tau_next
         assert (len(seen) == 3) is learns
+
+
+def test_a_torque_exactly_at_its_limit_is_not_clipped_and_adapts() -> None:
+    """Saturation is |u| > limit: a controller whose limits are exactly its unclipped torques applies them and
+    adapts as the unlimited one does (same estimate, bit for bit)."""
+    sc = pa.load_scenario("ur5_payload_cycle")
+    q, v, _ = sc.reference.evaluate(0.0)
+    free = pa.RealtimeController(sc.build_controller(), sc.reference, sc.mode_names)
+    free.step(0.0, q, v, "empty")
+    tau = free.step(1e-3, q + 1e-3, v + 0.01, "empty")
+    at = pa.RealtimeController(sc.build_controller(), sc.reference, sc.mode_names, torque_limit=[1e6] * 6)
+    at.step(0.0, q, v, "empty")
+    at.limit[:] = np.abs(tau)  # the limits of the next step: exactly its torques
+    assert np.array_equal(at.step(1e-3, q + 1e-3, v + 0.01, "empty"), tau)
+    assert not at.saturated
+    assert np.array_equal(at.estimate, free.estimate)
+    assert not np.array_equal(free.estimate, sc.build_controller().bank.estimates[0])  # type: ignore[attr-defined]
