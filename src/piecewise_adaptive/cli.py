@@ -215,7 +215,7 @@ def _run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     if args.duration is not None:
         scenario = scenario.replace(duration=args.duration)
-    bank = ModeBank.load(args.bank_in, scenario.robot, scenario.mode_names) if args.bank_in else None
+    bank = ModeBank.load(args.bank_in, scenario.robot, scenario.controller_modes) if args.bank_in else None
     controller = scenario.build_controller(bank)
     if args.bank_out is not None and not isinstance(controller, BankLaw):
         raise PiecewiseAdaptiveError(f"--bank-out: controller kind {scenario.controller.kind!r} has no estimates")

@@ -78,6 +78,12 @@ class Scenario:
     def mode_names(self) -> list[str]:
         return [m.name for m in self.modes]
 
+    @property
+    def controller_modes(self) -> list[str]:
+        """The modes of this scenario's controller, and of its bank: the declared ones, then the slots detection may
+        create (``auto-1``, ...); a mode with ``declared = false`` is the plant's only."""
+        return self.builder.mode_names
+
     @cached_property
     def builder(self) -> ControllerBuilder:
         """Builds this scenario's law: per-mode gains, Γ, modifications (see ControllerBuilder)."""

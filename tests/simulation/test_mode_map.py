@@ -133,3 +133,56 @@ def test_two_modes_that_cannot_be_told_apart_are_merged(tmp_path: Path) -> None:
     assert np.mean(result.mode_used[twin] == 1) >= 0.95
     assert np.array_equal(ctrl.bank.estimates[2], prior)  # type: ignore[attr-defined]
     assert result.visits()[-1].detection_delay == float("inf")
+
+
+OWN_TOML = """
+robot = { urdf = "own4.urdf" }
+[[modes]]
+name = "empty"
+[[modes]]
+name = "part"
+payloads = [{ mass = 1.5, com = [0.0, 0.0, 0.05] }]
+[[modes]]
+name = "hidden"
+declared = false
+payloads = [{ mass = 1.0, com = [0.03, 0.02, 0.06] }]
+[schedule]
+kind = "periodic"
+sequence = ["empty", "part", "hidden"]
+period = 0.2
+[reference]
+kind = "fourier"
+base_frequency = 0.3
+harmonics = 3
+fraction = 0.5
+[controller]
+kind = "mode_bank"
+learning = "concurrent"
+[detection]
+enabled = true
+new_slots = 1
+[simulation]
+duration = 0.5
+control = "sampled"
+"""
+
+
+def test_a_bank_saved_from_the_command_line_loads_back_into_its_scenario(tmp_path: Path) -> None:
+    """--bank-out then --bank-in on a scenario with a hidden mode: the bank has the controller's modes (empty, part,
+    auto-1), not the plant's; before, the second run was refused ("the bank's modes ... are not the scenario's")."""
+    from piecewise_adaptive.cli import main  # noqa: PLC0415
+
+    own_scenario(tmp_path)  # writes own4.urdf
+    (tmp_path / "own.toml").write_text(OWN_TOML)
+    scenario, bank = str(tmp_path / "own.toml"), str(tmp_path / "b.bank")
+    assert main(["run", scenario, "--bank-out", bank, "--quiet"]) == 0
+    assert pa.ModeBank.load(bank).mode_names == ["empty", "part", "auto-1"]
+    assert pa.load_scenario(scenario).controller_modes == ["empty", "part", "auto-1"]
+    assert main(["run", scenario, "--bank-in", bank, "--quiet"]) == 0
+
+
+def test_a_realtime_controller_handed_to_a_simulation_is_refused_with_advice(tmp_path: Path) -> None:
+    """Scenario.run takes a law; a RealtimeController (make_controller's) was an AttributeError before."""
+    sc = pa.Scenario.from_dict(own_scenario(tmp_path), tmp_path).replace(duration=0.1)
+    with pytest.raises(pa.ConfigError, match=r"^controller: got 'RealtimeController', .*pass its \.law"):
+        sc.run(controller=pa.make_controller(sc))  # type: ignore[arg-type]

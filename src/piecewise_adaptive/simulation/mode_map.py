@@ -35,6 +35,10 @@ class ModeMap:
     @classmethod
     def make(cls, modes: Sequence[Mode], controller: Controller) -> ModeMap:
         """The map of a run of ``controller`` on the plant ``modes``; ConfigError if they do not fit together."""
+        if not isinstance(controller, Controller):
+            raise ConfigError("controller", type(controller).__name__,
+                              "a law (Scenario.build_controller(), pa.build_controller); of a RealtimeController, "
+                              "pass its .law")
         plant = [m.name for m in modes]
         own = list(controller.bank.mode_names) if isinstance(controller, BankLaw) else plant
         hidden = [i for i, m in enumerate(modes) if not m.declared]

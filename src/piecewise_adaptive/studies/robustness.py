@@ -77,7 +77,7 @@ def warm_start(duration: float = 16.0, kind: ControllerKind = "mode_bank") -> tu
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "shift1.bank"
         controller.bank.save(path)
-        bank = ModeBank.load(path, scenario.robot, scenario.mode_names)
+        bank = ModeBank.load(path, scenario.robot, scenario.controller_modes)
     return cold, scenario.run(bank=bank)
 
 
