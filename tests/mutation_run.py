@@ -164,6 +164,9 @@ def report(path: Path, modules: list[str]) -> None:
             why = (f"equivalent: {note['equivalent']}" if "equivalent" in note else
                    f"killed since by `{note['killed_by']}`" if "killed_by" in note else "**unexplained**")
             survivors.append(f"- `{name.removeprefix('piecewise_adaptive.')}` ({_status(res[name])}): {why}")
+    left = [m for m in TESTS if m not in modules]
+    if left:
+        lines += ["", f"Not judged in this report: {', '.join(f'`{m}`' for m in left)}."]
     lines += ["", "## Survivors", "", *(survivors or ["None."]), ""]
     path.write_text("\n".join(lines))
 
