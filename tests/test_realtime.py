@@ -506,3 +506,17 @@ def test_a_torque_exactly_at_its_limit_is_not_clipped_and_adapts() -> None:
     assert not at.saturated
     assert np.array_equal(at.estimate, free.estimate)
     assert not np.array_equal(free.estimate, sc.build_controller().bank.estimates[0])  # type: ignore[attr-defined]
+
+
+def test_a_law_without_estimates_steps_too() -> None:
+    """The nominal laws have no bank and no detector: step() gives their torques (the loop must not assume either)."""
+    sc = pa.load_scenario("ur5_payload_cycle")
+    q, v, _ = sc.reference.evaluate(0.0)
+    for kind in ("nominal", "passivity_nominal"):
+        loop = pa.make_controller(sc.replace(controller=dataclasses.replace(sc.controller, kind=kind)))
+        assert loop.bank is None
+        assert loop.mode_names == ["empty", "carrying"]
+        tau = loop.step(0.0, q + 0.01, v, "carrying")
+        assert np.all(np.isfinite(tau))
+        assert np.abs(tau).max() > 1.0
+        assert loop.step(1e-3, q, v, "empty").shape == (6,)
