@@ -141,9 +141,8 @@ class Detector:
         self.robot = robot
         self.mode_names = list(mode_names)
         k = len(self.mode_names)
-        #: the slots detection may create (the last ``new_slots`` modes), and the declared ones
+        #: the slots detection may create: the last ``new_slots`` modes
         self.auto = np.arange(k) >= k - settings.new_slots
-        self.declared = np.flatnonzero(~self.auto)
         self.allowed = settings.candidates(self.mode_names)
         self._models = [robot.copy() for _ in self.mode_names]  # mode i's model carries θ̂_i
         self._loaded = np.full((len(self.mode_names), robot.n_parameters), np.nan)

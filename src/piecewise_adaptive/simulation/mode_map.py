@@ -15,7 +15,6 @@ import numpy as np
 from piecewise_adaptive._typing import IntArray
 from piecewise_adaptive.controllers.bank_law import BankLaw
 from piecewise_adaptive.controllers.base import Controller
-from piecewise_adaptive.controllers.detection import AUTO_PREFIX
 from piecewise_adaptive.errors import ConfigError
 from piecewise_adaptive.modes import Mode
 
@@ -31,6 +30,7 @@ class ModeMap:
     names: list[str]
     of_controller: IntArray
     hidden: list[int]
+    created: list[int]  # the controller's indices of the slots it may create
 
     @classmethod
     def make(cls, modes: Sequence[Mode], controller: Controller) -> ModeMap:
@@ -41,15 +41,17 @@ class ModeMap:
                               "pass its .law")
         plant = [m.name for m in modes]
         own = list(controller.bank.mode_names) if isinstance(controller, BankLaw) else plant
+        detector = getattr(controller, "detector", None)
+        created = [] if detector is None else np.flatnonzero(detector.auto).tolist()  # the detector says which
         hidden = [i for i, m in enumerate(modes) if not m.declared]
-        unknown = [n for n in own if n not in plant and not n.startswith(AUTO_PREFIX)]
+        unknown = [n for i, n in enumerate(own) if n not in plant and i not in created]
         if unknown:
             raise ConfigError("controller mode", unknown[0], f"a mode of the plant: {plant}")
-        if hidden and not any(n.startswith(AUTO_PREFIX) for n in own):
+        if hidden and not created:
             raise ConfigError(f"mode {plant[hidden[0]]!r} declared", False,
                               "true, or a controller with [detection] new_slots >= 1 (it is not told this mode)")
         names = plant + [n for n in own if n not in plant]
-        return cls(plant, own, names, np.array([names.index(n) for n in own], dtype=np.int64), hidden)
+        return cls(plant, own, names, np.array([names.index(n) for n in own], dtype=np.int64), hidden, created)
 
     def controller_index(self, plant_index: int) -> int:
         """The controller's index of a plant mode it is told; for a hidden one, its first created slot (whose gains
@@ -57,4 +59,4 @@ class ModeMap:
         name = self.plant[plant_index]
         if name in self.controller:
             return self.controller.index(name)
-        return next(i for i, n in enumerate(self.controller) if n.startswith(AUTO_PREFIX))
+        return self.created[0]
