@@ -6,10 +6,12 @@ STAMP := $(VENV)/.installed
 
 .PHONY: demo test lint browser docs pictures reproduce compare robustness realtime montecarlo learning detect bench mutate clean
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml native/pyproject.toml native/CMakeLists.txt native/src/core.cpp
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[dev,docs,mujoco,cluster]'
+	$(BIN)/python -m pip install --quiet -e '.[dev,docs,mujoco,cluster,native]'
+	# the compiled core, against this venv's pin wheel (about 3 min of C++; README "Performance")
+	$(BIN)/python -m pip install --quiet --no-build-isolation ./native
 	touch $(STAMP)
 
 demo: $(STAMP)

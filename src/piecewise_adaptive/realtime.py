@@ -6,6 +6,9 @@ of the same law as the continuous-time simulation; q̈, where the law reads it, 
 checked before anything changes, and a failure inside the step (an estimate leaving the consistent
 set, D̂ singular, a non-finite torque or estimate) raises our error and leaves the bank, the active
 estimate, the previous velocity and the clock exactly as they were. The state is of fixed size.
+With the compiled core (``piecewise_adaptive.native``) a step in the mode of the previous one is one call into
+C++; anything else (a switch, the first step, detection, learning, a failure to raise with its message) takes the
+Python path, which the compiled one reproduces.
 """
 
 from __future__ import annotations
@@ -15,7 +18,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from piecewise_adaptive import _checks
+from piecewise_adaptive import _checks, native
 from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.controllers.bank_law import BankLaw
 from piecewise_adaptive.controllers.base import Controller, LoopState
@@ -47,6 +50,11 @@ class RealtimeController:
         self.n = int(n if n is not None else reference.n)  # type: ignore[union-attr]
         self._mode: int | None = None
         self._z = np.zeros(law.n_state)
+        self._z_next = np.zeros(law.n_state)  # the compiled step's output, swapped with _z when it commits
+        # the compiled law (None: every step runs in Python)
+        self._kernel: native.LawKernel | None = getattr(law, "_native", None)
+        self._told: object = None  # the mode argument of the last step, as given
+        self._gap = math.inf  # max_gap × the median of the recent periods [s]
         self._t: float | None = None
         self._v_prev = np.zeros(self.n)
         self._q_prev = np.zeros(self.n)
@@ -69,8 +77,8 @@ class RealtimeController:
 
     @property
     def estimate(self) -> FloatArray:
-        """The active estimate θ̂ (empty for a law without one)."""
-        return self._z[: self._p]
+        """The active estimate θ̂ (a copy; empty for a law without one)."""
+        return self._z[: self._p].copy()
 
     @property
     def mode(self) -> str | None:
@@ -100,6 +108,66 @@ class RealtimeController:
         with detection takes ``mode=None`` (it decides; ``mode_used`` and ``indices`` say what it chose) and an
         optional ``hint`` (one of its detection hints, e.g. "closed"); a mode given to it is taken as told.
         """
+        kernel = self._kernel
+        if (kernel is not None and hint is None and self._t is not None and type(mode) is type(self._told)
+                and mode == self._told and type(q) is np.ndarray and type(v) is np.ndarray
+                and (a_meas is None or type(a_meas) is np.ndarray) and (type(t) is float or type(t) is int)
+                and self._t < t < math.inf and q.shape == v.shape == (self.n,)):
+            tau = self._step_native(kernel, float(t), q, v, a_meas, q_des, v_des, a_des)
+            if tau is not None:
+                return tau
+        return self._step_python(t, q, v, mode, a_meas, q_des, v_des, a_des, hint)
+
+    def _step_native(
+        self, kernel: native.LawKernel, t: float, q: FloatArray, v: FloatArray, a_meas: FloatArray | None,
+        q_des: ArrayLike | None, v_des: ArrayLike | None, a_des: ArrayLike | None,
+    ) -> FloatArray | None:
+        """A step in the previous step's mode by the compiled law; None where it fails (nothing changed: the Python
+        path then computes it again and raises the error that fits)."""
+        if q_des is None and v_des is None and a_des is None and self.reference is not None:
+            qd, vd, ad = self.reference.evaluate(t)
+        elif q_des is not None and v_des is not None and a_des is not None:
+            qd, vd, ad = self._desired(t, q_des, v_des, a_des)
+        else:
+            return None
+        h = t - self._t  # type: ignore[operator]
+        law, mode = self.law, self._mode
+        if mode is None:
+            return None
+        slot = law._slot  # type: ignore[attr-defined]
+        tau = np.empty(self.n)
+        measured = a_meas is not None
+        a = v if a_meas is None else a_meas
+        code = kernel.step(
+            mode, slot, h, q, v, measured, a, self._v_prev, qd, vd, ad, self._z,
+            law._ref, self.limit, self._limited, h <= self._gap, tau, self._z_next)  # type: ignore[attr-defined]
+        if code < 0:
+            return None
+        if code & 2:  # adapted: the new estimate is the state, and the bank's slot
+            self._z, self._z_next = self._z_next, self._z
+            law.bank.estimates[slot] = self._z  # type: ignore[attr-defined]
+        saturated = bool(code & 1)
+        self._commit(t, h, saturated, not saturated and h > self._gap, q, v, tau)
+        return tau
+
+    def _commit(self, t: float, h: float | None, saturated: bool, skipped: bool, q: FloatArray, v: FloatArray,
+                tau: FloatArray) -> None:
+        """The loop's bookkeeping after a step succeeded (the mode and the estimate already committed)."""
+        if h is not None:
+            periods = self._periods
+            periods.append(h)
+            del periods[:-9]
+            self._gap = self.max_gap * sorted(periods)[len(periods) // 2]
+        self._t, self.saturated = t, saturated
+        self.skipped += int(skipped)
+        self._v_prev[:] = v
+        self._q_prev[:] = q
+        self._tau_prev[:] = tau
+
+    def _step_python(
+        self, t: float, q: ArrayLike, v: ArrayLike, mode: str | int | None, a_meas: ArrayLike | None,
+        q_des: ArrayLike | None, v_des: ArrayLike | None, a_des: ArrayLike | None, hint: str | None,
+    ) -> FloatArray:
         q_, v_ = self._vector(q, "q [rad]"), self._vector(v, "v [rad/s]")
         a_ = None if a_meas is None else self._vector(a_meas, "a_meas [rad/s²]")
         detector = getattr(self.law, "detector", None)
@@ -144,7 +212,7 @@ class RealtimeController:
             z_new, skipped = z, False
             if self._t is not None and law.n_state and not saturated:
                 h = t - self._t
-                skipped = bool(self._periods) and h > self.max_gap * sorted(self._periods)[len(self._periods) // 2]
+                skipped = h > self._gap
                 if not skipped:
                     state.a = a_ if a_ is not None else (v_ - self._v_prev) / h
                     z_new = z + h * law.state_derivative(state, z)
@@ -160,14 +228,8 @@ class RealtimeController:
         self._z = z_new if z_new is not z else z
         if law.n_state:
             law.end_segment(index, self._z)  # the bank always holds the active estimate
-        if self._t is not None:
-            self._periods.append(t - self._t)
-            del self._periods[:-9]
-        self._mode, self._t, self.saturated = index, t, saturated
-        self.skipped += int(skipped)
-        self._v_prev[:] = v_
-        self._q_prev[:] = q_
-        self._tau_prev[:] = tau
+        self._mode, self._told = index, mode
+        self._commit(t, None if self._t is None else t - self._t, saturated, skipped, q_, v_, tau)
         return tau
 
     def _work(self, q: FloatArray, v: FloatArray, h: float) -> tuple[float, FloatArray | None]:

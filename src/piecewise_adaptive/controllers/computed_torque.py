@@ -15,7 +15,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import lapack
 
-from piecewise_adaptive import _checks
+from piecewise_adaptive import _checks, native
 from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.controllers.bank_law import Adaptation, BankLaw, estimate_fault
 from piecewise_adaptive.controllers.base import Controller, LoopState, Trace
@@ -131,6 +131,7 @@ class AdaptiveComputedTorque(BankLaw):
         self._zero_v = np.zeros(robot.nv)
         self._gradient = np.zeros(robot.n_parameters)
         self._key: tuple[int, int] = (0, -1)  # (id, version) of the LoopState whose θ̂ the estimate model holds
+        self._native = native.law_kernel(self, SINGULAR_PIVOT_RATIO)  # the compiled law (None: this Python code runs)
 
     def fastest_rate(self, mode: int, inertia: FloatArray) -> tuple[float, str]:
         return self.gains[mode].fastest_rate()
@@ -145,6 +146,12 @@ class AdaptiveComputedTorque(BankLaw):
 
     def torque(self, state: LoopState, z: FloatArray) -> FloatArray:
         """u = W(q, q̇, a_q) θ̂ (eq. 5.19), as RNEA on the model that carries θ̂ (armature and friction included)."""
+        kernel = self._native
+        if kernel is not None:
+            tau = np.empty(self.robot.nv)
+            if kernel.torque(self.mode, state.q, state.v, state.q_des, state.v_des, state.a_des, z, -1, tau):
+                self._tau = tau
+                return tau
         est = self._load(state, z)
         q, v = state.q, state.v
         tau = np.asarray(pin.rnea(est.model, est.data, q, v, self.gains[self.mode].command(state)))
@@ -156,6 +163,12 @@ class AdaptiveComputedTorque(BankLaw):
 
     def state_derivative(self, state: LoopState, z: FloatArray) -> FloatArray:
         """θ̂̇ = −Γ Wᵀ(q, q̇, q̈) D̂⁻¹ Bᵀ P e (eq. 5.35), q̈ = ``state.a``; Wᵀy without forming W's extra columns."""
+        kernel = self._native
+        if kernel is not None:
+            dz = np.empty(self._p)
+            if kernel.rate(self.mode, self._slot, state.q, state.v, state.a, state.q_des, state.v_des, state.a_des, z,
+                           self._ref, self._adapting, -1, dz):
+                return dz  # else Python recomputes it, raising the error that fits
         q, v, a = state.q, state.v, state.a
         r = self.gains[self.mode].projected_error(state)  # Bᵀ P e
         if self._logdet:

@@ -16,7 +16,7 @@ import pinocchio as pin
 import scipy.linalg
 from numpy.typing import ArrayLike
 
-from piecewise_adaptive import _checks
+from piecewise_adaptive import _checks, native
 from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.controllers.bank_law import Adaptation, BankLaw
 from piecewise_adaptive.controllers.base import Controller, LoopState, Trace
@@ -140,6 +140,15 @@ class SlotineLi(BankLaw):
         self._gradient = np.zeros(robot.n_parameters)
         self._key: tuple[int, int] = (0, -1)  # (id, version) of the LoopState Y and s were computed at
         self._analysis = robot.copy()
+        self._native = native.law_kernel(self)  # the compiled law (None: this Python code runs)
+        self._native_state = 0  # id of the LoopState whose version keys the compiled law's Y
+
+    def _kernel_key(self, state: LoopState) -> int:
+        """The compiled law's cache key for ``state``: its version, or -1 (no cache) for a state not seen last."""
+        if id(state) != self._native_state:
+            self._native_state = id(state)
+            return -1
+        return state.version
 
     def _regress(self, state: LoopState) -> None:
         """Y's inertial block, q̇_r, q̈_r and s into the workspace; computed once per state version.
@@ -157,6 +166,13 @@ class SlotineLi(BankLaw):
 
     def torque(self, state: LoopState, z: FloatArray) -> FloatArray:
         """u = Y θ̂ − K_D s."""
+        kernel = self._native
+        if kernel is not None:
+            out = np.empty(self.robot.nv)
+            if kernel.torque(self.mode, state.q, state.v, state.q_des, state.v_des, state.a_des, z,
+                             self._kernel_key(state), out):
+                self._tau = out
+                return out
         self._regress(state)
         lay = self.robot.layout
         tau: FloatArray = self._block @ z[lay.inertial] + z[lay.armature] * self._a_r
@@ -168,6 +184,12 @@ class SlotineLi(BankLaw):
 
     def state_derivative(self, state: LoopState, z: FloatArray) -> FloatArray:
         """θ̂̇ = −Γ Yᵀ s; q̈ (``state.a``) is not read."""
+        kernel = self._native
+        if kernel is not None:
+            dz = np.empty(self._p)
+            if kernel.rate(self.mode, self._slot, state.q, state.v, state.v, state.q_des, state.v_des, state.a_des,
+                           z, self._ref, self._adapting, self._kernel_key(state), dz):
+                return dz  # else Python recomputes it, raising the error that fits
         self._regress(state)
         lay, gradient, s = self.robot.layout, self._gradient, self._s
         np.matmul(self._block.T, s, out=gradient[lay.inertial])

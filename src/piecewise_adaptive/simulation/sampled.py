@@ -16,7 +16,7 @@ from collections.abc import Sequence
 import numpy as np
 import pinocchio as pin
 
-from piecewise_adaptive import _checks
+from piecewise_adaptive import _checks, native
 from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.controllers.base import Controller
 from piecewise_adaptive.errors import (
@@ -132,8 +132,7 @@ def simulate_sampled(
         while a < t_end:
             b = min(t_end, float(switches[piece])) if piece < switches.size else t_end
             m = max(1, math.ceil(substeps * (b - a) / period - 1e-9))
-            for _ in range(m):
-                q, v = held.rk4(plant_modes[piece], q, v, tau, (b - a) / m)
+            q, v = held.advance(plant_modes[piece], q, v, tau, (b - a) / m, m)
             a, piece = b, piece + 1 if b < t_end else piece
         if exact:
             a_plant = held.accel(plant_modes[piece], q, v, tau)
@@ -155,9 +154,27 @@ class _HeldTorque:
         self.viscous = [viscous + (r.model.damping if r.friction else 0.0) for r in robots]
         self.coulomb = [coulomb + (r.model.friction if r.friction else 0.0) for r in robots]
         self.friction = [bool(np.any(a) or np.any(b)) for a, b in zip(self.viscous, self.coulomb, strict=True)]
+        self._kernel = native.plant_kernel([r.model for r in robots], self.viscous, self.coulomb)
+
+    def advance(self, mode: int, q: FloatArray, v: FloatArray, tau: FloatArray, h: float, steps: int
+                ) -> tuple[FloatArray, FloatArray]:
+        """(q, q̇) after ``steps`` RK4 steps of h [s] (new arrays; the compiled plant where it is built)."""
+        kernel = self._kernel
+        if kernel is not None:
+            q, v = q.copy(), v.copy()
+            kernel.rk4(mode, q, v, tau, h, steps)
+            return q, v
+        for _ in range(steps):
+            q, v = self.rk4(mode, q, v, tau, h)
+        return q, v
 
     def accel(self, mode: int, q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
         """q̈ [rad/s²] of ``mode``'s plant."""
+        kernel = self._kernel
+        if kernel is not None:
+            out = np.empty(q.shape)
+            kernel.accel(mode, q, v, tau, out)
+            return out
         model, data = self.models[mode]
         if self.friction[mode]:
             tau = tau - self.viscous[mode] * v - self.coulomb[mode] * np.sign(v)

@@ -1,0 +1,343 @@
+// The compiled core of piecewise_adaptive: the adaptive laws' step and the sampled loop's plant, in C++
+// against the headers and libraries the `pin` wheel ships. Same maths, same order of operations as the
+// pure-Python path (piecewise_adaptive.controllers), which stays the reference: tests compare both.
+//
+// Every function here is a kernel: it reads its inputs, writes its outputs and returns whether it
+// succeeded. It raises nothing about the user's input: on a failure (a non-finite value, D̂ not
+// positive definite, an estimate leaving the consistent set) it returns false, writes nothing the
+// caller keeps, and the caller re-runs the step in Python, which raises our error with its message.
+#include <boost/python.hpp>
+#include <nanobind/eigen/dense.h>
+#include <nanobind/nanobind.h>
+#include <nanobind/stl/vector.h>
+
+#include <pinocchio/algorithm/aba.hpp>
+#include <pinocchio/algorithm/crba.hpp>
+#include <pinocchio/algorithm/regressor.hpp>
+#include <pinocchio/algorithm/rnea.hpp>
+#include <pinocchio/multibody.hpp>
+
+#include <cmath>
+#include <limits>
+#include <vector>
+
+namespace nb = nanobind;
+namespace bp = boost::python;
+using Model = pinocchio::Model;
+using Data = pinocchio::Data;
+using Vec = Eigen::VectorXd;
+using Mat = Eigen::MatrixXd;
+using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+using CVecRef = Eigen::Ref<const Vec>;
+using VecRef = Eigen::Ref<Vec>;
+
+namespace {
+
+// a copy of the C++ model behind a Python pinocchio.Model (Pinocchio's own boost.python binding)
+Model model_of(nb::handle handle) {
+  bp::object object{bp::handle<>(bp::borrowed(handle.ptr()))};
+  bp::extract<Model&> model(object);
+  if (!model.check()) throw nb::type_error("expected a pinocchio.Model");
+  return model();
+}
+
+bool finite(const Eigen::Ref<const Vec>& x) { return x.allFinite(); }
+
+double sign(double x) { return (x > 0.0) - (x < 0.0); }
+
+// Pinocchio's algorithms at exactly the argument types its library instantiates (no instantiation here)
+const Vec& rnea(const Model& m, Data& d, CVecRef q, CVecRef v, CVecRef a) { return pinocchio::rnea(m, d, q, v, a); }
+const Vec& aba(const Model& m, Data& d, CVecRef q, CVecRef v, CVecRef tau) { return pinocchio::aba(m, d, q, v, tau); }
+void crba(const Model& m, Data& d, CVecRef q) { pinocchio::crba(m, d, q); }
+const Data::MatrixXs& regressor(const Model& m, Data& d, const Vec& q, const Vec& v, const Vec& a) {
+  return pinocchio::computeJointTorqueRegressor(m, d, q, v, a);
+}
+
+}  // namespace
+
+// The law of one robot: computed torque (eq. 5.35) or Slotine–Li (eq. 4.36) over a bank of slots.
+class Law {
+ public:
+  Law(nb::handle regressor_model, nb::handle estimate_model, int kind, int n_bodies, int viscous, int coulomb,
+      std::vector<Vec> k0, std::vector<Vec> k1, std::vector<RowMat> btp_q, std::vector<RowMat> btp_v,
+      std::vector<RowMat> lam, std::vector<RowMat> kd, RowMat gamma, RowMat body_gain, bool logdet, double sigma,
+      double dead_zone, Vec lower, Vec upper, RowMat e_t, RowMat f_t, RowMat e_pinv_t, double singular_ratio)
+      : model_(model_of(regressor_model)), data_(model_), est_(model_of(estimate_model)), est_data_(est_),
+        kind_(kind), nb_(n_bodies), viscous_(viscous), coulomb_(coulomb), k0_(std::move(k0)), k1_(std::move(k1)),
+        btp_q_(std::move(btp_q)), btp_v_(std::move(btp_v)), lam_(std::move(lam)), kd_(std::move(kd)),
+        gamma_(std::move(gamma)), body_gain_(std::move(body_gain)), logdet_(logdet), sigma_(sigma),
+        dead_zone_(dead_zone), lower_(std::move(lower)), upper_(std::move(upper)), e_t_(std::move(e_t)),
+        f_t_(std::move(f_t)), e_pinv_t_(std::move(e_pinv_t)), singular_ratio_(singular_ratio) {
+    n_ = model_.nv;
+    p_ = static_cast<int>(gamma_.cols());
+    gravity_ = est_.gravity;
+    for (int k = 0; k < p_; ++k)
+      if (std::isfinite(lower_[k]) || std::isfinite(upper_[k])) bounded_.push_back(k);
+    block_ = RowMat::Zero(n_, 10 * nb_);
+    tmp_ = RowMat::Zero(n_, 10 * nb_);
+    zero_ = Vec::Zero(n_);
+    gradient_ = dz_ = Vec::Zero(p_);
+    accel_ = Vec::Zero(n_);
+    q_ = v_ = w_a_ = va_ = vb_ = v_r_ = a_r_ = s_ = a_q_ = r_ = y_ = Vec::Zero(n_);
+  }
+
+  int n() const { return n_; }
+  int p() const { return p_; }
+
+  // u [N·m] of ``mode`` at (q, q̇) with the desired state, θ̂ = z[:p]; false if not finite
+  bool torque(int mode, CVecRef q, CVecRef v, CVecRef qd, CVecRef vd, CVecRef ad, CVecRef z, long key,
+              VecRef tau) {
+    if (kind_ == 0) {
+      a_q_ = ad - k1_[mode].cwiseProduct(v - vd) - k0_[mode].cwiseProduct(q - qd);
+      load(z);
+      tau = rnea(est_, est_data_, q, v, a_q_);
+      if (viscous_ >= 0)
+        for (int j = 0; j < n_; ++j) tau[j] += z[viscous_ + j] * v[j] + z[coulomb_ + j] * sign(v[j]);
+    } else {
+      regress(mode, q, v, qd, vd, ad, key);
+      tau.noalias() = block_ * z.head(10 * nb_);
+      tau += z.segment(10 * nb_, n_).cwiseProduct(a_r_);
+      tau.noalias() -= kd_[mode] * s_;
+      if (viscous_ >= 0)
+        for (int j = 0; j < n_; ++j) tau[j] += z[viscous_ + j] * v_r_[j] + z[coulomb_ + j] * sign(v[j]);
+    }
+    return finite(tau);
+  }
+
+  // ż = θ̂̇ of slot ``slot`` (the law's gradient, then Γ or the log-det metric, σ, dead zone, bounds);
+  // ``a`` is the measured q̈ (computed torque only); ``ref`` the σ-modification's target
+  bool rate(int mode, int slot, CVecRef q, CVecRef v, CVecRef a, CVecRef qd, CVecRef vd, CVecRef ad, CVecRef z,
+            CVecRef ref, bool adapting, long key, VecRef dz) {
+    const int inertial = 10 * nb_;
+    if (kind_ == 0) {
+      r_.noalias() = btp_q_[mode] * (q - qd);
+      r_.noalias() += btp_v_[mode] * (v - vd);
+      if (!inverse_inertia(q, z)) return false;
+      q_ = q;
+      v_ = v;
+      w_a_ = a;
+      const auto& w = regressor(model_, data_, q_, v_, w_a_);
+      gradient_.head(inertial).noalias() = w.transpose() * y_;
+      gradient_.segment(inertial, n_) = a.cwiseProduct(y_);
+      if (viscous_ >= 0)
+        for (int j = 0; j < n_; ++j) {
+          gradient_[viscous_ + j] = v[j] * y_[j];
+          gradient_[coulomb_ + j] = sign(v[j]) * y_[j];
+        }
+    } else {
+      regress(mode, q, v, qd, vd, ad, key);
+      gradient_.head(inertial).noalias() = block_.transpose() * s_;
+      gradient_.segment(inertial, n_) = a_r_.cwiseProduct(s_);
+      if (viscous_ >= 0)
+        for (int j = 0; j < n_; ++j) {
+          gradient_[viscous_ + j] = v_r_[j] * s_[j];
+          gradient_[coulomb_ + j] = sign(v[j]) * s_[j];
+        }
+    }
+    const double error_norm = dead_zone_ > 0.0 ? (q - qd).norm() : std::numeric_limits<double>::infinity();
+    if (error_norm < dead_zone_ || !adapting) {
+      dz.setZero();
+    } else {
+      dz = -gamma_.row(slot).transpose().cwiseProduct(gradient_);
+      if (logdet_) natural(z, slot, dz);
+    }
+    if (sigma_ > 0.0) dz -= sigma_ * (z.head(p_) - ref);
+    for (int k : bounded_)
+      if ((z[k] <= lower_[k] && dz[k] < 0.0) || (z[k] >= upper_[k] && dz[k] > 0.0)) dz[k] = 0.0;
+    return finite(dz);
+  }
+
+  // the bounds enforced on z, then whether every body is physically consistent (log-det) and z finite
+  bool post_step(VecRef z) const {
+    for (int k : bounded_) z[k] = std::min(std::max(z[k], lower_[k]), upper_[k]);
+    if (!finite(z)) return false;
+    return !logdet_ || consistent(z);
+  }
+
+  bool consistent(CVecRef z) const {
+    Eigen::Matrix4d j;
+    for (int b = 0; b < nb_; ++b) {
+      Eigen::Map<Eigen::Matrix<double, 1, 16>>(j.data()) = z.segment(10 * b, 10).transpose() * e_t_;
+      Eigen::LLT<Eigen::Matrix4d> llt(j);
+      if (llt.info() != Eigen::Success) return false;
+    }
+    return true;
+  }
+
+  // One step of the realtime loop in a told mode, no switch: torque, clip, Euler update of the slot.
+  // Returns -1 on any failure (nothing written that the caller keeps), else saturated | adapted << 1.
+  int step(int mode, int slot, double h, CVecRef q, CVecRef v, bool measured, CVecRef a_meas, CVecRef v_prev, CVecRef qd,
+           CVecRef vd, CVecRef ad, CVecRef z, CVecRef ref, CVecRef limit, bool limited, bool may_adapt,
+           VecRef tau, VecRef z_out) {
+    if (!finite(q) || !finite(v) || !finite(qd) || !finite(vd) || !finite(ad)) return -1;
+    ++key_;
+    if (!torque(mode, q, v, qd, vd, ad, z, key_, tau)) return -1;
+    bool saturated = false;
+    if (limited)
+      for (int j = 0; j < n_; ++j)
+        if (std::abs(tau[j]) > limit[j]) saturated = true;
+    if (saturated) tau = tau.cwiseMax(-limit).cwiseMin(limit);
+    if (saturated || !may_adapt) return saturated ? 1 : 0;
+    if (measured) {
+      if (!finite(a_meas)) return -1;
+      accel_ = a_meas;
+    } else {
+      accel_ = (v - v_prev) / h;
+    }
+    if (!rate(mode, slot, q, v, accel_, qd, vd, ad, z, ref, true, key_, dz_)) return -1;
+    z_out = z + h * dz_;
+    if (!post_step(z_out)) return -1;
+    return (saturated ? 1 : 0) | 2;
+  }
+
+ private:
+  void load(CVecRef z) {
+    for (int b = 0; b < nb_; ++b)
+      est_.inertias[b + 1] = pinocchio::Inertia::FromDynamicParameters(z.segment(10 * b, 10));
+    est_.armature = z.segment(10 * nb_, n_);
+    if (viscous_ >= 0) {
+      est_.damping = z.segment(viscous_, n_);
+      est_.friction = z.segment(coulomb_, n_);
+    }
+  }
+
+  // y = D̂(θ̂, q)⁻¹ r: ABA without gravity (log-det: D̂ positive definite by construction), else CRBA + Cholesky
+  bool inverse_inertia(CVecRef q, CVecRef z) {
+    load(z);
+    if (logdet_) {
+      est_.gravity.setZero();
+      y_ = aba(est_, est_data_, q, zero_, r_);
+      est_.gravity = gravity_;
+      return finite(y_);
+    }
+    crba(est_, est_data_, q);
+    Eigen::LLT<Mat, Eigen::Upper> llt(est_data_.M);
+    if (llt.info() != Eigen::Success) return false;
+    const Vec pivots = llt.matrixLLT().diagonal();
+    if (!(pivots.minCoeff() / pivots.maxCoeff() >= singular_ratio_)) return false;
+    y_ = llt.solve(r_);
+    return finite(y_);
+  }
+
+  // Y's inertial block, q̇_r, q̈_r and s (Slotine–Li), once per key
+  void regress(int mode, CVecRef q, CVecRef v, CVecRef qd, CVecRef vd, CVecRef ad, long key) {
+    if (key != -1 && key == regressed_ && mode == regressed_mode_) return;
+    v_r_.noalias() = vd - lam_[mode] * (q - qd);
+    a_r_.noalias() = ad - lam_[mode] * (v - vd);
+    s_ = v - v_r_;
+    q_ = q;
+    block_ = regressor(model_, data_, q_, zero_, a_r_);
+    va_ = v + v_r_;
+    vb_ = v - v_r_;
+    tmp_ = regressor(model_, data_, q_, va_, zero_);
+    tmp_ -= regressor(model_, data_, q_, vb_, zero_);
+    tmp_ *= 0.25;
+    block_ += tmp_;
+    regressed_ = key;
+    regressed_mode_ = mode;
+  }
+
+  // dz's inertial block = −γ_b H_b(θ̂)⁻¹ g_b per body: H⁻¹g = E⁺ vec(J G J), vec G = E(EᵀE)⁻¹ g
+  void natural(CVecRef z, int slot, VecRef dz) const {
+    Eigen::Matrix<double, 4, 4, Eigen::RowMajor> j, g, jgj;
+    for (int b = 0; b < nb_; ++b) {
+      Eigen::Map<Eigen::Matrix<double, 1, 16>>(j.data()) = z.segment(10 * b, 10).transpose() * e_t_;
+      Eigen::Map<Eigen::Matrix<double, 1, 16>>(g.data()) = gradient_.segment(10 * b, 10).transpose() * f_t_;
+      jgj.noalias() = j * g * j;
+      const Eigen::Matrix<double, 1, 10> out = Eigen::Map<const Eigen::Matrix<double, 1, 16>>(jgj.data()) * e_pinv_t_;
+      for (int i = 0; i < 10; ++i) dz[10 * b + i] = -body_gain_(slot, 10 * b + i) * out[i];
+    }
+  }
+
+  Model model_;
+  Data data_;
+  Model est_;
+  Data est_data_;
+  int kind_, nb_, viscous_, coulomb_, n_ = 0, p_ = 0;
+  std::vector<Vec> k0_, k1_;
+  std::vector<RowMat> btp_q_, btp_v_, lam_, kd_;
+  RowMat gamma_, body_gain_;
+  bool logdet_;
+  double sigma_, dead_zone_;
+  Vec lower_, upper_;
+  std::vector<int> bounded_;
+  RowMat e_t_, f_t_, e_pinv_t_;
+  double singular_ratio_;
+  pinocchio::Motion gravity_;
+  RowMat block_, tmp_;
+  Vec zero_, gradient_, q_, v_, w_a_, va_, vb_, v_r_, a_r_, s_, a_q_, r_, y_, accel_, dz_;
+  long regressed_ = -1, key_ = -(1L << 40);  // -1: no cache; the step's own keys count up from -2^40
+  int regressed_mode_ = -1;
+};
+
+// The plant of the sampled loop under a torque held over a period: ABA of each mode's model, friction added.
+class Plant {
+ public:
+  Plant(nb::list models, std::vector<Vec> viscous, std::vector<Vec> coulomb)
+      : viscous_(std::move(viscous)), coulomb_(std::move(coulomb)) {
+    for (auto m : models) models_.push_back(model_of(m));
+    for (const auto& m : models_) datas_.emplace_back(m);
+    for (size_t i = 0; i < models_.size(); ++i)
+      friction_.push_back(viscous_[i].cwiseAbs().sum() > 0.0 || coulomb_[i].cwiseAbs().sum() > 0.0);
+    const int n = models_.front().nv;
+    f_ = a1_ = a2_ = a3_ = a4_ = v2_ = v3_ = v4_ = x_ = Vec::Zero(n);
+  }
+
+  // q̈ [rad/s²] of ``mode``'s plant
+  void accel(int mode, CVecRef q, CVecRef v, CVecRef tau, VecRef out) { out = aba(mode, q, v, tau); }
+
+  // ``steps`` classical RK4 steps of length h [s] of (q, q̇), in place
+  void rk4(int mode, VecRef q, VecRef v, CVecRef tau, double h, int steps) {
+    const double half = 0.5 * h, sixth = h / 6.0;
+    for (int k = 0; k < steps; ++k) {
+      a1_ = aba(mode, q, v, tau);
+      v2_ = v + half * a1_;
+      x_ = q + half * v;
+      a2_ = aba(mode, x_, v2_, tau);
+      v3_ = v + half * a2_;
+      x_ = q + half * v2_;
+      a3_ = aba(mode, x_, v3_, tau);
+      v4_ = v + h * a3_;
+      x_ = q + h * v3_;
+      a4_ = aba(mode, x_, v4_, tau);
+      q += sixth * (v + 2.0 * (v2_ + v3_) + v4_);
+      v += sixth * (a1_ + 2.0 * (a2_ + a3_) + a4_);
+    }
+  }
+
+ private:
+  const Vec& aba(int mode, CVecRef q, CVecRef v, CVecRef tau) {
+    if (friction_[mode]) {
+      f_ = tau - viscous_[mode].cwiseProduct(v);
+      for (int j = 0; j < f_.size(); ++j) f_[j] -= coulomb_[mode][j] * sign(v[j]);
+      return ::aba(models_[mode], datas_[mode], q, v, f_);
+    }
+    return ::aba(models_[mode], datas_[mode], q, v, tau);
+  }
+
+  std::vector<Model> models_;
+  std::vector<Data> datas_;
+  std::vector<Vec> viscous_, coulomb_;
+  std::vector<bool> friction_;
+  Vec f_, a1_, a2_, a3_, a4_, v2_, v3_, v4_, x_;
+};
+
+NB_MODULE(_core, m) {
+  m.doc() = "piecewise_adaptive's compiled core (laws and plant in C++ on Pinocchio)";
+  m.attr("pinocchio_version") = PINOCCHIO_VERSION;
+  nb::class_<Law>(m, "Law")
+      .def(nb::init<nb::handle, nb::handle, int, int, int, int, std::vector<Vec>, std::vector<Vec>,
+                    std::vector<RowMat>, std::vector<RowMat>, std::vector<RowMat>, std::vector<RowMat>, RowMat,
+                    RowMat, bool, double, double, Vec, Vec, RowMat, RowMat, RowMat, double>())
+      .def("torque", &Law::torque)
+      .def("rate", &Law::rate)
+      .def("post_step", &Law::post_step)
+      .def("consistent", &Law::consistent)
+      .def("step", &Law::step)
+      .def_prop_ro("n", &Law::n)
+      .def_prop_ro("p", &Law::p);
+  nb::class_<Plant>(m, "Plant")
+      .def(nb::init<nb::list, std::vector<Vec>, std::vector<Vec>>())
+      .def("accel", &Plant::accel)
+      .def("rk4", &Plant::rk4);
+}

@@ -1,0 +1,157 @@
+"""The compiled core: which implementation of the laws' step and of the sampled plant runs.
+
+``piecewise_adaptive_core`` (the ``native/`` package, C++ on the headers and libraries of the ``pin`` wheel,
+built by pip) computes the adaptive laws' torque and update and the sampled loop's plant; the pure-Python
+path in ``controllers`` and ``simulation`` is the reference it is tested against (same results to 1e-12).
+The choice is made when a law or a loop is built: ``set_core("python")``, ``set_core("native")`` or
+``set_core("auto")`` (the default: native where it is installed and supports the law), or the environment
+variable ``PIECEWISE_ADAPTIVE_CORE`` with the same values. The native core covers the gradient laws
+(``computed_torque``, ``mode_bank``, ``slotine_li``, ``slotine_li_bank``, with any consistency, σ, dead
+zone and bounds); composite or concurrent learning and mode detection run in Python.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from types import ModuleType
+from typing import TYPE_CHECKING, Literal, Protocol, cast, get_args
+
+import numpy as np
+import pinocchio as pin
+
+from piecewise_adaptive import consistency
+from piecewise_adaptive._typing import FloatArray
+from piecewise_adaptive.errors import ConfigError
+
+if TYPE_CHECKING:
+    from piecewise_adaptive.controllers.bank_law import BankLaw
+
+class LawKernel(Protocol):
+    """The compiled law (``piecewise_adaptive_core.Law``): each call returns whether it succeeded."""
+
+    def torque(self, mode: int, q: FloatArray, v: FloatArray, q_des: FloatArray, v_des: FloatArray,
+               a_des: FloatArray, z: FloatArray, key: int, tau: FloatArray, /) -> bool: ...
+
+    def rate(self, mode: int, slot: int, q: FloatArray, v: FloatArray, a: FloatArray, q_des: FloatArray,
+             v_des: FloatArray, a_des: FloatArray, z: FloatArray, ref: FloatArray, adapting: bool, key: int,
+             dz: FloatArray, /) -> bool: ...
+
+    def step(self, mode: int, slot: int, h: float, q: FloatArray, v: FloatArray, measured: bool, a: FloatArray,
+             v_prev: FloatArray, q_des: FloatArray, v_des: FloatArray, a_des: FloatArray, z: FloatArray,
+             ref: FloatArray, limit: FloatArray, limited: bool, may_adapt: bool, tau: FloatArray, z_out: FloatArray,
+             /) -> int: ...
+
+
+class PlantKernel(Protocol):
+    """The compiled plant (``piecewise_adaptive_core.Plant``)."""
+
+    def accel(self, mode: int, q: FloatArray, v: FloatArray, tau: FloatArray, out: FloatArray, /) -> None: ...
+
+    def rk4(self, mode: int, q: FloatArray, v: FloatArray, tau: FloatArray, h: float, steps: int, /) -> None: ...
+
+
+Core = Literal["auto", "native", "python"]
+CORES: tuple[str, ...] = get_args(Core)
+ENVIRONMENT = "PIECEWISE_ADAPTIVE_CORE"
+
+
+def _load() -> tuple[ModuleType | None, str]:
+    """The compiled module, or None and why it cannot be used."""
+    try:
+        import piecewise_adaptive_core as module  # type: ignore[import-untyped]  # noqa: PLC0415  (optional: native/)
+    except ImportError as error:
+        return None, f"piecewise_adaptive_core is not installed ({error}); pip install ./native"
+    if module.pinocchio_version != pin.__version__:
+        return None, (f"piecewise_adaptive_core was built against Pinocchio {module.pinocchio_version}, this is "
+                      f"{pin.__version__}: rebuild it (pip install --force-reinstall ./native)")
+    return module, ""
+
+
+_MODULE, _WHY = _load()
+
+
+def _checked(value: str, what: str) -> Core:
+    if value not in CORES:
+        raise ConfigError(what, value, f"one of {list(CORES)}")
+    if value == "native" and _MODULE is None:
+        raise ConfigError(what, value, f"'auto' or 'python': {_WHY}")
+    return value  # type: ignore[return-value]
+
+
+_choice: Core = _checked(os.environ.get(ENVIRONMENT, "auto"), f"environment variable {ENVIRONMENT}")
+
+
+def available() -> bool:
+    """Whether the compiled core is installed and matches this Pinocchio."""
+    return _MODULE is not None
+
+
+def unavailable_reason() -> str:
+    """Why the compiled core cannot be used ("" when it can)."""
+    return _WHY
+
+
+def core() -> Core:
+    """The current choice: "auto", "native" or "python"."""
+    return _choice
+
+
+def set_core(choice: Core) -> None:
+    """Choose the implementation for the laws and loops built from now on (see the module's docstring)."""
+    global _choice  # noqa: PLW0603  (one process-wide choice, like NumPy's print options)
+    _choice = _checked(choice, "core")
+
+
+@contextmanager
+def using(choice: Core) -> Iterator[None]:
+    """``with using("python"): ...`` builds laws and loops with that core, then restores the previous choice."""
+    previous = _choice
+    set_core(choice)
+    try:
+        yield
+    finally:
+        set_core(previous)
+
+
+def _wanted() -> bool:
+    return _MODULE is not None and _choice != "python"
+
+
+def law_kernel(law: BankLaw, singular_ratio: float = 0.0) -> LawKernel | None:
+    """The compiled law for ``law`` (a computed-torque or Slotine–Li BankLaw), or None where Python runs it.
+
+    ``singular_ratio``: below this ratio of its Cholesky pivots D̂ counts as singular (computed torque without
+    the log-det metric)."""
+    if not _wanted() or law.learner is not None or law.detector is not None:
+        return None
+    robot, lay = law.robot, law.robot.layout
+    nb = (lay.inertial.stop - lay.inertial.start) // 10
+    gains = list(law.gains)  # type: ignore[attr-defined]
+    computed = hasattr(gains[0], "btp_q")
+    adaptation = law.adaptation
+    p = robot.n_parameters
+    lower = adaptation.lower if adaptation.lower is not None else np.full(p, -np.inf)
+    upper = adaptation.upper if adaptation.upper is not None else np.full(p, np.inf)
+    body_gain = law._body_gain if law._logdet else np.zeros((law.bank.n_slots, 10 * nb))
+    estimate = law._estimate.model if computed else robot.model  # type: ignore[attr-defined]
+    return cast(LawKernel, _MODULE.Law(  # type: ignore[union-attr]
+        robot.model, estimate, 0 if computed else 1, nb,
+        -1 if lay.viscous is None else lay.viscous.start, -1 if lay.coulomb is None else lay.coulomb.start,
+        [g.k0 for g in gains] if computed else [], [g.k1 for g in gains] if computed else [],
+        [g.btp_q for g in gains] if computed else [], [g.btp_v for g in gains] if computed else [],
+        [] if computed else [g.lam for g in gains], [] if computed else [g.kd for g in gains],
+        law.gamma, body_gain, law._logdet, adaptation.sigma, adaptation.dead_zone,
+        np.asarray(lower, dtype=float), np.asarray(upper, dtype=float),
+        consistency._ET, consistency._F_T, consistency._E_PINV_T, singular_ratio,
+    ))
+
+
+def plant_kernel(models: Sequence[pin.Model], viscous: Sequence[FloatArray], coulomb: Sequence[FloatArray]
+                 ) -> PlantKernel | None:
+    """The compiled plant of the sampled loop (ABA per mode with friction, RK4), or None where Python runs it."""
+    if not _wanted():
+        return None
+    return cast(PlantKernel, _MODULE.Plant(  # type: ignore[union-attr]
+        list(models), [np.asarray(x, dtype=float) for x in viscous], [np.asarray(x, dtype=float) for x in coulomb]))

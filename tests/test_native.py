@@ -1,0 +1,238 @@
+"""The compiled core against the pure-Python path: the same runs and steps to 1e-12, failures raised alike."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import piecewise_adaptive_core  # type: ignore[import-untyped]
+import pytest
+
+import piecewise_adaptive as pa
+from piecewise_adaptive import native
+from piecewise_adaptive.errors import ConfigError, EstimateConsistencyError, PiecewiseAdaptiveError
+from tests.helpers import arm_urdf
+
+KINDS = ["mode_bank", "computed_torque", "slotine_li_bank", "slotine_li"]
+
+
+def test_the_compiled_core_is_built() -> None:
+    """`make test` builds native/ into the venv: without it every comparison below would compare Python with itself."""
+    assert native.available(), native.unavailable_reason()
+
+
+def own(base: Path, kind: str, control: str, integrator: str = "rk4", friction: bool = False,
+        **controller: Any) -> pa.Scenario:
+    """A 4-joint arm of our own with two payloads; visits of 0.37 s (not whole steps nor samples), 1.2 s."""
+    (base / "own4.urdf").write_text(arm_urdf(4, masses=(4.0, 2.5, 1.2, 0.5)))
+    return pa.Scenario.from_dict({
+        "robot": {"urdf": "own4.urdf", "friction": friction},
+        "modes": [{"name": "empty"}, {"name": "part", "payloads": [{"mass": 1.5, "com": [0.02, 0.0, 0.05]}]},
+                  {"name": "tool", "payloads": [{"mass": 0.7, "com": [0.0, 0.04, 0.08],
+                                                 "inertia": [0.002, 0.003, 0.001]}]}],
+        "schedule": {"kind": "periodic", "sequence": ["empty", "part", "tool", "part"], "period": 0.37},
+        "reference": {"kind": "fourier", "base_frequency": 0.5, "harmonics": 3, "fraction": 0.5},
+        "controller": {"kind": kind, "initial_estimate": {"source": "true", "scale": 0.7}} | controller,
+        "simulation": {"duration": 1.2, "control": control, "control_rate": 500.0, "integrator": integrator,
+                       "dt": 1e-3},
+    }, base)
+
+
+def both(scenario: pa.Scenario) -> tuple[pa.Result, pa.Result]:
+    with native.using("python"):
+        python = scenario.run()
+    with native.using("native"):
+        compiled = scenario.run()
+    return python, compiled
+
+
+def assert_close(a: np.ndarray, b: np.ndarray, what: str, tol: float = 1e-12) -> None:
+    """Equal to ``tol`` relative to the quantity's largest magnitude (measured: 1e-15–7e-13)."""
+    scale = max(float(np.abs(a).max()), 1e-300)
+    assert np.abs(a - b).max() <= tol * scale, f"{what}: {np.abs(a - b).max() / scale:.3g} relative"
+
+
+def assert_same_run(python: pa.Result, compiled: pa.Result) -> None:
+    assert python.t.shape == compiled.t.shape
+    for what in ("q", "v", "tau", "theta_hat"):
+        assert_close(getattr(python, what), getattr(compiled, what), what)
+    assert np.array_equal(python.saturations, compiled.saturations)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize(("control", "integrator"), [("sampled", "rk4"), ("continuous", "rk4")])
+def test_runs_agree_with_the_python_path(tmp_path: Path, kind: str, control: str, integrator: str) -> None:
+    python, compiled = both(own(tmp_path, kind, control, integrator))
+    assert_same_run(python, compiled)
+    moved = np.abs(compiled.theta_hat[-1] - compiled.theta_hat[0]).max()
+    assert moved > 1e-3  # the estimates did adapt: the comparison is of laws at work
+
+
+@pytest.mark.parametrize("kind", ["mode_bank", "slotine_li_bank"])
+def test_rk45_runs_agree(tmp_path: Path, kind: str) -> None:
+    """Error control amplifies rounding: Python itself moves by 1.2e-11 (Slotine–Li) and 2e-13 (computed torque)
+    relative when γ moves by 1e-15, i.e. a few ulp. The compiled run is within 4× of that sensitivity (measured
+    1.7× and 0.3×) and 1e-10 (fixed steps and the sampled loop: 1e-12, above)."""
+    sc = own(tmp_path, kind, "continuous", "rk45")
+    python, compiled = both(sc)
+    with native.using("python"):
+        nudged = dataclasses.replace(sc, controller=dataclasses.replace(
+            sc.controller, gamma=float(sc.controller.gamma) * (1.0 + 1e-15))).run()  # type: ignore[arg-type]
+    for what in ("q", "tau", "theta_hat"):
+        a, b, c = getattr(python, what), getattr(compiled, what), getattr(nudged, what)
+        scale = float(np.abs(a).max())
+        sensitivity = float(np.abs(a - c).max()) / scale
+        assert 0.0 < sensitivity < 1e-10
+        assert float(np.abs(a - b).max()) / scale <= min(max(4.0 * sensitivity, 1e-12), 1e-10), what
+
+
+@pytest.mark.parametrize("kind", ["mode_bank", "slotine_li_bank"])
+def test_the_modifications_and_friction_agree(tmp_path: Path, kind: str) -> None:
+    """σ-modification, dead zone, a bound that binds (an armature that rises to 0.05 kg·m² held at 0.02), friction
+    columns."""
+    sc = own(tmp_path, kind, "sampled", friction=True, sigma=0.2, dead_zone=1e-4,
+             bounds={"joint2.armature": [0.0, 0.02]})
+    python, compiled = both(sc)
+    assert_same_run(python, compiled)
+    armature = compiled.parameter_names.index("joint2.armature")
+    assert compiled.theta_hat[:, :, armature].max() == 0.02  # the bound did bind
+
+
+@pytest.mark.parametrize("kind", ["mode_bank", "slotine_li_bank"])
+def test_without_the_logdet_metric(tmp_path: Path, kind: str) -> None:
+    sc = own(tmp_path, kind, "sampled", consistency="none", gamma="relative", freeze=["armature"])
+    assert_same_run(*both(sc))
+
+
+def test_a_run_that_stops_stops_alike(tmp_path: Path) -> None:
+    """Armatures that adapt from 0 without the log-det metric go negative and D̂ stops being positive definite at
+    4 ms: both cores stop there, with the same message (the compiled step fails, Python says why)."""
+    sc = own(tmp_path, "mode_bank", "sampled", consistency="none", gamma="relative")
+    messages = []
+    for core in ("python", "native"):
+        with native.using(core), pytest.raises(pa.SingularInertiaError) as error:  # type: ignore[arg-type]
+            sc.run()
+        messages.append(str(error.value))
+    assert messages[0] == messages[1]
+    assert "t = 0.004 s" in messages[0]
+
+
+def steps(kind: str, tmp_path: Path, core: str, limit: float | None = None) -> tuple[list[Any], np.ndarray]:
+    """A loop of our own around ``make_controller``: steps, switches, planner states, a gap, bad calls mixed in;
+    every outcome (torque, or the error's type and message) and the bank at the end."""
+    sc = own(tmp_path, kind, "sampled")
+    rng = np.random.default_rng(3)
+    with native.using(core):  # type: ignore[arg-type]
+        ctrl = pa.make_controller(sc, torque_limit="none" if limit is None else limit)
+    python_steps = []
+    original = ctrl._step_python
+    ctrl._step_python = lambda *a, **k: python_steps.append(a[0]) or original(*a, **k)  # type: ignore[method-assign]
+    outcomes: list[Any] = []
+    t = 0.0
+    for k in range(400):
+        t += 2e-3 if k != 200 else 0.2  # one gap of 100 periods: no adaptation there
+        qd, vd, ad = sc.reference.evaluate(t)
+        q, v = qd + rng.normal(0.0, 0.01, 4), vd + rng.normal(0.0, 0.05, 4)
+        mode = ["empty", "part", "tool"][(k // 90) % 3]
+        call: dict[str, Any] = {}
+        if k % 7 == 3:
+            call = {"q_des": qd, "v_des": vd, "a_des": ad}
+        if k % 11 == 5:
+            call["a_meas"] = rng.normal(0.0, 1.0, 4)
+        bad = k % 37 == 17
+        if bad:
+            q = q.copy()
+            q[k % 4] = np.nan
+        try:
+            outcomes.append(ctrl.step(t, q, v, mode, **call).copy())
+        except PiecewiseAdaptiveError as error:
+            outcomes.append((type(error).__name__, str(error)))
+        if k % 53 == 20:  # a time that does not advance
+            try:
+                ctrl.step(t, q, v, mode)
+            except ConfigError as error:
+                outcomes.append(str(error))
+    assert ctrl.bank is not None
+    if core == "native":  # Python took the first step, the switches, the bad calls and the planner steps' neighbours
+        assert len(python_steps) < 0.3 * len(outcomes)
+    return outcomes, ctrl.bank.estimates.copy()
+
+
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("limit", [None, 2.0])
+def test_realtime_steps_agree(tmp_path: Path, kind: str, limit: float | None) -> None:
+    python, bank_py = steps(kind, tmp_path, "python", limit)
+    compiled, bank_c = steps(kind, tmp_path, "native", limit)
+    assert len(python) == len(compiled)
+    failures = 0
+    for a, b in zip(python, compiled, strict=True):
+        if isinstance(a, np.ndarray):
+            assert isinstance(b, np.ndarray)
+            assert_close(a, b, "torque")
+        else:
+            assert a == b  # the same error, word for word
+            failures += 1
+    assert failures >= 11  # the NaN measurements and the repeated times, all refused
+    assert_close(bank_py, bank_c, "bank")
+
+
+def test_a_failed_compiled_step_leaves_the_loop_as_it_was(tmp_path: Path) -> None:
+    """A gain that throws an estimate out of the consistent set in one step: the compiled step fails, Python raises
+    our error with its advice, and the bank, the estimate and the clock are those of the last good step."""
+    sc = own(tmp_path, "mode_bank", "sampled", gamma=1e9)
+    ctrl = pa.make_controller(sc)
+    assert ctrl.law._native is not None  # type: ignore[attr-defined]
+    qd, vd, _ = sc.reference.evaluate(0.002)
+    ctrl.step(0.002, qd, vd, "empty")
+    assert ctrl.bank is not None
+    before = (ctrl.bank.estimates.copy(), ctrl.estimate, ctrl._t)
+    q2, v2, _ = sc.reference.evaluate(0.004)
+    with pytest.raises(EstimateConsistencyError, match="lower gamma"):
+        ctrl.step(0.004, q2 + 0.3, v2 - 2.0, "empty")
+    assert np.array_equal(ctrl.bank.estimates, before[0])
+    assert np.array_equal(ctrl.estimate, before[1])
+    assert ctrl._t == before[2]
+
+
+def test_estimate_is_a_copy(tmp_path: Path) -> None:
+    """The compiled step reuses two buffers: what ``estimate`` returned must not change under the caller's feet."""
+    sc = own(tmp_path, "mode_bank", "sampled")
+    ctrl = pa.make_controller(sc)
+    held = []
+    for k in range(1, 6):
+        qd, vd, _ = sc.reference.evaluate(2e-3 * k)
+        ctrl.step(2e-3 * k, qd + 0.01, vd, "empty")
+        held.append((ctrl.estimate, ctrl.estimate.copy()))
+    for seen, copy in held:
+        assert np.array_equal(seen, copy)
+    assert not np.array_equal(held[0][1], held[-1][1])
+
+
+def test_the_choice_of_core(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="'auto', 'native', 'python'"):
+        native.set_core("fast")  # type: ignore[arg-type]
+    assert native.core() == "auto"
+    with native.using("python"):
+        assert native.core() == "python"
+        assert pa.make_controller(own(tmp_path, "mode_bank", "sampled")).law._native is None  # type: ignore[attr-defined]
+    assert native.core() == "auto"
+    assert pa.make_controller(own(tmp_path, "mode_bank", "sampled")).law._native is not None  # type: ignore[attr-defined]
+    # detection and composite learning run in Python whatever the choice
+    learning = pa.make_controller(own(tmp_path, "mode_bank", "sampled", learning="composite"))
+    assert learning.law._native is None  # type: ignore[attr-defined]
+    monkeypatch.setattr(native, "_MODULE", None)
+    monkeypatch.setattr(native, "_WHY", "piecewise_adaptive_core is not installed; pip install ./native")
+    with pytest.raises(ConfigError, match=r"pip install \./native"):
+        native.set_core("native")
+    assert pa.make_controller(own(tmp_path, "mode_bank", "sampled")).law._native is None  # type: ignore[attr-defined]
+
+
+def test_a_core_built_for_another_pinocchio_is_not_used(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A stale build (another Pinocchio's ABI) would crash or compute garbage: it is refused with the fix."""
+    monkeypatch.setattr(piecewise_adaptive_core, "pinocchio_version", "0.0.1")
+    module, why = native._load()
+    assert module is None
+    assert "0.0.1" in why
+    assert "pip install --force-reinstall ./native" in why
