@@ -3,7 +3,8 @@
 Run ``python benchmarks/speed.py [--quick]`` (``make bench``). Times are medians of repeated runs on this
 machine; what is compared is a ratio within the run (real time over wall time, or the cost of one
 ``RealtimeController.step`` in bare ``computeJointTorqueRegressor`` calls of the same arm), so that the
-figures mean the same on a faster or a slower machine.
+figures mean the same on a faster or a slower machine. Each figure is measured with the pure-Python path and with
+the compiled core (``piecewise_adaptive.native``) side by side, in this one process.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ import numpy as np
 import pinocchio as pin
 
 import piecewise_adaptive as pa
-from piecewise_adaptive import _examples
+from piecewise_adaptive import _examples, native
 from piecewise_adaptive.reference import Fourier
 
 FLOORS = {"continuous": 25.0, "sampled": 25.0, "step": 10.0, "modes": 1.10}
@@ -78,27 +79,38 @@ def _sampled(scenario: pa.Scenario) -> pa.Scenario:
         scenario.simulation, control="sampled", control_rate=1000.0))
 
 
-def floors(quick: bool) -> list[tuple[str, float, float, bool]]:
-    """(figure, measured, floor, holds) for each floor of the issue, on the UR5 cycle."""
+Row = tuple[str, float, float, float, bool]  # (figure, Python path, compiled core, floor, the compiled one holds)
+
+
+def _both(measure: object) -> tuple[float, float]:
+    """``measure()`` with the Python path, then with the compiled core."""
+    values = []
+    for core in ("python", "native"):
+        with native.using(core):  # type: ignore[arg-type]
+            values.append(float(measure()))  # type: ignore[operator]
+    return values[0], values[1]
+
+
+def floors(quick: bool) -> list[Row]:
+    """(figure, Python, compiled, floor, holds) for each floor of the issue, on the UR5 cycle."""
     ur5 = pa.load_scenario("ur5_payload_cycle")
     duration = 16.0 if quick else 80.0
     bank = _kind(ur5, "mode_bank").replace(duration=duration)
-    rows = []
-    continuous = real_time_factor(bank, 1 if quick else 3)
-    rows.append(("UR5 mode_bank, continuous (rk45, default tolerances): × real time", continuous,
-                 FLOORS["continuous"], continuous >= FLOORS["continuous"]))
-    sampled = real_time_factor(_sampled(bank), 1 if quick else 3)
-    rows.append(("UR5 mode_bank, sampled at 1 kHz: × real time", sampled, FLOORS["sampled"],
-                 sampled >= FLOORS["sampled"]))
+    rows: list[Row] = []
+    repeat = 1 if quick else 3
+    py, nat = _both(lambda: real_time_factor(bank, repeat))
+    rows.append(("UR5 mode_bank, continuous (rk45, default tolerances): × real time", py, nat,
+                 FLOORS["continuous"], nat >= FLOORS["continuous"]))
+    py, nat = _both(lambda: real_time_factor(_sampled(bank), repeat))
+    rows.append(("UR5 mode_bank, sampled at 1 kHz: × real time", py, nat, FLOORS["sampled"], nat >= FLOORS["sampled"]))
     unit = bare_regressor_us(ur5.robot)
     for kind in LAWS:
-        cost = step_us(_kind(ur5, kind), "carrying") / unit
-        rows.append((f"RealtimeController.step, {kind}: bare regressor calls", cost, FLOORS["step"],
-                     cost <= FLOORS["step"]))
-    two = step_us(_kind(ur5, "mode_bank"), "carrying")
+        py, nat = _both(lambda kind=kind: step_us(_kind(ur5, kind), "carrying") / unit)
+        rows.append((f"RealtimeController.step, {kind}: bare regressor calls", py, nat, FLOORS["step"],
+                     nat <= FLOORS["step"]))
     many = _many_modes(ur5, 50)
-    fifty = step_us(many, "m49")
-    rows.append(("step with 50 modes / with 2 modes", fifty / two, FLOORS["modes"], fifty / two <= FLOORS["modes"]))
+    py, nat = _both(lambda: step_us(many, "m49") / step_us(_kind(ur5, "mode_bank"), "carrying"))
+    rows.append(("step with 50 modes / with 2 modes", py, nat, FLOORS["modes"], nat <= FLOORS["modes"]))
     return rows
 
 
@@ -120,8 +132,9 @@ def _dof_arms() -> dict[str, pa.Robot]:
     return arms
 
 
-def dof_table(quick: bool) -> list[tuple[str, int, float, float, float]]:
-    """(arm, DOF, bare regressor [µs], step of mode_bank [regressor calls], continuous × real time)."""
+def dof_table(quick: bool) -> list[tuple[str, int, float, float, float, float, float]]:
+    """(arm, DOF, bare regressor [µs], step of mode_bank [regressor calls] and continuous × real time, each with the
+    Python path and the compiled core)."""
     rows = []
     for name, arm in _dof_arms().items():
         mass = float(sum(i.mass for i in arm.model.inertias))
@@ -135,8 +148,9 @@ def dof_table(quick: bool) -> list[tuple[str, int, float, float, float]]:
                                simulation=pa.SimulationSettings(duration=4.0 if quick else 8.0, torque_limit="none"),
                                q0=q0, v0=v0, name=name)
         unit = bare_regressor_us(arm)
-        cost = step_us(scenario, "part") / unit
-        rows.append((name, arm.nv, unit, cost, real_time_factor(scenario, 1)))
+        cost = _both(lambda scenario=scenario, unit=unit: step_us(scenario, "part") / unit)
+        rtf = _both(lambda scenario=scenario: real_time_factor(scenario, 1))
+        rows.append((name, arm.nv, unit, *cost, *rtf))
     return rows
 
 
@@ -144,13 +158,17 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--quick", action="store_true", help="shorter runs (16 s instead of 80 s)")
     args = parser.parse_args()
-    print("Floors (UR5 cycle):")
-    for figure, value, floor, holds in floors(args.quick):
-        print(f"  {figure:<66} {value:8.2f}   floor {floor:6.2f}   {'ok' if holds else 'NOT MET'}")
-    print("\nAgainst DOF (mode_bank, two modes, a Fourier reference inside the limits):")
-    print(f"  {'arm':<10} {'DOF':>4} {'regressor [µs]':>15} {'step [regressor calls]':>23} {'× real time':>12}")
-    for name, dof, unit, cost, rtf in dof_table(args.quick):
-        print(f"  {name:<10} {dof:>4} {unit:>15.2f} {cost:>23.1f} {rtf:>12.1f}")
+    if not native.available():
+        raise SystemExit(f"the compiled core is not installed: {native.unavailable_reason()}")
+    print("Floors (UR5 cycle), the pure-Python path and the compiled core:")
+    print(f"  {'figure':<66} {'Python':>8} {'compiled':>9}   floor")
+    for figure, py, nat, floor, holds in floors(args.quick):
+        print(f"  {figure:<66} {py:8.2f} {nat:9.2f}   {floor:6.2f}   {'ok' if holds else 'NOT MET'}")
+    print("\nAgainst DOF (mode_bank, two modes, a Fourier reference inside the limits), Python / compiled:")
+    print(f"  {'arm':<10} {'DOF':>4} {'regressor [µs]':>15} {'step [regressor calls]':>24} {'× real time':>16}")
+    for name, dof, unit, cost_py, cost_nat, rtf_py, rtf_nat in dof_table(args.quick):
+        print(f"  {name:<10} {dof:>4} {unit:>15.2f} {cost_py:>11.1f} / {cost_nat:<10.1f} "
+              f"{rtf_py:>7.1f} / {rtf_nat:<7.1f}")
 
 
 if __name__ == "__main__":

@@ -236,3 +236,18 @@ def test_a_core_built_for_another_pinocchio_is_not_used(monkeypatch: pytest.Monk
     assert module is None
     assert "0.0.1" in why
     assert "pip install --force-reinstall ./native" in why
+
+
+@pytest.mark.parametrize("kind", ["mode_bank", "slotine_li_bank"])
+def test_bad_measurements_are_refused_on_steps_that_do_not_adapt(tmp_path: Path, kind: str) -> None:
+    """Found by the random call sequences of test_realtime: a saturated step does not adapt, so the compiled step
+    read no q̈ and took a NaN ``a_meas``. Every step checks every input, whatever it then does with it."""
+    sc = own(tmp_path, kind, "sampled")
+    ctrl = pa.make_controller(sc, torque_limit=1e-6)  # every step saturates
+    qd, vd, _ = sc.reference.evaluate(0.002)
+    ctrl.step(0.002, qd, vd, "empty")
+    assert ctrl.saturated
+    for bad in (np.full(4, np.nan), np.zeros(3)):
+        with pytest.raises((ConfigError, pa.ShapeError)):
+            ctrl.step(0.004, qd, vd, "empty", a_meas=bad)
+    assert ctrl._t == 0.002

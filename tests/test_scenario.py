@@ -10,6 +10,7 @@ import pytest
 
 import piecewise_adaptive as pa
 from piecewise_adaptive.scenario import SCENARIO_DIR
+from piecewise_adaptive.simulation.sampled import torque_limits
 
 
 @pytest.mark.parametrize("name", pa.bundled_scenarios())
@@ -150,3 +151,13 @@ def test_pick_and_place_bank_beats_the_single_estimate(pick_and_place: dict[str,
             # 0.05 (1.7× margins), so a bank half as good fails for either law
             limit = 0.5 if bank == "mode_bank" else 0.05
             assert b.rms_error <= limit * s.rms_error, (bank, b.mode, b.number, b.rms_error / s.rms_error)
+
+
+def test_make_controller_from_a_scenario_takes_an_explicit_torque_limit_and_refuses_a_second_source() -> None:
+    """The argument used to be ignored silently with a scenario (its [simulation] torque_limit won)."""
+    sc = pa.load_scenario("ur5_payload_cycle")
+    assert np.array_equal(pa.make_controller(sc).limit, torque_limits(sc.robot, "urdf"))
+    assert np.array_equal(pa.make_controller(sc, torque_limit=5.0).limit, np.full(6, 5.0))
+    assert np.isinf(pa.make_controller(sc, torque_limit="none").limit).all()
+    with pytest.raises(pa.ConfigError, match="a scenario and reference/q0"):
+        pa.make_controller(sc, reference=sc.reference, q0=np.zeros(6))

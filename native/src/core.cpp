@@ -87,6 +87,7 @@ class Law {
   // u [N·m] of ``mode`` at (q, q̇) with the desired state, θ̂ = z[:p]; false if not finite
   bool torque(int mode, CVecRef q, CVecRef v, CVecRef qd, CVecRef vd, CVecRef ad, CVecRef z, long key,
               VecRef tau) {
+    if (!sized(mode, q, v, qd, vd, ad, z) || tau.size() != n_) return false;
     if (kind_ == 0) {
       a_q_ = ad - k1_[mode].cwiseProduct(v - vd) - k0_[mode].cwiseProduct(q - qd);
       load(z);
@@ -108,6 +109,9 @@ class Law {
   // ``a`` is the measured q̈ (computed torque only); ``ref`` the σ-modification's target
   bool rate(int mode, int slot, CVecRef q, CVecRef v, CVecRef a, CVecRef qd, CVecRef vd, CVecRef ad, CVecRef z,
             CVecRef ref, bool adapting, long key, VecRef dz) {
+    if (!sized(mode, q, v, qd, vd, ad, z) || a.size() != n_ || ref.size() != p_ || dz.size() != p_ || slot < 0 ||
+        slot >= gamma_.rows())
+      return false;
     const int inertial = 10 * nb_;
     if (kind_ == 0) {
       r_.noalias() = btp_q_[mode] * (q - qd);
@@ -149,12 +153,14 @@ class Law {
 
   // the bounds enforced on z, then whether every body is physically consistent (log-det) and z finite
   bool post_step(VecRef z) const {
+    if (z.size() != p_) return false;
     for (int k : bounded_) z[k] = std::min(std::max(z[k], lower_[k]), upper_[k]);
     if (!finite(z)) return false;
     return !logdet_ || consistent(z);
   }
 
   bool consistent(CVecRef z) const {
+    if (z.size() < 10 * nb_) return false;
     Eigen::Matrix4d j;
     for (int b = 0; b < nb_; ++b) {
       Eigen::Map<Eigen::Matrix<double, 1, 16>>(j.data()) = z.segment(10 * b, 10).transpose() * e_t_;
@@ -169,7 +175,10 @@ class Law {
   int step(int mode, int slot, double h, CVecRef q, CVecRef v, bool measured, CVecRef a_meas, CVecRef v_prev, CVecRef qd,
            CVecRef vd, CVecRef ad, CVecRef z, CVecRef ref, CVecRef limit, bool limited, bool may_adapt,
            VecRef tau, VecRef z_out) {
-    if (!finite(q) || !finite(v) || !finite(qd) || !finite(vd) || !finite(ad)) return -1;
+    if (a_meas.size() != n_ || v_prev.size() != n_ || limit.size() != n_ || z_out.size() != p_ || !(h > 0.0))
+      return -1;
+    if (!finite(q) || !finite(v) || !finite(qd) || !finite(vd) || !finite(ad) || (measured && !finite(a_meas)))
+      return -1;
     ++key_;
     if (!torque(mode, q, v, qd, vd, ad, z, key_, tau)) return -1;
     bool saturated = false;
@@ -179,7 +188,6 @@ class Law {
     if (saturated) tau = tau.cwiseMax(-limit).cwiseMin(limit);
     if (saturated || !may_adapt) return saturated ? 1 : 0;
     if (measured) {
-      if (!finite(a_meas)) return -1;
       accel_ = a_meas;
     } else {
       accel_ = (v - v_prev) / h;
@@ -191,6 +199,13 @@ class Law {
   }
 
  private:
+  // every vector of the right size and the mode known (else the caller's Python path says what is wrong)
+  bool sized(int mode, CVecRef q, CVecRef v, CVecRef qd, CVecRef vd, CVecRef ad, CVecRef z) const {
+    const int modes = static_cast<int>(kind_ == 0 ? k0_.size() : lam_.size());
+    return mode >= 0 && mode < modes && q.size() == n_ && v.size() == n_ && qd.size() == n_ && vd.size() == n_ &&
+           ad.size() == n_ && z.size() == p_;
+  }
+
   void load(CVecRef z) {
     for (int b = 0; b < nb_; ++b)
       est_.inertias[b + 1] = pinocchio::Inertia::FromDynamicParameters(z.segment(10 * b, 10));
@@ -279,15 +294,23 @@ class Plant {
     for (const auto& m : models_) datas_.emplace_back(m);
     for (size_t i = 0; i < models_.size(); ++i)
       friction_.push_back(viscous_[i].cwiseAbs().sum() > 0.0 || coulomb_[i].cwiseAbs().sum() > 0.0);
-    const int n = models_.front().nv;
+    if (models_.empty() || viscous_.size() != models_.size() || coulomb_.size() != models_.size())
+      throw nb::value_error("one model, viscous and Coulomb vector per mode");
+    n_ = models_.front().nv;
+    const int n = n_;
     f_ = a1_ = a2_ = a3_ = a4_ = v2_ = v3_ = v4_ = x_ = Vec::Zero(n);
   }
 
   // q̈ [rad/s²] of ``mode``'s plant
-  void accel(int mode, CVecRef q, CVecRef v, CVecRef tau, VecRef out) { out = aba(mode, q, v, tau); }
+  bool accel(int mode, CVecRef q, CVecRef v, CVecRef tau, VecRef out) {
+    if (!sized(mode, q, v, tau) || out.size() != n_) return false;
+    out = aba(mode, q, v, tau);
+    return true;
+  }
 
   // ``steps`` classical RK4 steps of length h [s] of (q, q̇), in place
-  void rk4(int mode, VecRef q, VecRef v, CVecRef tau, double h, int steps) {
+  bool rk4(int mode, VecRef q, VecRef v, CVecRef tau, double h, int steps) {
+    if (!sized(mode, q, v, tau)) return false;
     const double half = 0.5 * h, sixth = h / 6.0;
     for (int k = 0; k < steps; ++k) {
       a1_ = aba(mode, q, v, tau);
@@ -303,9 +326,15 @@ class Plant {
       q += sixth * (v + 2.0 * (v2_ + v3_) + v4_);
       v += sixth * (a1_ + 2.0 * (a2_ + a3_) + a4_);
     }
+    return true;
   }
 
  private:
+  bool sized(int mode, CVecRef q, CVecRef v, CVecRef tau) const {
+    return mode >= 0 && mode < static_cast<int>(models_.size()) && q.size() == n_ && v.size() == n_ &&
+           tau.size() == n_;
+  }
+
   const Vec& aba(int mode, CVecRef q, CVecRef v, CVecRef tau) {
     if (friction_[mode]) {
       f_ = tau - viscous_[mode].cwiseProduct(v);
@@ -319,6 +348,7 @@ class Plant {
   std::vector<Data> datas_;
   std::vector<Vec> viscous_, coulomb_;
   std::vector<bool> friction_;
+  int n_ = 0;
   Vec f_, a1_, a2_, a3_, a4_, v2_, v3_, v4_, x_;
 };
 

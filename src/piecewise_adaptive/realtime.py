@@ -111,7 +111,8 @@ class RealtimeController:
         kernel = self._kernel
         if (kernel is not None and hint is None and self._t is not None and type(mode) is type(self._told)
                 and mode == self._told and type(q) is np.ndarray and type(v) is np.ndarray
-                and (a_meas is None or type(a_meas) is np.ndarray) and (type(t) is float or type(t) is int)
+                and (a_meas is None or (type(a_meas) is np.ndarray and a_meas.shape == (self.n,)))
+                and (type(t) is float or type(t) is int)
                 and self._t < t < math.inf and q.shape == v.shape == (self.n,)):
             tau = self._step_native(kernel, float(t), q, v, a_meas, q_des, v_des, a_des)
             if tau is not None:

@@ -134,7 +134,7 @@ def make_controller(
     settings: ControllerSettings | None = None,
     reference: Reference | None = None,
     q0: ArrayLike | None = None,
-    torque_limit: str | float | tuple[float, ...] = "urdf",
+    torque_limit: str | float | tuple[float, ...] | None = None,
 ) -> RealtimeController:
     """A law for your own loop: ``tau = ctrl.step(t, q, v, mode, q_des=..., v_des=..., a_des=...)``.
 
@@ -144,13 +144,17 @@ def make_controller(
     (default: ``ControllerSettings()``, the mode bank of computed torque) and optionally a ``reference``
     (without one, every ``step`` is given the desired state). ``q0`` [rad] is where K_D's bandwidth is set
     (default: where the reference starts, else q = 0); ``torque_limit``: "urdf" (effort limits), "none",
-    or [N·m] per joint.
+    or [N·m] per joint (default: the scenario's ``[simulation] torque_limit``, else "urdf").
     """
     if scenario is not None:
-        if robot is not None or modes is not None or settings is not None:
-            raise ConfigError("make_controller", "a scenario and robot/modes/settings", "one or the other")
+        given = [name for name, value in (("robot", robot), ("modes", modes), ("settings", settings),
+                                          ("reference", reference), ("q0", q0)) if value is not None]
+        if given:
+            raise ConfigError("make_controller", f"a scenario and {'/'.join(given)}",
+                              "one or the other (a scenario brings its own; torque_limit may override its limits)")
         scenario = load_scenario(scenario) if isinstance(scenario, (str, Path)) else scenario
-        limits = torque_limits(scenario.robot, scenario.simulation.torque_limit)
+        limits = torque_limits(scenario.robot, scenario.simulation.torque_limit if torque_limit is None else
+                               torque_limit)
         law = scenario.build_controller(bank)
         declared = [m.name for m in scenario.modes if m.declared]  # the loop adds the slots detection may create
         return RealtimeController(law, scenario.reference, declared, torque_limit=limits)
@@ -169,7 +173,7 @@ def make_controller(
         start = np.asarray(reference.evaluate(0.0)[0], dtype=float)
     builder = ControllerBuilder(settings or ControllerSettings(), robot, mode_list, q0=start)
     return RealtimeController(builder.build(bank), reference, [m.name for m in mode_list if m.declared], n=robot.nv,
-                              torque_limit=torque_limits(robot, torque_limit))
+                              torque_limit=torque_limits(robot, "urdf" if torque_limit is None else torque_limit))
 
 
 def load_scenario(path: str | Path) -> Scenario:

@@ -10,6 +10,7 @@ import pytest
 from helpers import arm_urdf
 
 import piecewise_adaptive as pa
+from piecewise_adaptive import native
 from piecewise_adaptive.controllers.base import Controller, LoopState
 from piecewise_adaptive.simulation.sampled import simulate_sampled, torque_limits
 from piecewise_adaptive.studies.sampled_loop import condition_scenario
@@ -249,10 +250,12 @@ class _Spy:
 
 
 def _spied(**simulation: object) -> tuple[pa.Scenario, pa.Result, _Spy]:
-    """100 samples at 1 kHz of computed torque (a law that reads q̈) on the UR5, every sample logged."""
+    """100 samples at 1 kHz of computed torque (a law that reads q̈) on the UR5, every sample logged. The law is the
+    Python one, whose methods the spy wraps (the compiled step gets the same arguments: tests/test_native.py)."""
     sc = condition_scenario("mode_bank", "b", duration=0.1)
     sc = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, log_every=1, **simulation))
-    law = sc.build_controller()
+    with native.using("python"):
+        law = sc.build_controller()
     spy = _Spy(law)
     result = simulate_sampled(sc.modes, sc.schedule, sc.reference, law, sc.q0, sc.v0, sc.simulation)
     return sc, result, spy

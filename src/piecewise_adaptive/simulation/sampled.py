@@ -161,9 +161,9 @@ class _HeldTorque:
         """(q, q̇) after ``steps`` RK4 steps of h [s] (new arrays; the compiled plant where it is built)."""
         kernel = self._kernel
         if kernel is not None:
-            q, v = q.copy(), v.copy()
-            kernel.rk4(mode, q, v, tau, h, steps)
-            return q, v
+            q_new, v_new = q.copy(), v.copy()
+            if kernel.rk4(mode, q_new, v_new, tau, h, steps):
+                return q_new, v_new
         for _ in range(steps):
             q, v = self.rk4(mode, q, v, tau, h)
         return q, v
@@ -173,8 +173,8 @@ class _HeldTorque:
         kernel = self._kernel
         if kernel is not None:
             out = np.empty(q.shape)
-            kernel.accel(mode, q, v, tau, out)
-            return out
+            if kernel.accel(mode, q, v, tau, out):
+                return out
         model, data = self.models[mode]
         if self.friction[mode]:
             tau = tau - self.viscous[mode] * v - self.coulomb[mode] * np.sign(v)
