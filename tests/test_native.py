@@ -24,7 +24,7 @@ def test_the_compiled_core_is_built() -> None:
 
 
 def own(base: Path, kind: str, control: str, integrator: str = "rk4", friction: bool = False,
-        **controller: Any) -> pa.Scenario:
+        simulation: dict[str, Any] | None = None, **controller: Any) -> pa.Scenario:
     """A 4-joint arm of our own with two payloads; visits of 0.37 s (not whole steps nor samples), 1.2 s."""
     (base / "own4.urdf").write_text(arm_urdf(4, masses=(4.0, 2.5, 1.2, 0.5)))
     return pa.Scenario.from_dict({
@@ -36,7 +36,7 @@ def own(base: Path, kind: str, control: str, integrator: str = "rk4", friction: 
         "reference": {"kind": "fourier", "base_frequency": 0.5, "harmonics": 3, "fraction": 0.5},
         "controller": {"kind": kind, "initial_estimate": {"source": "true", "scale": 0.7}} | controller,
         "simulation": {"duration": 1.2, "control": control, "control_rate": 500.0, "integrator": integrator,
-                       "dt": 1e-3},
+                       "dt": 1e-3} | (simulation or {}),
     }, base)
 
 
@@ -251,3 +251,50 @@ def test_bad_measurements_are_refused_on_steps_that_do_not_adapt(tmp_path: Path,
         with pytest.raises((ConfigError, pa.ShapeError)):
             ctrl.step(0.004, qd, vd, "empty", a_meas=bad)
     assert ctrl._t == 0.002
+
+
+@pytest.mark.parametrize("control", ["continuous", "sampled"])
+def test_plant_friction_noise_and_a_noisy_loop_agree(tmp_path: Path, control: str) -> None:
+    """The plant's own friction (in its model and plant-only), q̈ noise for the law, and the sampled loop's
+    position, velocity and q̈ noise with a one-sample delay: the same draws reach both cores."""
+    extra = {"viscous": 0.3, "coulomb": 0.2, "acceleration_noise": 0.5, "seed": 4}
+    if control == "sampled":
+        extra |= {"position_noise": 1e-4, "velocity_noise": 1e-3, "delay": 1, "acceleration": "noisy"}
+    python, compiled = both(own(tmp_path, "mode_bank", control, friction=True, simulation=extra))
+    assert_same_run(python, compiled)
+
+
+class _Halved(pa.controllers.AdaptiveComputedTorque):  # type: ignore[name-defined]
+    """A law of the user's own: half the update (a subclass overriding a compiled method)."""
+
+    def state_derivative(self, state, z):  # type: ignore[no-untyped-def]
+        return 0.5 * super().state_derivative(state, z)
+
+
+def test_a_law_whose_methods_are_replaced_runs_in_python(tmp_path: Path) -> None:
+    """What the user changed is what runs: a subclass overriding a compiled method gets no compiled law, and a
+    method replaced on the instance (a spy) makes the loops call it."""
+    sc = own(tmp_path, "mode_bank", "continuous")
+    law = sc.build_controller()
+    halved = _Halved(law.robot, law.bank, law.gains, law.gamma, adaptation=law.adaptation)  # type: ignore[attr-defined]
+    assert halved._native is None
+    assert native.kernel_of(law) is not None
+    calls = []
+    original = law.state_derivative
+    law.state_derivative = lambda state, z: calls.append(1) or original(state, z)  # type: ignore[method-assign]
+    assert native.kernel_of(law) is None
+    pa.simulate(sc.modes, sc.schedule, sc.reference, law, sc.q0, sc.v0, sc.simulation)
+    assert len(calls) > 1000  # every stage of the 1.2 s run at 1 ms
+
+
+def test_the_sampled_loop_reads_the_reference_at_its_samples(tmp_path: Path) -> None:
+    """The loop evaluates the reference in blocks of samples; what the law is handed equals the reference there."""
+    from piecewise_adaptive.simulation.sampled import _Grid  # noqa: PLC0415  (the loop's own helper)
+
+    reference = own(tmp_path, "mode_bank", "sampled").reference
+    grid = _Grid(reference, 2e-3)
+    for k in [0, 1, 2047, 2048, 2049, 5000, 3]:
+        for got, want in zip(grid.evaluate(k * 2e-3), reference.evaluate(k * 2e-3), strict=True):
+            assert np.allclose(got, want, rtol=1e-14, atol=1e-14)
+    off = grid.evaluate(0.0031)  # not a sample time: evaluated there
+    assert np.array_equal(off[0], reference.evaluate(0.0031)[0])

@@ -55,6 +55,75 @@ const Data::MatrixXs& regressor(const Model& m, Data& d, const Vec& q, const Vec
 
 }  // namespace
 
+// The plant: ABA of each mode's model with its joint friction; RK4 under a torque held over a period (the
+// sampled loop), or one evaluation inside the continuous loop's right-hand side.
+class Plant {
+ public:
+  Plant(nb::list models, std::vector<Vec> viscous, std::vector<Vec> coulomb)
+      : viscous_(std::move(viscous)), coulomb_(std::move(coulomb)) {
+    for (auto m : models) models_.push_back(model_of(m));
+    for (const auto& m : models_) datas_.emplace_back(m);
+    for (size_t i = 0; i < models_.size(); ++i)
+      friction_.push_back(viscous_[i].cwiseAbs().sum() > 0.0 || coulomb_[i].cwiseAbs().sum() > 0.0);
+    if (models_.empty() || viscous_.size() != models_.size() || coulomb_.size() != models_.size())
+      throw nb::value_error("one model, viscous and Coulomb vector per mode");
+    n_ = models_.front().nv;
+    const int n = n_;
+    f_ = a1_ = a2_ = a3_ = a4_ = v2_ = v3_ = v4_ = x_ = Vec::Zero(n);
+  }
+
+  // q̈ [rad/s²] of ``mode``'s plant
+  bool accel(int mode, CVecRef q, CVecRef v, CVecRef tau, VecRef out) {
+    if (!sized(mode, q, v, tau) || out.size() != n_) return false;
+    out = aba(mode, q, v, tau);
+    return true;
+  }
+
+  // ``steps`` classical RK4 steps of length h [s] of (q, q̇), in place
+  bool rk4(int mode, VecRef q, VecRef v, CVecRef tau, double h, int steps) {
+    if (!sized(mode, q, v, tau)) return false;
+    const double half = 0.5 * h, sixth = h / 6.0;
+    for (int k = 0; k < steps; ++k) {
+      a1_ = aba(mode, q, v, tau);
+      v2_ = v + half * a1_;
+      x_ = q + half * v;
+      a2_ = aba(mode, x_, v2_, tau);
+      v3_ = v + half * a2_;
+      x_ = q + half * v2_;
+      a3_ = aba(mode, x_, v3_, tau);
+      v4_ = v + h * a3_;
+      x_ = q + h * v3_;
+      a4_ = aba(mode, x_, v4_, tau);
+      q += sixth * (v + 2.0 * (v2_ + v3_) + v4_);
+      v += sixth * (a1_ + 2.0 * (a2_ + a3_) + a4_);
+    }
+    return true;
+  }
+
+  bool sized(int mode, CVecRef q, CVecRef v, CVecRef tau) const {
+    return mode >= 0 && mode < static_cast<int>(models_.size()) && q.size() == n_ && v.size() == n_ &&
+           tau.size() == n_;
+  }
+
+  const Vec& aba(int mode, CVecRef q, CVecRef v, CVecRef tau) {
+    if (friction_[mode]) {
+      f_ = tau - viscous_[mode].cwiseProduct(v);
+      for (int j = 0; j < f_.size(); ++j) f_[j] -= coulomb_[mode][j] * sign(v[j]);
+      return ::aba(models_[mode], datas_[mode], q, v, f_);
+    }
+    return ::aba(models_[mode], datas_[mode], q, v, tau);
+  }
+
+ private:
+
+  std::vector<Model> models_;
+  std::vector<Data> datas_;
+  std::vector<Vec> viscous_, coulomb_;
+  std::vector<bool> friction_;
+  int n_ = 0;
+  Vec f_, a1_, a2_, a3_, a4_, v2_, v3_, v4_, x_;
+};
+
 // The law of one robot: computed torque (eq. 5.35) or Slotine–Li (eq. 4.36) over a bank of slots.
 class Law {
  public:
@@ -198,6 +267,22 @@ class Law {
     return (saturated ? 1 : 0) | 2;
   }
 
+  // ẋ = (q̇, q̈, ż) of the continuous closed loop: the law's torque on the plant ``plant_mode`` of ``plant``, q̈ (plus
+  // ``noise`` where given) read by the law's update; the torque into ``tau``. False on any failure.
+  bool closed_loop(int mode, int slot, CVecRef q, CVecRef v, CVecRef z, CVecRef qd, CVecRef vd, CVecRef ad,
+                   Plant& plant, int plant_mode, bool noisy, CVecRef noise, CVecRef ref, bool adapting, VecRef xdot,
+                   VecRef tau) {
+    if (xdot.size() != 2 * n_ + p_ || noise.size() != n_ || !plant.sized(plant_mode, q, v, tau)) return false;
+    ++key_;
+    if (!torque(mode, q, v, qd, vd, ad, z, key_, tau)) return false;
+    accel_ = plant.aba(plant_mode, q, v, tau);
+    xdot.head(n_) = v;
+    xdot.segment(n_, n_) = accel_;
+    if (noisy) accel_ += noise;
+    if (!finite(accel_)) return false;
+    return rate(mode, slot, q, v, accel_, qd, vd, ad, z, ref, adapting, key_, xdot.tail(p_));
+  }
+
  private:
   // every vector of the right size and the mode known (else the caller's Python path says what is wrong)
   bool sized(int mode, CVecRef q, CVecRef v, CVecRef qd, CVecRef vd, CVecRef ad, CVecRef z) const {
@@ -285,73 +370,6 @@ class Law {
   int regressed_mode_ = -1;
 };
 
-// The plant of the sampled loop under a torque held over a period: ABA of each mode's model, friction added.
-class Plant {
- public:
-  Plant(nb::list models, std::vector<Vec> viscous, std::vector<Vec> coulomb)
-      : viscous_(std::move(viscous)), coulomb_(std::move(coulomb)) {
-    for (auto m : models) models_.push_back(model_of(m));
-    for (const auto& m : models_) datas_.emplace_back(m);
-    for (size_t i = 0; i < models_.size(); ++i)
-      friction_.push_back(viscous_[i].cwiseAbs().sum() > 0.0 || coulomb_[i].cwiseAbs().sum() > 0.0);
-    if (models_.empty() || viscous_.size() != models_.size() || coulomb_.size() != models_.size())
-      throw nb::value_error("one model, viscous and Coulomb vector per mode");
-    n_ = models_.front().nv;
-    const int n = n_;
-    f_ = a1_ = a2_ = a3_ = a4_ = v2_ = v3_ = v4_ = x_ = Vec::Zero(n);
-  }
-
-  // q̈ [rad/s²] of ``mode``'s plant
-  bool accel(int mode, CVecRef q, CVecRef v, CVecRef tau, VecRef out) {
-    if (!sized(mode, q, v, tau) || out.size() != n_) return false;
-    out = aba(mode, q, v, tau);
-    return true;
-  }
-
-  // ``steps`` classical RK4 steps of length h [s] of (q, q̇), in place
-  bool rk4(int mode, VecRef q, VecRef v, CVecRef tau, double h, int steps) {
-    if (!sized(mode, q, v, tau)) return false;
-    const double half = 0.5 * h, sixth = h / 6.0;
-    for (int k = 0; k < steps; ++k) {
-      a1_ = aba(mode, q, v, tau);
-      v2_ = v + half * a1_;
-      x_ = q + half * v;
-      a2_ = aba(mode, x_, v2_, tau);
-      v3_ = v + half * a2_;
-      x_ = q + half * v2_;
-      a3_ = aba(mode, x_, v3_, tau);
-      v4_ = v + h * a3_;
-      x_ = q + h * v3_;
-      a4_ = aba(mode, x_, v4_, tau);
-      q += sixth * (v + 2.0 * (v2_ + v3_) + v4_);
-      v += sixth * (a1_ + 2.0 * (a2_ + a3_) + a4_);
-    }
-    return true;
-  }
-
- private:
-  bool sized(int mode, CVecRef q, CVecRef v, CVecRef tau) const {
-    return mode >= 0 && mode < static_cast<int>(models_.size()) && q.size() == n_ && v.size() == n_ &&
-           tau.size() == n_;
-  }
-
-  const Vec& aba(int mode, CVecRef q, CVecRef v, CVecRef tau) {
-    if (friction_[mode]) {
-      f_ = tau - viscous_[mode].cwiseProduct(v);
-      for (int j = 0; j < f_.size(); ++j) f_[j] -= coulomb_[mode][j] * sign(v[j]);
-      return ::aba(models_[mode], datas_[mode], q, v, f_);
-    }
-    return ::aba(models_[mode], datas_[mode], q, v, tau);
-  }
-
-  std::vector<Model> models_;
-  std::vector<Data> datas_;
-  std::vector<Vec> viscous_, coulomb_;
-  std::vector<bool> friction_;
-  int n_ = 0;
-  Vec f_, a1_, a2_, a3_, a4_, v2_, v3_, v4_, x_;
-};
-
 NB_MODULE(_core, m) {
   m.doc() = "piecewise_adaptive's compiled core (laws and plant in C++ on Pinocchio)";
   m.attr("pinocchio_version") = PINOCCHIO_VERSION;
@@ -364,6 +382,7 @@ NB_MODULE(_core, m) {
       .def("post_step", &Law::post_step)
       .def("consistent", &Law::consistent)
       .def("step", &Law::step)
+      .def("closed_loop", &Law::closed_loop)
       .def_prop_ro("n", &Law::n)
       .def_prop_ro("p", &Law::p);
   nb::class_<Plant>(m, "Plant")

@@ -43,6 +43,11 @@ class LawKernel(Protocol):
              ref: FloatArray, limit: FloatArray, limited: bool, may_adapt: bool, tau: FloatArray, z_out: FloatArray,
              /) -> int: ...
 
+    def closed_loop(self, mode: int, slot: int, q: FloatArray, v: FloatArray, z: FloatArray, q_des: FloatArray,
+                    v_des: FloatArray, a_des: FloatArray, plant: PlantKernel, plant_mode: int, noisy: bool,
+                    noise: FloatArray, ref: FloatArray, adapting: bool, xdot: FloatArray, tau: FloatArray, /
+                    ) -> bool: ...
+
 
 class PlantKernel(Protocol):
     """The compiled plant (``piecewise_adaptive_core.Plant``)."""
@@ -119,12 +124,18 @@ def _wanted() -> bool:
     return _MODULE is not None and _choice != "python"
 
 
-def law_kernel(law: BankLaw, singular_ratio: float = 0.0) -> LawKernel | None:
-    """The compiled law for ``law`` (a computed-torque or Slotine–Li BankLaw), or None where Python runs it.
+#: the methods the compiled law replaces: a law that overrides one (a subclass, or a method set on the instance)
+#: runs in Python, so that what it changed is what runs
+COMPILED_METHODS = ("torque", "state_derivative", "update", "post_step")
 
-    ``singular_ratio``: below this ratio of its Cholesky pivots D̂ counts as singular (computed torque without
-    the log-det metric)."""
+
+def law_kernel(law: BankLaw, base: type, singular_ratio: float = 0.0) -> LawKernel | None:
+    """The compiled law for ``law`` (a computed-torque or Slotine–Li BankLaw of class ``base``), or None where
+    Python runs it. ``singular_ratio``: below this ratio of its Cholesky pivots D̂ counts as singular (computed
+    torque without the log-det metric)."""
     if not _wanted() or law.learner is not None or law.detector is not None:
+        return None
+    if any(getattr(type(law), name) is not getattr(base, name) for name in COMPILED_METHODS):
         return None
     robot, lay = law.robot, law.robot.layout
     nb = (lay.inertial.stop - lay.inertial.start) // 10
@@ -146,6 +157,15 @@ def law_kernel(law: BankLaw, singular_ratio: float = 0.0) -> LawKernel | None:
         np.asarray(lower, dtype=float), np.asarray(upper, dtype=float),
         consistency._ET, consistency._F_T, consistency._E_PINV_T, singular_ratio,
     ))
+
+
+def kernel_of(law: object) -> LawKernel | None:
+    """The compiled law a loop may use for ``law`` now: None if it has none or one of its compiled methods was
+    replaced on the instance since it was built (a spy or a patch: then Python runs it)."""
+    kernel: LawKernel | None = getattr(law, "_native", None)
+    if kernel is None or any(name in vars(law) for name in COMPILED_METHODS):
+        return None
+    return kernel
 
 
 def plant_kernel(models: Sequence[pin.Model], viscous: Sequence[FloatArray], coulomb: Sequence[FloatArray]

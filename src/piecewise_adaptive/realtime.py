@@ -52,7 +52,7 @@ class RealtimeController:
         self._z = np.zeros(law.n_state)
         self._z_next = np.zeros(law.n_state)  # the compiled step's output, swapped with _z when it commits
         # the compiled law (None: every step runs in Python)
-        self._kernel: native.LawKernel | None = getattr(law, "_native", None)
+        self._kernel = native.kernel_of(law)
         self._told: object = None  # the mode argument of the last step, as given
         self._gap = math.inf  # max_gap × the median of the recent periods [s]
         self._t: float | None = None

@@ -131,7 +131,8 @@ class AdaptiveComputedTorque(BankLaw):
         self._zero_v = np.zeros(robot.nv)
         self._gradient = np.zeros(robot.n_parameters)
         self._key: tuple[int, int] = (0, -1)  # (id, version) of the LoopState whose θ̂ the estimate model holds
-        self._native = native.law_kernel(self, SINGULAR_PIVOT_RATIO)  # the compiled law (None: this Python code runs)
+        # the compiled law (None: this Python code runs)
+        self._native = native.law_kernel(self, AdaptiveComputedTorque, SINGULAR_PIVOT_RATIO)
 
     def fastest_rate(self, mode: int, inertia: FloatArray) -> tuple[float, str]:
         return self.gains[mode].fastest_rate()

@@ -140,7 +140,7 @@ class SlotineLi(BankLaw):
         self._gradient = np.zeros(robot.n_parameters)
         self._key: tuple[int, int] = (0, -1)  # (id, version) of the LoopState Y and s were computed at
         self._analysis = robot.copy()
-        self._native = native.law_kernel(self)  # the compiled law (None: this Python code runs)
+        self._native = native.law_kernel(self, SlotineLi)  # the compiled law (None: this Python code runs)
         self._native_state = 0  # id of the LoopState whose version keys the compiled law's Y
 
     def _kernel_key(self, state: LoopState) -> int:

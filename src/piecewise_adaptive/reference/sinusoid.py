@@ -33,11 +33,16 @@ class Sinusoid(Reference):
         self.phase = _broadcast(phase, n, "reference phase [rad]")
         self.offset = _broadcast(offset, n, "reference offset [rad]")
         self._w = 2.0 * np.pi * self.frequency
+        self._aw = self.amplitude * self._w  # the products evaluate_many forms, once (the same roundings)
+        self._aw2 = -self.amplitude * self._w**2
 
     def evaluate(self, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
-        arg = self._w * t + self.phase
+        arg = self._w * t
+        arg += self.phase
         s, c = np.sin(arg), np.cos(arg)
-        return self.offset + self.amplitude * s, self.amplitude * self._w * c, -self.amplitude * self._w**2 * s
+        q = self.amplitude * s
+        q += self.offset
+        return q, self._aw * c, self._aw2 * s
 
     def evaluate_many(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         arg = np.outer(t, self._w) + self.phase

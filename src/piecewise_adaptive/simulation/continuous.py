@@ -11,11 +11,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from piecewise_adaptive import _checks
+from piecewise_adaptive import _checks, native
 from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.controllers.base import Controller, LoopState
 from piecewise_adaptive.errors import (
@@ -245,9 +246,26 @@ class ClosedLoop:
         self.viscous, self.coulomb = viscous, coulomb
         self.noise: FloatArray | None = None
         self.state = LoopState(self.n)
+        # the compiled law and plant (piecewise_adaptive.native): the whole right-hand side in one call
+        self._kernel = native.kernel_of(controller)
+        self._plant: native.PlantKernel | None = None
+        if self._kernel is not None:
+            own = plant.friction
+            self._plant = native.plant_kernel([plant.model], [viscous + (plant.model.damping if own else 0.0)],
+                                              [coulomb + (plant.model.friction if own else 0.0)])
 
     def __call__(self, t: float, x: FloatArray) -> FloatArray:
         n = self.n
+        kernel, plant = self._kernel, self._plant
+        if kernel is not None and plant is not None:
+            law: Any = self.controller
+            out, tau, noise = np.empty(x.shape), np.empty(n), self.noise
+            q_d, v_d, a_d = self.reference.evaluate(t)
+            if kernel.closed_loop(law.mode, law._slot, x[:n], x[n : 2 * n], x[2 * n :], q_d, v_d, a_d, plant, 0,
+                                  noise is not None, x[:n] if noise is None else noise, law._ref, law._adapting,
+                                  out, tau):
+                self.tau = tau
+                return out  # else Python computes it, raising the error that fits
         q, v, z = x[:n], x[n : 2 * n], x[2 * n :]
         state = self.state.set(t, q, v, *self.reference.evaluate(t))
         tau = self.controller.torque(state, z)

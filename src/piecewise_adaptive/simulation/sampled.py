@@ -85,7 +85,7 @@ def simulate_sampled(
     limits = torque_limits(modes[0].robot, settings.torque_limit)
     viscous, coulomb = settings.plant_friction(n)
     rng = np.random.default_rng(settings.seed)
-    loop = RealtimeController(controller, reference, mode_map.controller, torque_limit=limits)
+    loop = RealtimeController(controller, _Grid(reference, period), mode_map.controller, torque_limit=limits)
     log = Log(samples // settings.log_every + 2, n, controller)
     bar = Progress(samples, name, progress)
     robot = modes[0].robot
@@ -143,6 +143,32 @@ def simulate_sampled(
     bar.close()
     info = run_info(modes, controller, settings, name)
     return log.result(names, modes[0].robot.parameter_names(), theta_true, info, reference, mode_map)
+
+
+class _Grid(Reference):
+    """The reference at the loop's sample times k·period, evaluated ``BLOCK`` samples at a time (``evaluate_many``)
+    and read by index: one vectorised evaluation instead of one per sample."""
+
+    BLOCK = 2048
+
+    def __init__(self, reference: Reference, period: float) -> None:
+        self.reference, self.period, self.n = reference, period, reference.n
+        self._start = 0
+        self._rows: tuple[FloatArray, FloatArray, FloatArray] | None = None
+
+    def evaluate(self, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        k = round(t / self.period)
+        if k * self.period != t:  # not a sample time
+            return self.reference.evaluate(t)
+        i = k - self._start
+        if self._rows is None or not 0 <= i < self.BLOCK:
+            self._start, i = k, 0
+            self._rows = self.reference.evaluate_many((k + np.arange(self.BLOCK, dtype=float)) * self.period)
+        q, v, a = self._rows
+        return q[i], v[i], a[i]
+
+    def evaluate_many(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        return self.reference.evaluate_many(t)
 
 
 class _HeldTorque:
