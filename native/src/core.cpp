@@ -9,6 +9,7 @@
 #include <boost/python.hpp>
 #include <nanobind/eigen/dense.h>
 #include <nanobind/nanobind.h>
+#include <nanobind/stl/tuple.h>
 #include <nanobind/stl/vector.h>
 
 #include <pinocchio/algorithm/aba.hpp>
@@ -17,7 +18,10 @@
 #include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/multibody.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <tuple>
 #include <limits>
 #include <vector>
 
@@ -30,6 +34,9 @@ using Mat = Eigen::MatrixXd;
 using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 using CVecRef = Eigen::Ref<const Vec>;
 using VecRef = Eigen::Ref<Vec>;
+using CRowRef = Eigen::Ref<const RowMat>;
+using RowRef = Eigen::Ref<RowMat>;
+using IndexRef = Eigen::Ref<Eigen::Matrix<int64_t, Eigen::Dynamic, 1>>;
 
 namespace {
 
@@ -283,6 +290,101 @@ class Law {
     return rate(mode, slot, q, v, accel_, qd, vd, ad, z, ref, adapting, key_, xdot.tail(p_));
   }
 
+  // Samples k0 <= k < k1 of the sampled loop (t_k = k·period [s]) in the told mode ``mode`` (slot ``slot``), the
+  // plant in ``plant_mode`` and no switch inside their periods: the Python loop's measurement, step, log row and
+  // plant in one call each. Row r of the reference and noise matrices is sample k0 + r (noise: 0 rows where off);
+  // ``accel`` 0 exact q̈, 1 noisy, 2 backward difference. Updates in place the plant (q, v, a_plant), the delayed
+  // measurement (prev_q, prev_v), the loop's state (z, v_prev, q_prev, tau_prev) and the bank's row, and logs the
+  // samples with k % log_every == 0 from log row ``row``. Returns (samples done, clipped samples since the last
+  // log row, the last sample clipped, steps skipped, rows logged, periods, status): status 0 all done, 1 the step
+  // of the next sample failed (nothing of it done: the caller redoes it in Python, which raises), 2 a joint went
+  // faster than ``max_speed`` in the last sample done.
+  std::tuple<long, long, bool, long, long, std::vector<double>, int> sampled(
+      long k0, long k1, double period, int mode, int slot, Plant& plant, int plant_mode, int log_mode, int log_used,
+      int substeps, CRowRef qd, CRowRef vd, CRowRef ad, CRowRef noise_q, CRowRef noise_v, CRowRef noise_a,
+      int accel, bool delay, double max_speed, CVecRef limit, bool limited, double max_gap,
+      std::vector<double> periods, long clipped, VecRef q, VecRef v, VecRef a_plant, VecRef prev_q, VecRef prev_v,
+      VecRef z, CVecRef ref, VecRef v_prev, VecRef q_prev, VecRef tau_prev, RowRef bank, long log_every, long row,
+      VecRef log_t, RowRef log_q, RowRef log_v, IndexRef log_mode_out, IndexRef log_used_out, RowRef log_tau,
+      IndexRef log_saturations, RowRef log_theta) {
+    const long count = k1 - k0;
+    const bool noisy_q = noise_q.rows() > 0, noisy_v = noise_v.rows() > 0;
+    long done = 0, skipped = 0, logged = 0;
+    bool saturated = false;
+    if (count <= 0 || qd.rows() < count || vd.rows() < count || ad.rows() < count || (noisy_q && noise_q.rows() < count) ||
+        (noisy_v && noise_v.rows() < count) || (accel == 1 && noise_a.rows() < count) || q.size() != n_ ||
+        v.size() != n_ || a_plant.size() != n_ || prev_q.size() != n_ || prev_v.size() != n_ || z.size() != p_ ||
+        bank.cols() != p_ || slot >= bank.rows() || log_theta.cols() != bank.size() ||
+        row + (k1 - 1) / log_every - (k0 - 1) / log_every > log_t.size())
+      return {0, clipped, false, 0, 0, periods, 1};
+    Vec mq(n_), mv(n_), uq(n_), uv(n_), tau(n_), z_out(p_), a_meas(n_), sorted;
+    for (; done < count; ++done) {
+      const long k = k0 + done;
+      const double t = static_cast<double>(k) * period, t_prev = static_cast<double>(k - 1) * period;
+      mq = q;
+      if (noisy_q) mq += noise_q.row(done).transpose();
+      mv = v;
+      if (noisy_v) mv += noise_v.row(done).transpose();
+      if (delay) {
+        uq = prev_q;
+        uv = prev_v;
+      } else {
+        uq = mq;
+        uv = mv;
+      }
+      if (accel == 0) a_meas = a_plant;
+      if (accel == 1) a_meas = a_plant + noise_a.row(done).transpose();
+      const double h = t - t_prev;
+      double gap = std::numeric_limits<double>::infinity();
+      if (!periods.empty()) {
+        sorted.resize(static_cast<long>(periods.size()));
+        for (size_t i = 0; i < periods.size(); ++i) sorted[static_cast<long>(i)] = periods[i];
+        std::sort(sorted.data(), sorted.data() + sorted.size());
+        gap = max_gap * sorted[sorted.size() / 2];
+      }
+      const int code = step(mode, slot, h, uq, uv, accel != 2, accel != 2 ? CVecRef(a_meas) : CVecRef(uv), v_prev,
+                            qd.row(done).transpose(), vd.row(done).transpose(), ad.row(done).transpose(), z, ref,
+                            limit, limited, h <= gap, tau, z_out);
+      if (code < 0) return {done, clipped, saturated, skipped, logged, periods, 1};
+      // commit, as RealtimeController does
+      if (code & 2) {
+        z = z_out;
+        bank.row(slot) = z.transpose();
+      }
+      saturated = code & 1;
+      if (!saturated && h > gap) ++skipped;
+      periods.push_back(h);
+      if (periods.size() > 9) periods.erase(periods.begin());
+      v_prev = uv;
+      q_prev = uq;
+      tau_prev = tau;
+      if (delay) {
+        prev_q = mq;
+        prev_v = mv;
+      }
+      clipped += saturated ? 1 : 0;
+      if (k % log_every == 0) {
+        log_t[row + logged] = t;
+        log_q.row(row + logged) = q.transpose();
+        log_v.row(row + logged) = v.transpose();
+        log_mode_out[row + logged] = log_mode;
+        log_used_out[row + logged] = log_used;
+        log_tau.row(row + logged) = tau.transpose();
+        log_saturations[row + logged] = clipped;
+        log_theta.row(row + logged) = Eigen::Map<const Eigen::Matrix<double, 1, Eigen::Dynamic>>(bank.data(), bank.size());
+        clipped = 0;
+        ++logged;
+      }
+      // the plant over the period, the torque held
+      const double t_end = t + period;
+      const int steps = static_cast<int>(std::max(1.0, std::ceil(substeps * (t_end - t) / period - 1e-9)));
+      plant.rk4(plant_mode, q, v, tau, (t_end - t) / steps, steps);
+      if (accel != 2) a_plant = plant.aba(plant_mode, q, v, tau);
+      if (!(v.cwiseAbs().maxCoeff() <= max_speed)) return {done + 1, clipped, saturated, skipped, logged, periods, 2};
+    }
+    return {done, clipped, saturated, skipped, logged, periods, 0};
+  }
+
  private:
   // every vector of the right size and the mode known (else the caller's Python path says what is wrong)
   bool sized(int mode, CVecRef q, CVecRef v, CVecRef qd, CVecRef vd, CVecRef ad, CVecRef z) const {
@@ -383,6 +485,7 @@ NB_MODULE(_core, m) {
       .def("consistent", &Law::consistent)
       .def("step", &Law::step)
       .def("closed_loop", &Law::closed_loop)
+      .def("sampled", &Law::sampled)
       .def_prop_ro("n", &Law::n)
       .def_prop_ro("p", &Law::p);
   nb::class_<Plant>(m, "Plant")

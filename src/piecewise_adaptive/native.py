@@ -48,6 +48,10 @@ class LawKernel(Protocol):
                     noise: FloatArray, ref: FloatArray, adapting: bool, xdot: FloatArray, tau: FloatArray, /
                     ) -> bool: ...
 
+    def sampled(self, *args: object) -> tuple[int, int, bool, int, int, list[float], int]:
+        """A run of samples of the sampled loop (see native/src/core.cpp, Law::sampled)."""
+        ...
+
 
 class PlantKernel(Protocol):
     """The compiled plant (``piecewise_adaptive_core.Plant``)."""

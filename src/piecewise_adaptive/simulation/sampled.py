@@ -96,23 +96,39 @@ def simulate_sampled(
     saturated_since_log = 0
     held = _HeldTorque([m.robot for m in modes], viscous, coulomb)
     cut = 0  # index of the next switch in ``switches``
-    noisy_q, noisy_v = settings.position_noise > 0.0, settings.velocity_noise > 0.0
     exact = settings.acceleration != "finite_difference"
+    noise = _Noise(rng, n, settings.position_noise, settings.velocity_noise,
+                   settings.acceleration_noise if settings.acceleration == "noisy" else 0.0)
     detector = getattr(controller, "detector", None)
     detection = getattr(controller, "detection", None) if detector is not None else None
-    for k in range(samples + 1):
+    kernel = loop._kernel if held._kernel is not None else None
+    switch_times = switches.tolist()
+    k = 0
+    while k <= samples:
         t = k * period
-        while cut < switches.size and switches[cut] <= t:
+        while cut < len(switch_times) and switch_times[cut] <= t:
             cut += 1
         mode = plant_modes[cut]
-        measured = (q + rng.normal(0.0, settings.position_noise, n) if noisy_q else q,
-                    v + rng.normal(0.0, settings.velocity_noise, n) if noisy_v else v)
+        if kernel is not None and 0 < k < samples and loop._told == names[mode]:
+            # a run of samples in the mode of the last one, no switch inside their periods: in C++
+            ahead = switch_times[cut] if cut < len(switch_times) else math.inf
+            done, status, saturated_since_log, a_plant, previous = _compiled(
+                kernel, loop, held, log, noise, k, samples, period, substeps, ahead, mode, settings,
+                saturated_since_log, q, v, a_plant, previous)
+            if done:
+                k += done
+                bar.update(k)
+                if status == 2:  # a joint too fast in the last sample done: stop with the state there
+                    check_state(np.concatenate([q, v, loop.estimate]), n, (k - 1) * period + period, names[mode],
+                                settings.max_speed, state_names)
+                continue  # else the next sample: in C++ again, or (status 1) in Python, which raises
+        draws = noise.take(k)
+        measured = (q if draws[0] is None else q + draws[0], v if draws[1] is None else v + draws[1])
         q_meas, v_meas = previous if settings.delay and previous is not None else measured
         previous = measured
         a_meas: FloatArray | None = None
         if exact and k > 0:
-            a_meas = a_plant + (rng.normal(0.0, settings.acceleration_noise, n)
-                                if settings.acceleration == "noisy" else 0.0)
+            a_meas = a_plant + (0.0 if draws[2] is None else draws[2])
         try:  # a detecting controller is told only the first mode (and, if set, the hint of the true one)
             told = names[mode] if detection is None or k == 0 else None
             hint = detection.hint_of(names[mode]) if detection is not None and detection.give_hint else None
@@ -139,10 +155,91 @@ def simulate_sampled(
         if not (np.abs(v).max() <= settings.max_speed):  # also catches NaN
             check_state(np.concatenate([q, v, loop.estimate]), n, t_end, names[mode], settings.max_speed,
                         state_names)
-        bar.update(k + 1)
+        k += 1
+        bar.update(k)
     bar.close()
     info = run_info(modes, controller, settings, name)
     return log.result(names, modes[0].robot.parameter_names(), theta_true, info, reference, mode_map)
+
+
+def _compiled(
+    kernel: native.LawKernel, loop: RealtimeController, held: _HeldTorque, log: Log, noise: _Noise, k: int,
+    samples: int, period: float, substeps: int, ahead: float, mode: int, settings: SimulationSettings,
+    clipped: int, q: FloatArray, v: FloatArray, a_plant: FloatArray, previous: tuple[FloatArray, FloatArray] | None,
+) -> tuple[int, int, int, FloatArray, tuple[FloatArray, FloatArray] | None]:
+    """Samples k, k + 1, ... in one call of the compiled law, up to the sample whose period holds the next switch
+    (at ``ahead`` [s]), the last sample, or the end of the blocks of reference and noise at hand. Updates q, v
+    and the loop in place; returns (samples done, status, clipped samples since the last log row, a_plant, the
+    delayed measurement)."""
+    end = min(samples, k + _Grid.BLOCK)
+    while end > k and (end - 1) * period + period > ahead:  # the period of sample end - 1 must end by the switch
+        end = min(end - 1, max(k, math.floor(ahead / period)))
+    grid = loop.reference
+    if end <= k or not isinstance(grid, _Grid) or held._kernel is None:
+        return 0, 0, clipped, a_plant, previous
+    qd, vd, ad = grid.rows(k, end)
+    count, draws = noise.rows(k, k + len(qd))
+    end = k + count
+    qd, vd, ad = qd[:count], vd[:count], ad[:count]
+    none = np.zeros((0, q.size))
+    prev_q, prev_v = (q.copy(), v.copy()) if previous is None else (previous[0].copy(), previous[1].copy())
+    law = loop.law
+    bank = law.bank.estimates  # type: ignore[attr-defined]
+    accel = 2 if settings.acceleration == "finite_difference" else (0 if draws[2] is None else 1)
+    plant_mode = mode
+    done, clipped, saturated, skipped, logged, periods, status = kernel.sampled(
+        k, end, period, loop._mode, law._slot, held._kernel, plant_mode, mode, loop._mode, substeps,  # type: ignore[attr-defined]
+        qd, vd, ad, *(none if d is None else d for d in draws), accel, bool(settings.delay),
+        settings.max_speed, loop.limit, loop._limited, loop.max_gap, loop._periods, clipped, q, v, a_plant, prev_q,
+        prev_v, loop._z, law._ref, loop._v_prev, loop._q_prev, loop._tau_prev, bank, settings.log_every, log.i,  # type: ignore[attr-defined]
+        log.t, log.q, log.v, log.mode, log.used, log.tau, log.saturations, log.theta.reshape(len(log.t), -1))  # type: ignore[union-attr]
+    if done:
+        log.i += logged
+        loop._periods = periods
+        loop._gap = loop.max_gap * sorted(periods)[len(periods) // 2]
+        loop._t = (k + done - 1) * period
+        loop.saturated = saturated
+        loop.skipped += skipped
+        previous = (prev_q, prev_v) if settings.delay else None  # not read without a delay
+    return done, status, clipped, a_plant, previous
+
+
+class _Noise:
+    """The measurement noise of every sample, N(0, σ²) per joint, drawn ``BLOCK`` samples at a time in the order
+    the loop reads it (position, velocity, then from sample 1 on q̈), so that the compiled loop and the Python one
+    read the same draws."""
+
+    BLOCK = 2048
+
+    def __init__(self, rng: np.random.Generator, n: int, position: float, velocity: float, acceleration: float) -> None:
+        self.rng, self.n = rng, n
+        self.scales = (position, velocity, acceleration)
+        self.start = self.stop = 0  # samples [start, stop) drawn
+        self.drawn: list[FloatArray | None] = [None, None, None]
+
+    def _draw(self, k: int) -> None:
+        """Draw the samples from k (sample 0 alone: it reads no q̈)."""
+        count = 1 if k == 0 else self.BLOCK
+        live = [i for i, scale in enumerate(self.scales) if scale > 0.0 and (i < 2 or k > 0)]
+        z = self.rng.standard_normal((count, len(live), self.n)) if live else np.zeros((count, 0, self.n))
+        self.drawn = [None, None, None]
+        for column, i in enumerate(live):
+            self.drawn[i] = self.scales[i] * z[:, column]
+        self.start, self.stop = k, k + count
+
+    def rows(self, k0: int, k1: int) -> tuple[int, list[FloatArray | None]]:
+        """The draws of samples k0 (the next to read) up to k1 or the end of the block drawn: how many samples, and
+        their rows per channel (None for a channel without noise)."""
+        if k0 >= self.stop or k0 < self.start:
+            self._draw(k0)
+        stop = min(k1, self.stop)
+        return stop - k0, [None if d is None else d[k0 - self.start : stop - self.start] for d in self.drawn]
+
+    def take(self, k: int) -> tuple[FloatArray | None, FloatArray | None, FloatArray | None]:
+        """The draws of sample k, which the loop reads now."""
+        if k >= self.stop or k < self.start:
+            self._draw(k)
+        return tuple(None if d is None else d[k - self.start] for d in self.drawn)  # type: ignore[return-value]
 
 
 class _Grid(Reference):
@@ -169,6 +266,14 @@ class _Grid(Reference):
 
     def evaluate_many(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         return self.reference.evaluate_many(t)
+
+    def rows(self, k0: int, k1: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The rows of samples k0 up to k1 or the end of the block that holds k0."""
+        self.evaluate(k0 * self.period)  # the block from k0 on, if k0 is not in the one at hand
+        i = k0 - self._start
+        stop = min(k1 - k0, self.BLOCK - i)
+        q, v, a = self._rows  # type: ignore[misc]
+        return q[i : i + stop], v[i : i + stop], a[i : i + stop]
 
 
 class _HeldTorque:
