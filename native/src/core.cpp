@@ -276,10 +276,11 @@ class Law {
 
   // ẋ = (q̇, q̈, ż) of the continuous closed loop: the law's torque on the plant ``plant_mode`` of ``plant``, q̈ (plus
   // ``noise`` where given) read by the law's update; the torque into ``tau``. False on any failure.
-  bool closed_loop(int mode, int slot, CVecRef q, CVecRef v, CVecRef z, CVecRef qd, CVecRef vd, CVecRef ad,
-                   Plant& plant, int plant_mode, bool noisy, CVecRef noise, CVecRef ref, bool adapting, VecRef xdot,
-                   VecRef tau) {
-    if (xdot.size() != 2 * n_ + p_ || noise.size() != n_ || !plant.sized(plant_mode, q, v, tau)) return false;
+  bool closed_loop(int mode, int slot, CVecRef x, CVecRef qd, CVecRef vd, CVecRef ad, Plant& plant, int plant_mode,
+                   bool noisy, CVecRef noise, CVecRef ref, bool adapting, VecRef xdot, VecRef tau) {
+    if (x.size() != 2 * n_ + p_ || xdot.size() != 2 * n_ + p_ || noise.size() != n_) return false;
+    const auto q = x.head(n_), v = x.segment(n_, n_), z = x.tail(p_);
+    if (!plant.sized(plant_mode, q, v, tau)) return false;
     ++key_;
     if (!torque(mode, q, v, qd, vd, ad, z, key_, tau)) return false;
     accel_ = plant.aba(plant_mode, q, v, tau);

@@ -43,10 +43,11 @@ class LawKernel(Protocol):
              ref: FloatArray, limit: FloatArray, limited: bool, may_adapt: bool, tau: FloatArray, z_out: FloatArray,
              /) -> int: ...
 
-    def closed_loop(self, mode: int, slot: int, q: FloatArray, v: FloatArray, z: FloatArray, q_des: FloatArray,
-                    v_des: FloatArray, a_des: FloatArray, plant: PlantKernel, plant_mode: int, noisy: bool,
-                    noise: FloatArray, ref: FloatArray, adapting: bool, xdot: FloatArray, tau: FloatArray, /
-                    ) -> bool: ...
+    def closed_loop(self, mode: int, slot: int, x: FloatArray, q_des: FloatArray, v_des: FloatArray,
+                    a_des: FloatArray, plant: PlantKernel, plant_mode: int, noisy: bool, noise: FloatArray,
+                    ref: FloatArray, adapting: bool, xdot: FloatArray, tau: FloatArray, /) -> bool: ...
+
+    def post_step(self, z: FloatArray, /) -> bool: ...
 
     def sampled(self, *args: object) -> tuple[int, int, bool, int, int, list[float], int]:
         """A run of samples of the sampled loop (see native/src/core.cpp, Law::sampled)."""

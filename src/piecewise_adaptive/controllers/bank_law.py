@@ -285,6 +285,9 @@ class BankLaw(Controller):
 
     def post_step(self, z: FloatArray) -> None:
         """Enforce the bounds on θ̂ in place; EstimateConsistencyError if a body left the consistent set."""
+        kernel = getattr(self, "_native", None)  # the compiled check; on a failure Python says why
+        if kernel is not None and z.shape == (self._p,) and z.flags.c_contiguous and kernel.post_step(z):
+            return
         adaptation = self.adaptation
         if adaptation.lower is not None or adaptation.upper is not None:
             theta = z[: self._p]

@@ -261,9 +261,8 @@ class ClosedLoop:
             law: Any = self.controller
             out, tau, noise = np.empty(x.shape), np.empty(n), self.noise
             q_d, v_d, a_d = self.reference.evaluate(t)
-            if kernel.closed_loop(law.mode, law._slot, x[:n], x[n : 2 * n], x[2 * n :], q_d, v_d, a_d, plant, 0,
-                                  noise is not None, x[:n] if noise is None else noise, law._ref, law._adapting,
-                                  out, tau):
+            if kernel.closed_loop(law.mode, law._slot, x, q_d, v_d, a_d, plant, 0, noise is not None,
+                                  q_d if noise is None else noise, law._ref, law._adapting, out, tau):
                 self.tau = tau
                 return out  # else Python computes it, raising the error that fits
         q, v, z = x[:n], x[n : 2 * n], x[2 * n :]

@@ -34,6 +34,8 @@ def check_state(
 ) -> None:
     """DivergenceError naming the joint or parameter when x = (q, q̇, θ̂) is non-finite or a joint is faster
     than ``max_speed`` [rad/s or m/s]."""
+    if np.abs(x[n : 2 * n]).max() <= max_speed and np.abs(x).max() < np.inf:  # the usual case, in two reductions
+        return
     if not np.all(np.isfinite(x)):
         k = int(np.flatnonzero(~np.isfinite(x))[0])
         what = names.describe(k) if names is not None else f"state component {k}"

@@ -59,11 +59,17 @@ def sweep_scenario(law: ControllerKind, multiplier: float, duration: float) -> S
 def gain_sweep(
     duration: float = 200.0, multipliers: Sequence[float] = MULTIPLIERS, workers: int = -1
 ) -> list[GainRun]:
-    """Every law at every multiplier, through ``pa.sweep`` (``workers`` joblib jobs, -1: every core)."""
+    """Every law at every multiplier, through ``pa.sweep`` (``workers`` joblib jobs, -1: every core). The runs are
+    handed out longest first (Slotine–Li's stiffer loop takes 3–5× more steps, and more at higher gains), so that
+    no core waits for a long run started last; the result is in the order of ``LAWS`` and ``multipliers``."""
+    order = sorted(((law, m) for law in LAWS for m in multipliers),
+                   key=lambda run: (not run[0].startswith("slotine"), -run[1]))
     runs = [SweepRun({"law": law, "multiplier": m}, functools.partial(sweep_scenario, law, m, duration))
-            for law in LAWS for m in multipliers]
+            for law, m in order]
     table = sweep(runs, n_jobs=workers, progress=False)
-    return [GainRun(str(r.labels["law"]), float(r.labels["multiplier"]), r.rms, r.stopped) for r in table.runs()]
+    done = {(str(r.labels["law"]), float(r.labels["multiplier"])): r for r in table.runs()}
+    return [GainRun(law, float(m), done[law, float(m)].rms, done[law, float(m)].stopped)
+            for law in LAWS for m in multipliers]
 
 
 def warm_start(duration: float = 16.0, kind: ControllerKind = "mode_bank") -> tuple[Result, Result]:
