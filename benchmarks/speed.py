@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import statistics
 import time
 import timeit
@@ -104,10 +105,11 @@ def floors(quick: bool) -> list[Row]:
     py, nat = _both(lambda: real_time_factor(_sampled(bank), repeat))
     rows.append(("UR5 mode_bank, sampled at 1 kHz: × real time", py, nat, FLOORS["sampled"], nat >= FLOORS["sampled"]))
     unit = bare_regressor_us(ur5.robot)
-    for kind in LAWS:
+    for kind in LAWS:  # the floor is the adaptive laws'; the nominal ones (no estimate, not compiled) for reference
         py, nat = _both(lambda kind=kind: step_us(_kind(ur5, kind), "carrying") / unit)
-        rows.append((f"RealtimeController.step, {kind}: bare regressor calls", py, nat, FLOORS["step"],
-                     nat <= FLOORS["step"]))
+        adaptive = "nominal" not in kind
+        rows.append((f"RealtimeController.step, {kind}: bare regressor calls", py, nat,
+                     FLOORS["step"] if adaptive else math.nan, nat <= FLOORS["step"] or not adaptive))
     many = _many_modes(ur5, 50)
     py, nat = _both(lambda: step_us(many, "m49") / step_us(_kind(ur5, "mode_bank"), "carrying"))
     rows.append(("step with 50 modes / with 2 modes", py, nat, FLOORS["modes"], nat <= FLOORS["modes"]))
@@ -163,7 +165,8 @@ def main() -> None:
     print("Floors (UR5 cycle), the pure-Python path and the compiled core:")
     print(f"  {'figure':<66} {'Python':>8} {'compiled':>9}   floor")
     for figure, py, nat, floor, holds in floors(args.quick):
-        print(f"  {figure:<66} {py:8.2f} {nat:9.2f}   {floor:6.2f}   {'ok' if holds else 'NOT MET'}")
+        verdict = "(no floor: not compiled)" if math.isnan(floor) else ("ok" if holds else "NOT MET")
+        print(f"  {figure:<66} {py:8.2f} {nat:9.2f}   {floor:6.2f}   {verdict}")
     print("\nAgainst DOF (mode_bank, two modes, a Fourier reference inside the limits), Python / compiled:")
     print(f"  {'arm':<10} {'DOF':>4} {'regressor [µs]':>15} {'step [regressor calls]':>24} {'× real time':>16}")
     for name, dof, unit, cost_py, cost_nat, rtf_py, rtf_nat in dof_table(args.quick):

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import datetime
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -98,9 +99,11 @@ def run(modules: list[str]) -> None:
         print(f"{module}: mutmut against {' '.join(TESTS[module])}", flush=True)
         # the survivors of an earlier run first: tests may have been written since (mutmut reruns what it is named)
         again = [name for name, code in results(module).items() if _status(code) in UNKILLED]
+        # the mutants are of the Python code: the compiled core would run in its place for the laws it covers
+        env = os.environ | {"PIECEWISE_ADAPTIVE_CORE": "python"}
         if again:
-            subprocess.run([str(MUTMUT), "run", "--max-children", "1", *again], cwd=work, check=True)  # noqa: S603
-        subprocess.run([str(MUTMUT), "run", "--max-children", "1"], cwd=work, check=True)  # noqa: S603
+            subprocess.run([str(MUTMUT), "run", "--max-children", "1", *again], cwd=work, check=True, env=env)  # noqa: S603
+        subprocess.run([str(MUTMUT), "run", "--max-children", "1"], cwd=work, check=True, env=env)  # noqa: S603
         (work / "judged_at").write_text(_commit())  # the checkout these verdicts belong to
 
 
