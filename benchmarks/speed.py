@@ -35,13 +35,12 @@ def bare_regressor_us(robot: pa.Robot) -> float:
     return min(runs) / 2000 * 1e6
 
 
-def step_us(scenario: pa.Scenario, mode: str) -> float:
-    """One RealtimeController.step of ``scenario``'s law [µs], best of 7 × 2000, on the measurements of a
-    closed-loop run of the same law in the sampled loop at 1 kHz, held in ``mode`` (precomputed, so that only the
-    step is timed). Closed-loop measurements keep the estimate where a real loop keeps it: offsets added to the
-    reference instead make the Slotine–Li estimates drift until the torques saturate, and a saturated step does
-    not adapt."""
-    steps = 7 * 2000 + 2
+def _stepper(scenario: pa.Scenario, mode: str) -> object:
+    """A function doing one RealtimeController.step of ``scenario``'s law on the measurements of a closed-loop run
+    of the same law in the sampled loop at 1 kHz, held in ``mode`` (precomputed, so that only the step is timed).
+    Closed-loop measurements keep the estimate where a real loop keeps it: offsets added to the reference instead
+    make the Slotine–Li estimates drift until the torques saturate, and a saturated step does not adapt."""
+    steps = 9 * 2000 + 2
     held = dataclasses.replace(scenario, schedule=pa.PeriodicSchedule([mode], 1e3))
     run = _sampled(held.replace(duration=steps * 1e-3))
     run = dataclasses.replace(run, simulation=dataclasses.replace(run.simulation, dt=1e-3, log_every=1)).run()
@@ -54,11 +53,26 @@ def step_us(scenario: pa.Scenario, mode: str) -> float:
         clock[0] += 1
         k = clock[0]
         ctrl.step(float(t[k]), qs[k], vs[k], mode)
+        if ctrl.saturated or ctrl.skipped:
+            raise RuntimeError("the benchmark's steps saturated or were skipped: they would not measure the update")
 
-    cost = min(timeit.repeat(one, number=2000, repeat=7)) / 2000 * 1e6
-    if ctrl.saturated or ctrl.skipped:
-        raise RuntimeError("the benchmark's steps saturated or were skipped: they would not measure the update")
-    return cost
+    return one
+
+
+def step_us(scenario: pa.Scenario, mode: str) -> float:
+    """One RealtimeController.step of ``scenario``'s law [µs], best of 7 × 2000 (see ``_stepper``)."""
+    return min(timeit.repeat(_stepper(scenario, mode), number=2000, repeat=7)) / 2000 * 1e6  # type: ignore[arg-type]
+
+
+def step_ratio(first: pa.Scenario, first_mode: str, second: pa.Scenario, second_mode: str) -> float:
+    """The cost of a step of ``first`` over one of ``second``, timed in turns (best of 9 × 2000 each), so that the
+    machine's load changes between the two do not enter the ratio."""
+    one, two = _stepper(first, first_mode), _stepper(second, second_mode)
+    a, b = [], []
+    for _ in range(9):
+        a.append(timeit.timeit(one, number=2000))  # type: ignore[arg-type]
+        b.append(timeit.timeit(two, number=2000))  # type: ignore[arg-type]
+    return min(a) / min(b)
 
 
 def real_time_factor(scenario: pa.Scenario, repeat: int = 3) -> float:
@@ -111,7 +125,7 @@ def floors(quick: bool) -> list[Row]:
         rows.append((f"RealtimeController.step, {kind}: bare regressor calls", py, nat,
                      FLOORS["step"] if adaptive else math.nan, nat <= FLOORS["step"] or not adaptive))
     many = _many_modes(ur5, 50)
-    py, nat = _both(lambda: step_us(many, "m49") / step_us(_kind(ur5, "mode_bank"), "carrying"))
+    py, nat = _both(lambda: step_ratio(many, "m49", _kind(ur5, "mode_bank"), "carrying"))
     rows.append(("step with 50 modes / with 2 modes", py, nat, FLOORS["modes"], nat <= FLOORS["modes"]))
     return rows
 
