@@ -298,3 +298,56 @@ def test_the_sampled_loop_reads_the_reference_at_its_samples(tmp_path: Path) -> 
             assert np.allclose(got, want, rtol=1e-14, atol=1e-14)
     off = grid.evaluate(0.0031)  # not a sample time: evaluated there
     assert np.array_equal(off[0], reference.evaluate(0.0031)[0])
+
+
+def test_a_method_replaced_after_the_loop_is_built_is_what_runs(tmp_path: Path) -> None:
+    """From the independent check: a law's torque replaced after make_controller, or its update or error_norm (the
+    dead zone's measure) replaced or overridden, ran in C++ as if nothing had changed."""
+    sc = own(tmp_path, "mode_bank", "sampled", dead_zone=1e-3)
+    ctrl = pa.make_controller(sc)
+    law: Any = ctrl.law
+    qd, vd, _ = sc.reference.evaluate(2e-3)
+    ctrl.step(2e-3, qd, vd, "empty")
+    calls = []
+    torque = law.torque
+    law.torque = lambda state, z: calls.append(1) or torque(state, z)
+    for k in range(2, 12):
+        qd, vd, _ = sc.reference.evaluate(2e-3 * k)
+        ctrl.step(2e-3 * k, qd + 0.01, vd, "empty")
+    assert len(calls) == 10
+
+    class NoDeadZone(pa.controllers.AdaptiveComputedTorque):  # type: ignore[name-defined]
+        def error_norm(self, state):  # type: ignore[no-untyped-def]
+            return 0.0  # always inside the dead zone: no adaptation
+
+    plain = sc.build_controller()
+    still = NoDeadZone(plain.robot, plain.bank, plain.gains, plain.gamma, adaptation=plain.adaptation)  # type: ignore[attr-defined]
+    assert still._native is None
+    prior = still.bank.estimates.copy()
+    pa.simulate(sc.modes, sc.schedule, sc.reference, still, sc.q0, sc.v0, sc.simulation)
+    assert np.array_equal(still.bank.estimates, prior)
+
+
+def test_arrays_the_binding_cannot_take_go_to_python(tmp_path: Path) -> None:
+    """From the independent check: big-endian float64, object and longdouble arrays raised nanobind's TypeError
+    in the compiled step; they take the Python path, with the torques Python gives."""
+    torques = {}
+    for core in ("python", "native"):
+        with native.using(core):  # type: ignore[arg-type]
+            ctrl = pa.make_controller(own(tmp_path, "mode_bank", "sampled"))
+        sc = own(tmp_path, "mode_bank", "sampled")
+        out = []
+        for k, cast in enumerate([np.asarray, lambda x: x.astype(">f8"), lambda x: x.astype(object),
+                                  lambda x: x.astype(np.longdouble), list], start=1):
+            qd, vd, ad = sc.reference.evaluate(2e-3 * k)
+            out.append(ctrl.step(2e-3 * k, cast(qd + 0.01), cast(vd), "empty", a_meas=cast(ad),
+                                 q_des=cast(qd), v_des=cast(vd), a_des=cast(ad)).copy())
+        torques[core] = np.array(out)
+    assert_close(torques["python"], torques["native"], "torque")
+
+
+def test_the_environment_variable_is_read_leniently(monkeypatch: pytest.MonkeyPatch) -> None:
+    for value, expected in (("", "auto"), (" Python ", "python"), ("NATIVE", "native")):
+        assert native._checked(value.strip().lower() or "auto", "env") == expected
+    with pytest.raises(ConfigError, match="one of"):
+        native._checked("fastest", "environment variable PIECEWISE_ADAPTIVE_CORE")

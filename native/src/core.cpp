@@ -198,21 +198,11 @@ class Law {
       w_a_ = a;
       const auto& w = regressor(model_, data_, q_, v_, w_a_);
       gradient_.head(inertial).noalias() = w.transpose() * y_;
-      gradient_.segment(inertial, n_) = a.cwiseProduct(y_);
-      if (viscous_ >= 0)
-        for (int j = 0; j < n_; ++j) {
-          gradient_[viscous_ + j] = v[j] * y_[j];
-          gradient_[coulomb_ + j] = sign(v[j]) * y_[j];
-        }
+      diagonal_gradient(a, v, v, y_);
     } else {
       regress(mode, q, v, qd, vd, ad, key);
       gradient_.head(inertial).noalias() = block_.transpose() * s_;
-      gradient_.segment(inertial, n_) = a_r_.cwiseProduct(s_);
-      if (viscous_ >= 0)
-        for (int j = 0; j < n_; ++j) {
-          gradient_[viscous_ + j] = v_r_[j] * s_[j];
-          gradient_[coulomb_ + j] = sign(v[j]) * s_[j];
-        }
+      diagonal_gradient(a_r_, v_r_, v, s_);
     }
     const double error_norm = dead_zone_ > 0.0 ? (q - qd).norm() : std::numeric_limits<double>::infinity();
     if (error_norm < dead_zone_ || !adapting) {
@@ -392,6 +382,17 @@ class Law {
     const int modes = static_cast<int>(kind_ == 0 ? k0_.size() : lam_.size());
     return mode >= 0 && mode < modes && q.size() == n_ && v.size() == n_ && qd.size() == n_ && vd.size() == n_ &&
            ad.size() == n_ && z.size() == p_;
+  }
+
+  // the gradient's armature and friction entries: the regressor's diagonal columns (armature ``a``, viscous ``w``,
+  // Coulomb sign ``v``) times the law's error signal ``y``
+  void diagonal_gradient(CVecRef a, CVecRef w, CVecRef v, CVecRef y) {
+    gradient_.segment(10 * nb_, n_) = a.cwiseProduct(y);
+    if (viscous_ < 0) return;
+    for (int j = 0; j < n_; ++j) {
+      gradient_[viscous_ + j] = w[j] * y[j];
+      gradient_[coulomb_ + j] = sign(v[j]) * y[j];
+    }
   }
 
   void load(CVecRef z) {

@@ -16,7 +16,7 @@ import os
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from types import ModuleType
-from typing import TYPE_CHECKING, Literal, Protocol, cast, get_args
+from typing import Any, Literal, Protocol, cast, get_args
 
 import numpy as np
 import pinocchio as pin
@@ -25,8 +25,6 @@ from piecewise_adaptive import consistency
 from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.errors import ConfigError
 
-if TYPE_CHECKING:
-    from piecewise_adaptive.controllers.bank_law import BankLaw
 
 class LawKernel(Protocol):
     """The compiled law (``piecewise_adaptive_core.Law``): each call returns whether it succeeded."""
@@ -90,7 +88,8 @@ def _checked(value: str, what: str) -> Core:
     return value  # type: ignore[return-value]
 
 
-_choice: Core = _checked(os.environ.get(ENVIRONMENT, "auto"), f"environment variable {ENVIRONMENT}")
+_choice: Core = _checked(os.environ.get(ENVIRONMENT, "").strip().lower() or "auto",
+                         f"environment variable {ENVIRONMENT}")
 
 
 def available() -> bool:
@@ -131,10 +130,11 @@ def _wanted() -> bool:
 
 #: the methods the compiled law replaces: a law that overrides one (a subclass, or a method set on the instance)
 #: runs in Python, so that what it changed is what runs
-COMPILED_METHODS = ("torque", "state_derivative", "update", "post_step")
+COMPILED_METHODS = ("torque", "state_derivative", "update", "post_step", "error_norm")
 
 
-def law_kernel(law: BankLaw, base: type, singular_ratio: float = 0.0) -> LawKernel | None:
+def law_kernel(law: Any, base: type, singular_ratio: float = 0.0) -> LawKernel | None:  # noqa: ANN401  (a BankLaw: no import
+    # of the laws here, which import this module)
     """The compiled law for ``law`` (a computed-torque or Slotine–Li BankLaw of class ``base``), or None where
     Python runs it. ``singular_ratio``: below this ratio of its Cholesky pivots D̂ counts as singular (computed
     torque without the log-det metric)."""
@@ -144,14 +144,14 @@ def law_kernel(law: BankLaw, base: type, singular_ratio: float = 0.0) -> LawKern
         return None
     robot, lay = law.robot, law.robot.layout
     nb = (lay.inertial.stop - lay.inertial.start) // 10
-    gains = list(law.gains)  # type: ignore[attr-defined]
+    gains = list(law.gains)
     computed = hasattr(gains[0], "btp_q")
     adaptation = law.adaptation
     p = robot.n_parameters
     lower = adaptation.lower if adaptation.lower is not None else np.full(p, -np.inf)
     upper = adaptation.upper if adaptation.upper is not None else np.full(p, np.inf)
     body_gain = law._body_gain if law._logdet else np.zeros((law.bank.n_slots, 10 * nb))
-    estimate = law._estimate.model if computed else robot.model  # type: ignore[attr-defined]
+    estimate = law._estimate.model if computed else robot.model
     return cast(LawKernel, _MODULE.Law(  # type: ignore[union-attr]
         robot.model, estimate, 0 if computed else 1, nb,
         -1 if lay.viscous is None else lay.viscous.start, -1 if lay.coulomb is None else lay.coulomb.start,

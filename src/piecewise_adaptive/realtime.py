@@ -108,10 +108,12 @@ class RealtimeController:
         with detection takes ``mode=None`` (it decides; ``mode_used`` and ``indices`` say what it chose) and an
         optional ``hint`` (one of its detection hints, e.g. "closed"); a mode given to it is taken as told.
         """
-        kernel = self._kernel
+        kernel = self._kernel and native.kernel_of(self.law)  # None once a compiled method is replaced
         if (kernel is not None and hint is None and self._t is not None and type(mode) is type(self._told)
                 and mode == self._told and type(q) is np.ndarray and type(v) is np.ndarray
-                and (a_meas is None or (type(a_meas) is np.ndarray and a_meas.shape == (self.n,)))
+                and q.dtype == _F64 and v.dtype == _F64
+                and (a_meas is None or (type(a_meas) is np.ndarray and a_meas.shape == (self.n,)
+                                        and a_meas.dtype == _F64))
                 and (type(t) is float or type(t) is int)
                 and self._t < t < math.inf and q.shape == v.shape == (self.n,)):
             tau = self._step_native(kernel, float(t), q, v, a_meas, q_des, v_des, a_des)
@@ -139,9 +141,12 @@ class RealtimeController:
         tau = np.empty(self.n)
         measured = a_meas is not None
         a = v if a_meas is None else a_meas
-        code = kernel.step(
-            mode, slot, h, q, v, measured, a, self._v_prev, qd, vd, ad, self._z,
-            law._ref, self.limit, self._limited, h <= self._gap, tau, self._z_next)  # type: ignore[attr-defined]
+        try:
+            code = kernel.step(
+                mode, slot, h, q, v, measured, a, self._v_prev, qd, vd, ad, self._z,
+                law._ref, self.limit, self._limited, h <= self._gap, tau, self._z_next)  # type: ignore[attr-defined]
+        except TypeError:  # an array the binding cannot take as it is (a planner's q_des as a list, say): Python
+            return None
         if code < 0:
             return None
         if code & 2:  # adapted: the new estimate is the state, and the bank's slot
@@ -267,6 +272,9 @@ class RealtimeController:
         if not _finite(out):
             raise ConfigError(what, out.tolist(), "finite numbers")
         return out
+
+
+_F64 = np.dtype(np.float64)  # native byte order
 
 
 def _finite(x: FloatArray) -> bool:

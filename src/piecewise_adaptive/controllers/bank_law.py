@@ -10,7 +10,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike
 
-from piecewise_adaptive import _checks, consistency
+from piecewise_adaptive import _checks, consistency, native
 from piecewise_adaptive._typing import CONSISTENCIES, SIGMA_TARGETS, Consistency, FloatArray, IntArray, SigmaTarget
 from piecewise_adaptive.controllers.base import Controller, LoopState, Trace, Work
 from piecewise_adaptive.controllers.detection import Detection, Detector
@@ -285,7 +285,7 @@ class BankLaw(Controller):
 
     def post_step(self, z: FloatArray) -> None:
         """Enforce the bounds on θ̂ in place; EstimateConsistencyError if a body left the consistent set."""
-        kernel = getattr(self, "_native", None)  # the compiled check; on a failure Python says why
+        kernel = native.kernel_of(self)  # the compiled check; on a failure Python says why
         if kernel is not None and z.shape == (self._p,) and z.flags.c_contiguous and kernel.post_step(z):
             return
         adaptation = self.adaptation

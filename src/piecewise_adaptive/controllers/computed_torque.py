@@ -147,7 +147,7 @@ class AdaptiveComputedTorque(BankLaw):
 
     def torque(self, state: LoopState, z: FloatArray) -> FloatArray:
         """u = W(q, q̇, a_q) θ̂ (eq. 5.19), as RNEA on the model that carries θ̂ (armature and friction included)."""
-        kernel = self._native
+        kernel = native.kernel_of(self)  # None if a compiled method was replaced on this law
         if kernel is not None:
             tau = np.empty(self.robot.nv)
             if kernel.torque(self.mode, state.q, state.v, state.q_des, state.v_des, state.a_des, z, -1, tau):
@@ -164,7 +164,7 @@ class AdaptiveComputedTorque(BankLaw):
 
     def state_derivative(self, state: LoopState, z: FloatArray) -> FloatArray:
         """θ̂̇ = −Γ Wᵀ(q, q̇, q̈) D̂⁻¹ Bᵀ P e (eq. 5.35), q̈ = ``state.a``; Wᵀy without forming W's extra columns."""
-        kernel = self._native
+        kernel = native.kernel_of(self)
         if kernel is not None:
             dz = np.empty(self._p)
             if kernel.rate(self.mode, self._slot, state.q, state.v, state.a, state.q_des, state.v_des, state.a_des, z,

@@ -166,7 +166,7 @@ class SlotineLi(BankLaw):
 
     def torque(self, state: LoopState, z: FloatArray) -> FloatArray:
         """u = Y θ̂ − K_D s."""
-        kernel = self._native
+        kernel = native.kernel_of(self)  # None if a compiled method was replaced on this law
         if kernel is not None:
             out = np.empty(self.robot.nv)
             if kernel.torque(self.mode, state.q, state.v, state.q_des, state.v_des, state.a_des, z,
@@ -184,7 +184,7 @@ class SlotineLi(BankLaw):
 
     def state_derivative(self, state: LoopState, z: FloatArray) -> FloatArray:
         """θ̂̇ = −Γ Yᵀ s; q̈ (``state.a``) is not read."""
-        kernel = self._native
+        kernel = native.kernel_of(self)
         if kernel is not None:
             dz = np.empty(self._p)
             if kernel.rate(self.mode, self._slot, state.q, state.v, state.v, state.q_des, state.v_des, state.a_des,
