@@ -58,6 +58,7 @@ def assert_same_run(python: pa.Result, compiled: pa.Result) -> None:
     assert python.t.shape == compiled.t.shape
     for what in ("q", "v", "tau", "theta_hat"):
         assert_close(getattr(python, what), getattr(compiled, what), what)
+    assert_close(python.V, compiled.V, "V", 1e-10)  # its analysis is compiled too (Bregman, ½sᵀDs)
     assert np.array_equal(python.saturations, compiled.saturations)
 
 
@@ -279,6 +280,7 @@ def test_a_law_whose_methods_are_replaced_runs_in_python(tmp_path: Path) -> None
     halved = _Halved(law.robot, law.bank, law.gains, law.gamma, adaptation=law.adaptation)  # type: ignore[attr-defined]
     assert halved._native is None
     assert native.kernel_of(law) is not None
+    assert native.compiled(law)
     calls = []
     original = law.state_derivative
     law.state_derivative = lambda state, z: calls.append(1) or original(state, z)  # type: ignore[method-assign]

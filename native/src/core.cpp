@@ -474,6 +474,41 @@ class Law {
   int regressed_mode_ = -1;
 };
 
+// Analysis after a run (V's terms at every logged sample), batched: the log-det Bregman divergence
+// d(π*‖π̂) = log det Ĵ − log det J* + tr(Ĵ⁻¹ J*) − 4 of each row pair of ``truth`` and ``estimate`` [rows × 10], NaN
+// where a pseudo-inertia is not positive definite (the caller then computes it in Python)
+Vec bregman(CRowRef truth, CRowRef estimate, CRowRef e_t) {
+  Vec out(truth.rows());
+  Eigen::Matrix4d j_true, j_hat;
+  for (Eigen::Index r = 0; r < truth.rows(); ++r) {
+    Eigen::Map<Eigen::Matrix<double, 1, 16>>(j_true.data()) = truth.row(r) * e_t;
+    Eigen::Map<Eigen::Matrix<double, 1, 16>>(j_hat.data()) = estimate.row(r) * e_t;
+    Eigen::LLT<Eigen::Matrix4d> hat(j_hat), tru(j_true);
+    if (hat.info() != Eigen::Success || tru.info() != Eigen::Success) {
+      out[r] = std::numeric_limits<double>::quiet_NaN();
+      continue;
+    }
+    const double logdet_hat = 2.0 * hat.matrixLLT().diagonal().array().log().sum();
+    const double logdet_true = 2.0 * tru.matrixLLT().diagonal().array().log().sum();
+    out[r] = logdet_hat - logdet_true + hat.solve(j_true).trace() - 4.0;
+  }
+  return out;
+}
+
+// ½ sᵀ D(q) s at every row of q and s [rows × nv], D by CRBA on ``model`` (armature included)
+Vec kinetic(nb::handle model, CRowRef q, CRowRef s) {
+  const Model m = model_of(model);
+  Data d(m);
+  Vec out(q.rows()), qr(m.nq), sr(m.nv);
+  for (Eigen::Index r = 0; r < q.rows(); ++r) {
+    qr = q.row(r).transpose();
+    sr = s.row(r).transpose();
+    crba(m, d, qr);
+    out[r] = 0.5 * sr.dot(d.M.selfadjointView<Eigen::Upper>() * sr);
+  }
+  return out;
+}
+
 NB_MODULE(_core, m) {
   m.doc() = "piecewise_adaptive's compiled core (laws and plant in C++ on Pinocchio)";
   m.attr("pinocchio_version") = PINOCCHIO_VERSION;
@@ -490,6 +525,8 @@ NB_MODULE(_core, m) {
       .def("sampled", &Law::sampled)
       .def_prop_ro("n", &Law::n)
       .def_prop_ro("p", &Law::p);
+  m.def("bregman", &bregman);
+  m.def("kinetic", &kinetic);
   nb::class_<Plant>(m, "Plant")
       .def(nb::init<nb::list, std::vector<Vec>, std::vector<Vec>>())
       .def("accel", &Plant::accel)

@@ -173,6 +173,30 @@ def kernel_of(law: object) -> LawKernel | None:
     return kernel
 
 
+def compiled(law: object) -> bool:
+    """Whether the compiled law runs ``law`` (a law from ``make_controller(...).law`` or ``build_controller``)."""
+    return kernel_of(law) is not None
+
+
+def bregman(true: FloatArray, estimate: FloatArray) -> FloatArray:
+    """``consistency.bregman`` of rows of bodies [rows × 10], compiled where the core is there and every
+    pseudo-inertia is positive definite (analysis after a run: V's θ̃ terms)."""
+    if _wanted():
+        out: FloatArray = _MODULE.bregman(  # type: ignore[union-attr]
+            np.ascontiguousarray(true), np.ascontiguousarray(estimate), consistency._ET)
+        if not np.isnan(out).any():
+            return out
+    return consistency.bregman(true, estimate)
+
+
+def kinetic(model: pin.Model, q: FloatArray, s: FloatArray) -> FloatArray | None:
+    """½ sᵀ D(q) s at every row of q and s [rows × nv] on ``model``, compiled; None where Python computes it."""
+    if not _wanted():
+        return None
+    out: FloatArray = _MODULE.kinetic(model, np.ascontiguousarray(q), np.ascontiguousarray(s))  # type: ignore[union-attr]
+    return out
+
+
 def plant_kernel(models: Sequence[pin.Model], viscous: Sequence[FloatArray], coulomb: Sequence[FloatArray]
                  ) -> PlantKernel | None:
     """The compiled plant of the sampled loop (ABA per mode with friction, RK4), or None where Python runs it."""

@@ -331,7 +331,7 @@ class BankLaw(Controller):
         value: FloatArray = np.einsum("ksp,sp->k", err**2, inverse)
         if self._logdet:
             inertial = self._inertial
-            div = consistency.bregman(target[:, :, inertial].reshape(-1, 10), est[:, :, inertial].reshape(-1, 10))
+            div = native.bregman(target[:, :, inertial].reshape(-1, 10), est[:, :, inertial].reshape(-1, 10))
             gains = self._body_gain[:, inertial][:, ::10]  # (slots, bodies)
             value += np.sum(2.0 * div.reshape(samples, slots, -1) / gains, axis=(1, 2))
         return value

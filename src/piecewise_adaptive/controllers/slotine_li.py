@@ -73,6 +73,10 @@ def _kinetic_many(robot: Robot, gains: Sequence[PassivityGains], trace: Trace, t
             continue
         robot.assign_parameters(theta_true[mode])
         s = trace.v[rows] - trace.v_des[rows] + (trace.q[rows] - trace.q_des[rows]) @ g.lam.T
+        compiled = native.kinetic(robot.model, trace.q[rows], s)
+        if compiled is not None:
+            out[rows] = compiled
+            continue
         for k, row in enumerate(rows):
             out[row] = 0.5 * float(s[k] @ robot.mass_matrix_unchecked(trace.q[row]) @ s[k])
     return out
