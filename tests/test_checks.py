@@ -56,6 +56,8 @@ def test_choice_and_mode_index() -> None:
         _checks.mode_index("tool", names)
     with pytest.raises(pa.UnknownNameError):
         _checks.mode_index(True, names)  # a bool is not an index
+    with pytest.raises(pa.UnknownNameError, match="'carrying', 'empty'"):
+        _checks.mode_index(np.array([0, 1]), names)  # raised NumPy's "truth value is ambiguous" (independent check)
 
 
 def test_inertias_near_the_largest_float_are_judged_without_overflow() -> None:

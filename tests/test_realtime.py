@@ -520,3 +520,14 @@ def test_a_law_without_estimates_steps_too() -> None:
         assert np.all(np.isfinite(tau))
         assert np.abs(tau).max() > 1.0
         assert loop.step(1e-3, q, v, "empty").shape == (6,)
+
+
+def test_numpy_scalar_times_are_times() -> None:
+    """From the independent check: t = np.float32(…) or np.int64(…) was refused as "not a finite number"."""
+    ctrl, sc = _warm()
+    q, v = sc.q0.copy(), sc.v0.copy()
+    for t in (np.float64(0.01), np.float32(0.02), np.int64(1)):
+        assert np.isfinite(ctrl.step(t, q, v, "carrying")).all()  # type: ignore[arg-type]
+    assert ctrl._t == 1.0
+    with pytest.raises(pa.ConfigError, match="a finite number"):
+        ctrl.step(np.bool_(True), q, v, "carrying")  # type: ignore[arg-type]

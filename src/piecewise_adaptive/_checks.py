@@ -109,7 +109,7 @@ def mode_index(mode: object, names: list[str]) -> int:
         if 0 <= int(mode) < len(names):
             return int(mode)
         raise UnknownNameError("mode index", mode, [f"{i} ({name})" for i, name in enumerate(names)])
-    if mode not in names:
+    if not isinstance(mode, str) or mode not in names:  # (an array is neither a name nor an index)
         raise UnknownNameError("mode", mode, names)
     return names.index(str(mode))
 

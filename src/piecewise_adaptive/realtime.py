@@ -189,7 +189,8 @@ class RealtimeController:
                                             "enabled = true and hints)")
         if hint is not None and detector is not None and hint not in detector.allowed:
             raise UnknownNameError("detection hint", hint, sorted(detector.allowed))
-        if not isinstance(t, (int, float)) or isinstance(t, bool) or not math.isfinite(t):
+        if (not isinstance(t, (int, float, np.integer, np.floating)) or isinstance(t, (bool, np.bool_))
+                or not math.isfinite(t)):
             raise ConfigError("t [s]", t, "a finite number")
         t = float(t)
         if self._t is not None and t <= self._t:
