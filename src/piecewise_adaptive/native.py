@@ -131,6 +131,7 @@ def _wanted() -> bool:
 #: the methods the compiled law replaces: a law that overrides one (a subclass, or a method set on the instance)
 #: runs in Python, so that what it changed is what runs
 COMPILED_METHODS = ("torque", "state_derivative", "update", "post_step", "error_norm")
+_COMPILED = frozenset(COMPILED_METHODS)
 
 
 def law_kernel(law: Any, base: type, singular_ratio: float = 0.0) -> LawKernel | None:  # noqa: ANN401  (a BankLaw: no import
@@ -168,7 +169,7 @@ def kernel_of(law: object) -> LawKernel | None:
     """The compiled law a loop may use for ``law`` now: None if it has none or one of its compiled methods was
     replaced on the instance since it was built (a spy or a patch: then Python runs it)."""
     kernel: LawKernel | None = getattr(law, "_native", None)
-    if kernel is None or any(name in vars(law) for name in COMPILED_METHODS):
+    if kernel is None or not vars(law).keys().isdisjoint(_COMPILED):  # (once per step: a set test, no loop)
         return None
     return kernel
 
