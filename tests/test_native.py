@@ -349,7 +349,7 @@ def test_arrays_the_binding_cannot_take_go_to_python(tmp_path: Path) -> None:
 
 
 def test_the_environment_variable_is_read_leniently(monkeypatch: pytest.MonkeyPatch) -> None:
-    for value, expected in (("", "auto"), (" Python ", "python"), ("NATIVE", "native")):
-        assert native._checked(value.strip().lower() or "auto", "env") == expected
-    with pytest.raises(ConfigError, match="one of"):
-        native._checked("fastest", "environment variable PIECEWISE_ADAPTIVE_CORE")
+    for value, expected in ((None, "auto"), ("", "auto"), (" Python ", "python"), ("NATIVE", "native")):
+        assert native._from_environment(value) == expected
+    with pytest.raises(ConfigError, match=r"environment variable PIECEWISE_ADAPTIVE_CORE.*one of"):
+        native._from_environment("fastest")

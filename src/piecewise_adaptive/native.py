@@ -88,8 +88,12 @@ def _checked(value: str, what: str) -> Core:
     return value  # type: ignore[return-value]
 
 
-_choice: Core = _checked(os.environ.get(ENVIRONMENT, "").strip().lower() or "auto",
-                         f"environment variable {ENVIRONMENT}")
+def _from_environment(raw: str | None) -> Core:
+    """The choice the environment variable makes: case and blanks do not matter, unset or empty is "auto"."""
+    return _checked((raw or "").strip().lower() or "auto", f"environment variable {ENVIRONMENT}")
+
+
+_choice: Core = _from_environment(os.environ.get(ENVIRONMENT))
 
 
 def available() -> bool:

@@ -51,8 +51,6 @@ class RealtimeController:
         self._mode: int | None = None
         self._z = np.zeros(law.n_state)
         self._z_next = np.zeros(law.n_state)  # the compiled step's output, swapped with _z when it commits
-        # the compiled law (None: every step runs in Python)
-        self._kernel = native.kernel_of(law)
         self._told: object = None  # the mode argument of the last step, as given
         self._gap = math.inf  # max_gap × the median of the recent periods [s]
         self._t: float | None = None
@@ -108,7 +106,7 @@ class RealtimeController:
         with detection takes ``mode=None`` (it decides; ``mode_used`` and ``indices`` say what it chose) and an
         optional ``hint`` (one of its detection hints, e.g. "closed"); a mode given to it is taken as told.
         """
-        kernel = self._kernel and native.kernel_of(self.law)  # None once a compiled method is replaced
+        kernel = native.kernel_of(self.law)  # the compiled law; None without one or once a compiled method is replaced
         if (kernel is not None and hint is None and self._t is not None and type(mode) is type(self._told)
                 and mode == self._told and type(q) is np.ndarray and type(v) is np.ndarray
                 and q.dtype == _F64 and v.dtype == _F64

@@ -101,7 +101,7 @@ def simulate_sampled(
                    settings.acceleration_noise if settings.acceleration == "noisy" else 0.0)
     detector = getattr(controller, "detector", None)
     detection = getattr(controller, "detection", None) if detector is not None else None
-    kernel = loop._kernel if held._kernel is not None else None
+    kernel = native.kernel_of(controller) if held._kernel is not None else None  # the compiled law and plant
     switch_times = switches.tolist()
     k = 0
     while k <= samples:
@@ -175,7 +175,7 @@ def _compiled(
     while end > k and (end - 1) * period + period > ahead:  # the period of sample end - 1 must end by the switch
         end = min(end - 1, max(k, math.floor(ahead / period)))
     grid = loop.reference
-    if end <= k or not isinstance(grid, _Grid) or held._kernel is None:
+    if end <= k or not isinstance(grid, _Grid):
         return 0, 0, clipped, a_plant, previous
     qd, vd, ad = grid.rows(k, end)
     count, draws = noise.rows(k, k + len(qd))
@@ -186,9 +186,8 @@ def _compiled(
     law = loop.law
     bank = law.bank.estimates  # type: ignore[attr-defined]
     accel = 2 if settings.acceleration == "finite_difference" else (0 if draws[2] is None else 1)
-    plant_mode = mode
     done, clipped, saturated, skipped, logged, periods, status = kernel.sampled(
-        k, end, period, loop._mode, law._slot, held._kernel, plant_mode, mode, loop._mode, substeps,  # type: ignore[attr-defined]
+        k, end, period, loop._mode, law._slot, held._kernel, mode, mode, loop._mode, substeps,  # type: ignore[attr-defined]
         qd, vd, ad, *(none if d is None else d for d in draws), accel, bool(settings.delay),
         settings.max_speed, loop.limit, loop._limited, loop.max_gap, loop._periods, clipped, q, v, a_plant, prev_q,
         prev_v, loop._z, law._ref, loop._v_prev, loop._q_prev, loop._tau_prev, bank, settings.log_every, log.i,  # type: ignore[attr-defined]
@@ -237,9 +236,8 @@ class _Noise:
 
     def take(self, k: int) -> tuple[FloatArray | None, FloatArray | None, FloatArray | None]:
         """The draws of sample k, which the loop reads now."""
-        if k >= self.stop or k < self.start:
-            self._draw(k)
-        return tuple(None if d is None else d[k - self.start] for d in self.drawn)  # type: ignore[return-value]
+        _, rows = self.rows(k, k + 1)
+        return tuple(None if d is None else d[0] for d in rows)  # type: ignore[return-value]
 
 
 class _Grid(Reference):
