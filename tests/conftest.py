@@ -1,8 +1,14 @@
-"""Shared fixtures: bundled robots are loaded once per session; the Hypothesis profiles."""
+"""Shared fixtures: bundled robots are loaded once per session; the Hypothesis profiles; the files' order."""
 
 from __future__ import annotations
 
 import os
+from collections import Counter
+
+# One BLAS thread per test process, set before NumPy loads OpenBLAS: the suite runs two workers on two cores, and
+# OpenBLAS's own threads on the small matrices of our arms (a 91×91 eigh: 0.8 ms on one thread, 2.5 ms on two with
+# the other core busy) only contend with the other worker. Commands the tests start inherit it.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
 import pytest
@@ -33,3 +39,17 @@ settings.register_profile("suite", max_examples=100, deadline=None, derandomize=
 settings.register_profile("thorough", max_examples=2000, deadline=None, database=None,
                           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "suite"))
+
+
+@pytest.hookimpl(trylast=True)  # after `-m` has deselected
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """The files that hold the most slow tests first, then the files that hold the most tests.
+
+    Under ``--dist loadfile --no-loadscope-reorder`` (pyproject's addopts) the two workers take the files in this
+    order: the long runs start first and the many short files fill in behind them, so the suite does not end on one
+    worker running a 45 s wheel build alone (xdist's own reorder, by test count, put it last).
+    """
+    slow = Counter(item.path for item in items if item.get_closest_marker("slow"))
+    count = Counter(item.path for item in items)
+    first = {path: i for i, path in enumerate(dict.fromkeys(item.path for item in items))}
+    items.sort(key=lambda item: (-slow[item.path], -count[item.path], first[item.path]))  # stable: a file's own order

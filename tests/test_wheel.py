@@ -70,7 +70,9 @@ def test_wheel_installs_and_runs_outside_the_repository(tmp_path: Path) -> None:
     venv = tmp_path / "venv"
     run([sys.executable, "-m", "venv", venv], cwd=tmp_path)
     python, command = venv / "bin" / "python", venv / "bin" / "piecewise-adaptive"
-    run([python, "-m", "pip", "install", "--quiet", "--disable-pip-version-check", wheel], cwd=tmp_path)
+    # the wheel and every dependency it declares, as a user's pip resolves them; --no-compile: no .pyc of SciPy's and
+    # Matplotlib's thousands of modules up front (install 40.7 → 26.4 s measured), the run compiles what it imports
+    run([python, "-m", "pip", "install", "--quiet", "--disable-pip-version-check", "--no-compile", wheel], cwd=tmp_path)
     timings["install"] = time.monotonic() - step
 
     step = time.monotonic()
