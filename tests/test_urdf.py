@@ -144,3 +144,69 @@ def test_bad_payloads_and_link_inertias(call: object, match: str) -> None:
     arm = _load(arm_urdf(3))
     with pytest.raises(pa.PiecewiseAdaptiveError, match=match):
         call(arm)  # type: ignore[operator]
+
+
+def _inertial(mass: float, com: str, ixx: float, iyy: float, izz: float, scale: float) -> str:
+    return (f'<inertial><origin xyz="{com}"/><mass value="{mass * scale:.6g}"/><inertia ixx="{ixx * scale:.6g}" '
+            f'iyy="{iyy * scale:.6g}" izz="{izz * scale:.6g}" ixy="0" ixz="0" iyz="0"/></inertial>')
+
+
+def _turn_and_reach(reach: tuple[float, float], scale: float = 1.0, arm_izz: float = 0.0) -> str:
+    """A turntable (about z) carrying a slide (along x) whose links are rods along z (no inertia about z): the
+    turntable moves mass only through the slide's reach, D[turn, turn] = m₂ d² + izz."""
+    limit = 'effort="50" velocity="1"'
+    return (f'<robot name="turn_and_reach"><link name="base"/>'
+            f'<link name="arm">{_inertial(0.5, "0 0 0.1", 0.01, 0.01, arm_izz, scale)}</link>'
+            f'<link name="slider">{_inertial(1.0, "0 0 0", 0.002, 0.002, 0.0, scale)}</link>'
+            f'<joint name="turn" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>'
+            f'<limit lower="-3" upper="3" {limit}/></joint>'
+            f'<joint name="reach" type="prismatic"><parent link="arm"/><child link="slider"/><axis xyz="1 0 0"/>'
+            f'<limit lower="{reach[0]}" upper="{reach[1]}" {limit}/></joint></robot>')
+
+
+def _coaxial(scale: float = 1.0, spacer_izz: float | None = None) -> str:
+    """A shoulder (about y), then a roll and a twist about the same z axis at the same point, with nothing (or only
+    ``spacer_izz`` [kg·m²]) between them: the two move the hand in the same way, D(q) is singular at every q."""
+    limit = '<limit lower="-2" upper="2" effort="10" velocity="2"/>'
+    spacer = "" if spacer_izz is None else _inertial(1e-9, "0 0 0", spacer_izz, spacer_izz, spacer_izz, scale)
+    return (f'<robot name="coaxial"><link name="base"/>'
+            f'<link name="upper">{_inertial(3.0, "0 0 0.2", 0.04, 0.04, 0.003, scale)}</link>'
+            f'<link name="spacer">{spacer}</link>'
+            f'<link name="hand">{_inertial(1.0, "0.8 0 0", 0.002, 0.003, 0.004, scale)}</link>'
+            f'<joint name="shoulder" type="revolute"><parent link="base"/><child link="upper"/><axis xyz="0 1 0"/>'
+            f'{limit}</joint>'
+            f'<joint name="roll" type="revolute"><parent link="upper"/><child link="spacer"/>'
+            f'<origin xyz="0 0 0.4"/><axis xyz="0 0 1"/>{limit}</joint>'
+            f'<joint name="twist" type="revolute"><parent link="spacer"/><child link="hand"/><axis xyz="0 0 1"/>'
+            f'{limit}</joint></robot>')
+
+
+#: the checks compare D(q)'s entries and pivots with its own largest ones: their verdict must not depend on the
+#: units' scale (a gram-sized arm and a heavy one are the same arm to them)
+SCALES = (1e-9, 1e-3, 1.0, 1e3)
+
+
+@pytest.mark.parametrize("scale", SCALES)
+def test_the_mass_matrix_is_checked_where_the_arm_can_be(scale: float) -> None:
+    """The slide's range [0.2, 0.5] m keeps its mass off the turntable's axis: D is regular everywhere the arm can
+    be (D[turn, turn] ≥ 0.04 scale), although it is singular at q = 0 (it was refused for that, at the neutral
+    configuration). A range that contains 0 is refused, naming the turntable, and so is a turntable whose own
+    link has almost no inertia about z there (1e-13 of D's largest entry)."""
+    assert _load(_turn_and_reach((0.2, 0.5), scale)).nv == 2
+    for reach, izz in [((0.0, 0.5), 0.0), ((-0.5, 0.5), 0.0), ((0.0, 0.5), 1e-13)]:
+        with pytest.raises(pa.RobotLoadError, match=r"joint 'turn' moves no mass.*D\[turn, turn\] = "):
+            _load(_turn_and_reach(reach, scale, arm_izz=izz))
+
+
+@pytest.mark.parametrize("scale", SCALES)
+@pytest.mark.parametrize("spacer_izz", [None, 1e-13])
+def test_two_joints_that_move_the_same_mass_are_refused_by_name(scale: float, spacer_izz: float | None) -> None:
+    """Without a spacer, D's roll–twist block is exactly singular (Cholesky fails); with a spacer of 1e-13 kg·m²
+    its smallest pivot is 3e-7 of the largest, below the 1e-5 allowed. Either way the message names one of the two
+    coaxial joints (the smallest eigenvector's largest entry), never the shoulder, at the first configuration
+    checked (the neutral one: a failed factorisation is a singular D, not a pass), and the arm with a spacer of
+    real inertia loads."""
+    with pytest.raises(pa.RobotLoadError,
+                       match=r"D\(q\) is singular at q = \[0.0, 0.0, 0.0\] \(near joint '(roll|twist)'\)"):
+        _load(_coaxial(scale, spacer_izz))
+    assert _load(_coaxial(scale, 1e-3)).nv == 3

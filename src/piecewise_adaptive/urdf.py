@@ -112,7 +112,11 @@ def _check_inertials(root: ET.Element, where: str) -> None:
 
 
 def check_mass_matrix(model: pin.Model, where: str) -> None:
-    """RobotLoadError if D(q) is not positive definite at sampled configurations, naming the joint."""
+    """RobotLoadError if D(q) is not positive definite at configurations the arm can reach, naming the joint.
+
+    They are the neutral configuration brought inside the joint limits (a prismatic joint whose range starts at
+    0.2 m never sits at 0) and ``CHECKED_CONFIGURATIONS`` random ones within the limits (±π where none is given).
+    """
     data = model.createData()
     rng = np.random.default_rng(0)
     low, high = np.array(model.lowerPositionLimit), np.array(model.upperPositionLimit)
@@ -120,7 +124,8 @@ def check_mass_matrix(model: pin.Model, where: str) -> None:
     low, high = np.where(finite, low, -np.pi), np.where(finite, high, np.pi)
     names = [str(n) for n in list(model.names)[1:]]
     for k in range(CHECKED_CONFIGURATIONS + 1):
-        q = pin.neutral(model) if k == 0 else rng.uniform(low, high)
+        q = np.where(finite, np.clip(pin.neutral(model), low, high), pin.neutral(model)) if k == 0 \
+            else rng.uniform(low, high)
         upper = np.triu(pin.crba(model, data, q))
         d = upper + np.triu(upper, 1).T
         diag = np.diag(d)
