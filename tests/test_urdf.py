@@ -34,6 +34,39 @@ def test_without_a_flange_the_tool_frame_is_the_last_link() -> None:
     assert _load(arm_urdf(3, tool=False)).tool_frame == "link3"
 
 
+def _fixed(name: str, parent: str) -> str:
+    """A massless link ``name`` fixed to ``parent`` 5 cm further along z."""
+    return (f'<link name="{name}"/><joint name="{name}_joint" type="fixed"><parent link="{parent}"/>'
+            f'<child link="{name}"/><origin xyz="0 0 0.05"/></joint>')
+
+
+@pytest.mark.parametrize("hint", ["tool", "TCP", "flange", "eef", "EE", "end_effector"])
+def test_the_tool_frame_is_the_deepest_frame_of_the_last_link_a_hinted_name_first(hint: str) -> None:
+    """Two links fixed to the last one at the same depth: the one whose name holds a hint (any case) wins over
+    the one declared first; two without a hint: the first declared; a frame one level deeper wins over both."""
+    same_depth = _fixed("camera", "link3") + _fixed(f"my_{hint}_link", "link3")
+    assert _load(arm_urdf(3, tool=False, extra=same_depth)).tool_frame == f"my_{hint}_link"
+    unhinted = _fixed("camera", "link3") + _fixed("light", "link3")
+    assert _load(arm_urdf(3, tool=False, extra=unhinted)).tool_frame == "camera"
+    deeper = same_depth + _fixed("mount", "camera") + _fixed("gadget", "mount")
+    assert _load(arm_urdf(3, tool=False, extra=deeper)).tool_frame == "gadget"
+
+
+def test_a_continuous_joint_turns_two_turns_each_way_and_keeps_its_effort_and_speed() -> None:
+    """A continuous joint becomes revolute with limits ±2π [rad] (one angle per joint), its <limit>'s effort and
+    velocity kept, and without a <limit> both are 0 (open here), as urdfdom reads a continuous joint."""
+    text = arm_urdf(3, joint_type={1: "continuous"})
+    joint2 = next(line for line in text.splitlines() if 'name="joint2" type="continuous"' in line)
+    bare = text.replace(joint2, joint2.replace('<limit lower="-3.0" upper="3.0" effort="150" velocity="3"/>', ""))
+    assert "<limit" not in bare.split('name="joint2"')[1].split("</joint>")[0]
+    for urdf, effort, velocity in [(text, 150.0, 3.0), (bare, 0.0, 0.0)]:
+        model = _load(urdf).model
+        assert model.lowerPositionLimit[1] == -2 * np.pi
+        assert model.upperPositionLimit[1] == 2 * np.pi
+        assert (model.effortLimit[1], model.velocityLimit[1]) == (effort, velocity)
+        assert (model.lowerPositionLimit[0], model.upperPositionLimit[0]) == (-3.0, 3.0)  # a revolute one is kept
+
+
 @pytest.mark.parametrize("position", [0.0, 0.7, -1.3])
 def test_locking_equals_pinocchios_reduced_model(position: float) -> None:
     text = arm_urdf(4, prismatic=(3,))
