@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import json
+import re
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import piecewise_adaptive as pa
+from piecewise_adaptive.estimators import Stack
 
 
 def test_per_mode_bank_has_one_slot_per_mode() -> None:
@@ -90,3 +93,79 @@ def test_bank_errors_name_the_estimates_and_the_path(tmp_path: Path) -> None:
     bank = pa.ModeBank.single(["empty", "carrying"], np.ones(3))
     with pytest.raises(pa.ConfigError, match=r"^bank path: got .*does not exist"):
         bank.save(tmp_path / "missing" / "x.bank")
+
+
+def _bank_with_stacks() -> pa.ModeBank:
+    """Two modes, three parameters, a stack of two rows in slot 0, an empty one in slot 1, ``b`` found."""
+    bank = pa.ModeBank.per_mode({"a": np.arange(3.0), "b": np.ones(3)})
+    bank.stacks = [Stack(np.array([[0.5, 0.25, 1.0], [1.0, 0.0, -1.0]]), np.array([2.0, -0.5])), Stack.empty(3)]
+    bank.found = ("b",)
+    return bank
+
+
+def _same_stacks(a: pa.ModeBank, b: pa.ModeBank) -> bool:
+    return len(a.stacks) == len(b.stacks) and all(
+        np.array_equal(x.phi, y.phi) and np.array_equal(x.y, y.y) for x, y in zip(a.stacks, b.stacks, strict=True))
+
+
+def test_a_copy_keeps_the_stacks_and_the_found_modes() -> None:
+    bank = _bank_with_stacks()
+    other = bank.copy()
+    assert _same_stacks(other, bank)
+    assert other.found == ("b",)
+    other.stacks[1] = Stack(np.ones((1, 3)), np.ones(1))
+    assert bank.stacks[1].rows == 0  # the copy's list is its own
+
+
+def test_every_format_version_loads_with_what_it_holds(tmp_path: Path) -> None:
+    """Version 3 (the one written) holds stacks and found modes, version 2 stacks only, version 1 neither: each
+    loads what it holds, and what it does not hold starts empty."""
+    bank = _bank_with_stacks()
+    bank.save(tmp_path / "v3.bank")
+    data = json.loads((tmp_path / "v3.bank").read_text())
+    assert data["version"] == 3
+    v2 = {k: v for k, v in data.items() if k != "found"} | {"version": 2}
+    v1 = {k: v for k, v in v2.items() if k != "stacks"} | {"version": 1}
+    for name, content in [("v2", v2), ("v1", v1)]:
+        (tmp_path / f"{name}.bank").write_text(json.dumps(content))
+    three, two, one = (pa.ModeBank.load(tmp_path / f"{v}.bank") for v in ("v3", "v2", "v1"))
+    assert _same_stacks(three, bank) and three.found == ("b",)
+    assert _same_stacks(two, bank) and two.found == ()
+    assert [s.rows for s in one.stacks] == [0, 0] and one.found == ()
+    for loaded in (three, two, one):
+        assert np.array_equal(loaded.estimates, bank.estimates)
+
+
+@pytest.mark.parametrize(
+    ("edit", "match"),
+    [
+        (lambda d: d.update(stacks=d["stacks"][:1]), r"'stacks' must hold one entry per slot \(2\)"),
+        (lambda d: d.update(stacks={"0": d["stacks"][0]}), r"'stacks' must hold one entry per slot \(2\)"),
+        (lambda d: d["stacks"][0]["y"].__setitem__(1, float("nan")), r"the stack of slot 0 is malformed"),
+        (lambda d: d["stacks"][0]["phi"][0].__setitem__(2, float("inf")), r"the stack of slot 0 is malformed"),
+        (lambda d: d["stacks"][0]["y"].append(1.0), r"the stack of slot 0 is malformed \(rows \(2, 3\), values \(3,\)"),
+        (lambda d: d.update(found=["b", "b"]), r"'found' must list distinct modes of the bank \(a, b\)"),
+        (lambda d: d.update(found=["c"]), r"'found' must list distinct modes of the bank \(a, b\), got \['c'\]"),
+    ],
+)
+def test_a_malformed_stack_or_found_list_is_refused_naming_the_file(
+    tmp_path: Path, edit: object, match: str,
+) -> None:
+    _bank_with_stacks().save(tmp_path / "b.bank")
+    data = json.loads((tmp_path / "b.bank").read_text())
+    edit(data)  # type: ignore[operator]
+    path = tmp_path / "edited.bank"
+    path.write_text(json.dumps(data))
+    with pytest.raises(pa.BankFileError, match=f"^{re.escape(str(path))}: {match}"):
+        pa.ModeBank.load(path)
+
+
+def test_stacks_written_by_hand_with_whole_numbers_load_as_floats(tmp_path: Path) -> None:
+    """A stack row later swapped in place must not be truncated to integers."""
+    _bank_with_stacks().save(tmp_path / "b.bank")
+    data = json.loads((tmp_path / "b.bank").read_text())
+    data["stacks"][0] = {"phi": [[1, 0, 2], [0, 1, 0]], "y": [3, 1]}
+    (tmp_path / "ints.bank").write_text(json.dumps(data))
+    stack = pa.ModeBank.load(tmp_path / "ints.bank").stacks[0]
+    assert stack.phi.dtype == np.float64 and stack.y.dtype == np.float64
+    assert stack.phi.tolist() == [[1.0, 0.0, 2.0], [0.0, 1.0, 0.0]] and stack.y.tolist() == [3.0, 1.0]
