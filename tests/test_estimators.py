@@ -129,9 +129,12 @@ def test_every_format_version_loads_with_what_it_holds(tmp_path: Path) -> None:
     for name, content in [("v2", v2), ("v1", v1)]:
         (tmp_path / f"{name}.bank").write_text(json.dumps(content))
     three, two, one = (pa.ModeBank.load(tmp_path / f"{v}.bank") for v in ("v3", "v2", "v1"))
-    assert _same_stacks(three, bank) and three.found == ("b",)
-    assert _same_stacks(two, bank) and two.found == ()
-    assert [s.rows for s in one.stacks] == [0, 0] and one.found == ()
+    assert _same_stacks(three, bank)
+    assert three.found == ("b",)
+    assert _same_stacks(two, bank)
+    assert two.found == ()
+    assert [s.rows for s in one.stacks] == [0, 0]
+    assert one.found == ()
     for loaded in (three, two, one):
         assert np.array_equal(loaded.estimates, bank.estimates)
 
@@ -167,5 +170,7 @@ def test_stacks_written_by_hand_with_whole_numbers_load_as_floats(tmp_path: Path
     data["stacks"][0] = {"phi": [[1, 0, 2], [0, 1, 0]], "y": [3, 1]}
     (tmp_path / "ints.bank").write_text(json.dumps(data))
     stack = pa.ModeBank.load(tmp_path / "ints.bank").stacks[0]
-    assert stack.phi.dtype == np.float64 and stack.y.dtype == np.float64
-    assert stack.phi.tolist() == [[1.0, 0.0, 2.0], [0.0, 1.0, 0.0]] and stack.y.tolist() == [3.0, 1.0]
+    assert stack.phi.dtype == np.float64
+    assert stack.y.dtype == np.float64
+    assert stack.phi.tolist() == [[1.0, 0.0, 2.0], [0.0, 1.0, 0.0]]
+    assert stack.y.tolist() == [3.0, 1.0]

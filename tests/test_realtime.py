@@ -16,6 +16,7 @@ from hypothesis import event, given, settings
 from hypothesis import strategies as st
 
 import piecewise_adaptive as pa
+from piecewise_adaptive.controllers.detection import Detection
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "realtime_loop.py"
 
@@ -531,3 +532,65 @@ def test_numpy_scalar_times_are_times() -> None:
     assert ctrl._t == 1.0
     with pytest.raises(pa.ConfigError, match="a finite number"):
         ctrl.step(np.bool_(True), q, v, "carrying")  # type: ignore[arg-type]
+
+
+class _InjectedError(RuntimeError):
+    """A failure injected into a law's torque, after its observe has run."""
+
+
+def test_a_step_that_fails_after_a_detected_switch_leaves_the_estimates_and_the_mode() -> None:
+    """A detecting law switches slots inside its observe: it writes the slot it leaves into the bank and the new
+    slot's estimate into z in place. A failure later in the same step (here the torque) must leave the loop's
+    estimate, its mode and the bank as they were (the bank was left written: fixed), and the same step retried
+    then gives the loop a twin that never failed has, bit for bit."""
+    sc = pa.load_scenario("ur5_payload_cycle")
+    detecting = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, detection=Detection(
+        enabled=True, hints={"open": ["empty"], "closed": ["carrying"]})))
+    loop, twin = (pa.RealtimeController(detecting.build_controller(), sc.reference, sc.mode_names) for _ in "ab")
+    q, v, _ = sc.reference.evaluate(0.0)
+    for k in range(5):  # adapting in "empty", off the reference
+        for each in (loop, twin):
+            each.step(k * 1e-3, q + 0.02, v - 0.1, hint="open")
+    assert loop.bank is not None
+    assert twin.bank is not None
+    before, bank = loop.estimate, loop.bank.estimates.copy()
+    assert loop.mode == "empty"
+    assert not np.array_equal(before, bank[int(loop.bank.slot_of_mode[1])])
+
+    def fail(*args: object) -> np.ndarray:
+        raise _InjectedError
+
+    loop.law.torque = fail  # type: ignore[method-assign]
+    with pytest.raises(_InjectedError):
+        loop.step(5e-3, q + 0.02, v - 0.1, hint="closed")
+    assert loop.mode == "empty"
+    np.testing.assert_array_equal(loop.estimate, before)
+    np.testing.assert_array_equal(loop.bank.estimates, bank)
+    del loop.law.torque
+    for k in (5, 6):
+        taus = [each.step(k * 1e-3, q + 0.02, v - 0.1, hint="closed") for each in (loop, twin)]
+        np.testing.assert_array_equal(taus[0], taus[1])
+    assert loop.mode == twin.mode == "carrying"
+    np.testing.assert_array_equal(loop.estimate, twin.estimate)
+    np.testing.assert_array_equal(loop.bank.estimates, twin.bank.estimates)
+
+
+def test_a_told_switch_restarts_the_learner_on_the_new_slot() -> None:
+    """With concurrent learning, the rows a visit offers go to its own slot's stack: after a told switch the
+    learner is restarted on the new slot, and the old slot's stack is left as it was."""
+    sc = pa.load_scenario("ur5_payload_cycle")
+    loop = pa.make_controller(sc.replace(controller=dataclasses.replace(sc.controller, learning="concurrent")))
+    assert loop.bank is not None
+    slots = [int(s) for s in loop.bank.slot_of_mode]
+    t = 0.0
+    for mode in ("empty", "carrying"):
+        for _ in range(1500):  # 1.5 s at 1 kHz on the reference, 2 mrad off it: several rows offered
+            q, v, _ = sc.reference.evaluate(t)
+            loop.step(t, q + 2e-3, v, mode)
+            t += 1e-3
+        if mode == "empty":
+            empty_rows = loop.bank.stacks[slots[0]].rows
+            assert empty_rows > 0
+            assert loop.bank.stacks[slots[1]].rows == 0
+    assert loop.bank.stacks[slots[0]].rows == empty_rows
+    assert loop.bank.stacks[slots[1]].rows > 0

@@ -227,17 +227,21 @@ class BankLaw(Controller):
     def segment_state(self) -> object:
         learner = self.learner.snapshot() if self.learner is not None else None
         detector = self.detector.snapshot() if self.detector is not None else None
+        # a detected switch writes the slot it leaves into the bank within the step (observe): keep the estimates
+        estimates = self.bank.estimates.copy() if self.detector is not None else None
         return (self.mode, self._slot, self._gamma_active, self._ref, learner, detector, self._adapting,
-                self._trusted, self.bank.found)
+                self._trusted, self.bank.found, estimates)
 
     def restore_segment(self, saved: object) -> None:
         values = cast("tuple[Any, ...]", saved)
         self.mode, self._slot, self._gamma_active, self._ref, learning, detection = values[:6]
-        self._adapting, self._trusted, self.bank.found = values[6:]
+        self._adapting, self._trusted, self.bank.found, estimates = values[6:]
         if self.learner is not None:
             self.learner.restore(learning)
         if self.detector is not None:
             self.detector.restore(detection)
+        if estimates is not None:
+            self.bank.estimates[:] = estimates
 
     def error_norm(self, state: LoopState) -> float:
         """‖q − q_d‖ [rad] where a dead zone needs it, else +inf (no work)."""
