@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -69,3 +71,33 @@ def test_inertias_near_the_largest_float_are_judged_without_overflow() -> None:
     with pytest.raises(pa.ConfigError, match="triangle"):
         _checks.inertia_matrix([1.0, 1.0, 2.5], "inertia")
     assert _checks.inertia_problem(np.full((3, 3), np.inf)) is not None
+
+
+@pytest.mark.parametrize(
+    ("value", "match"),
+    [
+        (np.array([True, False]), r"got array\(\[ True, False\]\), expected numbers \(real ones, not bool values\)"),
+        ([True, 1.0], None),  # NumPy makes one float array of it: a bool among numbers is a number
+        (np.array([1.0 + 2.0j, 0.0]), r"got .*, expected numbers \(real ones, not complex128 values\)"),
+        (np.array([1.0, 2.0]).astype("datetime64[s]"),
+         r"got .*, expected numbers \(real ones, not datetime64\[s\] values\)"),
+        (np.ma.masked_array([1.0, 2.0, 3.0], mask=[False, True, False]),
+         r"got \[1.0, None, 3.0\], expected numbers \(masked entries hold no value: fill or drop them\)"),
+        ([[1.0, 2.0], [3.0]], r"got \[\[1.0, 2.0\], \[3.0\]\], expected numbers$"),
+    ],
+)
+def test_what_is_not_real_numbers_is_refused_and_never_converted_quietly(value: object, match: str | None) -> None:
+    """From the independent check: bool and datetime arrays were taken as numbers, a complex one lost its imaginary
+    part with only NumPy's warning, and a masked one its mask (the hidden values used)."""
+    if match is None:
+        assert _checks.array(value, "x").tolist() == [1.0, 1.0]  # type: ignore[arg-type]
+        return
+    with pytest.raises(pa.ConfigError, match=re.compile(f"^x: {match}", re.DOTALL)):
+        _checks.array(value, "x")  # type: ignore[arg-type]
+
+
+def test_a_masked_array_without_masked_entries_and_exact_fractions_are_numbers() -> None:
+    from fractions import Fraction  # noqa: PLC0415
+
+    assert _checks.array(np.ma.masked_array([1.0, 2.0], mask=False), "x").tolist() == [1.0, 2.0]
+    assert _checks.array([Fraction(1, 4), 2], "x").tolist() == [0.25, 2.0]

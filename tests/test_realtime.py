@@ -594,3 +594,21 @@ def test_a_told_switch_restarts_the_learner_on_the_new_slot() -> None:
             assert loop.bank.stacks[slots[1]].rows == 0
     assert loop.bank.stacks[slots[0]].rows == empty_rows
     assert loop.bank.stacks[slots[1]].rows > 0
+
+
+@pytest.mark.parametrize("kind", ["bool", "complex", "masked", "datetime"])
+def test_measurements_that_are_not_real_numbers_are_refused_and_the_bank_left(kind: str) -> None:
+    """q as bools, complex numbers, dates or with masked entries is our ConfigError naming q and its unit, before
+    any work: the loop and the bank are as they were."""
+    ctrl, sc = _warm()
+    q, v = sc.q0.copy(), sc.v0.copy()
+    bad = {"bool": q > 0, "complex": q.astype(complex), "datetime": q.astype("datetime64[s]"),
+           "masked": np.ma.masked_array(q, mask=[False, True, False, False, False, False])}[kind]
+    assert ctrl.bank is not None
+    bank, estimate = ctrl.bank.estimates.copy(), ctrl.estimate
+    refused = re.compile(r"^q \[rad\]: got .*expected 6 numbers \((real ones|masked entries)", re.DOTALL)
+    with pytest.raises(pa.ConfigError, match=refused):
+        ctrl.step(0.01, bad, v, "carrying")
+    np.testing.assert_array_equal(ctrl.bank.estimates, bank)
+    np.testing.assert_array_equal(ctrl.estimate, estimate)
+    assert np.isfinite(ctrl.step(0.01, q, v, "carrying")).all()

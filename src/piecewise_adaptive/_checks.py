@@ -15,12 +15,36 @@ from piecewise_adaptive.errors import ConfigError, ShapeError, UnknownNameError
 _S = TypeVar("_S", bound=str)
 
 
+#: dtype kinds read as real numbers: floats, signed and unsigned integers, and objects (Fraction, Decimal), which are
+#: converted one by one; not bools, complex numbers, dates, durations or text
+_REAL_KINDS = frozenset("fiuO")
+
+
+def real(value: ArrayLike, what: str, expected: str = "numbers") -> FloatArray:
+    """``value`` as a new float array, or ConfigError for what is not real numbers: bools, complex numbers (NumPy
+    would drop the imaginary part with a warning), dates, text, and masked entries (a masked array's mask would be
+    dropped, its hidden values used)."""
+    if isinstance(value, np.ma.MaskedArray) and np.ma.is_masked(value):
+        data = np.asarray(value.data, dtype=object)
+        data[np.ma.getmaskarray(value)] = None
+        shown = data.tolist()
+        raise ConfigError(what, shown, f"{expected} (masked entries hold no value: fill or drop them)")
+    try:
+        raw = np.asarray(value)
+    except (TypeError, ValueError) as error:  # ragged lists
+        raise ConfigError(what, value, expected) from error
+    if raw.dtype.kind not in _REAL_KINDS:
+        raise ConfigError(what, value, f"{expected} (real ones, not {raw.dtype} values)")
+    try:
+        out: FloatArray = np.array(raw, dtype=float)
+    except (TypeError, ValueError) as error:  # objects that are not numbers
+        raise ConfigError(what, value, expected) from error
+    return out
+
+
 def array(value: ArrayLike, what: str) -> FloatArray:
     """A finite float array, or ConfigError."""
-    try:
-        out = np.array(value, dtype=float)
-    except (TypeError, ValueError) as error:
-        raise ConfigError(what, value, "numbers") from error
+    out = real(value, what)
     if not np.all(np.isfinite(out)):
         raise ConfigError(what, value, "finite numbers")
     return out

@@ -262,10 +262,7 @@ class RealtimeController:
         if type(value) is np.ndarray and value.dtype == np.float64:  # the loop's usual case, checked cheaply
             out: FloatArray = value
         else:
-            try:
-                out = np.asarray(value, dtype=float)
-            except (TypeError, ValueError) as error:
-                raise ConfigError(what, value, f"{self.n} numbers") from error
+            out = _checks.real(value, what, f"{self.n} numbers")
         if out.shape != (self.n,):
             raise ShapeError(what, out.shape, (self.n,))
         if not _finite(out):
