@@ -140,3 +140,46 @@ def test_slotine_li_learns_a_light_wrists_friction(tmp_path: Path) -> None:
     rms = result.visits().rms_by_mode()
     assert rms["empty"][1] <= 1.3 * 0.0252, rms
     assert rms["part"][1] <= 1.3 * 0.0182, rms
+
+
+#: the groups of relative Γ, by parameter name: each parameter's floor is gamma_floor × the largest |θ̂(0)| of its
+#: kind over the bodies (masses, first moments, inertia entries, armatures, viscous, Coulomb coefficients)
+KINDS = {"m": "mass", "mc_x": "first", "mc_y": "first", "mc_z": "first", "I_xx": "inertia", "I_xy": "inertia",
+         "I_yy": "inertia", "I_xz": "inertia", "I_yz": "inertia", "I_zz": "inertia", "armature": "armature",
+         "viscous": "viscous", "coulomb": "coulomb"}
+
+
+def test_relative_gamma_floors_each_kind_of_parameter_by_its_own_largest(tmp_path: Path) -> None:
+    """On an arm of our own with friction in its URDF and no armature: every entry of Γ is
+    gamma_scale · max(|θ̂_k(0)|, gamma_floor · max over its kind)², computed here from the parameter names, and a kind
+    that is zero everywhere (the armatures) gets the unit scale."""
+    text = arm_urdf(3, masses=(4.0, 2.0, 0.1))  # the last link light: its mass and inertias are floored
+    for j, (damping, friction) in enumerate([(0.8, 2.0), (0.3, 0.05), (0.01, 0.4)], start=1):
+        text = text.replace(f'<joint name="joint{j}" type="revolute">',
+                            f'<joint name="joint{j}" type="revolute"><dynamics damping="{damping}" '
+                            f'friction="{friction}"/>', 1)
+    (tmp_path / "arm.urdf").write_text(text)
+    sc = pa.Scenario.from_dict({
+        "robot": {"urdf": "arm.urdf", "friction": True},
+        "modes": [{"name": "empty"}],
+        "schedule": {"kind": "periodic", "sequence": ["empty"], "period": 1.0},
+        "reference": {"kind": "fourier", "base_frequency": 0.25, "harmonics": 3, "fraction": 0.5},
+        "controller": {"kind": "mode_bank", "gamma": "relative", "gamma_scale": 2.0, "gamma_floor": 0.1,
+                       "consistency": "none"},
+        "simulation": {"duration": 1.0},
+    }, tmp_path)
+    gam = sc.builder.gamma_matrix([sc.modes[0]])[0]
+    theta = np.abs(sc.builder.initial_estimate(sc.modes[0]))
+    kinds = np.array([KINDS[name.split(".")[1]] for name in sc.robot.parameter_names()])
+    assert theta[kinds == "armature"].max() == 0.0
+    assert theta[kinds == "viscous"].min() > 0.0  # the URDF's dynamics are read
+    for kind in ("mass", "inertia", "viscous", "coulomb"):  # each kind has an entry its floor lifts
+        assert theta[kinds == kind].min() < 0.1 * theta[kinds == kind].max()
+    assert theta[sc.robot.parameter_names().index("link3.I_xx")] < 0.1 * theta[kinds == "inertia"].max()
+    expected = np.empty_like(theta)
+    for kind in set(kinds):
+        group = kinds == kind
+        top = theta[group].max()
+        expected[group] = 2.0 * (np.maximum(theta[group], 0.1 * top) if top > 0.0 else 1.0) ** 2
+    np.testing.assert_allclose(gam, expected, rtol=1e-15)
+    assert len(set(kinds)) == 6

@@ -204,7 +204,7 @@ class ControllerBuilder:
     def _relative_gamma(self, mode: Mode) -> FloatArray:
         c = self.settings
         theta = np.abs(self.initial_estimate(mode))
-        floor = np.empty_like(theta)
+        floor = np.zeros_like(theta)  # each group sets its own (they cover every parameter)
         for idx in self._groups():
             floor[idx] = c.gamma_floor * theta[idx].max()
         scale = np.maximum(theta, floor)
