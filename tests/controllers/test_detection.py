@@ -275,3 +275,15 @@ def test_no_floor_is_below_the_resolution() -> None:
     detector._set_floor(0, 1e-11)
     detector._set_floor(1, 3e-5)
     assert detector.floors.tolist() == [RESOLUTION, 3e-5]
+
+
+def test_one_modes_reference_is_the_arrays_entry(plants: list[pa.Robot]) -> None:
+    """What a mode's index is judged against, by the per-sample shortcut and by the array rule: +inf while no mode
+    has a floor, then a mode's own floor, or the noise floor (the smallest floor) for a mode without one."""
+    detector = Detector(plants[0], Detection(enabled=True), ["empty", "carrying", "tool"])
+    modes = np.arange(3)
+    for floors, expected in [([np.nan, np.nan, np.nan], [np.inf] * 3), ([np.nan, 0.5, np.nan], [0.5, 0.5, 0.5]),
+                             ([np.nan, 0.5, 2.0], [0.5, 0.5, 2.0]), ([2.0, 0.5, 3.0], [2.0, 0.5, 3.0])]:
+        detector.floors = np.array(floors)
+        assert [detector._reference_of(m) for m in modes] == expected
+        assert detector._reference(modes).tolist() == expected

@@ -165,14 +165,32 @@ def test_unknown_kind_lists_the_laws() -> None:
 
 @pytest.mark.parametrize("mode", [0, 1])
 def test_passivity_nominal_includes_the_models_friction(mode: int, rng: np.random.Generator) -> None:
-    """u = Y(q, q̇, q̇_r, q̈_r) θ*_i − K_D s, friction columns included (F_v q̇_r + F_c sign q̇)."""
+    """u = Y(q, q̇, q̇_r, q̈_r) θ*_i − K_D s, friction columns included (F_v q̇_r + F_c sign q̇), with joint 3 at
+    rest (sign 0: no Coulomb torque)."""
     arm, modes = friction_arm()
     law = pa.make_controller(robot=arm, modes=modes, settings=pa.ControllerSettings(kind="passivity_nominal")).law
     law.begin_segment(mode)
     q, v, qd, vd, ad = rng.uniform(-1.0, 1.0, (5, 6))
+    v[2] = 0.0
     state = pa.LoopState(6).set(0.1, q, v, qd, vd, ad)
     gains = law.gains[mode]  # type: ignore[attr-defined]
     v_r, a_r, s = gains.reference(state)
     robot = list(modes.values())[mode]
     expected = robot.slotine_li_regressor(q, v, v_r, a_r) @ robot.parameters() - gains.kd @ s
     assert np.allclose(law.torque(state, np.zeros(0)), expected, rtol=1e-12, atol=1e-9)
+
+
+def test_passivity_nominal_with_one_mode_gives_its_gains_rates_and_energy() -> None:
+    """A single mode (no payload ever): the law steps, its fastest rate is its gains', and V = ½ sᵀ D s with the
+    mode's own D."""
+    arm = pa.Robot.from_example("ur5")
+    law = pa.make_controller(robot=arm, modes={"only": arm},
+                             settings=pa.ControllerSettings(kind="passivity_nominal", kd_bandwidth=20.0)).law
+    law.begin_segment(0)
+    q, v, _ = np.random.default_rng(4).uniform(-1.0, 1.0, (3, 6))
+    state = pa.LoopState(6).set(0.0, q, v, q + 0.1, v, np.zeros(6))
+    assert np.isfinite(law.torque(state, np.zeros(0))).all()
+    inertia = arm.mass_matrix(q)
+    assert law.fastest_rate(0, inertia) == law.gains[0].fastest_rate(inertia)  # type: ignore[attr-defined]
+    s = law.gains[0].sliding(state)  # type: ignore[attr-defined]
+    assert law.lyapunov(state, np.zeros(0), arm.parameters()[None]) == pytest.approx(0.5 * s @ inertia @ s, rel=1e-12)
