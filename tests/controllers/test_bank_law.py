@@ -80,3 +80,38 @@ def test_the_fault_of_an_unusable_estimate_is_named(ur5: pa.Robot) -> None:
     assert estimate_fault(ur5, ur5.parameters(), "D̂ is singular") == (
         f"D̂ is singular: every body is consistent but D̂ is numerically singular. {advice}")
     assert "not finite" in estimate_fault(ur5, np.full(ur5.n_parameters, np.nan), "D̂")
+
+
+def test_an_arm_of_twelve_bodies_has_its_energy_and_faults_per_body(tmp_path: object) -> None:
+    """Per-body arrays are read with a stride of 10 parameters: on an arm of more than ten bodies (our own, 12
+    joints) the log-det parameter energy, one sample at a time and batched over a trace, agree with the definition
+    Σ_b 2 d(π*_b‖π̂_b)/γ_b + Σ θ̃ᵀΓ⁻¹θ̃ (non-inertial), and a fault in the twelfth body names its link."""
+    from helpers import arm_urdf  # noqa: PLC0415
+
+    arm = pa.Robot.from_urdf_text(arm_urdf(12, lengths=(0.3, 0.25, 0.2), masses=(4.0, 3.0, 2.0, 1.5, 1.0, 0.8)),
+                                  name="twelve")
+    modes = {"empty": arm, "part": arm.with_payload(0.8, [0.0, 0.0, 0.05])}
+    law = pa.make_controller(robot=arm, modes=modes, settings=pa.ControllerSettings(kind="mode_bank")).law
+    assert isinstance(law, pa.BankLaw)
+    rng = np.random.default_rng(12)
+    truth = np.array([r.parameters() for r in modes.values()])
+    estimates = truth * rng.uniform(0.9, 1.1, truth.shape)  # consistent: every body's mass and inertia scaled
+    estimates[:, law._inertial] = truth[:, law._inertial] * np.repeat(rng.uniform(0.8, 1.2, (2, 12)), 10, axis=1)
+    law.bank.estimates[:] = estimates
+    law.begin_segment(1)
+    gains = law._body_gain[:, law._inertial][:, ::10]
+    assert gains.shape == (2, 12)
+    expected = 0.0
+    for slot in range(2):
+        div = pa.consistency.bregman(truth[slot, law._inertial], estimates[slot, law._inertial])
+        expected += float(np.sum(2.0 * div / gains[slot]))
+        live = law.gamma[slot] > 0.0
+        live[law._inertial] = False
+        expected += float(np.sum((estimates[slot] - truth[slot])[live] ** 2 / law.gamma[slot][live]))
+    z = law.begin_segment(1)
+    assert law.parameter_energy(z, truth) == pytest.approx(expected, rel=1e-12)
+    trace = pa.controllers.base.Trace(np.zeros(1), *np.zeros((4, 1, 12)), np.array([1]), estimates[None])
+    assert law.parameter_energy_many(trace, truth)[0] == pytest.approx(expected, rel=1e-12)
+    bad = truth[0].copy()
+    bad[110] = -1.0  # link12.m
+    assert "body 'link12' is not physically consistent (mass -1 kg" in estimate_fault(arm, bad, "D̂")
