@@ -79,3 +79,30 @@ def test_the_batched_lyapunov_function_equals_the_one_sample_at_a_time(scenario:
     assert np.allclose(one_by_one, batched, rtol=1e-9, atol=1e-12 * np.abs(batched).max())
     assert np.unique(batched).size > len(batched) // 2  # V moves: the check is not vacuous
     assert len(set(result.mode.tolist())) == 2  # and both modes (both slots) are in it
+
+
+def test_a_law_of_ones_own_gets_the_default_rate_and_no_estimates() -> None:
+    """The hooks a law without estimates need not write: no rate for the step check to resolve, nothing logged."""
+    law = _Constant()
+    assert law.fastest_rate(0, np.eye(2)) == (0.0, "")
+    assert law.estimates(np.zeros(0)).shape == (0, 0)
+
+
+@pytest.mark.parametrize("kind", ["mode_bank", "slotine_li_bank"])
+def test_the_base_loop_over_samples_reads_each_samples_mode_slot(kind: str) -> None:
+    """Controller.lyapunov_many (the loop a law without a batched V gets) on a two-slot bank, over a trace whose
+    logged estimates are the bank's: each sample's z is its mode's slot, so it equals the law's batched V."""
+    sc = shortened("ur5_payload_cycle", period=0.25, duration=0.6, kind=kind, consistency="logdet")
+    law = sc.build_controller()
+    assert isinstance(law, pa.BankLaw)
+    rng = np.random.default_rng(5)
+    law.bank.estimates[:] *= rng.uniform(0.9, 1.1, law.bank.estimates.shape[0])[:, None]
+    samples, n = 8, sc.robot.nv
+    q, v, q_des, v_des = rng.uniform(-1.0, 1.0, (4, samples, n))
+    modes = np.array([0, 1, 1, 0, 1, 0, 0, 1])
+    trace = Trace(np.linspace(0.0, 0.7, samples), q, v, q_des, v_des, modes,
+                  np.broadcast_to(law.bank.estimates, (samples, *law.bank.estimates.shape)).copy())
+    theta_true = np.array([m.robot.parameters() for m in sc.modes])
+    batched = law.lyapunov_many(trace, theta_true)
+    np.testing.assert_allclose(pa.Controller.lyapunov_many(law, trace, theta_true), batched, rtol=1e-10)
+    assert np.unique(batched).size == samples

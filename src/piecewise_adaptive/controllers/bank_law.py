@@ -133,6 +133,12 @@ class BankLaw(Controller):
         z[: self._p] = theta
         return z
 
+    def select_mode(self, mode: int) -> None:
+        """Use ``mode``'s gains and its slot (which slot z is, for V's parameter energy), touching no estimate."""
+        super().select_mode(mode)
+        self._slot = int(self.bank.slot_of_mode[mode])
+        self._gamma_active = self.gamma[self._slot]
+
     def restart(self, q: FloatArray, v: FloatArray, z: FloatArray) -> None:
         if self.learner is not None:
             self.learner.restart(self._slot, q, v, self.direction, self.metric_roots, z[: self._p])

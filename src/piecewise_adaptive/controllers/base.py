@@ -163,7 +163,7 @@ class Controller(ABC):
         out = np.empty(len(trace.t))
         try:
             for k in range(len(trace.t)):
-                self.mode = int(trace.mode[k])
+                self.select_mode(int(trace.mode[k]))  # the mode's gains and slot, as analysis needs
                 z = trace.estimates[k, slots[min(self.mode, len(slots) - 1)]] if trace.estimates.shape[1] else zero[:0]
                 out[k] = self.lyapunov(state.set(float(trace.t[k]), trace.q[k], trace.v[k], trace.q_des[k],
                                                  trace.v_des[k], zero), z, theta_true)
