@@ -287,3 +287,8 @@ def test_one_modes_reference_is_the_arrays_entry(plants: list[pa.Robot]) -> None
         detector.floors = np.array(floors)
         assert [detector._reference_of(m) for m in modes] == expected
         assert detector._reference(modes).tolist() == expected
+
+
+def test_the_hint_a_simulated_gripper_gives_is_the_first_that_allows_the_mode() -> None:
+    settings = Detection(enabled=True, hints={"open": ["empty"], "closed": ["part", "tool"], "any": ["tool"]})
+    assert [settings.hint_of(m) for m in ("empty", "part", "tool", "spare")] == ["open", "closed", "closed", None]

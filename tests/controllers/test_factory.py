@@ -183,3 +183,25 @@ def test_relative_gamma_floors_each_kind_of_parameter_by_its_own_largest(tmp_pat
         expected[group] = 2.0 * (np.maximum(theta[group], 0.1 * top) if top > 0.0 else 1.0) ** 2
     np.testing.assert_allclose(gam, expected, rtol=1e-15)
     assert len(set(kinds)) == 6
+
+
+def test_build_controller_is_the_scenarios_law_and_starts_a_shared_estimate_from_the_first_mode() -> None:
+    """pa.build_controller(settings, robot, modes) builds what a scenario builds; for a single shared estimate
+    (``slotine_li``) ``first_mode`` names the mode whose initial estimate it starts from."""
+    sc = pa.load_scenario("ur5_payload_cycle")
+    q, v, _ = sc.reference.evaluate(0.3)
+    state = pa.LoopState(6).set(0.3, q + 0.01, v, q, v, np.zeros(6))
+    for kind in ("mode_bank", "slotine_li"):
+        settings = dataclasses.replace(sc.controller, kind=kind)
+        ours = sc.replace(controller=settings).build_controller()
+        built = pa.build_controller(settings, sc.robot, sc.modes)
+        assert type(built) is type(ours)
+        np.testing.assert_array_equal(built.torque(state, built.begin_segment(0)),
+                                      ours.torque(state, ours.begin_segment(0)))
+    builder = ControllerBuilder(dataclasses.replace(sc.controller, kind="slotine_li"), sc.robot, sc.modes)
+    for first in ("empty", "carrying"):
+        law = pa.build_controller(dataclasses.replace(sc.controller, kind="slotine_li"), sc.robot, sc.modes,
+                                  first_mode=first)
+        start = builder.initial_estimate(sc.modes[sc.mode_names.index(first)])
+        np.testing.assert_array_equal(law.bank.estimates[0], start)  # type: ignore[attr-defined]
+    assert not np.array_equal(builder.initial_estimate(sc.modes[0]), builder.initial_estimate(sc.modes[1]))
