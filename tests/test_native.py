@@ -18,6 +18,14 @@ from tests.helpers import arm_urdf
 KINDS = ["mode_bank", "computed_torque", "slotine_li_bank", "slotine_li"]
 
 
+@pytest.fixture(autouse=True)
+def _auto_core() -> Any:
+    """These tests choose the core themselves (``native.using``): the environment's choice is not theirs (``make
+    mutate`` runs the suite with PIECEWISE_ADAPTIVE_CORE=python, so that the Python path's mutants run)."""
+    with native.using("auto"):
+        yield
+
+
 def test_the_compiled_core_is_built() -> None:
     """`make test` builds native/ into the venv: without it every comparison below would compare Python with itself."""
     assert native.available(), native.unavailable_reason()
