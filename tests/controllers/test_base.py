@@ -81,11 +81,29 @@ def test_the_batched_lyapunov_function_equals_the_one_sample_at_a_time(scenario:
     assert len(set(result.mode.tolist())) == 2  # and both modes (both slots) are in it
 
 
-def test_a_law_of_ones_own_gets_the_default_rate_and_no_estimates() -> None:
-    """The hooks a law without estimates need not write: no rate for the step check to resolve, nothing logged."""
-    law = _Constant()
+class _Recorder(_Constant):
+    """Records what the loop over samples hands its ``lyapunov``."""
+
+    def __init__(self) -> None:
+        self.seen: list[tuple[int, float, int, np.ndarray]] = []
+
+    def lyapunov(self, state: pa.LoopState, z: np.ndarray, theta_true: np.ndarray) -> float:
+        self.seen.append((self.mode, state.t, z.size, state.a_des.copy()))
+        return float(state.t)
+
+
+def test_a_law_of_ones_own_gets_the_default_rate_no_estimates_and_each_samples_state() -> None:
+    """The hooks a law without estimates need not write: no rate for the step check to resolve, nothing logged;
+    the loop over samples hands its ``lyapunov`` each sample's mode and time, an empty z and a zero q̈_d."""
+    law = _Recorder()
     assert law.fastest_rate(0, np.eye(2)) == (0.0, "")
     assert law.estimates(np.zeros(0)).shape == (0, 0)
+    t = np.array([0.0, 0.25, 0.5])
+    q = np.arange(6.0).reshape(3, 2)
+    trace = Trace(t, q, q + 1.0, q + 2.0, q + 3.0, np.array([0, 1, 0]), np.zeros((3, 1, 0)))
+    assert law.lyapunov_many(trace, np.zeros((2, 0))).tolist() == t.tolist()
+    assert [(m, time, size) for m, time, size, _ in law.seen] == [(0, 0.0, 0), (1, 0.25, 0), (0, 0.5, 0)]
+    assert all(np.array_equal(a_des, np.zeros(2)) for *_, a_des in law.seen)
 
 
 @pytest.mark.parametrize("kind", ["mode_bank", "slotine_li_bank"])
