@@ -100,7 +100,7 @@ def test_a_law_of_ones_own_gets_the_default_rate_no_estimates_and_each_samples_s
     assert law.estimates(np.zeros(0)).shape == (0, 0)
     t = np.array([0.0, 0.25, 0.5])
     q = np.arange(6.0).reshape(3, 2)
-    trace = Trace(t, q, q + 1.0, q + 2.0, q + 3.0, np.array([0, 1, 0]), np.zeros((3, 1, 0)))
+    trace = Trace(t, q, q + 1.0, q + 2.0, q + 3.0, np.array([0, 1, 0]), np.zeros((3, 0, 0)))  # estimate_shape (0, 0)
     assert law.lyapunov_many(trace, np.zeros((2, 0))).tolist() == t.tolist()
     assert [(m, time, size) for m, time, size, _ in law.seen] == [(0, 0.0, 0), (1, 0.25, 0), (0, 0.5, 0)]
     assert all(np.array_equal(a_des, np.zeros(2)) for *_, a_des in law.seen)
