@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import re
 from pathlib import Path
 
 import numpy as np
@@ -205,3 +206,35 @@ def test_build_controller_is_the_scenarios_law_and_starts_a_shared_estimate_from
         start = builder.initial_estimate(sc.modes[sc.mode_names.index(first)])
         np.testing.assert_array_equal(law.bank.estimates[0], start)  # type: ignore[attr-defined]
     assert not np.array_equal(builder.initial_estimate(sc.modes[0]), builder.initial_estimate(sc.modes[1]))
+
+
+def test_an_initial_estimate_outside_its_bounds_is_refused_before_the_run_with_advice_that_works() -> None:
+    """Bounds hold for every mode: [0, 1] kg on the UR5's last link leaves out the carrying mode's initial estimate
+    (its payload is lumped on that link: 2.55 kg). The law is refused when built, naming the parameter, the mode and
+    the bounds; it was refused at the first step as "too coarse for this adaptation gain". The advice (widen the
+    bounds to include it) builds a law that runs."""
+    sc = pa.load_scenario("ur5_payload_cycle")
+    settings = dataclasses.replace(sc.controller, bounds={"wrist_3_link.m": [0.0, 1.0]})
+    with pytest.raises(pa.ConfigError, match=re.escape(
+            "initial estimate of 'wrist_3_link.m' (mode 'carrying'): got 2.55032, expected a value within its bounds "
+            "[0, 1]: widen bounds['wrist_3_link.m'] to include it, or start from another estimate")):
+        sc.replace(controller=settings)  # a scenario builds its law when it is made: before any run
+    wide = sc.replace(controller=dataclasses.replace(sc.controller, bounds={"wrist_3_link.m": [0.0, 3.0]}))
+    assert wide.replace(duration=0.5).run().t[-1] == pytest.approx(0.5)
+    for kind in ("computed_torque", "slotine_li"):  # a single estimate starts from the first mode's: inside
+        single = sc.replace(controller=dataclasses.replace(settings, kind=kind))
+        assert single.build_controller().kind == kind
+
+
+def test_a_saved_bank_with_a_negative_armature_is_refused_under_the_logdet_metric() -> None:
+    """With consistency = 'logdet' armatures and friction are bounded below by 0: a bank whose estimate breaks that
+    (edited by hand, or learnt with consistency = 'none') is refused by name when the law is built on it."""
+    sc = pa.load_scenario("ur5_payload_cycle")
+    bank = sc.build_controller().bank.copy()  # type: ignore[attr-defined]
+    bank.estimates[1, sc.robot.parameter_names().index("elbow_joint.armature")] = -0.01
+    with pytest.raises(pa.ConfigError, match=re.escape(
+            "initial estimate of 'elbow_joint.armature' (mode 'carrying'): got -0.01, expected a value within its "
+            "bounds [0, inf] (armature and friction are >= 0 with consistency = 'logdet')")):
+        sc.build_controller(bank)
+    none = sc.replace(controller=dataclasses.replace(sc.controller, consistency="none"))
+    assert none.build_controller(bank).bank is bank  # type: ignore[attr-defined]

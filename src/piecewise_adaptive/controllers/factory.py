@@ -294,14 +294,38 @@ class ControllerBuilder:
         if bank is None:
             bank = ModeBank.single(self.mode_names, self.initial_estimate(first), robot=self.robot)
         self._check_bank(bank, 1)
-        return bank, self.gamma_matrix([first]), self.adaptation([first])
+        adaptation = self.adaptation([first])
+        self._check_within_bounds(bank, adaptation)
+        return bank, self.gamma_matrix([first]), adaptation
 
     def per_mode_bank(self, bank: ModeBank | None) -> tuple[ModeBank, FloatArray, Adaptation]:
         """One slot per mode, the per-mode gains and the modifications."""
         if bank is None:
             bank = ModeBank.per_mode({m.name: self.initial_estimate(m) for m in self.modes}, robot=self.robot)
         self._check_bank(bank, len(self.modes))
-        return bank, self.gamma_matrix(list(self.modes)), self.adaptation(list(self.modes))
+        adaptation = self.adaptation(list(self.modes))
+        self._check_within_bounds(bank, adaptation)
+        return bank, self.gamma_matrix(list(self.modes)), adaptation
+
+    def _check_within_bounds(self, bank: ModeBank, adaptation: Adaptation) -> None:
+        """ConfigError for an estimate the law would start from outside the bounds (the first step would clip it, and
+        could leave a body inconsistent: an error that then blamed the step and the gain)."""
+        if adaptation.lower is None or adaptation.upper is None:
+            return
+        names = self.robot.parameter_names()
+        outside = (bank.estimates < adaptation.lower) | (bank.estimates > adaptation.upper)
+        if not outside.any():
+            return
+        slot, index = (int(i) for i in np.argwhere(outside)[0])
+        modes = [m for m, s in zip(bank.mode_names, bank.slot_of_mode, strict=True) if s == slot]
+        value, lo, hi = float(bank.estimates[slot, index]), adaptation.lower[index], adaptation.upper[index]
+        user = names[index] in self.settings.bounds
+        raise ConfigError(
+            f"initial estimate of {names[index]!r} (mode {', '.join(map(repr, modes))})", value,
+            f"a value within its bounds [{lo:g}, {hi:g}]"
+            + (f": widen bounds[{names[index]!r}] to include it, or start from another estimate" if user else
+               " (armature and friction are >= 0 with consistency = 'logdet'): start from an estimate with them >= 0"),
+        )
 
     def _check_bank(self, bank: ModeBank, slots: int) -> None:
         bank.check_compatible(self.robot, self.mode_names)
