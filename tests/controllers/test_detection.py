@@ -292,3 +292,26 @@ def test_one_modes_reference_is_the_arrays_entry(plants: list[pa.Robot]) -> None
 def test_the_hint_a_simulated_gripper_gives_is_the_first_that_allows_the_mode() -> None:
     settings = Detection(enabled=True, hints={"open": ["empty"], "closed": ["part", "tool"], "any": ["tool"]})
     assert [settings.hint_of(m) for m in ("empty", "part", "tool", "spare")] == ["open", "closed", "closed", None]
+
+
+def test_a_created_slot_takes_its_sources_filters_and_leaves_snapshots_alone(plants: list[pa.Robot]) -> None:
+    """Taking up a created slot for a new payload: its filters (momentum, β, their filtered values, the index and
+    its memory) start from the source mode's, every other mode's are kept, the hint it was taken under is recorded,
+    and a snapshot taken before still holds the old arrays (they are replaced, never changed in place)."""
+    detector = Detector(plants[0], Detection(enabled=True, new_slots=2), ["empty", "carrying", "auto-1", "auto-2"])
+    names = ("p_last", "beta_last", "w_p", "w_beta", "memory", "index")
+    rng = np.random.default_rng(9)
+    for name in names:
+        setattr(detector, name, rng.normal(size=getattr(detector, name).shape))
+    before = {name: getattr(detector, name).copy() for name in names}
+    saved = detector.snapshot()
+    detector._create(3, 1, "closed")
+    for name in names:
+        after = getattr(detector, name)
+        np.testing.assert_array_equal(after[3], before[name][1])
+        np.testing.assert_array_equal(after[:3], before[name][:3])
+    assert detector.created_under == (None, None, None, "closed")
+    detector.restore(saved)
+    for name in names:
+        np.testing.assert_array_equal(getattr(detector, name), before[name])
+    assert detector.created_under == (None,) * 4
