@@ -95,10 +95,14 @@ def run(modules: list[str]) -> None:
     for module in modules:
         work = WORK / module
         work.mkdir(parents=True, exist_ok=True)
+        # the checkout these verdicts belong to is the one copied now (commits made during the run are not in it);
+        # stamped before the run, so that a run stopped part-way is stamped too
+        stamp = _commit()
         for name in COPIED:  # the checkout as it is now (mutmut re-mutates what changed, keeps other verdicts)
             shutil.copytree(ROOT / name, work / name, dirs_exist_ok=True,
                             ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
         (work / "pyproject.toml").write_text(_config(module))
+        (work / "judged_at").write_text(stamp)
         print(f"{module}: mutmut against {' '.join(TESTS[module])}", flush=True)
         # the survivors of an earlier run first: tests may have been written since (mutmut reruns what it is named)
         again = [name for name, code in results(module).items() if _status(code) in UNKILLED]
@@ -107,7 +111,6 @@ def run(modules: list[str]) -> None:
         if again:
             subprocess.run([str(MUTMUT), "run", "--max-children", "1", *again], cwd=work, check=True, env=env)  # noqa: S603
         subprocess.run([str(MUTMUT), "run", "--max-children", "1"], cwd=work, check=True, env=env)  # noqa: S603
-        (work / "judged_at").write_text(_commit())  # the checkout these verdicts belong to
 
 
 def _commit() -> str:
@@ -160,7 +163,12 @@ def report(path: Path, modules: list[str]) -> None:
         since = [n for n in surv if "killed_by" in notes.get(n, {})]
         killed = count["killed"] + count["timeout"] + len(since)
         judged = len(res) - count["not run"] - len(equivalent)
-        score = f"{100.0 * killed / judged:.1f} %" if judged and not count["not run"] else "–"
+        if not judged:
+            score = "–"
+        elif count["not run"]:  # a run stopped part-way: the score of the mutants judged, said as such
+            score = f"{100.0 * killed / judged:.1f} % of {judged} judged"
+        else:
+            score = f"{100.0 * killed / judged:.1f} %"
         files = ", ".join(f.removeprefix("tests/") for f in TESTS[module])
         lines.append(f"| `{module}` | {_judged_at(module)} | {files} | {len(res)} |"
                      f" {count['killed']} | {count['timeout']} | {len(surv)} | "
