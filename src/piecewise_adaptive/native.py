@@ -145,7 +145,7 @@ def law_kernel(law: Any, base: type, singular_ratio: float = 0.0) -> LawKernel |
     torque without the log-det metric)."""
     if not _wanted() or law.learner is not None or law.detector is not None:
         return None
-    if law._mass_bounded.size:  # mass bounds under the log-det metric (kept by scaling the body): Python
+    if law.bounds.masses.size:  # mass bounds under the log-det metric (kept by scaling the body): Python
         return None
     if any(getattr(type(law), name) is not getattr(base, name) for name in COMPILED_METHODS):
         return None

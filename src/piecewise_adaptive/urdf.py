@@ -15,6 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from piecewise_adaptive import _checks
+from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.errors import ConfigError, RobotLoadError, UnknownNameError
 
 #: URDF joint types the library controls (one coordinate each; continuous ones become revolute)
@@ -124,8 +125,7 @@ def check_mass_matrix(model: pin.Model, where: str) -> None:
     low, high = np.where(finite, low, -np.pi), np.where(finite, high, np.pi)
     names = [str(n) for n in list(model.names)[1:]]
     for k in range(CHECKED_CONFIGURATIONS + 1):
-        q = np.where(finite, np.clip(pin.neutral(model), low, high), pin.neutral(model)) if k == 0 \
-            else rng.uniform(low, high)
+        q = neutral_within_limits(model) if k == 0 else rng.uniform(low, high)
         upper = np.triu(pin.crba(model, data, q))
         d = upper + np.triu(upper, 1).T
         diag = np.diag(d)
@@ -146,6 +146,16 @@ def check_mass_matrix(model: pin.Model, where: str) -> None:
                 where, f"the mass matrix D(q) is singular at q = {np.round(q, 3).tolist()} (near joint {worst!r}): "
                        "two joints move the same mass in the same way, or a link has no inertia"
             )
+
+
+def neutral_within_limits(model: pin.Model) -> FloatArray:
+    """The neutral configuration (all zeros) [rad or m] brought inside the joint limits where they are finite: a
+    slide whose range starts at 0.2 m sits at 0.2 m."""
+    low, high = np.array(model.lowerPositionLimit), np.array(model.upperPositionLimit)
+    finite = np.isfinite(low) & np.isfinite(high) & (high > low)
+    neutral = np.array(pin.neutral(model))
+    out: FloatArray = np.where(finite, np.clip(neutral, low, high), neutral)
+    return out
 
 
 def _number(text: str | None, where: str, what: str) -> float:

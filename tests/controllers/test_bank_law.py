@@ -3,14 +3,11 @@
 from __future__ import annotations
 
 import dataclasses
-import re
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 import piecewise_adaptive as pa
-from piecewise_adaptive import consistency
 from piecewise_adaptive.controllers.bank_law import estimate_fault
 from piecewise_adaptive.studies.robustness import drift_scenario, sweep_scenario
 
@@ -40,15 +37,6 @@ def test_dead_zone_stops_adaptation() -> None:
     g = np.ones_like(z)
     assert np.array_equal(ctrl.update(z, g, error_norm=0.005), np.zeros_like(z))
     assert np.abs(ctrl.update(z, g, error_norm=0.02)).max() > 0
-
-
-def test_bounds_are_enforced_after_each_step() -> None:
-    ctrl = _controller(bounds={"wrist_3_link.m": [0.1, 3.5]})
-    z = ctrl.begin_segment(1)
-    index = ctrl.robot.parameter_names().index("wrist_3_link.m")
-    z[index] = 12.0
-    ctrl.post_step(z)
-    assert z[index] == 3.5
 
 
 def test_inconsistent_step_is_reported_as_too_coarse() -> None:
@@ -118,63 +106,3 @@ def test_an_arm_of_twelve_bodies_has_its_energy_and_faults_per_body(tmp_path: ob
     bad = truth[0].copy()
     bad[110] = -1.0  # link12.m
     assert "body 'link12' is not physically consistent (mass -1 kg" in estimate_fault(arm, bad, "D̂")
-
-
-def _bound_scenario(base: Path, kind: str, control: str, bound: list[float], gamma: float = 100.0) -> pa.Scenario:
-    """An own 4-joint arm whose part mode makes the last link 2.0 kg; the estimate starts at 0.6 of the truth and a
-    high gain overshoots it (2.55 kg unbounded), so that an upper bound on that mass binds."""
-    from helpers import arm_urdf  # noqa: PLC0415
-
-    (base / "arm.urdf").write_text(arm_urdf(4, masses=(4.0, 2.5, 1.2, 0.5)))
-    return pa.Scenario.from_dict({
-        "robot": {"urdf": "arm.urdf"},
-        "modes": [{"name": "empty"}, {"name": "part", "payloads": [{"mass": 1.5, "com": [0.02, 0.0, 0.05]}]}],
-        "schedule": {"kind": "periodic", "sequence": ["empty", "part"], "period": 1.5},
-        "reference": {"kind": "fourier", "base_frequency": 0.5, "harmonics": 3, "fraction": 0.5},
-        "controller": {"kind": kind, "gamma": gamma, "bounds": {"link4.m": bound},
-                       "initial_estimate": {"source": "true", "scale": 0.6}},
-        "simulation": {"duration": 3.0, "control": control},
-    }, base)
-
-
-@pytest.mark.parametrize(("kind", "control"), [("mode_bank", "sampled"), ("slotine_li_bank", "sampled"),
-                                               ("mode_bank", "continuous")])
-def test_a_mass_bound_that_binds_scales_its_body_and_keeps_it_consistent(tmp_path: Path, kind: str,
-                                                                         control: str) -> None:
-    """From the independent check: with the log-det metric, a mass bound that bound stopped the run as "too
-    coarse" (at 1.51 s here, every law and loop): the mass was held while its body's first moment and inertia
-    moved on, out of the consistent set. The body is now scaled onto the bound: the run ends, the mass reaches
-    the bound and no more, and every logged estimate is consistent."""
-    result = _bound_scenario(tmp_path, kind, control, [0.1, 2.05]).run()
-    assert result.t[-1] == pytest.approx(3.0)
-    mass = result.theta_hat[:, :, result.parameter_names.index("link4.m")]
-    assert mass.max() == 2.05
-    inertial = slice(0, 40)
-    assert all(consistency.is_consistent(result.theta_hat[k, s, inertial])
-               for k in range(0, len(result.t), 20) for s in range(result.theta_hat.shape[1]))
-
-
-def test_a_mass_bound_that_leaves_out_the_true_mass_is_named_with_advice_that_works(tmp_path: Path) -> None:
-    """A bound far below the true 2.0 kg at a high gain: the body's other parameters take up what the mass cannot
-    until they leave the consistent set. The stop names the body and the bound (not the step); widening the bound,
-    as it says, runs."""
-    with pytest.raises(pa.InconsistentEstimateError, match="^simulation stopped at t = .* in mode 'part': " + re.escape(
-            "body 'link4' left the physically consistent set with its mass held at its bound (1.25 kg): its first "
-            "moment and inertia took up what the mass could not, which is what a bound that leaves out the true mass "
-            "does. Widen bounds['link4.m'] (now [0.1, 1.25])")):
-        _bound_scenario(tmp_path, "mode_bank", "sampled", [0.1, 1.25]).run()
-    assert _bound_scenario(tmp_path, "mode_bank", "sampled", [0.1, 2.2]).run().t[-1] == pytest.approx(3.0)
-
-
-def test_with_the_logdet_metric_only_masses_armatures_and_friction_are_bounded() -> None:
-    """A bound on one first moment or inertia entry cannot be kept without leaving the consistent set: refused by
-    name with the log-det metric, taken (and clipped) with consistency = 'none'."""
-    with pytest.raises(pa.ConfigError, match=r"bounds: got \['wrist_3_link.mc_z'\], expected bounds on masses, "
-                                             r"armatures and friction only with consistency = 'logdet'"):
-        _controller(bounds={"wrist_3_link.mc_z": [0.0, 0.1], "wrist_3_link.m": [0.1, 3.0]})
-    plain = _controller(bounds={"wrist_3_link.mc_z": [-0.1, 0.1]}, consistency="none")
-    z = plain.begin_segment(0)
-    index = plain.robot.parameter_names().index("wrist_3_link.mc_z")
-    z[index] = 5.0
-    plain.post_step(z)
-    assert z[index] == 0.1

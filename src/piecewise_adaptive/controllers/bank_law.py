@@ -13,6 +13,7 @@ from numpy.typing import ArrayLike
 from piecewise_adaptive import _checks, consistency, native
 from piecewise_adaptive._typing import CONSISTENCIES, SIGMA_TARGETS, Consistency, FloatArray, IntArray, SigmaTarget
 from piecewise_adaptive.controllers.base import Controller, LoopState, Trace, Work
+from piecewise_adaptive.controllers.bounds import Bounds
 from piecewise_adaptive.controllers.detection import Detection, Detector
 from piecewise_adaptive.controllers.learning import Learner, Learning
 from piecewise_adaptive.errors import ConfigError, EstimateConsistencyError, ShapeError
@@ -100,24 +101,8 @@ class BankLaw(Controller):
         self._prior = bank.estimates.copy()
         self._ref = self._prior[self._slot].copy()
         adaptation = self.adaptation
-        lower = adaptation.lower if adaptation.lower is not None else np.full(p, -np.inf)
-        upper = adaptation.upper if adaptation.upper is not None else np.full(p, np.inf)
-        bounded = np.flatnonzero(np.isfinite(lower) | np.isfinite(upper))
         self._logdet = adaptation.consistency == "logdet"
-        #: with the log-det metric a body's mass bound is kept by scaling the whole body (its pseudo-inertia stays
-        #: positive definite); clipping the mass alone while its first moment and inertia move leaves the set
-        inertial_bounded = bounded[bounded < robot.layout.inertial.stop] if self._logdet else bounded[:0]
-        if np.any(inertial_bounded % 10 != 0):
-            names = robot.parameter_names()
-            raise ConfigError(
-                "bounds", [names[int(i)] for i in inertial_bounded if i % 10],
-                "bounds on masses, armatures and friction only with consistency = 'logdet' (a bound on one first "
-                "moment or inertia entry cannot be kept without leaving the physically consistent set; the metric "
-                "keeps them physical), or consistency = 'none'")
-        self._mass_bounded = inertial_bounded
-        self._mass_lower, self._mass_upper = lower[inertial_bounded], upper[inertial_bounded]
-        self._bounded = np.setdiff1d(bounded, inertial_bounded)
-        self._lower, self._upper = lower[self._bounded], upper[self._bounded]
+        self.bounds = Bounds(robot, adaptation.lower, adaptation.upper, self._logdet)
         if self._logdet:
             nb = robot.model.njoints - 1
             if adaptation.body_gain is None or adaptation.body_gain.shape != (bank.n_slots, nb):
@@ -290,71 +275,27 @@ class BankLaw(Controller):
                 dz[inertial] = -self._body_gain[self._slot] * natural
         if adaptation.sigma > 0.0:
             dz -= adaptation.sigma * (theta - self._ref)
-        if self._bounded.size:  # the projection onto the bounds, in continuous time: no push across one
-            index = self._bounded
-            value, rate = z[index], dz[index]
-            blocked = ((value <= self._lower) & (rate < 0.0)) | ((value >= self._upper) & (rate > 0.0))
-            if blocked.any():
-                dz[index[blocked]] = 0.0
-        if self._mass_bounded.size:  # a body at its mass bound pushed across it: its rate less the body's scaling
-            index = self._mass_bounded  # rate ṁ/m π_b (no mass rate left, and the pseudo-inertia stays definite)
-            value, rate = z[index], dz[index]
-            blocked = ((value <= self._mass_lower) & (rate < 0.0)) | ((value >= self._mass_upper) & (rate > 0.0))
-            if blocked.any():
-                rows = index[blocked][:, None] + np.arange(10)
-                dz[rows] -= (rate[blocked] / value[blocked])[:, None] * z[rows]
+        self.bounds.block(theta, dz)
         if learner is None:
             return dz
         return np.concatenate([dz, learner.tail_rate(np.zeros(self.robot.nv) if v is None else v, self._tau)])
 
     def project(self, z: FloatArray) -> None:
-        self._enforce_bounds(z)
-
-    def _enforce_bounds(self, z: FloatArray) -> None:
-        """θ̂ into its bounds, in place: a mass by scaling its body (log-det metric), the others by clipping."""
-        if self._bounded.size:
-            index = self._bounded
-            z[index] = np.clip(z[index], self._lower, self._upper)
-        if self._mass_bounded.size:
-            index = self._mass_bounded
-            mass = z[index]
-            target = np.clip(mass, self._mass_lower, self._mass_upper)
-            out = (target != mass) & (mass > 0.0)  # a mass <= 0: inconsistent, which the caller reports
-            if out.any():
-                rows = index[out][:, None] + np.arange(10)
-                z[rows] *= (target[out] / mass[out])[:, None]
-                z[index[out]] = target[out]  # exactly on the bound
+        self.bounds.enforce(z[: self._p])
 
     def post_step(self, z: FloatArray) -> None:
         """Enforce the bounds on θ̂ in place; EstimateConsistencyError if a body left the consistent set."""
         kernel = native.kernel_of(self)  # the compiled check; on a failure Python says why
         if kernel is not None and z.shape == (self._p,) and z.flags.c_contiguous and kernel.post_step(z):
             return
-        self._enforce_bounds(z)
+        self.bounds.enforce(z[: self._p])
         if self._logdet and not consistency.is_consistent(z[self._inertial]):
-            self._blame_a_mass_bound(z)
+            self.bounds.blame(z[: self._p])
             raise EstimateConsistencyError(
                 "an estimate left the physically consistent set within one step: the step is too coarse "
                 "for this adaptation gain (lower gamma, or shorten the step: dt, or raise control_rate in a "
                 "sampled loop)"
             )
-
-    def _blame_a_mass_bound(self, z: FloatArray) -> None:
-        """EstimateConsistencyError naming a body that left the consistent set while its mass sat on its bound: its
-        other parameters took up what the mass could not, the sign of a bound that leaves the true mass out."""
-        if not self._mass_bounded.size:
-            return
-        index = self._mass_bounded
-        mass = z[index]
-        held = (mass <= self._mass_lower) | (mass >= self._mass_upper)
-        lowest = consistency.smallest_eigenvalues(z[self._inertial])
-        for k in np.flatnonzero(held & (lowest[index // 10] <= 0.0)):
-            name = self.robot.parameter_names()[int(index[k])]
-            raise EstimateConsistencyError(
-                f"body {name.split('.')[0]!r} left the physically consistent set with its mass held at its bound "
-                f"({float(mass[k]):g} kg): its first moment and inertia took up what the mass could not, which is "
-                f"what a bound that leaves out the true mass does. Widen bounds[{name!r}] "
-                f"(now [{self._mass_lower[k]:g}, {self._mass_upper[k]:g}])")
 
     def end_segment(self, mode: int, z: FloatArray) -> None:
         self.bank.estimates[int(self.bank.slot_of_mode[mode])] = z[: self._p]

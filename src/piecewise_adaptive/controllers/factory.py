@@ -9,7 +9,7 @@ from typing import Any, Literal, TypeVar
 import numpy as np
 from numpy.typing import NDArray
 
-from piecewise_adaptive import _checks
+from piecewise_adaptive import _checks, urdf
 from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.controllers.bank_law import Adaptation
 from piecewise_adaptive.controllers.base import Controller
@@ -117,7 +117,8 @@ class ControllerBuilder:
         return self.robot.mass_matrix(self._q0())
 
     def _q0(self) -> FloatArray:
-        return np.zeros(self.robot.nv) if self.q0 is None else self.q0
+        """Where the gains that depend on D(q) are set: the given q0, else q = 0 brought inside the joint limits."""
+        return urdf.neutral_within_limits(self.robot.model) if self.q0 is None else self.q0
 
     def _first(self) -> Mode:
         """The mode active at t = 0."""
