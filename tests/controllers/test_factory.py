@@ -238,3 +238,25 @@ def test_a_saved_bank_with_a_negative_armature_is_refused_under_the_logdet_metri
         sc.build_controller(bank)
     none = sc.replace(controller=dataclasses.replace(sc.controller, consistency="none"))
     assert none.build_controller(bank).bank is bank  # type: ignore[attr-defined]
+
+
+def test_gains_set_from_the_inertia_use_a_configuration_the_arm_can_reach() -> None:
+    """Without q0, K_D = bandwidth · D̂(q0) is set at q = 0 brought inside the joint limits: for a turntable carrying
+    a slide whose range is [0.2, 0.5] m, D is singular at zero reach (the independent check got "KD: expected a
+    positive-definite matrix", for a gain it never gave) and regular at 0.2 m."""
+    limit = 'effort="50" velocity="1"'
+    rod = '<inertia ixx="0.002" iyy="0.002" izz="0" ixy="0" ixz="0" iyz="0"/>'
+    text = (f'<robot name="turn_and_reach"><link name="base"/>'
+            f'<link name="arm"><inertial><mass value="0.5"/>{rod}</inertial></link>'
+            f'<link name="slider"><inertial><mass value="1.0"/>{rod}</inertial></link>'
+            f'<joint name="turn" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>'
+            f'<limit lower="-3" upper="3" {limit}/></joint>'
+            f'<joint name="reach" type="prismatic"><parent link="arm"/><child link="slider"/><axis xyz="1 0 0"/>'
+            f'<limit lower="0.2" upper="0.5" {limit}/></joint></robot>')
+    arm = pa.Robot.from_urdf_text(text, name="turn_and_reach")
+    settings = pa.ControllerSettings(kind="slotine_li_bank", consistency="none")
+    law = pa.make_controller(robot=arm, modes={"empty": arm}, settings=settings).law
+    kd = law.gains[0].kd  # type: ignore[attr-defined]
+    start = arm.with_parameters(settings.estimate_scale * arm.parameters())  # the law's initial model
+    np.testing.assert_allclose(kd, settings.kd_bandwidth * start.mass_matrix(np.array([0.0, 0.2])), rtol=1e-12)
+    assert np.linalg.eigvalsh(kd).min() > 0.0
