@@ -612,3 +612,29 @@ def test_measurements_that_are_not_real_numbers_are_refused_and_the_bank_left(ki
     np.testing.assert_array_equal(ctrl.bank.estimates, bank)
     np.testing.assert_array_equal(ctrl.estimate, estimate)
     assert np.isfinite(ctrl.step(0.01, q, v, "carrying")).all()
+
+
+def test_more_inputs_that_are_not_numbers_and_units_on_an_arm_with_a_slide(tmp_path: Path) -> None:
+    """From the independent check: an object array of bools was taken as numbers, 10**400 raised Python's
+    OverflowError, [0.1, None, ...] was reported as [0.1, nan, ...], a 0-d array was refused as a time, and on an
+    arm with a slide the messages said q [rad]. Each is now our error naming what was given (or a time taken)."""
+    from helpers import arm_urdf  # noqa: PLC0415
+
+    (tmp_path / "slide.urdf").write_text(arm_urdf(3, prismatic=(1,)))
+    sc = pa.Scenario.from_dict({
+        "robot": {"urdf": "slide.urdf"}, "modes": [{"name": "empty"}],
+        "schedule": {"kind": "periodic", "sequence": ["empty"], "period": 1.0},
+        "reference": {"kind": "fourier", "base_frequency": 0.5, "harmonics": 2, "fraction": 0.3},
+        "simulation": {"duration": 1.0},
+    }, tmp_path)
+    ctrl = pa.make_controller(sc)
+    q, v, _ = sc.reference.evaluate(0.0)
+    for bad, shown in [(np.array([True, False, True], dtype=object), r"array\(\[True, False, True\], dtype=object\)"),
+                       ([10**400, 0.0, 0.0], r"\[1000000000000000000000"),
+                       ([0.1, None, 0.0], r"\[0.1, None, 0.0\]")]:
+        with pytest.raises(pa.ConfigError, match=rf"^q \[rad or m\]: got {shown}"):
+            ctrl.step(0.0, bad, v, "empty")  # type: ignore[arg-type]
+    with pytest.raises(pa.ConfigError, match=r"^v \[rad/s or m/s\]: got \[0.0, nan, 0.0\], expected finite numbers"):
+        ctrl.step(0.0, q, [0.0, float("nan"), 0.0], "empty")
+    assert np.isfinite(ctrl.step(np.array(0.0), q, v, "empty")).all()  # type: ignore[arg-type]
+    assert np.isfinite(ctrl.step(np.array(1e-3), q, v, "empty")).all()  # type: ignore[arg-type]

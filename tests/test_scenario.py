@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import re
 from pathlib import Path
 
 import numpy as np
@@ -161,3 +162,23 @@ def test_make_controller_from_a_scenario_takes_an_explicit_torque_limit_and_refu
     assert np.isinf(pa.make_controller(sc, torque_limit="none").limit).all()
     with pytest.raises(pa.ConfigError, match="a scenario and reference/q0"):
         pa.make_controller(sc, reference=sc.reference, q0=np.zeros(6))
+
+
+def test_an_initial_state_outside_the_joint_limits_is_refused_by_joint_and_unit(tmp_path: Path) -> None:
+    """From the independent check: [initial] q = -0.5 m on a slide limited to [-0.2, 0.2] m started the run there.
+    It is refused like a reference that leaves the limits: the joint, the value, the limits in the joint's unit."""
+    from helpers import arm_urdf  # noqa: PLC0415
+
+    (tmp_path / "slide.urdf").write_text(arm_urdf(3, prismatic=(1,)))
+    data = {
+        "robot": {"urdf": "slide.urdf"}, "modes": [{"name": "empty"}],
+        "schedule": {"kind": "periodic", "sequence": ["empty"], "period": 1.0},
+        "reference": {"kind": "fourier", "base_frequency": 0.5, "harmonics": 2, "fraction": 0.3},
+        "simulation": {"duration": 1.0},
+    }
+    with pytest.raises(pa.ConfigError, match=re.escape(
+            "initial q of joint 'joint2' [m]: got -0.5, expected a value within its limits [-0.2, 0.2] m")):
+        pa.Scenario.from_dict(data | {"initial": {"q": [0.0, -0.5, 0.0]}}, tmp_path)
+    with pytest.raises(pa.ConfigError, match=re.escape("initial q of joint 'joint3' [rad]: got 3.5")):
+        pa.Scenario.from_dict(data | {"initial": {"q": [0.0, 0.1, 3.5]}}, tmp_path)
+    assert pa.Scenario.from_dict(data | {"initial": {"q": [0.0, 0.2, -3.0]}}, tmp_path).q0.tolist() == [0.0, 0.2, -3.0]

@@ -227,7 +227,9 @@ def test_the_mass_matrix_is_checked_where_the_arm_can_be(scale: float) -> None:
     link has almost no inertia about z there (1e-13 of D's largest entry)."""
     assert _load(_turn_and_reach((0.2, 0.5), scale)).nv == 2
     for reach, izz in [((0.0, 0.5), 0.0), ((-0.5, 0.5), 0.0), ((0.0, 0.5), 1e-13)]:
-        with pytest.raises(pa.RobotLoadError, match=r"joint 'turn' moves no mass.*D\[turn, turn\] = "):
+        some = "no" if izz == 0.0 else "almost no"
+        with pytest.raises(pa.RobotLoadError, match=rf"joint 'turn' moves {some} mass.*D\[turn, turn\] = .* kg·m², at "
+                                                    r"most 1e-10 of D's largest diagonal entry"):
             _load(_turn_and_reach(reach, scale, arm_izz=izz))
 
 

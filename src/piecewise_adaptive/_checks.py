@@ -35,9 +35,11 @@ def real(value: ArrayLike, what: str, expected: str = "numbers") -> FloatArray:
         raise ConfigError(what, value, expected) from error
     if raw.dtype.kind not in _REAL_KINDS:
         raise ConfigError(what, value, f"{expected} (real ones, not {raw.dtype} values)")
+    if raw.dtype.kind == "O" and any(isinstance(x, (bool, np.bool_)) or x is None for x in raw.flat):
+        raise ConfigError(what, value, f"{expected} (real ones, not True, False or None)")
     try:
         out: FloatArray = np.array(raw, dtype=float)
-    except (TypeError, ValueError) as error:  # objects that are not numbers
+    except (TypeError, ValueError, OverflowError) as error:  # objects that are not numbers, or beyond a float's range
         raise ConfigError(what, value, expected) from error
     return out
 

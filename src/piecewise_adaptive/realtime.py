@@ -48,6 +48,9 @@ class RealtimeController:
         created = getattr(law, "detector", None)  # a detecting law's created slots come after the declared modes
         self.mode_names = list(mode_names) + ([] if created is None else created.mode_names[len(mode_names):])
         self.n = int(n if n is not None else reference.n)  # type: ignore[union-attr]
+        robot = getattr(law, "robot", None) or next(iter(getattr(law, "robots", [])), None)
+        slides = robot is not None and bool(robot.prismatic.any())  # units in messages: [rad or m] with a slide
+        self._units = ("rad or m", "rad/s or m/s", "rad/s² or m/s²") if slides else ("rad", "rad/s", "rad/s²")
         self._mode: int | None = None
         self._z = np.zeros(law.n_state)
         self._z_next = np.zeros(law.n_state)  # the compiled step's output, swapped with _z when it commits
@@ -172,8 +175,9 @@ class RealtimeController:
         self, t: float, q: ArrayLike, v: ArrayLike, mode: str | int | None, a_meas: ArrayLike | None,
         q_des: ArrayLike | None, v_des: ArrayLike | None, a_des: ArrayLike | None, hint: str | None,
     ) -> FloatArray:
-        q_, v_ = self._vector(q, "q [rad]"), self._vector(v, "v [rad/s]")
-        a_ = None if a_meas is None else self._vector(a_meas, "a_meas [rad/s²]")
+        pos, vel, acc = self._units
+        q_, v_ = self._vector(q, f"q [{pos}]"), self._vector(v, f"v [{vel}]")
+        a_ = None if a_meas is None else self._vector(a_meas, f"a_meas [{acc}]")
         detector = getattr(self.law, "detector", None)
         if mode is None:
             if detector is None:
@@ -187,6 +191,9 @@ class RealtimeController:
                                             "enabled = true and hints)")
         if hint is not None and detector is not None and hint not in detector.allowed:
             raise UnknownNameError("detection hint", hint, sorted(detector.allowed))
+        given: object = t  # typed a float; a 0-d array of a number is one too
+        if isinstance(given, np.ndarray) and given.ndim == 0 and given.dtype.kind in "fiu":
+            t = given.item()
         if (not isinstance(t, (int, float, np.integer, np.floating)) or isinstance(t, (bool, np.bool_))
                 or not math.isfinite(t)):
             raise ConfigError("t [s]", t, "a finite number")
@@ -248,8 +255,9 @@ class RealtimeController:
     ) -> tuple[FloatArray, FloatArray, FloatArray]:
         given = [x is not None for x in (q_des, v_des, a_des)]
         if all(given):
-            return (self._vector(q_des, "q_des [rad]"), self._vector(v_des, "v_des [rad/s]"),  # type: ignore[arg-type]
-                    self._vector(a_des, "a_des [rad/s²]"))  # type: ignore[arg-type]
+            pos, vel, acc = self._units
+            return (self._vector(q_des, f"q_des [{pos}]"), self._vector(v_des, f"v_des [{vel}]"),  # type: ignore[arg-type]
+                    self._vector(a_des, f"a_des [{acc}]"))  # type: ignore[arg-type]
         if any(given):
             named = [n for n, g in zip(("q_des", "v_des", "a_des"), given, strict=True) if g]
             raise ConfigError("desired state", named, "all of q_des, v_des, a_des, or none (to use the reference)")
@@ -266,7 +274,7 @@ class RealtimeController:
         if out.shape != (self.n,):
             raise ShapeError(what, out.shape, (self.n,))
         if not _finite(out):
-            raise ConfigError(what, out.tolist(), "finite numbers")
+            raise ConfigError(what, value if isinstance(value, (list, tuple)) else out.tolist(), "finite numbers")
         return out
 
 

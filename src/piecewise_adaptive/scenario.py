@@ -26,7 +26,7 @@ from piecewise_adaptive.errors import ConfigError, PiecewiseAdaptiveError, Scena
 from piecewise_adaptive.estimators import ModeBank
 from piecewise_adaptive.modes import Mode, Schedule
 from piecewise_adaptive.realtime import RealtimeController
-from piecewise_adaptive.reference import Reference, check_limits
+from piecewise_adaptive.reference import Reference, check_configuration, check_limits
 from piecewise_adaptive.result import Result
 from piecewise_adaptive.robot import Robot
 from piecewise_adaptive.simulation import SimulationSettings, simulate, simulate_sampled, torque_limits
@@ -67,6 +67,7 @@ class Scenario:
         check_limits(self.reference, self.robot, self.simulation.duration)
         object.__setattr__(self, "q0", _checks.vector(self.q0, self.robot.nv, "initial q [rad]"))
         object.__setattr__(self, "v0", _checks.vector(self.v0, self.robot.nv, "initial v [rad/s]"))
+        check_configuration(self.q0, self.robot, "initial q")
         self.build_controller()  # every gain checked now, before any run
 
     @classmethod

@@ -131,10 +131,14 @@ def check_mass_matrix(model: pin.Model, where: str) -> None:
         diag = np.diag(d)
         weak = np.flatnonzero(diag <= SINGULAR_PIVOT_RATIO * max(float(diag.max()), 1e-300))
         if weak.size:
-            joint = names[int(weak[0])]
+            dof = int(weak[0])
+            joint, value = names[dof], float(diag[dof])
+            some = "no" if value == 0.0 else "almost no"
+            unit = "kg" if model.joints[dof + 1].shortname().removeprefix("JointModel").startswith("P") else "kg·m²"
             raise RobotLoadError(
-                where, f"joint {joint!r} moves no mass: the links after it have zero mass and inertia about its axis "
-                       f"(D[{joint}, {joint}] = {diag[weak[0]]:.3g}); give them an <inertial> or lock the joint"
+                where, f"joint {joint!r} moves {some} mass: the links after it have {some} mass and inertia about "
+                       f"its axis (D[{joint}, {joint}] = {value:.3g} {unit}, at most {SINGULAR_PIVOT_RATIO:g} of D's "
+                       f"largest diagonal entry, {float(diag.max()):.3g}); give them an <inertial> or lock the joint"
             )
         try:
             pivots = np.diag(np.linalg.cholesky(d))

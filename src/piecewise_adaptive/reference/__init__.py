@@ -10,7 +10,7 @@ Positions are in [rad] ([m] for prismatic joints), times in [s].
 
 from piecewise_adaptive.reference.base import Reference
 from piecewise_adaptive.reference.fourier import Fourier
-from piecewise_adaptive.reference.limits import JointLimit, check_limits, joint_limits
+from piecewise_adaptive.reference.limits import JointLimit, check_configuration, check_limits, joint_limits
 from piecewise_adaptive.reference.pick_and_place import PickAndPlace
 from piecewise_adaptive.reference.piecewise import PiecewisePolynomial
 from piecewise_adaptive.reference.samples import Samples, Smoothing
@@ -33,6 +33,7 @@ __all__ = [
     "Smoothing",
     "SplineKind",
     "Waypoints",
+    "check_configuration",
     "check_limits",
     "from_table",
     "joint_limits",

@@ -133,3 +133,12 @@ def check_limits(
             raise ConfigError(f"{where} position [{unit}]", float(q[row, j]), expected)
         expected = f"|speed| <= {speed[j]:.6g} {unit}/s (the joint's velocity limit{note})"
         raise ConfigError(f"{where} velocity [{unit}/s]", float(v[row, j]), expected)
+
+
+def check_configuration(q: FloatArray, robot: Robot, what: str) -> None:
+    """ConfigError when a configuration q [rad or m] (an initial state) leaves a joint's position range, naming the
+    joint, the value and the range in its unit. Limits that the URDF leaves open are skipped."""
+    for lim, value in zip(joint_limits(robot), q.tolist(), strict=True):
+        if not lim.lower - 1e-12 <= value <= lim.upper + 1e-12:
+            raise ConfigError(f"{what} of joint {lim.name!r} [{lim.unit}]", value,
+                              f"a value within its limits [{lim.lower:g}, {lim.upper:g}] {lim.unit}")
