@@ -39,7 +39,7 @@ TESTS = {
                     "tests/studies/test_detection_slots.py"],
     "estimators": ["tests/test_estimators.py", "tests/test_bank_files.py", "tests/test_realtime.py"],
     "realtime": ["tests/test_realtime.py", "tests/simulation/test_sampled.py", "tests/controllers/test_detection.py",
-                 "tests/simulation/test_mode_map.py"],
+                 "tests/simulation/test_mode_map.py", "tests/test_native.py"],
     "simulation.sampled": ["tests/simulation/test_sampled.py"],
     "simulation.continuous": ["tests/simulation/test_continuous.py", "tests/controllers/test_slotine_li.py",
                               "tests/test_two_link.py", "tests/simulation/test_error_control.py",
@@ -103,6 +103,10 @@ def run(modules: list[str]) -> None:
                             ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
         (work / "pyproject.toml").write_text(_config(module))
         (work / "judged_at").write_text(stamp)
+        # which tests reach which function, collected afresh: mutmut collects it only for tests it has not seen, so
+        # a function written since the last run (realtime's _step_python) kept only the new tests, and its mutants
+        # survived the tests that do reach it
+        (work / "mutants" / "mutmut-stats.json").unlink(missing_ok=True)
         print(f"{module}: mutmut against {' '.join(TESTS[module])}", flush=True)
         # the survivors of an earlier run first: tests may have been written since (mutmut reruns what it is named)
         again = [name for name, code in results(module).items() if _status(code) in UNKILLED]
