@@ -361,3 +361,29 @@ def test_the_environment_variable_is_read_leniently(monkeypatch: pytest.MonkeyPa
         assert native._from_environment(value) == expected
     with pytest.raises(ConfigError, match=r"environment variable PIECEWISE_ADAPTIVE_CORE.*one of"):
         native._from_environment("fastest")
+
+
+def test_two_loop_states_at_the_same_version_do_not_share_the_compiled_regressor(tmp_path: Path) -> None:
+    """The compiled Slotine–Li law caches Y per state version, keyed also by which LoopState it came from: two
+    states each set once (both at version 1) with different measurements get their own torques and rates, those of
+    the Python path, whatever the order they come in."""
+    sc = own(tmp_path, "slotine_li_bank", "sampled")
+    law = sc.build_controller()
+    assert native.compiled(law)
+    with native.using("python"):
+        reference = sc.build_controller()
+    assert not native.compiled(reference)
+    rng = np.random.default_rng(8)
+    states = []
+    for _ in range(2):
+        q, v, qd, vd, ad = rng.uniform(-0.5, 0.5, (5, 4))
+        states.append(pa.LoopState(4).set(0.1, q, v, qd, vd, ad))
+    assert states[0].version == states[1].version
+    for each in (law, reference):
+        each.begin_segment(1)
+    z = law.begin_segment(1)
+    for k in (0, 1, 0, 1, 1, 0):
+        tau, expected = law.torque(states[k], z), reference.torque(states[k], z)
+        np.testing.assert_allclose(tau, expected, rtol=1e-12, atol=1e-12)
+        rate, expected_rate = law.state_derivative(states[k], z), reference.state_derivative(states[k], z)
+        np.testing.assert_allclose(rate, expected_rate, rtol=1e-12, atol=1e-12)

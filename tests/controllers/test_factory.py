@@ -206,6 +206,10 @@ def test_build_controller_is_the_scenarios_law_and_starts_a_shared_estimate_from
         start = builder.initial_estimate(sc.modes[sc.mode_names.index(first)])
         np.testing.assert_array_equal(law.bank.estimates[0], start)  # type: ignore[attr-defined]
     assert not np.array_equal(builder.initial_estimate(sc.modes[0]), builder.initial_estimate(sc.modes[1]))
+    saved = sc.build_controller().bank.copy()  # type: ignore[attr-defined]
+    saved.estimates[:] *= 1.01
+    on_saved = pa.build_controller(sc.controller, sc.robot, sc.modes, saved)
+    assert on_saved.bank is saved  # type: ignore[attr-defined]  # a saved bank is the law's, not a fresh one
 
 
 def test_an_initial_estimate_outside_its_bounds_is_refused_before_the_run_with_advice_that_works() -> None:
