@@ -50,7 +50,10 @@ class RealtimeController:
         self.n = int(n if n is not None else reference.n)  # type: ignore[union-attr]
         robot = getattr(law, "robot", None) or next(iter(getattr(law, "robots", [])), None)
         slides = robot is not None and bool(robot.prismatic.any())  # units in messages: [rad or m] with a slide
-        self._units = ("rad or m", "rad/s or m/s", "rad/s² or m/s²") if slides else ("rad", "rad/s", "rad/s²")
+        pos, vel, acc = ("rad or m", "rad/s or m/s", "rad/s² or m/s²") if slides else ("rad", "rad/s", "rad/s²")
+        #: the inputs' names in messages, made once (q, v, a_meas, q_des, v_des, a_des)
+        self._names = (f"q [{pos}]", f"v [{vel}]", f"a_meas [{acc}]", f"q_des [{pos}]", f"v_des [{vel}]",
+                       f"a_des [{acc}]")
         self._mode: int | None = None
         self._z = np.zeros(law.n_state)
         self._z_next = np.zeros(law.n_state)  # the compiled step's output, swapped with _z when it commits
@@ -175,9 +178,9 @@ class RealtimeController:
         self, t: float, q: ArrayLike, v: ArrayLike, mode: str | int | None, a_meas: ArrayLike | None,
         q_des: ArrayLike | None, v_des: ArrayLike | None, a_des: ArrayLike | None, hint: str | None,
     ) -> FloatArray:
-        pos, vel, acc = self._units
-        q_, v_ = self._vector(q, f"q [{pos}]"), self._vector(v, f"v [{vel}]")
-        a_ = None if a_meas is None else self._vector(a_meas, f"a_meas [{acc}]")
+        names = self._names
+        q_, v_ = self._vector(q, names[0]), self._vector(v, names[1])
+        a_ = None if a_meas is None else self._vector(a_meas, names[2])
         detector = getattr(self.law, "detector", None)
         if mode is None:
             if detector is None:
@@ -255,9 +258,9 @@ class RealtimeController:
     ) -> tuple[FloatArray, FloatArray, FloatArray]:
         given = [x is not None for x in (q_des, v_des, a_des)]
         if all(given):
-            pos, vel, acc = self._units
-            return (self._vector(q_des, f"q_des [{pos}]"), self._vector(v_des, f"v_des [{vel}]"),  # type: ignore[arg-type]
-                    self._vector(a_des, f"a_des [{acc}]"))  # type: ignore[arg-type]
+            names = self._names
+            return (self._vector(q_des, names[3]), self._vector(v_des, names[4]),  # type: ignore[arg-type]
+                    self._vector(a_des, names[5]))  # type: ignore[arg-type]
         if any(given):
             named = [n for n, g in zip(("q_des", "v_des", "a_des"), given, strict=True) if g]
             raise ConfigError("desired state", named, "all of q_des, v_des, a_des, or none (to use the reference)")
