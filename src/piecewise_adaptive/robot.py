@@ -184,8 +184,8 @@ class Robot:
     @property
     def prismatic(self) -> NDArray[np.bool_]:
         """True for the joints that slide (units [m], [m/s], [N]) rather than turn ([rad], [rad/s], [N·m])."""
-        kinds = [self.model.joints[j].shortname() for j in range(1, self.model.njoints)]
-        return np.array([k.startswith("JointModelP") and "Planar" not in k for k in kinds])
+        joints = self.model.joints
+        return np.array([urdf.is_prismatic(str(joints[j].shortname())) for j in range(1, self.model.njoints)])
 
     def joint_unit(self, index: int, quantity: str = "position") -> str:
         """The unit of a joint's position, velocity, acceleration or effort: [rad] or [m], ..."""

@@ -134,7 +134,7 @@ def check_mass_matrix(model: pin.Model, where: str) -> None:
             dof = int(weak[0])
             joint, value = names[dof], float(diag[dof])
             some = "no" if value == 0.0 else "almost no"
-            unit = "kg" if model.joints[dof + 1].shortname().removeprefix("JointModel").startswith("P") else "kg·m²"
+            unit = "kg" if is_prismatic(str(model.joints[dof + 1].shortname())) else "kg·m²"
             raise RobotLoadError(
                 where, f"joint {joint!r} moves {some} mass: the links after it have {some} mass and inertia about "
                        f"its axis (D[{joint}, {joint}] = {value:.3g} {unit}, at most {SINGULAR_PIVOT_RATIO:g} of D's "
@@ -150,6 +150,12 @@ def check_mass_matrix(model: pin.Model, where: str) -> None:
                 where, f"the mass matrix D(q) is singular at q = {np.round(q, 3).tolist()} (near joint {worst!r}): "
                        "two joints move the same mass in the same way, or a link has no inertia"
             )
+
+
+def is_prismatic(shortname: str) -> bool:
+    """True for Pinocchio's prismatic joint models ('JointModelPZ', 'JointModelPrismaticUnaligned', ...)."""
+    kind = shortname.removeprefix("JointModel")
+    return kind.startswith("P") and not kind.startswith("Planar")
 
 
 def neutral_within_limits(model: pin.Model) -> FloatArray:

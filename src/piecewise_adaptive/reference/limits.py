@@ -17,6 +17,7 @@ from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.errors import ConfigError
 from piecewise_adaptive.reference.base import Reference
 from piecewise_adaptive.robot import Robot
+from piecewise_adaptive.urdf import is_prismatic
 
 _NO_LIMIT = 1e300  # Pinocchio's "unlimited" is the largest double
 _CHUNK = 100_000  # times evaluated at once by check_limits
@@ -46,12 +47,6 @@ class JointLimit:
     @property
     def has_velocity(self) -> bool:
         return math.isfinite(self.velocity)
-
-
-def is_prismatic(shortname: str) -> bool:
-    """True for Pinocchio's prismatic joint models ('JointModelPZ', 'JointModelPrismaticUnaligned', ...)."""
-    kind = shortname.removeprefix("JointModel")
-    return kind.startswith("P") and not kind.startswith("Planar")
 
 
 def joint_limits(robot: Robot) -> list[JointLimit]:
