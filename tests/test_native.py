@@ -156,6 +156,7 @@ def steps(kind: str, tmp_path: Path, core: str, limit: float | None = None) -> t
             q[k % 4] = np.nan
         try:
             outcomes.append(ctrl.step(t, q, v, mode, **call).copy())
+            outcomes.append(("loop", ctrl.saturated, ctrl.skipped, ctrl.mode))  # what the step reported
         except PiecewiseAdaptiveError as error:
             outcomes.append((type(error).__name__, str(error)))
         if k % 53 == 20:  # a time that does not advance
@@ -181,10 +182,13 @@ def test_realtime_steps_agree(tmp_path: Path, kind: str, limit: float | None) ->
             assert isinstance(b, np.ndarray)
             assert_close(a, b, "torque")
         else:
-            assert a == b  # the same error, word for word
-            failures += 1
+            assert a == b  # the same error word for word, or the same saturation, skipped count and mode
+            failures += a[0] != "loop"
     assert failures >= 11  # the NaN measurements and the repeated times, all refused
     assert_close(bank_py, bank_c, "bank")
+    reports = [a for a in python if isinstance(a, tuple) and a[0] == "loop"]
+    assert reports[-1][2] == 1  # the gap was skipped, once
+    assert any(r[1] for r in reports) is (limit is not None)  # the limit binds on some steps
 
 
 def test_a_failed_compiled_step_leaves_the_loop_as_it_was(tmp_path: Path) -> None:
