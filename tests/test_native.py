@@ -146,8 +146,10 @@ def steps(kind: str, tmp_path: Path, core: str, limit: float | None = None) -> t
         q, v = qd + rng.normal(0.0, 0.01, 4), vd + rng.normal(0.0, 0.05, 4)
         mode = ["empty", "part", "tool"][(k // 90) % 3]
         call: dict[str, Any] = {}
-        if k % 7 == 3:
-            call = {"q_des": qd, "v_des": vd, "a_des": ad}
+        if k % 7 == 3:  # a planner's state, off the reference
+            call = {"q_des": qd + 0.01, "v_des": vd - 0.02, "a_des": ad + 0.1}
+        if k % 41 == 9:  # a partial planner's state: refused
+            call = {"v_des": vd}
         if k % 11 == 5:
             call["a_meas"] = rng.normal(0.0, 1.0, 4)
         bad = k % 37 == 17
