@@ -636,5 +636,10 @@ def test_more_inputs_that_are_not_numbers_and_units_on_an_arm_with_a_slide(tmp_p
             ctrl.step(0.0, bad, v, "empty")  # type: ignore[arg-type]
     with pytest.raises(pa.ConfigError, match=r"^v \[rad/s or m/s\]: got \[0.0, nan, 0.0\], expected finite numbers"):
         ctrl.step(0.0, q, [0.0, float("nan"), 0.0], "empty")
+    with pytest.raises(pa.ConfigError, match=r"^a_meas \[rad/s² or m/s²\]: got \[nan, 0.0, 0.0\]"):
+        ctrl.step(0.0, q, v, "empty", a_meas=[float("nan"), 0.0, 0.0])
     assert np.isfinite(ctrl.step(np.array(0.0), q, v, "empty")).all()  # type: ignore[arg-type]
     assert np.isfinite(ctrl.step(np.array(1e-3), q, v, "empty")).all()  # type: ignore[arg-type]
+    nominal = pa.make_controller(sc.replace(controller=dataclasses.replace(sc.controller, kind="nominal")))
+    with pytest.raises(pa.ConfigError, match=r"^q_des \[rad or m\]: got \[0.0, nan, 0.0\]"):  # no bank: its robots
+        nominal.step(0.0, q, v, "empty", q_des=[0.0, float("nan"), 0.0], v_des=v, a_des=v)
