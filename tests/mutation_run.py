@@ -147,7 +147,8 @@ def report(path: Path, modules: list[str]) -> None:
         f"{' with uncommitted changes' if dirty else ''} on {stamp}; each module's verdicts belong to the commit"
         " in its *judged at* column (a module judged earlier has had the same source since, and tests were only"
         " added). " + " ".join([
-            "Each mutant runs against the fast tests (`-m 'not slow'`) that reach the mutated function, among the",
+            "Each mutant runs against the fast tests and those marked `mutation` (`-m 'not slow or mutation'`) that",
+            "reach the mutated function, among the",
             "module's test files (the table; `TESTS` in tests/mutation_run.py); error-message text (`raise`",
             "statements) is not mutated. A survivor is *equivalent* when no test could tell it from the original",
             "(the reason is given), or *killed since* when a test written after the run kills it (named). The score",

@@ -57,6 +57,7 @@ def test_arms_of_our_own_run_with_the_defaults(name: str, kind: str, tmp_path: P
     _check(_scenario({"urdf": f"{name}.urdf"}, arm, kind, tmp_path).run(), name)
 
 
+@pytest.mark.slow
 def test_the_ur5_cycle_needs_no_freeze() -> None:
     """The first release stopped this run at 2.223 s once freeze = ["armature"] was deleted (armatures < 0)."""
     sc = pa.load_scenario("ur5_payload_cycle").replace(duration=16.0)

@@ -105,6 +105,8 @@ def test_a_killed_writer_never_leaves_a_broken_file(tmp_path: Path) -> None:
     assert mid_write >= 6, f"only {mid_write} of {attempts} kills landed inside a write"
 
 
+@pytest.mark.slow
+@pytest.mark.mutation
 def test_warm_start_halves_the_first_visit_error() -> None:
     cold, warm = warm_start(duration=16.0)
     for c, w in zip(cold.visits(), warm.visits(), strict=True):

@@ -56,6 +56,7 @@ def test_every_error_survives_pickling_whole(error: pa.PiecewiseAdaptiveError) -
     assert back.__dict__ == error.__dict__  # the attributes (t, mode, value, choices...) and the note
 
 
+@pytest.mark.slow
 def test_a_sweep_run_refused_in_a_worker_raises_our_error_in_the_caller() -> None:
     bad = {"robot": {"example": "two_link"}, "modes": [{"name": "only"}],
            "schedule": {"kind": "periodic", "sequence": ["only"], "period": 1.0},

@@ -54,6 +54,7 @@ def _mode_strips(ax: Axes, result: pa.Result) -> int:
     return min(len(ax.patches), len(ax.collections)) if len(result.segments()) else 0
 
 
+@pytest.mark.slow
 def test_the_standard_figure_keeps_the_data_after_the_transient(runs: dict[str, pa.Result], tmp_path: Path) -> None:
     result = runs["adaptive"]
     fig = _drawn(plot_result(result, tmp_path / "a.png"))
@@ -101,6 +102,7 @@ def test_the_saturation_is_marked_on_the_input_panel(runs: dict[str, pa.Result])
     assert "torque limit hit" in [t.get_text() for t in legend.get_texts()]
 
 
+@pytest.mark.slow
 def test_single_figures_have_their_lines_limits_and_outside_legends(runs: dict[str, pa.Result]) -> None:
     result = runs["adaptive"]
     fig = _drawn(plot_tracking_error(result, "velocity"))

@@ -249,6 +249,8 @@ def _spoil(bad: str, call: dict[str, object], t_last: float | None) -> dict[str,
     return c
 
 
+@pytest.mark.slow
+@pytest.mark.mutation
 @pytest.mark.parametrize("kind", ["mode_bank", "slotine_li_bank"])
 @settings(max_examples=300)  # ~2 s each
 @given(calls=_calls())

@@ -327,6 +327,8 @@ def test_slotine_li_regressor_on_random_arms(tree: Tree, data: st.DataObject) ->
     assert _close(robot.slotine_li_regressor(q, v, v_r, a_r) @ theta, d @ a_r + c @ v_r + g), tree.urdf()
 
 
+@pytest.mark.slow
+@pytest.mark.mutation
 @given(tree=trees(), data=st.data())
 def test_a_payload_equals_the_same_body_written_in_the_urdf(tree: Tree, data: st.DataObject) -> None:
     robot = pa.Robot.from_urdf_text(tree.urdf())
@@ -353,6 +355,8 @@ def test_a_payload_equals_the_same_body_written_in_the_urdf(tree: Tree, data: st
     assert _close(carrying.inverse_dynamics(q, v, a), written.inverse_dynamics(q, v, a))
 
 
+@pytest.mark.slow
+@pytest.mark.mutation
 @given(tree=trees(), data=st.data())
 def test_a_link_override_equals_the_edited_urdf(tree: Tree, data: st.DataObject) -> None:
     robot = pa.Robot.from_urdf_text(tree.urdf())

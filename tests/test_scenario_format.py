@@ -147,6 +147,7 @@ def _build_and_start(data: dict[str, object]) -> pa.Result:
     return sc.replace(duration=min(sc.simulation.duration, 0.01)).run()  # the first 10 ms of the run
 
 
+@pytest.mark.slow
 @given(base=st.sampled_from(BASES), data=st.data())
 def test_random_scenario_dicts_raise_only_our_errors(base: str, data: st.DataObject) -> None:
     mutated = _mutate(_data(base), data.draw)
@@ -157,6 +158,7 @@ TOKENS = ["nan", "inf", "-inf", "-1", "0", "1e400", "1e308", "-1e308", '"x"', "[
           '["heavy"]', "2024-01-01", "0x10", '"""', "= 1", "[simulation]", "[[modes]]", "bogus = 1"]
 
 
+@pytest.mark.slow
 @given(base=st.sampled_from(BASES), data=st.data())
 def test_mutated_toml_files_raise_only_our_errors(
     base: str, data: st.DataObject, tmp_path_factory: pytest.TempPathFactory,

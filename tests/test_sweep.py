@@ -26,6 +26,7 @@ def _values(table: pa.SweepTable) -> list[tuple[object, ...]]:
     return [tuple(row[c] for c in table.columns if c != "stopped") for row in table.rows]
 
 
+@pytest.mark.slow
 def test_a_grid_runs_every_combination_in_order(tmp_path: Path) -> None:
     runs = pa.grid(BASE, {"controller.gamma": [0.5, 5.0], "modes.1.payloads.0.mass": [1.0, 3.0]})
     assert [r.labels for r in runs][1] == {"controller.gamma": 0.5, "modes.1.payloads.0.mass": 3.0}

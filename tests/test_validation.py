@@ -56,6 +56,7 @@ def test_it_equals_the_torque_error_of_pinocchios_rnea(arm: pa.Robot) -> None:
     assert expected > 0.01  # the check is not 0 = 0
 
 
+@pytest.mark.slow
 def test_a_run_reports_each_visit_from_its_last_estimate_and_the_bank_learns() -> None:
     """On the UR5 cycle (32 s: two visits per mode) one row per visit, each the error of the visited slot's
     estimate at the visit's last sample; the mode bank's second visit predicts better than its first

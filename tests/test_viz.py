@@ -62,6 +62,7 @@ def _fake_ur5_run(duration: float = 80.0, rate: float = 200.0) -> pa.Result:
     return result
 
 
+@pytest.mark.slow
 def test_server_binds_loopback_only_and_stops() -> None:
     server = viz.MeshcatServer().start()
     try:
@@ -74,6 +75,7 @@ def test_server_binds_loopback_only_and_stops() -> None:
     assert _port(server.web_url) not in _listening()
 
 
+@pytest.mark.slow
 def test_no_free_port_is_a_clear_error() -> None:
     held = []
     server = viz.MeshcatServer(timeout=30)
@@ -218,6 +220,7 @@ def test_live_viewer_page_shows_the_arm_and_follows_display(tmp_path: Path, chro
     assert (np.abs(a - b).sum(axis=2) > 30).mean() > 0.002
 
 
+@pytest.mark.slow
 def test_a_killed_server_ends_the_cli_with_one_line_and_nothing_left() -> None:
     proc = subprocess.Popen(
         [sys.executable, "-u", "-m", "piecewise_adaptive.cli", "run", "ur5_payload_cycle", "--duration", "20",

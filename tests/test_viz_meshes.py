@@ -80,6 +80,7 @@ def test_the_ur5_collision_meshes_get_normals(ur5: pa.Robot) -> None:
         assert np.all(lengths > 0.95), part.name  # the files' own normals are all zero
 
 
+@pytest.mark.slow
 def test_visual_meshes_are_decimated_to_the_budget(ur5: pa.Robot) -> None:
     parts = vm.parts(vm.visual_geometry(ur5, "visual"))
     total = sum(p.triangles for p in parts)

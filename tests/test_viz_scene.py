@@ -41,6 +41,7 @@ def _in_view(points: np.ndarray, eye: np.ndarray, aspect: float = viz_scene.ASPE
     return np.column_stack([rel @ right / (depth * tan * aspect), rel @ up / (depth * tan)])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["ur5", "panda", "two_link"])
 def test_the_camera_sees_the_whole_workspace_and_the_floor(name: str) -> None:
     robot = pa.Robot.from_example(name)
@@ -62,6 +63,7 @@ def test_the_camera_sees_the_whole_workspace_and_the_floor(name: str) -> None:
     assert grid["value"] is False
 
 
+@pytest.mark.slow
 def test_bounds_hold_every_tool_position_of_the_run(ur5: pa.Robot) -> None:
     qs = viz_scene.spread(ur5, 30, seed=1)
     scene, _ = _scene(ur5, qs)
@@ -82,6 +84,7 @@ def test_fit_distance_puts_the_farthest_point_on_the_edge() -> None:
     assert np.abs(_in_view(points, d * direction)).max() == pytest.approx(1.0, abs=1e-9)
 
 
+@pytest.mark.slow
 def test_the_animation_carries_the_scene_poses(ur5: pa.Robot) -> None:
     qs = viz_scene.spread(ur5, 6, seed=2)
     scene, _ = _scene(ur5, qs)

@@ -17,6 +17,7 @@ from piecewise_adaptive import VizError
 from piecewise_adaptive.viz_server import HtmlWindow, MeshcatServer, ServerWindow, TeeWindow
 
 
+@pytest.mark.slow
 def test_a_killed_server_is_an_error_naming_the_signal_within_a_second() -> None:
     with MeshcatServer() as server:
         window = ServerWindow(server, timeout=30.0)
@@ -31,6 +32,7 @@ def test_a_killed_server_is_an_error_naming_the_signal_within_a_second() -> None
     assert server.death() == "meshcat server was killed by signal 9 (SIGKILL)"
 
 
+@pytest.mark.slow
 def test_a_silent_server_is_an_error_after_the_timeout() -> None:
     with MeshcatServer() as server:
         window = ServerWindow(server, timeout=0.5)

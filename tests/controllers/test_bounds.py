@@ -75,6 +75,8 @@ def _bound_scenario(base: Path, kind: str, control: str, bound: list[float], gam
 
 @pytest.mark.parametrize(("kind", "control"), [("mode_bank", "sampled"), ("slotine_li_bank", "sampled"),
                                                ("mode_bank", "continuous")])
+@pytest.mark.slow
+@pytest.mark.mutation
 def test_a_mass_bound_that_binds_scales_its_body_and_keeps_it_consistent(tmp_path: Path, kind: str,
                                                                          control: str) -> None:
     """From the independent check: with the log-det metric, a mass bound that bound stopped the run as "too
@@ -90,6 +92,8 @@ def test_a_mass_bound_that_binds_scales_its_body_and_keeps_it_consistent(tmp_pat
                for k in range(0, len(result.t), 20) for s in range(result.theta_hat.shape[1]))
 
 
+@pytest.mark.slow
+@pytest.mark.mutation
 def test_a_mass_bound_that_leaves_out_the_true_mass_is_named_with_advice_that_works(tmp_path: Path) -> None:
     """A bound far below the true 2.0 kg at a high gain: the body's other parameters take up what the mass cannot
     until they leave the consistent set. The stop names the body and the bound (not the step); widening the bound,

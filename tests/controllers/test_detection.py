@@ -70,6 +70,8 @@ def _delays(t: np.ndarray, true: np.ndarray, used: np.ndarray, switches: list[fl
     return out
 
 
+@pytest.mark.slow
+@pytest.mark.mutation
 def test_each_switch_is_found_within_100_ms_and_only_once(modes: np.ndarray, plants: list[pa.Robot]) -> None:
     arm = pa.Robot.from_example("ur5")
     detector = Detector(arm, Detection(enabled=True), ["empty", "carrying"])
@@ -83,6 +85,8 @@ def test_each_switch_is_found_within_100_ms_and_only_once(modes: np.ndarray, pla
     assert np.count_nonzero(np.diff(used)) == len(switches)  # one decision per switch: no chatter
 
 
+@pytest.mark.slow
+@pytest.mark.mutation
 def test_noise_causes_no_false_switch_where_a_naive_rule_chatters() -> None:
     """Two modes 0.2 kg apart and 5 N·m of noise per joint and sample on the torque the detector is told: with the
     hysteresis, the noise-floor margin and the dwell, no switch in 3 s; without them (the smallest index wins at
@@ -147,6 +151,8 @@ def test_the_loops_refuse_detection_where_it_cannot_work(tmp_path: Path) -> None
         loop.step(0.001, q, v, hint="closed")
 
 
+@pytest.mark.slow
+@pytest.mark.mutation
 def test_a_run_keeps_the_mode_used_and_its_file_too(tmp_path: Path) -> None:
     import dataclasses  # noqa: PLC0415
 
@@ -243,6 +249,8 @@ def test_with_no_better_mode_and_no_new_one_the_best_is_trusted_again(modes: np.
     assert np.count_nonzero(np.diff(used)) <= 1  # no chatter between the two wrong models
 
 
+@pytest.mark.slow
+@pytest.mark.mutation
 def test_exact_models_do_not_take_a_spare_mode_after_a_switch(modes: np.ndarray, plants: list[pa.Robot]) -> None:
     """Two exact models and a spare mode never used: after each switch the filters forget the old mode at 100 1/s,
     and against an exact model's floor that outlasted novelty_dwell, so the spare was taken up for a payload that

@@ -42,6 +42,8 @@ def _run(sc: pa.Scenario, ctrl: pa.Controller) -> pa.Result:
 IDENTITY = [("rk45", 2.4e-9), ("rk4", 2.8e-11), ("sampled", 6.4e-14)]
 
 
+@pytest.mark.slow
+@pytest.mark.mutation
 @pytest.mark.parametrize(("loop", "measured"), IDENTITY)
 def test_the_filtered_power_balance_holds_exactly_along_a_run(loop: str, measured: float) -> None:
     sc = shortened("ur5_payload_cycle", period=1.0, duration=2.0, kind="mode_bank", learning="composite",
@@ -103,6 +105,8 @@ BALANCE_CASES = [("mode_bank", "composite", 9.1e-6), ("mode_bank", "concurrent",
                  ("slotine_li", "composite", 5.3e-6)]  # the single-estimate laws too
 
 
+@pytest.mark.slow
+@pytest.mark.mutation
 @pytest.mark.parametrize(("kind", "learning", "measured"), BALANCE_CASES)
 def test_lyapunov_balance_includes_the_prediction_terms(kind: str, learning: str, measured: float) -> None:
     """V(t0) − V(t1) = ∫(the law's dissipation + c (ρ ε² + κ_c θ̃ᵀA_wθ̃)) inside each segment, c = 2 for computed
@@ -133,6 +137,8 @@ def test_lyapunov_balance_includes_the_prediction_terms(kind: str, learning: str
     assert np.abs(balances).max() < 2 * measured
 
 
+@pytest.mark.slow
+@pytest.mark.mutation
 def test_a_sign_error_in_the_prediction_term_breaks_the_balance() -> None:
     """The balance test above is not blind: the composite term with the wrong sign leaves it off by far more."""
     sc = shortened("ur5_payload_cycle", period=1.0, duration=1.0, dt=5e-4, integrator="rk4", kind="mode_bank",
@@ -262,6 +268,8 @@ def test_the_scenario_file_takes_the_learning_keys(tmp_path: Path) -> None:
 
 
 
+@pytest.mark.slow
+@pytest.mark.mutation
 def test_the_ur5_cycle_learns_within_one_short_visit() -> None:
     """The fast path of the floor test: 6 s (one visit each of 3 s), both laws' code paths, concurrent learning.
     Measured: 0.57/1.2 % (mode_bank, empty/carrying) against 9.8/15 % with the gradient law alone; bound 2 %, the
@@ -291,6 +299,8 @@ def test_a_single_estimate_restarts_its_stack_with_every_mode() -> None:
     assert min(rows[1:]) > 0  # each segment did record rows
 
 
+@pytest.mark.slow
+@pytest.mark.mutation
 def test_the_stack_ridge_follows_the_data_noise_and_eases_down() -> None:
     """Clean data: once the stack has twice its rank in rows, the ridge ε is its own noise (far below the fixed
     10⁻⁴ λ_max, which left a light wrist's directions unlearnt), reached by steps of at most 100× (freed at once,

@@ -82,6 +82,8 @@ def test_lyapunov_never_increases_inside_a_segment(
     assert np.abs(result.theta_hat[-1] - result.theta_hat[0]).max() > 1e-3
 
 
+@pytest.mark.slow
+@pytest.mark.mutation
 def test_bank_keeps_inactive_estimates_and_improves_on_returns() -> None:
     sc = shortened("ur5_payload_cycle", period=1.0, duration=6.0, kind="slotine_li_bank", **UR5)
     result = sc.run()
@@ -130,6 +132,8 @@ def test_the_laws_never_read_the_acceleration(ur5: pa.Robot, rng: np.random.Gene
     assert np.allclose(moved, fresh.state_derivative(state, z.copy()), atol=1e-14)
 
 
+@pytest.mark.slow
+@pytest.mark.mutation
 def test_passivity_nominal_converges() -> None:
     sc = pa.load_scenario("thesis_case1_nominal")
     sc = sc.replace(controller=dataclasses.replace(sc.controller, kind="passivity_nominal", lam=2.0, kd=50.0))

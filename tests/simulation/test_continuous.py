@@ -119,6 +119,8 @@ def test_a_bank_of_one_reproduces_the_single_estimate_law_exactly() -> None:
     assert not np.array_equal(two_bank.q, two_single.q)
 
 
+@pytest.mark.slow
+@pytest.mark.mutation
 def test_nominal_case1_converges() -> None:
     result = pa.load_scenario("thesis_case1_nominal").run()
     last = result.t >= result.t[-1] - 10.0

@@ -81,6 +81,7 @@ def test_the_ur5_cycle_learns_on_mujoco(cycle: dict[str, pa.Visits], bank: str, 
             assert b.rms_error < s.rms_error, (bank, b.mode, b.number)
 
 
+@pytest.mark.slow
 def test_the_example_runs() -> None:
     done = subprocess.run([sys.executable, str(EXAMPLE), "--duration", "2"], capture_output=True, text=True,  # noqa: S603
                           check=False, timeout=300)

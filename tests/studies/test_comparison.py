@@ -40,6 +40,7 @@ def test_matched_gamma_scales_by_p22() -> None:
             assert np.allclose(np.asarray(scaled[mode.name].gamma)[live], effective[live] * p22)
 
 
+@pytest.mark.slow
 def test_compare_writes_a_complete_report(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     figures = record_figures(monkeypatch)
     path = compare(tmp_path, duration=0.5, progress=False)

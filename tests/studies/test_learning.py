@@ -10,6 +10,7 @@ import pytest
 from piecewise_adaptive.studies import learning
 
 
+@pytest.mark.slow
 def test_one_run_gives_validation_errors_and_the_time_to_two_percent() -> None:
     run = learning.run_one("ur5", "mode_bank", "concurrent", duration=6.0)
     assert run.stopped is None
@@ -39,6 +40,7 @@ def test_the_model_with_friction_knows_the_plants_friction() -> None:
     assert biased.simulation.viscous == 0.5
 
 
+@pytest.mark.slow
 def test_the_report_tabulates_every_run(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     jobs = [("ur5", "slotine_li_bank", "composite", "none"), ("c_biased", "mode_bank", "concurrent", "σ = 0.05 1/s")]
     monkeypatch.setattr(learning, "study_runs", lambda: jobs)
@@ -70,6 +72,7 @@ def test_condition_c_is_set_against_b_and_the_error_located_joint_by_joint() -> 
     assert learning._real_conditions([runs[1]]) == []  # no (b) run to set it against
 
 
+@pytest.mark.slow
 def test_case_one_learns_in_the_logdet_metric_and_its_plain_law_stops_with_advice_that_works() -> None:
     """The thesis's consistency = "none" with concurrent learning stops at 1.007 s (D̂ indefinite); its advice,
     consistency = "logdet", runs and learns: measured 1.58 % validation error after 3 s (the gradient law, with the
