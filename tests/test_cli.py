@@ -82,12 +82,25 @@ def test_console_script_is_installed(tmp_path: Path) -> None:
     assert result.info.name == "thesis_case1_nominal"
 
 
-@pytest.mark.slow
-def test_reproduce_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_reproduce_hands_its_options_to_the_study(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The command's options reach ``reproduce`` (whose report tests/studies/test_reproduction.py checks); a report
+    in a missing folder stops with 2 before any case runs. (It ran the quick study again: 12 s.)"""
+    from piecewise_adaptive.studies import reproduction  # noqa: PLC0415
+
+    calls: list[tuple[Path, Path | None, bool, bool]] = []
+
+    def spy(out: Path, report: Path | None = None, *, quick: bool = False, progress: bool = True) -> Path:
+        calls.append((out, report, quick, progress))
+        return (report or out / "REPORT.md")
+
+    monkeypatch.setattr(reproduction, "reproduce", spy)
     assert main(["reproduce", "--quick", "--out", str(tmp_path), "--quiet"]) == 0
-    text = (tmp_path / "REPORT.md").read_text()
-    assert "## Mode bank against the single estimate" in text
-    assert "(fig_5_14_inverse.png)" in text  # the report shows the figure it wrote
-    assert (tmp_path / "fig_5_14_inverse.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert "wrote" in capsys.readouterr().out
+    assert calls == [(tmp_path, None, True, False)]
+    assert f"wrote {tmp_path / 'REPORT.md'} and its figures in {tmp_path}" in capsys.readouterr().out
+    assert main(["reproduce", "--out", str(tmp_path), "--report", str(tmp_path / "R.md")]) == 0
+    assert calls[-1] == (tmp_path, tmp_path / "R.md", False, True)
     assert main(["reproduce", "--quick", "--report", str(tmp_path / "no" / "R.md"), "--quiet"]) == 2
+    assert len(calls) == 2  # refused before the study ran
+    assert "--report" in capsys.readouterr().err
