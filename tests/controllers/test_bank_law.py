@@ -6,9 +6,11 @@ import dataclasses
 
 import numpy as np
 import pytest
+import scipy.linalg
+from helpers import arm_urdf
 
 import piecewise_adaptive as pa
-from piecewise_adaptive.controllers.bank_law import estimate_fault
+from piecewise_adaptive.controllers.bank_law import Adaptation, estimate_fault
 from piecewise_adaptive.studies.robustness import drift_scenario, sweep_scenario
 
 
@@ -106,3 +108,51 @@ def test_an_arm_of_twelve_bodies_has_its_energy_and_faults_per_body(tmp_path: ob
     bad = truth[0].copy()
     bad[110] = -1.0  # link12.m
     assert "body 'link12' is not physically consistent (mass -1 kg" in estimate_fault(arm, bad, "D̂")
+
+
+def test_metric_roots_are_the_square_root_and_pseudo_inverse_of_the_metric() -> None:
+    """Γ^½ and its pseudo-inverse at θ̂, against the metric written from its definition: Γ = diag(γ) for
+    ``consistency = "none"``; with the log-det metric the inertial block is γ_b H_b(θ̂)⁻¹ per body, H from
+    ``consistency.hessian``. On an arm of twelve bodies (per-body arrays are read with a stride of 10), with
+    gains of either side of 1, frozen armatures (γ = 0) and a frozen body (γ_b = 0): half @ half = Γ,
+    half symmetric, and ``inverse`` is the Moore–Penrose inverse of half (inverse @ half the projector onto
+    the live parameters, 0 on the frozen ones; inverse @ half @ inverse = inverse)."""
+    arm = pa.Robot.from_urdf_text(arm_urdf(12, lengths=(0.3, 0.25, 0.2), masses=(4.0, 3.0, 2.0, 1.5, 1.0, 0.8)),
+                                  name="twelve")
+    p, nb, inertial = arm.n_parameters, 12, arm.layout.inertial
+    rng = np.random.default_rng(3)
+    theta = arm.parameters()
+    theta[inertial] *= np.repeat(rng.uniform(0.7, 1.3, nb), 10)  # consistent: each body scaled
+    gamma = rng.uniform(0.05, 3.0, p)  # both sides of 1
+    frozen = arm.layout.armature.start + np.array([0, 4, 7])
+    gamma[frozen] = 0.0
+    body_gain = rng.uniform(0.2, 20.0, (1, nb))
+    body_gain[0, 4] = 0.0  # link5 frozen
+    bank = pa.ModeBank.per_mode({"empty": theta}, robot=arm)
+    gains = [pa.ModeGains.make(100.0, 20.0, 1.0, arm.nv)]
+    h = pa.consistency.hessian(theta[inertial])
+    logdet_block = scipy.linalg.block_diag(*(g * np.linalg.inv(hb) for g, hb in zip(body_gain[0], h, strict=True)))
+    for adaptation in (Adaptation(), Adaptation(consistency="logdet", body_gain=body_gain)):
+        law = pa.AdaptiveComputedTorque(arm, bank, gains, gamma, adaptation=adaptation)
+        law.begin_segment(0)
+        half, inverse = law.metric_roots(theta)
+        metric, live = np.diag(gamma), (gamma > 0.0).astype(float)
+        if adaptation.consistency == "logdet":
+            metric[inertial, inertial] = logdet_block
+            live[inertial] = np.repeat(body_gain[0] > 0.0, 10)
+            # the log-det block's live eigenvalues span 3.4e-7 .. 173 here (measured): either side of 1
+            spectrum = np.linalg.eigvalsh(logdet_block)
+            assert spectrum[spectrum > 0.0].min() < 1e-3
+            assert spectrum.max() > 10.0
+        scale = np.abs(metric).max()
+        # measured (relative to the largest entry): half − halfᵀ 1.7e-17, half² − Γ 5.3e-13, inverse·half − projector
+        # 2.1e-14, inverse·half·inverse − inverse 9.3e-16, inverse − pinv(half) 5.2e-15 (round-off of the
+        # eigendecompositions). Bounds 20–100× those; a factor 2 anywhere in Γ^½ or its inverse is off by O(1)
+        assert np.abs(half - half.T).max() <= 1e-15 * np.abs(half).max()
+        assert np.abs(half @ half - metric).max() <= 1e-11 * scale
+        assert np.abs(inverse @ half - np.diag(live)).max() <= 1e-12
+        assert np.abs(inverse @ half @ inverse - inverse).max() <= 1e-13 * np.abs(inverse).max()
+        reference = np.linalg.pinv(half, rcond=1e-12, hermitian=True)
+        assert np.abs(inverse - reference).max() <= 1e-12 * np.abs(reference).max()
+        assert np.all(inverse[live == 0.0] == 0.0)
+        assert np.all(half[live == 0.0] == 0.0)

@@ -7,9 +7,10 @@ import dataclasses
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import friction_arm
+from helpers import arm_urdf, friction_arm
 
 import piecewise_adaptive as pa
+from piecewise_adaptive.controllers.computed_torque import SINGULAR_PIVOT_RATIO
 
 
 def _state(n: int, rng: np.random.Generator) -> pa.LoopState:
@@ -66,3 +67,66 @@ def test_nominal_computed_torque_includes_the_models_friction(mode: int, rng: np
     state = pa.LoopState(6).set(0.1, q, v, qd, vd, ad)
     expected = list(modes.values())[mode].inverse_dynamics(q, v, law.gains[mode].command(state))  # type: ignore[attr-defined]
     assert np.allclose(law.torque(state, np.zeros(0)), expected, rtol=1e-12, atol=1e-9)
+
+
+def _unchecked_law(robot: pa.Robot) -> pa.AdaptiveComputedTorque:
+    """A mode bank without the log-det metric: solve_inertia factorises D̂ by Cholesky (the check)."""
+    law = pa.make_controller(robot=robot, modes={"empty": robot},
+                             settings=pa.ControllerSettings(kind="mode_bank", consistency="none")).law
+    assert isinstance(law, pa.AdaptiveComputedTorque)
+    return law
+
+
+def test_singular_means_a_ratio_of_pivots_whatever_the_scale(rng: np.random.Generator) -> None:
+    """D̂ counts as singular by the ratio of its Cholesky pivots only: an estimate of the same arm a hundred million
+    times lighter or heavier is solved as exactly as the arm itself (D̂ scales with θ: pivots 1e-5 .. 1e4); D̂ with
+    pivots exactly SINGULAR_PIVOT_RATIO apart is still solved (two orthogonal prismatic joints: D̂ = diag(1, 1e-14)
+    exactly), a little below it refused; and the refusal names the joint of the smallest pivot, here a roll joint
+    in the middle of the arm that turns only thin rods (I_zz 1e-18 kg·m²: its pivot 1.4e-9 against 1.57)."""
+    arm = pa.Robot.from_urdf_text(arm_urdf(3, axes=("0 1 0", "0 0 1", "0 1 0")), name="roll")
+    law = _unchecked_law(arm)
+    theta = arm.parameters()
+    for scale in (1e-8, 1.0, 1e8):
+        q, r = rng.uniform(-1.0, 1.0, (2, 3))
+        dense = np.linalg.solve(arm.with_parameters(scale * theta).mass_matrix(q), r)
+        # measured: relative error 4e-16 .. 4.2e-15 against the dense solve; bound 1e-12 (a factor 2 is off by 1)
+        np.testing.assert_allclose(law.solve_inertia(q, scale * theta, r), dense, rtol=1e-12, atol=0.0)
+    rods = theta.copy()
+    rods[[19, 29]] = 1e-18  # link2.I_zz, link3.I_zz: thin rods about the roll axis, still consistent
+    assert pa.consistency.smallest_eigenvalues(rods[arm.layout.inertial]).min() > 0.0
+    with pytest.raises(pa.EstimateInertiaError, match=r"D̂ is not positive definite at joint 'joint2': every body is "
+                                                      r"consistent but D̂ is numerically singular"):
+        law.solve_inertia(np.zeros(3), rods, np.ones(3))
+
+    slides = pa.Robot.from_urdf_text(arm_urdf(2, axes=("1 0 0", "0 1 0"), prismatic=(0, 1)), name="xy")
+    law = _unchecked_law(slides)
+    tiny = 2.0**-47  # kg: link2's mass; link1's is 1 − tiny, so D̂₁₁ = 1 exactly
+    limit = SINGULAR_PIVOT_RATIO**2  # D̂₂₂ whose square root is the ratio exactly (√(x²) = x in IEEE arithmetic)
+    theta = slides.parameters()
+    theta[0:10] *= (1.0 - tiny) / theta[0]
+    theta[10:20] *= tiny / theta[10]
+    q = np.array([0.05, -0.1])
+    for d22, accepted in ((limit, True), (limit * (1.0 - 1e-6), False)):
+        theta[slides.layout.armature] = [0.0, d22 - tiny]  # exact (Sterbenz): D̂₂₂ = tiny + armature = d22
+        assert np.array_equal(slides.with_parameters(theta).mass_matrix(q), np.diag([1.0, d22]))
+        if accepted:
+            np.testing.assert_allclose(law.solve_inertia(q, theta, np.array([1.0, d22])), [1.0, 1.0], rtol=1e-15)
+        else:
+            with pytest.raises(pa.EstimateInertiaError, match="at joint 'joint2'"):
+                law.solve_inertia(q, theta, np.array([1.0, d22]))
+
+
+def test_nominal_computed_torque_at_rest_has_no_coulomb_term() -> None:
+    """At q̇ = 0 (a joint at rest) the Coulomb term friction · sign(q̇) is 0: the torque is RNEA + viscous + Coulomb
+    written out, finite, on an arm of our own with damping 0.4 N·m·s/rad and friction 0.3 N·m on every joint."""
+    text = arm_urdf(3).replace("</joint>", '<dynamics damping="0.4" friction="0.3"/></joint>')
+    arm = pa.Robot.from_urdf_text(text, friction=True)
+    law = pa.NominalComputedTorque([arm], [pa.ModeGains.make(100.0, 20.0, 1.0, 3)])
+    state = pa.LoopState(3).set(0.2, np.array([0.1, -0.4, 0.6]), np.array([0.0, 0.5, -0.2]),
+                                np.array([0.2, -0.3, 0.5]), np.array([0.1, 0.0, 0.3]), np.array([1.0, -2.0, 0.5]))
+    a_q = law.gains[0].command(state)
+    rnea = pin.rnea(arm.model, arm.data, state.q, state.v, a_q)
+    expected = rnea + 0.4 * state.v + 0.3 * np.array([0.0, 1.0, -1.0])
+    tau = law.torque(state, np.zeros(0))
+    assert np.all(np.isfinite(tau))
+    np.testing.assert_allclose(tau, expected, rtol=1e-12, atol=1e-12)

@@ -264,3 +264,21 @@ def test_gains_set_from_the_inertia_use_a_configuration_the_arm_can_reach() -> N
     start = arm.with_parameters(settings.estimate_scale * arm.parameters())  # the law's initial model
     np.testing.assert_allclose(kd, settings.kd_bandwidth * start.mass_matrix(np.array([0.0, 0.2])), rtol=1e-12)
     assert np.linalg.eigvalsh(kd).min() > 0.0
+
+
+def test_a_built_single_estimate_slotine_li_sets_every_modes_kd_from_its_own_estimate() -> None:
+    """The law ``build`` makes for kind "slotine_li" (not the builder's gains alone): K_D = k·D̂(q0) with D̂ the
+    single estimate the law starts with (0.8 of the first mode, "empty"), the same matrix in every mode, though
+    the other mode carries 1.5 kg at the wrist (its true D(q0) differs by up to 0.96 kg·m², measured)."""
+    robot = pa.Robot.from_urdf_text(arm_urdf(4, masses=(3.0, 2.0, 1.0, 0.2)))
+    modes = [pa.Mode("empty", robot), pa.Mode("carrying", robot.with_payload(1.5, [0.0, 0.0, 0.03]))]
+    q0 = np.array([0.1, 0.6, -0.8, 0.4])
+    settings = pa.ControllerSettings(kind="slotine_li", kd_bandwidth=6.0)
+    law = ControllerBuilder(settings, robot, modes, q0=q0).build()
+    assert isinstance(law, pa.SlotineLi)
+    estimate = law.bank.estimates[0]
+    np.testing.assert_allclose(estimate, 0.8 * robot.parameters(), rtol=1e-15)
+    expected = 6.0 * robot.with_parameters(estimate).mass_matrix(q0)
+    assert np.abs(modes[1].robot.mass_matrix(q0) - modes[0].robot.mass_matrix(q0)).max() > 0.5  # 0.96 measured
+    for gains in law.gains:
+        np.testing.assert_allclose(gains.kd, expected, rtol=1e-12, atol=0.0)  # measured: 0 off (the same products)

@@ -10,13 +10,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import segments, shortened
+from helpers import arm_urdf, segments, shortened
 from scipy.integrate import simpson
 
 import piecewise_adaptive as pa
 from piecewise_adaptive.controllers.bank_law import BankLaw
 from piecewise_adaptive.controllers.learning import Learning
 from piecewise_adaptive.errors import EstimateConsistencyError
+from piecewise_adaptive.estimators import Stack
 
 
 def _watch(ctrl: BankLaw, theta_true: np.ndarray, record: Callable[[BankLaw, np.ndarray, float], None]) -> None:
@@ -328,3 +329,33 @@ def test_the_stack_ridge_follows_the_data_noise_and_eases_down() -> None:
     assert ridges[0] / seen[0][1] == pytest.approx(1e-4)  # a stack too small to tell its noise: the fixed ridge
     assert np.all(ridges[1:] >= 0.01 * ridges[:-1] * (1.0 - 1e-12))  # eased down, 100× per reload at most
     assert ridges[-1] / seen[-1][1] < 1.5e-10  # the noise of clean data
+
+
+def test_the_dissipation_of_a_slow_stack_term_is_its_quadratic_form() -> None:
+    """With a stack loaded at a rate κ_c = 0.5 1/s (below 1), the learning dissipation at a segment's start (the
+    filter empty: no composite part) is κ_c θ̃ᵀA_wθ̃ > 0, and it is θ̃ᵀ times the gradient the stack term adds,
+    κ_c (A_w θ̂ − b), since a noise-free stack of the mode (y = Φ θ*) has b = A_w θ*."""
+    robot = pa.Robot.from_urdf_text(arm_urdf(3))
+    modes = {"empty": robot, "part": robot.with_payload(1.0, [0.0, 0.0, 0.05])}
+    settings = pa.ControllerSettings(kind="mode_bank", learning="concurrent", stack_rate=0.5)
+    law = pa.make_controller(robot=robot, modes=modes, settings=settings).law
+    assert isinstance(law, BankLaw)
+    truth = modes["part"].parameters()
+    p = robot.n_parameters
+    rows = np.random.default_rng(5).normal(size=(2 * p, p))
+    law.bank.stacks[1] = Stack(rows, rows @ truth)
+    z = law.begin_segment(1)
+    law.restart(np.zeros(3), np.zeros(3), z)
+    learner = law.learner
+    assert learner is not None
+    assert (learner.rho, learner.rho_c) == (0.0, 0.5)
+    theta = z[:p]
+    err = theta - truth
+    dissipation = learner.dissipation(theta, truth)
+    added = np.zeros(p)
+    learner.add_gradient(theta, added)
+    assert dissipation > 0.1  # measured 0.375
+    # measured: the definition to 0 (the same products), θ̃ᵀ(added gradient) to a relative 5e-11 (b = A_w θ* to 5e-10
+    # of |b|); bounds 1e-13 and 1e-9
+    assert dissipation == pytest.approx(0.5 * float(err @ learner.a_matrix @ err), rel=1e-13)
+    assert dissipation == pytest.approx(float(err @ added), rel=1e-9)
