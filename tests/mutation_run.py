@@ -40,7 +40,8 @@ TESTS = {
     "estimators": ["tests/test_estimators.py", "tests/test_bank_files.py", "tests/test_realtime.py"],
     "realtime": ["tests/test_realtime.py", "tests/simulation/test_sampled.py", "tests/controllers/test_detection.py",
                  "tests/simulation/test_mode_map.py", "tests/test_native.py"],
-    "simulation.sampled": ["tests/simulation/test_sampled.py"],
+    "simulation.sampled": ["tests/simulation/test_sampled.py", "tests/simulation/test_sampled_plant.py",
+                           "tests/simulation/test_mode_map.py", "tests/test_native.py"],  # native: compiled loop
     "simulation.continuous": ["tests/simulation/test_continuous.py", "tests/controllers/test_slotine_li.py",
                               "tests/test_two_link.py", "tests/simulation/test_error_control.py",
                               "tests/controllers/test_learning.py", "tests/simulation/test_mode_map.py"],

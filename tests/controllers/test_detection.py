@@ -3,13 +3,17 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
+from typing import Any, cast
 
 import numpy as np
 import pytest
+from helpers import arm_urdf
 
 import piecewise_adaptive as pa
-from piecewise_adaptive.controllers.detection import RESOLUTION, Detection, Detector
+from piecewise_adaptive.controllers.detection import RESOLUTION, Detection, Detector, auto_names
+from piecewise_adaptive.parameters import set_model_parameters
 
 
 def _rate(plant: pa.Robot, x: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -323,3 +327,118 @@ def test_a_created_slot_takes_its_sources_filters_and_leaves_snapshots_alone(pla
     for name in names:
         np.testing.assert_array_equal(getattr(detector, name), before[name])
     assert detector.created_under == (None,) * 4
+
+
+def _three_joint_detector() -> tuple[Detector, np.ndarray]:
+    """A 3-joint arm of our own with three declared modes and two created slots, and each mode's exact estimate
+    (the created slots carry the empty arm's until they are taken up); the hint "unseen" declares no mode."""
+    arm = pa.Robot.from_urdf_text(arm_urdf(3), name="three_joints")
+    payloads = [arm, arm.with_payload(1.0, [0.0, 0.0, 0.05]), arm.with_payload(0.5, [0.03, 0.0, 0.08])]
+    settings = Detection(enabled=True, new_slots=2,
+                         hints={"open": ["empty"], "closed": ["part", "tool"], "unseen": []})
+    detector = Detector(arm, settings, ["empty", "part", "tool", *auto_names(2)])
+    estimates = np.array([p.parameters() for p in payloads] + [arm.parameters()] * 2)
+    return detector, estimates
+
+
+def _assert_clean(detector: Detector, used_for: list[float]) -> None:
+    """Every filter empty, no floor, no switch yet, nothing unexplained, no slot created, no new payload."""
+    for name in ("w_p", "w_beta", "w_u", "memory", "index"):
+        assert not np.any(getattr(detector, name)), name
+    assert np.all(np.isnan(detector.floors))
+    assert (detector.power, detector.since, detector.age, detector.unexplained) == (0.0, math.inf, 0.0, 0.0)
+    assert (detector.alone, detector.closest, detector.new_payload) == (False, -1, False)
+    assert detector.created_under == (None,) * 5
+    assert detector.used_for.tolist() == used_for
+
+
+def test_a_new_detector_and_a_restarted_one_start_clean() -> None:
+    """A detector not started yet uses the first mode; a restart forgets everything a run left (filters, floors,
+    times, the created slots' hints, the closest mode) and starts at the given mode with the modes said learnt in
+    use for learn_time, and each mode's momentum from its own estimate."""
+    detector, estimates = _three_joint_detector()
+    assert (detector.started, detector.mode) == (False, 0)
+    _assert_clean(detector, [0.0] * 5)
+    q, v = np.array([0.2, -0.5, 0.8]), np.array([0.3, -0.2, 0.1])
+    detector.restart(q, v, 0, estimates)
+    for step in range(30):  # a run under the "closed" hint: every filter fills
+        detector.observe(q + 0.001 * step * v, v, 1e-3, np.array([5.0, -20.0, 3.0]), estimates, "closed")
+    detector._create(3, 1, "closed")
+    detector.used_for[3] = 0.2
+    detector._set_floor(1, 1e-3)
+    detector.unexplained, detector.closest, detector.new_payload, detector.alone = 0.05, 1, True, True
+    assert detector.power > 0.0
+    assert detector.age > 0.0
+    assert np.isfinite(detector.since)
+    changed = estimates.copy()
+    changed[2] *= 1.05  # the tool's estimate moved: its model must carry the new one
+    q1, v1 = np.array([-0.4, 0.6, -1.0]), np.array([-0.5, 0.4, 0.9])
+    detector.restart(q1, v1, 2, changed, learnt=[True, False, True, False, False])
+    assert (detector.started, detector.mode) == (True, 2)
+    _assert_clean(detector, [2.0, 0.0, 2.0, 0.0, 0.0])  # learn_time 2 s for the learnt ones
+    arm = detector.robot
+    expected = np.array([arm.with_parameters(theta).mass_matrix(q1) @ v1 for theta in changed])
+    # measured: 2.2e-16 N·m·s apart (the same CRBA, its upper triangle mirrored); 1e-12 leaves 4000×, and a model
+    # that kept the old estimate would be 5 % (about 1e-2) off
+    np.testing.assert_allclose(detector.p_last, expected, rtol=0.0, atol=1e-12)
+
+
+def test_a_hint_allows_its_modes_and_the_created_slots_taken_up_under_it() -> None:
+    """No hint: every mode. A hint: its declared modes, every created slot not taken up yet (a new payload may come
+    under any hint) and the created slots taken up under it, not those taken up under another; as integer indices,
+    even where nothing is left (they index the per-mode arrays)."""
+    detector, estimates = _three_joint_detector()
+    detector.restart(np.zeros(3), np.zeros(3), 0, estimates)
+
+    def allowed(hint: str | None) -> list[int]:
+        out = detector._allowed(hint, 5)
+        assert out.dtype == np.int64
+        indices: list[int] = out.tolist()
+        return indices
+
+    hints = ("open", "closed", "unseen")
+    assert allowed(None) == [0, 1, 2, 3, 4]
+    assert [allowed(h) for h in hints] == [[0, 3, 4], [1, 2, 3, 4], [3, 4]]
+    detector._create(3, 1, "closed")  # auto-1 taken up for a payload under "closed"
+    detector.used_for[3] = 0.2
+    assert [allowed(h) for h in hints] == [[0, 4], [1, 2, 3, 4], [4]]
+    detector._create(4, 0, "open")  # auto-2 under "open": none is left for "unseen"
+    detector.used_for[4] = 0.1
+    assert [allowed(h) for h in hints] == [[0, 4], [1, 2, 3], []]
+    assert allowed(None) == [0, 1, 2, 3, 4]
+
+
+def test_only_the_estimates_that_changed_are_written_into_the_models(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Writing θ̂ into a model costs a pass over its bodies at every sample: only a mode whose estimate changed is
+    written, and the one written carries the new estimate. A snapshot restored replays the same steps exactly."""
+    written: list[np.ndarray] = []
+
+    def counting(model: Any, layout: Any, theta: np.ndarray) -> None:
+        written.append(theta.copy())
+        set_model_parameters(model, layout, theta)
+
+    monkeypatch.setattr("piecewise_adaptive.controllers.detection.set_model_parameters", counting)
+    detector, estimates = _three_joint_detector()
+    q, v = np.array([0.1, -0.6, 0.9]), np.array([0.4, 0.2, -0.3])
+    detector.restart(q, v, 0, estimates)
+    assert len(written) == 5 + 5  # zeros when built, then the estimates
+    written.clear()
+
+    def run(theta: np.ndarray, steps: int) -> None:
+        for step in range(steps):
+            detector.observe(q + 0.001 * step * v, v, 1e-3, np.array([4.0, -18.0, 2.5]), theta, None)
+
+    run(estimates, 5)
+    assert written == []  # nothing changed
+    changed = estimates.copy()
+    changed[0] *= 1.01  # the mode in use adapted
+    saved = detector.snapshot()
+    run(changed, 5)
+    assert len(written) == 1
+    np.testing.assert_array_equal(written[0], changed[0])
+    first = detector.snapshot()
+    detector.restore(saved)
+    run(changed, 5)
+    replayed, kept = cast("tuple[Any, ...]", detector.snapshot()), cast("tuple[Any, ...]", first)
+    for a, b in zip(replayed, kept, strict=True):  # every field, the created slots' hints too
+        np.testing.assert_array_equal(a, b)
