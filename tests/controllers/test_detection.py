@@ -442,3 +442,34 @@ def test_only_the_estimates_that_changed_are_written_into_the_models(monkeypatch
     replayed, kept = cast("tuple[Any, ...]", detector.snapshot()), cast("tuple[Any, ...]", first)
     for a, b in zip(replayed, kept, strict=True):  # every field, the created slots' hints too
         np.testing.assert_array_equal(a, b)
+
+
+def test_a_hint_takes_created_slots_only_as_new_payloads() -> None:
+    """When a hint rules out the mode in use, a created slot not taken up is no candidate (its index is a copy, not a
+    model): a declared mode the hint allows is taken. A hint that allows only such slots takes one up as a new
+    payload (filters copied, the hint recorded, from the closest learnt mode); one that allows none keeps the mode.
+    (It jumped into auto-1 under "closed" without taking it up, and neither "closed" nor "open" allowed it after.)"""
+    detector, estimates = _three_joint_detector()
+    arm = pa.Robot.from_urdf_text(arm_urdf(3), name="three_joints")
+    q, v = np.array([0.2, -0.5, 0.8]), np.zeros(3)
+    torque = arm.inverse_dynamics(q, v, np.zeros(3))  # the empty arm held still: the gripper closed, nothing lifted
+    detector.restart(q, v, 0, estimates, learnt=[True, False, False, False, False])
+    mode = detector.observe(q, v, 1e-3, torque, estimates, hint="closed")
+    assert mode in (1, 2)  # part or tool
+    assert not detector.new_payload
+    assert detector.created_under == (None,) * 5
+    assert detector.observe(q, v, 1e-3, torque, estimates, hint="open") == 0  # back to the learnt empty arm
+    assert detector.observe(q, v, 1e-3, torque, estimates, hint="unseen") == 3  # only created slots: auto-1 taken up
+    assert detector.new_payload
+    assert (detector.closest, detector.created_under) == (0, (None, None, None, "unseen", None))
+    assert detector.observe(q, v, 1e-3, torque, estimates, hint="unseen") == 3  # taken up: a candidate under "unseen"
+    assert not detector.new_payload
+    assert detector._allowed("closed", 5).tolist() == [1, 2, 4]  # and not under another hint
+
+    detector, estimates = _three_joint_detector()
+    detector.restart(q, v, 0, estimates, learnt=[True, False, False, False, False])
+    detector._create(3, 0, "open")
+    detector._create(4, 0, "closed")
+    detector.used_for[3:] = 0.1
+    assert detector.observe(q, v, 1e-3, torque, estimates, hint="unseen") == 0  # no slot left for it: kept
+    assert not detector.new_payload

@@ -236,9 +236,17 @@ class Detector:
         self.alone = allowed.size == 1  # the hint leaves no other mode: nothing to distrust the one in use for
         learnt = allowed[self.used_for[allowed] >= s.learn_time]
         if not np.any(allowed == self.mode):  # the hint rules the mode in use out: the best mode it allows, now
-            pool = learnt if learnt.size else allowed
-            self.mode, self.since, self.unexplained = int(pool[np.argmin(self.index[pool])]), 0.0, 0.0
-            return self.mode
+            untaken = self.auto[allowed] & (self.used_for[allowed] == 0.0)  # their indices are copies: not models yet
+            pool = learnt if learnt.size else allowed[~untaken]
+            if pool.size:
+                self.mode, self.since, self.unexplained = int(pool[np.argmin(self.index[pool])]), 0.0, 0.0
+                return self.mode
+            if allowed.size:  # only created slots not taken up: a new payload under it, from the closest learnt model
+                known = np.flatnonzero(self.used_for >= s.learn_time)
+                self.closest = int(known[np.argmin(self.index[known])]) if known.size else self.mode
+                self.mode, self.since, self.unexplained, self.new_payload = int(allowed[0]), 0.0, 0.0, True
+                self._create(self.mode, self.closest, hint)
+            return self.mode  # (a hint that allows no slot any more: the mode in use is kept)
         if self.age < 1.0 / s.bandwidth + 1.0 / s.forgetting:  # the filters are still filling
             return self.mode
         candidates = np.union1d(learnt, [self.mode])
