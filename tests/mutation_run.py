@@ -1,7 +1,10 @@
 """``make mutate``: mutmut over the core, one worker, module by module; then docs/mutation.md.
 
     python tests/mutation_run.py run MODULE...   # mutants of each module without a verdict yet (cached in mutants/)
-    python tests/mutation_run.py report PATH     # the report from the results and tests/mutation_notes.toml
+    python tests/mutation_run.py report PATH MODULE...  # the report from the results and tests/mutation_notes.toml
+    python tests/mutation_run.py sample MODULE SIZE SEED  # a random sample of the mutants not run (names printed),
+                                                          # for `mutmut run NAME...` in mutants/MODULE: the report
+                                                          # then estimates the whole module's score from it
 
 A module is a dotted name under ``piecewise_adaptive`` ("robot", "controllers", "simulation.sampled"); each runs in
 its own working copy mutants/<module>/, whose pyproject narrows [tool.mutmut] to that module and the test files of
@@ -15,6 +18,7 @@ from __future__ import annotations
 
 import datetime
 import json
+import math
 import os
 import shutil
 import subprocess
@@ -136,6 +140,59 @@ def _status(code: int | None) -> str:
     return STATUS.get(code, "suspicious")
 
 
+def _verdict(name: str, code: int | None, notes: dict[str, dict[str, str]]) -> str:
+    """killed (a timeout or a test written since included), equivalent, unkilled, or not run."""
+    status = _status(code)
+    if status in UNKILLED:
+        note = notes.get(name, {})
+        return "equivalent" if "equivalent" in note else "killed" if "killed_by" in note else "unkilled"
+    return "not run" if status == "not run" else "killed"
+
+
+def _wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """The 95 % Wilson score interval of a proportion k/n."""
+    centre, half = (k + z * z / 2) / (n + z * z), z * math.sqrt(k * (n - k) / n + z * z / 4) / (n + z * z)
+    return centre - half, centre + half
+
+
+def _estimate(module: str, res: dict[str, int | None], notes: dict[str, dict[str, str]]) -> str:
+    """The whole module's score estimated from a uniform random sample of the mutants a run left (``sample.json``
+    in its working copy, written by ``sample``): the judged rest counted as they are, the sample's kill rate (95 %
+    Wilson interval) applied to the mutants not run. Empty without a sample."""
+    path = WORK / module / "sample.json"
+    if not path.is_file():
+        return ""
+    drawn = json.loads(path.read_text())
+    sample = set(drawn["names"])
+    verdicts = Counter(_verdict(n, res[n], notes) for n in sample)
+    judged = verdicts["killed"] + verdicts["unkilled"]
+    if not judged:
+        return f"; a random sample of {len(sample)} of the {drawn['from']} not run is not judged yet"
+    rest = Counter(_verdict(n, c, notes) for n, c in res.items() if n not in sample)
+    # the mutants not run (the sample's population): the sample's share of equivalents left out, its kill rate in
+    live = (rest["not run"] + len(sample)) * judged / (judged + verdicts["equivalent"])
+    low, high = _wilson(verdicts["killed"], judged)
+    known, total = rest["killed"], rest["killed"] + rest["unkilled"] + live
+
+    def whole(rate: float) -> float:
+        return 100.0 * (known + rate * live) / total
+
+    return (f"; the whole module estimated {whole(verdicts['killed'] / judged):.1f} % (95 %: {whole(low):.1f}–"
+            f"{whole(high):.1f} %) from a random sample of {judged} judged of the {drawn['from']} not run"
+            f" ({verdicts['killed']} killed, {verdicts['unkilled']} not, {verdicts['equivalent']} equivalent)")
+
+
+def sample(module: str, size: int, seed: int) -> None:
+    """Draw ``size`` of the module's mutants not run yet, uniformly (``seed``), into its sample.json; print their
+    names, which ``mutmut run NAME...`` in the working copy then judges first."""
+    import random  # noqa: PLC0415
+
+    left = sorted(n for n, c in results(module).items() if c is None)
+    names = sorted(random.Random(seed).sample(left, min(size, len(left))))  # noqa: S311 (a sample, not a secret)
+    (WORK / module / "sample.json").write_text(json.dumps({"seed": seed, "from": len(left), "names": names}, indent=1))
+    print(" ".join(names))
+
+
 def report(path: Path, modules: list[str]) -> None:
     notes = tomllib.loads(NOTES.read_text()) if NOTES.is_file() else {}
     commit = _commit()
@@ -172,7 +229,7 @@ def report(path: Path, modules: list[str]) -> None:
         if not judged:
             score = "–"
         elif count["not run"]:  # a run stopped part-way: the score of the mutants judged, said as such
-            score = f"{100.0 * killed / judged:.1f} % of {judged} judged"
+            score = f"{100.0 * killed / judged:.1f} % of {judged} judged" + _estimate(module, res, notes)
         else:
             score = f"{100.0 * killed / judged:.1f} %"
         files = ", ".join(f.removeprefix("tests/") for f in TESTS[module])
@@ -194,5 +251,7 @@ def report(path: Path, modules: list[str]) -> None:
 if __name__ == "__main__":
     if sys.argv[1] == "run":
         run(sys.argv[2:])
+    elif sys.argv[1] == "sample":
+        sample(sys.argv[2], int(sys.argv[3]), int(sys.argv[4]))
     else:
         report(Path(sys.argv[2]), sys.argv[3:])
