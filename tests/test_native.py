@@ -393,3 +393,28 @@ def test_two_loop_states_at_the_same_version_do_not_share_the_compiled_regressor
         np.testing.assert_allclose(tau, expected, rtol=1e-12, atol=1e-12)
         rate, expected_rate = law.state_derivative(states[k], z), reference.state_derivative(states[k], z)
         np.testing.assert_allclose(rate, expected_rate, rtol=1e-12, atol=1e-12)
+
+
+def test_the_gap_rule_follows_a_rate_that_changes_while_compiled(tmp_path: Path) -> None:
+    """The gap rule (a step more than max_gap typical periods after the last one does not adapt) takes the median
+    of the last periods, compiled steps' included: 12 steps at 1 ms, then 12 at 5 ms, all but the first compiled,
+    then one 30 ms later is not a gap (6 periods of 5 ms), and one 80 ms later is (16). With the compiled steps'
+    periods left out, the median stayed at the first Python steps' and the 30 ms step counted as a gap."""
+    sc = own(tmp_path, "mode_bank", "sampled")
+    ctrl = pa.make_controller(sc)
+    assert ctrl.law._native is not None  # type: ignore[attr-defined]
+    python_steps: list[float] = []
+    original = ctrl._step_python
+    ctrl._step_python = lambda *a, **k: python_steps.append(a[0]) or original(*a, **k)  # type: ignore[method-assign]
+    t = 0.0
+    for h in [1e-3] * 12 + [5e-3] * 12:
+        t += h
+        qd, vd, _ = sc.reference.evaluate(t)
+        ctrl.step(t, qd, vd, "empty")
+    assert python_steps == [1e-3]  # the first step only: the others compiled
+    assert ctrl.skipped == 0
+    for gap, skipped in ((0.030, 0), (0.080, 1)):
+        t += gap
+        qd, vd, _ = sc.reference.evaluate(t)
+        ctrl.step(t, qd, vd, "empty")
+        assert ctrl.skipped == skipped, gap
