@@ -418,3 +418,65 @@ def test_the_gap_rule_follows_a_rate_that_changes_while_compiled(tmp_path: Path)
         qd, vd, _ = sc.reference.evaluate(t)
         ctrl.step(t, qd, vd, "empty")
         assert ctrl.skipped == skipped, gap
+
+
+@pytest.mark.parametrize("kind", ["mode_bank", "slotine_li_bank"])
+def test_the_compiled_sampled_loop_takes_every_sample_but_the_first_the_last_and_the_switches(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, kind: str,
+) -> None:
+    """The compiled core's reason to be: in the sampled loop, Python's step runs only where the mode is told anew
+    (the first sample and the sample at each switch; the sample just before one whose period ends at it in
+    floating point) and at the last; 6 of 601 samples here. A block cut short or never started would give the same
+    run (the paths agree to 1e-12), only in Python."""
+    sc = own(tmp_path, kind, "sampled")
+    times: list[float] = []
+    step = pa.RealtimeController.step
+
+    def counted(self: pa.RealtimeController, t: float, *args: Any, **kwargs: Any) -> Any:
+        times.append(float(t))
+        return step(self, t, *args, **kwargs)
+
+    monkeypatch.setattr(pa.RealtimeController, "step", counted)
+    with native.using("native"):
+        result = sc.run()
+    switches = [s.start for s in sc.schedule.segments(1.2)[1:]]
+    assert switches == pytest.approx([0.37, 0.74, 1.11])
+    assert len(result.t) == 601
+    assert times[0] == 0.0
+    assert times[-1] == pytest.approx(1.2)
+    period = 1.0 / sc.simulation.control_rate
+    for t in times[1:-1]:
+        assert min(abs(t - s) for s in switches) <= period + 1e-9, t
+    assert len(times) <= 2 + 2 * len(switches)
+
+
+def test_a_switch_inside_the_period_of_a_compiled_blocks_last_sample_is_left_to_python(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """A compiled block runs to the sample before the last (600 samples at 500 Hz: one block); a switch at 1.199 s
+    falls inside the period of that sample, which must end the block one sample early: its period is split at the
+    switch by Python (so the runs agree to 1e-12), and it is the only Python step besides the first and the last
+    (the switch's). A block that took it ran the plant past the switch in the old mode; one cut two samples early
+    left one more to Python."""
+    (tmp_path / "own4.urdf").write_text(arm_urdf(4, masses=(4.0, 2.5, 1.2, 0.5)))
+    sc = pa.Scenario.from_dict({
+        "robot": {"urdf": "own4.urdf"},
+        "modes": [{"name": "empty"}, {"name": "part", "payloads": [{"mass": 1.5, "com": [0.02, 0.0, 0.05]}]}],
+        "schedule": {"kind": "periodic", "sequence": ["empty", "part"], "period": 1.199},
+        "reference": {"kind": "fourier", "base_frequency": 0.5, "harmonics": 3, "fraction": 0.5},
+        "controller": {"kind": "mode_bank", "initial_estimate": {"source": "true", "scale": 0.7}},
+        "simulation": {"duration": 1.2, "control": "sampled", "control_rate": 500.0, "dt": 1e-3},
+    }, tmp_path)
+    python, compiled = both(sc)
+    assert_same_run(python, compiled)
+    times: list[float] = []
+    step = pa.RealtimeController.step
+
+    def counted(self: pa.RealtimeController, t: float, *args: Any, **kwargs: Any) -> Any:
+        times.append(float(t))
+        return step(self, t, *args, **kwargs)
+
+    monkeypatch.setattr(pa.RealtimeController, "step", counted)
+    with native.using("native"):
+        sc.run()
+    assert times == pytest.approx([0.0, 1.198, 1.2])  # the first, the sample whose period holds it, the last
