@@ -12,7 +12,7 @@ from helpers import arm_urdf
 import piecewise_adaptive as pa
 from piecewise_adaptive import native
 from piecewise_adaptive.controllers.base import Controller, LoopState
-from piecewise_adaptive.simulation.sampled import simulate_sampled, torque_limits
+from piecewise_adaptive.simulation.sampled import _Grid, simulate_sampled, torque_limits
 from piecewise_adaptive.studies.sampled_loop import condition_scenario
 
 
@@ -327,3 +327,20 @@ def test_coulomb_friction_from_rest_stays_finite() -> None:
     result = sc.run()
     assert np.isfinite(result.v).all()
     assert np.abs(result.v[-1]).max() > 0.0
+
+
+def test_the_loops_reference_grid_is_the_reference_at_any_time() -> None:
+    """The sampled loop hands its controller the reference read by sample index (blocks of 2048): at sample times,
+    off them and many at once it is the reference itself, bit for bit, also across a block's end."""
+    reference = pa.load_scenario("ur5_payload_cycle").reference
+    period = 1e-3
+    grid = _Grid(reference, period)
+    for k in (0, 1, 2047, 2048, 5000, 3):  # across the blocks, and back
+        for a, b in zip(grid.evaluate(k * period), reference.evaluate_many(np.array([k * period])), strict=True):
+            np.testing.assert_array_equal(a, b[0])
+    for a, b in zip(grid.evaluate(0.0105), reference.evaluate(0.0105), strict=True):  # not a sample time
+        np.testing.assert_array_equal(a, b)
+    times = np.linspace(0.0, 3.0, 17)
+    for a, b in zip(grid.evaluate_many(times), reference.evaluate_many(times), strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert grid.n == reference.n == 6
