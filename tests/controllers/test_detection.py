@@ -473,3 +473,19 @@ def test_a_hint_takes_created_slots_only_as_new_payloads() -> None:
     detector.used_for[3:] = 0.1
     assert detector.observe(q, v, 1e-3, torque, estimates, hint="unseen") == 0  # no slot left for it: kept
     assert not detector.new_payload
+
+
+def test_a_snapshot_restored_twice_gives_the_same_state_twice() -> None:
+    """A failed step restores the snapshot taken before it; a loop may fail twice from the same one. The times in
+    use, which observe adds to in place, came back advanced the second time ([0.5, 0] instead of [0, 0])."""
+    detector, estimates = _three_joint_detector()
+    q, v = np.array([0.2, -0.5, 0.8]), np.zeros(3)
+    detector.restart(q, v, 0, estimates)
+    saved = detector.snapshot()
+    torque = pa.Robot.from_urdf_text(arm_urdf(3), name="three_joints").inverse_dynamics(q, v, np.zeros(3))
+    for _ in range(2):
+        detector.restore(saved)
+        assert detector.used_for.tolist() == [0.0] * 5
+        for _ in range(4):
+            detector.observe(q, v, 0.125, torque, estimates)
+        assert detector.used_for.tolist() == [0.5, 0.0, 0.0, 0.0, 0.0]

@@ -373,4 +373,5 @@ class Detector:
         (self.p_last, self.beta_last, self.w_p, self.w_beta, self.w_u, self.memory, self.index, self.power,
          self.floors, self.since, self.age, self.mode, self.started, self.used_for, self.unexplained,
          self.alone, self.created_under) = values
+        self.used_for = self.used_for.copy()  # observe adds to it in place: the snapshot may be restored again
         self._loaded = np.full_like(self._loaded, np.nan)  # reloaded on the next step
