@@ -48,7 +48,7 @@ class UnknownNameError(PiecewiseAdaptiveError, KeyError):
         self.kind = kind
         self.name = name
         self.choices = sorted(str(c) for c in choices)
-        listed = ", ".join(repr(c) for c in self.choices[:60])
+        listed = ", ".join(repr(c) for c in self.choices[:60]) or "none"
         more = "" if len(self.choices) <= 60 else f", ... ({len(self.choices)} in all)"
         super().__init__(f"unknown {kind} {name!r}; valid choices: {listed}{more}")
 

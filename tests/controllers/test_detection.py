@@ -489,3 +489,32 @@ def test_a_snapshot_restored_twice_gives_the_same_state_twice() -> None:
         for _ in range(4):
             detector.observe(q, v, 0.125, torque, estimates)
         assert detector.used_for.tolist() == [0.5, 0.0, 0.0, 0.0, 0.0]
+
+
+def test_a_created_slot_of_no_known_hint_is_a_candidate_under_every_hint() -> None:
+    """A bank file keeps the created slots found, not the hints they were found under; a slot loaded so (learnt,
+    hint unknown), like one taken up without a hint, is allowed under every hint. (Found by an independent check:
+    after a reload a hint that lists no declared mode allowed nothing, and the 3 kg it was for ran as empty.)"""
+    detector, estimates = _three_joint_detector()
+    q, v = np.array([0.2, -0.5, 0.8]), np.zeros(3)
+    torque = pa.Robot.from_urdf_text(arm_urdf(3), name="three_joints").inverse_dynamics(q, v, np.zeros(3))
+    detector.restart(q, v, 0, estimates, learnt=[True, False, False, True, False])  # auto-1 from a saved bank
+    assert [detector._allowed(h, 5).tolist() for h in ("open", "closed", "unseen")] == [[0, 3, 4], [1, 2, 3, 4],
+                                                                                        [3, 4]]
+    assert detector.observe(q, v, 1e-3, torque, estimates, hint="unseen") == 3  # the learnt slot, not a new one
+    assert not detector.new_payload
+    detector._create(4, 0, "closed")
+    detector.used_for[4] = 0.1
+    assert detector._allowed("unseen", 5).tolist() == [3]  # one taken up under another hint is that hint's
+
+
+def test_a_hint_to_a_detecting_controller_without_hints_says_so() -> None:
+    import dataclasses  # noqa: PLC0415
+
+    sc = pa.load_scenario("ur5_payload_cycle")
+    loop = pa.RealtimeController(dataclasses.replace(sc, controller=dataclasses.replace(
+        sc.controller, detection=Detection(enabled=True))).build_controller(), sc.reference, sc.mode_names)
+    q, v, _ = sc.reference.evaluate(0.0)
+    loop.step(0.0, q, v)
+    with pytest.raises(pa.UnknownNameError, match=r"^unknown detection hint 'closed'; valid choices: none$"):
+        loop.step(0.001, q, v, hint="closed")  # (the list of choices ended empty: "valid choices: ")

@@ -301,12 +301,14 @@ class Detector:
         return p, beta
 
     def _allowed(self, hint: str | None, k: int) -> IntArray:
-        """The modes a hint allows: its declared ones, the created slots taken up under it, the slots not taken up."""
+        """The modes a hint allows: its declared ones, the created slots taken up under it or under no known hint,
+        the slots not taken up."""
         if hint is None:
             return np.arange(k)
         if not self.settings.new_slots:
             return self.allowed[hint]
-        mine = [i for i in np.flatnonzero(self.auto) if self.used_for[i] == 0.0 or self.created_under[i] == hint]
+        # (a slot of unknown hint, created without one or loaded from a bank file, which keeps no hints: under any)
+        mine = [i for i in np.flatnonzero(self.auto) if self.created_under[i] in (None, hint)]
         return np.union1d(self.allowed[hint], np.array(mine, dtype=np.int64))
 
     def _create(self, slot: int, source: int, hint: str | None) -> None:
