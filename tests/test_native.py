@@ -480,3 +480,70 @@ def test_a_switch_inside_the_period_of_a_compiled_blocks_last_sample_is_left_to_
     with native.using("native"):
         sc.run()
     assert times == pytest.approx([0.0, 1.198, 1.2])  # the first, the sample whose period holds it, the last
+
+
+def _python_steps(monkeypatch: pytest.MonkeyPatch) -> list[float]:
+    """The times of the steps the sampled loop leaves to Python (RealtimeController.step), from now on."""
+    times: list[float] = []
+    step = pa.RealtimeController.step
+
+    def counted(self: pa.RealtimeController, t: float, *args: Any, **kwargs: Any) -> Any:
+        times.append(float(t))
+        return step(self, t, *args, **kwargs)
+
+    monkeypatch.setattr(pa.RealtimeController, "step", counted)
+    return times
+
+
+def test_a_differenced_acceleration_runs_compiled_as_in_python(tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+                                                               ) -> None:
+    """q̈ as a backward difference of the measured velocities (the plant's q̈ never computed): the compiled sampled
+    loop takes every sample but the first, the last and those at the 3 switches, and the run is Python's to 1e-12."""
+    sc = own(tmp_path, "mode_bank", "sampled", simulation={"acceleration": "finite_difference"})
+    python, compiled = both(sc)
+    assert_same_run(python, compiled)
+    assert np.abs(compiled.theta_hat[-1] - compiled.theta_hat[0]).max() > 1e-3  # the law adapted on it
+    times = _python_steps(monkeypatch)
+    with native.using("native"):
+        sc.run()
+    assert 2 < len(times) <= 2 + 2 * 3
+
+
+class _SeededGaps(pa.RealtimeController):
+    """The sampled loop's controller with max_gap = 0.5 and a history of 8 periods (3 of 0.1 ms, 5 of 1000 s, as
+    after irregular steps), its gap set from them by the rule (0.5 × the median, 1000 s: 500 s)."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **{**kwargs, "max_gap": 0.5})
+        self._periods = [1e-4] * 3 + [1e3] * 5
+        self._gap = self.max_gap * sorted(self._periods)[len(self._periods) // 2]
+
+
+def test_the_gap_rule_after_a_compiled_block_is_the_median_of_the_last_periods(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """A compiled block of one sample (k = 1: a switch at 5 ms inside the period of sample 2) leaves the loop's gap
+    rule where Python's steps would: max_gap × the median of the last 9 periods. After it they are 3 of 0.1 ms,
+    2 ms (sample 1's) and 5 of 1000 s: the median is 1000 s, the gap 500 s, so the Python step at k = 2 (2 ms
+    later) adapts. The block's lower third (2 ms: a gap of 1 ms) or max_gap over the median (0.5 ms) would make it
+    a gap, the step would not adapt, and the estimate would differ from Python's, which agrees to 1e-12."""
+    from piecewise_adaptive.simulation import sampled  # noqa: PLC0415  (the loop's own module)
+
+    (tmp_path / "own4.urdf").write_text(arm_urdf(4, masses=(4.0, 2.5, 1.2, 0.5)))
+    sc = pa.Scenario.from_dict({
+        "robot": {"urdf": "own4.urdf"},
+        "modes": [{"name": "empty"}, {"name": "part", "payloads": [{"mass": 1.5, "com": [0.02, 0.0, 0.05]}]}],
+        "schedule": {"kind": "periodic", "sequence": ["empty", "part"], "period": 0.005},
+        "reference": {"kind": "fourier", "base_frequency": 0.5, "harmonics": 3, "fraction": 0.5},
+        "controller": {"kind": "mode_bank", "initial_estimate": {"source": "true", "scale": 0.7}},
+        "simulation": {"duration": 0.012, "control": "sampled", "control_rate": 500.0, "dt": 1e-3},
+    }, tmp_path)
+    monkeypatch.setattr(sampled, "RealtimeController", _SeededGaps)
+    python, compiled = both(sc)
+    assert_same_run(python, compiled)
+    moved = np.abs(python.theta_hat[2] - python.theta_hat[1]).max()
+    assert moved > 1e-5 * np.abs(python.theta_hat[1]).max()  # the step at k = 2 adapted: measured 1.9e-5 relative
+    times = _python_steps(monkeypatch)
+    with native.using("native"):
+        sc.run()
+    assert times == pytest.approx([0.0, 0.004, 0.006, 0.010, 0.012])  # samples 1 and 4 compiled, the rest Python

@@ -124,3 +124,51 @@ def test_the_base_loop_over_samples_reads_each_samples_mode_slot(kind: str) -> N
     batched = law.lyapunov_many(trace, theta_true)
     np.testing.assert_allclose(pa.Controller.lyapunov_many(law, trace, theta_true), batched, rtol=1e-10)
     assert np.unique(batched).size == samples
+
+
+class _OneSlot(_Constant):
+    """A law of one's own with one estimate slot and no bank: V reads z, so the slot it is handed shows."""
+
+    n_state = 3
+
+    @property
+    def estimate_shape(self) -> tuple[int, int]:
+        return (1, 3)
+
+    def lyapunov(self, state: pa.LoopState, z: np.ndarray, theta_true: np.ndarray) -> float:
+        return float(z @ np.array([1.0, 10.0, 100.0]))
+
+
+def test_a_law_without_a_bank_learns_nothing_and_reads_its_one_slot_by_an_integer_index() -> None:
+    """The defaults a law of one's own inherits: ``observe`` reports no change (nothing learnt, z untouched, so a
+    continuous loop may reuse f(x_new)) whatever it is handed; ``slot_of_mode`` is the integer index 0, which
+    the base loop over samples and ``Trace.active`` index the logged estimates with: each sample's V is that of
+    its own logged estimate, θ̂ = (k, 2k, 3k) at sample k, computed here as k·(1 + 20 + 300)."""
+    law = _OneSlot()
+    z = np.array([1.0, 2.0, 3.0])
+    for rest in ((), ((0.5, None), np.ones(2), None), ((0.5, np.ones(4)), np.ones(2), "closed")):
+        assert law.observe(np.zeros(2), np.ones(2), z, 1e-3, *rest) is False
+    assert z.tolist() == [1.0, 2.0, 3.0]
+    slots = law.slot_of_mode()
+    assert slots.dtype.kind == "i"
+    assert slots.tolist() == [0]
+    samples = 4
+    t = np.linspace(0.0, 0.3, samples)
+    q = np.zeros((samples, 2))
+    estimates = (np.arange(samples, dtype=float)[:, None] * np.array([1.0, 2.0, 3.0]))[:, None, :]
+    trace = Trace(t, q, q, q, q, np.zeros(samples, dtype=np.int64), estimates)
+    assert np.array_equal(trace.active(slots), estimates[:, 0])
+    assert law.lyapunov_many(trace, np.zeros((1, 3))).tolist() == [321.0 * k for k in range(samples)]
+
+
+def test_a_law_without_a_bank_has_its_one_slot_in_every_mode() -> None:
+    """A law of one's own with estimates and no bank, in a run of several modes: its one slot is every mode's (the
+    result's torques raised IndexError: ``Trace.active`` indexed the one-entry ``slot_of_mode`` by mode)."""
+    law = _OneSlot()
+    samples = 5
+    t = np.linspace(0.0, 0.4, samples)
+    q = np.zeros((samples, 2))
+    estimates = (np.arange(samples, dtype=float)[:, None] * np.array([1.0, 2.0, 3.0]))[:, None, :]
+    trace = Trace(t, q, q, q, q, np.array([0, 1, 2, 1, 0]), estimates)
+    assert np.array_equal(trace.active(law.slot_of_mode()), estimates[:, 0])
+    assert law.lyapunov_many(trace, np.zeros((3, 3))).tolist() == [321.0 * k for k in range(samples)]

@@ -13,6 +13,8 @@ from helpers import arm_urdf
 
 import piecewise_adaptive as pa
 from piecewise_adaptive import consistency
+from piecewise_adaptive.controllers.bounds import Bounds
+from piecewise_adaptive.errors import EstimateConsistencyError
 from piecewise_adaptive.studies.robustness import sweep_scenario
 
 
@@ -118,3 +120,55 @@ def test_with_the_logdet_metric_only_masses_armatures_and_friction_are_bounded()
     z[index] = 5.0
     plain.post_step(z)
     assert z[index] == 0.1
+
+
+def _lowest_eigenvalue(body: np.ndarray) -> float:
+    """The smallest eigenvalue of a body's pseudo-inertia J = [[½tr(I)1 − I, h], [hᵀ, m]], written from the
+    parameters (m, h = m c, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz) here, not by ``consistency``."""
+    m, h = body[0], body[1:4]
+    ixx, ixy, iyy, ixz, iyz, izz = body[4:]
+    inertia = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+    j = np.zeros((4, 4))
+    j[:3, :3] = 0.5 * np.trace(inertia) * np.eye(3) - inertia
+    j[:3, 3] = j[3, :3] = h
+    j[3, 3] = m
+    return float(np.linalg.eigvalsh(j)[0])
+
+
+def test_blame_names_only_a_body_whose_mass_is_on_a_bound_and_that_is_not_consistent() -> None:
+    """``blame`` (the reason the log-det law stops) on an arm of three rods with mass bounds link1 [2, 4], link2
+    [1.5, 6], link3 [1, 4] (true masses 4, 3, 2): a body on its bound that is still consistent (link1 at 4 kg, its
+    smallest pseudo-inertia eigenvalue 0.002 kg·m², below 1) and an inconsistent one inside its bounds (link2,
+    I_xx = −1) are not blamed; a body on its lower bound exactly (link3 scaled to 1 kg, where ``enforce`` puts a
+    mass) that is inconsistent is, and so is a point mass at the body's origin held at its upper bound (smallest
+    eigenvalue exactly 0: not positive definite, hence not consistent)."""
+    robot = pa.Robot.from_urdf_text(arm_urdf(3), name="three")
+    names, p = robot.parameter_names(), robot.n_parameters
+    lower, upper = np.full(p, -np.inf), np.full(p, np.inf)
+    for name, (low, high) in {"link1.m": (2.0, 4.0), "link2.m": (1.5, 6.0), "link3.m": (1.0, 4.0)}.items():
+        lower[names.index(name)], upper[names.index(name)] = low, high
+    bounds = Bounds(robot, lower, upper, logdet=True)
+    theta = robot.parameters()
+    assert theta[[0, 10, 20]].tolist() == [4.0, 3.0, 2.0]
+    z = theta.copy()
+    z[14] = -1.0  # link2.I_xx: inconsistent, mass inside its bounds
+    lowest = [_lowest_eigenvalue(z[10 * b : 10 * b + 10]) for b in range(3)]
+    assert 0.0 < lowest[0] <= 1.0  # link1, on its upper bound: measured 0.002
+    assert lowest[1] < 0.0
+    bounds.blame(z)  # neither is blamed
+    held_low = z.copy()
+    held_low[20:30] *= 0.5  # link3 at 1 kg, its lower bound exactly
+    held_low[24] = -1.0
+    assert held_low[20] == 1.0
+    assert _lowest_eigenvalue(held_low[20:30]) < 0.0
+    with pytest.raises(EstimateConsistencyError, match=re.escape(
+            "body 'link3' left the physically consistent set with its mass held at its bound (1 kg)")) as info:
+        bounds.blame(held_low)
+    assert "Widen bounds['link3.m'] (now [1, 4])" in str(info.value)
+    point = theta.copy()
+    point[10:20] = 0.0
+    point[10] = 6.0  # link2: a point mass at its origin, on its upper bound
+    assert _lowest_eigenvalue(point[10:20]) == 0.0
+    with pytest.raises(EstimateConsistencyError, match=re.escape("body 'link2' left the physically consistent set "
+                                                                 "with its mass held at its bound (6 kg)")):
+        bounds.blame(point)

@@ -359,3 +359,86 @@ def test_the_dissipation_of_a_slow_stack_term_is_its_quadratic_form() -> None:
     # of |b|); bounds 1e-13 and 1e-9
     assert dissipation == pytest.approx(0.5 * float(err @ learner.a_matrix @ err), rel=1e-13)
     assert dissipation == pytest.approx(float(err @ added), rel=1e-9)
+
+
+def _d_optimal(stack: Stack, phi: np.ndarray, y: float, scale: np.ndarray, size: int) -> Stack:
+    """What the stack should become when (φ, y) is offered, by brute force: the candidate is normalised so that its
+    row scaled by the parameters' magnitudes is a unit vector; on the scaled rows, log det(Σ r_kᵀr_k + 10⁻⁶ I) is
+    computed for the stack as it is, with the candidate added (a stack not full) or swapped for each row in turn
+    (a full one), and the best change is kept if it raises det by at least 5 %."""
+    norm = float(np.linalg.norm(phi * scale))
+    if norm == 0.0:
+        return stack
+    row, value = phi / norm, y / norm
+
+    def logdet(rows: np.ndarray) -> float:
+        scaled = rows * scale
+        return float(np.linalg.slogdet(scaled.T @ scaled + 1e-6 * np.eye(scale.size))[1])
+
+    before = logdet(stack.phi)
+    if stack.rows < size:
+        if logdet(np.vstack([stack.phi, row])) - before < np.log(1.05):
+            return stack
+        return Stack(np.vstack([stack.phi, row]), np.append(stack.y, value))
+    changes = []
+    for k in range(stack.rows):
+        rows = stack.phi.copy()
+        rows[k] = row
+        changes.append(logdet(rows) - before)
+    k = int(np.argmax(changes))
+    if changes[k] < np.log(1.05):
+        return stack
+    rows, values = stack.phi.copy(), stack.y.copy()
+    rows[k], values[k] = row, value
+    return Stack(rows, values)
+
+
+def test_the_stack_keeps_the_rows_that_keep_it_best_conditioned() -> None:
+    """Each offer of a filtered pair to a slot's stack of 4 rows against the D-optimal rule computed by brute force
+    (``_d_optimal``): 60 candidates with scaled norms from 0.02 to 50 (φ of the parameters' own magnitudes, many
+    near an earlier one, and φ = 0, which is no row and no warning), the stack filled, then swapped into. The stack
+    never holds more than 4 rows and every decision is the brute force's (rows equal to 1e-12: the normalised
+    rows are O(1) in the scaled space)."""
+    robot = pa.Robot.from_urdf_text(arm_urdf(2), name="two")
+    modes = {"empty": robot, "part": robot.with_payload(1.0, [0.0, 0.0, 0.05])}
+    settings = pa.ControllerSettings(kind="mode_bank", learning="concurrent", stack_size=4)
+    law = pa.make_controller(robot=robot, modes=modes, settings=settings).law
+    assert isinstance(law, BankLaw)
+    learner = law.learner
+    assert learner is not None
+    p = robot.n_parameters
+    scale = learner._scale
+    assert scale.max() / scale.min() > 100.0  # magnitudes of kinds apart: the scaling matters
+    learner.slot = 0
+    rng = np.random.default_rng(21)
+    outcomes = {"added": 0, "swapped": 0, "kept": 0}
+    small = 0
+    previous = rng.normal(size=p) / scale
+    for i in range(60):
+        if i == 3:
+            phi = np.zeros(p)
+        elif i % 3 == 2:
+            phi = previous * (1.0 + 0.01 * rng.normal(size=p))  # much like the last one
+        else:
+            phi = rng.normal(size=p) / scale * 10.0 ** rng.uniform(-2.0, 1.0)
+        previous = phi
+        norm = float(np.linalg.norm(phi * scale))
+        small += 0.0 < norm < 1.0
+        learner.filter.phi, learner.filter.y = phi, float(rng.normal())
+        stack = law.bank.stacks[0]
+        expected = _d_optimal(stack, phi, learner.filter.y, scale, 4)
+        learner._offer()
+        got = law.bank.stacks[0]
+        assert got.rows <= 4
+        assert got.rows == expected.rows, i
+        np.testing.assert_allclose(got.phi, expected.phi, rtol=1e-12, atol=0.0)
+        np.testing.assert_allclose(got.y, expected.y, rtol=1e-12, atol=0.0)
+        if got is stack:
+            outcomes["kept"] += 1
+        else:
+            outcomes["added" if got.rows > stack.rows else "swapped"] += 1
+    # measured: 4 added, 5 swaps, 51 offers kept out, 15 candidates of scaled norm below 1: every branch is taken
+    assert outcomes["added"] == 4
+    assert outcomes["swapped"] >= 3
+    assert outcomes["kept"] >= 3
+    assert small >= 5  # candidates of scaled norm below 1 were offered too

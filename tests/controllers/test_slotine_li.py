@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import friction_arm, shortened
+from helpers import arm_urdf, friction_arm, shortened
 from scipy.integrate import simpson
 
 import piecewise_adaptive as pa
@@ -198,3 +198,36 @@ def test_passivity_nominal_with_one_mode_gives_its_gains_rates_and_energy() -> N
     assert law.fastest_rate(0, inertia) == law.gains[0].fastest_rate(inertia)  # type: ignore[attr-defined]
     s = law.gains[0].sliding(state)  # type: ignore[attr-defined]
     assert law.lyapunov(state, np.zeros(0), arm.parameters()[None]) == pytest.approx(0.5 * s @ inertia @ s, rel=1e-12)
+
+
+def test_the_fastest_rate_of_a_slotine_li_bank_is_that_of_its_gains_on_the_plants_inertia() -> None:
+    """SlotineLi.fastest_rate(mode, D) is max(λ_max(Λ), λ_max(D⁻¹K_D)) on the inertia D handed to it (the plant's,
+    which the step check reads), with K_D = 20 D̂_i(q0) here and Λ = 5: at q0 with the mode's estimated inertia
+    D⁻¹K_D is 20·1 (the gain "KD #j", j the joint that moves most in its top eigenvector, here computed by a plain
+    eigendecomposition of D⁻¹K_D); elsewhere, on plants a quarter, once and four times as heavy, both the gain's
+    rate and Λ (where D⁻¹K_D is slower than 5) come out."""
+    robot = pa.Robot.from_urdf_text(arm_urdf(3), name="three")
+    modes = {"empty": robot, "part": robot.with_payload(1.5, [0.0, 0.0, 0.05])}
+    settings = pa.ControllerSettings(kind="slotine_li_bank", lam=5.0, kd_bandwidth=20.0)
+    law = pa.make_controller(robot=robot, modes=modes, settings=settings).law
+    assert isinstance(law, SlotineLi)
+    rng = np.random.default_rng(11)
+    q0 = np.zeros(3)
+    seen = set()
+    for mode, plant in enumerate(modes.values()):
+        kd = law.gains[mode].kd
+        model = plant.with_parameters(law.bank.estimates[law.bank.slot_of_mode[mode]])  # D̂_i: the initial estimate
+        np.testing.assert_allclose(kd, 20.0 * model.mass_matrix(q0), rtol=1e-12)
+        rate, gain = law.fastest_rate(mode, model.mass_matrix(q0))
+        assert rate == pytest.approx(20.0, rel=1e-12)
+        for inertia in [plant.mass_matrix(q) * s for q in rng.uniform(-1.0, 1.0, (3, 3)) for s in (0.25, 1.0, 4.0)]:
+            values, vectors = np.linalg.eig(np.linalg.solve(inertia, kd))
+            top = int(np.argmax(values.real))
+            expected = max(5.0, float(values.real[top]))
+            rate, gain = law.fastest_rate(mode, inertia)
+            assert rate == pytest.approx(expected, rel=1e-10)
+            if values.real[top] > 5.0 * (1.0 + 1e-9):
+                assert gain == f"KD #{int(np.argmax(np.abs(vectors[:, top])))}"
+            seen.add(gain)
+    assert "Lambda" in seen
+    assert len(seen) > 1  # both sides of the max are checked

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import types
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -344,3 +346,52 @@ def test_the_loops_reference_grid_is_the_reference_at_any_time() -> None:
     for a, b in zip(grid.evaluate_many(times), reference.evaluate_many(times), strict=True):
         np.testing.assert_array_equal(a, b)
     assert grid.n == reference.n == 6
+
+
+class _OwnDetector(Controller):
+    """A law of one's own (a PD) that carries a detector of its own but no detection settings: it records the mode
+    it runs in and the hint it gets at each sample."""
+
+    kind = "own_detector"
+
+    def __init__(self, modes: list[str]) -> None:
+        self.detector = types.SimpleNamespace(mode_names=modes, auto=np.zeros(len(modes), dtype=bool), allowed=set())
+        self.seen: list[tuple[float, int]] = []
+        self.hints: list[str | None] = []
+
+    def observe(self, q: np.ndarray, v: np.ndarray, z: np.ndarray, h: float, work: object = None,
+                torque: np.ndarray | None = None, hint: str | None = None) -> bool:
+        self.hints.append(hint)
+        return False
+
+    def torque(self, state: LoopState, z: np.ndarray) -> np.ndarray:
+        self.seen.append((state.t, self.mode))
+        out: np.ndarray = -400.0 * state.error - 40.0 * (state.v - state.v_des)
+        return out
+
+    def lyapunov(self, state: LoopState, z: np.ndarray, theta_true: np.ndarray) -> float:
+        return 0.0
+
+
+def test_a_law_with_a_detector_but_no_detection_settings_is_told_its_mode_at_every_sample(tmp_path: Path) -> None:
+    """The loop keeps the mode from a law only by its detection settings (``detection``): a law of one's own that
+    has a ``detector`` and no such settings is told the true mode at every one of the 61 samples (the schedule:
+    empty, part, empty, 0.1 s each, at 200 Hz) and is given no hint."""
+    (tmp_path / "own2.urdf").write_text(arm_urdf(2))
+    sc = pa.Scenario.from_dict({
+        "robot": {"urdf": "own2.urdf"},
+        "modes": [{"name": "empty"}, {"name": "part", "payloads": [{"mass": 0.5, "com": [0.0, 0.0, 0.05]}]}],
+        "schedule": {"kind": "periodic", "sequence": ["empty", "part"], "period": 0.1},
+        "reference": {"kind": "fourier", "base_frequency": 0.5, "harmonics": 2, "fraction": 0.3},
+        "controller": {"kind": "nominal"},
+        "simulation": {"duration": 0.3, "control": "sampled", "control_rate": 200.0, "dt": 1e-3},
+    }, tmp_path)
+    law = _OwnDetector(["empty", "part"])
+    result = simulate_sampled(sc.modes, sc.schedule, sc.reference, law, sc.q0, sc.v0, sc.simulation)
+    assert len(law.seen) == 61
+    expected = [min(k // 20, 2) % 2 for k in range(61)]  # the last sample, at 0.3 s, ends the third visit
+    assert [mode for _, mode in law.seen] == expected
+    assert [t for t, _ in law.seen] == pytest.approx(0.005 * np.arange(61))
+    assert len(law.hints) == 58  # observed at every sample but the first and the 2 switches
+    assert all(hint is None for hint in law.hints)
+    assert result.mode.tolist() == expected

@@ -67,7 +67,9 @@ class Trace:
         """The active slot's estimate at each sample [samples × parameters] (empty without estimates)."""
         if self.estimates.shape[1] == 0:
             return np.zeros((len(self.t), 0))
-        out: FloatArray = self.estimates[np.arange(len(self.t)), slot_of_mode[self.mode]]
+        # a law without a bank has one slot for every mode (``Controller.slot_of_mode``: one entry)
+        slots = slot_of_mode[np.minimum(self.mode, len(slot_of_mode) - 1)]
+        out: FloatArray = self.estimates[np.arange(len(self.t)), slots]
         return out
 
 
