@@ -547,3 +547,27 @@ def test_the_gap_rule_after_a_compiled_block_is_the_median_of_the_last_periods(
     with native.using("native"):
         sc.run()
     assert times == pytest.approx([0.0, 0.004, 0.006, 0.010, 0.012])  # samples 1 and 4 compiled, the rest Python
+
+
+def test_a_joint_too_fast_inside_a_compiled_block_stops_the_run_as_in_python(tmp_path: Path) -> None:
+    """max_speed = 1.3 rad/s on a run whose fastest joint speeds up from 1.0 to 1.35 rad/s over its first 80 ms:
+    the crossing falls inside the first compiled block (samples 1 to 184), which stops with the state there;
+    both cores raise the same DivergenceError, at the end of the period of the first sample whose plant speed (the
+    unbounded run's, logged every sample) exceeds 1.3, in mode 'empty', naming the joint."""
+    free = own(tmp_path, "mode_bank", "sampled")
+    with native.using("python"):
+        run = free.run()
+    speeds = np.abs(run.v).max(axis=1)
+    first = int(np.flatnonzero(speeds > 1.3)[0])
+    assert 2 < first < 180  # measured 26 (t = 0.052 s): well inside the first block, before the switch at 0.37 s
+    sc = own(tmp_path, "mode_bank", "sampled", simulation={"max_speed": 1.3})
+    errors = []
+    for core in ("python", "native"):
+        with native.using(core), pytest.raises(pa.DivergenceError) as error:
+            sc.run()
+        errors.append(error.value)
+    assert str(errors[0]) == str(errors[1])
+    assert errors[1].t == pytest.approx(run.t[first], abs=1e-12)
+    assert errors[1].mode == "empty"
+    assert "> max_speed = 1.3" in errors[1].reason
+    assert errors[1].reason.startswith("joint 'joint")

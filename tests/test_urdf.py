@@ -3,6 +3,7 @@ on arms written here (not only the bundled ones)."""
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
@@ -245,3 +246,171 @@ def test_two_joints_that_move_the_same_mass_are_refused_by_name(scale: float, sp
                        match=r"D\(q\) is singular at q = \[0.0, 0.0, 0.0\] \(near joint '(roll|twist)'\)"):
         _load(_coaxial(scale, spacer_izz))
     assert _load(_coaxial(scale, 1e-3)).nv == 3
+
+
+def _link(name: str, mass: float, com: str) -> str:
+    return (f'<link name="{name}"><inertial><origin xyz="{com}"/><mass value="{mass}"/>'
+            f'<inertia ixx="0.02" iyy="0.02" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>')
+
+
+def _joint(name: str, kind: str, parent: str, child: str, origin: str, inner: str = "") -> str:
+    return (f'<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
+            f'<origin {origin}/>{inner}</joint>')
+
+
+_EFFORT = 'effort="50" velocity="2"'
+#: what a locked joint loses besides its limit and axis
+_EXTRAS = ('<dynamics damping="0.1" friction="0.2"/><calibration rising="0.1"/>'
+           '<safety_controller soft_lower_limit="-1" soft_upper_limit="1" k_velocity="10"/>')
+#: a branched arm (j0 on a side branch) whose main chain has a revolute joint with a tilted origin and an
+#: unnormalised axis (j2), a tilted slide along an unnormalised axis (j3) and a continuous joint with no <axis>
+#: (the URDF default, x) and a written range it does not have (j4); Pinocchio orders the children by joint name
+BRANCHED = "".join([
+    '<robot name="branched">', _link("base", 5, "0 0 0"), _link("link1", 3, "0 0 0.15"),
+    _link("link2", 2, "0.1 0 0.1"), _link("link3", 1.5, "0 0.05 0.1"), _link("link4", 1, "0 0 0.05"),
+    _link("link5", 0.5, "0.02 0 0.04"), _link("side", 0.8, "0 0.1 0"), '<link name="tool"/>',
+    _joint("j1", "revolute", "base", "link1", 'xyz="0 0 0.1"', f'<axis xyz="0 0 1"/><limit lower="-3" upper="3" '
+                                                                  f'{_EFFORT}/>'),
+    _joint("j0", "revolute", "link1", "side", 'xyz="0 0.1 0.2"', f'<axis xyz="1 0 0"/><limit lower="-2" upper="2" '
+                                                                    f'{_EFFORT}/>'),
+    _joint("j2", "revolute", "link1", "link2", 'xyz="0.05 0 0.3" rpy="0.3 -0.2 0.5"',
+           f'<axis xyz="0 1 1"/><limit lower="-2" upper="2" {_EFFORT}/>{_EXTRAS}'),
+    _joint("j3", "prismatic", "link2", "link3", 'xyz="0 0.1 0.4" rpy="-0.4 0.1 0.2"',
+           f'<axis xyz="1 0 1"/><limit lower="-0.1" upper="0.3" {_EFFORT}/>{_EXTRAS}'),
+    _joint("j4", "continuous", "link3", "link4", 'xyz="0 0 0.2" rpy="0.2 0.3 -0.1"',
+           f'<limit lower="-1" upper="1" {_EFFORT}/>{_EXTRAS}'),
+    _joint("j5", "revolute", "link4", "link5", 'xyz="0 0 0.1"', f'<axis xyz="0 1 0"/><limit lower="-2" upper="2" '
+                                                                   f'{_EFFORT}/>'),
+    _joint("tool_joint", "fixed", "link5", "tool", 'xyz="0 0 0.08" rpy="0 0.5 0"'),
+    "</robot>"])
+
+
+def _same_arm(ours: pin.Model, theirs: pin.Model, seed: int) -> float:
+    """The largest difference of two models with the same joints: every frame's placement, D(q) and the inverse
+    dynamics at random q, v, a [rad or m]."""
+    assert list(ours.names) == list(theirs.names)
+    assert [f.name for f in ours.frames] == [f.name for f in theirs.frames]
+    d_ours, d_theirs = ours.createData(), theirs.createData()
+    worst = 0.0
+    for q, v, a in np.random.default_rng(seed).uniform(-1.0, 1.0, (5, 3, ours.nv)):
+        pin.framesForwardKinematics(ours, d_ours, q)
+        pin.framesForwardKinematics(theirs, d_theirs, q)
+        for k in range(ours.nframes):
+            worst = max(worst, float(np.abs(d_ours.oMf[k].homogeneous - d_theirs.oMf[k].homogeneous).max()))
+        worst = max(worst, float(np.abs(pin.crba(ours, d_ours, q) - pin.crba(theirs, d_theirs, q)).max()),
+                    float(np.abs(pin.rnea(ours, d_ours, q, v, a) - pin.rnea(theirs, d_theirs, q, v, a)).max()))
+    return worst
+
+
+def test_locking_tilted_joints_of_a_branched_arm_is_pinocchios_reduced_model() -> None:
+    """Locking j2 at 0.7 rad, j3 at 0.05 m and the continuous j4 at 2 rad (outside the range written in its <limit>,
+    which a continuous joint does not have) gives the model Pinocchio reduces from the full URDF: every frame, D(q)
+    and the inverse dynamics agree (measured 7e-16; bound 1e-13). Each locked joint is written back as a fixed one
+    with nothing but its parent, child and (moved) origin, and the tool is still the frame on the main chain."""
+    locked = {"j2": 0.7, "j3": 0.05, "j4": 2.0}
+    robot = _load(BRANCHED, locked_joints=locked)
+    full = pin.buildModelFromXML(BRANCHED)
+    q_full = pin.neutral(full)
+    for name in ("j2", "j3"):
+        q_full[full.joints[full.getJointId(name)].idx_q] = locked[name]
+    i4 = full.joints[full.getJointId("j4")].idx_q
+    q_full[i4:i4 + 2] = np.cos(2.0), np.sin(2.0)  # Pinocchio's continuous joint: (cos, sin)
+    reduced = pin.buildReducedModel(full, [full.getJointId(name) for name in locked], q_full)
+    assert list(robot.model.names) == ["universe", "j1", "j0", "j5"]
+    assert _same_arm(robot.model, reduced, seed=4) < 1e-13
+    assert robot.tool_frame == "tool"
+    assert robot.urdf_xml is not None
+    root = ET.fromstring(robot.urdf_xml)  # noqa: S314 (the text this library wrote)
+    written = {j.get("name"): j for j in root.findall("joint")}
+    for name in locked:
+        assert written[name].get("type") == "fixed"
+        assert [child.tag for child in written[name]] == ["parent", "child", "origin"], name
+
+
+def test_an_axis_element_without_xyz_is_locked_about_x_as_no_axis_element() -> None:
+    """URDF's default axis is x: a locked joint whose <axis/> has no xyz, or that has no <axis> at all, is held
+    exactly as one with <axis xyz="1 0 0"/> (the same text is written back, so the same model: difference 0)."""
+    text = arm_urdf(3)
+    joint2 = next(line for line in text.splitlines() if 'name="joint2"' in line)
+    explicit = _load(text.replace(joint2, joint2.replace('<axis xyz="0 1 0"/>', '<axis xyz="1 0 0"/>')),
+                     locked_joints={"joint2": 0.7})
+    assert explicit.nv == 2
+    for axis in ("<axis/>", ""):
+        robot = _load(text.replace(joint2, joint2.replace('<axis xyz="0 1 0"/>', axis)), locked_joints={"joint2": 0.7})
+        assert robot.urdf_xml == explicit.urdf_xml
+        assert _same_arm(robot.model, explicit.model, seed=5) == 0.0
+
+
+def test_only_moving_joints_can_be_locked_and_a_nameless_one_is_offered_as_such() -> None:
+    """A fixed joint is no joint to lock: it is refused as unknown and not offered; a joint without a name is
+    offered as '' (sorted first)."""
+    with pytest.raises(pa.UnknownNameError) as error:
+        _load(arm_urdf(3), locked_joints={"flange_joint": 0.0})
+    assert str(error.value) == ("unknown joint to lock in URDF text of 'own' 'flange_joint'; valid choices: "
+                                "'joint1', 'joint2', 'joint3'")
+    nameless = ('<link name="extra"/><joint type="revolute"><parent link="link3"/><child link="extra"/>'
+                '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>')
+    with pytest.raises(pa.UnknownNameError) as error:
+        _load(arm_urdf(3, extra=nameless), locked_joints={"joint9": 0.0})
+    assert error.value.choices == ["", "joint1", "joint2", "joint3"]
+
+
+def test_the_urdf_text_is_kept_as_written_when_nothing_is_changed() -> None:
+    """No continuous and no locked joint: the URDF the model was built from (and the viewer draws) is the user's
+    text itself, comments and layout included; a continuous joint makes it a rewritten one."""
+    text = arm_urdf(3).replace("<robot", "<?xml version='1.0'?>\n<!-- own arm -->\n<robot", 1)
+    assert _load(text).urdf_xml == text
+    rewritten = _load(text.replace('type="revolute"', 'type="continuous"', 1)).urdf_xml
+    assert rewritten is not None
+    assert "<!-- own arm -->" not in rewritten
+
+
+_ZERO = '<inertia ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/>'
+_JOINT2 = '<origin xyz="0 0 0.3"/><axis xyz="0 1 0"/>'
+
+
+@pytest.mark.parametrize(
+    ("text", "locked", "match"),
+    [
+        (arm_urdf(3).replace('<mass value="3.0"/>', '<mass value="heavy"/>'), {},
+         "cannot load robot from URDF text of 'own': mass of link 'link2' is 'heavy', not a number"),
+        (arm_urdf(3, extra='<link><inertial><mass value="-1"/></inertial></link>'), {},
+         "link '?' has mass -1 kg: a mass must be >= 0"),
+        (arm_urdf(3), {"joint2": "0.5"}, "position of locked joint 'joint2': got '0.5', expected a number"),
+        (arm_urdf(3).replace(_JOINT2, '<origin xyz="0 0 q"/><axis xyz="0 1 0"/>'), {"joint2": 0.5},
+         "cannot load robot from URDF text of 'own': origin of 'joint2' is 'q', not a number"),
+        (arm_urdf(3).replace(_JOINT2, '<origin xyz="0 0 0.3" rpy="0 x 0"/><axis xyz="0 1 0"/>'), {"joint2": 0.5},
+         "cannot load robot from URDF text of 'own': origin of 'joint2' is 'x', not a number"),
+        (arm_urdf(3).replace(_JOINT2, '<origin xyz="0 0 0.3"/><axis xyz="0 z 0"/>'), {"joint2": 0.5},
+         "cannot load robot from URDF text of 'own': axis of 'joint2' is 'z', not a number"),
+        (arm_urdf(3, prismatic=(2,), masses=(4.0, 3.0, 0.0), link_inertia={2: _ZERO}), {},
+         "joint 'joint3' moves no mass: the links after it have no mass and inertia about its axis "
+         "(D[joint3, joint3] = 0 kg, at most 1e-10"),
+    ],
+    ids=["mass", "nameless-link", "locked-position", "locked-xyz", "locked-rpy", "locked-axis", "slide-unit"],
+)
+def test_refusals_name_the_value_where_it_is(text: str, locked: dict[str, object], match: str) -> None:
+    with pytest.raises((pa.RobotLoadError, pa.ConfigError)) as error:
+        _load(text, locked_joints=locked)
+    assert match in str(error.value)
+
+
+def test_the_tool_is_the_deepest_link_of_a_long_fixed_chain() -> None:
+    """Links fixed in a chain after the last joint: the last of the chain is the tool, however long the chain is
+    against the model's frames (4 fixed links after 1 joint: 8 of the 12 frames lie between the tool and the joint)."""
+    for joints, links in [(1, 4), (1, 6), (2, 6), (3, 3)]:
+        chain = "".join(_fixed(f"f{k}", f"link{joints}" if k == 1 else f"f{k - 1}") for k in range(1, links + 1))
+        robot = _load(arm_urdf(joints, tool=False, extra=chain))
+        assert robot.tool_frame == f"f{links}", (joints, links)
+        if (joints, links) == (1, 4):
+            assert robot.model.nframes == 12
+
+
+def test_the_neutral_configuration_is_brought_inside_ranges_on_either_side_of_zero() -> None:
+    """A slide whose range lies below 0 sits at its upper end, one above 0 at its lower end, a joint whose range
+    holds 0 at 0; the turntable and slide with a range below 0 load (D is regular there), as with one above."""
+    text = arm_urdf(3, prismatic=(1, 2)).replace('lower="-0.2" upper="0.2"', 'lower="-0.5" upper="-0.2"', 1)
+    text = text.replace('lower="-0.2" upper="0.2"', 'lower="0.1" upper="0.4"', 1)
+    model = pin.buildModelFromXML(text)
+    assert pa.urdf.neutral_within_limits(model).tolist() == [0.0, -0.2, 0.1]
+    assert _load(_turn_and_reach((-0.5, -0.2))).nv == 2

@@ -11,6 +11,7 @@ from helpers import arm_urdf
 
 import piecewise_adaptive as pa
 from piecewise_adaptive.controllers.bank_law import Adaptation, estimate_fault
+from piecewise_adaptive.controllers.detection import Detection
 from piecewise_adaptive.studies.robustness import drift_scenario, sweep_scenario
 
 
@@ -156,3 +157,45 @@ def test_metric_roots_are_the_square_root_and_pseudo_inverse_of_the_metric() -> 
         assert np.abs(inverse - reference).max() <= 1e-12 * np.abs(reference).max()
         assert np.all(inverse[live == 0.0] == 0.0)
         assert np.all(half[live == 0.0] == 0.0)
+
+
+@pytest.mark.parametrize("new_from", ["closest", "prior"])
+def test_a_declared_spare_taken_for_a_new_payload_starts_where_new_from_says(new_from: str) -> None:
+    """A 3-joint arm of our own held still under the torque of a model between the two learnt ones (empty, 1 kg;
+    0.48 and 0.52 of their estimates): neither explains it and both about equally badly (no switch between them), so
+    after novelty_dwell the detector takes up the declared spare mode (0.2 kg) as a new payload, and the law's z is
+    then the estimate of the closest learnt mode (the 1 kg one, not the one in use) for new_from = "closest", the
+    spare's own prior for "prior"."""
+    arm = pa.Robot.from_urdf_text(arm_urdf(3), name="three_joints")
+    modes = {"empty": arm, "part": arm.with_payload(1.0, [0.0, 0.0, 0.05]),
+             "spare": arm.with_payload(0.2, [0.02, 0.0, 0.04])}
+    settings = pa.ControllerSettings(kind="mode_bank",
+                                     detection=Detection(enabled=True, new_from=new_from))  # type: ignore[arg-type]
+    law = pa.make_controller(robot=arm, modes=modes, settings=settings).law
+    assert isinstance(law, pa.BankLaw)
+    detector = law.detector
+    assert detector is not None
+    q, v, h = np.array([0.3, -0.6, 0.9]), np.zeros(3), 1e-3
+    z = law.begin_segment(0)
+    before = law.bank.estimates.copy()
+    torque = arm.with_parameters(0.48 * before[0] + 0.52 * before[1]).inverse_dynamics(q, v, np.zeros(3))
+    assert np.abs(before[1] - before[2]).max() > 0.1  # the two candidate starts differ
+    detector.restart(q, v, 0, law._mode_estimates(z), learnt=[True, True, False])
+    for mode in (0, 1):  # floors of exact models learnt over a shift
+        detector._set_floor(mode, 1e-9)
+    switched_at = None
+    for k in range(1, 301):
+        law.observe(q, v, z, h, torque=torque)
+        if law.mode != 0:
+            switched_at = k
+            break
+    # measured: taken up at sample 114 (0.015 s of filling, then novelty_dwell = 0.1 s unexplained); bounds 100..170
+    assert switched_at is not None
+    assert 100 <= switched_at <= 170
+    assert law.mode == 2
+    assert detector.new_payload
+    assert detector.closest == 1  # the 1 kg model's index a little lower (measured 0.0203 against 0.0239)
+    expected = before[1] if new_from == "closest" else before[2]
+    np.testing.assert_array_equal(z[: arm.n_parameters], expected)
+    assert law._slot == int(law.bank.slot_of_mode[2])
+    np.testing.assert_array_equal(law.bank.estimates[0], before[0])  # the slot left keeps its (unadapted) estimate

@@ -442,3 +442,77 @@ def test_the_stack_keeps_the_rows_that_keep_it_best_conditioned() -> None:
     assert outcomes["swapped"] >= 3
     assert outcomes["kept"] >= 3
     assert small >= 5  # candidates of scaled norm below 1 were offered too
+
+
+def test_each_slot_keeps_its_own_ridge_when_another_slot_loads() -> None:
+    """Two slots with stacks of their own: slot 0 three strong rows (too few to tell its noise: the fixed ridge
+    10⁻⁴ λ_max), slot 1 a full clean stack of the part's model (its noise-based ridge, far below). Loading one
+    slot's stack sets that slot's ridge only: the other slot's stays (0 before its first load), so slot 1's first
+    ridge is its own and is not eased down from slot 0's; A_w is G^-½ U diag(λ/(λ+ε)) Uᵀ G^-½ with that ε."""
+    robot = pa.Robot.from_urdf_text(arm_urdf(3), name="three")
+    modes = {"empty": robot, "part": robot.with_payload(1.0, [0.0, 0.0, 0.05])}
+    settings = pa.ControllerSettings(kind="mode_bank", learning="concurrent")
+    law = pa.make_controller(robot=robot, modes=modes, settings=settings).law
+    assert isinstance(law, BankLaw)
+    learner = law.learner
+    assert learner is not None
+    p = robot.n_parameters
+    rng = np.random.default_rng(8)
+    strong = 30.0 * rng.normal(size=(3, p))
+    law.bank.stacks[0] = Stack(strong, strong @ robot.parameters())
+    clean = rng.normal(size=(2 * p, p))
+    law.bank.stacks[1] = Stack(clean, clean @ modes["part"].parameters())
+    tops = []
+    for slot in (0, 1):
+        z = law.begin_segment(slot)
+        law.restart(np.zeros(3), np.zeros(3), z)
+        assert learner.slot == slot
+        stack = law.bank.stacks[slot]
+        half, inverse = law.metric_roots(z[:p])
+        lam, u = np.linalg.eigh(half @ (stack.phi.T @ stack.phi) @ half)
+        tops.append(float(lam.max()))
+        ridge = float(learner.ridges[slot])
+        lam = np.maximum(lam, 0.0)
+        back = inverse @ u
+        expected = (back * (lam / (lam + ridge))) @ back.T
+        np.testing.assert_allclose(learner.a_matrix, expected, rtol=0.0, atol=1e-12 * np.abs(expected).max())
+        if slot == 0:
+            assert learner.ridges[0] == pytest.approx(1e-4 * tops[0], rel=1e-12)
+            assert learner.ridges[1] == 0.0  # not loaded yet
+    # measured λ_max 8.1e4 and 686 (slot 0, 1); slot 1's ridge 6.9e-10 = 1e-12 λ_max (clean rows: no noise), bound
+    # 1e-11 λ_max (10×); eased down from slot 0's it would be at least 1e-2 · 8.08 = 0.081
+    assert learner.ridges[0] == pytest.approx(1e-4 * tops[0], rel=1e-12)  # kept through slot 1's load
+    assert 0.0 < learner.ridges[1] <= 1e-11 * tops[1]
+
+
+def test_the_stack_is_reloaded_once_five_filter_time_constants_have_passed() -> None:
+    """While the stack changes, A_w is recomputed when the time since the last load reaches _RELOAD / a = 0.5 s
+    (a = 10 1/s): with steps of 1/64 s (sums exact in binary) the reloads fall on steps 32, 64, ... after the
+    restart, the first offer (step 7, 0.109 s >= 1/a) having made the stack stale."""
+    robot = pa.Robot.from_urdf_text(arm_urdf(2), name="two")
+    modes = {"empty": robot, "part": robot.with_payload(1.0, [0.0, 0.0, 0.05])}
+    settings = pa.ControllerSettings(kind="mode_bank", learning="concurrent")
+    law = pa.make_controller(robot=robot, modes=modes, settings=settings).law
+    assert isinstance(law, BankLaw)
+    learner = law.learner
+    assert learner is not None
+    h = 1.0 / 64.0
+    reference = pa.Sinusoid(2, amplitude=0.5, frequency=[0.7, 1.1])
+    q, v, _ = reference.evaluate(0.0)
+    z = law.begin_segment(0)
+    law.restart(q, v, z)
+    reloads: list[int] = []
+    load = learner._load_stack
+
+    def loaded(roots, z):  # type: ignore[no-untyped-def]
+        reloads.append(step)
+        load(roots, z)
+
+    learner._load_stack = loaded  # type: ignore[method-assign]
+    for step in range(1, 101):
+        q, v, a = reference.evaluate(step * h)
+        tau = robot.inverse_dynamics(q, v, a)
+        law.observe(q, v, z, h, (float(v @ tau) * h, None))
+        assert learner.loaded == h * (step - (reloads[-1] if reloads else 0))  # exact: multiples of 2^-6
+    assert law.bank.stacks[0].rows >= 3  # offers were taken: the stack kept changing
+    assert reloads == [32, 64, 96]

@@ -231,3 +231,30 @@ def test_the_fastest_rate_of_a_slotine_li_bank_is_that_of_its_gains_on_the_plant
             seen.add(gain)
     assert "Lambda" in seen
     assert len(seen) > 1  # both sides of the max are checked
+
+
+@pytest.mark.parametrize("mode", [0, 1])
+def test_slotine_li_bank_torque_includes_the_estimated_friction(mode: int, rng: np.random.Generator) -> None:
+    """The adaptive law with friction columns: u = Y(q, q̇, q̇_r, q̈_r) θ̂ − K_D s for an estimate θ̂ whose
+    friction differs from the model's, with joint 3 at rest (sign 0: no Coulomb torque from it) and the others
+    moving both ways (Y from the robot's own regressor)."""
+    arm, modes = friction_arm()
+    law = pa.make_controller(robot=arm, modes=modes, settings=pa.ControllerSettings(kind="slotine_li_bank")).law
+    assert isinstance(law, SlotineLi)
+    z = law.begin_segment(mode)
+    lay = arm.layout
+    assert lay.viscous is not None
+    assert lay.coulomb is not None
+    z[lay.viscous] = rng.uniform(0.2, 2.0, 6)
+    z[lay.coulomb] = rng.uniform(0.5, 3.0, 6)
+    q, v, qd, vd, ad = rng.uniform(-1.0, 1.0, (5, 6))
+    v[2] = 0.0
+    v[[0, 1]] = [-0.7, 0.6]
+    state = pa.LoopState(6).set(0.1, q, v, qd, vd, ad)
+    gains = law.gains[mode]
+    v_r, a_r, s = gains.reference(state)
+    expected = arm.slotine_li_regressor(q, v, v_r, a_r) @ z[: arm.n_parameters] - gains.kd @ s
+    # the Coulomb part alone is F_c sign(q̇): at least 0.5 N·m on the moving joints, so a wrong term shows
+    assert np.abs(z[lay.coulomb] * np.sign(v)).max() >= 0.5
+    # measured |Δu| at most 7.1e-15 (Python) and 1.4e-14 (compiled) N·m on |u| up to 140 N·m: bound 1e-12 (70×)
+    np.testing.assert_allclose(law.torque(state, z), expected, rtol=0.0, atol=1e-12)

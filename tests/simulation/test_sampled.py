@@ -395,3 +395,27 @@ def test_a_law_with_a_detector_but_no_detection_settings_is_told_its_mode_at_eve
     assert len(law.hints) == 58  # observed at every sample but the first and the 2 switches
     assert all(hint is None for hint in law.hints)
     assert result.mode.tolist() == expected
+
+
+def test_a_sampled_run_of_a_single_mode_names_its_parameters(tmp_path: Path) -> None:
+    """A scenario with one mode only (a 0.5 kg payload on a 2-joint arm of our own, the bank of one slot): the
+    sampled loop runs and its result names the arm's parameters (link1.m, ...: 2 bodies × 10 + 2 armatures), has
+    one slot whose estimate adapts, every sample in that mode, and the law tracks."""
+    (tmp_path / "two.urdf").write_text(arm_urdf(2))
+    sc = pa.Scenario.from_dict({
+        "robot": {"urdf": "two.urdf"},
+        "modes": [{"name": "only", "payloads": [{"mass": 0.5, "com": [0.0, 0.0, 0.05]}]}],
+        "schedule": {"kind": "periodic", "sequence": ["only"], "period": 1.0},
+        "reference": {"kind": "fourier", "base_frequency": 0.5, "harmonics": 3, "fraction": 0.5},
+        "controller": {"kind": "mode_bank"},
+        "simulation": {"duration": 0.5, "control": "sampled", "control_rate": 500.0, "dt": 1e-3},
+    }, tmp_path)
+    result = sc.run()
+    names = sc.robot.parameter_names()
+    assert len(names) == 22
+    assert names[0] == "link1.m"
+    assert result.parameter_names == names
+    assert result.theta_hat.shape == (len(result.t), 1, 22)
+    assert set(result.mode.tolist()) == {0}
+    assert np.abs(result.theta_hat[-1, 0] - result.theta_hat[0, 0]).max() > 1e-4  # it adapted
+    assert np.abs(result.error).max() < 0.04  # measured 0.0258 rad (1.55× margin)
