@@ -3,6 +3,7 @@ on arms written here (not only the bundled ones)."""
 
 from __future__ import annotations
 
+import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -414,3 +415,24 @@ def test_the_neutral_configuration_is_brought_inside_ranges_on_either_side_of_ze
     model = pin.buildModelFromXML(text)
     assert pa.urdf.neutral_within_limits(model).tolist() == [0.0, -0.2, 0.1]
     assert _load(_turn_and_reach((-0.5, -0.2))).nv == 2
+
+
+@pytest.mark.parametrize(("axis", "message"), [
+    ("<axis/>", "joint 'joint2': <axis> has no xyz (read as a zero axis); write xyz=\"1 0 0\""),
+    ('<axis xyz="0 0 0"/>', "joint 'joint2': axis xyz='0 0 0' is not a direction"),
+    ('<axis xyz="0 1"/>', "joint 'joint2': axis xyz='0 1' is not a direction"),
+    ('<axis xyz="0 nan 1"/>', "joint 'joint2': axis xyz='0 nan 1' is not a direction"),
+    ('<axis xyz="0 y 1"/>', "axis of joint 'joint2' is 'y', not a number"),
+])
+def test_a_moving_joints_axis_that_is_no_direction_is_refused_by_name(axis: str, message: str) -> None:
+    """urdfdom reads <axis/> without xyz as a zero axis: the arm was refused as "joint 'joint2' moves no mass" (an
+    independent check), and with check=False it loaded a joint whose motion is no rotation. Named now, before
+    Pinocchio reads it; a locked joint's <axis/> is URDF's default x (the test above)."""
+    text = arm_urdf(3)
+    start = text.index('<joint name="joint2"')
+    end = text.index("</joint>", start)
+    joint = text[start:end]
+    edited = joint.replace(joint[joint.index("<axis"): joint.index("/>", joint.index("<axis")) + 2], axis)
+    with pytest.raises(pa.RobotLoadError, match=re.escape(message)):
+        pa.Robot.from_urdf_text(text[:start] + edited + text[end:], name="bad_axis")
+    pa.Robot.from_urdf_text(text, name="good_axis")  # the arm as written loads

@@ -60,6 +60,8 @@ def _check_joints(root: ET.Element, where: str, locked: Mapping[str, float]) -> 
                        f"prismatic and fixed joints are supported ({', '.join(CONTROLLED_TYPES)})"
             )
         _check_limit(joint, name, kind, where)
+        if kind != "fixed" and name not in locked:
+            _check_axis(joint, name, where)
         mimic = joint.find("mimic")
         if mimic is not None and kind != "fixed" and name not in locked:
             leader = mimic.get("joint", "?")
@@ -67,6 +69,22 @@ def _check_joints(root: ET.Element, where: str, locked: Mapping[str, float]) -> 
                 where, f"joint {name!r} mimics joint {leader!r}: mimic joints are not controlled independently; "
                        f"lock it (locked_joints={{{name!r}: position}}, and {leader!r} too for a fixed gripper)"
             )
+
+
+def _check_axis(joint: ET.Element, name: str, where: str) -> None:
+    """A moving joint's <axis>, if written, is a direction (urdfdom reads <axis/> without xyz as a zero axis, and
+    the joint then "moves no mass")."""
+    axis = joint.find("axis")
+    if axis is None:
+        return  # URDF's default axis, x
+    text = axis.get("xyz")
+    if text is None:
+        raise RobotLoadError(where, f"joint {name!r}: <axis> has no xyz (read as a zero axis); write xyz=\"1 0 0\" "
+                                    "(or leave <axis> out) for URDF's default x axis")
+    values = [_number(x, where, f"axis of joint {name!r}") for x in text.split()]
+    if len(values) != 3 or not np.isfinite(values).all() or not any(values):
+        raise RobotLoadError(where, f"joint {name!r}: axis xyz={text!r} is not a direction; expected three finite "
+                                    "numbers, not all 0")
 
 
 def _check_limit(joint: ET.Element, name: str, kind: str, where: str) -> None:
