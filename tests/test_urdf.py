@@ -436,3 +436,64 @@ def test_a_moving_joints_axis_that_is_no_direction_is_refused_by_name(axis: str,
     with pytest.raises(pa.RobotLoadError, match=re.escape(message)):
         pa.Robot.from_urdf_text(text[:start] + edited + text[end:], name="bad_axis")
     pa.Robot.from_urdf_text(text, name="good_axis")  # the arm as written loads
+
+
+_UNSUPPORTED = ("only fixed-base arms with revolute, continuous, prismatic and fixed joints are supported "
+                "(revolute, continuous, prismatic, fixed)")
+
+
+@pytest.mark.parametrize(("joint", "message"), [
+    ('<joint name="jx"><parent link="link3"/><child link="extra"/></joint>', "joint 'jx' is of type '?'"),
+    ('<joint type="floating"><parent link="link3"/><child link="extra"/></joint>', "joint '?' is of type 'floating'"),
+], ids=["no-type", "no-name"])
+def test_a_joint_without_a_type_or_a_name_is_refused_showing_a_question_mark(joint: str, message: str) -> None:
+    """A <joint> with no type attribute, or a floating one with no name, is refused before Pinocchio reads it, the
+    missing attribute shown as '?'."""
+    with pytest.raises(pa.RobotLoadError) as error:
+        _load(arm_urdf(3, extra='<link name="extra"/>' + joint))
+    assert str(error.value) == f"cannot load robot from URDF text of 'own': {message}: {_UNSUPPORTED}"
+
+
+_LIMIT1 = '<limit lower="-3.0" upper="3.0" effort="150" velocity="3"/>'
+_LACKS = " (URDF requires effort [N·m or N] and velocity [rad/s or m/s]; 0 leaves a limit open here)"
+
+
+@pytest.mark.parametrize(("limit", "message"), [
+    ('<limit upper="3.0" effort="150" velocity="3"/>', "joint 'joint1': <limit> lacks lower" + _LACKS),
+    ('<limit lower="-3.0" effort="150" velocity="3"/>', "joint 'joint1': <limit> lacks upper" + _LACKS),
+    ('<limit upper="3.0" velocity="3"/>', "joint 'joint1': <limit> lacks effort, lower" + _LACKS),
+    ('<limit lower="low" upper="3.0" effort="150" velocity="3"/>', "joint 'joint1' limit lower is 'low', not a number"),
+], ids=["no-lower", "no-upper", "no-effort-no-lower", "lower-not-a-number"])
+def test_a_revolute_limit_with_one_end_missing_or_not_a_number_is_refused_by_name(limit: str, message: str) -> None:
+    """A revolute joint's <limit> gives both ends of its range or neither; each end given is a number."""
+    with pytest.raises(pa.RobotLoadError) as error:
+        _load(arm_urdf(3).replace(_LIMIT1, limit, 1))
+    assert str(error.value) == f"cannot load robot from URDF text of 'own': {message}"
+
+
+def test_a_revolute_limit_without_a_range_loads_as_pinocchio_reads_it() -> None:
+    """A revolute <limit> with effort and velocity but neither end loads: urdfdom reads the range as [0, 0]."""
+    text = arm_urdf(3).replace(_LIMIT1, '<limit effort="150" velocity="3"/>', 1)
+    robot = _load(text)
+    assert robot.nv == 3
+    assert robot.model.lowerPositionLimit.tolist() == [0.0, -3.0, -3.0]
+    assert robot.model.upperPositionLimit.tolist() == [0.0, 3.0, 3.0]
+    assert robot.model.effortLimit.tolist() == [150.0, 150.0, 150.0]
+    assert robot.model.lowerPositionLimit.tolist() == pin.buildModelFromXML(text).lowerPositionLimit.tolist()
+
+
+_TRIANGLE = ("cannot load robot from URDF text of 'own': link 'link2': principal moments 0.1, 0.1, 0.5 kg·m² violate "
+             "the triangle inequality (0.5 > 0.1 + 0.1): no mass distribution has them")
+
+
+@pytest.mark.parametrize("text", [
+    arm_urdf(3, link_inertia={1: '<inertia ixx="0.1" iyy="0.1" izz="0.5"/>'}),
+    arm_urdf(3, link_inertia={1: '<inertia ixx="0.1" iyy="0.1" izz="0.5" ixy="0" ixz="0" iyz="0"/>'}).replace(
+        '<mass value="3.0"/>', "<mass/>", 1),
+], ids=["no-products-of-inertia", "mass-without-value"])
+def test_left_out_inertia_terms_and_mass_are_read_as_zero_by_the_inertia_check(text: str) -> None:
+    """The inertia check reads an <inertia> without ixy, ixz, iyz as one with zero products of inertia (so its
+    principal moments are ixx, iyy, izz), and a <mass/> without value as 0 kg: the moments are refused by name."""
+    with pytest.raises(pa.RobotLoadError) as error:
+        _load(text)
+    assert str(error.value) == _TRIANGLE

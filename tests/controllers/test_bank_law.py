@@ -12,6 +12,7 @@ from helpers import arm_urdf
 import piecewise_adaptive as pa
 from piecewise_adaptive.controllers.bank_law import Adaptation, estimate_fault
 from piecewise_adaptive.controllers.detection import Detection
+from piecewise_adaptive.estimators import Stack
 from piecewise_adaptive.studies.robustness import drift_scenario, sweep_scenario
 
 
@@ -199,3 +200,84 @@ def test_a_declared_spare_taken_for_a_new_payload_starts_where_new_from_says(new
     np.testing.assert_array_equal(z[: arm.n_parameters], expected)
     assert law._slot == int(law.bank.slot_of_mode[2])
     np.testing.assert_array_equal(law.bank.estimates[0], before[0])  # the slot left keeps its (unadapted) estimate
+
+
+def test_a_slot_created_for_a_new_payload_is_marked_found_in_the_bank() -> None:
+    """The arm and torque of the declared-spare test above, but with a slot to create (new_slots = 1) instead of a
+    declared spare: after novelty_dwell the detector takes up auto-1, which the bank then lists as found (what its
+    file keeps), and whose z starts from the closest learnt mode's estimate."""
+    arm = pa.Robot.from_urdf_text(arm_urdf(3), name="three_joints")
+    modes = {"empty": arm, "part": arm.with_payload(1.0, [0.0, 0.0, 0.05])}
+    settings = pa.ControllerSettings(kind="mode_bank", detection=Detection(enabled=True, new_slots=1))
+    law = pa.make_controller(robot=arm, modes=modes, settings=settings).law
+    assert isinstance(law, pa.BankLaw)
+    detector = law.detector
+    assert detector is not None
+    assert law.bank.mode_names == ["empty", "part", "auto-1"]
+    assert law.bank.found == ()
+    q, v, h = np.array([0.3, -0.6, 0.9]), np.zeros(3), 1e-3
+    z = law.begin_segment(0)
+    before = law.bank.estimates.copy()
+    torque = arm.with_parameters(0.48 * before[0] + 0.52 * before[1]).inverse_dynamics(q, v, np.zeros(3))
+    detector.restart(q, v, 0, law._mode_estimates(z), learnt=[True, True, False])
+    for mode in (0, 1):
+        detector._set_floor(mode, 1e-9)
+    switched_at = None
+    for k in range(1, 301):
+        law.observe(q, v, z, h, torque=torque)
+        if law.mode != 0:
+            switched_at = k
+            break
+    # measured: taken up at sample 114, as the declared spare is; bounds 100..170
+    assert switched_at is not None
+    assert 100 <= switched_at <= 170
+    assert law.mode == 2
+    assert detector.new_payload
+    assert law.bank.found == ("auto-1",)
+    np.testing.assert_array_equal(z[: arm.n_parameters], before[detector.closest])
+
+
+def test_a_detected_switch_loads_the_new_slots_stack_whitened_in_its_metric() -> None:
+    """Concurrent learning with detection on a 3-joint arm of our own held still under the torque of the "part"
+    estimate: the detector switches from "empty" to "part", whose slot holds a noise-free stack of 2p rows (y = Φθ*).
+    The learner then has that stack loaded, whitened in the law's metric at θ̂ (log-det: γ_b H(θ̂)⁻¹): the stack
+    term's step Γ ρ_c (A_w θ̂ − b) is ρ_c (θ̂ − θ*) in every direction (full rank, tiny ridge), and b = A_w θ*."""
+    arm = pa.Robot.from_urdf_text(arm_urdf(3), name="three_joints")
+    modes = {"empty": arm, "part": arm.with_payload(1.0, [0.0, 0.0, 0.05])}
+    settings = pa.ControllerSettings(kind="mode_bank", learning="concurrent", stack_rate=0.5,
+                                     detection=Detection(enabled=True))
+    law = pa.make_controller(robot=arm, modes=modes, settings=settings).law
+    assert isinstance(law, pa.BankLaw)
+    detector, learner = law.detector, law.learner
+    assert detector is not None
+    assert learner is not None
+    p = arm.n_parameters
+    truth = modes["part"].parameters()
+    rows = np.random.default_rng(5).normal(size=(2 * p, p))
+    law.bank.stacks[1] = Stack(rows, rows @ truth)
+    q, v, h = np.array([0.3, -0.6, 0.9]), np.zeros(3), 1e-3
+    z = law.begin_segment(0)
+    law.restart(q, v, z)
+    before = law.bank.estimates.copy()
+    torque = arm.with_parameters(before[1]).inverse_dynamics(q, v, np.zeros(3))
+    detector.restart(q, v, 0, law._mode_estimates(z), learnt=[True, True])
+    for mode in (0, 1):
+        detector._set_floor(mode, 1e-9)
+    switched_at = None
+    for k in range(1, 101):
+        law.observe(q, v, z, h, torque=torque)
+        if law.mode != 0:
+            switched_at = k
+            break
+    assert switched_at is not None  # measured: sample 15
+    assert switched_at <= 30
+    assert law.mode == 1
+    theta = z[:p]
+    np.testing.assert_array_equal(theta, before[1])
+    assert (learner.slot, learner.rho_c) == (1, 0.5)
+    err = theta - truth
+    # measured: Γ A_w θ̃ equals θ̃ to 6.3e-9 of max|θ̃|, b = A_w θ* to 5.5e-10 of max|b| (the ridge 8e-10 and
+    # round-off); bounds 8× and 3.6× those, while a metric off by a factor 2 anywhere is off by O(1)
+    step = law.direction(theta, learner.a_matrix @ err)
+    assert np.abs(step - err).max() <= 5e-8 * np.abs(err).max()
+    assert np.abs(learner.a_matrix @ truth - learner.b_vector).max() <= 2e-9 * np.abs(learner.b_vector).max()

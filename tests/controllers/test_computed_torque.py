@@ -130,3 +130,28 @@ def test_nominal_computed_torque_at_rest_has_no_coulomb_term() -> None:
     tau = law.torque(state, np.zeros(0))
     assert np.all(np.isfinite(tau))
     np.testing.assert_allclose(tau, expected, rtol=1e-12, atol=1e-12)
+
+
+def test_adaptive_computed_torque_reads_the_acceleration_in_its_law(rng: np.random.Generator) -> None:
+    """The law declares that it reads q̈ (``reads_acceleration``, the flag of the Controller contract), and it does:
+    its θ̂̇ is −Γ Wᵀ(q, q̇, q̈) D̂⁻¹ BᵀPe (eq. 5.35), written out here with the regressor and a dense solve at two
+    accelerations, on a 3-joint arm of our own (the rate changes with q̈ alone)."""
+    arm = pa.Robot.from_urdf_text(arm_urdf(3))
+    modes = {"empty": arm, "part": arm.with_payload(1.0, [0.0, 0.0, 0.05])}
+    settings = pa.ControllerSettings(kind="mode_bank", consistency="none", gamma=2.0)
+    law = pa.make_controller(robot=arm, modes=modes, settings=settings).law
+    assert isinstance(law, pa.AdaptiveComputedTorque)
+    assert law.reads_acceleration is True
+    z = law.begin_segment(1)
+    state = _state(3, rng)
+    r = law.gains[1].projected_error(state)
+    y = np.linalg.solve(arm.with_parameters(z).mass_matrix(state.q), r)
+    rates = []
+    for a in rng.uniform(-2.0, 2.0, (2, 3)):
+        state.a = a
+        expected = -law.gamma[law.bank.slot_of_mode[1]] * (arm.regressor(state.q, state.v, a).T @ y)
+        dz = law.state_derivative(state, z)
+        # measured: equal to 4.7e-16 of max|θ̂̇| (round-off); bound 1e-12, while a factor 2 in Γ, W or D̂⁻¹ is O(1)
+        np.testing.assert_allclose(dz, expected, rtol=0.0, atol=1e-12 * np.abs(expected).max())
+        rates.append(dz)
+    assert np.abs(rates[1] - rates[0]).max() > 0.05 * np.abs(rates[0]).max()  # measured 0.18 of it

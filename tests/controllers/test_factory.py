@@ -282,3 +282,20 @@ def test_a_built_single_estimate_slotine_li_sets_every_modes_kd_from_its_own_est
     assert np.abs(modes[1].robot.mass_matrix(q0) - modes[0].robot.mass_matrix(q0)).max() > 0.5  # 0.96 measured
     for gains in law.gains:
         np.testing.assert_allclose(gains.kd, expected, rtol=1e-12, atol=0.0)  # measured: 0 off (the same products)
+
+
+def test_the_positive_parameters_scale_is_kd_bandwidth_times_the_inertia_and_a_bad_one_is_named() -> None:
+    """Slotine–Li without KD: Γ's factor of each armature parameter is KD_bandwidth · D_jj(q0) of the arm as loaded
+    (written out with its mass matrix); a KD_bandwidth of 0 is refused naming the setting and its unit, even where
+    each mode gives its own KD (so only this scale reads the global KD_bandwidth)."""
+    robot = pa.Robot.from_urdf_text(arm_urdf(3))
+    modes = [pa.Mode("empty", robot), pa.Mode("part", robot.with_payload(1.0, [0.0, 0.0, 0.05]))]
+    q0 = np.array([0.2, -0.5, 0.7])
+    settings = pa.ControllerSettings(kind="slotine_li_bank", kd_bandwidth=6.0)
+    factor = ControllerBuilder(settings, robot, modes, q0=q0).positive_gains()
+    np.testing.assert_allclose(factor, 6.0 * np.diag(robot.mass_matrix(q0)), rtol=1e-14)
+    own_kd = {m.name: pa.ModeSettings(kd=5.0) for m in modes}
+    bad = pa.ControllerSettings(kind="slotine_li_bank", kd_bandwidth=0.0, modes=own_kd)
+    assert len(ControllerBuilder(bad, robot, modes, q0=q0).passivity_gains()) == 2  # the modes' own KD: no error
+    with pytest.raises(pa.ConfigError, match=r"^KD_bandwidth \[1/s\]: got 0"):
+        ControllerBuilder(bad, robot, modes, q0=q0).positive_gains()

@@ -16,7 +16,7 @@ from piecewise_adaptive.controllers.computed_torque import AdaptiveComputedTorqu
 from piecewise_adaptive.errors import EstimateConsistencyError
 from piecewise_adaptive.lyapunov import error_matrices
 from piecewise_adaptive.simulation.continuous import ClosedLoop
-from piecewise_adaptive.simulation.integrators import rk4_step
+from piecewise_adaptive.simulation.integrators import DormandPrince, StepSizeError, rk4_step
 
 
 def _q_weight(sc: pa.Scenario) -> np.ndarray:
@@ -520,3 +520,23 @@ def test_fixed_step_noise_is_drawn_per_step_and_joint_with_the_set_deviation() -
     assert draws.std() == pytest.approx(0.5, rel=0.2)
     assert abs(draws.mean()) < 0.125
     assert np.ptp(draws, axis=1).min() > 0.0  # each joint its own draw
+
+
+@pytest.mark.parametrize(("component", "named"), [
+    (-1, "a stage of the step"),  # no component: a stage kept failing
+    (0, "the position of joint 'joint1'"),  # the first component of x is a component like any other
+    (1, "the position of joint 'joint2'"),
+    (2, "the velocity of joint 'joint1'"),
+], ids=["stage", "q1", "q2", "v1"])
+def test_a_step_floor_at_each_component_names_it(component: int, named: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The error control's floor as the loop reports it, for the index the integrator gives: −1 is a stage, any
+    index from 0 on names its entry of x = (q, q̇, θ̂) of the 2-joint thesis arm."""
+    sc = shortened("thesis_case1_adaptive", period=0.5, duration=0.2)
+
+    def floored(self: DormandPrince, t0: float, *rest: object) -> None:
+        raise StepSizeError(t0, 1e-9, component, None)
+
+    monkeypatch.setattr(DormandPrince, "segment", floored)
+    with pytest.raises(pa.DivergenceError, match=rf"min_step = 1e-09 s: {named} changes faster than rtol") as info:
+        sc.run()
+    assert info.value.t == 0.0
