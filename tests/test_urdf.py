@@ -375,7 +375,8 @@ _JOINT2 = '<origin xyz="0 0 0.3"/><axis xyz="0 1 0"/>'
     [
         (arm_urdf(3).replace('<mass value="3.0"/>', '<mass value="heavy"/>'), {},
          "cannot load robot from URDF text of 'own': mass of link 'link2' is 'heavy', not a number"),
-        (arm_urdf(3, extra='<link><inertial><mass value="-1"/></inertial></link>'), {},
+        (arm_urdf(3, extra='<link><inertial><mass value="-1"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" '
+                           'izz="0"/></inertial></link>'), {},
          "link '?' has mass -1 kg: a mass must be >= 0"),
         (arm_urdf(3), {"joint2": "0.5"}, "position of locked joint 'joint2': got '0.5', expected a number"),
         (arm_urdf(3).replace(_JOINT2, '<origin xyz="0 0 q"/><axis xyz="0 1 0"/>'), {"joint2": 0.5},
@@ -482,18 +483,28 @@ def test_a_revolute_limit_without_a_range_loads_as_pinocchio_reads_it() -> None:
     assert robot.model.lowerPositionLimit.tolist() == pin.buildModelFromXML(text).lowerPositionLimit.tolist()
 
 
-_TRIANGLE = ("cannot load robot from URDF text of 'own': link 'link2': principal moments 0.1, 0.1, 0.5 kg·m² violate "
-             "the triangle inequality (0.5 > 0.1 + 0.1): no mass distribution has them")
+def _without(text: str, link: str, element: str) -> str:
+    """``text`` with ``link``'s first ``element`` (e.g. "<inertia ", "<mass ") left out."""
+    i = text.index(element, text.index(f'name="{link}"'))
+    return text[:i] + text[text.index("/>", i) + 2:]
 
 
-@pytest.mark.parametrize("text", [
-    arm_urdf(3, link_inertia={1: '<inertia ixx="0.1" iyy="0.1" izz="0.5"/>'}),
-    arm_urdf(3, link_inertia={1: '<inertia ixx="0.1" iyy="0.1" izz="0.5" ixy="0" ixz="0" iyz="0"/>'}).replace(
-        '<mass value="3.0"/>', "<mass/>", 1),
-], ids=["no-products-of-inertia", "mass-without-value"])
-def test_left_out_inertia_terms_and_mass_are_read_as_zero_by_the_inertia_check(text: str) -> None:
-    """The inertia check reads an <inertia> without ixy, ixz, iyz as one with zero products of inertia (so its
-    principal moments are ixx, iyy, izz), and a <mass/> without value as 0 kg: the moments are refused by name."""
+_REQUIRED = ('; URDF requires <mass value="..."/> and <inertia ixx= ixy= ixz= iyy= iyz= izz=/> (urdfdom drops the '
+             "whole <inertial> otherwise: the link would be massless)")
+
+
+@pytest.mark.parametrize(("text", "lacks"), [
+    (arm_urdf(3, link_inertia={1: '<inertia ixx="0.1" iyy="0.1" izz="0.5"/>'}), "ixy, ixz, iyz"),
+    (arm_urdf(3).replace('<mass value="3.0"/>', "<mass/>", 1), "<mass value>"),
+    (_without(arm_urdf(3), "link2", "<mass "), "<mass value>"),
+    (_without(arm_urdf(3), "link2", "<inertia "), "<inertia>"),
+    (_without(_without(arm_urdf(3), "link2", "<inertia "), "link2", "<mass "), "<mass value>, <inertia>"),
+], ids=["no-products-of-inertia", "mass-without-value", "no-mass", "no-inertia", "neither"])
+def test_an_inertial_that_urdfdom_would_drop_is_refused_by_link_and_attribute(text: str, lacks: str) -> None:
+    """urdfdom drops a link's whole <inertial> when its <inertia> lacks one of the six terms, its <mass> has no
+    value, or either element is missing (it prints to stderr and builds the model): link2 went from 3 kg to 0 kg, or
+    kept its mass with zero inertia, and loaded without a word (an independent check). Refused now, by name."""
     with pytest.raises(pa.RobotLoadError) as error:
         _load(text)
-    assert str(error.value) == _TRIANGLE
+    assert str(error.value) == f"cannot load robot from URDF text of 'own': link 'link2': <inertial> lacks {lacks}" \
+        + _REQUIRED

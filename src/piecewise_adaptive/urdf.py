@@ -113,15 +113,18 @@ def _check_inertials(root: ET.Element, where: str) -> None:
         if inertial is None:
             continue
         name = link.get("name", "?")
-        mass_el = inertial.find("mass")
-        mass = _number(mass_el.get("value") if mass_el is not None else "0", where, f"mass of link {name!r}")
+        mass_el, el = inertial.find("mass"), inertial.find("inertia")
+        keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+        missing = (["<mass value>"] if mass_el is None or mass_el.get("value") is None else []) + (
+            ["<inertia>"] if el is None else [k for k in keys if el.get(k) is None])
+        if missing:  # urdfdom drops such an <inertial> whole (a message on stderr): the link would be massless
+            raise RobotLoadError(where, f"link {name!r}: <inertial> lacks {', '.join(missing)}; URDF requires "
+                                        '<mass value="..."/> and <inertia ixx= ixy= ixz= iyy= iyz= izz=/> (urdfdom '
+                                        "drops the whole <inertial> otherwise: the link would be massless)")
+        mass = _number(mass_el.get("value"), where, f"mass of link {name!r}")  # type: ignore[union-attr]
         if mass < 0.0:
             raise RobotLoadError(where, f"link {name!r} has mass {mass:g} kg: a mass must be >= 0")
-        el = inertial.find("inertia")
-        if el is None:
-            continue
-        keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
-        i = {k: _number(el.get(k, "0"), where, f"{k} of link {name!r}") for k in keys}
+        i = {k: _number(el.get(k), where, f"{k} of link {name!r}") for k in keys}  # type: ignore[union-attr]
         matrix = np.array([[i["ixx"], i["ixy"], i["ixz"]],
                            [i["ixy"], i["iyy"], i["iyz"]],
                            [i["ixz"], i["iyz"], i["izz"]]])
