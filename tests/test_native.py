@@ -32,7 +32,8 @@ def test_the_compiled_core_is_built() -> None:
 
 
 def own(base: Path, kind: str, control: str, integrator: str = "rk4", friction: bool = False,
-        simulation: dict[str, Any] | None = None, **controller: Any) -> pa.Scenario:
+        simulation: dict[str, Any] | None = None, schedule: dict[str, Any] | None = None,
+        **controller: Any) -> pa.Scenario:
     """A 4-joint arm of our own with two payloads; visits of 0.37 s (not whole steps nor samples), 1.2 s."""
     (base / "own4.urdf").write_text(arm_urdf(4, masses=(4.0, 2.5, 1.2, 0.5)))
     return pa.Scenario.from_dict({
@@ -40,7 +41,7 @@ def own(base: Path, kind: str, control: str, integrator: str = "rk4", friction: 
         "modes": [{"name": "empty"}, {"name": "part", "payloads": [{"mass": 1.5, "com": [0.02, 0.0, 0.05]}]},
                   {"name": "tool", "payloads": [{"mass": 0.7, "com": [0.0, 0.04, 0.08],
                                                  "inertia": [0.002, 0.003, 0.001]}]}],
-        "schedule": {"kind": "periodic", "sequence": ["empty", "part", "tool", "part"], "period": 0.37},
+        "schedule": schedule or {"kind": "periodic", "sequence": ["empty", "part", "tool", "part"], "period": 0.37},
         "reference": {"kind": "fourier", "base_frequency": 0.5, "harmonics": 3, "fraction": 0.5},
         "controller": {"kind": kind, "initial_estimate": {"source": "true", "scale": 0.7}} | controller,
         "simulation": {"duration": 1.2, "control": control, "control_rate": 500.0, "integrator": integrator,
@@ -420,6 +421,13 @@ def test_the_gap_rule_follows_a_rate_that_changes_while_compiled(tmp_path: Path)
         assert ctrl.skipped == skipped, gap
 
 
+def _compiled_run(sc: pa.Scenario, monkeypatch: pytest.MonkeyPatch) -> tuple[pa.Result, list[float]]:
+    """The scenario run by the compiled core, and the times of the samples Python's step took."""
+    times = _python_steps(monkeypatch)
+    with native.using("native"):
+        return sc.run(), times
+
+
 @pytest.mark.parametrize("kind", ["mode_bank", "slotine_li_bank"])
 def test_the_compiled_sampled_loop_takes_every_sample_but_the_first_the_last_and_the_switches(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, kind: str,
@@ -429,16 +437,7 @@ def test_the_compiled_sampled_loop_takes_every_sample_but_the_first_the_last_and
     floating point) and at the last; 6 of 601 samples here. A block cut short or never started would give the same
     run (the paths agree to 1e-12), only in Python."""
     sc = own(tmp_path, kind, "sampled")
-    times: list[float] = []
-    step = pa.RealtimeController.step
-
-    def counted(self: pa.RealtimeController, t: float, *args: Any, **kwargs: Any) -> Any:
-        times.append(float(t))
-        return step(self, t, *args, **kwargs)
-
-    monkeypatch.setattr(pa.RealtimeController, "step", counted)
-    with native.using("native"):
-        result = sc.run()
+    result, times = _compiled_run(sc, monkeypatch)
     switches = [s.start for s in sc.schedule.segments(1.2)[1:]]
     assert switches == pytest.approx([0.37, 0.74, 1.11])
     assert len(result.t) == 601
@@ -458,27 +457,11 @@ def test_a_switch_inside_the_period_of_a_compiled_blocks_last_sample_is_left_to_
     switch by Python (so the runs agree to 1e-12), and it is the only Python step besides the first and the last
     (the switch's). A block that took it ran the plant past the switch in the old mode; one cut two samples early
     left one more to Python."""
-    (tmp_path / "own4.urdf").write_text(arm_urdf(4, masses=(4.0, 2.5, 1.2, 0.5)))
-    sc = pa.Scenario.from_dict({
-        "robot": {"urdf": "own4.urdf"},
-        "modes": [{"name": "empty"}, {"name": "part", "payloads": [{"mass": 1.5, "com": [0.02, 0.0, 0.05]}]}],
-        "schedule": {"kind": "periodic", "sequence": ["empty", "part"], "period": 1.199},
-        "reference": {"kind": "fourier", "base_frequency": 0.5, "harmonics": 3, "fraction": 0.5},
-        "controller": {"kind": "mode_bank", "initial_estimate": {"source": "true", "scale": 0.7}},
-        "simulation": {"duration": 1.2, "control": "sampled", "control_rate": 500.0, "dt": 1e-3},
-    }, tmp_path)
+    sc = own(tmp_path, "mode_bank", "sampled", schedule={"kind": "periodic", "sequence": ["empty", "part"],
+                                                          "period": 1.199})
     python, compiled = both(sc)
     assert_same_run(python, compiled)
-    times: list[float] = []
-    step = pa.RealtimeController.step
-
-    def counted(self: pa.RealtimeController, t: float, *args: Any, **kwargs: Any) -> Any:
-        times.append(float(t))
-        return step(self, t, *args, **kwargs)
-
-    monkeypatch.setattr(pa.RealtimeController, "step", counted)
-    with native.using("native"):
-        sc.run()
+    _, times = _compiled_run(sc, monkeypatch)
     assert times == pytest.approx([0.0, 1.198, 1.2])  # the first, the sample whose period holds it, the last
 
 

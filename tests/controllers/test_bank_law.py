@@ -159,6 +159,22 @@ def test_metric_roots_are_the_square_root_and_pseudo_inverse_of_the_metric() -> 
         assert np.all(inverse[live == 0.0] == 0.0)
         assert np.all(half[live == 0.0] == 0.0)
 
+def _held_until_it_switches(law: pa.BankLaw, q: np.ndarray, v: np.ndarray, z: np.ndarray, h: float,
+                            torque: np.ndarray) -> int | None:
+    """The arm held at (q, v) under ``torque`` from the empty mode, with the two declared modes learnt (floors of
+    exact models learnt over a shift): the sample at which the law leaves mode 0, within 300 (None: it stays)."""
+    detector = law.detector
+    assert detector is not None
+    detector.restart(q, v, 0, law._mode_estimates(z), learnt=[True, True, False])
+    for mode in (0, 1):
+        detector._set_floor(mode, 1e-9)
+    for k in range(1, 301):
+        law.observe(q, v, z, h, torque=torque)
+        if law.mode != 0:
+            return k
+    return None
+
+
 
 @pytest.mark.parametrize("new_from", ["closest", "prior"])
 def test_a_declared_spare_taken_for_a_new_payload_starts_where_new_from_says(new_from: str) -> None:
@@ -181,15 +197,7 @@ def test_a_declared_spare_taken_for_a_new_payload_starts_where_new_from_says(new
     before = law.bank.estimates.copy()
     torque = arm.with_parameters(0.48 * before[0] + 0.52 * before[1]).inverse_dynamics(q, v, np.zeros(3))
     assert np.abs(before[1] - before[2]).max() > 0.1  # the two candidate starts differ
-    detector.restart(q, v, 0, law._mode_estimates(z), learnt=[True, True, False])
-    for mode in (0, 1):  # floors of exact models learnt over a shift
-        detector._set_floor(mode, 1e-9)
-    switched_at = None
-    for k in range(1, 301):
-        law.observe(q, v, z, h, torque=torque)
-        if law.mode != 0:
-            switched_at = k
-            break
+    switched_at = _held_until_it_switches(law, q, v, z, h, torque)
     # measured: taken up at sample 114 (0.015 s of filling, then novelty_dwell = 0.1 s unexplained); bounds 100..170
     assert switched_at is not None
     assert 100 <= switched_at <= 170
@@ -219,15 +227,7 @@ def test_a_slot_created_for_a_new_payload_is_marked_found_in_the_bank() -> None:
     z = law.begin_segment(0)
     before = law.bank.estimates.copy()
     torque = arm.with_parameters(0.48 * before[0] + 0.52 * before[1]).inverse_dynamics(q, v, np.zeros(3))
-    detector.restart(q, v, 0, law._mode_estimates(z), learnt=[True, True, False])
-    for mode in (0, 1):
-        detector._set_floor(mode, 1e-9)
-    switched_at = None
-    for k in range(1, 301):
-        law.observe(q, v, z, h, torque=torque)
-        if law.mode != 0:
-            switched_at = k
-            break
+    switched_at = _held_until_it_switches(law, q, v, z, h, torque)
     # measured: taken up at sample 114, as the declared spare is; bounds 100..170
     assert switched_at is not None
     assert 100 <= switched_at <= 170

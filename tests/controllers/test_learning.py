@@ -15,7 +15,7 @@ from scipy.integrate import simpson
 
 import piecewise_adaptive as pa
 from piecewise_adaptive.controllers.bank_law import BankLaw
-from piecewise_adaptive.controllers.learning import Learning
+from piecewise_adaptive.controllers.learning import Learner, Learning
 from piecewise_adaptive.errors import EstimateConsistencyError
 from piecewise_adaptive.estimators import Stack
 
@@ -443,19 +443,24 @@ def test_the_stack_keeps_the_rows_that_keep_it_best_conditioned() -> None:
     assert outcomes["kept"] >= 3
     assert small >= 5  # candidates of scaled norm below 1 were offered too
 
+def _concurrent_bank(joints: int) -> tuple[pa.Robot, dict[str, pa.Robot], BankLaw, Learner]:
+    """An own arm of ``joints`` joints, empty and with 1 kg, under a concurrent-learning mode bank."""
+    robot = pa.Robot.from_urdf_text(arm_urdf(joints), name=f"own{joints}")
+    modes = {"empty": robot, "part": robot.with_payload(1.0, [0.0, 0.0, 0.05])}
+    settings = pa.ControllerSettings(kind="mode_bank", learning="concurrent")
+    law = pa.make_controller(robot=robot, modes=modes, settings=settings).law
+    assert isinstance(law, BankLaw)
+    assert law.learner is not None
+    return robot, modes, law, law.learner
+
+
 
 def test_each_slot_keeps_its_own_ridge_when_another_slot_loads() -> None:
     """Two slots with stacks of their own: slot 0 three strong rows (too few to tell its noise: the fixed ridge
     10⁻⁴ λ_max), slot 1 a full clean stack of the part's model (its noise-based ridge, far below). Loading one
     slot's stack sets that slot's ridge only: the other slot's stays (0 before its first load), so slot 1's first
     ridge is its own and is not eased down from slot 0's; A_w is G^-½ U diag(λ/(λ+ε)) Uᵀ G^-½ with that ε."""
-    robot = pa.Robot.from_urdf_text(arm_urdf(3), name="three")
-    modes = {"empty": robot, "part": robot.with_payload(1.0, [0.0, 0.0, 0.05])}
-    settings = pa.ControllerSettings(kind="mode_bank", learning="concurrent")
-    law = pa.make_controller(robot=robot, modes=modes, settings=settings).law
-    assert isinstance(law, BankLaw)
-    learner = law.learner
-    assert learner is not None
+    robot, modes, law, learner = _concurrent_bank(3)
     p = robot.n_parameters
     rng = np.random.default_rng(8)
     strong = 30.0 * rng.normal(size=(3, p))
@@ -489,13 +494,7 @@ def test_the_stack_is_reloaded_once_five_filter_time_constants_have_passed() -> 
     """While the stack changes, A_w is recomputed when the time since the last load reaches _RELOAD / a = 0.5 s
     (a = 10 1/s): with steps of 1/64 s (sums exact in binary) the reloads fall on steps 32, 64, ... after the
     restart, the first offer (step 7, 0.109 s >= 1/a) having made the stack stale."""
-    robot = pa.Robot.from_urdf_text(arm_urdf(2), name="two")
-    modes = {"empty": robot, "part": robot.with_payload(1.0, [0.0, 0.0, 0.05])}
-    settings = pa.ControllerSettings(kind="mode_bank", learning="concurrent")
-    law = pa.make_controller(robot=robot, modes=modes, settings=settings).law
-    assert isinstance(law, BankLaw)
-    learner = law.learner
-    assert learner is not None
+    robot, _, law, learner = _concurrent_bank(2)
     h = 1.0 / 64.0
     reference = pa.Sinusoid(2, amplitude=0.5, frequency=[0.7, 1.1])
     q, v, _ = reference.evaluate(0.0)
