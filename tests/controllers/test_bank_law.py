@@ -281,3 +281,19 @@ def test_a_detected_switch_loads_the_new_slots_stack_whitened_in_its_metric() ->
     step = law.direction(theta, learner.a_matrix @ err)
     assert np.abs(step - err).max() <= 5e-8 * np.abs(err).max()
     assert np.abs(learner.a_matrix @ truth - learner.b_vector).max() <= 2e-9 * np.abs(learner.b_vector).max()
+
+
+def test_a_gamma_given_as_a_number_or_a_vector_is_every_slots_gain() -> None:
+    """BankLaw takes Γ as a number (every parameter of every slot), a vector (every slot) or one row per slot: the
+    first two are spread to the (n_slots, p) matrix, and the active slot's direction is Γ ⊙ g, element by element."""
+    law = _controller(consistency="none")
+    n_slots, p = law.bank.n_slots, law.robot.n_parameters
+    assert n_slots == 2
+    gradient = np.linspace(-1.0, 2.0, p)
+    vector = np.linspace(0.5, 3.0, p)
+    for gamma, expected in ((2.5, np.full((n_slots, p), 2.5)), (vector, np.vstack([vector] * n_slots)),
+                            (np.vstack([vector, 2.0 * vector]), np.vstack([vector, 2.0 * vector]))):
+        made = pa.AdaptiveComputedTorque(law.robot, law.bank, law.gains, gamma, adaptation=law.adaptation)
+        np.testing.assert_array_equal(made.gamma, expected)
+        z = made.begin_segment(0)
+        np.testing.assert_array_equal(made.direction(z, gradient), expected[made.slot_of_mode()[0]] * gradient)

@@ -172,3 +172,16 @@ def test_a_law_without_a_bank_has_its_one_slot_in_every_mode() -> None:
     trace = Trace(t, q, q, q, q, np.array([0, 1, 2, 1, 0]), estimates)
     assert np.array_equal(trace.active(law.slot_of_mode()), estimates[:, 0])
     assert law.lyapunov_many(trace, np.zeros((3, 3))).tolist() == [321.0 * k for k in range(samples)]
+
+
+def test_a_fresh_loop_state_is_at_rest_at_the_origin() -> None:
+    """Before its first ``set`` a LoopState of n joints is t = 0 with q, q̇, q_d, q̇_d, q̈_d all n zeros (so its error
+    is n zeros) and q̈ NaN, at version 0."""
+    state = pa.LoopState(4)
+    assert state.t == 0.0
+    assert state.version == 0
+    for value in (state.q, state.v, state.q_des, state.v_des, state.a_des, state.error):
+        assert isinstance(value, np.ndarray)
+        assert value.shape == (4,)
+        assert not value.any()
+    assert np.all(np.isnan(state.a))
