@@ -11,6 +11,7 @@ from helpers import segments, shortened
 from scipy.integrate import simpson
 
 import piecewise_adaptive as pa
+from piecewise_adaptive import native
 from piecewise_adaptive.controllers.base import Controller, LoopState
 from piecewise_adaptive.controllers.computed_torque import AdaptiveComputedTorque
 from piecewise_adaptive.errors import EstimateConsistencyError
@@ -540,3 +541,37 @@ def test_a_step_floor_at_each_component_names_it(component: int, named: str, mon
     with pytest.raises(pa.DivergenceError, match=rf"min_step = 1e-09 s: {named} changes faster than rtol") as info:
         sc.run()
     assert info.value.t == 0.0
+
+
+def test_the_compiled_closed_loop_rate_is_pythons_with_the_plants_friction_and_serves_a_law_built_compiled() -> None:
+    """The compiled core's ẋ (law and plant, friction F_v and F_c passed to the compiled plant) is Python's: with
+    each friction alone and both (measured: 1.7e-21 of max|ẋ| and below, bound 1e-12 as tests/test_native.py's; a
+    friction term lost or doubled moves q̈ by 2.4 to 2.8 rad/s² here). A law built compiled in a loop built for
+    Python (``native.using``: the choice is the loop's own) has no compiled plant: its rate is the same ẋ, not a
+    call of the compiled law on a missing plant."""
+    assert native.available(), native.unavailable_reason()
+    sc = pa.load_scenario("thesis_case1_adaptive")
+    robot = sc.modes[1].robot
+    x = np.empty(0)
+    for f_v, f_c in [((0.7, 0.35), (0.0, 0.0)), ((0.0, 0.0), (0.9, 0.4)), ((0.7, 0.35), (0.9, 0.4))]:
+        viscous, coulomb = np.array(f_v), np.array(f_c)
+        rates, loops = [], []
+        for core in ("python", "native"):
+            with native.using(core):
+                law = sc.build_controller()
+                rhs = ClosedLoop(robot, law, sc.reference, viscous, coulomb)
+            loops.append((law, rhs))
+            z = law.begin_segment(1)
+            x = np.concatenate([[0.3, -0.4], [0.6, -1.5], 1.05 * z])  # both joints moving: Coulomb acts
+            rates.append((rhs(0.25, x), rhs.tau.copy()))
+        (python, tau_python), (compiled, tau_compiled) = rates
+        assert loops[0][1]._plant is None
+        assert loops[1][1]._plant is not None  # the compiled path was taken
+        assert np.abs(compiled - python).max() <= 1e-12 * np.abs(python).max()
+        assert np.abs(tau_compiled - tau_python).max() <= 1e-12 * np.abs(tau_python).max()
+        free = robot.forward_dynamics(x[:2], x[2:4], tau_python - viscous * x[2:4] - coulomb * np.sign(x[2:4]))
+        assert np.allclose(python[2:4], free, rtol=0.0, atol=1e-12)
+    with native.using("python"):
+        mixed = ClosedLoop(robot, loops[1][0], sc.reference, viscous, coulomb)
+    assert mixed._plant is None
+    np.testing.assert_allclose(mixed(0.25, x), compiled, rtol=1e-12, atol=0.0)
