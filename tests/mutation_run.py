@@ -158,7 +158,9 @@ def _wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
 def _estimate(module: str, res: dict[str, int | None], notes: dict[str, dict[str, str]]) -> str:
     """The whole module's score estimated from a uniform random sample of the mutants a run left (``sample.json``
     in its working copy, written by ``sample``): the judged rest counted as they are, the sample's kill rate (95 %
-    Wilson interval) applied to the mutants not run. Empty without a sample."""
+    Wilson interval) applied to the mutants not run. The rate is mutmut's own verdicts on the sample: tests written
+    since for its survivors kill them, but not necessarily the like of them among the mutants not run, so the rate
+    counting them (also given) leans high. Empty without a sample."""
     path = WORK / module / "sample.json"
     if not path.is_file():
         return ""
@@ -168,18 +170,21 @@ def _estimate(module: str, res: dict[str, int | None], notes: dict[str, dict[str
     judged = verdicts["killed"] + verdicts["unkilled"]
     if not judged:
         return f"; a random sample of {len(sample)} of the {drawn['from']} not run is not judged yet"
+    by_mutmut = sum(_status(res[n]) in ("killed", "timeout") for n in sample)  # before any test written for them
     rest = Counter(_verdict(n, c, notes) for n, c in res.items() if n not in sample)
     # the mutants not run (the sample's population): the sample's share of equivalents left out, its kill rate in
     live = (rest["not run"] + len(sample)) * judged / (judged + verdicts["equivalent"])
-    low, high = _wilson(verdicts["killed"], judged)
+    low, high = _wilson(by_mutmut, judged)
     known, total = rest["killed"], rest["killed"] + rest["unkilled"] + live
 
     def whole(rate: float) -> float:
         return 100.0 * (known + rate * live) / total
 
-    return (f"; the whole module estimated {whole(verdicts['killed'] / judged):.1f} % (95 %: {whole(low):.1f}–"
+    return (f"; the whole module estimated {whole(by_mutmut / judged):.1f} % (95 %: {whole(low):.1f}–"
             f"{whole(high):.1f} %) from a random sample of {judged} judged of the {drawn['from']} not run"
-            f" ({verdicts['killed']} killed, {verdicts['unkilled']} not, {verdicts['equivalent']} equivalent)")
+            f" ({by_mutmut} killed by the run, {judged - by_mutmut} not, {verdicts['equivalent']} equivalent;"
+            f" {whole(verdicts['killed'] / judged):.1f} % counting the {verdicts['killed'] - by_mutmut} killed since"
+            f" by tests written for them)")
 
 
 def sample(module: str, size: int, seed: int) -> None:

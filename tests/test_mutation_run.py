@@ -19,8 +19,9 @@ def test_the_estimate_counts_the_judged_rest_and_applies_the_samples_rate_to_the
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     """100 mutants: 40 judged before (30 killed, 10 survived, 2 of them equivalent), 60 not run, of which a sample
-    of 10 was judged (8 killed, 1 survived, 1 equivalent). The rest not run: 50 + the sample's 10 = 60, of which
-    60·9/10 = 54 live; estimate (30 + 54·8/9) / (30 + 8 + 54) = 78/92 = 84.8 % (the 8 unexplained counted)."""
+    of 10 was judged (8 killed, 1 survived and since killed by a test written for it, 1 equivalent). The rest not
+    run: 50 + the sample's 10 = 60, of which 60·9/10 = 54 live; estimate from the run's own verdicts
+    (30 + 54·8/9) / (30 + 8 + 54) = 78/92 = 84.8 % (the 8 unexplained counted)."""
     monkeypatch.setattr(mutation_run, "WORK", tmp_path)
     (tmp_path / "m").mkdir()
     names = [f"m.x_f__mutmut_{i}" for i in range(100)]
@@ -33,12 +34,14 @@ def test_the_estimate_counts_the_judged_rest_and_applies_the_samples_rate_to_the
     for n in sample[:8]:
         codes[n] = 1
     codes[sample[8]] = codes[sample[9]] = 0
-    notes = {names[30]: {"equivalent": "why"}, names[31]: {"equivalent": "why"}, sample[9]: {"equivalent": "why"}}
+    notes = {names[30]: {"equivalent": "why"}, names[31]: {"equivalent": "why"}, sample[9]: {"equivalent": "why"},
+             sample[8]: {"killed_by": "a test written for it"}}
     (tmp_path / "m" / "sample.json").write_text(json.dumps({"seed": 1, "from": 60, "names": sample}))
     text = mutation_run._estimate("m", codes, notes)
     low, high = mutation_run._wilson(8, 9)
     assert "estimated 84.8 %" in text
     assert f"(95 %: {100 * (30 + low * 54) / 92:.1f}–{100 * (30 + high * 54) / 92:.1f} %)" in text
-    assert "a random sample of 9 judged of the 60 not run (8 killed, 1 not, 1 equivalent)" in text
+    assert ("a random sample of 9 judged of the 60 not run (8 killed by the run, 1 not, 1 equivalent; 91.3 % counting"
+            " the 1 killed since by tests written for them)") in text  # (30 + 54) / 92: the sample's rate is the run's
     (tmp_path / "m" / "sample.json").unlink()
     assert mutation_run._estimate("m", codes, notes) == ""
