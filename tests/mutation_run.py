@@ -122,12 +122,14 @@ def run(modules: list[str]) -> None:
         subprocess.run([str(MUTMUT), "run", "--max-children", "1"], cwd=work, check=True, env=env)  # noqa: S603
 
 
-def _commit() -> str:
-    """The checkout's commit (12 hex digits), "+" if its tracked files have uncommitted changes."""
+def _commit(report: Path | None = None) -> str:
+    """The checkout's commit (12 hex digits), "+" if its tracked files (but the ``report`` being rewritten) have
+    uncommitted changes."""
     commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short=12", "HEAD"],  # noqa: S603, S607
                             capture_output=True, text=True, check=True).stdout.strip()
-    dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "--untracked-files=no"],  # noqa: S603, S607
-                           capture_output=True, text=True, check=True).stdout.strip()
+    exclude = [] if report is None else [f":(exclude){report.resolve().relative_to(ROOT)}"]
+    dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "--untracked-files=no", "--", ".",  # noqa: S603, S607
+                            *exclude], capture_output=True, text=True, check=True).stdout.strip()
     return commit + ("+" if dirty else "")
 
 
@@ -200,7 +202,7 @@ def sample(module: str, size: int, seed: int) -> None:
 
 def report(path: Path, modules: list[str]) -> None:
     notes = tomllib.loads(NOTES.read_text()) if NOTES.is_file() else {}
-    commit = _commit()
+    commit = _commit(path)
     dirty = commit.endswith("+")
     stamp = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
     lines = [
