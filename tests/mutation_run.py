@@ -127,7 +127,8 @@ def _commit(report: Path | None = None) -> str:
     uncommitted changes."""
     commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short=12", "HEAD"],  # noqa: S603, S607
                             capture_output=True, text=True, check=True).stdout.strip()
-    exclude = [] if report is None else [f":(exclude){report.resolve().relative_to(ROOT)}"]
+    inside = report is not None and report.resolve().is_relative_to(ROOT)  # a report elsewhere is no tracked file
+    exclude = [f":(exclude){report.resolve().relative_to(ROOT)}"] if inside else []  # type: ignore[union-attr]
     dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "--untracked-files=no", "--", ".",  # noqa: S603, S607
                             *exclude], capture_output=True, text=True, check=True).stdout.strip()
     return commit + ("+" if dirty else "")
