@@ -508,3 +508,11 @@ def test_an_inertial_that_urdfdom_would_drop_is_refused_by_link_and_attribute(te
         _load(text)
     assert str(error.value) == f"cannot load robot from URDF text of 'own': link 'link2': <inertial> lacks {lacks}" \
         + _REQUIRED
+
+
+def test_a_locked_joints_zero_axis_is_refused_like_a_moving_ones() -> None:
+    """One reading of <axis> for locked and moving joints: a locked joint's xyz="0 0 0" divided by a zero norm (a
+    NaN origin, or a RuntimeWarning); it is refused by name as a moving joint's is."""
+    text = arm_urdf(3).replace(_JOINT2, '<origin xyz="0 0 0.3"/><axis xyz="0 0 0"/>')
+    with pytest.raises(pa.RobotLoadError, match=re.escape("joint 'joint2': axis xyz='0 0 0' is not a direction")):
+        _load(text, locked_joints={"joint2": 0.5})

@@ -77,14 +77,23 @@ def _check_axis(joint: ET.Element, name: str, where: str) -> None:
     axis = joint.find("axis")
     if axis is None:
         return  # URDF's default axis, x
-    text = axis.get("xyz")
-    if text is None:
+    if axis.get("xyz") is None:
         raise RobotLoadError(where, f"joint {name!r}: <axis> has no xyz (read as a zero axis); write xyz=\"1 0 0\" "
                                     "(or leave <axis> out) for URDF's default x axis")
-    values = [_number(x, where, f"axis of joint {name!r}") for x in text.split()]
-    if len(values) != 3 or not np.isfinite(values).all() or not any(values):
+    _direction(joint, name, where, f"axis of joint {name!r}")
+
+
+def _direction(joint: ET.Element, name: str, where: str, what: str) -> FloatArray:
+    """A joint's unit axis: its <axis xyz>, URDF's default x without one; refused unless three finite numbers, not
+    all 0 (``what`` names it in a number's error)."""
+    axis = joint.find("axis")
+    text = "1 0 0" if axis is None else axis.get("xyz", "1 0 0")
+    values = np.array([_number(x, where, what) for x in text.split()])
+    if values.shape != (3,) or not np.isfinite(values).all() or not values.any():
         raise RobotLoadError(where, f"joint {name!r}: axis xyz={text!r} is not a direction; expected three finite "
                                     "numbers, not all 0")
+    out: FloatArray = values / np.linalg.norm(values)
+    return out
 
 
 def _check_limit(joint: ET.Element, name: str, kind: str, where: str) -> None:
@@ -233,10 +242,7 @@ def _lock(root: ET.Element, locked: Mapping[str, float], where: str) -> bool:
             origin = ET.SubElement(joint, "origin")
         xyz = np.array([_number(x, where, f"origin of {name!r}") for x in origin.get("xyz", "0 0 0").split()])
         rpy = np.array([_number(x, where, f"origin of {name!r}") for x in origin.get("rpy", "0 0 0").split()])
-        axis_el = joint.find("axis")
-        axis = np.array([_number(x, where, f"axis of {name!r}") for x in
-                         (axis_el.get("xyz", "1 0 0") if axis_el is not None else "1 0 0").split()])
-        axis = axis / np.linalg.norm(axis)
+        axis = _direction(joint, name, where, f"axis of {name!r}")
         rotation = pin.rpy.rpyToMatrix(*rpy)
         if joint.get("type") == "prismatic":
             xyz = xyz + rotation @ (axis * position)
