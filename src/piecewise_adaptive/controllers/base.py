@@ -160,13 +160,13 @@ class Controller(ABC):
         """V at every logged sample (analysis only); laws may override it with a batched computation."""
         saved = self.segment_state()
         state = LoopState(trace.q.shape[1])
-        slots = self.slot_of_mode()
+        active = trace.active(self.slot_of_mode())  # each sample's estimate: its mode's slot
         zero = np.zeros(trace.q.shape[1])
         out = np.empty(len(trace.t))
         try:
             for k in range(len(trace.t)):
                 self.select_mode(int(trace.mode[k]))  # the mode's gains and slot, as analysis needs
-                z = trace.estimates[k, slots[min(self.mode, len(slots) - 1)]] if trace.estimates.shape[1] else zero[:0]
+                z = active[k]
                 out[k] = self.lyapunov(state.set(float(trace.t[k]), trace.q[k], trace.v[k], trace.q_des[k],
                                                  trace.v_des[k], zero), z, theta_true)
         finally:
