@@ -516,3 +516,131 @@ def test_a_locked_joints_zero_axis_is_refused_like_a_moving_ones() -> None:
     text = arm_urdf(3).replace(_JOINT2, '<origin xyz="0 0 0.3"/><axis xyz="0 0 0"/>')
     with pytest.raises(pa.RobotLoadError, match=re.escape("joint 'joint2': axis xyz='0 0 0' is not a direction")):
         _load(text, locked_joints={"joint2": 0.5})
+
+
+def test_a_limits_effort_or_velocity_that_is_not_a_number_is_refused_by_name() -> None:
+    """Every number a <limit> gives is read before Pinocchio reads it (urdfdom's own error names neither the joint
+    nor the attribute): effort and velocity as the range's ends."""
+    for key, old, value in [("effort", "150", "strong"), ("velocity", "3", "fast")]:
+        with pytest.raises(pa.RobotLoadError) as error:
+            _load(arm_urdf(3).replace(f'{key}="{old}"', f'{key}="{value}"', 1))
+        assert str(error.value) == (f"cannot load robot from URDF text of 'own': joint 'joint1' limit {key} is "
+                                    f"{value!r}, not a number")
+
+
+def test_a_joint_can_be_locked_at_either_end_of_its_range_within_a_nanometre_or_nanoradian() -> None:
+    """A locked position may lie on the ends of the joint's range and up to 1e-9 beyond them (a value written
+    rounded), not further: a revolute joint of [-3, 3] rad at ±3 rad and ±(3 + 5e-10) rad, a finger of [0, 0.04] m
+    locked closed at 0 m; 1e-8 beyond either end is refused, naming the range."""
+    for position in (-3.0, 3.0, -3.0 - 5e-10, 3.0 + 5e-10):
+        assert _load(arm_urdf(3), locked_joints={"joint1": position}).nv == 2, position
+    assert _load(arm_urdf(3, extra=MIMIC), locked_joints={"finger_joint": 0.0}).nv == 3
+    for position in (-3.0 - 1e-8, 3.0 + 1e-8):
+        with pytest.raises(pa.ConfigError, match=re.escape(r"expected a value in [-3, 3]")):
+            _load(arm_urdf(3), locked_joints={"joint1": position})
+
+
+def _slide_and_wrist(wrist_inertia: str) -> str:
+    """A slide (along x) carrying 0.5 kg and a wrist (about x) whose 0.5 kg hand sits on its axis with inertia
+    ``wrist_inertia`` [kg·m²] about it: D(q) = diag(1, wrist_inertia) at every q, exactly."""
+    limit = 'effort="10" velocity="1"'
+    return ('<robot name="slide_and_wrist"><link name="base"/>'
+            f'<link name="carriage">{_inertial(0.5, "0 0 0", 0.01, 0.01, 0.01, 1.0)}</link>'
+            f'<link name="hand"><inertial><origin xyz="0 0 0"/><mass value="0.5"/><inertia ixx="{wrist_inertia}" '
+            f'iyy="{wrist_inertia}" izz="{wrist_inertia}" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+            '<joint name="slide" type="prismatic"><parent link="base"/><child link="carriage"/><axis xyz="1 0 0"/>'
+            f'<limit lower="-0.2" upper="0.2" {limit}/></joint>'
+            '<joint name="wrist" type="revolute"><parent link="carriage"/><child link="hand"/><axis xyz="1 0 0"/>'
+            f'<limit lower="-1" upper="1" {limit}/></joint></robot>')
+
+
+def test_a_joint_that_moves_exactly_the_bound_of_the_largest_entry_moves_almost_no_mass() -> None:
+    """The bound is inclusive ("at most 1e-10 of D's largest diagonal entry"): a wrist whose D entry is exactly
+    1e-10 of the slide's 1 kg is refused by name as moving almost no mass (not as a singular D(q), which its pivot
+    1e-5 of the largest would also be), and one of twice that loads."""
+    with pytest.raises(pa.RobotLoadError) as error:
+        _load(_slide_and_wrist("1e-10"))
+    assert str(error.value) == (
+        "cannot load robot from URDF text of 'own': joint 'wrist' moves almost no mass: the links after it have almost "
+        "no mass and inertia about its axis (D[wrist, wrist] = 1e-10 kg·m², at most 1e-10 of D's largest diagonal "
+        "entry, 1); give them an <inertial> or lock the joint")
+    assert _load(_slide_and_wrist("2e-10")).nv == 2
+
+
+def test_a_singular_mass_matrix_is_refused_naming_the_file(tmp_path: Path) -> None:
+    """The mass-matrix refusals name the URDF file they were read from, as the others do."""
+    for text, reason in [(_turn_and_reach((0.0, 0.5)), "joint 'turn' moves no mass"),
+                         (_coaxial(), "the mass matrix D(q) is singular at q = [0.0, 0.0, 0.0]")]:
+        path = tmp_path / "arm.urdf"
+        path.write_text(text)
+        with pytest.raises(pa.RobotLoadError) as error:
+            pa.Robot.from_urdf(path)
+        assert str(error.value).startswith(f"cannot load robot from {path}: {reason}")
+        assert error.value.path == str(path)
+
+
+#: a turntable (range [-3, 3] rad), a linear track of [4, 5] m (a gantry: beyond ±π m), a joint whose <limit> gives
+#: no range (urdfdom: [0, 0], so ±π here) and a continuous one (±2π)
+_GANTRY = "".join([
+    '<robot name="gantry">', _link("base", 5, "0 0 0"), _link("table", 3, "0 0 0.1"), _link("carriage", 2, "0 0 0"),
+    _link("elbow", 1.5, "0.2 0 0"), _link("hand", 1, "0 0 0.1"),
+    _joint("turn", "revolute", "base", "table", 'xyz="0 0 0.1"', f'<axis xyz="0 0 1"/><limit lower="-3" upper="3" '
+                                                                  f'{_EFFORT}/>'),
+    _joint("track", "prismatic", "table", "carriage", 'xyz="0 0 0.2"', f'<axis xyz="1 0 0"/><limit lower="4" upper="5" '
+                                                                         f'{_EFFORT}/>'),
+    _joint("bend", "revolute", "carriage", "elbow", 'xyz="0 0 0.1"', f'<axis xyz="0 1 0"/><limit {_EFFORT}/>'),
+    _joint("roll", "continuous", "elbow", "hand", 'xyz="0.4 0 0"', '<axis xyz="1 0 0"/>'),
+    "</robot>"])
+
+
+def test_the_mass_matrix_is_checked_at_the_neutral_configuration_and_twelve_random_ones_within_the_limits(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """D(q) is computed at the neutral configuration brought inside the limits (the track at 4 m) and at
+    CHECKED_CONFIGURATIONS = 12 random ones, all where the arm can be: inside each range (the track's [4, 5] m too,
+    beyond ±π), ±π for the joint without one, ±2π for the continuous one; and the gantry loads."""
+    model = pa.Robot.from_urdf_text(_GANTRY, name="gantry").model
+    seen: list[np.ndarray] = []
+    crba = pin.crba
+
+    def spy(model: pin.Model, data: pin.Data, q: np.ndarray) -> np.ndarray:
+        seen.append(np.array(q, copy=True))
+        out: np.ndarray = crba(model, data, q)
+        return out
+
+    monkeypatch.setattr(pin, "crba", spy)
+    pa.urdf.check_mass_matrix(model, "gantry")
+    assert pa.urdf.CHECKED_CONFIGURATIONS == 12
+    assert len(seen) == 13
+    assert seen[0].tolist() == pa.urdf.neutral_within_limits(model).tolist() == [0.0, 4.0, 0.0, 0.0]
+    random = np.array(seen[1:])
+    low, high = [-3.0, 4.0, -np.pi, -2 * np.pi], [3.0, 5.0, np.pi, 2 * np.pi]
+    assert (random >= low).all()
+    assert (random <= high).all()
+    assert len({tuple(q) for q in random}) == 12
+
+
+def test_a_range_of_one_position_holds_the_neutral_configuration_there() -> None:
+    """A slide whose <limit> allows one position, lower = upper = 0.3 m, sits there in the neutral configuration
+    (as a range [0.2, 0.5] m brings it to 0.2 m); a range [0, 0], urdfdom's reading of none, keeps 0. So D(q) is
+    checked where the arm can be: a turntable whose slider's mass lies 0.3 m behind the slide moves no mass at its one
+    position (it sat at 0 m, 0.3 m off the axis, and loaded)."""
+    text = arm_urdf(3, prismatic=(1,)).replace('lower="-0.2" upper="0.2"', 'lower="0.3" upper="0.3"', 1)
+    text = text.replace(_LIMIT1, '<limit effort="150" velocity="3"/>', 1)
+    model = pin.buildModelFromXML(text)
+    assert model.lowerPositionLimit.tolist() == [0.0, 0.3, -3.0]
+    assert model.upperPositionLimit.tolist() == [0.0, 0.3, 3.0]
+    assert pa.urdf.neutral_within_limits(model).tolist() == [0.0, 0.3, 0.0]
+    behind = _turn_and_reach((0.3, 0.3)).replace('<origin xyz="0 0 0"/>', '<origin xyz="-0.3 0 0"/>')
+    assert behind.count('<origin xyz="-0.3 0 0"/>') == 1
+    with pytest.raises(pa.RobotLoadError, match=r"joint 'turn' moves (almost )?no mass"):
+        _load(behind)
+
+
+def test_prismatic_joints_are_pinocchios_sliding_models_and_not_its_planar_one() -> None:
+    """is_prismatic reads Pinocchio's own joint models: the slides along x, y, z and an unaligned axis are
+    prismatic; the planar joint (whose name also starts with P), the revolute ones and the others are not."""
+    sliding = [pin.JointModelPX(), pin.JointModelPY(), pin.JointModelPZ(), pin.JointModelPrismaticUnaligned()]
+    others = [pin.JointModelPlanar(), pin.JointModelRX(), pin.JointModelRZ(), pin.JointModelRevoluteUnaligned(),
+              pin.JointModelRUBX(), pin.JointModelSpherical(), pin.JointModelTranslation(), pin.JointModelFreeFlyer()]
+    assert [pa.urdf.is_prismatic(str(j.shortname())) for j in sliding] == [True] * 4
+    assert [pa.urdf.is_prismatic(str(j.shortname())) for j in others] == [False] * 8

@@ -190,9 +190,9 @@ def is_prismatic(shortname: str) -> bool:
 
 def neutral_within_limits(model: pin.Model) -> FloatArray:
     """The neutral configuration (all zeros) [rad or m] brought inside the joint limits where they are finite: a
-    slide whose range starts at 0.2 m sits at 0.2 m."""
+    slide whose range starts at 0.2 m sits at 0.2 m, one whose range is the one position 0.3 m at 0.3 m."""
     low, high = np.array(model.lowerPositionLimit), np.array(model.upperPositionLimit)
-    finite = np.isfinite(low) & np.isfinite(high) & (high > low)
+    finite = np.isfinite(low) & np.isfinite(high) & (high >= low)
     neutral = np.array(pin.neutral(model))
     out: FloatArray = np.where(finite, np.clip(neutral, low, high), neutral)
     return out
