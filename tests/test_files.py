@@ -122,8 +122,14 @@ def _write_report(path: Path, k: float) -> None:
     _report.write(path, f"# report {k}\n\n| mode | rms |\n| --- | --- |\n" + f"| a | {k} |\n" * 400)
 
 
+def _table(k: float) -> pa.SweepTable:
+    rows = [{"run": i, "mode": "ab"[i % 2], "rms_error": k * i / 7.0} for i in range(200)]
+    return pa.SweepTable(["run", "mode", "rms_error"], rows)
+
+
 # (file name, write version k to path, read path back as comparable data)
 WRITERS = {
+    "sweep table": ("table.csv", lambda p, k: _table(k).to_csv(p), lambda p: pa.SweepTable.from_csv(p).rows),
     "bank": ("b.bank", lambda p, k: _bank(k).save(p), lambda p: pa.ModeBank.load(p).estimates.tolist()),
     "result": ("run.npz", lambda p, k: _result(k).save(p), lambda p: pa.Result.load(p).q.tolist()),
     "report": ("REPORT.md", _write_report, lambda p: p.read_text()),

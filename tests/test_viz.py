@@ -309,3 +309,22 @@ def test_the_arm_of_a_run_with_locked_joints_is_rebuilt_as_it_ran() -> None:
     arm = viz.robot_of(sc.run())
     assert arm.nv == 7  # the fingers are fixed in the recorded URDF, not locked a second time
     assert arm.locked_joints == {"panda_finger_joint1": 0.04, "panda_finger_joint2": 0.04}
+
+
+def test_a_page_whose_write_fails_leaves_the_previous_page(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The page is written atomically like every file we write: a failure part-way (here its fsync) leaves the page
+    of the previous run as it was, and no temporary file behind."""
+    path = tmp_path / "run.html"
+    viz.animate(_fake_ur5_run(duration=0.5), path, meshes="collision")
+    old = path.read_bytes()
+    assert b"meshcat" in old
+
+    def broken(fd: int) -> None:
+        raise OSError(5, "Input/output error")
+
+    monkeypatch.setattr(os, "fsync", broken)
+    with pytest.raises(OSError, match="Input/output"):
+        viz.animate(_fake_ur5_run(duration=1.0), path, meshes="collision")
+    monkeypatch.undo()
+    assert path.read_bytes() == old
+    assert [p.name for p in tmp_path.iterdir()] == ["run.html"]

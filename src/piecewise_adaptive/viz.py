@@ -21,7 +21,7 @@ import meshcat
 import numpy as np
 from numpy.typing import NDArray
 
-from piecewise_adaptive import _interrupt
+from piecewise_adaptive import _files, _interrupt
 from piecewise_adaptive.errors import ConfigError, VizError
 from piecewise_adaptive.result import Result
 from piecewise_adaptive.robot import Robot
@@ -180,7 +180,8 @@ def animate(result: Result, html: str | Path | None = None, *, live: bool = Fals
             still = meshcat.Visualizer(window=recorder)
             still.set_animation(scene.animation(result.t[idx], result.q[idx], result.q_des[idx], carrying, MAX_FPS),
                                 play=False)
-            html.write_text(recorder.get_scene(), encoding="utf-8")
+            page = recorder.get_scene().encode("utf-8")
+            _files.atomic_write(html, lambda handle: handle.write(page), "html path")  # the old page or the new one
             if verbose:
                 print(f"wrote {html} ({html.stat().st_size / 1e6:.1f} MB)")  # noqa: T201 (asked for)
         if server_window is not None:

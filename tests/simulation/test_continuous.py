@@ -130,11 +130,24 @@ def test_nominal_case1_converges() -> None:
 
 
 def test_steps_end_exactly_on_switch_instants() -> None:
+    """The log has a sample at every switch instant (0.3337 s apart, off the 1 ms grid), and the state there is the
+    exact solution of the nominal law's error dynamics ė = A_i e carried across the segments before it: a time stamp
+    on the instant with a state that ran past it would miss it by about 1e-3."""
     sc = shortened("thesis_case1_nominal", period=0.3337, duration=2.0, integrator="rk4")
     result = sc.run()
-    switches = result.t[np.flatnonzero(np.diff(result.mode) != 0) + 1]
-    assert np.allclose(switches, 0.3337 * np.arange(1, len(switches) + 1), rtol=0.0, atol=1e-12)
+    switches = np.flatnonzero(np.diff(result.mode) != 0) + 1
+    assert np.allclose(result.t[switches], 0.3337 * np.arange(1, len(switches) + 1), rtol=0.0, atol=1e-12)
     assert np.diff(result.t).max() <= 1e-3 + 1e-15
+    gains = sc.builder.mode_gains()
+    e = np.concatenate([sc.q0 - result.q_des[0], sc.v0 - result.v_des[0]])
+    segments = sc.schedule.segments(2.0)
+    assert len(segments) == len(switches) + 1 == 6
+    for seg, i in zip(segments, switches, strict=False):
+        g = gains[sc.mode_names.index(seg.mode)]
+        e = scipy.linalg.expm(error_matrices(g.k0, g.k1)[0] * (seg.end - seg.start)) @ e
+        # measured: q within 3.0e-9 rad and q̇ within 4.0e-7 rad/s at the five switches; bounds 1.5× those
+        assert np.abs(result.error[i] - e[:2]).max() < 4.5e-9, seg.end
+        assert np.abs(result.velocity_error[i] - e[2:]).max() < 6e-7, seg.end
 
 
 def test_many_segments_off_the_step_grid_are_logged_whole() -> None:
@@ -248,10 +261,12 @@ def test_switches_off_the_step_grid_follow_the_exact_error_dynamics(integrator: 
     for seg in sc.schedule.segments(2.0):
         a, _ = error_matrices(gains[sc.mode_names.index(seg.mode)].k0, gains[sc.mode_names.index(seg.mode)].k1)
         e = scipy.linalg.expm(a * (seg.end - seg.start)) @ e
-    # measured: q within 4e-10 (rk4) and 5e-9 rad (rk45); q̇ within 2e-9 and 1.1e-6 rad/s (rtol = 1e-6 on the
-    # -999 1/s pole of the heavy mode); a straddled switch is off by about 1e-3
-    assert np.abs(result.error[-1] - e[:2]).max() < 5e-8
-    assert np.abs(result.velocity_error[-1] - e[2:]).max() < 1e-5
+    # measured at 2 s: q within 2.66e-9 (rk4) and 5.23e-9 rad (rk45); q̇ within 5.14e-7 and 1.12e-6 rad/s (rk45: rtol
+    # = 1e-6 on the -999 1/s pole of the heavy mode); bounds 1.5× those, so twice the error fails; a straddled switch
+    # is off by about 1e-3
+    q_bound, v_bound = {"rk4": (4e-9, 7.7e-7), "rk45": (7.8e-9, 1.7e-6)}[integrator]
+    assert np.abs(result.error[-1] - e[:2]).max() < q_bound
+    assert np.abs(result.velocity_error[-1] - e[2:]).max() < v_bound
 
 
 def test_fixed_steps_keep_the_bounds_log_every_nth_step_and_draw_seeded_noise() -> None:
