@@ -5,9 +5,9 @@ from __future__ import annotations
 import os
 from collections import Counter
 
-# One BLAS thread per test process, set before NumPy loads OpenBLAS: the suite runs two workers on two cores, and
+# One BLAS thread per test process, set before NumPy loads OpenBLAS: the suite runs three workers on two cores, and
 # OpenBLAS's own threads on the small matrices of our arms (a 91×91 eigh: 0.8 ms on one thread, 2.5 ms on two with
-# the other core busy) only contend with the other worker. Commands the tests start inherit it.
+# the other core busy) only contend with the other workers. Commands the tests start inherit it.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
@@ -45,7 +45,7 @@ settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "suite"))
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     """The files that hold the most slow tests first, then the files that hold the most tests.
 
-    Under ``--dist loadfile --no-loadscope-reorder`` (pyproject's addopts) the two workers take the files in this
+    Under ``--dist loadfile --no-loadscope-reorder`` (pyproject's addopts) the workers take the files in this
     order: the long runs start first and the many short files fill in behind them, so the suite does not end on one
     worker running a 45 s wheel build alone (xdist's own reorder, by test count, put it last).
     """

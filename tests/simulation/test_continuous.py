@@ -590,3 +590,64 @@ def test_the_compiled_closed_loop_rate_is_pythons_with_the_plants_friction_and_s
         mixed = ClosedLoop(robot, loops[1][0], sc.reference, viscous, coulomb)
     assert mixed._plant is None
     np.testing.assert_allclose(mixed(0.25, x), compiled, rtol=1e-12, atol=0.0)
+
+
+def _rubbing_joint(k: int, parent: str, x: float, mass: float, lc: float, inertia: float) -> str:
+    """Joint k of the thesis's elbow arm (mode "3 kg") and the link it moves, with its own <dynamics>: damping
+    0.4 k N·m·s/rad and Coulomb friction 1.1 − 0.4 k N·m."""
+    return (f'<joint name="joint{k}" type="revolute"><parent link="{parent}"/><child link="link{k}"/>'
+            f'<origin xyz="{x} 0 0"/><axis xyz="0 -1 0"/><limit lower="-6.3" upper="6.3" effort="1e4" velocity="100"/>'
+            f'<dynamics damping="{0.4 * k:g}" friction="{1.1 - 0.4 * k:g}"/></joint>'
+            f'<link name="link{k}"><inertial><origin xyz="{lc} 0 0"/><mass value="{mass}"/>'
+            f'<inertia ixx="0.001" ixy="0" ixz="0" iyy="{inertia}" iyz="0" izz="{inertia}"/></inertial></link>')
+
+
+RUBBING_ELBOW = ('<robot name="rubbing_elbow"><link name="base"/>' + _rubbing_joint(1, "base", 0.0, 1.0, 0.5, 0.0833)
+                 + _rubbing_joint(2, "link1", 1.0, 3.0, 1.0, 0.4) + "</robot>")
+
+
+def test_the_compiled_plant_adds_the_urdfs_joint_friction_exactly_when_the_robot_models_it() -> None:
+    """A plant loaded with friction = true feels its URDF's <dynamics> damping and friction on top of [simulation]'s
+    F_v and F_c; loaded without, it feels only those (Pinocchio still reads the values into the model, and Python's
+    ABA ignores them): the compiled closed loop's ẋ is Python's in all four cases, and Python's is
+    FD(q, q̇, τ − (F_v + d) q̇ − (F_c + f) sign q̇) with (d, f) the URDF's or zero. Measured: compiled against Python
+    within 2.8e-16 of max|ẋ| (about 410 rad/s²; bound 1e-12 as tests/test_native.py's), Python against the formula
+    within 2.8e-16 of it (bound 1e-14); the URDF's damping lost, its friction's sign flipped, or its friction felt
+    by the robot that does not model it moves q̈ by 4.4, 4.3 and 2.2 rad/s² here, 1.1e-2 to 5.3e-3 of max|ẋ|."""
+    assert native.available(), native.unavailable_reason()
+    sc = pa.load_scenario("thesis_case1_adaptive")
+    plain = pa.Robot.from_urdf_text(RUBBING_ELBOW, name="rubbing_elbow")
+    assert np.array_equal(plain.model.damping, [0.4, 0.8])
+    assert np.array_equal(plain.model.friction, [0.7, 0.3])  # read, though this robot does not model it
+    for own in (True, False):
+        plant = pa.Robot.from_urdf_text(RUBBING_ELBOW, name="rubbing_elbow", friction=own)
+        d, f = (plant.model.damping, plant.model.friction) if own else (np.zeros(2), np.zeros(2))
+        for viscous, coulomb in [(np.zeros(2), np.zeros(2)), (np.array([0.7, 0.35]), np.array([0.9, 0.4]))]:
+            rates = []
+            for core in ("python", "native"):
+                with native.using(core):
+                    law = sc.build_controller()
+                    rhs = ClosedLoop(plant, law, sc.reference, viscous, coulomb)
+                assert (rhs._plant is not None) == (core == "native")
+                x = np.concatenate([[0.3, -0.4], [0.6, -1.5], 1.05 * law.begin_segment(1)])  # both joints moving
+                rates.append((rhs(0.25, x), rhs.tau.copy()))
+            (python, tau), (compiled, tau_compiled) = rates
+            scale = np.abs(python).max()
+            assert np.abs(compiled - python).max() <= 1e-12 * scale, (own, viscous)
+            assert np.abs(tau_compiled - tau).max() <= 1e-12 * np.abs(tau).max()
+            v = x[2:4]
+            formula = plain.forward_dynamics(x[:2], v, tau - (viscous + d) * v - (coulomb + f) * np.sign(v))
+            assert np.abs(python[2:4] - formula).max() <= 1e-14 * scale, (own, viscous)
+
+
+@pytest.mark.parametrize(("gap", "mode_at_50ms"), [(1.5e-12, "light"), (0.5e-12, "heavy")])
+def test_an_output_time_just_before_a_switch_is_logged_in_the_mode_it_lies_in(gap: float, mode_at_50ms: str) -> None:
+    """rk45 logs the output time 50 ms in the mode active then: with the switch 1.5e-12 s later that is the mode
+    before the switch, interpolated in the segment's last step; only within the rounding allowance, 1e-12 s below
+    1 s (1e-12 of the time above), is an output time taken as the switch instant itself, and logged at the next
+    segment's start in its mode. (A tolerance twice as wide logs the first case in the next mode as well.)"""
+    sc = shortened("thesis_case1_nominal", period=0.5, duration=0.06)
+    result = dataclasses.replace(sc, schedule=pa.SwitchTable([(0.0, "light"), (0.05 + gap, "heavy")])).run()
+    assert np.array_equal(result.t, np.append(1e-3 * np.arange(60), 0.06))  # the same grid either way
+    names = [result.mode_names[m] for m in result.mode]
+    assert names == ["light"] * 50 + [mode_at_50ms] + ["heavy"] * 10
