@@ -15,7 +15,8 @@ def test_lyapunov_equation_residual(k0: float, k1: float) -> None:
     a, b = error_matrices(np.full(n, k0), np.linspace(k1, 2 * k1, n))
     q = np.diag(np.linspace(0.01, 1.0, 2 * n))
     p = lyapunov_matrix(a, q)
-    assert np.abs(a.T @ p + p @ a + q).max() < 1e-9 * np.abs(p).max() * max(k0, k1)
+    # an identity: measured residual at most 2.3e-16 of |P|·max(K0, K1) (1 ε); bound 2e-14 (~100 ε, round-off)
+    assert np.abs(a.T @ p + p @ a + q).max() < 2e-14 * np.abs(p).max() * max(k0, k1)
     assert np.array_equal(p, p.T)
     assert np.linalg.eigvalsh(p).min() > 0
     assert np.array_equal(b, np.vstack([np.zeros((n, n)), np.eye(n)]))

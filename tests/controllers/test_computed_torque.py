@@ -21,11 +21,14 @@ def test_command_and_projected_error_follow_the_equations(rng: np.random.Generat
     gains = pa.ModeGains.make([100.0, 50.0], [20.0, 15.0], 1.0, 2)
     state = _state(2, rng)
     e, de = state.q - state.q_des, state.v - state.v_des
-    assert np.allclose(gains.command(state), state.a_des - gains.k1 * de - gains.k0 * e, atol=1e-14)
+    # identities, bounds at round-off: measured equal (0.0) on |a_q| up to 78 rad/s²; bound 1e-12 (~60 ε·|a_q|)
+    assert np.allclose(gains.command(state), state.a_des - gains.k1 * de - gains.k0 * e, rtol=0.0, atol=1e-12)
     a, b = np.zeros((4, 4)), np.vstack([np.zeros((2, 2)), np.eye(2)])
     a[:2, 2:], a[2:, :2], a[2:, 2:] = np.eye(2), -np.diag(gains.k0), -np.diag(gains.k1)
-    assert np.allclose(a.T @ gains.p + gains.p @ a, -np.eye(4), atol=1e-9)
-    assert np.allclose(gains.projected_error(state), b.T @ gains.p @ np.concatenate([e, de]), atol=1e-12)
+    # measured residual 6.0e-15 (|P| = 2.6, K0 up to 100: round-off scale ε·|A||P| = 5.8e-14); bound 1e-12
+    assert np.allclose(a.T @ gains.p + gains.p @ a, -np.eye(4), rtol=0.0, atol=1e-12)
+    # measured equal (0.0) on |BᵀPe| = 0.037; bound 1e-15 (~100 ε·|BᵀPe|)
+    assert np.allclose(gains.projected_error(state), b.T @ gains.p @ np.concatenate([e, de]), rtol=0.0, atol=1e-15)
 
 
 def test_solve_inertia_equals_a_dense_solve(ur5: pa.Robot, rng: np.random.Generator) -> None:
@@ -35,7 +38,8 @@ def test_solve_inertia_equals_a_dense_solve(ur5: pa.Robot, rng: np.random.Genera
     theta = 1.3 * ur5.parameters()
     q, r = rng.uniform(-1.0, 1.0, (2, ur5.nv))
     dense = np.linalg.solve(ur5.with_parameters(theta).mass_matrix(q), r)
-    assert np.allclose(law.solve_inertia(q, theta, r), dense, rtol=1e-10, atol=1e-12)
+    # measured: 1.4e-14 from the dense solve on |D̂⁻¹r| up to 49; bound 1e-12 (~90 ε·|D̂⁻¹r|, round-off)
+    assert np.allclose(law.solve_inertia(q, theta, r), dense, rtol=0.0, atol=1e-12)
 
 
 def test_an_indefinite_estimate_is_refused_by_name(ur5: pa.Robot) -> None:
@@ -55,7 +59,8 @@ def test_nominal_is_rnea_at_the_commanded_acceleration(ur5: pa.Robot, rng: np.ra
     law = pa.NominalComputedTorque([ur5], [gains])
     state = _state(ur5.nv, rng)
     expected = pin.rnea(ur5.model, ur5.data, state.q, state.v, gains.command(state))
-    assert np.allclose(law.torque(state, np.zeros(0)), expected, atol=1e-10)
+    # measured equal (0.0) on |τ| up to 106 N·m; bound 2e-12 (~85 ε·|τ|, round-off)
+    assert np.allclose(law.torque(state, np.zeros(0)), expected, rtol=0.0, atol=2e-12)
 
 
 @pytest.mark.parametrize("mode", [0, 1])
@@ -66,7 +71,8 @@ def test_nominal_computed_torque_includes_the_models_friction(mode: int, rng: np
     q, v, qd, vd, ad = rng.uniform(-1.0, 1.0, (5, 6))
     state = pa.LoopState(6).set(0.1, q, v, qd, vd, ad)
     expected = list(modes.values())[mode].inverse_dynamics(q, v, law.gains[mode].command(state))  # type: ignore[attr-defined]
-    assert np.allclose(law.torque(state, np.zeros(0)), expected, rtol=1e-12, atol=1e-9)
+    # measured: at most 7.1e-15 N·m apart on |τ| up to 161 N·m; bound 3e-12 (~85 ε·|τ|, round-off)
+    assert np.allclose(law.torque(state, np.zeros(0)), expected, rtol=0.0, atol=3e-12)
 
 
 def _unchecked_law(robot: pa.Robot) -> pa.AdaptiveComputedTorque:
@@ -89,8 +95,9 @@ def test_singular_means_a_ratio_of_pivots_whatever_the_scale(rng: np.random.Gene
     for scale in (1e-8, 1.0, 1e8):
         q, r = rng.uniform(-1.0, 1.0, (2, 3))
         dense = np.linalg.solve(arm.with_parameters(scale * theta).mass_matrix(q), r)
-        # measured: relative error 4e-16 .. 4.2e-15 against the dense solve; bound 1e-12 (a factor 2 is off by 1)
-        np.testing.assert_allclose(law.solve_inertia(q, scale * theta, r), dense, rtol=1e-12, atol=0.0)
+        # measured: relative error 4e-16 .. 4.2e-15 against the dense solve; bound 2e-14 (~100 ε, round-off; a
+        # factor 2 is off by 1)
+        np.testing.assert_allclose(law.solve_inertia(q, scale * theta, r), dense, rtol=2e-14, atol=0.0)
     rods = theta.copy()
     rods[[19, 29]] = 1e-18  # link2.I_zz, link3.I_zz: thin rods about the roll axis, still consistent
     assert pa.consistency.smallest_eigenvalues(rods[arm.layout.inertial]).min() > 0.0
@@ -129,7 +136,8 @@ def test_nominal_computed_torque_at_rest_has_no_coulomb_term() -> None:
     expected = rnea + 0.4 * state.v + 0.3 * np.array([0.0, 1.0, -1.0])
     tau = law.torque(state, np.zeros(0))
     assert np.all(np.isfinite(tau))
-    np.testing.assert_allclose(tau, expected, rtol=1e-12, atol=1e-12)
+    # measured equal (0.0) on |τ| up to 3.7 N·m; bound 1e-13 (~120 ε·|τ|, round-off)
+    np.testing.assert_allclose(tau, expected, rtol=0.0, atol=1e-13)
 
 
 def test_adaptive_computed_torque_reads_the_acceleration_in_its_law(rng: np.random.Generator) -> None:
@@ -151,7 +159,9 @@ def test_adaptive_computed_torque_reads_the_acceleration_in_its_law(rng: np.rand
         state.a = a
         expected = -law.gamma[law.bank.slot_of_mode[1]] * (arm.regressor(state.q, state.v, a).T @ y)
         dz = law.state_derivative(state, z)
-        # measured: equal to 4.7e-16 of max|θ̂̇| (round-off); bound 1e-12, while a factor 2 in Γ, W or D̂⁻¹ is O(1)
-        np.testing.assert_allclose(dz, expected, rtol=0.0, atol=1e-12 * np.abs(expected).max())
+        # measured: equal to 4.7e-16 of max|θ̂̇| (round-off); bound 2e-14 (~100 ε), while a factor 2 in Γ, W or D̂⁻¹
+        # is O(1)
+        np.testing.assert_allclose(dz, expected, rtol=0.0, atol=2e-14 * np.abs(expected).max())
         rates.append(dz)
-    assert np.abs(rates[1] - rates[0]).max() > 0.05 * np.abs(rates[0]).max()  # measured 0.18 of it
+    # measured 0.178 of it (both cores); bound 0.12 (1.5× below), so a q̈ read half as strongly fails
+    assert np.abs(rates[1] - rates[0]).max() > 0.12 * np.abs(rates[0]).max()

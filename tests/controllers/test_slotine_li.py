@@ -27,8 +27,10 @@ def test_slotine_li_regressor_identity(name: str, friction: bool, rng: np.random
         expected = d @ a_r + c @ v_r + g
         if friction:
             expected += robot.model.damping * v_r + robot.model.friction * np.sign(v)
-        assert np.allclose(y @ theta, expected, rtol=0.0, atol=1e-9)
-        assert np.allclose(robot.slotine_li_regressor(q, v, v, a_r), robot.regressor(q, v, a_r), rtol=0.0, atol=1e-9)
+        # identities, bounds at round-off: measured at most 4.3e-14 N·m on |τ| up to 94 N·m (all four arms), and
+        # 2.1e-14 on |Y| up to 73; bounds 2e-12 (~100 ε·|τ|, ~120 ε·|Y|)
+        assert np.allclose(y @ theta, expected, rtol=0.0, atol=2e-12)
+        assert np.allclose(robot.slotine_li_regressor(q, v, v, a_r), robot.regressor(q, v, a_r), rtol=0.0, atol=2e-12)
 
 
 def test_coriolis_of_the_regressor_is_skew_consistent(ur5: pa.Robot, rng: np.random.Generator) -> None:
@@ -41,7 +43,9 @@ def test_coriolis_of_the_regressor_is_skew_consistent(ur5: pa.Robot, rng: np.ran
     h = 1e-6
     d_dot = (ur5.mass_matrix(q + h * v) - ur5.mass_matrix(q - h * v)) / (2 * h)
     skew = d_dot - 2 * c
-    assert np.allclose(skew, -skew.T, atol=1e-6)
+    # measured 2.1e-10 here, at most 3.0e-9 over 30 other draws of (q, q̇): the central difference's round-off
+    # (ε·|D|/h = 7e-10, |D| = 3.1); bound 5e-9 (1.7× the worst draw), while a wrong C is off by O(|C|) = 1.4
+    assert np.allclose(skew, -skew.T, rtol=0.0, atol=5e-9)
 
 
 def _balance(sc: pa.Scenario, result: pa.Result) -> list[float]:
@@ -124,12 +128,13 @@ def test_the_laws_never_read_the_acceleration(ur5: pa.Robot, rng: np.random.Gene
     fresh = sc.build_controller()
     assert isinstance(fresh, SlotineLi)
     fresh.begin_segment(1)
-    assert np.allclose(fresh.state_derivative(state, z.copy()), dz_real, atol=1e-14)
+    # measured equal (0.0, |θ̂̇| up to 45): the same computation; rtol 0 so that the bound is the round-off atol
+    assert np.allclose(fresh.state_derivative(state, z.copy()), dz_real, rtol=0.0, atol=1e-14)
     # a new state (same arrays changed in place, as a loop does) is not served the cached Y
     q[:] += 0.1
     moved = ctrl.state_derivative(state.set(0.2, q, v, *sc.reference.evaluate(0.2)), z)
     assert not np.allclose(moved, dz_real)
-    assert np.allclose(moved, fresh.state_derivative(state, z.copy()), atol=1e-14)
+    assert np.allclose(moved, fresh.state_derivative(state, z.copy()), rtol=0.0, atol=1e-14)  # measured equal
 
 
 @pytest.mark.slow
@@ -181,7 +186,8 @@ def test_passivity_nominal_includes_the_models_friction(mode: int, rng: np.rando
     v_r, a_r, s = gains.reference(state)
     robot = list(modes.values())[mode]
     expected = robot.slotine_li_regressor(q, v, v_r, a_r) @ robot.parameters() - gains.kd @ s
-    assert np.allclose(law.torque(state, np.zeros(0)), expected, rtol=1e-12, atol=1e-9)
+    # measured: at most 7.1e-15 N·m apart on |u| up to 174 N·m; bound 4e-12 (~100 ε·|u|, round-off)
+    assert np.allclose(law.torque(state, np.zeros(0)), expected, rtol=0.0, atol=4e-12)
 
 
 def test_passivity_nominal_with_one_mode_gives_its_gains_rates_and_energy() -> None:
@@ -197,7 +203,8 @@ def test_passivity_nominal_with_one_mode_gives_its_gains_rates_and_energy() -> N
     inertia = arm.mass_matrix(q)
     assert law.fastest_rate(0, inertia) == law.gains[0].fastest_rate(inertia)  # type: ignore[attr-defined]
     s = law.gains[0].sliding(state)  # type: ignore[attr-defined]
-    assert law.lyapunov(state, np.zeros(0), arm.parameters()[None]) == pytest.approx(0.5 * s @ inertia @ s, rel=1e-12)
+    # measured equal (0.0); bound 2e-14 (~100 ε, round-off)
+    assert law.lyapunov(state, np.zeros(0), arm.parameters()[None]) == pytest.approx(0.5 * s @ inertia @ s, rel=2e-14)
 
 
 def test_the_fastest_rate_of_a_slotine_li_bank_is_that_of_its_gains_on_the_plants_inertia() -> None:
@@ -217,15 +224,16 @@ def test_the_fastest_rate_of_a_slotine_li_bank_is_that_of_its_gains_on_the_plant
     for mode, plant in enumerate(modes.values()):
         kd = law.gains[mode].kd
         model = plant.with_parameters(law.bank.estimates[law.bank.slot_of_mode[mode]])  # D̂_i: the initial estimate
-        np.testing.assert_allclose(kd, 20.0 * model.mass_matrix(q0), rtol=1e-12)
+        # round-off bounds, ~100 ε: K_D measured equal (0.0); the rate 3.6e-16 from 20
+        np.testing.assert_allclose(kd, 20.0 * model.mass_matrix(q0), rtol=2e-14)
         rate, gain = law.fastest_rate(mode, model.mass_matrix(q0))
-        assert rate == pytest.approx(20.0, rel=1e-12)
+        assert rate == pytest.approx(20.0, rel=2e-14)
         for inertia in [plant.mass_matrix(q) * s for q in rng.uniform(-1.0, 1.0, (3, 3)) for s in (0.25, 1.0, 4.0)]:
             values, vectors = np.linalg.eig(np.linalg.solve(inertia, kd))
             top = int(np.argmax(values.real))
             expected = max(5.0, float(values.real[top]))
             rate, gain = law.fastest_rate(mode, inertia)
-            assert rate == pytest.approx(expected, rel=1e-10)
+            assert rate == pytest.approx(expected, rel=2e-14)  # measured at most 2.2e-16 (1 ε); bound ~100 ε
             if values.real[top] > 5.0 * (1.0 + 1e-9):
                 assert gain == f"KD #{int(np.argmax(np.abs(vectors[:, top])))}"
             seen.add(gain)

@@ -32,7 +32,8 @@ def test_dormand_prince_meets_its_tolerance_and_lands_on_the_end() -> None:
     # measured: 3.4e-10 from expm at rtol = 1e-8; at most 6e-10 (1.75× margin), so twice the error fails
     assert np.allclose(x, exact, rtol=0.0, atol=6e-10)
     assert ends[-1] == 0.7331  # exactly, so that no step straddles a switch
-    assert np.allclose(f, A @ x)
+    # the rate returned is the rate at x: measured equal (0.0, |f| = 0.31); bound 1e-14 (~100 ε·|f|, round-off)
+    assert np.allclose(f, A @ x, rtol=0.0, atol=1e-14)
     assert solver.accepted == len(ends)
     # it adapts: measured 73 accepted steps; 50–100 (±35 %), so a controller taking twice or half as many fails
     assert 50 <= solver.accepted <= 100
@@ -47,8 +48,9 @@ def test_dense_output_inside_a_step() -> None:
         seen.append((t, h, solver.dense(x_old, h, 0.37)))
 
     solver.segment(0.0, 0.5, x0, _linear(0.0, x0), accept)
+    # measured: at most 5.0e-10 from expm over the 94 steps (|x| up to 3.7); bound 1.5×, so twice the error fails
     for t, h, x_mid in seen:
-        assert np.allclose(x_mid, scipy.linalg.expm((t + 0.37 * h) * A) @ x0, atol=1e-7)
+        assert np.allclose(x_mid, scipy.linalg.expm((t + 0.37 * h) * A) @ x0, rtol=0.0, atol=7.5e-10)
 
 
 def test_a_failing_stage_is_retried_with_a_smaller_step() -> None:
@@ -62,7 +64,8 @@ def test_a_failing_stage_is_retried_with_a_smaller_step() -> None:
     x0 = np.array([1.0, 1.0])
     x, _ = solver.segment(0.0, 2.0, x0, decay(0.0, x0), lambda *args: None)
     assert solver.rejected == 2  # measured: the failed stage, then one step too coarse for the tolerance
-    assert np.allclose(x, np.exp(-2.0), rtol=1e-7)
+    # measured: relative error 4.6e-9 from e⁻² (rtol 1e-8 per step); bound 1.5×, so twice the error fails
+    assert np.allclose(x, np.exp(-2.0), rtol=7e-9, atol=0.0)
 
 
 def test_the_step_floor_names_the_component_that_forces_it() -> None:
@@ -114,7 +117,9 @@ def test_rk4_is_fourth_order(h: float) -> None:
     for k in range(steps):
         x = rk4_step(grow, k * h, h, x, grow(k * h, x))
     error = abs(float(x[0]) - np.e)
-    assert error == pytest.approx(np.e * h**4 / 120.0, rel=0.3)  # the leading term of the global error
+    # the leading term of the global error: measured error / (e h⁴/120) = 0.920 (h = 0.1) and 0.959 (h = 0.05), the
+    # next term's O(h) share 0.80 h; bound 1.2 h (1.5×), so a doubled error (or an order lost) fails
+    assert error == pytest.approx(np.e * h**4 / 120.0, rel=1.2 * h)
 
 
 @pytest.mark.parametrize("rtol", [1e-4, 1e-6, 1e-8])

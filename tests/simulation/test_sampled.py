@@ -53,13 +53,13 @@ def test_delay_and_noise_are_seeded() -> None:
     def variant(**change: object) -> pa.Result:
         return dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, **change)).run()
 
-    # the noise is really drawn, from the seed: measured, another seed moves q by 2.7e-5 rad, no noise at all
-    # by 1.9e-5 rad (1e-5 rad and 1e-3 rad/s of noise through K_D); the window [1.3e-5, 2.6e-5] (±35 %) fails
-    # noise ignored (0), noise of half or twice the standard deviation
-    assert np.abs(a.q - variant(seed=sc.simulation.seed + 1).q).max() > 1.3e-5
+    # the noise is really drawn, from the seed: measured, another seed moves q by 2.7e-5 rad (asserted above
+    # 1.8e-5, 1.5× below), no noise at all by 1.9e-5 rad (1e-5 rad and 1e-3 rad/s of noise through K_D); the window
+    # [1.3e-5, 2.6e-5] (±35 %) fails noise ignored (0), noise of half or twice the standard deviation
+    assert np.abs(a.q - variant(seed=sc.simulation.seed + 1).q).max() > 1.8e-5
     assert 1.3e-5 < np.abs(a.q - variant(position_noise=0.0, velocity_noise=0.0).q).max() < 2.6e-5
-    # and the delay is applied: measured 1.26e-3 rad from the same run without it, asserted above a half
-    assert np.abs(a.q - variant(delay=0).q).max() > 6e-4
+    # and the delay is applied: measured 1.26e-3 rad from the same run without it, asserted above 8.4e-4 (1.5× below)
+    assert np.abs(a.q - variant(delay=0).q).max() > 8.4e-4
     # position noise alone counts too (1e-5 rad through Λ·K_D)
     quiet = variant(position_noise=0.0, velocity_noise=0.0).q
     assert not np.array_equal(variant(velocity_noise=0.0).q, quiet)
@@ -101,7 +101,8 @@ def test_a_switch_inside_a_sampling_period_reaches_the_plant_at_its_instant() ->
                                          torque_limit="none", log_every=1))
     result = sc.run()
     assert result.t.size == 201  # every held torque is logged
-    assert np.allclose(np.diff(result.t), 1e-3)
+    # measured: within 2.7e-17 s of 1 ms (round-off of t up to 0.2 s); bound 4e-15 (~100 ε·0.2 s)
+    assert np.allclose(np.diff(result.t), 1e-3, rtol=0.0, atol=4e-15)
     # the controller sees the switch at its next sample
     assert [sc.mode_names[m] for m in result.mode[100:102]] == ["empty", "carrying"]
     robots = {m.name: m.robot for m in sc.modes}
@@ -110,11 +111,11 @@ def test_a_switch_inside_a_sampling_period_reaches_the_plant_at_its_instant() ->
     # and ~1.8× those, so that the plant integrating twice as badly fails
     assert np.abs(q - result.q[-1]).max() < 1e-12
     assert np.abs(v - result.v[-1]).max() < 4e-12
-    # the plant switching at the next sample instead: measured 1.2e-3 rad and 1.1e-2 rad/s away, 1e9 times
-    # the tolerance; asserted at 1e-4 rad and 1e-3 rad/s (a tenth of the measurement)
+    # the plant switching at the next sample instead: measured 1.20e-3 rad and 1.10e-2 rad/s away, 1e9 times
+    # the tolerance; asserted at 8e-4 rad and 7.3e-3 rad/s (1.5× below the measurement)
     q_late, v_late = _replay(result, robots, 0.101, 16)
-    assert np.abs(q_late - result.q[-1]).max() > 1e-4
-    assert np.abs(v_late - result.v[-1]).max() > 1e-3
+    assert np.abs(q_late - result.q[-1]).max() > 8e-4
+    assert np.abs(v_late - result.v[-1]).max() > 7.3e-3
 
 
 @pytest.mark.parametrize(("dt", "substeps"), [(1e-3, 1), (2.5e-4, 4), (3e-4, 4)])
@@ -189,13 +190,13 @@ def _cycle(**simulation: object) -> pa.Scenario:
     return dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, **simulation))
 
 
-@pytest.mark.parametrize(("viscous", "coulomb", "rel"), [(0.5, 0.0, 3e-3), (0.0, 0.5, 2e-2)])
+@pytest.mark.parametrize(("viscous", "coulomb", "rel"), [(0.5, 0.0, 2.1e-3), (0.0, 0.5, 2e-2)])
 def test_the_plants_own_friction_acts_in_the_sampled_loop_as_in_the_continuous_one(
     viscous: float, coulomb: float, rel: float
 ) -> None:
     """Friction the model lacks, viscous alone or Coulomb alone, in both plants (continuous by fixed-step RK4, whose
-    steps follow Coulomb's sign changes): the visit RMS agree (measured 1.4e-3 and 1.0e-2 apart; bounds 2×), while
-    the friction itself moves them by 2.5–3.7× (a sign error or a friction left out fails)."""
+    steps follow Coulomb's sign changes): the visit RMS agree (measured 1.43e-3 and 1.01e-2 apart; bounds 1.5× and
+    2×), while the friction itself moves them by 2.5–3.7× (a sign error or a friction left out fails)."""
     friction = {"viscous": viscous, "coulomb": coulomb}
     continuous = _cycle(integrator="rk4", **friction).run().visits()
     sampled = _cycle(control="sampled", control_rate=2000.0, acceleration="exact", torque_limit="none",
@@ -209,7 +210,8 @@ def test_the_plants_own_friction_acts_in_the_sampled_loop_as_in_the_continuous_o
 def test_a_noisy_acceleration_is_seeded_and_a_difference_follows_the_plant() -> None:
     """q̈ for computed torque: 'noisy' adds seeded noise to the plant's (the same seed gives the same run, another
     seed another), 'finite_difference' differentiates v: its estimate ends within 1.2e-4 of the exact-q̈ run's
-    (measured, against a learnt change of 0.73; bound 1e-3, so feeding anything but a q̈ close to the plant's fails)."""
+    (measured, against a learnt change of 0.73; bound 1.8e-4 (1.5×), so feeding anything but a q̈ close to the
+    plant's, or one twice as far from it, fails)."""
     sc = condition_scenario("mode_bank", "b", duration=0.5)
 
     def run(**simulation: object) -> pa.Result:
@@ -218,13 +220,14 @@ def test_a_noisy_acceleration_is_seeded_and_a_difference_follows_the_plant() -> 
     exact = run(acceleration="exact")
     learnt = np.linalg.norm(exact.theta_hat[-1] - exact.theta_hat[0])
     difference = run(acceleration="finite_difference")
-    assert np.linalg.norm(difference.theta_hat[-1] - exact.theta_hat[-1]) < 1e-3 * learnt
+    assert np.linalg.norm(difference.theta_hat[-1] - exact.theta_hat[-1]) < 1.8e-4 * learnt
     noisy = run(acceleration="noisy", acceleration_noise=0.5)
     assert np.array_equal(noisy.theta_hat, run(acceleration="noisy", acceleration_noise=0.5).theta_hat)
     other = run(acceleration="noisy", acceleration_noise=0.5, seed=4)
-    # measured: the noise moves the estimate by 9.9e-4 from the exact run's, another seed by 9.2e-4
-    assert np.linalg.norm(noisy.theta_hat[-1] - exact.theta_hat[-1]) > 3e-4
-    assert np.linalg.norm(other.theta_hat[-1] - noisy.theta_hat[-1]) > 3e-4
+    # measured: the noise moves the estimate by 9.9e-4 from the exact run's, another seed by 9.2e-4; asserted
+    # above 6e-4 (1.5× below the smaller), so noise of half the standard deviation fails (planted: 5.0e-4)
+    assert np.linalg.norm(noisy.theta_hat[-1] - exact.theta_hat[-1]) > 6e-4
+    assert np.linalg.norm(other.theta_hat[-1] - noisy.theta_hat[-1]) > 6e-4
 
 
 class _Spy:
@@ -274,31 +277,33 @@ def test_the_law_reads_the_plants_acceleration_exact_noisy_or_differenced() -> N
     assert samples == 101
     assert exact.parameter_names == sc.robot.parameter_names()
     assert sorted(spy.a) == list(range(1, samples))  # every sample but the first adapts
+    # measured equal (0.0) on |q̈| up to 5.3 rad/s²; bound 1e-13 (~85 ε·|q̈|, round-off)
     for k in range(1, samples):
-        assert np.allclose(spy.a[k], _plant_acceleration(sc, exact, k), rtol=0.0, atol=1e-9)
-    # 'noisy': the plant's plus N(0, 0.5²) per joint and sample; of 600 draws measured std 0.498 and mean -0.011;
-    # bounds: std within 10 % (3.5 standard errors), mean within 0.1 (5 standard errors)
+        assert np.allclose(spy.a[k], _plant_acceleration(sc, exact, k), rtol=0.0, atol=1e-13)
+    # 'noisy': the plant's plus N(0, 0.5²) per joint and sample; of 600 draws (seeded: the same every run) measured
+    # std 0.498 and mean -0.0114; bounds: std within 10 % (3.5 standard errors), |mean| below 0.017 (1.5×)
     _, noisy, spy_n = _spied(acceleration="noisy", acceleration_noise=0.5)
     noise = np.array([spy_n.a[k] - _plant_acceleration(sc, noisy, k) for k in range(1, samples)])
     assert noise.std() == pytest.approx(0.5, rel=0.1)
-    assert abs(noise.mean()) < 0.1
+    assert abs(noise.mean()) < 0.017
     assert np.ptp(noise, axis=1).min() > 0.0  # each joint its own draw
-    # 'finite_difference': the backward difference of the measured velocities over the period
+    # 'finite_difference': the backward difference of the measured velocities over the period; measured within
+    # 2.8e-14 rad/s² (|q̈| up to 5.3; the difference's round-off scale ε·|q̇|/h = 2.4e-13); bound 1e-12 (round-off)
     _, _, spy_d = _spied(acceleration="finite_difference")
     for k in range(1, samples):
-        assert np.allclose(spy_d.a[k], (spy_d.v[k] - spy_d.v[k - 1]) / 1e-3, rtol=1e-12, atol=1e-9)
+        assert np.allclose(spy_d.a[k], (spy_d.v[k] - spy_d.v[k - 1]) / 1e-3, rtol=0.0, atol=1e-12)
 
 
 def test_measurement_noise_is_gaussian_per_joint_and_the_delay_is_one_sample() -> None:
     _, result, spy = _spied(position_noise=1e-4, velocity_noise=1e-3)
     k = result.t.size
     dq, dv = np.array(spy.q[:k]) - result.q, np.array(spy.v[:k]) - result.v
-    # 606 draws each: measured std 0.98e-4 and 0.98e-3, means -3e-6 and -4e-5; bounds: std within 10 % (3.5
-    # standard errors), means within 5 standard errors (0.2 σ)
+    # 606 draws each (seeded: the same every run): measured std 0.98e-4 and 0.98e-3, means -3.1e-6 and -3.9e-5;
+    # bounds: std within 10 % (3.5 standard errors), |means| below 4.7e-6 and 5.9e-5 (1.5×)
     assert dq.std() == pytest.approx(1e-4, rel=0.1)
     assert dv.std() == pytest.approx(1e-3, rel=0.1)
-    assert abs(dq.mean()) < 2e-5
-    assert abs(dv.mean()) < 2e-4
+    assert abs(dq.mean()) < 4.7e-6
+    assert abs(dv.mean()) < 5.9e-5
     assert np.ptp(dq, axis=1).min() > 0.0
     assert np.ptp(dv, axis=1).min() > 0.0
     # a channel without noise is measured exactly
@@ -391,7 +396,8 @@ def test_a_law_with_a_detector_but_no_detection_settings_is_told_its_mode_at_eve
     assert len(law.seen) == 61
     expected = [min(k // 20, 2) % 2 for k in range(61)]  # the last sample, at 0.3 s, ends the third visit
     assert [mode for _, mode in law.seen] == expected
-    assert [t for t, _ in law.seen] == pytest.approx(0.005 * np.arange(61))
+    # measured equal (0.0); bound ~100 ε (round-off), not approx's default 1e-6
+    assert [t for t, _ in law.seen] == pytest.approx(0.005 * np.arange(61), rel=2e-14, abs=1e-15)
     assert len(law.hints) == 58  # observed at every sample but the first and the 2 switches
     assert all(hint is None for hint in law.hints)
     assert result.mode.tolist() == expected
