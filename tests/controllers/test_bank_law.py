@@ -35,6 +35,23 @@ def test_sigma_leaks_towards_the_entry_estimate() -> None:
     assert np.allclose(dz, -0.5 * (z - z0))
 
 
+def test_sigma_leaks_towards_the_estimate_the_mode_was_entered_with_or_the_prior() -> None:
+    """A second visit enters with the estimate the first left (1.2x the prior): "entry" leaks towards that estimate
+    (no leakage at entry, -σ(θ̂ − θ̂_entry) after), "prior" towards the initial one; exact (one product each)."""
+    for target in ("entry", "prior"):
+        ctrl = _controller(sigma=0.5, dead_zone=10.0, sigma_target=target, consistency="none")
+        prior = ctrl.begin_segment(0)
+        ctrl.end_segment(0, 1.2 * prior)
+        entry = ctrl.begin_segment(0)
+        np.testing.assert_array_equal(entry, 1.2 * prior)
+        ref = entry if target == "entry" else prior
+        for z in (entry, 1.1 * entry):
+            dz = ctrl.update(z, np.ones_like(z), error_norm=0.0)
+            np.testing.assert_array_equal(dz, -0.5 * (z - ref))
+        leak = ctrl.update(entry, np.ones_like(entry), error_norm=0.0)
+        assert np.abs(leak).max() == pytest.approx(0.0 if target == "entry" else 0.1 * np.abs(prior).max(), rel=1e-12)
+
+
 def test_dead_zone_stops_adaptation() -> None:
     ctrl = _controller(dead_zone=0.01)
     z = ctrl.begin_segment(0)

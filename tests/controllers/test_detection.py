@@ -13,7 +13,7 @@ import pytest
 from helpers import arm_urdf
 
 import piecewise_adaptive as pa
-from piecewise_adaptive.controllers.detection import RESOLUTION, Detection, Detector, auto_names
+from piecewise_adaptive.controllers.detection import MAX_NEW, RESOLUTION, Detection, Detector, auto_names
 from piecewise_adaptive.parameters import set_model_parameters
 
 
@@ -529,3 +529,14 @@ def test_a_hint_to_a_detecting_controller_without_hints_says_so() -> None:
 def test_each_bad_detection_setting_is_named_with_its_unit(key: str, value: float, message: str) -> None:
     with pytest.raises(pa.ConfigError, match=re.escape(f"{message}: got {value:g}")):
         Detection(enabled=True, **{key: value})
+
+
+def test_new_slots_takes_every_whole_number_up_to_max_new_and_refuses_one_more() -> None:
+    """The documented range 0..MAX_NEW includes MAX_NEW itself (16 created slots); 17 and -1 are refused naming
+    the setting and the value."""
+    assert MAX_NEW == 16
+    assert Detection(enabled=True, new_slots=MAX_NEW).new_slots == MAX_NEW
+    for bad in (MAX_NEW + 1, -1):
+        with pytest.raises(pa.ConfigError, match=re.escape(f"detection new_slots: got {bad}, expected a whole "
+                                                           f"number in 0..{MAX_NEW}")):
+            Detection(enabled=True, new_slots=bad)

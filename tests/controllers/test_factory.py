@@ -299,3 +299,16 @@ def test_the_positive_parameters_scale_is_kd_bandwidth_times_the_inertia_and_a_b
     assert len(ControllerBuilder(bad, robot, modes, q0=q0).passivity_gains()) == 2  # the modes' own KD: no error
     with pytest.raises(pa.ConfigError, match=r"^KD_bandwidth \[1/s\]: got 0"):
         ControllerBuilder(bad, robot, modes, q0=q0).positive_gains()
+
+
+def test_a_bad_kd_bandwidth_of_a_mode_is_refused_naming_the_key_and_the_mode() -> None:
+    """A mode's own KD_bandwidth of 0 (no K_D from it) is refused by the gains with the TOML key's own spelling,
+    KD_bandwidth, its unit and the value, and a note naming the mode; the other mode's gains are not at fault."""
+    robot = pa.Robot.from_urdf_text(arm_urdf(2))
+    modes = [pa.Mode("empty", robot), pa.Mode("part", robot.with_payload(0.5, [0.0, 0.0, 0.05]))]
+    settings = pa.ControllerSettings(kind="slotine_li_bank", kd_bandwidth=6.0,
+                                     modes={"part": pa.ModeSettings(kd_bandwidth=0.0)})
+    with pytest.raises(pa.ConfigError, match=r"^KD_bandwidth \[1/s\]: got 0\.0, expected a number > 0") as caught:
+        ControllerBuilder(settings, robot, modes, q0=np.array([0.1, 0.3])).passivity_gains()
+    assert caught.value.what == "KD_bandwidth [1/s]"
+    assert caught.value.__notes__ == ["in the gains of mode 'part'"]

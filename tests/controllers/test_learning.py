@@ -16,6 +16,7 @@ from scipy.integrate import simpson
 import piecewise_adaptive as pa
 from piecewise_adaptive.controllers.bank_law import BankLaw
 from piecewise_adaptive.controllers.learning import Learner, Learning
+from piecewise_adaptive.energy import energy_regressor
 from piecewise_adaptive.errors import EstimateConsistencyError
 from piecewise_adaptive.estimators import Stack
 
@@ -515,3 +516,41 @@ def test_the_stack_is_reloaded_once_five_filter_time_constants_have_passed() -> 
         assert learner.loaded == h * (step - (reloads[-1] if reloads else 0))  # exact: multiples of 2^-6
     assert law.bank.stacks[0].rows >= 3  # offers were taken: the stack kept changing
     assert reloads == [32, 64, 96]
+
+
+def test_a_continuous_loop_carries_the_friction_integrals_and_the_filter_uses_them() -> None:
+    """An arm with friction columns: z's tail is the work [J] and ∫q̇², ∫|q̇| per joint (1 + 2n entries), their rates
+    q̇ᵀu, q̇², |q̇| exactly. At a constant velocity the integrals are exact in closed form (work = ΔE + (b q̇² + c|q̇|)t),
+    so fed as a continuous loop's tail they make φθ* = y to round-off; θ* without its friction misses by the friction
+    power. Measured: 4.2e-15 of |y| = 3.4 W (bound ~100 eps, 2.5e-14) against 0.39 without friction (bound 0.2)."""
+    own = pa.Robot.from_urdf_text(arm_urdf(2), name="own2", friction=True)
+    theta = own.parameters()
+    lay = own.layout
+    theta[lay.viscous], theta[lay.coulomb] = [0.3, 0.5], [0.2, 0.4]
+    arm = own.with_parameters(theta)
+    settings = pa.ControllerSettings(kind="mode_bank", learning="composite", consistency="none")
+    law = pa.make_controller(robot=arm, modes={"a": arm}, settings=settings).law
+    assert isinstance(law, BankLaw)
+    learner = law.learner
+    assert learner is not None
+    p, n = arm.n_parameters, arm.nv
+    assert (learner.tail, law.n_state) == (1 + 2 * n, p + 1 + 2 * n)
+    q0, v = np.array([0.2, -0.4]), np.array([0.7, -1.1])
+    tau = np.array([1.5, -2.0])
+    np.testing.assert_array_equal(learner.tail_rate(v, tau), np.concatenate([[v @ tau], v * v, np.abs(v)]))
+    z = law.begin_segment(0)
+    law.restart(q0, v, z)
+    e0 = energy_regressor(arm, q0, v) @ theta
+    loss = float(theta[lay.viscous] @ (v * v) + theta[lay.coulomb] @ np.abs(v))  # [W]
+    frictionless = theta.copy()
+    frictionless[lay.viscous], frictionless[lay.coulomb] = 0.0, 0.0
+    h = 1.0 / 64.0
+    for step in range(1, 33):
+        t = step * h
+        q = q0 + v * t
+        z[p:] = np.concatenate([[energy_regressor(arm, q, v) @ theta - e0 + loss * t], v * v * t, np.abs(v) * t])
+        law.observe(q, v, z, h)
+    scale = abs(learner.y)
+    assert scale > 1.0  # [W]
+    assert abs(learner.phi @ theta - learner.y) <= 2.5e-14 * scale  # ~100 eps
+    assert abs(learner.phi @ frictionless - learner.y) >= 0.2 * scale

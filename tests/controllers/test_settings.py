@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import pytest
 
 import piecewise_adaptive as pa
@@ -37,4 +39,19 @@ def test_bad_options_name_the_valid_choices(changes: dict[str, object], match: s
 )
 def test_bad_numbers_are_refused(changes: dict[str, object]) -> None:
     with pytest.raises(pa.ConfigError, match=next(iter(changes)).split("_")[0]):
+        pa.ControllerSettings(**changes)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"kind": "bank"}, "unknown controller kind 'bank'; "),
+        ({"gamma_convention": "divide"}, "unknown gamma_convention 'divide'; "),
+        ({"estimate_source": "urdf"}, "unknown initial_estimate source 'urdf'; "),
+        ({"consistency": "projection"}, "unknown consistency 'projection'; "),
+        ({"sigma_target": "last"}, "unknown sigma_target 'last'; "),
+    ],
+)
+def test_a_bad_option_is_refused_naming_its_key_and_value(changes: dict[str, object], message: str) -> None:
+    with pytest.raises(pa.UnknownNameError, match="^" + re.escape(message)):
         pa.ControllerSettings(**changes)  # type: ignore[arg-type]
