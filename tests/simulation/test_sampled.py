@@ -6,6 +6,7 @@ import dataclasses
 import math
 import types
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 import pytest
@@ -14,6 +15,7 @@ from helpers import arm_urdf
 import piecewise_adaptive as pa
 from piecewise_adaptive import native
 from piecewise_adaptive.controllers.base import Controller, LoopState
+from piecewise_adaptive.controllers.detection import Detection
 from piecewise_adaptive.simulation.sampled import _Grid, simulate_sampled, torque_limits
 from piecewise_adaptive.studies.sampled_loop import condition_scenario
 
@@ -425,3 +427,77 @@ def test_a_sampled_run_of_a_single_mode_names_its_parameters(tmp_path: Path) -> 
     assert set(result.mode.tolist()) == {0}
     assert np.abs(result.theta_hat[-1, 0] - result.theta_hat[0, 0]).max() > 1e-4  # it adapted
     assert np.abs(result.error).max() < 0.04  # measured 0.0258 rad (1.55× margin)
+
+
+@pytest.mark.parametrize("give_hint", [True, False])
+def test_a_detecting_law_is_handed_the_hint_of_the_true_mode_when_asked(tmp_path: Path, give_hint: bool) -> None:
+    """A law of one's own with a detector and detection settings (hints {"closed": ["part"]}): with ``give_hint`` it
+    is handed, at each of the 60 samples it observes (all but the first), the hint of the plant's true mode ("closed"
+    in "part", None in "empty", which no hint holds); without, no hint. It is told its mode only at the first."""
+    (tmp_path / "own2.urdf").write_text(arm_urdf(2))
+    sc = pa.Scenario.from_dict({
+        "robot": {"urdf": "own2.urdf"},
+        "modes": [{"name": "empty"}, {"name": "part", "payloads": [{"mass": 0.5, "com": [0.0, 0.0, 0.05]}]}],
+        "schedule": {"kind": "periodic", "sequence": ["empty", "part"], "period": 0.1},
+        "reference": {"kind": "fourier", "base_frequency": 0.5, "harmonics": 2, "fraction": 0.3},
+        "controller": {"kind": "nominal"},
+        "simulation": {"duration": 0.3, "control": "sampled", "control_rate": 200.0, "dt": 1e-3},
+    }, tmp_path)
+    law = _OwnDetector(["empty", "part"])
+    law.detector.allowed = {"closed"}
+    law.detection = Detection(enabled=True, give_hint=give_hint, hints={"closed": ["part"]})  # type: ignore[attr-defined]
+    simulate_sampled(sc.modes, sc.schedule, sc.reference, law, sc.q0, sc.v0, sc.simulation)
+    true_modes = [min(k // 20, 2) % 2 for k in range(1, 61)]  # empty, part, empty: 0.1 s (20 samples) each
+    expected = [("closed" if mode == 1 else None) if give_hint else None for mode in true_modes]
+    assert law.hints == expected
+    assert "closed" in expected or not give_hint
+    assert {mode for _, mode in law.seen} == {0}  # not told the switches: it keeps the first mode
+
+
+class _Gaps(pa.RealtimeController):
+    """The sampled loop's controller with max_gap = 0.5: every step a typical period after the last is a gap (does not
+    adapt, counted in ``skipped``); the instances built are kept to read their count."""
+
+    built: ClassVar[list[pa.RealtimeController]] = []
+
+    def __init__(self, *args: object, **kwargs: object) -> None:
+        super().__init__(*args, **{**kwargs, "max_gap": 0.5})  # type: ignore[arg-type]
+        _Gaps.built.append(self)
+
+
+def test_the_compiled_blocks_skipped_steps_add_to_the_loops_count(tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+                                                                 ) -> None:
+    """With max_gap = 0.5 every step from the third on is a gap (the second has no typical period yet): of the 51
+    samples (0.1 s at 500 Hz, a switch at 0.05 s), 49 are skipped, in Python as by the compiled core, whose two blocks
+    (samples 1-24 and 26-49) add their skipped steps to the loop's count (the second's to the 24 before it) rather
+    than replace or subtract them. The test chooses the core itself (``native.using``)."""
+    from piecewise_adaptive.simulation import sampled  # noqa: PLC0415  (the loop's own module)
+
+    assert native.available(), native.unavailable_reason()
+    (tmp_path / "own3.urdf").write_text(arm_urdf(3))
+    sc = pa.Scenario.from_dict({
+        "robot": {"urdf": "own3.urdf"},
+        "modes": [{"name": "empty"}, {"name": "part", "payloads": [{"mass": 1.0, "com": [0.0, 0.0, 0.05]}]}],
+        "schedule": {"kind": "periodic", "sequence": ["empty", "part"], "period": 0.05},
+        "reference": {"kind": "fourier", "base_frequency": 0.5, "harmonics": 2, "fraction": 0.3},
+        "controller": {"kind": "mode_bank"},
+        "simulation": {"duration": 0.1, "control": "sampled", "control_rate": 500.0, "dt": 1e-3,
+                       "torque_limit": "none"},
+    }, tmp_path)
+    monkeypatch.setattr(sampled, "RealtimeController", _Gaps)
+    monkeypatch.setattr(_Gaps, "built", [])
+    python_steps: list[float] = []
+    step = pa.RealtimeController.step
+
+    def counted(self: pa.RealtimeController, t: float, *args: object, **kwargs: object) -> np.ndarray:
+        python_steps.append(t)
+        return step(self, t, *args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(pa.RealtimeController, "step", counted)
+    for core in ("python", "native"):
+        python_steps.clear()
+        with native.using(core):
+            sc.run()
+        assert _Gaps.built[-1].skipped == 49, core
+    # the native run left to Python only the first sample, the switch's and the last: the rest ran in two blocks
+    assert python_steps == pytest.approx([0.0, 0.05, 0.1])
