@@ -644,3 +644,57 @@ def test_prismatic_joints_are_pinocchios_sliding_models_and_not_its_planar_one()
               pin.JointModelRUBX(), pin.JointModelSpherical(), pin.JointModelTranslation(), pin.JointModelFreeFlyer()]
     assert [pa.urdf.is_prismatic(str(j.shortname())) for j in sliding] == [True] * 4
     assert [pa.urdf.is_prismatic(str(j.shortname())) for j in others] == [False] * 8
+
+
+def test_a_prismatic_joint_without_a_limit_is_refused_by_name() -> None:
+    """URDF requires a <limit> for a prismatic joint as for a revolute one; urdfdom's own refusal ("not a valid URDF
+    model") names neither the joint nor the element, ours names both."""
+    text = arm_urdf(3, prismatic=(1,)).replace('<limit lower="-0.2" upper="0.2" effort="200" velocity="1"/>', "", 1)
+    with pytest.raises(pa.RobotLoadError) as error:
+        _load(text)
+    assert str(error.value) == ("cannot load robot from URDF text of 'own': joint 'joint2' (prismatic) has no <limit>: "
+                                'URDF requires <limit lower="..." upper="..." effort="..." velocity="..."/> for it')
+
+
+def test_an_inertia_term_that_is_not_a_number_is_refused_naming_the_urdf() -> None:
+    """A product or moment of inertia that is not a number is refused naming the URDF it is in, the term, the link
+    and the value, as a mass is."""
+    text = arm_urdf(3, link_inertia={2: '<inertia ixx="0.1" iyy="0.1" izz="x" ixy="0" ixz="0" iyz="0"/>'})
+    with pytest.raises(pa.RobotLoadError) as error:
+        _load(text)
+    assert str(error.value) == "cannot load robot from URDF text of 'own': izz of link 'link3' is 'x', not a number"
+    assert error.value.path == "URDF text of 'own'"
+
+
+def test_an_inverted_range_leaves_the_neutral_configuration_where_it_is() -> None:
+    """A slide whose <limit> is inverted (lower 0.5 m > upper 0.2 m; urdfdom and Pinocchio read it as written) holds
+    no position to bring the neutral one into: it stays at 0 m (np.clip would put it at the upper end, 0.2 m)."""
+    text = arm_urdf(3, prismatic=(1,)).replace('lower="-0.2" upper="0.2"', 'lower="0.5" upper="0.2"', 1)
+    model = pin.buildModelFromXML(text)
+    assert model.lowerPositionLimit.tolist() == [-3.0, 0.5, -3.0]
+    assert model.upperPositionLimit.tolist() == [3.0, 0.2, 3.0]
+    assert pa.urdf.neutral_within_limits(model).tolist() == [0.0, 0.0, 0.0]
+
+
+def test_a_revolute_joint_without_a_range_can_be_locked_anywhere() -> None:
+    """A revolute <limit> without lower and upper gives no range (urdfdom reads [0, 0]): the joint is locked at
+    0.7 rad without a range check, and the model is Pinocchio's own reduction of the full URDF there."""
+    text = arm_urdf(3).replace(_LIMIT1, '<limit effort="150" velocity="3"/>', 1)
+    locked = _load(text, locked_joints={"joint1": 0.7})
+    full = pin.buildModelFromXML(text)
+    assert (full.lowerPositionLimit[0], full.upperPositionLimit[0]) == (0.0, 0.0)
+    reduced = pin.buildReducedModel(full, [1], np.array([0.7, 0.0, 0.0]))
+    assert _same_arm(locked.model, reduced, seed=6) < 1e-13
+
+
+def test_a_joint_whose_range_is_one_position_is_locked_there_only() -> None:
+    """A range of one position given in the URDF (lower = upper = 0.3 m) is a range like any other: the slide locks
+    at 0.3 m (Pinocchio's own reduction there), at 0.5 m it is refused naming the range, as the neutral
+    configuration holds it at 0.3 m (it used to lock anywhere: lower = upper read as no range)."""
+    text = arm_urdf(3, prismatic=(1,)).replace('lower="-0.2" upper="0.2"', 'lower="0.3" upper="0.3"', 1)
+    with pytest.raises(pa.ConfigError, match=re.escape("expected a value in [0.3, 0.3]")):
+        _load(text, locked_joints={"joint2": 0.5})
+    locked = _load(text, locked_joints={"joint2": 0.3})
+    full = pin.buildModelFromXML(text)
+    reduced = pin.buildReducedModel(full, [2], np.array([0.0, 0.3, 0.0]))
+    assert _same_arm(locked.model, reduced, seed=7) < 1e-13

@@ -235,7 +235,9 @@ def _lock(root: ET.Element, locked: Mapping[str, float], where: str) -> bool:
         if joint.get("type") != "continuous" and limit is not None:
             low = _number(limit.get("lower", "0"), where, f"lower limit of {name!r}")
             high = _number(limit.get("upper", "0"), where, f"upper limit of {name!r}")
-            if high > low and not low - 1e-9 <= position <= high + 1e-9:
+            # a range the URDF gives (one end or both, one position too); none given reads [0, 0]: no range
+            ranged = limit.get("lower") is not None or limit.get("upper") is not None
+            if ranged and high >= low and not low - 1e-9 <= position <= high + 1e-9:
                 raise ConfigError(f"position of locked joint {name!r}", position, f"a value in [{low:g}, {high:g}]")
         origin = joint.find("origin")
         if origin is None:
