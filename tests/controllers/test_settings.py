@@ -20,21 +20,6 @@ def test_old_kind_name_is_accepted_with_a_warning() -> None:
 
 
 @pytest.mark.parametrize(
-    ("changes", "match"),
-    [
-        ({"kind": "bank"}, "unknown controller kind 'bank'; valid choices: 'computed_torque'"),
-        ({"consistency": "projection"}, "valid choices: 'logdet', 'none'"),
-        ({"sigma_target": "last"}, "valid choices: 'entry', 'prior'"),
-        ({"gamma_convention": "divide"}, "valid choices: 'inverse', 'multiply'"),
-        ({"estimate_source": "urdf"}, "valid choices: 'robot', 'true'"),
-    ],
-)
-def test_bad_options_name_the_valid_choices(changes: dict[str, object], match: str) -> None:
-    with pytest.raises(pa.UnknownNameError, match=match):
-        pa.ControllerSettings(**changes)  # type: ignore[arg-type]
-
-
-@pytest.mark.parametrize(
     "changes", [{"sigma": -0.1}, {"dead_zone": -1.0}, {"gamma_scale": 0.0}, {"estimate_scale": "x"}]
 )
 def test_bad_numbers_are_refused(changes: dict[str, object]) -> None:
@@ -43,15 +28,17 @@ def test_bad_numbers_are_refused(changes: dict[str, object]) -> None:
 
 
 @pytest.mark.parametrize(
-    ("changes", "message"),
+    ("changes", "message", "choices"),
     [
-        ({"kind": "bank"}, "unknown controller kind 'bank'; "),
-        ({"gamma_convention": "divide"}, "unknown gamma_convention 'divide'; "),
-        ({"estimate_source": "urdf"}, "unknown initial_estimate source 'urdf'; "),
-        ({"consistency": "projection"}, "unknown consistency 'projection'; "),
-        ({"sigma_target": "last"}, "unknown sigma_target 'last'; "),
+        ({"kind": "bank"}, "unknown controller kind 'bank'; ", "valid choices: 'computed_torque'"),
+        ({"gamma_convention": "divide"}, "unknown gamma_convention 'divide'; ", "valid choices: 'inverse', 'multiply'"),
+        ({"estimate_source": "urdf"}, "unknown initial_estimate source 'urdf'; ", "valid choices: 'robot', 'true'"),
+        ({"consistency": "projection"}, "unknown consistency 'projection'; ", "valid choices: 'logdet', 'none'"),
+        ({"sigma_target": "last"}, "unknown sigma_target 'last'; ", "valid choices: 'entry', 'prior'"),
     ],
 )
-def test_a_bad_option_is_refused_naming_its_key_and_value(changes: dict[str, object], message: str) -> None:
-    with pytest.raises(pa.UnknownNameError, match="^" + re.escape(message)):
+def test_a_bad_option_is_refused_naming_its_key_its_value_and_the_valid_choices(
+        changes: dict[str, object], message: str, choices: str) -> None:
+    with pytest.raises(pa.UnknownNameError, match="^" + re.escape(message)) as error:
         pa.ControllerSettings(**changes)  # type: ignore[arg-type]
+    assert choices in str(error.value)

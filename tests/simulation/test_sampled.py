@@ -380,12 +380,10 @@ class _OwnDetector(Controller):
         return 0.0
 
 
-def test_a_law_with_a_detector_but_no_detection_settings_is_told_its_mode_at_every_sample(tmp_path: Path) -> None:
-    """The loop keeps the mode from a law only by its detection settings (``detection``): a law of one's own that
-    has a ``detector`` and no such settings is told the true mode at every one of the 61 samples (the schedule:
-    empty, part, empty, 0.1 s each, at 200 Hz) and is given no hint."""
+def _empty_part_empty(tmp_path: Path) -> pa.Scenario:
+    """A 2-joint arm of our own under the nominal law, sampled at 200 Hz: empty, part (0.5 kg), empty, 0.1 s each."""
     (tmp_path / "own2.urdf").write_text(arm_urdf(2))
-    sc = pa.Scenario.from_dict({
+    return pa.Scenario.from_dict({
         "robot": {"urdf": "own2.urdf"},
         "modes": [{"name": "empty"}, {"name": "part", "payloads": [{"mass": 0.5, "com": [0.0, 0.0, 0.05]}]}],
         "schedule": {"kind": "periodic", "sequence": ["empty", "part"], "period": 0.1},
@@ -393,6 +391,13 @@ def test_a_law_with_a_detector_but_no_detection_settings_is_told_its_mode_at_eve
         "controller": {"kind": "nominal"},
         "simulation": {"duration": 0.3, "control": "sampled", "control_rate": 200.0, "dt": 1e-3},
     }, tmp_path)
+
+
+def test_a_law_with_a_detector_but_no_detection_settings_is_told_its_mode_at_every_sample(tmp_path: Path) -> None:
+    """The loop keeps the mode from a law only by its detection settings (``detection``): a law of one's own that
+    has a ``detector`` and no such settings is told the true mode at every one of the 61 samples (the schedule:
+    empty, part, empty, 0.1 s each, at 200 Hz) and is given no hint."""
+    sc = _empty_part_empty(tmp_path)
     law = _OwnDetector(["empty", "part"])
     result = simulate_sampled(sc.modes, sc.schedule, sc.reference, law, sc.q0, sc.v0, sc.simulation)
     assert len(law.seen) == 61
@@ -434,15 +439,7 @@ def test_a_detecting_law_is_handed_the_hint_of_the_true_mode_when_asked(tmp_path
     """A law of one's own with a detector and detection settings (hints {"closed": ["part"]}): with ``give_hint`` it
     is handed, at each of the 60 samples it observes (all but the first), the hint of the plant's true mode ("closed"
     in "part", None in "empty", which no hint holds); without, no hint. It is told its mode only at the first."""
-    (tmp_path / "own2.urdf").write_text(arm_urdf(2))
-    sc = pa.Scenario.from_dict({
-        "robot": {"urdf": "own2.urdf"},
-        "modes": [{"name": "empty"}, {"name": "part", "payloads": [{"mass": 0.5, "com": [0.0, 0.0, 0.05]}]}],
-        "schedule": {"kind": "periodic", "sequence": ["empty", "part"], "period": 0.1},
-        "reference": {"kind": "fourier", "base_frequency": 0.5, "harmonics": 2, "fraction": 0.3},
-        "controller": {"kind": "nominal"},
-        "simulation": {"duration": 0.3, "control": "sampled", "control_rate": 200.0, "dt": 1e-3},
-    }, tmp_path)
+    sc = _empty_part_empty(tmp_path)
     law = _OwnDetector(["empty", "part"])
     law.detector.allowed = {"closed"}
     law.detection = Detection(enabled=True, give_hint=give_hint, hints={"closed": ["part"]})  # type: ignore[attr-defined]
