@@ -154,8 +154,9 @@ class Detector:
     def _reset(self, q: FloatArray, v: FloatArray, estimates: FloatArray) -> None:
         k, n = len(self.mode_names), self.robot.nv
         self._load(estimates)
-        self.p_last = np.array([self._momentum(i, q, v) for i in range(k)])
-        self.beta_last = np.array([self._beta(i, q, v) for i in range(k)])
+        balances = [self._balance(i, q, v) for i in range(k)]
+        self.p_last = np.array([p for p, _ in balances])
+        self.beta_last = np.array([beta for _, beta in balances])
         self.w_p = np.zeros((k, n))
         self.w_beta = np.zeros((k, n))
         self.w_u = np.zeros(n)
@@ -179,22 +180,18 @@ class Detector:
                 set_model_parameters(self._models[i].model, self._models[i].layout, estimates[i])
                 self._loaded[i] = estimates[i]
 
-    def _momentum(self, i: int, q: FloatArray, v: FloatArray) -> FloatArray:
-        """p = D_i(q) q̇ (armature included), as RNEA's τ(q, 0, q̇) − g(q): two O(n) passes, no D(q) (CRBA's upper
-        triangle mirrored took 24 µs on the UR5 where these take 3)."""
+    def _balance(self, i: int, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Mode i's momentum p = D_i(q) q̇ (armature included) and β_i = g_i(q) + F_i(q̇) − C_i(q, q̇)ᵀq̇ [N·m], g_i(q)
+        computed once for both. p is RNEA's τ(q, 0, q̇) − g(q): no D(q) (CRBA's upper triangle mirrored took 24 µs on
+        the UR5 where RNEA takes 2)."""
         r = self._models[i]
-        out: FloatArray = np.array(pin.rnea(r.model, r.data, q, self._zero, v))  # copied: the next call reuses data
-        out -= pin.computeGeneralizedGravity(r.model, r.data, q)
-        return out
-
-    def _beta(self, i: int, q: FloatArray, v: FloatArray) -> FloatArray:
-        """β_i = g_i(q) + F_i(q̇) − C_i(q, q̇)ᵀq̇ [N·m]."""
-        r = self._models[i]
-        out: FloatArray = pin.computeGeneralizedGravity(r.model, r.data, q) - pin.computeCoriolisMatrix(
-            r.model, r.data, q, v).T @ v
+        g = np.array(pin.computeGeneralizedGravity(r.model, r.data, q))  # copied: the next call reuses data
+        p: FloatArray = np.array(pin.rnea(r.model, r.data, q, self._zero, v))
+        p -= g
+        beta: FloatArray = g - pin.computeCoriolisMatrix(r.model, r.data, q, v).T @ v
         if r.friction:
-            out = out + r.model.damping * v + r.model.friction * np.sign(v)
-        return out
+            beta += r.model.damping * v + r.model.friction * np.sign(v)
+        return p, beta
 
     def restart(
         self, q: FloatArray, v: FloatArray, mode: int, estimates: FloatArray, learnt: Sequence[bool] | None = None,
@@ -292,14 +289,13 @@ class Detector:
     def _models_at(self, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:
         """p_i and β_i of every mode's model at (q, q̇); a created slot not taken up yet keeps its (copied) values."""
         if not self.settings.new_slots:
-            k = len(self.mode_names)
-            return (np.array([self._momentum(i, q, v) for i in range(k)]),
-                    np.array([self._beta(i, q, v) for i in range(k)]))
+            balances = [self._balance(i, q, v) for i in range(len(self.mode_names))]
+            return np.array([p for p, _ in balances]), np.array([beta for _, beta in balances])
         p, beta = self.p_last.copy(), self.beta_last.copy()
         live = ~self.auto | (self.used_for > 0.0)
         live[self.mode] = True  # a slot just taken up (in use for no time yet)
         for i in np.flatnonzero(live).tolist():
-            p[i], beta[i] = self._momentum(i, q, v), self._beta(i, q, v)
+            p[i], beta[i] = self._balance(i, q, v)
         return p, beta
 
     def _allowed(self, hint: str | None, k: int) -> IntArray:
