@@ -64,3 +64,12 @@ def atomic_write(path: str | Path, write: Callable[[IO[bytes]], None], what: str
     finally:
         os.close(dir_fd)
     return path
+
+
+def atomic_write_bytes(path: str | Path, data: bytes, what: str) -> Path:
+    """``atomic_write`` of bytes already in memory."""
+
+    def write(handle: IO[bytes]) -> None:
+        handle.write(data)
+
+    return atomic_write(path, write, what)

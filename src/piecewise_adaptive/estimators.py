@@ -14,7 +14,7 @@ import json
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, TYPE_CHECKING
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -170,12 +170,7 @@ class ModeBank:
     def save(self, path: str | Path) -> Path:
         """Write the bank atomically (readers see the old file or the new one, never part of one), with the
         permissions a new file gets under the user's umask."""
-        data = self.to_json().encode()
-
-        def write(handle: IO[bytes]) -> None:
-            handle.write(data)
-
-        return _files.atomic_write(path, write, "bank path")
+        return _files.atomic_write_bytes(path, self.to_json().encode(), "bank path")
 
     @classmethod
     def load(cls, path: str | Path, robot: Robot | None = None, mode_names: Sequence[str] | None = None) -> ModeBank:

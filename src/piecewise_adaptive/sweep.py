@@ -26,7 +26,7 @@ import tomllib
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Any
+from typing import Any
 
 import joblib
 import numpy as np
@@ -107,12 +107,7 @@ class SweepTable:
         writer = csv.DictWriter(text, fieldnames=self.columns, lineterminator="\n")
         writer.writeheader()
         writer.writerows(self.rows)
-        data = text.getvalue().encode()
-
-        def write(handle: IO[bytes]) -> None:
-            handle.write(data)
-
-        return _files.atomic_write(path, write, "sweep table path")
+        return _files.atomic_write_bytes(path, text.getvalue().encode(), "sweep table path")
 
     @classmethod
     def from_csv(cls, path: str | Path) -> SweepTable:

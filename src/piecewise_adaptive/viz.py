@@ -16,7 +16,6 @@ import html as html_text
 import time
 from collections.abc import Iterator
 from pathlib import Path
-from typing import IO
 
 import meshcat
 import numpy as np
@@ -181,12 +180,8 @@ def animate(result: Result, html: str | Path | None = None, *, live: bool = Fals
             still = meshcat.Visualizer(window=recorder)
             still.set_animation(scene.animation(result.t[idx], result.q[idx], result.q_des[idx], carrying, MAX_FPS),
                                 play=False)
-            page = recorder.get_scene().encode("utf-8")
-
-            def write(handle: IO[bytes]) -> None:
-                handle.write(page)
-
-            _files.atomic_write(html, write, "html path")  # readers see the old page or the new one, never part
+            # readers see the old page or the new one, never part
+            _files.atomic_write_bytes(html, recorder.get_scene().encode("utf-8"), "html path")
             if verbose:
                 print(f"wrote {html} ({html.stat().st_size / 1e6:.1f} MB)")  # noqa: T201 (asked for)
         if server_window is not None:

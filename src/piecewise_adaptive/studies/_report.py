@@ -5,7 +5,6 @@ from __future__ import annotations
 import datetime
 import subprocess
 from pathlib import Path
-from typing import IO
 
 from piecewise_adaptive import _files
 
@@ -41,8 +40,4 @@ def check_path(path: str | Path, what: str = "report path") -> Path:
 
 def write(path: str | Path, text: str) -> Path:
     """Write a report atomically (a failure leaves the previous report whole)."""
-
-    def put(handle: IO[bytes]) -> None:
-        handle.write(text.encode())
-
-    return _files.atomic_write(path, put, "report path")
+    return _files.atomic_write_bytes(path, text.encode(), "report path")
