@@ -64,6 +64,14 @@ class RobotLoadError(PiecewiseAdaptiveError):
         super().__init__(f"cannot load robot from {path}: {reason}")
 
 
+class LogError(PiecewiseAdaptiveError):
+    """A robot's log cannot be read, or does not match the model (a joint missing, a column malformed)."""
+
+    def __init__(self, source: object, reason: str) -> None:
+        self.source = source
+        super().__init__(f"log {source}: {reason}")
+
+
 class ScenarioError(PiecewiseAdaptiveError):
     """A scenario file or dict is malformed (missing key, unknown key, bad value)."""
 
