@@ -42,12 +42,12 @@ def check_time(t: FloatArray, source: object, row: str = "row") -> None:
     """
     bad = np.flatnonzero(~np.isfinite(t))
     if bad.size:
-        raise LogError(source, f"t at {row} {int(bad[0])} is {t[bad[0]]}: time must be finite")
+        raise LogError(source, f"t at {row} {int(bad[0])} is {float(t[bad[0]])}: time must be finite")
     back = np.flatnonzero(np.diff(t) < 0)
     if back.size:
         i = int(back[0]) + 1
-        raise LogError(source, f"t steps back at {row} {i}: {t[i]!r} s after {t[i - 1]!r} s at {row} {i - 1} (a log "
-                               "that steps back in time is broken; it is not sorted for you)")
+        raise LogError(source, f"t steps back at {row} {i}: {float(t[i])!r} s after {float(t[i - 1])!r} s at {row} "
+                               f"{i - 1} (a log that steps back in time is broken; it is not sorted for you)")
 
 
 def check_log(log: JointLog, row: str = "row") -> None:
