@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint browser docs pictures reproduce compare robustness realtime montecarlo learning detect bench mutate clean
+.PHONY: demo test numerics lint browser docs pictures reproduce compare robustness realtime montecarlo learning detect bench mutate clean
 
 $(STAMP): pyproject.toml native/pyproject.toml native/CMakeLists.txt native/src/core.cpp
 	$(PYTHON) -m venv $(VENV)
@@ -31,8 +31,17 @@ browser: $(STAMP)
 docs: $(STAMP)
 	$(BIN)/sphinx-build -W --keep-going -b html docs/api docs/_build/html
 
+# then the numerically sensitive tests (marker `numerics`) again under OpenBLAS's Sandybridge kernel (AVX, no FMA:
+# every x86-64 CPU of the last decade runs it, and its sums differ from the Haswell/SkylakeX kernels a machine picks
+# by default), so that no bound or decision holds on one CPU's kernel only; x86-64 only
+KERNEL ?= Sandybridge
 test: lint browser
 	$(BIN)/pytest
+	$(MAKE) --no-print-directory numerics
+
+numerics: $(STAMP)
+	@if [ "$$(uname -m)" = x86_64 ]; then OPENBLAS_CORETYPE=$(KERNEL) $(BIN)/pytest -m numerics -n 2; \
+	else echo "numerics: the second-kernel pass is for x86-64 OpenBLAS; skipped on $$(uname -m)"; fi
 
 pictures: $(STAMP)
 	$(BIN)/python examples/readme_pictures.py

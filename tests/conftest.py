@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import ctypes
 import os
 from collections import Counter
+from pathlib import Path
 
 # One BLAS thread per test process, set before NumPy loads OpenBLAS: the suite runs three workers on two cores, and
 # OpenBLAS's own threads on the small matrices of our arms (a 91×91 eigh: 0.8 ms on one thread, 2.5 ms on two with
@@ -15,6 +17,18 @@ import pytest
 from hypothesis import HealthCheck, settings
 
 import piecewise_adaptive as pa
+
+
+def pytest_report_header() -> str:
+    """The OpenBLAS kernel NumPy runs on (``make numerics`` runs the ``numerics`` tests on a second one)."""
+    libs = sorted((Path(np.__file__).parent.parent / "numpy.libs").glob("libscipy_openblas64_*.so"))
+    try:
+        name = ctypes.CDLL(str(libs[0])).scipy_openblas_get_corename64_
+        name.restype = ctypes.c_char_p
+        kernel = name().decode()
+    except (IndexError, OSError, AttributeError):
+        kernel = "unknown (not NumPy's bundled OpenBLAS)"
+    return f"OpenBLAS kernel: {kernel} (OPENBLAS_CORETYPE={os.environ.get('OPENBLAS_CORETYPE', 'unset')})"
 
 
 @pytest.fixture(scope="session")
@@ -39,6 +53,26 @@ settings.register_profile("suite", max_examples=100, deadline=None, derandomize=
 settings.register_profile("thorough", max_examples=2000, deadline=None, database=None,
                           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "suite"))
+
+
+# The files of the fast tests whose bounds sit below about 1e-9 (ulps, ε × a condition number) or that compare the
+# compiled core with Python: each of their tests not marked slow is a `numerics` test, which `make numerics` runs a
+# second time under another OpenBLAS kernel. A slow test with such a bound carries the marker itself.
+NUMERICS_FILES = frozenset({
+    "test_consistency.py", "test_native.py", "test_parameters.py", "test_lyapunov.py", "test_robot.py",
+    "test_urdf.py", "test_payloads.py", "test_two_link.py", "test_validation.py",
+    "controllers/test_bank_law.py", "controllers/test_bounds.py", "controllers/test_computed_torque.py",
+    "controllers/test_slotine_li.py", "controllers/test_learning.py", "controllers/test_detection_index.py",
+    "controllers/test_base.py", "simulation/test_integrators.py", "simulation/test_continuous.py",
+    "simulation/test_sampled.py", "reference/test_segments.py", "reference/test_piecewise.py",
+})
+
+
+def pytest_itemcollected(item: pytest.Item) -> None:
+    tests = Path(__file__).parent
+    where = item.path.relative_to(tests).as_posix() if item.path.is_relative_to(tests) else ""
+    if where in NUMERICS_FILES and not item.get_closest_marker("slow"):
+        item.add_marker(pytest.mark.numerics)
 
 
 @pytest.hookimpl(trylast=True)  # after `-m` has deselected

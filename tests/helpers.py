@@ -241,3 +241,14 @@ def record_figures(monkeypatch: object) -> list[tuple[object, Path]]:
 
     monkeypatch.setattr(plotting, "save", save)  # type: ignore[attr-defined]
     return saved
+
+
+def bodies_with_spectra(rng: np.random.Generator, spectra: list[list[float]]) -> np.ndarray:
+    """Bodies whose pseudo-inertias have exactly these eigenvalues up to rounding, in random orientations (J is
+    linear and one-to-one in π, so any symmetric J is a body)."""
+    js = []
+    for spectrum in spectra:
+        basis, _ = np.linalg.qr(rng.normal(size=(4, 4)))
+        js.append(basis @ np.diag(spectrum) @ basis.T)
+    j = np.array(js)
+    return (0.5 * (j + j.transpose(0, 2, 1))).reshape(-1, 16) @ pa.consistency._E_PINV_T

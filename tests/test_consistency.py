@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+import pytest
 
 import piecewise_adaptive as pa
 from piecewise_adaptive import consistency
+from tests.helpers import bodies_with_spectra
 
 
 def test_pseudo_inertia_matches_pinocchio(rng: np.random.Generator) -> None:
@@ -58,3 +60,26 @@ def test_smallest_eigenvalues_are_the_smallest(rng: np.random.Generator) -> None
                 for pi in inertial.reshape(-1, 10)]
     assert np.allclose(consistency.smallest_eigenvalues(inertial), expected, rtol=0.0, atol=1e-12)
     assert min(expected) < 0.0 < max(np.linalg.eigvalsh(consistency.pseudo_inertias(inertial))[:, 1])
+
+
+@pytest.mark.numerics
+def test_the_consistency_decision_is_made_away_from_the_rounding_floor(rng: np.random.Generator) -> None:
+    """A body whose smallest eigenvalue sits at 1e-18 of its largest is 0 to rounding: eigvalsh returns it as
+    ±(a few ε)·‖J‖ with a sign set by the BLAS kernel, so the library reads it as 0.0, i.e. not consistent, the
+    same on every kernel and in the compiled core (which applies the same rule). At 1e-12, four orders of magnitude
+    above the floor (64 ε ≈ 1.4e-14), it is consistent everywhere; at −1e-12 it is not."""
+    floor = consistency.CONSISTENCY_FLOOR
+    assert floor == 64.0 * np.finfo(float).eps
+    for scale in (1e-6, 1.0, 1e4):  # the rule is relative: a light body is judged as a heavy one
+        at_floor = bodies_with_spectra(rng, [[scale, 0.5 * scale, 0.3 * scale, s * scale]
+                                              for s in (1e-18, -1e-18, 0.0)])
+        assert np.array_equal(consistency.smallest_eigenvalues(at_floor), np.zeros(3))
+        for body in at_floor.reshape(-1, 10):
+            assert not consistency.is_consistent(body)
+        above = bodies_with_spectra(rng, [[scale, 0.5 * scale, 0.3 * scale, 1e-12 * scale]])
+        np.testing.assert_allclose(consistency.smallest_eigenvalues(above), [1e-12 * scale], rtol=1e-3)
+        assert consistency.is_consistent(above)
+        below = bodies_with_spectra(rng, [[scale, 0.5 * scale, 0.3 * scale, -1e-12 * scale]])
+        assert consistency.smallest_eigenvalues(below)[0] < 0.0
+        assert not consistency.is_consistent(below)
+    assert not consistency.is_consistent(np.full(10, np.inf))

@@ -51,6 +51,10 @@ def built(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_docs_build_every_page(built: Path) -> None:
     for page in PAGES:
         assert (built / f"{page}.html").stat().st_size > 2_000, page
+    for page in built.rglob("*.html"):  # a substitution MyST did not make shows as its literal source
+        left = re.findall(r"\{\{[^{}]*\}\}", plain(page.read_text(encoding="utf-8")))
+        assert not left, f"{page.relative_to(built)}: unrendered {left}"
+    assert f"version {pa.__version__}" in plain((built / "index.html").read_text(encoding="utf-8"))
     method = plain((built / "method.html").read_text(encoding="utf-8"))
     assert "only the active mode's estimate moves" in method.lower()  # the README section was included
     scenario = (built / "scenario.html").read_text(encoding="utf-8")

@@ -13,7 +13,9 @@ import pytest
 import piecewise_adaptive as pa
 from piecewise_adaptive import native
 from piecewise_adaptive.errors import ConfigError, EstimateConsistencyError, PiecewiseAdaptiveError
-from tests.helpers import arm_urdf
+from tests.helpers import arm_urdf, bodies_with_spectra
+
+pytestmark = pytest.mark.numerics  # every test here compares the compiled core with the Python path
 
 KINDS = ["mode_bank", "computed_torque", "slotine_li_bank", "slotine_li"]
 
@@ -80,20 +82,29 @@ def test_runs_agree_with_the_python_path(tmp_path: Path, kind: str, control: str
     assert moved > 1e-3  # the estimates did adapt: the comparison is of laws at work
 
 
+NUDGES = (1e-15, -1e-15, 2e-15, -2e-15)  # relative moves of γ: one or two ulp of γ, either way
+
+
+@pytest.mark.numerics
 @pytest.mark.parametrize("kind", ["mode_bank", "slotine_li_bank"])
 def test_rk45_runs_agree(tmp_path: Path, kind: str) -> None:
-    """Error control amplifies rounding: Python itself moves by 1.2e-11 (Slotine–Li) and 2e-13 (computed torque)
-    relative when γ moves by 1e-15, i.e. a few ulp. The compiled run is within 4× of that sensitivity (measured
-    1.7× and 0.3×) and 1e-10 (fixed steps and the sampled loop: 1e-12, above)."""
+    """Error control amplifies rounding (a step accepted or rejected by a hair changes the step sequence), so the
+    compiled run is compared with how far the Python path itself moves under rounding: the largest move over four
+    nudges of γ by one or two ulp. One nudge is one draw of that spread and may be small (measured: 2.2e-12 for
+    one, 1.5e-11 for another, Slotine–Li θ̂); the compiled run is another draw (measured 1.64× the largest of the
+    four on the Zen/Haswell kernel, 0.03× on Sandybridge; computed torque 0.42× and 0.92×). Bound: 4× the largest,
+    and 1e-10 whatever the spread (fixed steps and the sampled loop: 1e-12, above)."""
     sc = own(tmp_path, kind, "continuous", "rk45")
     python, compiled = both(sc)
+    nudged = []
     with native.using("python"):
-        nudged = dataclasses.replace(sc, controller=dataclasses.replace(
-            sc.controller, gamma=float(sc.controller.gamma) * (1.0 + 1e-15))).run()  # type: ignore[arg-type]
+        for nudge in NUDGES:
+            nudged.append(dataclasses.replace(sc, controller=dataclasses.replace(
+                sc.controller, gamma=float(sc.controller.gamma) * (1.0 + nudge))).run())  # type: ignore[arg-type]
     for what in ("q", "tau", "theta_hat"):
-        a, b, c = getattr(python, what), getattr(compiled, what), getattr(nudged, what)
+        a, b = getattr(python, what), getattr(compiled, what)
         scale = float(np.abs(a).max())
-        sensitivity = float(np.abs(a - c).max()) / scale
+        sensitivity = max(float(np.abs(a - getattr(c, what)).max()) for c in nudged) / scale
         assert 0.0 < sensitivity < 1e-10
         assert float(np.abs(a - b).max()) / scale <= min(max(4.0 * sensitivity, 1e-12), 1e-10), what
 
@@ -210,6 +221,22 @@ def test_a_failed_compiled_step_leaves_the_loop_as_it_was(tmp_path: Path) -> Non
     assert np.array_equal(ctrl.bank.estimates, before[0])
     assert np.array_equal(ctrl.estimate, before[1])
     assert ctrl._t == before[2]
+
+
+@pytest.mark.numerics
+def test_the_compiled_consistency_decision_is_pythons(tmp_path: Path, rng: np.random.Generator) -> None:
+    """The compiled check applies the rule of ``consistency.CONSISTENCY_FLOOR`` (the same δ): bodies at 1e-18 of
+    their largest eigenvalue (0 to rounding, either sign) are refused by both, bodies at 1e-12 accepted by both."""
+    assert piecewise_adaptive_core.consistency_floor == pa.consistency.CONSISTENCY_FLOOR
+    ctrl = pa.make_controller(own(tmp_path, "mode_bank", "sampled"))
+    kernel = native.kernel_of(ctrl.law)
+    assert kernel is not None
+    theta = ctrl.law.robot.parameters()
+    for s, expected in ((1e-18, False), (-1e-18, False), (0.0, False), (1e-12, True), (-1e-12, False)):
+        z = theta.copy()
+        z[10:20] = bodies_with_spectra(rng, [[0.3, 0.1, 0.02, s * 0.3]])[0]
+        assert kernel.consistent(z) is expected, s
+        assert pa.consistency.is_consistent(z[ctrl.law.robot.layout.inertial]) is expected, s
 
 
 def test_estimate_is_a_copy(tmp_path: Path) -> None:

@@ -56,6 +56,15 @@ def test_it_equals_the_torque_error_of_pinocchios_rnea(arm: pa.Robot) -> None:
     assert expected > 0.01  # the check is not 0 = 0
 
 
+def _order_bound(w: np.ndarray, error: np.ndarray, true: np.ndarray) -> float:
+    """Relative bound on ‖We‖/‖Wθ*‖ computed with two summation orders: 2·p·ε·(κ(e) + κ(θ*)) + 4ε."""
+    def kappa(x: np.ndarray) -> float:
+        return float(np.linalg.norm(np.abs(w) @ np.abs(x)) / np.linalg.norm(w @ x))
+    eps = float(np.finfo(float).eps)
+    return 2.0 * w.shape[1] * eps * (kappa(error) + kappa(true)) + 4.0 * eps
+
+
+@pytest.mark.numerics
 @pytest.mark.slow
 def test_a_run_reports_each_visit_from_its_last_estimate_and_the_bank_learns() -> None:
     """On the UR5 cycle (32 s: two visits per mode) one row per visit, each the error of the visited slot's
@@ -70,7 +79,12 @@ def test_a_run_reports_each_visit_from_its_last_estimate_and_the_bank_learns() -
     for row, (_, i1) in zip(table, result.segments(), strict=True):
         m = result.mode_names.index(row.mode)
         est = result.theta_hat[i1 - 1, result.slot_of_mode[m]]
-        assert row.prediction_error == prediction_error(w, est[None], result.theta_true[m])[0]
+        direct = prediction_error(w, est[None], result.theta_true[m])[0]
+        # the report forms all visits' W(θ̂ − θ*) in one product, the direct formula one row: the same sums in
+        # another order. Each entry is within γ_p = p·ε/2 of exact relative to |W||x| (Higham, §3.1), so each norm
+        # within p·ε·κ of exact, κ = ‖|W||x|‖ / ‖Wx‖ its cancellation condition number; both norms, both orders
+        assert abs(row.prediction_error - direct) <= _order_bound(w, est - result.theta_true[m],
+                                                                  result.theta_true[m]) * direct
     for errors in table.by_mode().values():
         assert errors[1] <= 0.8 * errors[0]
         assert 0.01 < errors[0] < 0.2  # measured 0.081 (empty) and 0.093 (carrying)

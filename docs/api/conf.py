@@ -21,6 +21,9 @@ extensions = ["myst_parser", "sphinx.ext.autodoc", "sphinx.ext.mathjax"]
 source_suffix = {".md": "markdown"}
 exclude_patterns = ["_build"]
 myst_heading_anchors = 3
+# {{ release }} in a page is the installed version (MyST substitutes nothing without this)
+myst_enable_extensions = ["substitution"]
+myst_substitutions = {"release": release}
 smartquotes = False  # the docstrings are full of code: keep their quotes and "..." as written
 
 autodoc_typehints = "description"

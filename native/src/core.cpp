@@ -40,6 +40,9 @@ using IndexRef = Eigen::Ref<Eigen::Matrix<int64_t, Eigen::Dynamic, 1>>;
 
 namespace {
 
+// a body is physically consistent when J − δ|tr J|·1 is positive definite: consistency.CONSISTENCY_FLOOR (64 ε)
+constexpr double kConsistencyFloor = 64.0 * std::numeric_limits<double>::epsilon();
+
 // a copy of the C++ model behind a Python pinocchio.Model (Pinocchio's own boost.python binding)
 Model model_of(nb::handle handle) {
   bp::object object{bp::handle<>(bp::borrowed(handle.ptr()))};
@@ -230,6 +233,7 @@ class Law {
     Eigen::Matrix4d j;
     for (int b = 0; b < nb_; ++b) {
       Eigen::Map<Eigen::Matrix<double, 1, 16>>(j.data()) = z.segment(10 * b, 10).transpose() * e_t_;
+      j.diagonal().array() -= kConsistencyFloor * std::abs(j.trace());  // consistency.CONSISTENCY_FLOOR's rule
       Eigen::LLT<Eigen::Matrix4d> llt(j);
       if (llt.info() != Eigen::Success) return false;
     }
@@ -512,6 +516,7 @@ Vec kinetic(nb::handle model, CRowRef q, CRowRef s) {
 NB_MODULE(_core, m) {
   m.doc() = "piecewise_adaptive's compiled core (laws and plant in C++ on Pinocchio)";
   m.attr("pinocchio_version") = PINOCCHIO_VERSION;
+  m.attr("consistency_floor") = kConsistencyFloor;
   nb::class_<Law>(m, "Law")
       .def(nb::init<nb::handle, nb::handle, int, int, int, int, std::vector<Vec>, std::vector<Vec>,
                     std::vector<RowMat>, std::vector<RowMat>, std::vector<RowMat>, std::vector<RowMat>, RowMat,

@@ -37,16 +37,34 @@ def pseudo_inertias(inertial: FloatArray) -> FloatArray:
     return out
 
 
+#: δ of the consistency decision: a body counts as physically consistent when λ_min(J) > δ·|tr J|, i.e. when
+#: J − δ|tr J|·1 has a Cholesky factor. eigvalsh and Cholesky of a 4×4 are backward stable, with an error in the
+#: eigenvalues of at most a small multiple of n·ε·‖J‖ (n = 4; ‖J‖₂ ≤ tr J for J ⪰ 0); δ = 64ε sits well above that
+#: floor, so the decision does not depend on the BLAS kernel, the summation order or the compiled core (which
+#: applies the same rule). A body within δ of the boundary is physically a degenerate one (a point or a rod).
+CONSISTENCY_FLOOR = 64.0 * float(np.finfo(float).eps)
+
+
 def smallest_eigenvalues(inertial: FloatArray) -> FloatArray:
-    """Smallest eigenvalue of each body's pseudo-inertia [kg·m²]: > 0 means physically consistent."""
-    out: FloatArray = np.asarray(np.linalg.eigvalsh(pseudo_inertias(inertial))[:, 0], dtype=float)
+    """Smallest eigenvalue of each body's pseudo-inertia [kg·m²]: > 0 means physically consistent.
+
+    Values within ``CONSISTENCY_FLOOR``·|tr J| of 0, where rounding decides the sign, are returned as 0.0.
+    """
+    j = pseudo_inertias(inertial)
+    lowest = np.asarray(np.linalg.eigvalsh(j)[:, 0], dtype=float)
+    floor = CONSISTENCY_FLOOR * np.abs(np.einsum("bxx->b", j))
+    out: FloatArray = np.where(np.abs(lowest) <= floor, 0.0, lowest)
     return out
 
 
 def is_consistent(inertial: FloatArray) -> bool:
-    """Whether every body's pseudo-inertia is positive definite."""
+    """Whether every body's pseudo-inertia is positive definite, by the rule of ``CONSISTENCY_FLOOR``."""
+    if not np.isfinite(inertial).all():
+        return False
+    j = pseudo_inertias(inertial)
+    shift = CONSISTENCY_FLOOR * np.abs(np.einsum("bxx->b", j))
     try:
-        np.linalg.cholesky(pseudo_inertias(inertial))
+        np.linalg.cholesky(j - shift[:, None, None] * np.eye(4))
     except np.linalg.LinAlgError:
         return False
     return True

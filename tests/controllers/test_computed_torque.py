@@ -83,12 +83,14 @@ def _unchecked_law(robot: pa.Robot) -> pa.AdaptiveComputedTorque:
     return law
 
 
+@pytest.mark.numerics
 def test_singular_means_a_ratio_of_pivots_whatever_the_scale(rng: np.random.Generator) -> None:
     """D̂ counts as singular by the ratio of its Cholesky pivots only: an estimate of the same arm a hundred million
     times lighter or heavier is solved as exactly as the arm itself (D̂ scales with θ: pivots 1e-5 .. 1e4); D̂ with
     pivots exactly SINGULAR_PIVOT_RATIO apart is still solved (two orthogonal prismatic joints: D̂ = diag(1, 1e-14)
     exactly), a little below it refused; and the refusal names the joint of the smallest pivot, here a roll joint
-    in the middle of the arm that turns only thin rods (I_zz 1e-18 kg·m²: its pivot 1.4e-9 against 1.57)."""
+    in the middle of the arm that turns only thin, light rods (I_zz 1e-18 kg·m², 1e-8 of their URDF masses: each
+    body's smallest pseudo-inertia eigenvalue 1e3 above the consistency floor, D̂'s pivot 1.4e-9 against 0.35)."""
     arm = pa.Robot.from_urdf_text(arm_urdf(3, axes=("0 1 0", "0 0 1", "0 1 0")), name="roll")
     law = _unchecked_law(arm)
     theta = arm.parameters()
@@ -99,8 +101,12 @@ def test_singular_means_a_ratio_of_pivots_whatever_the_scale(rng: np.random.Gene
         # factor 2 is off by 1)
         np.testing.assert_allclose(law.solve_inertia(q, scale * theta, r), dense, rtol=2e-14, atol=0.0)
     rods = theta.copy()
+    rods[10:30] *= 1e-8  # link2, link3: light rods (each body's consistency is judged relative to its own size)
     rods[[19, 29]] = 1e-18  # link2.I_zz, link3.I_zz: thin rods about the roll axis, still consistent
-    assert pa.consistency.smallest_eigenvalues(rods[arm.layout.inertial]).min() > 0.0
+    bodies = rods[arm.layout.inertial]
+    size = np.einsum("bxx->b", pa.consistency.pseudo_inertias(bodies))
+    # λ_min = I_zz / 2 = 5e-19 kg·m², 1e3 times the floor δ·tr J (3e-22 and 4e-22): consistent on every kernel
+    assert np.all(pa.consistency.smallest_eigenvalues(bodies) > 100.0 * pa.consistency.CONSISTENCY_FLOOR * size)
     with pytest.raises(pa.EstimateInertiaError, match=r"D̂ is not positive definite at joint 'joint2': every body is "
                                                       r"consistent but D̂ is numerically singular"):
         law.solve_inertia(np.zeros(3), rods, np.ones(3))
@@ -121,6 +127,26 @@ def test_singular_means_a_ratio_of_pivots_whatever_the_scale(rng: np.random.Gene
         else:
             with pytest.raises(pa.EstimateInertiaError, match="at joint 'joint2'"):
                 law.solve_inertia(q, theta, np.array([1.0, d22]))
+
+
+@pytest.mark.numerics
+def test_the_pivot_rule_is_decided_away_from_the_rounding_floor() -> None:
+    """Two parallel slides: D̂ = [[m₁ + m₂, m₂], [m₂, m₂]], whose Schur complement m₁ is formed by cancellation.
+    With m₁ at 1e-18 of m₂ it is rounding noise (±ε m₂; its sign, and whether Cholesky fails or returns a pivot
+    ratio ≈ √ε ≈ 1.5e-8, depend on the kernel): refused at joint2 either way, since √ε < SINGULAR_PIVOT_RATIO. At
+    1e-12 the ratio is 1e-6, ten times the threshold: solved on every kernel."""
+    slides = pa.Robot.from_urdf_text(arm_urdf(2, axes=("1 0 0", "1 0 0"), prismatic=(0, 1)), name="parallel")
+    assert np.sqrt(np.finfo(float).eps) < SINGULAR_PIVOT_RATIO
+    law = _unchecked_law(slides)
+    theta = slides.parameters()
+    q = np.array([0.05, -0.1])
+    for ratio, accepted in ((1e-18, False), (1e-12, True)):
+        theta[0:10] = ratio * theta[10:20]
+        if accepted:
+            assert np.all(np.isfinite(law.solve_inertia(q, theta, np.ones(2))))
+        else:
+            with pytest.raises(pa.EstimateInertiaError, match="at joint 'joint2'"):
+                law.solve_inertia(q, theta, np.ones(2))
 
 
 def test_nominal_computed_torque_at_rest_has_no_coulomb_term() -> None:
