@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import piecewise_adaptive as pa
-from piecewise_adaptive.identification.excitation import Excitation, exciting_trajectory
+from piecewise_adaptive.identification import Excitation, exciting_trajectory
 from piecewise_adaptive.reference import check_limits
 
 #: base yaw, shoulder pitch, then a slide along the arm: rods with their centre of mass off the axes
@@ -129,10 +129,10 @@ def test_bad_inputs_are_refused_by_name(arm: pa.Robot, kwargs: dict[str, object]
         exciting_trajectory(arm, **kwargs)  # type: ignore[arg-type]
 
 
-@pytest.mark.slow
 def test_ur5(ur5: pa.Robot) -> None:
-    found = exciting_trajectory(ur5)
-    # measured: 15.7 → 3.6 (40 base columns of 66)
+    found = exciting_trajectory(ur5, max_iterations=30)  # about 1 s; the default 100 iterations: 3.6, in about 2 s
+    # measured: 15.7 → 3.9 (40 base columns of 66)
+    assert len(found.base_columns) == 40
     assert found.condition < 0.4 * found.initial_condition
     assert found.condition == pytest.approx(stacked_condition(ur5, found), rel=1e-9)
     assert_inside(found, ur5)

@@ -93,11 +93,18 @@ def exciting_trajectory(
     (default 12·H). ``q_limits``: (lower, upper) n-vectors [rad or m]; default the URDF's (±π/2 rad, ±0.1 m around
     0 for a joint without), shrunk by ``margin``·(upper − lower)/2 at each end. ``v_limits``: a number or n-vector
     [rad/s or m/s] (inf allowed); default the URDF's × (1 − ``margin``), inf where the URDF has none.
-    ``a_limits``: a number or n-vector [rad/s² or m/s²]. ``offset`` q0: default the middle of the range.
+    ``a_limits``: a number or n-vector [rad/s² or m/s²], default 5. ``offset`` q0: default the middle of the range.
     ``at_rest``: q̇(0) = q̈(0) = 0 (needs H ≥ 2). ``seed``: the random start; the same seed, the same result.
-    Measured on this machine (2 cores, one BLAS thread): panda with friction (91 parameters, 49 base columns),
-    defaults: cond 200 → 20 in about 4 s; ur5: about 1 s.
+    ``max_iterations``: SLSQP's, over its restarts. A local optimum: another seed, another trajectory.
+
+    Measured on this machine (2 cores, the other one busy; OPENBLAS_NUM_THREADS=1, as the tests run), defaults:
+    panda with friction (62 base columns of 91): cond 12.7 → 5.85 in 0.9–1.5 s (33 iterations); ur5 (40 of 66):
+    15.7 → 3.6 in 1.4–2.1 s (100). With two BLAS threads contending for the busy core: up to 10 s. At 12 samples
+    per harmonic, the cond of the result on 1000 samples of its period is within 3 % of the optimiser's (panda, seeds
+    0–2; ur5 within 0.1 %).
     """
+    if not isinstance(robot, Robot):
+        raise ConfigError("excitation robot", robot, "a piecewise_adaptive.Robot")
     n = robot.nv
     t_period = _checks.positive(period, "excitation period [s]")
     if not isinstance(at_rest, (bool, np.bool_)):
@@ -172,7 +179,7 @@ def _limits(robot: Robot, q_limits: tuple[ArrayLike, ArrayLike] | None, v_limits
             shrink = 0.5 * margin * (hi - lo)
             lower[j], upper[j] = lo + shrink, hi - shrink
     else:
-        if not isinstance(q_limits, (tuple, list)) or len(q_limits) != 2:
+        if not isinstance(q_limits, (tuple, list, np.ndarray)) or len(q_limits) != 2:
             raise ConfigError("excitation q_limits [rad]", q_limits, f"a pair (lower, upper) of {n}-vectors")
         lower = _checks.vector(q_limits[0], n, "excitation lower position limits [rad]")
         upper = _checks.vector(q_limits[1], n, "excitation upper position limits [rad]")
