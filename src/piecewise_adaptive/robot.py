@@ -10,7 +10,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from piecewise_adaptive import _checks, _examples, payloads, urdf
+from piecewise_adaptive import _checks, _examples, mjcf, payloads, urdf
 from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.errors import ConfigError, RobotLoadError, UnknownNameError
 from piecewise_adaptive.parameters import BODY_PARAMETER_NAMES, ParameterLayout, set_model_parameters
@@ -29,6 +29,7 @@ class Robot:
         urdf_xml: str | None = None,
         package_dirs: tuple[str, ...] = (),
         locked_joints: Mapping[str, float] | None = None,
+        mjcf_path: str | None = None,
     ) -> None:
         if model.nq != model.nv:
             raise ConfigError(
@@ -41,6 +42,7 @@ class Robot:
         self.friction = friction
         self.urdf_xml = urdf_xml
         self.package_dirs = package_dirs
+        self.mjcf_path = mjcf_path  # the MJCF file the model came from (MuJoCo's plant is built from it)
         self.locked_joints: dict[str, float] = dict(locked_joints or {})  # [rad or m], removed from the model
         self.payloads: tuple[Payload, ...] = ()  # what with_payload added
         nb, nv = model.njoints - 1, model.nv
@@ -115,6 +117,19 @@ class Robot:
                     locked_joints=dict(locked_joints or {}))
         if tool_frame is not None:
             robot.tool_frame = tool_frame
+        return robot
+
+    @classmethod
+    def from_mjcf(cls, path: str | Path, *, name: str | None = None, friction: bool = False,
+                  gravity: ArrayLike | None = None, locked_joints: Mapping[str, float] | None = None,
+                  tool_frame: str | None = None, check: bool = True) -> Robot:
+        """Load a fixed-base arm from a MuJoCo MJCF file (the ``[mujoco]`` extra), as ``from_urdf`` a URDF; limits,
+        locked gripper, tool site and checks: ``piecewise_adaptive.mjcf``. ``gravity`` [m/s²]: default the file's."""
+        g = None if gravity is None else _checks.vector(gravity, 3, "gravity [m/s²]")
+        loaded = mjcf.load_model(path, locked_joints, tool_frame, gravity=g, check=check)
+        robot = cls(loaded.model, name=name or Path(path).stem, friction=friction, locked_joints=loaded.locked,
+                    mjcf_path=loaded.path)
+        robot.tool_frame = loaded.tool_frame or robot.tool_frame
         return robot
 
     @classmethod
@@ -241,14 +256,9 @@ class Robot:
 
     def copy(self, model: pin.Model | None = None) -> Robot:
         """An independent copy (its own Pinocchio model and data), optionally with another model."""
-        robot = Robot(
-            model if model is not None else self.model.copy(),
-            name=self.name,
-            friction=self.friction,
-            urdf_xml=self.urdf_xml,
-            package_dirs=self.package_dirs,
-            locked_joints=self.locked_joints,
-        )
+        robot = Robot(model if model is not None else self.model.copy(), name=self.name, friction=self.friction,
+                      urdf_xml=self.urdf_xml, package_dirs=self.package_dirs, locked_joints=self.locked_joints,
+                      mjcf_path=self.mjcf_path)
         robot.payloads = self.payloads
         robot.tool_frame = self.tool_frame
         return robot
