@@ -12,24 +12,28 @@ within one tick), skips ticks (read too late), and its stamps scatter over a tic
    the kept row before it) and a repeat of it brings a new one, that new torque is the state's own, read one read
    late: the kept row takes it (``late_torques``).
 2. **Ticks.** Each sample gets an integer tick k, with t ≈ t0 + T·k. Between consecutive samples, the motion says
-   how many ticks passed: Δq ≈ T·k·v̄ (v̄ the mean of the two velocities, the trapezoid rule), solved for k by least
-   squares over the joints, with its uncertainty from the joints' disagreement (and the log's q resolution, and 2 %
-   of k for the velocity's own lag). The stamp says where the sample lies on the fitted line t0 + T·k, uncertain by
-   the fit's residual. The two are weighted by their variances and rounded: where the arm moves, the motion
-   decides (far more reliable than stamps that scatter over a whole tick); where it rests, or the log has no v, the
-   stamps decide. Each sample is at least one tick after the one before. T and t0 come from a least-squares fit of
-   the stamps on the ticks (drift-free: it uses every sample), the ticks again from them, until nothing changes.
-   A sample whose q did not change while the motion, confidently, says it should have is a torn read (its v read
-   one tick later than its q): it is dropped (``torn``).
+   how many ticks passed: Δq ≈ T·k·v̄ (v̄ the mean of the two velocities: the trapezoid rule), solved for k by least
+   squares over the joints, uncertain by the joints' scatter about that fit (at least their median scatter over
+   the log; plus 2 % of k for the velocity's own lag). The stamp says where the sample lies on the fitted line
+   t0 + T·k, uncertain by the fit's RMS residual. The two are weighted by their variances and rounded, each sample
+   at least one tick after the one before: where the arm moves, the motion decides (far more reliable than stamps
+   that scatter over a whole tick); where it rests, or the log has no v, the stamps decide. T and t0 come from a
+   least-squares fit of the stamps on the ticks (drift-free: every sample counts, not the jittery steps), over a
+   window that starts at 32 samples and doubles, then over all samples until the ticks no longer change.
+   A sample whose q did not change at all while one tick at its speed moves q by ten times the joints' typical
+   scatter is a torn read (its v read one tick later than its q, as 15 rows of the Panda log): it is dropped
+   (``torn``); the next row holds that v with its own q.
 3. **Gaps.** The skipped ticks are filled in by a cubic Hermite through q with v as slopes (PCHIP through q where
    the log has no v; v on a filled tick is the Hermite's slope), tau linearly, and marked ``measured = False``.
 4. Gaps longer than ``max_gap`` ticks are refused: that is missing data, not jitter.
 
-Failure modes: without v (or at rest) the ticks rest on the stamps alone, and a stamp scattered by more than half a
-tick from its line puts its sample one tick off. With v, a velocity too noisy or too lagged for the trapezoid rule
-on a long gap (k·T·|q̈|·lag comparable with T·|v̄|) can round k wrong: one sample's tick is then off by one, which
-shows in the stamp residual. The initial period (when ``period`` is not given) is the median step between distinct
-samples: more than half of them must be one tick apart.
+Failure modes. Without v, or at rest, the ticks rest on the stamps alone, and a stamp more than half a tick off its
+line puts its sample on the wrong tick: on the Panda log, whose stamps scatter over a whole tick, a third of the
+samples (so told without v) land a tick off. With v, a velocity lagging q (the Panda's: by about 5 ticks) biases
+k by lag·q̈/q̇ on all joints alike, which their scatter does not show; where that bias nears half a tick (a long
+gap while accelerating hard at low speed) the stamps may not outweigh it and the sample lands a tick off, which
+shows in ``stamp_max``. The first period estimate (when ``period`` is not given) is the mean of the steps within
+half a median step of the median step: more than half of the distinct samples must be one tick apart.
 """
 
 from __future__ import annotations
@@ -48,7 +52,7 @@ from piecewise_adaptive.identification.log_files import check_log
 
 #: relative uncertainty of k from the motion: the velocity's own filtering lag [-]
 _VELOCITY_ERROR = 0.02
-#: a motion estimate of k is confident (it may call a sample torn) when its standard deviation is below this [ticks]
+#: a sample whose q stood still is torn when the motion's k has a standard deviation below this [ticks]
 _CONFIDENT = 0.1
 _MAX_PASSES = 10
 
@@ -82,7 +86,8 @@ def to_ticks(log: JointLog, period: float | None = None, *, max_gap: int = 50) -
     ``period`` [s] is the robot's tick (estimated from the log when None); ``max_gap`` [ticks] is the longest run of
     skipped ticks filled in: a longer one is a LogError naming its rows.
     """
-    if period is not None and not (isinstance(period, int | float) and math.isfinite(period) and period > 0):
+    if period is not None and (isinstance(period, bool) or not isinstance(period, int | float)
+                               or not (math.isfinite(period) and period > 0)):
         raise LogError(log.source, f"period = {period!r}: expected a finite tick length > 0 [s], or None")
     if isinstance(max_gap, bool) or not isinstance(max_gap, int) or max_gap < 0:
         raise LogError(log.source, f"max_gap = {max_gap!r}: expected a whole number of ticks ≥ 0")
@@ -119,8 +124,11 @@ def to_ticks(log: JointLog, period: float | None = None, *, max_gap: int = 50) -
     note = (f"to_ticks: period {T:.9g} s; {repeats} repeated rows and {torn} torn rows dropped, {late} late torques "
             f"taken, {filled} ticks filled in; stamps {rms * 1e3:.3g} ms RMS (at most {largest * 1e3:.3g} ms) off "
             "their ticks")
-    out = JointLog(t0 + T * grid, q_grid, v_grid, tau_grid, log.joint_names, log.source, log.mode,
-                   (*log.notes, note))
+    notes = (*log.notes, note)
+    if v is None and rms > T / 4:  # uniform over a whole tick is T/√12 ≈ 0.29 T: the stamps no longer tell ticks
+        notes = (*notes, f"to_ticks: the stamps scatter by {rms * 1e3:.3g} ms RMS, more than a quarter tick, and the "
+                         "log has no v: samples may sit a tick or more off their true ticks")
+    out = JointLog(t0 + T * grid, q_grid, v_grid, tau_grid, log.joint_names, log.source, log.mode, notes)
     return TickLog(out, measured, rows, T, repeats, torn, late, filled, rms, largest)
 
 
@@ -153,24 +161,36 @@ def _drop_repeats(log: JointLog) -> tuple[IntArray, FloatArray, int]:
 
 
 # ---------------------------------------------------------------------------------------------------- 2. ticks
-def _resolution(q: FloatArray) -> float:
-    """The coarsest joint's position resolution: over the joints, the largest of each one's smallest nonzero step."""
-    steps = np.abs(np.diff(q, axis=0))
-    smallest = [float(np.min(s[s > 0])) for s in steps.T if np.any(s > 0)]
-    return max(smallest, default=0.0)
-
-
-def _motion(q: FloatArray, v: FloatArray, T: float, resolution: float) -> tuple[FloatArray, FloatArray]:
-    """k between consecutive samples from Δq ≈ T·k·v̄, and its standard deviation [ticks] (inf where v̄ = 0)."""
+def _pairs(q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+    """Between consecutive samples: T·k [s] from Δq ≈ T·k·v̄ (least squares over the joints), Σv̄² [(rad/s)²], and
+    the joints' scatter about that fit [rad²] (None for a one-joint log)."""
     dq = np.diff(q, axis=0)
     vbar = 0.5 * (v[1:] + v[:-1])
     vv = np.sum(vbar * vbar, axis=1)
-    moving = vv > 0
-    span = np.where(moving, np.sum(dq * vbar, axis=1) / np.where(moving, vv, 1.0), 0.0)  # T·k [s]
+    span = np.sum(dq * vbar, axis=1) / np.where(vv > 0, vv, 1.0)
     n = q.shape[1]
-    scatter = np.sum((dq - span[:, None] * vbar) ** 2, axis=1) / (n - 1) if n > 1 else np.zeros(len(dq))
-    noise = np.maximum(scatter, resolution**2)  # [rad²]: the displacement's error per joint
-    sd = np.sqrt(noise / np.where(moving, vv, 1.0) + (_VELOCITY_ERROR * span) ** 2) / T
+    scatter = np.sum((dq - span[:, None] * vbar) ** 2, axis=1) / (n - 1) if n > 1 else None
+    return span, vv, scatter
+
+
+def _noise(q: FloatArray, v: FloatArray) -> float:
+    """The floor of a joint's displacement error [rad]: the joints' median scatter about Δq ≈ T·k·v̄ (with one
+    joint: its smallest nonzero step); inf where q never changes (the motion then says nothing)."""
+    steps = np.abs(np.diff(q, axis=0))
+    if not np.any(steps > 0):
+        return math.inf
+    _, _, scatter = _pairs(q, v)
+    if scatter is not None and (typical := float(np.median(scatter))) > 0:
+        return math.sqrt(typical)
+    return float(np.min(steps[steps > 0]))
+
+
+def _motion(q: FloatArray, v: FloatArray, T: float, noise: float) -> tuple[FloatArray, FloatArray]:
+    """k between consecutive samples from Δq ≈ T·k·v̄, and its standard deviation [ticks] (inf where v̄ = 0)."""
+    span, vv, scatter = _pairs(q, v)
+    error = noise**2 if scatter is None else np.maximum(scatter, noise**2)  # [rad²] per joint
+    moving = vv > 0
+    sd = np.sqrt(error / np.where(moving, vv, 1.0) + (_VELOCITY_ERROR * span) ** 2) / T
     return span / T, np.where(moving, sd, np.inf)
 
 
@@ -179,12 +199,12 @@ def _drop_torn(log: JointLog, keep: IntArray, period: float | None) -> tuple[Int
     if log.v is None or keep.size < 3:
         return keep, 0
     T = period if period is not None else _initial_period(log.t[keep], log.source)
-    resolution = _resolution(log.q[keep])
+    noise = _noise(log.q[keep], log.v[keep])
     dropped = 0
     while True:
         q = log.q[keep]
-        _, sd = _motion(q, log.v[keep], T, resolution)
-        # q stood still although one tick at that speed moves it by ≥ 1/_CONFIDENT times its resolution
+        _, sd = _motion(q, log.v[keep], T, noise)
+        # q stood still although one tick at that speed moves it by ≥ 1/_CONFIDENT times its displacement error
         torn = np.flatnonzero(np.all(q[1:] == q[:-1], axis=1) & (sd < _CONFIDENT)) + 1
         if not torn.size:
             return keep, dropped
@@ -193,32 +213,44 @@ def _drop_torn(log: JointLog, keep: IntArray, period: float | None) -> tuple[Int
 
 
 def _initial_period(t: FloatArray, source: object) -> float:
-    """The median step between the distinct samples' stamps [s]: the tick where most samples are one tick apart."""
-    step = float(np.median(np.diff(t)))
-    if not step > 0:
-        raise LogError(source, f"the stamps' median step is {step} s: the period cannot be estimated from them "
+    """The mean of the steps of about one tick (within half the median step of it) between distinct samples [s]."""
+    steps = np.diff(t)
+    median = float(np.median(steps))
+    if not median > 0:
+        raise LogError(source, f"the stamps' median step is {median} s: the period cannot be estimated from them "
                                "(pass period=)")
-    return step
+    return float(np.mean(steps[np.abs(steps - median) <= 0.5 * median]))
 
 
 def _assign(t: FloatArray, q: FloatArray, v: FloatArray | None, T: float, *,
             fit_period: bool) -> tuple[IntArray, float, float, FloatArray]:
-    """Each sample's tick (the first at 0), the period and t0 [s] of the stamps' fit, and its residuals [s]."""
-    k_motion, sd_motion = np.zeros(len(t) - 1), np.full(len(t) - 1, np.inf)
-    resolution = _resolution(q)
+    """Each sample's tick (the first at 0), the period and t0 [s] of the stamps' fit, and its residuals [s].
+
+    Where the period is fitted, the first pass grows its window from 32 samples, doubling it and refitting, so that
+    the initial period's error never drifts a stamp by a tick; then passes over all samples until nothing changes.
+    """
+    n = len(t)
+    k_motion, sd_motion = np.zeros(n - 1), np.full(n - 1, np.inf)
+    noise = math.inf if v is None else _noise(q, v)
     t0, sd_stamp = float(t[0]), 0.5
-    ticks = np.zeros(len(t), dtype=np.int64)
-    for _ in range(_MAX_PASSES):
+    ticks = np.zeros(n, dtype=np.int64)
+    window = min(n, 32) if fit_period else n
+    passes = 0
+    while passes < _MAX_PASSES:
         if v is not None:
-            k_motion, sd_motion = _motion(q, v, T, resolution)
-        new = _walk((t - t0) / T, k_motion, sd_motion, sd_stamp)
+            k_motion, sd_motion = _motion(q, v, T, noise)
+        new = _walk((t[:window] - t0) / T, k_motion[:window - 1], sd_motion[:window - 1], sd_stamp)
         new -= new[0]
         if fit_period:
-            T, t0 = _fit(t, new)
+            T, t0 = _fit(t[:window], new)
         else:
             t0 = float(np.mean(t - T * new))
-        residual = t - t0 - T * new
+        residual = t[:window] - t0 - T * new
         sd_stamp = max(float(np.sqrt(np.mean(residual**2))) / T, 1e-6)
+        if window < n:
+            window = min(n, 2 * window)
+            continue
+        passes += 1
         if np.array_equal(new, ticks):
             break
         ticks = new
@@ -243,11 +275,11 @@ def _walk(stamp: FloatArray, k_motion: FloatArray, sd_motion: FloatArray, sd_sta
 def _fit(t: FloatArray, ticks: IntArray) -> tuple[float, float]:
     """Period and t0 [s] of the least-squares line t ≈ t0 + T·k, once refitted without stamps off by > 3 RMS."""
     k = ticks.astype(float)
-    keep = np.ones(len(t), dtype=bool)
-    for _ in range(2):
+    slope, intercept = np.polyfit(k, t, 1)
+    residual = t - intercept - slope * k
+    keep = np.abs(residual) <= 3 * np.sqrt(np.mean(residual**2))
+    if np.count_nonzero(keep) >= 2:
         slope, intercept = np.polyfit(k[keep], t[keep], 1)
-        residual = t - intercept - slope * k
-        keep = np.abs(residual) <= 3 * np.sqrt(np.mean(residual[keep] ** 2))
     return float(slope), float(intercept)
 
 
