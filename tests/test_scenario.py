@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import re
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -110,6 +111,72 @@ def test_user_urdf_relative_to_the_scenario(tmp_path: Path) -> None:
     assert sc.robot.name == "arm"
     result = sc.replace(duration=0.05).run()
     assert result.t[-1] == pytest.approx(0.05)
+
+
+MJCF_SCENARIO = """
+[robot]
+mjcf = "models/arm.xml"
+friction = true
+tool_frame = "hand"
+locked_joints = { finger_joint1 = 0.02, finger_joint2 = 0.02 }
+
+[[modes]]
+name = "empty"
+
+[[modes]]
+name = "part"
+  [[modes.payloads]]
+  mass = 0.5
+  com = [0.0, 0.0, 0.02]
+
+[schedule]
+kind = "periodic"
+sequence = ["empty", "part"]
+period = 0.5
+
+[reference]
+kind = "fourier"
+base_frequency = 0.5
+harmonics = 2
+fraction = 0.3
+
+[simulation]
+duration = 1.0
+"""
+
+
+def test_user_mjcf_relative_to_the_scenario(tmp_path: Path) -> None:
+    pytest.importorskip("mujoco", reason="the [mujoco] extra reads MJCF files")
+    from test_mjcf import ARM  # noqa: PLC0415
+
+    (tmp_path / "models").mkdir()
+    (tmp_path / "models" / "arm.xml").write_text(ARM)
+    (tmp_path / "mine.toml").write_text(MJCF_SCENARIO)
+    sc = pa.load_scenario(tmp_path / "mine.toml")
+    assert sc.robot.mjcf_path == str((tmp_path / "models" / "arm.xml").resolve())
+    assert (sc.robot.name, sc.robot.tool_frame, sc.robot.friction) == ("arm", "hand", True)
+    assert sc.robot.locked_joints == {"finger_joint1": 0.02, "finger_joint2": 0.02}
+    assert sc.modes[1].robot.payloads[0].frame == "hand"
+    result = sc.replace(duration=0.05).run()
+    assert result.t[-1] == pytest.approx(0.05)
+
+
+@pytest.mark.parametrize(("robot", "message"), [
+    ({"mjcf": "models/arm.xml", "urdf": "arm.urdf"}, "give exactly one of 'example' (a bundled arm), 'urdf'"),
+    ({"mjcf": "models/arm.xml", "package_dirs": ["."]}, "[robot] package_dirs: only for a URDF file"),
+    ({"mjcf": "models/nowhere.xml"}, "nowhere.xml: no such file"),
+    ({"mjcf": "models/arm.xml", "tool_frame": "tcp"}, "unknown tool frame in"),
+    ({"mjcf": "models/arm.xml", "locked_joints": {"finger_joint1": 0.02}}, "equality 'fingers' (joint) couples"),
+])
+def test_a_bad_mjcf_robot_is_refused_before_any_work(tmp_path: Path, robot: dict[str, object], message: str) -> None:
+    pytest.importorskip("mujoco", reason="the [mujoco] extra reads MJCF files")
+    from test_mjcf import ARM  # noqa: PLC0415
+
+    (tmp_path / "models").mkdir()
+    (tmp_path / "models" / "arm.xml").write_text(ARM)
+    data = tomllib.loads(MJCF_SCENARIO) | {"robot": robot}
+    with pytest.raises(pa.PiecewiseAdaptiveError, match=re.escape(message)):
+        pa.Scenario.from_dict(data, tmp_path)
 
 
 def test_python_construction_matches_toml() -> None:

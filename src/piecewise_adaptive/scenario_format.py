@@ -24,7 +24,7 @@ from piecewise_adaptive.simulation.settings import SimulationSettings
 TOP = ("name", "description", "robot", "modes", "schedule", "reference", "initial", "controller", "simulation",
        "detection")
 DETECTION = tuple(f.name for f in dataclasses.fields(Detection))
-ROBOT = ("example", "urdf", "package_dirs", "gravity", "friction", "locked_joints", "tool_frame", "check")
+ROBOT = ("example", "urdf", "mjcf", "package_dirs", "gravity", "friction", "locked_joints", "tool_frame", "check")
 MODE = ("name", "links", "payloads", "declared")
 LINK = ("link", "mass", "com", "inertia")
 PAYLOAD = ("mass", "com", "inertia", "frame")
@@ -87,14 +87,17 @@ def parse_simulation(data: object) -> SimulationSettings:
 
 
 def parse_robot(data: object, base: Path) -> Robot:
-    """[robot]: a bundled example or a URDF file."""
+    """[robot]: a bundled example, a URDF file or an MJCF file (paths relative to ``base``)."""
     r = table(data, "[robot]", ROBOT)
     friction = r.get("friction", False)
     if not isinstance(friction, bool):
         raise ScenarioError("[robot] friction", f"expected true or false, got {friction!r}")
     gravity = r.get("gravity")
-    if ("example" in r) == ("urdf" in r):
-        raise ScenarioError("[robot]", "give exactly one of 'example' (a bundled arm) or 'urdf' (a file)")
+    if sum(key in r for key in ("example", "urdf", "mjcf")) != 1:
+        raise ScenarioError("[robot]", "give exactly one of 'example' (a bundled arm), 'urdf' (a URDF file) or "
+                                       "'mjcf' (an MJCF file)")
+    if "mjcf" in r and "package_dirs" in r:
+        raise ScenarioError("[robot] package_dirs", "only for a URDF file (an MJCF file finds its own meshes)")
     locked = r.get("locked_joints")
     if locked is not None:
         locked = dict(table(locked, "[robot] locked_joints", tuple(locked) if isinstance(locked, Mapping) else ()))
@@ -103,8 +106,11 @@ def parse_robot(data: object, base: Path) -> Robot:
         raise ScenarioError("[robot] check", f"expected true or false, got {check!r}")
     if "example" in r:
         if "check" in r:
-            raise ScenarioError("[robot] check", "only for a URDF file (the bundled arms are checked)")
+            raise ScenarioError("[robot] check", "only for a URDF or MJCF file (the bundled arms are checked)")
         robot = Robot.from_example(str(r["example"]), gravity=gravity, friction=friction, locked_joints=locked)
+    elif "mjcf" in r:
+        robot = Robot.from_mjcf(base / str(r["mjcf"]), gravity=gravity, friction=friction, locked_joints=locked,
+                                tool_frame=r.get("tool_frame"), check=check)
     else:
         dirs = [str(base / d) for d in r.get("package_dirs", [])]
         robot = Robot.from_urdf(base / str(r["urdf"]), package_dirs=dirs, gravity=gravity, friction=friction,
