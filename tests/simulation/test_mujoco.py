@@ -6,18 +6,22 @@ import dataclasses
 import importlib
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 import pytest
 from helpers import arm_urdf
 
 import piecewise_adaptive as pa
+from piecewise_adaptive import mjcf
 
 mujoco = pytest.importorskip("mujoco", reason="the [mujoco] extra (make test installs it)")
 from piecewise_adaptive.simulation.mujoco import MujocoPlant, simulate_on_mujoco  # noqa: E402
 
 EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "mujoco_loop.py"
+EPS = float(np.finfo(float).eps)
 
 
 def _accelerations(plant: MujocoPlant, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
@@ -87,3 +91,123 @@ def test_the_example_runs() -> None:
                           check=False, timeout=300)
     assert done.returncode == 0, done.stderr
     assert "empty      visit 1: RMS |q - q_d| = " in done.stdout
+
+
+# ---------------------------------------------------------------------------------------------------- the user's MJCF
+def _mjcf_arm(tmp_path: Path, **kwargs: object) -> pa.Robot:
+    from test_mjcf import ARM  # noqa: PLC0415 (an arm as Menagerie writes one: armature, damping, frictionloss, a hand)
+
+    (tmp_path / "arm.xml").write_text(ARM)
+    return pa.Robot.from_mjcf(tmp_path / "arm.xml", **kwargs)  # type: ignore[arg-type]
+
+
+OPEN = {"finger_joint1": 0.03, "finger_joint2": 0.03}
+
+
+@pytest.mark.parametrize("locked", [OPEN, OPEN | {"joint4": 0.7}, OPEN | {"joint2": -0.4}],
+                         ids=["fingers", "and the tilted wrist", "and the shoulder"])
+def test_the_mjcf_plant_is_the_users_file_and_agrees_with_the_robot_in_every_mode(
+        tmp_path: Path, rng: np.random.Generator, locked: dict[str, float]) -> None:
+    """The fingers (and an arm joint) welded where they are held, what coupled them gone, the file's joint terms
+    kept; D(q) and c + g of every mode (a payload at the attachment site, a heavier link3) are the mode robot's to
+    16 n ε of the largest entry (the bound of tests/test_mjcf.py)."""
+    robot = _mjcf_arm(tmp_path, friction=True, locked_joints=locked)
+    modes = [pa.Mode("empty", robot),
+             pa.Mode("part", robot.with_payload(1.5, [0.02, -0.01, 0.05], [0.01, 0.02, 0.015])),
+             pa.Mode("link", robot.with_link_inertia("link3", 4.0, [0.1, 0.02, 0.0], [0.01, 0.05, 0.05]))]
+    plant = MujocoPlant(robot, modes, 1e-3)
+    m = plant.model
+    assert [m.joint(j).name for j in range(m.njnt)] == robot.joint_names
+    assert (m.neq, m.nu, m.nkey) == (0, 6 - len(locked), 0)  # the fingers' equality and servo, the keyframe: gone
+    assert m.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST  # the file's own integrator
+    assert m.dof_armature.tolist() == robot.model.armature.tolist()
+    assert m.dof_damping.tolist() == robot.model.damping.tolist()
+    assert m.dof_frictionloss.tolist() == robot.model.friction.tolist()
+    n = robot.nv
+    for index, mode in enumerate(modes):
+        plant.set_mode(index)
+        for _ in range(5):
+            q, v = rng.uniform(-1.0, 1.0, (2, n)) * np.where(robot.prismatic, 0.1, 1.5)
+            plant.reset(q, v)
+            d_mj = mjcf.full_mass_matrix(mujoco, m, plant.data)
+            bias = pin.rnea(mode.robot.model, mode.robot.data, q, v, np.zeros(n))
+            assert np.abs(d_mj - mode.robot.mass_matrix(q)).max() <= 16 * n * EPS * np.abs(d_mj).max(), mode.name
+            assert np.abs(plant.data.qfrc_bias - bias).max() <= 16 * n * EPS * np.abs(bias).max(), mode.name
+
+
+def test_a_payload_lands_on_the_body_of_the_tool_frame(tmp_path: Path) -> None:
+    robot = _mjcf_arm(tmp_path)
+    plant = MujocoPlant(robot, [pa.Mode("empty", robot), pa.Mode("part", robot.with_payload(1.5, [0, 0, 0.05]))], 1e-3)
+    before = np.array(plant.model.body_mass)
+    plant.set_mode(1)
+    added = np.array(plant.model.body_mass) - before
+    link4 = plant.model.body("link4").id  # the attachment site's body
+    assert added[link4] == pytest.approx(1.5, abs=1e-12)
+    assert np.abs(np.delete(added, link4)).max() <= 1e-12
+    plant.set_mode(0)
+    assert np.allclose(plant.model.body_mass, before, rtol=1e-12, atol=1e-12)
+
+
+def test_torques_reach_the_joints_through_the_files_actuators_within_their_ranges(tmp_path: Path) -> None:
+    """Below the limits τ is the joints' actuator torque; beyond them MuJoCo clips it where the robot's limits
+    (read from the same actuators) are."""
+    robot = _mjcf_arm(tmp_path)
+    plant = MujocoPlant(robot, [pa.Mode("empty", robot)], 1e-3)
+    plant.reset(np.zeros(4), np.zeros(4))
+    tau = np.array([10.0, -20.0, 50.0, -3.0])
+    plant.step(tau)
+    assert np.allclose(plant.data.qfrc_actuator, tau, rtol=1e-12, atol=0.0)
+    plant.reset(np.zeros(4), np.zeros(4))
+    plant.step(np.array([1e4, -1e4, 1e4, -1e4]))
+    assert np.allclose(plant.data.qfrc_actuator, [40.0, -30.0, 100.0, -8.0], rtol=1e-12, atol=0.0)
+    assert robot.effort_limit.tolist() == [40.0, 30.0, 100.0, 8.0]
+
+
+def test_a_plant_of_another_file_and_a_mismatched_one(tmp_path: Path) -> None:
+    """The controller's model is the user's to choose (here without the hand's joints in the file's damping), the
+    plant is the file given; a file whose joints are not the robot's is refused by name."""
+    from test_mjcf import ARM, BARE  # noqa: PLC0415
+
+    robot = _mjcf_arm(tmp_path, locked_joints=OPEN)
+    (tmp_path / "worn.xml").write_text(ARM.replace('damping="0.5"', 'damping="2.5"'))
+    plant = MujocoPlant(robot, [pa.Mode("empty", robot)], 1e-3, mjcf=tmp_path / "worn.xml")
+    assert plant.model.dof_damping.tolist() == [2.5, 2.5, 2.5, 0.1]
+    (tmp_path / "bare.xml").write_text(BARE.replace('name="joint4"', 'name="wrist"').replace('joint="joint4"',
+                                                                                             'joint="wrist"'))
+    with pytest.raises(pa.ConfigError, match=r"MuJoCo plant joints: got \['joint1', 'joint2', 'joint3', 'wrist'\]"):
+        MujocoPlant(robot, [pa.Mode("empty", robot)], 1e-3, mjcf=tmp_path / "bare.xml")
+    (tmp_path / "broken.xml").write_text("<mujoco><worldbody>")
+    with pytest.raises(pa.ConfigError, match="an MJCF file MuJoCo compiles"):
+        MujocoPlant(robot, [pa.Mode("empty", robot)], 1e-3, mjcf=tmp_path / "broken.xml")
+
+
+def test_a_robot_from_neither_file_is_refused() -> None:
+    robot = pa.Robot.from_example("two_link")
+    bare = pa.Robot(robot.model, name="bare")
+    with pytest.raises(pa.ConfigError, match=r"a robot loaded from a URDF or an MJCF file \(or mjcf=...\)"):
+        MujocoPlant(bare, [pa.Mode("empty", bare)], 1e-3)
+
+
+@pytest.mark.parametrize("kind", ["slotine_li_bank", "mode_bank"])
+def test_the_loop_runs_on_the_users_mjcf_as_on_pinocchio(tmp_path: Path, kind: str) -> None:
+    """Two modes (empty, 0.5 kg at the tool), 2 s at 1 kHz, friction in the controller's model: per visit, MuJoCo's
+    plant (frictionloss as its dry-friction constraint) tracks within 2× of the same scenario on Pinocchio's plant
+    (sign friction). Measured: within 1.15× (4 s, both laws); a plant without the payload, the locked fingers or
+    the actuators' gears is further off."""
+    from test_mjcf import ARM  # noqa: PLC0415
+    from test_scenario import MJCF_SCENARIO  # noqa: PLC0415
+
+    (tmp_path / "models").mkdir()
+    (tmp_path / "models" / "arm.xml").write_text(ARM)
+    data = tomllib.loads(MJCF_SCENARIO) | {"controller": {"kind": kind}}
+    data["robot"] = {"mjcf": "models/arm.xml", "friction": True}
+    data["simulation"] = {"duration": 2.0, "control": "sampled", "control_rate": 1000.0}
+    sc = pa.Scenario.from_dict(data, tmp_path)
+    segments = sc.schedule.segments(sc.simulation.duration)
+    on_mujoco = simulate_on_mujoco(sc.robot, sc.modes, [s.mode for s in segments], [s.start for s in segments],
+                                   pa.make_controller(sc), sc.q0, sc.v0, sc.simulation.duration).visits()
+    on_pinocchio = sc.run().visits()
+    assert len(on_mujoco) == len(on_pinocchio) == 4
+    for ours, theirs in zip(on_mujoco, on_pinocchio, strict=True):
+        assert ours.rms_error <= 2.0 * theirs.rms_error, (kind, ours.mode, ours.number)
+        assert theirs.rms_error <= 2.0 * ours.rms_error, (kind, ours.mode, ours.number)
