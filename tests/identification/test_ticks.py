@@ -151,7 +151,9 @@ def test_stamps_scattered_over_more_than_a_tick_are_overruled_by_the_motion(rng)
 
 
 def test_without_velocity_the_stamps_place_the_samples_and_pchip_fills_the_gaps(rng):
-    rec = record(rng, n_ticks=1500, velocity=False, jitter=0.4 * T)  # within half a tick of their line
+    # the stamps within half a tick of their line; 15 % of the ticks skipped, so that the first period estimate
+    # (from the one-tick steps) would drift the stamps off their ticks without the growing fit window
+    rec = record(rng, n_ticks=3000, skip=0.15, velocity=False, jitter=0.4 * T)
     out = to_ticks(rec.log)
     check_ticks(out, rec)
     assert out.log.v is None
