@@ -19,8 +19,9 @@ mujoco = pytest.importorskip("mujoco", reason="the [mujoco] extra (make test ins
 
 EPS = float(np.finfo(float).eps)
 #: Pinocchio's and MuJoCo's recursions over n joints round differently, each step by a few ε of the largest entry:
-#: bound 16 n ε of it (measured at most 4.8 n ε, on Menagerie's FR3, UR5e, xArm7 and Panda and on ARM)
-ROUNDING = 16.0
+#: bound 64 n ε of it. Measured (largest over the states drawn): 2.2 n ε on ARM (5000 states as drawn here),
+#: 13.6 n ε on Menagerie's FR3, UR5e, xArm7 and Panda (500 states each, |q̇| ≤ 2 rad/s): a margin of 4.7
+ROUNDING = 64.0
 
 #: an arm as Menagerie writes one: default classes, a tilted joint axis, a joint anchor off its body's origin, a
 #: slide, full and rotated inertias, armature, damping and frictionloss, a joint's actuatorfrcrange, servos and
@@ -95,6 +96,15 @@ BARE = ARM.replace(HAND, "").replace(ARM[ARM.index("  <equality>"):ARM.index("  
     'qpos="0 0.3 0 0.2 0.02 0.02"', 'qpos="0 0.3 0 0.2"')
 
 
+#: the hand as Menagerie's Panda drives it: a tendon splitting one actuator's force between the coupled fingers
+SPLIT = ('  <tendon>\n    <fixed name="split"><joint joint="finger_joint1" coef="0.5"/><joint joint="finger_joint2" '
+         'coef="0.5"/></fixed>\n  </tendon>\n')
+TENDON_HAND = ARM.replace("  <equality>", SPLIT + "  <equality>").replace(
+    '<position name="grip" joint="finger_joint1" kp="100" ctrlrange="0 0.04"/>',
+    '<general name="grip" tendon="split" forcerange="-100 100" ctrlrange="0 255" gainprm="0.0157" biastype="affine" '
+    'biasprm="0 -100 -10"/>')
+
+
 def write(tmp_path: Path, text: str, name: str = "arm.xml") -> Path:
     path = tmp_path / name
     path.write_text(text)
@@ -145,7 +155,7 @@ def test_a_copy_and_every_mode_keep_the_file(tmp_path: Path) -> None:
 @pytest.mark.parametrize("text", [ARM, BARE], ids=["gripper locked", "bare arm"])
 def test_pinocchios_dynamics_are_mujocos_armature_included(tmp_path: Path, text: str, rng: np.random.Generator) -> None:
     """D(q) and c(q, q̇) + g(q) of the loaded robot against MuJoCo's qM and qfrc_bias of the same file (the locked
-    fingers where the robot holds them, still), to 16 n ε of the largest entry."""
+    fingers where the robot holds them, still), to ROUNDING n ε of the largest entry."""
     robot = load(tmp_path, text)
     mj = mujoco.MjModel.from_xml_path(str(tmp_path / "arm.xml"))
     data = mujoco.MjData(mj)
@@ -216,6 +226,15 @@ def test_the_fingers_can_be_held_elsewhere_and_must_be_held_together(tmp_path: P
         load(tmp_path, locked_joints={})
 
 
+def test_a_tendon_driven_hand_is_locked_as_a_gripper(tmp_path: Path) -> None:
+    robot = load(tmp_path, TENDON_HAND)
+    assert robot.locked_joints == {"finger_joint1": 0.0, "finger_joint2": 0.0}
+    assert robot.effort_limit.tolist() == [40.0, 30.0, 100.0, 8.0]
+    with pytest.raises(pa.RobotLoadError, match=re.escape("tendon 'split' couples joints ['finger_joint1', "
+                                                          "'finger_joint2'], of which ['finger_joint2']")):
+        load(tmp_path, TENDON_HAND, locked_joints={"finger_joint1": 0.0})
+
+
 def test_a_wrong_joint_to_lock_is_refused_with_the_choices(tmp_path: Path) -> None:
     with pytest.raises(pa.UnknownNameError, match=r"unknown joint to lock in .*arm.xml 'finger'; valid choices: "
                                                   r"'finger_joint1', 'finger_joint2', 'joint1'"):
@@ -274,7 +293,8 @@ SECOND = BARE.replace("  </worldbody>", '<body name="cart"><joint name="rail" ty
     (TWO, {}, "body 'link2' has 2 joints ['joint2', 'joint2b']: one joint per body is supported"),
     (BARE.replace('<joint name="joint2" range="-1.8 1.8"/>', '<joint range="-1.8 1.8"/>').replace(
         'joint="joint2" kp', 'joint="joint3" kp'), {}, "joint #1 (body 'link2') has no name"),
-    (COUPLED, {}, "joints ['joint2', 'joint4'] on the way to the tool ('attachment_site', body 'link4') are coupled"),
+    (COUPLED, {}, "joints ['joint2', 'joint4'] on the way to the tool ('attachment_site', body 'link4') are coupled "
+                  "(tendon 'belt'): coupled arm joints are not supported"),
     (COUPLED, {"locked_joints": {"joint2": 0.0}}, "joints ['joint4'] on the way to the tool"),
     (COUPLED, {"locked_joints": {"joint2": 0.0}, "tool_frame": "link3"}, "tendon 'belt' couples joints ['joint2', "
                                                                          "'joint4'], of which ['joint4'] would be"),
@@ -292,6 +312,12 @@ SECOND = BARE.replace("  </worldbody>", '<body name="cart"><joint name="rail" ty
      "actuator 'a4' forcerange is [0, 4]: it pushes one way only"),
     (BARE.replace('range="-1.8 1.8"', 'range="one two"'), {}, "MuJoCo cannot compile it: XML Error: bad format in "
                                                              "attribute 'range'"),
+    # the physical checks of a URDF's <inertial> and <axis>, made by MuJoCo's compiler, naming the body or joint
+    (BARE.replace('mass="1.5"', 'mass="-1.5"'), {}, "MuJoCo cannot compile it: Error: mass and inertia of moving "
+                                                   "bodies must be larger than mjMINVAL Element name 'link3'"),
+    (BARE.replace('diaginertia="0.003 0.006 0.006"', 'diaginertia="0.003 0.006 0.02"'), {},
+     "inertia must satisfy A + B >= C; use 'balanceinertia' to fix Element name 'link3'"),
+    (BARE.replace('axis="0 0.6 0.8"', 'axis="0 0 0"'), {}, "axis too small in joint Element name 'joint4'"),
     (BARE.replace('<compiler angle="radian"', '<compiler angle="radian" inertiafromgeom="true"').replace(
         '<inertial pos="0.05 0 0" mass="1.5"', '<geom type="box" size="0.05 0.02 0.02" mass="1.5"/><inertial '
         'pos="0.05 0 0" mass="1.5"'), {},

@@ -17,7 +17,8 @@ actuators, couplings) and checks Pinocchio's reading, so loading needs the extra
   a site of the last body; else ``urdf.default_tool_frame``. Pinocchio imports sites as frames.
 - **Refused**: free and ball joints, two joints in one body, unnamed joints or bodies, two moving trees, joint
   springs, gravity compensation, flexes, couplings of arm joints, ``<frame>``, ``<replicate>``, ``<attach>``.
-  With ``check``: D(q) not positive definite (as for a URDF), and Pinocchio's D(q), c(q, q̇) + g(q), armature,
+  MuJoCo's compiler refuses bad masses, inertias and axes by body or joint (always: it reads the actuators). With
+  ``check``: D(q) not positive definite (as for a URDF), and Pinocchio's D(q), c(q, q̇) + g(q), armature,
   damping or frictionloss differing from MuJoCo's (a compiler option Pinocchio ignores, e.g. inertiafromgeom).
 """
 
@@ -46,8 +47,8 @@ if TYPE_CHECKING:
     from mujoco import MjData, MjModel
 
 #: share of the largest entry by which Pinocchio's D(q) and c + g may differ from MuJoCo's: rounding of an n-joint
-#: recursion is about 10 n ε (measured 2e-15 to 7e-15 on four Menagerie arms), and a file's numbers have about
-#: six digits, so a reading that differs shows at 1e-6 or more
+#: recursion is a few n ε (measured at most 2.1e-14, 13.6 n ε, on four Menagerie arms), and a file's numbers have
+#: about six digits, so a reading that differs shows at 1e-6 or more
 AGREEMENT = 1e-9
 #: elements inside <worldbody> that Pinocchio's reader cannot read
 UNREAD = ("frame", "replicate", "attach", "composite", "flexcomp")
@@ -85,7 +86,7 @@ def load_model(
     tree = parts.Tree(mj)
     tree.check(where)
     couplings = [c for c in parts.couplings_of(mujoco, mj, tree) if c.active]
-    coupled = {j for c in couplings for j in c.joints} - set(locked_joints or ())
+    coupled = {j: c.label for c in reversed(couplings) for j in c.joints if j not in (locked_joints or {})}
     tool, _ = parts.tool_site(mj, tree, coupled, tool_frame, where)
     locked = parts.locked_joints(mj, tree, couplings, locked_joints, where)
     parts.check_physics(mj, tree, locked, where)

@@ -79,7 +79,7 @@ class Tree:
         return out
 
     def check(self, where: str) -> None:
-        mj, kinds = self.mj, {0: "free", 1: "ball"}
+        mj, kinds = self.mj, {0: "free", 1: "ball"}  # mjtJoint's mjJNT_FREE, mjJNT_BALL
         if mj.njnt == 0:
             raise RobotLoadError(where, "it has no joint: nothing to control")
         for j, name in enumerate(self.joints):
@@ -157,9 +157,10 @@ def _names(tree: Tree, joints: set[int]) -> frozenset[str]:
     return frozenset(tree.joints[j] for j in joints)
 
 
-def tool_site(mj: MjModel, tree: Tree, coupled: set[str], tool_frame: str | None, where: str) -> tuple[str | None, int]:
+def tool_site(mj: MjModel, tree: Tree, coupled: Mapping[str, str], tool_frame: str | None, where: str) -> tuple[
+        str | None, int]:
     """The tool frame (``tool_frame``, else a site or the last body, see ``mjcf``) and its body; on its way to the
-    world no joint may be ``coupled`` (that coupling would be the arm's: refused)."""
+    world no joint may be ``coupled`` (joint -> the coupling's label; that coupling would be the arm's: refused)."""
     sites = {str(mj.site(s).name): int(mj.site_bodyid[s]) for s in range(mj.nsite) if mj.site(s).name}
 
     def coupled_on(body: int) -> list[str]:
@@ -175,20 +176,22 @@ def tool_site(mj: MjModel, tree: Tree, coupled: set[str], tool_frame: str | None
         hinted = sorted((n for n in moving if any(h in n.lower() for h in HINTS)),
                         key=lambda n: (n != "attachment_site", bool(coupled_on(moving[n])), -len(tree.path(moving[n]))))
         if hinted:
-            return _arm_to(tree, hinted[0], moving[hinted[0]], coupled_on(moving[hinted[0]]), where)
+            return _arm_to(tree, hinted[0], moving[hinted[0]], coupled_on(moving[hinted[0]]), coupled, where)
         depth = [len(tree.ancestry(b)) for b in range(len(tree.bodies))]
         body = max(range(len(tree.bodies)), key=lambda b: (len(tree.path(b)) - len(coupled_on(b)),
                                                           -len(coupled_on(b)), depth[b]))
         on_it = [n for n, b in sites.items() if b == body]
         name = on_it[0] if on_it else tree.bodies[body] or None
-    return _arm_to(tree, name, body, coupled_on(body), where)
+    return _arm_to(tree, name, body, coupled_on(body), coupled, where)
 
 
-def _arm_to(tree: Tree, name: str | None, body: int, coupled: list[str], where: str) -> tuple[str | None, int]:
+def _arm_to(tree: Tree, name: str | None, body: int, coupled: list[str], by: Mapping[str, str],
+            where: str) -> tuple[str | None, int]:
     if coupled:
+        labels = ", ".join(dict.fromkeys(by[j] for j in coupled))
         raise RobotLoadError(where, f"joints {coupled} on the way to the tool ({name!r}, body {tree.bodies[body]!r}) "
-                                    "are coupled by an equality or a tendon: coupled arm joints are not supported "
-                                    "(lock them with locked_joints, or remove the coupling)")
+                                    f"are coupled ({labels}): coupled arm joints are not supported (lock them with "
+                                    f"locked_joints, or remove the coupling); supported: {SUPPORTED}")
     return name, body
 
 

@@ -110,7 +110,9 @@ def test_the_mjcf_plant_is_the_users_file_and_agrees_with_the_robot_in_every_mod
         tmp_path: Path, rng: np.random.Generator, locked: dict[str, float]) -> None:
     """The fingers (and an arm joint) welded where they are held, what coupled them gone, the file's joint terms
     kept; D(q) and c + g of every mode (a payload at the attachment site, a heavier link3) are the mode robot's to
-    16 n ε of the largest entry (the bound of tests/test_mjcf.py)."""
+    ROUNDING n ε of the largest entry (the bound of tests/test_mjcf.py, measured there)."""
+    from test_mjcf import ROUNDING  # noqa: PLC0415
+
     robot = _mjcf_arm(tmp_path, friction=True, locked_joints=locked)
     modes = [pa.Mode("empty", robot),
              pa.Mode("part", robot.with_payload(1.5, [0.02, -0.01, 0.05], [0.01, 0.02, 0.015])),
@@ -131,8 +133,21 @@ def test_the_mjcf_plant_is_the_users_file_and_agrees_with_the_robot_in_every_mod
             plant.reset(q, v)
             d_mj = mjcf.full_mass_matrix(mujoco, m, plant.data)
             bias = pin.rnea(mode.robot.model, mode.robot.data, q, v, np.zeros(n))
-            assert np.abs(d_mj - mode.robot.mass_matrix(q)).max() <= 16 * n * EPS * np.abs(d_mj).max(), mode.name
-            assert np.abs(plant.data.qfrc_bias - bias).max() <= 16 * n * EPS * np.abs(bias).max(), mode.name
+            assert np.abs(d_mj - mode.robot.mass_matrix(q)).max() <= ROUNDING * n * EPS * np.abs(d_mj).max(), mode.name
+            assert np.abs(plant.data.qfrc_bias - bias).max() <= ROUNDING * n * EPS * np.abs(bias).max(), mode.name
+
+
+def test_a_tendon_driven_hand_is_welded_with_its_tendon_and_actuator_gone(tmp_path: Path) -> None:
+    from test_mjcf import TENDON_HAND  # noqa: PLC0415
+
+    (tmp_path / "hand.xml").write_text(TENDON_HAND)
+    robot = pa.Robot.from_mjcf(tmp_path / "hand.xml", locked_joints=OPEN)
+    plant = MujocoPlant(robot, [pa.Mode("empty", robot)], 1e-3)
+    assert (plant.model.ntendon, plant.model.neq, plant.model.nu) == (0, 0, 4)
+    q = np.array([0.3, -0.2, 0.05, 0.4])
+    plant.reset(q, np.zeros(4))
+    assert np.allclose(mjcf.full_mass_matrix(mujoco, plant.model, plant.data), robot.mass_matrix(q), rtol=1e-12,
+                       atol=1e-14)
 
 
 def test_a_payload_lands_on_the_body_of_the_tool_frame(tmp_path: Path) -> None:
