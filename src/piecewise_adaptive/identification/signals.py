@@ -5,9 +5,10 @@ lag, so the torque stays aligned with the state it was measured at); q̇ and q̈
 q (second-order central differences, one-sided at the ends), so a velocity the robot logged late, or noisily, does
 not enter the regressor. The ends are padded by extrapolating a cubic fitted to the last 1/f_c of each signal: an
 odd reflection keeps the value and the slope but flips the curvature, and the default padding (a few samples)
-leaves the filter's transient in the first and last samples, which the fit then reads as dynamics. The cut-off f_c comes
-from q's spectrum: the highest frequency at which any joint's power stands 40 dB (1e4×) above its noise floor (the median
-of the upper half of the band), i.e. the motion's bandwidth, kept within [0.5 Hz, a fifth of the sampling rate].
+leaves the filter's transient in the first and last samples, which the fit then reads as dynamics. The cut-off f_c
+comes from q's spectrum: the highest frequency at which any joint's power stands 40 dB (1e4×) above its noise floor
+(the median of the upper half of the band), i.e. the motion's bandwidth, kept within [0.5 Hz, a fifth of the
+sampling rate].
 """
 
 from __future__ import annotations
