@@ -33,7 +33,7 @@ def test_round_trip_is_exact(ur5: pa.Robot, tmp_path: Path) -> None:
     assert back.robot_name == "ur5"
     text = json.loads((tmp_path / "b.bank").read_text())
     assert text["format"] == "piecewise_adaptive.mode_bank"
-    assert text["version"] == 3
+    assert text["version"] == 4
     assert text["robot"]["nv"] == 6
 
 
@@ -180,4 +180,23 @@ def test_the_slots_detection_created_are_marked_found_in_the_file(ur5: pa.Robot,
     for bad in (["auto-2"], ["auto-1", "auto-1"], "auto-1"):
         (tmp_path / "bad.bank").write_text(json.dumps(text | {"found": bad}))
         with pytest.raises(pa.BankFileError, match="'found' must list distinct modes of the bank"):
+            pa.ModeBank.load(tmp_path / "bad.bank")
+
+
+def test_where_each_slot_came_from_is_kept_in_the_file(ur5: pa.Robot, tmp_path: Path) -> None:
+    """Format 4 keeps each slot's provenance (an identification's record); a version-3 file loads with none; a record
+    for a mode the bank does not have, or one that is not an object, is refused with our error."""
+    bank = pa.ModeBank.per_mode({"empty": ur5.parameters(), "part": ur5.parameters()}, robot=ur5)
+    bank.provenance = {"part": {"source": "part.bag", "method": "consistent", "holdout_error": 0.0123}}
+    bank.save(tmp_path / "b.bank")
+    back = pa.ModeBank.load(tmp_path / "b.bank")
+    assert back.provenance == bank.provenance
+    assert back.copy().provenance == bank.provenance
+    text = json.loads((tmp_path / "b.bank").read_text())
+    old = {key: value for key, value in text.items() if key != "provenance"} | {"version": 3}
+    (tmp_path / "v3.bank").write_text(json.dumps(old))
+    assert pa.ModeBank.load(tmp_path / "v3.bank").provenance == {}
+    for bad in ({"tool": {}}, {"part": "part.bag"}, ["part"]):
+        (tmp_path / "bad.bank").write_text(json.dumps(text | {"provenance": bad}))
+        with pytest.raises(pa.BankFileError, match="'provenance' must map modes of the bank"):
             pa.ModeBank.load(tmp_path / "bad.bank")

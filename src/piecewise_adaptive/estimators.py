@@ -4,7 +4,8 @@ A bank can be saved and loaded (``ModeBank.save`` / ``ModeBank.load``) so that t
 from what the last one learnt. The file is versioned JSON that records the robot (name, nv, parameter
 layout), the modes and, from version 2, each slot's history stack of concurrent learning (version 1
 files still load, with empty stacks), and from version 3 the modes whose slots detection created (``found``:
-the others were told); it is written atomically (temporary file, fsync, rename), so a killed writer
+the others were told), and from version 4 where each slot came from (``provenance``: the log and the hold-out
+error of an identification, ``ModeBank.from_identification``); it is written atomically (temporary file, fsync, rename), so a killed writer
 never leaves a half-written bank in place.
 """
 
@@ -23,14 +24,15 @@ from piecewise_adaptive import _checks, _files
 from piecewise_adaptive.errors import BankFileError, ConfigError, ShapeError
 
 if TYPE_CHECKING:
+    from piecewise_adaptive.identification.report import Identification
     from piecewise_adaptive.robot import Robot
 
 FloatArray = NDArray[np.float64]
 
 FORMAT = "piecewise_adaptive.mode_bank"
-VERSION = 3
+VERSION = 4
 #: the versions ``load`` reads
-READABLE = (1, 2, 3)
+READABLE = (1, 2, 3, 4)
 
 
 @dataclass(frozen=True)
@@ -89,6 +91,8 @@ class ModeBank:
         self.parameter_names = list(parameter_names) if parameter_names is not None else None
         #: the modes whose slots detection created and took up for a payload no declared mode explained (version 3)
         self.found: tuple[str, ...] = ()
+        #: mode -> where its slot's estimate came from (an identification's record), JSON values (version 4)
+        self.provenance: dict[str, dict[str, object]] = {}
 
     @classmethod
     def per_mode(cls, initial: Mapping[str, ArrayLike], robot: Robot | None = None) -> ModeBank:
@@ -96,6 +100,33 @@ class ModeBank:
         names = list(initial)
         est = np.array([np.asarray(initial[m], dtype=float) for m in names])
         return cls(names, range(len(names)), est, **_identity(robot))  # type: ignore[arg-type]
+
+    @classmethod
+    def from_identification(
+        cls, identified: Mapping[str, Identification], robot: Robot | None = None,
+        others: Mapping[str, ArrayLike] | None = None,
+    ) -> ModeBank:
+        """One slot per mode from its identification (``pa.identify`` on that mode's log), recorded in the bank's
+        ``provenance``; ``others`` gives the modes without a log their starting estimates. ``robot`` (default: the
+        first identification's) is the arm the bank belongs to: every θ must have its parameter layout."""
+        if not identified:
+            raise ConfigError("from_identification", "no identification", "at least one mode's")
+        first = next(iter(identified.values()))
+        owner = robot if robot is not None else first.robot
+        names = owner.parameter_names()
+        initial: dict[str, ArrayLike] = {}
+        for mode, ident in identified.items():
+            if ident.robot.parameter_names() != names:
+                raise ConfigError(f"identification of mode {mode!r}", f"{ident.robot.n_parameters} parameters",
+                                  f"the {len(names)} of robot {owner.name!r} (identify it with the same friction)")
+            initial[mode] = ident.theta
+        for mode, theta in (others or {}).items():
+            if mode in initial:
+                raise ConfigError("others", mode, "modes without an identification")
+            initial[mode] = theta
+        bank = cls.per_mode(initial, owner)
+        bank.provenance = {mode: ident.provenance() for mode, ident in identified.items()}
+        return bank
 
     @classmethod
     def single(cls, mode_names: Sequence[str], initial: ArrayLike, robot: Robot | None = None) -> ModeBank:
@@ -135,6 +166,7 @@ class ModeBank:
         )
         out.stacks = list(self.stacks)  # stacks are immutable
         out.found = self.found
+        out.provenance = {mode: dict(record) for mode, record in self.provenance.items()}
         return out
 
     # ------------------------------------------------------------------ compatibility
@@ -164,6 +196,7 @@ class ModeBank:
                 "estimates": self.estimates.tolist(),
                 "stacks": [{"phi": st.phi.tolist(), "y": st.y.tolist()} for st in self.stacks],
                 "found": list(self.found),
+                "provenance": self.provenance,
             }
         )
 
@@ -197,6 +230,8 @@ class ModeBank:
                 bank.stacks = _stacks(data["stacks"], bank.n_slots, bank.n_parameters, path)
             if data["version"] >= 3:
                 bank.found = _found(data["found"], bank.mode_names, path)
+            if data["version"] >= 4:
+                bank.provenance = _provenance(data["provenance"], bank.mode_names, path)
         except ConfigError as error:
             raise BankFileError(f"{path} holds a malformed bank: {error}") from error
         except (KeyError, TypeError) as error:
@@ -229,6 +264,14 @@ def _found(entry: object, modes: Sequence[str], path: Path) -> tuple[str, ...]:
         raise BankFileError(f"{path}: 'found' must list distinct modes of the bank ({', '.join(modes)}), "
                             f"got {entry!r}")
     return tuple(entry)
+
+
+def _provenance(entry: object, modes: Sequence[str], path: Path) -> dict[str, dict[str, object]]:
+    """The provenance of a version-4 file, checked: a record (a JSON object) per mode of the bank, or none."""
+    if not isinstance(entry, dict) or not all(m in modes and isinstance(r, dict) for m, r in entry.items()):
+        raise BankFileError(f"{path}: 'provenance' must map modes of the bank ({', '.join(modes)}) to records, "
+                            f"got {entry!r:.200}")
+    return {str(m): dict(r) for m, r in entry.items()}
 
 
 def _identity(robot: Robot | None) -> dict[str, object]:
