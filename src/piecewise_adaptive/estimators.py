@@ -5,8 +5,8 @@ from what the last one learnt. The file is versioned JSON that records the robot
 layout), the modes and, from version 2, each slot's history stack of concurrent learning (version 1
 files still load, with empty stacks), and from version 3 the modes whose slots detection created (``found``:
 the others were told), and from version 4 where each slot came from (``provenance``: the log and the hold-out
-error of an identification, ``ModeBank.from_identification``); it is written atomically (temporary file, fsync, rename), so a killed writer
-never leaves a half-written bank in place.
+error of an identification, ``ModeBank.from_identification``); it is written atomically (temporary file, fsync,
+rename), so a killed writer never leaves a half-written bank in place.
 """
 
 from __future__ import annotations

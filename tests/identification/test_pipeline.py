@@ -37,7 +37,7 @@ def recorded(robot: pa.Robot, duration: float, seed: int, *, repeats: float = 0.
     v repeated, t advancing), stamps jittering by up to half a tick."""
     rng = np.random.default_rng(seed)
     reference = Fourier.within_limits(robot, base_frequency=0.1, harmonics=5, fraction=0.7, seed=seed)
-    n = int(round(duration / PERIOD)) + 1
+    n = round(duration / PERIOD) + 1
     t = np.arange(n) * PERIOD
     q, v, a = reference.evaluate_many(t)
     tau = np.array([robot.regressor(q[k], v[k], a[k]) @ robot.parameters() for k in range(n)])
@@ -78,7 +78,8 @@ def test_each_mode_is_identified_to_a_percent_from_a_noisy_late_repeated_log(
         error = validation_error(ident.robot, truth)
         assert error <= 0.01, (mode, error)
         assert np.all(ident.smallest_eigenvalues() > 0.0)
-        assert np.all(ident.theta[arm.layout.viscous] >= 0.0) and np.all(ident.theta[arm.layout.coulomb] >= 0.0)
+        assert np.all(ident.theta[arm.layout.viscous] >= 0.0)
+        assert np.all(ident.theta[arm.layout.coulomb] >= 0.0)
         assert ident.period == pytest.approx(PERIOD, rel=1e-4)
         assert ident.ticks.repeats > 0
         assert ident.velocity_lag == pytest.approx(LAG * PERIOD, abs=1.5 * PERIOD)  # measured 6 ms: one tick of
@@ -86,7 +87,8 @@ def test_each_mode_is_identified_to_a_percent_from_a_noisy_late_repeated_log(
         assert ident.holdout.overall < 0.05, (mode, ident.holdout.overall)
         assert ident.prior_holdout.overall > 2.0 * ident.holdout.overall or mode == "empty"
         assert ident.mode == mode
-        assert mode in ident.summary() and "hold-out torque error" in ident.summary()
+        assert mode in ident.summary()
+        assert "hold-out torque error" in ident.summary()
 
 
 def test_a_bank_from_the_logs_beats_a_cold_bank_on_every_first_visit(
@@ -117,11 +119,13 @@ def test_least_squares_and_the_options(arm: pa.Robot, tmp_path: Path) -> None:
     truth = true_robot(arm, "empty")
     log = recorded(truth, 12.0, 7)
     ls = identify(arm, log, consistent=False, offsets=False)
-    assert ls.method == "least squares" and ls.offsets is None
+    assert ls.method == "least squares"
+    assert ls.offsets is None
     assert validation_error(ls.robot, truth) <= 0.02
     write_log(log, tmp_path / "log.npz")
     plain = identify(own_arm(friction=False), tmp_path / "log.npz", friction=False, holdout=0.25)
-    assert plain.robot.layout.viscous is None and plain.theta.size == own_arm(friction=False).n_parameters
+    assert plain.robot.layout.viscous is None
+    assert plain.theta.size == own_arm(friction=False).n_parameters
     assert plain.source.endswith("log.npz")
     for bad in ({"holdout": 1.0}, {"holdout": True}, {"prior_weight": 0.0}, {"prior_weight": float("nan")}):
         with pytest.raises(pa.ConfigError):
