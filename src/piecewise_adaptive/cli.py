@@ -70,6 +70,18 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--bank-out", type=Path, help="save the estimates reached at the end of the run")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=_run)
+    ide = sub.add_parser("identify", help="an arm's parameters from its logs, one working mode a log; a bank")
+    ide.add_argument("logs", nargs="+", metavar="[MODE=]LOG", help="a CSV, NPZ or ROS 2 bag per mode (MODE "
+                     "defaults to the file's stem)")
+    ide.add_argument("--robot", required=True, help="a bundled name (see 'list'), a .urdf or an MJCF .xml file")
+    ide.add_argument("--friction", action="store_true", help="identify viscous and Coulomb friction too")
+    ide.add_argument("--no-offsets", action="store_true", help="no constant torque offset per joint")
+    ide.add_argument("--least-squares", action="store_true", help="base parameters by WLS, not the consistent fit")
+    ide.add_argument("--cutoff", type=float, help="the zero-phase filter's cut-off [Hz] (default: from the spectrum)")
+    ide.add_argument("--holdout", type=float, default=0.3, help="fraction at each log's end kept to check the fit")
+    ide.add_argument("--bank-out", type=Path, help="save a bank with one slot per mode, and where each came from")
+    ide.add_argument("--plots", type=Path, help="folder for each mode's measured-against-predicted figure")
+    ide.set_defaults(func=_identify)
     lst = sub.add_parser("list", help="bundled robots and scenarios")
     lst.set_defaults(func=_list)
     demo = sub.add_parser("demo", help="thesis Case I (mode bank vs single estimate) and the UR5 cycle")
@@ -238,6 +250,41 @@ def _run(args: argparse.Namespace) -> int:
         animate(result, args.html, live=args.meshcat)
         if args.html is not None:
             print(f"wrote {args.html}")
+    return 0
+
+
+def _identify(args: argparse.Namespace) -> int:
+    from piecewise_adaptive.identification import identify  # noqa: PLC0415
+
+    _check_parent(args.bank_out, "--bank-out")
+    if args.plots is not None:
+        _check_folder(args.plots, "--plots")
+    logs: dict[str, Path] = {}
+    for entry in args.logs:
+        mode, _, path = entry.rpartition("=") if "=" in entry else ("", "", entry)
+        mode = mode or Path(path).stem
+        if mode in logs:
+            raise ConfigError("identify: mode", mode, "one log per mode (write MODE=LOG to name them)")
+        logs[mode] = Path(path)
+    source = Path(args.robot)
+    if source.suffix == ".urdf":
+        robot = Robot.from_urdf(source, friction=args.friction)
+    elif source.suffix == ".xml":
+        robot = Robot.from_mjcf(source, friction=args.friction)
+    else:
+        robot = Robot.from_example(args.robot, friction=args.friction)
+    found = {}
+    for mode, path in logs.items():
+        found[mode] = identify(robot, path, mode=mode, offsets=not args.no_offsets,
+                               consistent=not args.least_squares, cutoff=args.cutoff, holdout=args.holdout)
+        print(found[mode].summary())
+        if args.plots is not None:
+            args.plots.mkdir(parents=True, exist_ok=True)
+            found[mode].figure(args.plots / f"{mode}.png")
+            print(f"wrote {args.plots / f'{mode}.png'}")
+    if args.bank_out is not None:
+        ModeBank.from_identification(found, robot).save(args.bank_out)
+        print(f"wrote {args.bank_out}")
     return 0
 
 

@@ -23,7 +23,7 @@ from piecewise_adaptive.identification.fit import consistent_fit, weighted_least
 from piecewise_adaptive.identification.log import JointLog
 from piecewise_adaptive.identification.log_files import match_joints, read_log
 from piecewise_adaptive.identification.report import Holdout, Identification, holdout_report
-from piecewise_adaptive.identification.signals import Velocity, filtered
+from piecewise_adaptive.identification.signals import Velocity, filtered, zero_phase
 from piecewise_adaptive.identification.ticks import to_ticks
 from piecewise_adaptive.robot import Robot
 
@@ -77,6 +77,9 @@ def identify(
         w[k, :, :p] = model.regressor_into(block, sig.q[k], sig.v[k], sig.a[k])
     if offsets:
         w[:, :, p:] = np.eye(n)
+    # the same filter on both sides of τ = Wθ (linear in θ, so F(τ) = F(W)θ exactly): a Coulomb step, which the
+    # filter smears in τ, is smeared alike in W's column (Gautier's parallel filtering)
+    w = zero_phase(w.reshape(w.shape[0], -1), sig.cutoff, sig.period).reshape(w.shape)
     split = round((1.0 - holdout) * sig.q.shape[0])
     fit_rows = np.flatnonzero(sig.measured[:split])
     if fit_rows.size * n < 2 * columns:

@@ -10,6 +10,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from piecewise_adaptive import consistency
+from piecewise_adaptive._files import atomic_write
 from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.identification.base import BaseParameters
 from piecewise_adaptive.identification.fit import LeastSquares
@@ -137,5 +138,6 @@ class Identification:
         axes[0].set_title(f"hold-out torque, {100 * h.overall:.2f} % overall ({self.method})", fontsize=10)
         axes[-1].set_xlabel("t [s]")
         if path is not None:
-            fig.savefig(path, dpi=120)
+            fmt = Path(path).suffix.lstrip(".") or "png"
+            atomic_write(path, lambda handle: fig.savefig(handle, dpi=120, format=fmt), "figure path")
         return fig

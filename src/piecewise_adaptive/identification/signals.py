@@ -91,15 +91,15 @@ def _extrapolated(end: FloatArray, count: int) -> FloatArray:
 
 
 def velocity_lag(q: FloatArray, v: FloatArray, period: float, max_lag: int = 50) -> float:
-    """How far [s] the logged velocity ``v`` trails dq/dt (both filtered alike), by cross-correlation."""
+    """How far [s] the logged velocity ``v`` trails dq/dt (both filtered alike): the shift of least misfit."""
     dq = np.gradient(q, period, axis=0, edge_order=2)
     n = q.shape[0]
     if n <= 4 * max_lag:
         return 0.0
     inner = slice(max_lag, n - max_lag)
     shifts = np.arange(-max_lag, max_lag + 1)
-    score = [float(np.sum(dq[inner] * v[max_lag + s: n - max_lag + s])) for s in shifts]
-    return float(shifts[int(np.argmax(score))] * period)
+    misfit = [float(np.sum((dq[inner] - v[max_lag + s: n - max_lag + s]) ** 2)) for s in shifts]
+    return float(shifts[int(np.argmin(misfit))] * period)
 
 
 def filtered(ticks: TickLog, cutoff: float | None = None, velocity: Velocity = "derived") -> Signals:
