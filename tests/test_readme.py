@@ -65,3 +65,32 @@ def test_the_toml_file_runs_through_the_command_line(tmp_path: Path, capsys: pyt
     path.write_text(_block("own-arm-toml"))
     assert main(["run", str(path), "--plot", str(tmp_path / "panda_part.png"), "--quiet"]) == 0
     _improves(capsys.readouterr().out)
+
+
+@pytest.mark.slow
+def test_the_identification_block_runs_as_written(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The README's "From your robot's logs" block on two logs the test records (12 s each, the recorder of the
+    identification tests: noise, a late velocity, repeated samples): its summaries, figures and bank."""
+    from piecewise_adaptive import ModeBank  # noqa: PLC0415
+    from piecewise_adaptive.identification import write_log  # noqa: PLC0415
+    from tests.helpers import arm_urdf  # noqa: PLC0415
+    from tests.identification.test_pipeline import PAYLOADS, own_arm, recorded, true_robot  # noqa: PLC0415
+
+    arm = own_arm()
+    (tmp_path / "own4.urdf").write_text(arm_urdf(4, masses=(4.0, 2.5, 1.2, 0.5)).replace(
+        "</joint>", '<dynamics damping="0.3" friction="0.4"/></joint>'))
+    for seed, mode in enumerate(PAYLOADS):
+        write_log(recorded(true_robot(arm, mode), 12.0, seed), tmp_path / f"{mode}.csv")
+    here = Path.cwd()
+    os.chdir(tmp_path)
+    try:
+        exec(compile(_block("identify-python"), "README.md", "exec"), {})  # noqa: S102 (our own README)
+    finally:
+        os.chdir(here)
+    out = capsys.readouterr().out
+    assert out.count("hold-out torque error") == 2
+    for mode in PAYLOADS:
+        assert (tmp_path / f"{mode}_torques.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    bank = ModeBank.load(tmp_path / "identified.bank")
+    assert bank.mode_names == list(PAYLOADS)
+    assert bank.provenance["part"]["source"].endswith("part.csv")

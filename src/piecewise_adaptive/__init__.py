@@ -1,10 +1,12 @@
 """piecewise_adaptive: adaptive control of robot arms whose parameters jump between known modes.
 
-``pa.plotting``, ``pa.viz`` and ``pa.studies`` are imported on first use (they need matplotlib,
-meshcat, or run long studies), so ``import piecewise_adaptive`` stays light.
+``pa.plotting``, ``pa.viz``, ``pa.studies``, ``pa.identification`` and ``pa.identify`` are imported on first
+use (they need matplotlib, meshcat, SciPy's filters or rosbags, or run long studies), so ``import
+piecewise_adaptive`` stays light.
 """
 
 import importlib
+from collections.abc import Callable
 from importlib.metadata import version as _distribution_version
 from types import ModuleType
 
@@ -65,13 +67,20 @@ _LAZY = {
     "reproduction": "piecewise_adaptive.studies.reproduction",
     "comparison": "piecewise_adaptive.studies.comparison",
     "robustness": "piecewise_adaptive.studies.robustness",
+    "identification": "piecewise_adaptive.identification",
 }
+#: function -> its module, imported on first use (SciPy's filters and rosbags load only for identification)
+_LAZY_FUNCTIONS = {"identify": "piecewise_adaptive.identification.pipeline"}
 
 
-def __getattr__(name: str) -> ModuleType:
-    """``pa.plotting``, ``pa.viz``, ``pa.studies`` (and the studies by name) on first use."""
+def __getattr__(name: str) -> ModuleType | Callable[..., object]:
+    """``pa.plotting``, ``pa.viz``, ``pa.studies`` (and the studies by name), ``pa.identification`` and
+    ``pa.identify`` on first use."""
     if name in _LAZY:
         return importlib.import_module(_LAZY[name])
+    if name in _LAZY_FUNCTIONS:
+        function: Callable[..., object] = getattr(importlib.import_module(_LAZY_FUNCTIONS[name]), name)
+        return function
     raise AttributeError(f"module 'piecewise_adaptive' has no attribute {name!r}")
 
 

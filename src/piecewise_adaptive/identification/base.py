@@ -5,8 +5,8 @@ anything but its axis, an armature and the inertia it adds to): only β = θ_B +
 found from torques. The split is structural, so it is found on random states rather than on the log, where a weak
 excitation must show as a large standard deviation, not as a missing column: the pivoted QR
 (``scipy.linalg.qr(..., pivoting=True)``) of W stacked over random (q, q̇, q̈), columns scaled to unit norm,
-keeps the columns whose |R_kk| exceeds ``RANK_TOLERANCE`` × |R_00| (on the bundled arms the ratio falls from about
-0.1 to 1e-14 at the rank, a clean gap).
+keeps the columns whose ``|R_kk|`` exceeds ``RANK_TOLERANCE`` × ``|R_00|`` (on the bundled arms the ratio falls
+from about 0.1 to 1e-14 at the rank, a clean gap).
 """
 
 from __future__ import annotations

@@ -7,8 +7,8 @@ columns, subject to the joint position, speed and acceleration limits.
 
 * Base columns, fixed once (the objective stays smooth): the pivoted QR (``scipy.linalg.qr(..., pivoting=True)``)
   of the stacked W of the random start, on its columns of norm above ``ZERO_TOLERANCE`` · the largest (the others
-  are zero but for rounding), each scaled to unit norm; the first r pivots, r = #{i : |R_ii| > ``RANK_TOLERANCE``
-  · |R_00|}. On the arms tried, |R_ii| / |R_00| drops from about 0.3 to about 1e-15 at r.
+  are zero but for rounding), each scaled to unit norm; the first r pivots, r = #{i : ``|R_ii|`` > ``RANK_TOLERANCE``
+  · ``|R_00|``}. On the arms tried, ``|R_ii| / |R_00|`` drops from about 0.3 to about 1e-15 at r.
 * Condition number: cond(W_b D), D scaling each base column of W_b to unit 2-norm on the trajectory at hand
   (equilibration, within √r of the best column scaling; van der Sluis, 1969): it does not depend on the units of
   the parameters (kg or g, m or mm). Rows are not scaled: torques in N·m, forces in N.
@@ -17,7 +17,7 @@ columns, subject to the joint position, speed and acceleration limits.
   regressor) and q̈ (exact: W is linear in q̈). The condition numbers reported are the true ones.
 * Limits: linear inequalities at the samples for SLSQP; then each joint's coefficients are scaled down, where
   needed, so that the limits hold at every t: on a grid of N = 200·H points of a period, a trigonometric polynomial
-  f of degree H has ‖f‖∞ ≤ max_grid |f| / (1 − πH/N) and f ≤ max_grid f + (πH/N) ‖f‖∞ (Bernstein's inequality).
+  f of degree H has ‖f‖∞ ≤ max_grid ``|f|`` / (1 − πH/N) and f ≤ max_grid f + (πH/N) ‖f‖∞ (Bernstein's inequality).
 * At rest: q̇(0) = Σ_k a_jk = 0 and q̈(0) = ω Σ_k k b_jk = 0, by optimising in the null space of these two rows.
 """
 

@@ -51,7 +51,7 @@ class LeastSquares:
 
     @property
     def relative_std(self) -> FloatArray:
-        """σ(β_k) / |β_k| [-], inf where β_k is 0."""
+        """σ(β_k) / ``|β_k|`` [-], inf where β_k is 0."""
         with np.errstate(divide="ignore"):
             out: FloatArray = np.where(self.x != 0.0, self.std / np.abs(self.x), np.inf)
         return out
