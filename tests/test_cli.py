@@ -104,3 +104,28 @@ def test_reproduce_hands_its_options_to_the_study(
     assert main(["reproduce", "--quick", "--report", str(tmp_path / "no" / "R.md"), "--quiet"]) == 2
     assert len(calls) == 2  # refused before the study ran
     assert "--report" in capsys.readouterr().err
+
+
+def test_identify_writes_a_bank_and_figures_from_logs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """`identify --robot URDF MODE=LOG ...`: a summary per mode, a figure per mode, a bank that keeps each log;
+    a missing log, or a mode named twice, is one line and status 2."""
+    from piecewise_adaptive.identification import write_log  # noqa: PLC0415
+    from tests.helpers import arm_urdf  # noqa: PLC0415
+    from tests.identification.test_pipeline import PAYLOADS, own_arm, recorded, true_robot  # noqa: PLC0415
+
+    arm = own_arm()
+    (tmp_path / "own4.urdf").write_text(arm_urdf(4, masses=(4.0, 2.5, 1.2, 0.5)).replace(
+        "</joint>", '<dynamics damping="0.3" friction="0.4"/></joint>'))
+    for seed, mode in enumerate(PAYLOADS):
+        write_log(recorded(true_robot(arm, mode), 8.0, seed), tmp_path / f"{mode}.npz")
+    bank = tmp_path / "b.bank"
+    assert main(["identify", "--robot", str(tmp_path / "own4.urdf"), "--friction", str(tmp_path / "empty.npz"),
+                 f"part={tmp_path / 'part.npz'}", "--bank-out", str(bank), "--plots", str(tmp_path / "plots")]) == 0
+    out = capsys.readouterr().out
+    assert out.count("hold-out torque error") == 2
+    assert sorted(p.name for p in (tmp_path / "plots").iterdir()) == ["empty.png", "part.png"]
+    assert pa.ModeBank.load(bank).provenance["part"]["source"].endswith("part.npz")
+    assert main(["identify", "--robot", str(tmp_path / "own4.urdf"), str(tmp_path / "none.npz")]) == 2
+    assert "none.npz" in capsys.readouterr().err
+    assert main(["identify", "--robot", "ur5", "a=x.npz", "a=y.npz"]) == 2
+    assert "one log per mode" in capsys.readouterr().err

@@ -118,24 +118,29 @@ def test_a_copy_keeps_the_stacks_and_the_found_modes() -> None:
 
 
 def test_every_format_version_loads_with_what_it_holds(tmp_path: Path) -> None:
-    """Version 3 (the one written) holds stacks and found modes, version 2 stacks only, version 1 neither: each
-    loads what it holds, and what it does not hold starts empty."""
+    """Version 4 (the one written) holds stacks, found modes and provenance, version 3 no provenance, version 2
+    stacks only, version 1 neither: each loads what it holds, and what it does not hold starts empty."""
     bank = _bank_with_stacks()
-    bank.save(tmp_path / "v3.bank")
-    data = json.loads((tmp_path / "v3.bank").read_text())
-    assert data["version"] == 3
-    v2 = {k: v for k, v in data.items() if k != "found"} | {"version": 2}
+    bank.provenance = {"b": {"source": "b.bag"}}
+    bank.save(tmp_path / "v4.bank")
+    data = json.loads((tmp_path / "v4.bank").read_text())
+    assert data["version"] == 4
+    v3 = {k: v for k, v in data.items() if k != "provenance"} | {"version": 3}
+    v2 = {k: v for k, v in v3.items() if k != "found"} | {"version": 2}
     v1 = {k: v for k, v in v2.items() if k != "stacks"} | {"version": 1}
-    for name, content in [("v2", v2), ("v1", v1)]:
+    for name, content in [("v3", v3), ("v2", v2), ("v1", v1)]:
         (tmp_path / f"{name}.bank").write_text(json.dumps(content))
-    three, two, one = (pa.ModeBank.load(tmp_path / f"{v}.bank") for v in ("v3", "v2", "v1"))
+    four, three, two, one = (pa.ModeBank.load(tmp_path / f"{v}.bank") for v in ("v4", "v3", "v2", "v1"))
+    assert four.provenance == {"b": {"source": "b.bag"}}
+    assert three.provenance == {}
+    assert _same_stacks(four, bank)
     assert _same_stacks(three, bank)
     assert three.found == ("b",)
     assert _same_stacks(two, bank)
     assert two.found == ()
     assert [s.rows for s in one.stacks] == [0, 0]
     assert one.found == ()
-    for loaded in (three, two, one):
+    for loaded in (four, three, two, one):
         assert np.array_equal(loaded.estimates, bank.estimates)
 
 
