@@ -166,14 +166,15 @@ def motion(t: np.ndarray, joints: int = 3) -> np.ndarray:
 @pytest.mark.parametrize("sigma", [1e-5, 1e-4, 1e-3])
 def test_cutoff_above_the_motion_and_far_below_nyquist(sigma: float) -> None:
     """With content up to f_m = 3 Hz and white noise from an encoder's 1e-5 rad to 1e-3 rad, the cut-off lies above
-    f_m (3.4 to 5.1 Hz measured: the Hann window's leakage beyond the last line) and below 4 f_m, far below
+    f_m (3.4 to 5.1 Hz measured: the Hann window's leakage beyond the last line, 0.24 Hz a bin) and below 6.5 Hz
+    (the rule's 40 dB matter: at 30 dB the quietest case gives 6.8 Hz, at 60 dB the noisiest 2.9 Hz), far below
     Nyquist."""
     rng = np.random.default_rng(3)
     t = np.arange(0.0, 20.0, T)
     q = motion(t) + sigma * rng.standard_normal((t.size, 3))
     fc = cutoff_from_spectrum(q, T)
     assert LOWEST_CUTOFF <= fc <= HIGHEST_CUTOFF_FRACTION * FS
-    assert 3.0 < fc < 12.0
+    assert 3.0 < fc < 6.5
 
 
 def test_cutoff_clamped_to_its_range() -> None:
