@@ -41,7 +41,9 @@ def holdout_report(tau_hat: FloatArray, tau: FloatArray, raw: FloatArray, t: Flo
     per_joint = np.linalg.norm(error, axis=0) / np.maximum(np.linalg.norm(tau, axis=0), 1e-300)
     last = t >= t[-1] - edge
     inner = (t > t[0] + edge) & ~last
-    ratio = float(np.sqrt(np.mean(error[last] ** 2)) / np.sqrt(np.mean(error[inner] ** 2))) if inner.any() else np.nan
+    with np.errstate(divide="ignore", invalid="ignore"):  # an interior fitted exactly: inf, not a warning
+        ratio = float(np.sqrt(np.mean(error[last] ** 2)) / np.sqrt(np.mean(error[inner] ** 2))) if inner.any() \
+            else np.nan
     return Holdout(float(np.linalg.norm(error) / np.linalg.norm(tau)), per_joint,
                    float(np.linalg.norm(tau_hat - raw) / np.linalg.norm(raw)), ratio, edge, t, tau, tau_hat)
 
