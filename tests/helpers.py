@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -252,3 +253,17 @@ def bodies_with_spectra(rng: np.random.Generator, spectra: list[list[float]]) ->
         js.append(basis @ np.diag(spectrum) @ basis.T)
     j = np.array(js)
     return (0.5 * (j + j.transpose(0, 2, 1))).reshape(-1, 16) @ pa.consistency._E_PINV_T
+
+
+def refuse_import(monkeypatch: Any, module: str) -> None:
+    """``importlib.import_module(module)`` raises ImportError for the rest of the test (an optional extra missing)."""
+    import importlib  # noqa: PLC0415
+
+    real = importlib.import_module
+
+    def refuse(name: str, *args: object) -> object:
+        if name == module:
+            raise ImportError(f"no {module}")
+        return real(name, *args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(importlib, "import_module", refuse)

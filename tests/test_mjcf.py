@@ -4,7 +4,6 @@ agreeing with MuJoCo's reading of the same file."""
 
 from __future__ import annotations
 
-import importlib
 import re
 from pathlib import Path
 
@@ -14,6 +13,7 @@ import pytest
 
 import piecewise_adaptive as pa
 from piecewise_adaptive import mjcf
+from tests.helpers import refuse_import
 
 mujoco = pytest.importorskip("mujoco", reason="the [mujoco] extra (make test installs it)")
 
@@ -361,13 +361,6 @@ def test_a_singular_mass_matrix_is_refused_by_joint(tmp_path: Path) -> None:
 
 
 def test_without_mujoco_the_extra_is_named(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    real = importlib.import_module
-
-    def refuse(name: str, *args: object) -> object:
-        if name == "mujoco":
-            raise ImportError("no mujoco")
-        return real(name, *args)  # type: ignore[arg-type]
-
-    monkeypatch.setattr(importlib, "import_module", refuse)
+    refuse_import(monkeypatch, "mujoco")
     with pytest.raises(pa.ConfigError, match=r"pip install 'piecewise_adaptive\[mujoco\]'"):
         load(tmp_path)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import importlib
 import subprocess
 import sys
 import tomllib
@@ -12,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import arm_urdf
+from helpers import arm_urdf, refuse_import
 
 import piecewise_adaptive as pa
 from piecewise_adaptive import mjcf
@@ -47,14 +46,7 @@ def test_both_engines_agree_in_every_mode(arm: str, rng: np.random.Generator) ->
 
 
 def test_missing_mujoco_names_the_extra(monkeypatch: pytest.MonkeyPatch) -> None:
-    real = importlib.import_module
-
-    def refuse(name: str, *args: object) -> object:
-        if name == "mujoco":
-            raise ImportError("no mujoco")
-        return real(name, *args)  # type: ignore[arg-type]
-
-    monkeypatch.setattr(importlib, "import_module", refuse)
+    refuse_import(monkeypatch, "mujoco")
     with pytest.raises(pa.ConfigError, match=r"pip install 'piecewise_adaptive\[mujoco\]'"):
         MujocoPlant(pa.Robot.from_example("two_link"), [], 1e-3)
 
