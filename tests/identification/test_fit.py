@@ -92,9 +92,22 @@ def draws(count: int = 50) -> tuple[BaseParameters, np.ndarray, list[LeastSquare
 
 
 def first_stage_sigma(a: np.ndarray, tau: np.ndarray) -> np.ndarray:
-    """Each joint's residual σ of the ordinary fit over ``a`` (N × n × P), with N − P/n degrees of freedom."""
-    x0, *_ = np.linalg.lstsq(a.reshape(-1, a.shape[2]), tau.reshape(-1), rcond=None)
-    return np.sqrt(np.sum((a @ x0 - tau) ** 2, axis=0) / (tau.shape[0] - a.shape[2] / tau.shape[1]))
+    """Each joint's residual σ (N − P/n degrees of freedom) as the fit settles it: from the ordinary fit, then from
+    each fit weighted by the last σ, until it moves by at most 1 % (at most five fits), written here with NumPy."""
+    def sigma_of(x: np.ndarray) -> np.ndarray:
+        return np.sqrt(np.sum((a @ x - tau) ** 2, axis=0) / (tau.shape[0] - a.shape[2] / tau.shape[1]))
+
+    x, *_ = np.linalg.lstsq(a.reshape(-1, a.shape[2]), tau.reshape(-1), rcond=None)
+    sigma = sigma_of(x)
+    for _ in range(4):
+        x, *_ = np.linalg.lstsq((a / sigma[None, :, None]).reshape(-1, a.shape[2]), (tau / sigma).reshape(-1),
+                                rcond=None)
+        new = sigma_of(x)
+        done = bool(np.all(np.abs(new - sigma) <= 0.01 * sigma))
+        sigma = new
+        if done:
+            break
+    return sigma
 
 
 def test_the_standard_deviations_are_calibrated() -> None:

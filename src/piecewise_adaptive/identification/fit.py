@@ -1,8 +1,8 @@
 """The fits of identification: weighted least squares on the base parameters, and the physically consistent fit.
 
-Weighted least squares (WLS): each joint's rows divided by its residual standard deviation σ_j from an ordinary
-fit first (Gautier & Poignet 2001), so that a joint measured with more noise counts for less; the base parameters'
-covariance σ²(AᵀA)⁻¹ gives their relative standard deviations.
+Weighted least squares (WLS): each joint's rows divided by its residual standard deviation σ_j, from an ordinary
+fit first and then from each weighted fit until σ settles (Gautier & Poignet 2001), so that a joint measured with
+more noise counts for less; the base parameters' covariance σ²(AᵀA)⁻¹ gives their relative standard deviations.
 
 Consistent fit: over the full θ (and the torque offsets), the convex problem
 
@@ -35,6 +35,7 @@ IntArray = NDArray[np.int64]
 _BARRIER = 1e-3  # the weight of the bounds' log barrier, relative to the prior's
 _NEWTON_TOLERANCE = 1e-10  # stop when the Newton decrement² / 2 is below this (in the objective's units)
 _MAX_NEWTON = 100
+_WLS_STAGES = 5  # fits at most, the first unweighted
 
 
 @dataclass(frozen=True)
@@ -58,13 +59,21 @@ class LeastSquares:
 
 
 def weighted_least_squares(w: FloatArray, tau: FloatArray, columns: IntArray) -> LeastSquares:
-    """Two-stage WLS on ``columns`` of the stacked regressor ``w`` (N × n × P) against ``tau`` (N × n)."""
+    """Iterated WLS on ``columns`` of the stacked regressor ``w`` (N × n × P) against ``tau`` (N × n): each joint
+    weighted by the residual σ_j of the previous fit, from an unweighted one, until σ settles (1 %, at most
+    ``_WLS_STAGES`` fits: one reweighting leaves a quiet joint's σ inflated by the noisy joints' first fit)."""
     a = w[:, :, columns]
-    _n_samples, _n = tau.shape
-    x0 = _solve(a.reshape(-1, columns.size), tau.reshape(-1))
-    sigma = _residual_sigma(a, x0, tau, columns.size)
-    weighted = a / sigma[None, :, None]
-    flat = weighted.reshape(-1, columns.size)
+    x = _solve(a.reshape(-1, columns.size), tau.reshape(-1))
+    sigma = _residual_sigma(a, x, tau, columns.size)
+    for _ in range(_WLS_STAGES - 1):
+        flat = (a / sigma[None, :, None]).reshape(-1, columns.size)
+        x = _solve(flat, (tau / sigma).reshape(-1))
+        settled = _residual_sigma(a, x, tau, columns.size)
+        done = bool(np.all(np.abs(settled - sigma) <= 0.01 * sigma))
+        sigma = settled
+        if done:
+            break
+    flat = (a / sigma[None, :, None]).reshape(-1, columns.size)
     x = _solve(flat, (tau / sigma).reshape(-1))
     residual = flat @ x - (tau / sigma).reshape(-1)
     dof = max(flat.shape[0] - columns.size, 1)
