@@ -200,3 +200,21 @@ def test_where_each_slot_came_from_is_kept_in_the_file(ur5: pa.Robot, tmp_path: 
         (tmp_path / "bad.bank").write_text(json.dumps(text | {"provenance": bad}))
         with pytest.raises(pa.BankFileError, match="'provenance' must map modes of the bank"):
             pa.ModeBank.load(tmp_path / "bad.bank")
+
+
+def test_the_hints_found_slots_were_found_under_are_kept(ur5: pa.Robot, tmp_path: Path) -> None:
+    """Format 4 keeps, for each found slot, the detection hint it was found under (or null); a hint for a mode that
+    was not found, or one that is not a name, is refused with our error; a version-3 file loads with none."""
+    bank = pa.ModeBank.per_mode({"empty": ur5.parameters(), "auto-1": ur5.parameters(), "auto-2": ur5.parameters()},
+                                robot=ur5)
+    bank.found, bank.hints = ("auto-1", "auto-2"), {"auto-1": "closed", "auto-2": None}
+    bank.save(tmp_path / "b.bank")
+    assert pa.ModeBank.load(tmp_path / "b.bank").hints == {"auto-1": "closed", "auto-2": None}
+    text = json.loads((tmp_path / "b.bank").read_text())
+    old = {key: value for key, value in text.items() if key not in ("hints", "provenance")} | {"version": 3}
+    (tmp_path / "v3.bank").write_text(json.dumps(old))
+    assert pa.ModeBank.load(tmp_path / "v3.bank").hints == {}
+    for bad in ({"empty": "open"}, {"auto-1": 3}, ["auto-1"]):
+        (tmp_path / "bad.bank").write_text(json.dumps(text | {"hints": bad}))
+        with pytest.raises(pa.BankFileError, match="'hints' must map found modes"):
+            pa.ModeBank.load(tmp_path / "bad.bank")

@@ -4,9 +4,10 @@ A bank can be saved and loaded (``ModeBank.save`` / ``ModeBank.load``) so that t
 from what the last one learnt. The file is versioned JSON that records the robot (name, nv, parameter
 layout), the modes and, from version 2, each slot's history stack of concurrent learning (version 1
 files still load, with empty stacks), and from version 3 the modes whose slots detection created (``found``:
-the others were told), and from version 4 where each slot came from (``provenance``: the log and the hold-out
-error of an identification, ``ModeBank.from_identification``); it is written atomically (temporary file, fsync,
-rename), so a killed writer never leaves a half-written bank in place.
+the others were told), and from version 4 the hint each found slot was found under (``hints``) and where each
+slot came from (``provenance``: the log and the hold-out error of an identification,
+``ModeBank.from_identification``); it is written atomically (temporary file, fsync, rename), so a killed writer
+never leaves a half-written bank in place.
 """
 
 from __future__ import annotations
@@ -91,6 +92,9 @@ class ModeBank:
         self.parameter_names = list(parameter_names) if parameter_names is not None else None
         #: the modes whose slots detection created and took up for a payload no declared mode explained (version 3)
         self.found: tuple[str, ...] = ()
+        #: found mode -> the detection hint it was found under (None: none), so that after a reload a slot belongs to
+        #: its hint again (version 4)
+        self.hints: dict[str, str | None] = {}
         #: mode -> where its slot's estimate came from (an identification's record), JSON values (version 4)
         self.provenance: dict[str, dict[str, object]] = {}
 
@@ -166,6 +170,7 @@ class ModeBank:
         )
         out.stacks = list(self.stacks)  # stacks are immutable
         out.found = self.found
+        out.hints = dict(self.hints)
         out.provenance = {mode: dict(record) for mode, record in self.provenance.items()}
         return out
 
@@ -196,6 +201,7 @@ class ModeBank:
                 "estimates": self.estimates.tolist(),
                 "stacks": [{"phi": st.phi.tolist(), "y": st.y.tolist()} for st in self.stacks],
                 "found": list(self.found),
+                "hints": self.hints,
                 "provenance": self.provenance,
             }
         )
@@ -231,6 +237,7 @@ class ModeBank:
             if data["version"] >= 3:
                 bank.found = _found(data["found"], bank.mode_names, path)
             if data["version"] >= 4:
+                bank.hints = _hints(data["hints"], bank.found, path)
                 bank.provenance = _provenance(data["provenance"], bank.mode_names, path)
         except ConfigError as error:
             raise BankFileError(f"{path} holds a malformed bank: {error}") from error
@@ -264,6 +271,15 @@ def _found(entry: object, modes: Sequence[str], path: Path) -> tuple[str, ...]:
         raise BankFileError(f"{path}: 'found' must list distinct modes of the bank ({', '.join(modes)}), "
                             f"got {entry!r}")
     return tuple(entry)
+
+
+def _hints(entry: object, found: Sequence[str], path: Path) -> dict[str, str | None]:
+    """The hints of a version-4 file, checked: a hint name (or null) per found mode, for found modes only."""
+    if not isinstance(entry, dict) or not all(m in found and (h is None or isinstance(h, str))
+                                              for m, h in entry.items()):
+        raise BankFileError(f"{path}: 'hints' must map found modes ({', '.join(found) or 'none'}) to a hint or "
+                            f"null, got {entry!r:.200}")
+    return {str(m): h for m, h in entry.items()}
 
 
 def _provenance(entry: object, modes: Sequence[str], path: Path) -> dict[str, dict[str, object]]:

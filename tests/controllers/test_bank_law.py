@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -177,7 +178,7 @@ def test_metric_roots_are_the_square_root_and_pseudo_inverse_of_the_metric() -> 
         assert np.all(half[live == 0.0] == 0.0)
 
 def _held_until_it_switches(law: pa.BankLaw, q: np.ndarray, v: np.ndarray, z: np.ndarray, h: float,
-                            torque: np.ndarray) -> int | None:
+                            torque: np.ndarray, hint: str | None = None) -> int | None:
     """The arm held at (q, v) under ``torque`` from the empty mode, with the two declared modes learnt (floors of
     exact models learnt over a shift): the sample at which the law leaves mode 0, within 300 (None: it stays)."""
     detector = law.detector
@@ -186,7 +187,7 @@ def _held_until_it_switches(law: pa.BankLaw, q: np.ndarray, v: np.ndarray, z: np
     for mode in (0, 1):
         detector._set_floor(mode, 1e-9)
     for k in range(1, 301):
-        law.observe(q, v, z, h, torque=torque)
+        law.observe(q, v, z, h, torque=torque, hint=hint)
         if law.mode != 0:
             return k
     return None
@@ -252,6 +253,36 @@ def test_a_slot_created_for_a_new_payload_is_marked_found_in_the_bank() -> None:
     assert detector.new_payload
     assert law.bank.found == ("auto-1",)
     np.testing.assert_array_equal(z[: arm.n_parameters], before[detector.closest])
+
+
+def test_a_created_slot_belongs_to_its_hint_after_a_reload(tmp_path: Path) -> None:
+    """Issue 36: the bank keeps the hint a slot was found under. auto-1 taken up while the gripper said "closed" is
+    saved with that hint; a law started from the reloaded bank allows it under "closed" and not under "open" (before
+    format 4 it came back of unknown hint, allowed under every hint)."""
+    arm = pa.Robot.from_urdf_text(arm_urdf(3), name="three_joints")
+    modes = {"empty": arm, "part": arm.with_payload(1.0, [0.0, 0.0, 0.05])}
+    detection = Detection(enabled=True, new_slots=1, hints={"open": ["empty"], "closed": ["empty", "part"]})
+    settings = pa.ControllerSettings(kind="mode_bank", detection=detection)
+    law = pa.make_controller(robot=arm, modes=modes, settings=settings).law
+    assert isinstance(law, pa.BankLaw)
+    q, v, h = np.array([0.3, -0.6, 0.9]), np.zeros(3), 1e-3
+    z = law.begin_segment(0)
+    torque = arm.with_parameters(0.48 * law.bank.estimates[0] + 0.52 * law.bank.estimates[1]).inverse_dynamics(
+        q, v, np.zeros(3))
+    assert _held_until_it_switches(law, q, v, z, h, torque, hint="closed") is not None
+    assert law.bank.found == ("auto-1",)
+    assert law.bank.hints == {"auto-1": "closed"}
+    law.bank.save(tmp_path / "b.bank")
+    loaded = pa.ModeBank.load(tmp_path / "b.bank")
+    assert loaded.hints == {"auto-1": "closed"}
+    again = pa.make_controller(robot=arm, modes=modes, settings=settings, bank=loaded).law
+    assert isinstance(again, pa.BankLaw)
+    again.restart(q, v, again.begin_segment(0))
+    detector = again.detector
+    assert detector is not None
+    assert detector.created_under == (None, None, "closed")
+    assert 2 in detector._allowed("closed", 3).tolist()
+    assert 2 not in detector._allowed("open", 3).tolist()
 
 
 def test_a_detected_switch_loads_the_new_slots_stack_whitened_in_its_metric() -> None:

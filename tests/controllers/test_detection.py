@@ -493,8 +493,9 @@ def test_a_snapshot_restored_twice_gives_the_same_state_twice() -> None:
 
 
 def test_a_created_slot_of_no_known_hint_is_a_candidate_under_every_hint() -> None:
-    """A bank file keeps the created slots found, not the hints they were found under; a slot loaded so (learnt,
-    hint unknown), like one taken up without a hint, is allowed under every hint. (Found by an independent check:
+    """A bank file of format 3 keeps the created slots found, not the hints they were found under (format 4 keeps
+    them: tests/controllers/test_bank_law.py); a slot loaded so (learnt, hint unknown), like one taken up without a
+    hint, is allowed under every hint. (Found by an independent check:
     after a reload a hint that lists no declared mode allowed nothing, and the 3 kg it was for ran as empty.)"""
     detector, estimates = _three_joint_detector()
     q, v = np.array([0.2, -0.5, 0.8]), np.zeros(3)

@@ -147,6 +147,8 @@ class BankLaw(Controller):
             else:
                 learnt = [self.bank.stacks[int(slot)].rows > 0 for slot in self.bank.slot_of_mode]  # a saved bank's
                 detector.restart(q, v, self.mode, self._mode_estimates(z), learnt)
+                # a saved bank's created slots belong to the hint they were found under (None: under any)
+                detector.created_under = tuple(self.bank.hints.get(m) for m in self.bank.mode_names)
 
     def _mode_estimates(self, z: FloatArray) -> FloatArray:
         """Each mode's θ̂ [modes × parameters], the active one from z."""
@@ -170,7 +172,9 @@ class BankLaw(Controller):
             start = self.bank.estimates[int(self.bank.slot_of_mode[detector.closest])] if closest else None  # it
             z[:] = self.begin_segment(mode, None if start is None else start.copy())  # starts from the closest model
             if created:
-                self.bank.found = (*self.bank.found, self.bank.mode_names[mode])
+                name = self.bank.mode_names[mode]
+                self.bank.found = (*self.bank.found, name)
+                self.bank.hints = {**self.bank.hints, name: detector.created_under[mode]}  # replaced: snapshots
             if self.learner is not None:
                 self.learner.restart(self._slot, q, v, self.direction, self.metric_roots, z[: self._p])
             changed = True
@@ -234,12 +238,12 @@ class BankLaw(Controller):
         # a detected switch writes the slot it leaves into the bank within the step (observe): keep the estimates
         estimates = self.bank.estimates.copy() if self.detector is not None else None
         return (self.mode, self._slot, self._gamma_active, self._ref, learner, detector, self._adapting,
-                self._trusted, self.bank.found, estimates)
+                self._trusted, self.bank.found, self.bank.hints, estimates)
 
     def restore_segment(self, saved: object) -> None:
         values = cast("tuple[Any, ...]", saved)
         self.mode, self._slot, self._gamma_active, self._ref, learning, detection = values[:6]
-        self._adapting, self._trusted, self.bank.found, estimates = values[6:]
+        self._adapting, self._trusted, self.bank.found, self.bank.hints, estimates = values[6:]
         if self.learner is not None:
             self.learner.restore(learning)
         if self.detector is not None:
