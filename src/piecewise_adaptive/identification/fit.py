@@ -63,28 +63,42 @@ def weighted_least_squares(w: FloatArray, tau: FloatArray, columns: IntArray) ->
     weighted by the residual σ_j of the previous fit, from an unweighted one, until σ settles (1 %, at most
     ``_WLS_STAGES`` fits: one reweighting leaves a quiet joint's σ inflated by the noisy joints' first fit)."""
     a = w[:, :, columns]
-    x = _solve(a.reshape(-1, columns.size), tau.reshape(-1))
-    sigma = _residual_sigma(a, x, tau, columns.size)
-    for _ in range(_WLS_STAGES - 1):
-        flat = (a / sigma[None, :, None]).reshape(-1, columns.size)
-        x = _solve(flat, (tau / sigma).reshape(-1))
+    # every fit on the joints' normal equations, their Gram matrices formed once: one (r × r) solve a fit (cond² of
+    # the column-scaled base regressor, ~1e3 on the arms tried, costs 1e-13 here); R of its QR for std and cond
+    per_joint = a.transpose(1, 2, 0)
+    gram = per_joint @ a.transpose(1, 0, 2)  # (n, r, r)
+    rhs = np.einsum("npk,kn->np", per_joint, tau)  # (n, r)
+    sigma = np.ones(tau.shape[1])
+    for stage in range(_WLS_STAGES):
+        x = _normal_solve(np.tensordot(sigma**-2, gram, axes=1), sigma**-2 @ rhs)
         settled = _residual_sigma(a, x, tau, columns.size)
-        done = bool(np.all(np.abs(settled - sigma) <= 0.01 * sigma))
+        done = stage > 0 and bool(np.all(np.abs(settled - sigma) <= 0.01 * sigma))
         sigma = settled
         if done:
             break
+    x = _normal_solve(np.tensordot(sigma**-2, gram, axes=1), sigma**-2 @ rhs)
     flat = (a / sigma[None, :, None]).reshape(-1, columns.size)
-    x = _solve(flat, (tau / sigma).reshape(-1))
-    residual = flat @ x - (tau / sigma).reshape(-1)
+    y = (tau / sigma).reshape(-1)
+    norms = np.linalg.norm(flat, axis=0)
+    r = linalg.qr(flat / norms, mode="r")[0][: columns.size]
+    residual = flat @ x - y
     dof = max(flat.shape[0] - columns.size, 1)
     s2 = float(residual @ residual) / dof
-    norms = np.linalg.norm(flat, axis=0)
-    r = linalg.qr(flat / norms, mode="r")[0]
-    singular = linalg.svdvals(r[: columns.size])
+    singular = linalg.svdvals(r)
     condition = float(singular[0] / singular[-1]) if singular[-1] > 0 else float("inf")
-    r_inv = linalg.solve_triangular(r[: columns.size], np.eye(columns.size))
+    r_inv = linalg.solve_triangular(r, np.eye(columns.size))
     std = np.sqrt(s2 * np.sum(r_inv**2, axis=1)) / norms
     return LeastSquares(columns, x, std, condition, _residual_sigma(a, x, tau, columns.size))
+
+
+def _normal_solve(gram: FloatArray, rhs: FloatArray) -> FloatArray:
+    """G⁻¹b for a Gram matrix G, Jacobi-scaled then by Cholesky (least squares where rounding left it singular)."""
+    d = 1.0 / np.sqrt(np.maximum(np.diagonal(gram), np.finfo(float).tiny))
+    try:
+        out: FloatArray = d * linalg.cho_solve(linalg.cho_factor(gram * d[:, None] * d[None, :]), d * rhs)
+    except linalg.LinAlgError:
+        out = d * _solve(gram * d[:, None] * d[None, :], d * rhs)
+    return out
 
 
 def _solve(a: FloatArray, y: FloatArray) -> FloatArray:
