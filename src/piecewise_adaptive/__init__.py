@@ -33,6 +33,8 @@ from piecewise_adaptive.errors import (
     DivergenceError,
     EstimateConsistencyError,
     EstimateInertiaError,
+    HealthError,
+    HealthWarning,
     InconsistentEstimateError,
     LogError,
     PiecewiseAdaptiveError,
@@ -50,10 +52,11 @@ from piecewise_adaptive.modes import Mode, PeriodicSchedule, Schedule, Segment, 
 from piecewise_adaptive.payloads import Payload
 from piecewise_adaptive.realtime import RealtimeController
 from piecewise_adaptive.reference import Reference, Sinusoid
-from piecewise_adaptive.result import Result, RobotRecord, RunInfo, Visit, Visits
+from piecewise_adaptive.result import HealthEvent, Result, RobotRecord, RunInfo, Visit, Visits
 from piecewise_adaptive.robot import Robot
 from piecewise_adaptive.scenario import Scenario, bundled_scenarios, load_scenario, make_controller
 from piecewise_adaptive.simulation import SimulationSettings, simulate, simulate_sampled
+from piecewise_adaptive.simulation.settings import HealthSettings
 from piecewise_adaptive.sweep import SweepRun, SweepTable, draws, grid, sweep
 from piecewise_adaptive.validation import ValidationVisit, ValidationVisits, validation_errors, validation_motion
 
@@ -95,6 +98,10 @@ __all__ = [
     "DivergenceError",
     "EstimateConsistencyError",
     "EstimateInertiaError",
+    "HealthError",
+    "HealthEvent",
+    "HealthSettings",
+    "HealthWarning",
     "InconsistentEstimateError",
     "Learning",
     "LogError",

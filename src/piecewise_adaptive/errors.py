@@ -98,6 +98,21 @@ class SimulationError(PiecewiseAdaptiveError):
         super().__init__(f"simulation stopped at t = {t:.6g} s in mode {mode!r}: {reason}")
 
 
+class HealthError(SimulationError):
+    """The health monitor stopped the run (``on_failure = "stop"``): ``what`` failed ("tracking", "clipping",
+    "estimate", "range", "step") on ``joint``, at ``value`` (the rule's own unit, in the message)."""
+
+    def __init__(self, t: float, mode: str, what: str, joint: str, value: float, reason: str) -> None:
+        self.what = what
+        self.joint = joint
+        self.value = value
+        super().__init__(t, mode, reason)
+
+
+class HealthWarning(PiecewiseAdaptiveError, UserWarning):  # noqa: N818 (a warning: warnings.warn issues it)
+    """A loop is failing (``on_failure = "warn"``, the default): said once per kind of failure and run."""
+
+
 class SingularInertiaError(SimulationError):
     """The estimated inertia matrix D̂ became singular or not positive definite."""
 

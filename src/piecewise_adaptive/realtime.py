@@ -8,12 +8,15 @@ set, D̂ singular, a non-finite torque or estimate) raises our error and leaves 
 estimate, the previous velocity and the clock exactly as they were. The state is of fixed size.
 With the compiled core (``piecewise_adaptive.native``) a step in the mode of the previous one is one call into
 C++; anything else (a switch, the first step, detection, learning, a failure to raise with its message) takes the
-Python path, which the compiled one reproduces.
+Python path, which the compiled one reproduces. A health monitor (``simulation.health``) watches every regular
+step: it warns once per kind of failure, or with ``on_failure = "stop"`` refuses the step (HealthError, nothing
+changed) that ends a failing window; on the first window it also checks that the period resolves the law.
 """
 
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -26,6 +29,10 @@ from piecewise_adaptive.errors import ConfigError, EstimateConsistencyError, Sha
 from piecewise_adaptive.estimators import ModeBank
 from piecewise_adaptive.reference import Reference
 
+if TYPE_CHECKING:
+    from piecewise_adaptive.simulation.health import HealthMonitor
+    from piecewise_adaptive.simulation.settings import HealthSettings
+
 
 class RealtimeController:
     """A law with its own state for a sampled loop: ``tau = ctrl.step(t, q, v, mode=...)``.
@@ -34,12 +41,14 @@ class RealtimeController:
     [N·m] per joint (None: none): torques are clipped and adaptation pauses on a clipped sample
     (anti-windup). ``max_gap`` [-]: a step that comes more than this many typical periods after the
     previous one does not adapt (the Euler update would multiply the rate by the gap); such steps are
-    counted in ``skipped``.
+    counted in ``skipped``. ``health``: the thresholds of the loop's health monitor, ``health`` (default
+    ``HealthSettings()``: warn; ``HealthSettings(enabled=False)`` turns it off); the steps after a gap are not
+    judged. With ``on_failure = "stop"`` a failing loop's steps are refused (HealthError) until ``set_health``.
     """
 
     def __init__(
         self, law: Controller, reference: Reference | None, mode_names: list[str], n: int | None = None,
-        torque_limit: ArrayLike | None = None, max_gap: float = 10.0,
+        torque_limit: ArrayLike | None = None, max_gap: float = 10.0, health: HealthSettings | None = None,
     ) -> None:
         if reference is None and n is None:
             raise ConfigError("RealtimeController", "neither a reference nor n", "a reference or the number of joints")
@@ -73,6 +82,28 @@ class RealtimeController:
         self.max_gap = _checks.positive(max_gap, "max_gap [periods]")
         self.saturated = False
         self.skipped = 0
+        self._robot = robot
+        self.health: HealthMonitor
+        self.set_health(health)
+
+    def set_health(self, settings: HealthSettings | None = None) -> None:
+        """A new health monitor, with ``settings`` (None: the current ones, or the defaults): its windows, counts
+        and events start again from the next step."""
+        from piecewise_adaptive.simulation.health import HealthMonitor  # noqa: PLC0415 (simulation imports this module)
+        from piecewise_adaptive.simulation.settings import HealthSettings  # noqa: PLC0415
+
+        previous = getattr(self, "health", None)
+        chosen = settings or (previous.settings if previous is not None else HealthSettings())
+        robot, p, law = self._robot, self._p, self.law
+        if robot is not None and robot.nv == self.n:
+            monitor = HealthMonitor.of_robot(chosen, robot, self.mode_names, self.limit,
+                                             rate=lambda mode, q: _rate_at(law, mode, robot, q))
+            if len(monitor.parameters) != p:
+                monitor.parameters = [f"#{k}" for k in range(p)]
+        else:
+            monitor = HealthMonitor(chosen, [f"#{j}" for j in range(self.n)], np.full(self.n, -np.inf),
+                                    np.full(self.n, np.inf), self.limit, [f"#{k}" for k in range(p)], self.mode_names)
+        self.health = monitor
 
     @property
     def bank(self) -> ModeBank | None:
@@ -153,11 +184,16 @@ class RealtimeController:
             return None
         if code < 0:
             return None
+        saturated = bool(code & 1)
+        # judged before the commit: a stop leaves the controller as it was
+        events = self.health.step(t, h, q, qd, saturated, tau, self._z_next if code & 2 else self._z, mode) \
+            if h <= self._gap else ()
         if code & 2:  # adapted: the new estimate is the state, and the bank's slot
             self._z, self._z_next = self._z_next, self._z
             law.bank.estimates[slot] = self._z  # type: ignore[attr-defined]
-        saturated = bool(code & 1)
         self._commit(t, h, saturated, not saturated and h > self._gap, q, v, tau)
+        if events:
+            self.health.warn(events, stacklevel=4)
         return tau
 
     def _commit(self, t: float, h: float | None, saturated: bool, skipped: bool, q: FloatArray, v: FloatArray,
@@ -234,6 +270,8 @@ class RealtimeController:
                     law.post_step(z_new)
                     if not _finite(z_new):
                         raise EstimateConsistencyError("the estimate became non-finite within one step")
+            events = self.health.step(t, t - self._t, q_, desired[0], saturated, tau, z_new if law.n_state else None,
+                                      index) if self._t is not None and t - self._t <= self._gap else ()
         except BaseException:
             law.restore_segment(saved)
             raise
@@ -245,6 +283,8 @@ class RealtimeController:
             law.end_segment(index, self._z)  # the bank always holds the active estimate
         self._mode, self._told = index, mode
         self._commit(t, None if self._t is None else t - self._t, saturated, skipped, q_, v_, tau)
+        if events:
+            self.health.warn(events, stacklevel=4)
         return tau
 
     def _work(self, q: FloatArray, v: FloatArray, h: float) -> tuple[float, FloatArray | None]:
@@ -282,6 +322,13 @@ class RealtimeController:
 
 
 _F64 = np.dtype(np.float64)  # native byte order
+
+
+def _rate_at(law: Controller, mode: int, robot: object, q: FloatArray) -> tuple[float, str, str]:
+    """The law's fastest closed-loop rate in ``mode`` at q, on its own model (``step_check.rate_at``)."""
+    from piecewise_adaptive.simulation.step_check import rate_at  # noqa: PLC0415 (simulation imports this module)
+
+    return rate_at(law, mode, robot, q)  # type: ignore[arg-type]
 
 
 def _finite(x: FloatArray) -> bool:

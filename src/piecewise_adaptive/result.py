@@ -43,6 +43,24 @@ class RobotRecord:
 
 
 @dataclass(frozen=True)
+class HealthEvent:
+    """A failure the health monitor saw: ``kind`` ("tracking", "clipping", "estimate", "range", "step") on
+    ``joint``, judged at t [s] (its first failing window's end) in ``mode``, ``value`` beyond ``bound`` (units in
+    ``message``); it lasted ``windows`` windows, from ``start`` to ``end`` [s]."""
+
+    kind: str
+    t: float
+    mode: str
+    joint: str
+    value: float
+    bound: float
+    message: str = ""
+    start: float = 0.0
+    end: float = 0.0
+    windows: int = 1
+
+
+@dataclass(frozen=True)
 class RunInfo:
     """What ran: the scenario's name, the law, the loop, step and duration [s], the arm and each mode's payloads."""
 
@@ -53,6 +71,7 @@ class RunInfo:
     duration: float = 0.0
     robot: RobotRecord = field(default_factory=RobotRecord)
     payloads: tuple[tuple[str, tuple[Payload, ...]], ...] = ()  # (mode name, its payloads)
+    health: tuple[HealthEvent, ...] = ()  # every failure's onset, in time order (older files: none)
 
     def payloads_of(self, mode: str) -> tuple[Payload, ...]:
         """The payloads a mode carries (empty if none)."""
@@ -74,10 +93,14 @@ class RunInfo:
                                       tuple(p.get("inertia", (0.0,) * 9))) for p in items))
             for mode, items in data.get("payloads", ())
         )
+        health = tuple(HealthEvent(str(e["kind"]), float(e["t"]), str(e["mode"]), str(e["joint"]), float(e["value"]),
+                                   float(e["bound"]), str(e.get("message", "")), float(e.get("start", e["t"])),
+                                   float(e.get("end", e["t"])), int(e.get("windows", 1)))
+                       for e in data.get("health", ()))
         return cls(
             name=str(data.get("name", "run")), controller=str(data.get("controller", "")),
             control=str(data.get("control", "continuous")), dt=float(data.get("dt", 0.0)),
-            duration=float(data.get("duration", 0.0)), robot=record, payloads=payloads,
+            duration=float(data.get("duration", 0.0)), robot=record, payloads=payloads, health=health,
         )
 
 
@@ -96,6 +119,7 @@ class Visit:
     saturations: int = 0  # control samples with a torque at its limit
     detection_delay: float = 0.0  # [s] from the visit's start until the controller used its mode (0: told)
     wrong_time: float = 0.0  # [s] of the visit the controller spent on another mode
+    health: int = 0  # failures the health monitor saw during the visit (``RunInfo.health``)
 
 
 class Visits(list[Visit]):
@@ -110,14 +134,17 @@ class Visits(list[Visit]):
 
     def __str__(self) -> str:
         detected = any(v.detection_delay != 0.0 or v.wrong_time != 0.0 for v in self)
+        unhealthy = any(v.health for v in self)
         head = (f"{'mode':<14}{'visit':>6}{'start':>9}{'end':>9}{'peak|e|':>11}{'rms|e|':>11}{'peak|u|':>10}"
-                f"{'θ err':>9}{'sat':>7}" + (f"{'delay':>9}{'wrong':>9}" if detected else ""))
+                f"{'θ err':>9}{'sat':>7}" + (f"{'delay':>9}{'wrong':>9}" if detected else "")
+                + (f"{'health':>8}" if unhealthy else ""))
         rows = [head, "-" * len(head)]
         for v in self:
             rows.append(
                 f"{v.mode:<14}{v.number:>6}{v.start:>9.2f}{v.end:>9.2f}{v.peak_error:>11.3e}"
                 f"{v.rms_error:>11.3e}{v.peak_torque:>10.1f}{v.parameter_error:>9.3f}{v.saturations:>7d}"
                 + (f"{v.detection_delay:>9.3f}{v.wrong_time:>9.3f}" if detected else "")
+                + (f"{v.health:>8d}" if unhealthy else "")
             )
         return "\n".join(rows)
 
@@ -205,6 +232,7 @@ class Result:
         out = Visits()
         counts: dict[str, int] = {}
         enorm = np.linalg.norm(self.error, axis=1)
+        spans = np.array([(e.start, e.end) for e in self.info.health]).reshape(-1, 2)
         for i0, i1 in self.segments():
             m = int(self.mode[i0])
             name = self.mode_names[m]
@@ -220,10 +248,18 @@ class Result:
                     peak_torque=float(np.abs(self.tau[i0:i1]).max()),
                     parameter_error=self._parameter_error(i1 - 1, m),
                     saturations=int(self.saturations[i0:i1].sum()),
+                    health=self._health(spans, i0, i1),
                     **self._detection(i0, i1, m),
                 )
             )
         return out
+
+    def _health(self, spans: FloatArray, i0: int, i1: int) -> int:
+        """The health events [start, end] [s] that overlap the visit of samples [i0, i1)."""
+        if not spans.size:
+            return 0
+        before = spans[:, 0] < self.t[i1] if i1 < len(self.t) else np.ones(len(spans), dtype=bool)
+        return int(np.count_nonzero(before & (spans[:, 1] > self.t[i0])))
 
     def _detection(self, i0: int, i1: int, mode: int) -> dict[str, float]:
         """The visit's detection delay [s] (until the controller first used the true mode; inf if never) and the

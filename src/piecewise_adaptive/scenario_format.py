@@ -19,7 +19,7 @@ from piecewise_adaptive.errors import ScenarioError, UnknownNameError
 from piecewise_adaptive.modes import Mode, PeriodicSchedule, Schedule, SwitchTable
 from piecewise_adaptive.reference import Reference, from_table, schedule_of
 from piecewise_adaptive.robot import Robot
-from piecewise_adaptive.simulation.settings import SimulationSettings
+from piecewise_adaptive.simulation.settings import HealthSettings, SimulationSettings
 
 TOP = ("name", "description", "robot", "modes", "schedule", "reference", "initial", "controller", "simulation",
        "detection")
@@ -41,6 +41,7 @@ CONTROLLER = (
 MODE_GAINS = {"K0": "k0", "K1": "k1", "Lambda": "lam", "KD": "kd", "KD_bandwidth": "kd_bandwidth", "gamma": "gamma"}
 ESTIMATE = ("source", "scale")
 SIMULATION = tuple(f.name for f in dataclasses.fields(SimulationSettings))
+HEALTH = tuple(f.name for f in dataclasses.fields(HealthSettings))
 
 
 def table(data: object, where: str, keys: Sequence[str], required: Sequence[str] = ()) -> Mapping[str, Any]:
@@ -80,9 +81,12 @@ def parse(data: Mapping[str, Any], base: Path) -> dict[str, Any]:
 
 
 def parse_simulation(data: object) -> SimulationSettings:
-    """[simulation]: the keys are the fields of SimulationSettings; lists become tuples."""
+    """[simulation]: the keys are the fields of SimulationSettings; lists become tuples; ``[simulation.health]``
+    the fields of HealthSettings."""
     sim = table(data, "[simulation]", SIMULATION, ("duration",))
     values: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in sim.items()}
+    if "health" in sim:
+        values["health"] = HealthSettings(**table(sim["health"], "[simulation.health]", HEALTH))
     return SimulationSettings(**values)
 
 

@@ -32,8 +32,9 @@ from piecewise_adaptive.modes import Mode, Schedule, Segment
 from piecewise_adaptive.reference import Reference
 from piecewise_adaptive.result import Result
 from piecewise_adaptive.robot import Robot
+from piecewise_adaptive.simulation.health import HealthMonitor
 from piecewise_adaptive.simulation.integrators import DormandPrince, StepSizeError, rk4_step
-from piecewise_adaptive.simulation.recording import Log, Progress, StateNames, check_state, run_info
+from piecewise_adaptive.simulation.recording import Log, LogHealth, Progress, StateNames, check_state, run_info
 from piecewise_adaptive.simulation.settings import SimulationSettings
 from piecewise_adaptive.simulation.step_check import check_step
 
@@ -67,8 +68,9 @@ def simulate(
     last = names.index(segments[-1].mode)
     controller.begin_segment(last)
     run.log.record(settings.duration, x, last)
+    run.health.feed()
     run.bar.close()
-    info = run_info(modes, controller, settings, name)
+    info = run_info(modes, controller, settings, name, run.health.monitor.events)
     return run.log.result(names, modes[0].robot.parameter_names(), run.theta_true, info, reference)
 
 
@@ -93,6 +95,8 @@ class _Run:
         self.log = Log(max(rows, fixed_steps // settings.log_every + 2), self.n, controller)
         self.bar = Progress(max(1, round(settings.duration * 1000)), name, progress)  # in ms of simulated time
         self.state_names = StateNames(robot.joint_names, robot.parameter_names() if controller.n_state else [])
+        monitor = HealthMonitor.of_robot(settings.health, robot, self.names, estimates=bool(controller.n_state))
+        self.health = LogHealth(monitor, self.log, reference, self.interval)  # no torque limits in this loop
         self.done_steps = 0
         self.next_output = 0  # index of the next output time k · interval (rk45)
         self.integrator: DormandPrince | None = None
@@ -132,6 +136,7 @@ class _Run:
             self.controller.observe(x[:n], x[n : 2 * n], x[2 * n :], h)
             self.done_steps += 1
             check_state(x, n, t + h, seg.mode, settings.max_speed, self.state_names)
+            self.health.poll()
         return x
 
     # ------------------------------------------------------------------ error control
@@ -158,6 +163,7 @@ class _Run:
             self._log_until(solver, seg, mode, rhs, t, h, x_old, x_new, include_start=False)
             self.bar.update(round((t + h) * 1000))
             check_state(x_new, n, t + h, seg.mode, settings.max_speed, self.state_names)
+            self.health.poll()
             learnt = self.controller.observe(x_new[:n], x_new[n : 2 * n], z, h)  # then f(x_new) is stale
             return x_new if learnt or not np.array_equal(z, before) else None
 

@@ -31,12 +31,13 @@ from numpy.typing import NDArray
 from piecewise_adaptive import mjcf_parts
 from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.errors import ConfigError
-from piecewise_adaptive.modes import Mode
+from piecewise_adaptive.modes import Mode, SwitchTable
 from piecewise_adaptive.realtime import RealtimeController
 from piecewise_adaptive.result import Result
 from piecewise_adaptive.robot import Robot
 from piecewise_adaptive.simulation.recording import Log, Progress, StateNames, check_state, run_info
-from piecewise_adaptive.simulation.settings import SimulationSettings
+from piecewise_adaptive.simulation.settings import HealthSettings, SimulationSettings
+from piecewise_adaptive.simulation.step_check import check_step
 
 if TYPE_CHECKING:
     from mujoco import MjModel, MjsActuator, MjSpec
@@ -242,12 +243,20 @@ def simulate_on_mujoco(
     controller: RealtimeController, q0: FloatArray, v0: FloatArray, duration: float, control_rate: float = 1000.0,
     *, log_every: int = 5,
     max_speed: float = 1e4, name: str = "mujoco", progress: bool = False, mjcf: str | Path | None = None,
+    health: HealthSettings | None = None,
 ) -> Result:
     """The closed loop on MuJoCo's plant: at each sample the controller's ``step`` reads MuJoCo's q, q̇ and the
     active mode (``schedule_modes[k]`` from ``switch_times[k]`` on, the first at 0), MuJoCo steps once. The plant
-    is built from ``mjcf`` if given, else from the robot's own file (see ``MujocoPlant``)."""
+    is built from ``mjcf`` if given, else from the robot's own file (see ``MujocoPlant``). Before the run, the
+    step check (``step_check``: ConfigError where the rate cannot follow the law); during it, the controller's
+    health monitor, started afresh with ``health`` (None: the controller's thresholds), its events in the record."""
     names = [m.name for m in modes]
     period = 1.0 / control_rate
+    if controller.reference is None:
+        raise ConfigError("simulate_on_mujoco", "a controller without a reference", "a scenario's controller")
+    schedule = SwitchTable(list(zip(switch_times, schedule_modes, strict=True)))
+    check_step(modes, schedule, controller.reference, controller.law, _settings(duration, period, log_every))
+    controller.set_health(health)
     plant = MujocoPlant(robot, modes, period, mjcf)
     plant.reset(q0, v0)
     samples = math.floor(duration * control_rate + 1e-9)
@@ -276,9 +285,7 @@ def simulate_on_mujoco(
         check_state(x, n, t + period, names[mode], max_speed, state_names)
         bar.update(k + 1)
     bar.close()
-    info = run_info(modes, law, _settings(duration, period, log_every), name)
-    if controller.reference is None:
-        raise ConfigError("simulate_on_mujoco", "a controller without a reference", "a scenario's controller")
+    info = run_info(modes, law, _settings(duration, period, log_every), name, controller.health.events)
     return log.result(names, robot.parameter_names(), np.array([m.robot.parameters() for m in modes]), info,
                       controller.reference)
 

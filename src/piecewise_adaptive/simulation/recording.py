@@ -1,4 +1,5 @@
-"""What both simulators share: the log of a run, its progress bar, the state check and the run's record."""
+"""What the simulators share: the log of a run, its health watched from the log, its progress bar, the state check
+and the run's record."""
 
 from __future__ import annotations
 
@@ -13,19 +14,21 @@ from piecewise_adaptive.controllers.base import Controller, LoopState, Trace
 from piecewise_adaptive.errors import DivergenceError
 from piecewise_adaptive.modes import Mode
 from piecewise_adaptive.reference import Reference
-from piecewise_adaptive.result import Result, RobotRecord, RunInfo
+from piecewise_adaptive.result import HealthEvent, Result, RobotRecord, RunInfo
+from piecewise_adaptive.simulation.health import HealthMonitor
 from piecewise_adaptive.simulation.mode_map import ModeMap
 from piecewise_adaptive.simulation.settings import SimulationSettings
 
 
-def run_info(modes: Sequence[Mode], controller: Controller, settings: SimulationSettings, name: str) -> RunInfo:
-    """The typed record of a run: what the viewer and the reports need to know about it."""
+def run_info(modes: Sequence[Mode], controller: Controller, settings: SimulationSettings, name: str,
+             health: Sequence[HealthEvent] = ()) -> RunInfo:
+    """The typed record of a run: what the viewer and the reports need to know about it, and what failed."""
     robot = modes[0].robot
     return RunInfo(
         name=name, controller=controller.kind, control=settings.control, dt=settings.dt,
         duration=settings.duration,
         robot=RobotRecord(robot.name, robot.urdf_xml, robot.package_dirs, tuple(robot.locked_joints.items())),
-        payloads=tuple((m.name, m.robot.payloads) for m in modes),
+        payloads=tuple((m.name, m.robot.payloads) for m in modes), health=tuple(health),
     )
 
 
@@ -82,6 +85,37 @@ class Progress:
     def close(self) -> None:
         if self._bar is not None:
             self._bar.close()
+
+
+class LogHealth:
+    """A run's health monitor fed from its log once per window: each row weighs ``interval`` [s] and stands for
+    ``per_row`` control samples; q_d comes from ``reference`` at the rows' times, τ from the log where it has it
+    (``clipping``: the clipped samples counted)."""
+
+    def __init__(self, monitor: HealthMonitor, log: Log, reference: Reference, interval: float, per_row: int = 1,
+                 *, clipping: bool = False) -> None:
+        self.monitor, self.log, self.reference = monitor, log, reference
+        self.interval, self.per_row, self.clipping = interval, per_row, clipping
+        self.fed = 0
+
+    def poll(self) -> None:
+        """Feed the rows logged since the last feed once they reach the end of the monitor's window (else nothing)."""
+        i = self.log.i
+        if i > self.fed and self.log.t[i - 1] >= self.monitor.due and self.monitor.enabled:
+            self.feed()
+
+    def feed(self) -> None:
+        """Feed every row logged since the last feed (a window they do not end waits for the next)."""
+        log, a, b = self.log, self.fed, self.log.i
+        if b <= a or not self.monitor.enabled:
+            return
+        t = log.t[a:b]
+        q_des = self.reference.evaluate_many(t)[0]
+        theta = None if log.theta is None else log.theta[a:b]
+        tau = log.tau[a:b] if self.clipping else None
+        self.fed = b
+        self.monitor.rows(t, log.q[a:b], q_des, log.saturations[a:b], tau, theta, log.mode[a:b], self.interval,
+                          self.per_row)
 
 
 class Log:

@@ -31,9 +31,10 @@ from piecewise_adaptive.realtime import RealtimeController
 from piecewise_adaptive.reference import Reference
 from piecewise_adaptive.result import Result
 from piecewise_adaptive.robot import Robot
+from piecewise_adaptive.simulation.health import HealthMonitor
 from piecewise_adaptive.simulation.mode_map import ModeMap
-from piecewise_adaptive.simulation.recording import Log, Progress, StateNames, check_state, run_info
-from piecewise_adaptive.simulation.settings import SimulationSettings
+from piecewise_adaptive.simulation.recording import Log, LogHealth, Progress, StateNames, check_state, run_info
+from piecewise_adaptive.simulation.settings import HealthSettings, SimulationSettings
 from piecewise_adaptive.simulation.step_check import check_step
 
 
@@ -85,10 +86,14 @@ def simulate_sampled(
     limits = torque_limits(modes[0].robot, settings.torque_limit)
     viscous, coulomb = settings.plant_friction(n)
     rng = np.random.default_rng(settings.seed)
-    loop = RealtimeController(controller, _Grid(reference, period), mode_map.controller, torque_limit=limits)
+    grid = _Grid(reference, period)
+    loop = RealtimeController(controller, grid, mode_map.controller, torque_limit=limits,
+                              health=HealthSettings(enabled=False))  # watched here, from the log
     log = Log(samples // settings.log_every + 2, n, controller)
     bar = Progress(samples, name, progress)
     robot = modes[0].robot
+    monitor = HealthMonitor.of_robot(settings.health, robot, names, limits, estimates=bool(controller.n_state))
+    health = LogHealth(monitor, log, grid, period * settings.log_every, settings.log_every, clipping=True)
     state_names = StateNames(robot.joint_names, robot.parameter_names() if controller.n_state else [])
     previous: tuple[FloatArray, FloatArray] | None = None
     a_plant = np.zeros(n)
@@ -118,6 +123,7 @@ def simulate_sampled(
             if done:
                 k += done
                 bar.update(k)
+                health.poll()
                 if status == 2:  # a joint too fast in the last sample done: stop with the state there
                     check_state(np.concatenate([q, v, loop.estimate]), n, (k - 1) * period + period, names[mode],
                                 settings.max_speed, state_names)
@@ -141,6 +147,7 @@ def simulate_sampled(
         if k % settings.log_every == 0 or k == samples:
             log.record(t, np.concatenate([q, v, loop.estimate]), mode, tau, saturated_since_log, loop.mode_used)
             saturated_since_log = 0
+            health.poll()
         if k == samples:
             break
         # the plant over one period, torque held, split exactly at a switch inside it
@@ -157,8 +164,9 @@ def simulate_sampled(
                         state_names)
         k += 1
         bar.update(k)
+    health.feed()
     bar.close()
-    info = run_info(modes, controller, settings, name)
+    info = run_info(modes, controller, settings, name, monitor.events)
     return log.result(names, modes[0].robot.parameter_names(), theta_true, info, reference, mode_map)
 
 

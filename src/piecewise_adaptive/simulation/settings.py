@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Literal, get_args
 
 import numpy as np
 
@@ -21,6 +22,51 @@ from piecewise_adaptive.errors import ConfigError, UnknownNameError
 #: the longest log a run keeps (samples): beyond it the arrays alone take tens of gigabytes
 MAX_LOG_SAMPLES = 10_000_000
 
+OnFailure = Literal["warn", "stop"]
+ON_FAILURE: tuple[str, ...] = get_args(OnFailure)
+
+
+@dataclass(frozen=True)
+class HealthSettings:
+    """When a loop is failing, and what then: the health monitor's thresholds (``[simulation.health]``).
+
+    The monitor judges the loop every ``window`` [s] of control steps. Tracking: a joint's RMS error over a window
+    beyond ``error_bound`` [rad or m] if given, else beyond max(``error_floor``, min(``error_factor`` × the RMS
+    of ‖q − q_d‖ over the first window, ``reference_share`` × the span of that joint's q_d so far)), judged from
+    the second window on. Clipping: torques clipped on more than ``clip_share`` of a window's samples. Estimate:
+    ‖θ̂‖ beyond ``drift`` × its first value, or non-finite. Range: a joint past its position limits by more than
+    ``range_margin`` [rad or m]. ``on_failure`` "warn" (HealthWarning, once per kind and run) or "stop"
+    (HealthError); every onset is kept in the run's record. ``enabled = false`` turns the monitor off.
+    """
+
+    enabled: bool = True
+    on_failure: OnFailure = "warn"
+    window: float = 1.0
+    error_bound: float | None = None
+    error_factor: float = 10.0
+    error_floor: float = 0.1
+    reference_share: float = 0.5
+    clip_share: float = 0.2
+    drift: float = 1e3
+    range_margin: float = 0.1
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.enabled, bool):
+            raise ConfigError("simulation health enabled", self.enabled, "true or false")
+        _checks.choice(self.on_failure, ON_FAILURE, "simulation health on_failure")
+        _checks.positive(self.window, "simulation health window [s]")
+        if self.error_bound is not None:
+            _checks.positive(self.error_bound, "simulation health error_bound [rad or m]")
+        _checks.positive(self.error_factor, "simulation health error_factor [-]")
+        _checks.nonnegative(self.error_floor, "simulation health error_floor [rad or m]")
+        _checks.positive(self.reference_share, "simulation health reference_share [-]")
+        share = _checks.nonnegative(self.clip_share, "simulation health clip_share [-]")
+        if share >= 1.0:
+            raise ConfigError("simulation health clip_share [-]", self.clip_share, "a share in [0, 1)")
+        if _checks.positive(self.drift, "simulation health drift [-]") <= 1.0:
+            raise ConfigError("simulation health drift [-]", self.drift, "a factor > 1")
+        _checks.nonnegative(self.range_margin, "simulation health range_margin [rad or m]")
+
 
 @dataclass(frozen=True)
 class SimulationSettings:
@@ -35,6 +81,7 @@ class SimulationSettings:
     friction in the plant only (numbers or one per joint; Coulomb with ``integrator = "rk4"`` or the sampled loop,
     since error control cannot follow its jumps), and Gaussian noise of standard deviation
     ``acceleration_noise`` [rad/s²] on the q̈ the controller reads (drawn once per step, ``seed``).
+    ``health``: when the run is failing, and whether it then warns or stops (HealthSettings).
     """
 
     duration: float
@@ -57,8 +104,11 @@ class SimulationSettings:
     atol: float = 1e-8
     max_step: float = 0.02
     min_step: float = 1e-9
+    health: HealthSettings = field(default_factory=HealthSettings)
 
     def __post_init__(self) -> None:
+        if not isinstance(self.health, HealthSettings):
+            raise ConfigError("simulation health", self.health, "a HealthSettings")
         _checks.choice(self.control, CONTROL_MODES, "simulation control")
         _checks.choice(self.integrator, INTEGRATORS, "simulation integrator")
         for key in ("rtol", "atol", "max_step", "min_step"):

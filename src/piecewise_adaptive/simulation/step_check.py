@@ -14,10 +14,12 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.controllers.base import Controller
 from piecewise_adaptive.errors import ConfigError
 from piecewise_adaptive.modes import Mode, Schedule
 from piecewise_adaptive.reference import Reference
+from piecewise_adaptive.robot import Robot
 from piecewise_adaptive.simulation.mode_map import ModeMap
 from piecewise_adaptive.simulation.settings import SimulationSettings
 
@@ -38,12 +40,20 @@ def fastest_rate(
         index = names.index(name)
         robot = modes[index].robot
         for qk in q:
-            rate, gain = controller.fastest_rate(mode_map.controller_index(index), robot.mass_matrix(qk))
+            rate, gain, _ = rate_at(controller, mode_map.controller_index(index), robot, qk)
             if rate > best[0]:
-                if "#" in gain:
-                    gain = f"{gain.split(' #')[0]} (K_D/D on joint {robot.joint_names[int(gain.split('#')[1])]!r})"
                 best = (rate, name, gain)
     return best
+
+
+def rate_at(controller: Controller, mode: int, robot: Robot, q: FloatArray) -> tuple[float, str, str]:
+    """(rate [1/s], the gain that sets it, the joint it acts on or "") of the controller's ``mode`` on ``robot``'s
+    inertia at q [rad]: what a loop's period must resolve (a loop that learns its period checks it as it runs)."""
+    rate, gain = controller.fastest_rate(mode, robot.mass_matrix(q))
+    if "#" not in gain:
+        return rate, gain, ""
+    joint = robot.joint_names[int(gain.split("#")[1])]
+    return rate, f"{gain.split(' #')[0]} (K_D/D on joint {joint!r})", joint
 
 
 def _round(x: float, up: bool) -> float:
