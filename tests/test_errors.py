@@ -63,3 +63,17 @@ def test_a_sweep_run_refused_in_a_worker_raises_our_error_in_the_caller() -> Non
            "reference": {"kind": "sinusoid"}, "simulation": {"duration": 0.01, "dt": 0.5}}
     with pytest.raises(pa.ConfigError, match=r"simulation dt \[s\]: got 0.5"):
         pa.sweep([bad, bad], n_jobs=2)
+
+
+def test_the_health_monitors_error_and_warning() -> None:
+    """HealthError is a stop like the others (t, mode) and says what failed, on which joint, at which value; it
+    pickles whole. HealthWarning is a UserWarning (the suite errors on RuntimeWarning only) and one of ours."""
+    stop = pa.HealthError(2.0, "part", "clipping", "joint2", 0.92, "health: torque clipped at t = 2 s ...")
+    assert isinstance(stop, pa.SimulationError)
+    assert (stop.t, stop.mode, stop.what, stop.joint, stop.value) == (2.0, "part", "clipping", "joint2", 0.92)
+    assert str(stop).startswith("simulation stopped at t = 2 s in mode 'part': health: torque clipped")
+    back = pickle.loads(pickle.dumps(stop))  # noqa: S301 (our own bytes)
+    assert back.__dict__ == stop.__dict__
+    assert issubclass(pa.HealthWarning, UserWarning)
+    assert issubclass(pa.HealthWarning, pa.PiecewiseAdaptiveError)
+    assert not issubclass(pa.HealthWarning, RuntimeWarning)

@@ -83,3 +83,24 @@ def test_a_saved_run_records_each_modes_payload_whole(tmp_path: Path) -> None:
         rebuilt = rebuilt.with_payload(p.mass, p.com, np.reshape(p.inertia, (3, 3)), p.frame)
     np.testing.assert_array_equal(rebuilt.parameters(), loaded.theta_true[1])
     assert not np.array_equal(part.parameters(), arm.with_payload(0.7, [0.01, 0.0, 0.02]).parameters())
+
+
+def test_health_events_are_counted_per_visit_and_saved(tmp_path: Path) -> None:
+    """A failure lasting from 0.5 s to 2.5 s overlaps visits 1-3 (a, b, a: 1 s each); one at 3.5 s the fourth; the
+    events go through a save; a file written before the health record loads with none."""
+    synthetic = _synthetic()
+    events = (pa.HealthEvent("tracking", 1.5, "b", "j2", 0.3, 0.1, "health: ...", 0.5, 2.5, 2),
+              pa.HealthEvent("clipping", 3.5, "b", "j1", 0.4, 0.2, "", 3.4, 3.5, 1))
+    result = pa.Result(**{**vars(synthetic), "info": pa.RunInfo(name="x", health=events)})
+    assert [v.health for v in result.visits()] == [1, 1, 1, 1]
+    assert str(result.visits()).splitlines()[0].split()[-1] == "health"
+    assert "health" not in str(synthetic.visits())  # the column only where a failure was seen
+    back = pa.Result.load(result.save(tmp_path / "run.npz"))
+    assert back.info.health == events
+    assert [v.health for v in back.visits()] == [1, 1, 1, 1]
+    old = result.info.to_dict()
+    del old["health"]
+    assert pa.RunInfo.from_dict(old).health == ()
+    brief = {k: v for k, v in vars(events[0]).items() if k not in ("message", "start", "end", "windows")}
+    assert pa.RunInfo.from_dict({"health": [brief]}).health[0] == pa.HealthEvent(
+        "tracking", 1.5, "b", "j2", 0.3, 0.1, "", 1.5, 1.5, 1)

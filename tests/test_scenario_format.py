@@ -225,3 +225,18 @@ def test_a_huge_initial_estimate_fails_as_ours_or_runs() -> None:
         warnings.simplefilter("ignore", RuntimeWarning)
         result = _build_and_start(data)
     assert np.isfinite(result.q).all()
+
+
+def test_the_health_table_is_read_and_checked() -> None:
+    """[simulation.health]: the keys of HealthSettings (the defaults for the keys left out); an unknown key, a
+    value out of range or a health that is not a table is refused naming it."""
+    toml = tomllib.loads((SCENARIO_DIR / "thesis_case1_adaptive.toml").read_text() +
+                         '\n[simulation.health]\non_failure = "stop"\nerror_bound = 0.3\n')
+    health = pa.Scenario.from_dict(toml).simulation.health
+    assert health == pa.HealthSettings(on_failure="stop", error_bound=0.3)
+    for value, error, match in (({"on_failure": "halt"}, pa.UnknownNameError, "'stop', 'warn'"),
+                                ({"clip_share": 2.0}, pa.ConfigError, "clip_share"),
+                                ({"window_s": 1.0}, pa.ScenarioError, r"\[simulation.health\]: unknown key 'window_s'"),
+                                ("stop", pa.ScenarioError, r"\[simulation.health\]: expected a table")):
+        with pytest.raises(error, match=match):
+            pa.Scenario.from_dict(_with(["simulation", "health"], value))

@@ -58,3 +58,33 @@ def test_progress_is_silent_when_disabled(capsys: pytest.CaptureFixture[str]) ->
     bar.update(10)
     bar.close()
     assert "loud" in capsys.readouterr().err
+
+
+def test_the_log_feeds_the_health_monitor_a_window_at_a_time() -> None:
+    """LogHealth reads nothing until the log reaches the end of the monitor's window, then every row up to it (q_d
+    from the reference at the rows); run_info keeps what the monitor saw."""
+    from piecewise_adaptive.simulation.health import HealthMonitor  # noqa: PLC0415
+    from piecewise_adaptive.simulation.recording import LogHealth  # noqa: PLC0415
+
+    sc = pa.load_scenario("thesis_case1_nominal")
+    law = sc.build_controller()
+    log = Log(2001, 2, law)
+    monitor = HealthMonitor.of_robot(pa.HealthSettings(error_bound=0.05), sc.robot, sc.mode_names, estimates=False)
+    watch = LogHealth(monitor, log, sc.reference, 1e-3)
+    fed = []
+
+    def run() -> None:
+        for k in range(2001):
+            t = k * 1e-3
+            q_des = sc.reference.evaluate(t)[0]
+            off = np.array([0.0, 0.1 if t > 1.0 else 0.0])
+            log.record(t, np.concatenate([q_des + off, np.zeros(2)]), 0)
+            watch.poll()
+            fed.append(watch.fed)
+
+    with pytest.warns(pa.HealthWarning, match="joint 'joint2' tracked with an RMS error of 0.0999 rad"):
+        run()
+    assert sorted(set(fed)) == [1, 1001, 2001]  # row 0 (the window starts), then a window at a time
+    assert [(e.kind, e.t, e.joint) for e in monitor.events] == [("tracking", 2.0, sc.robot.joint_names[1])]
+    info = run_info(sc.modes, law, sc.simulation, "x", monitor.events)
+    assert info.health == tuple(monitor.events)

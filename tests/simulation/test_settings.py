@@ -34,3 +34,26 @@ def test_plant_friction_per_joint() -> None:
                                              integrator="rk4").plant_friction(2)
     assert np.array_equal(viscous, [0.5, 0.5])
     assert np.array_equal(coulomb, [0.1, 0.2])
+
+
+@pytest.mark.parametrize(
+    ("changes", "error", "match"),
+    [
+        ({"on_failure": "halt"}, pa.UnknownNameError, "'stop', 'warn'"),
+        ({"window": -1.0}, pa.ConfigError, r"health window \[s\]"),
+        ({"error_bound": 0.0}, pa.ConfigError, "error_bound"),
+        ({"clip_share": 1.5}, pa.ConfigError, r"a share in \[0, 1\)"),
+        ({"drift": 0.5}, pa.ConfigError, "a factor > 1"),
+        ({"range_margin": -0.1}, pa.ConfigError, "range_margin"),
+        ({"enabled": "yes"}, pa.ConfigError, "true or false"),
+    ],
+)
+def test_bad_health_settings(changes: dict[str, object], error: type[Exception], match: str) -> None:
+    with pytest.raises(error, match=match):
+        pa.HealthSettings(**changes)  # type: ignore[arg-type]
+
+
+def test_health_settings_are_part_of_the_simulations() -> None:
+    assert pa.SimulationSettings(duration=1.0).health == pa.HealthSettings()
+    stop = pa.HealthSettings(on_failure="stop", error_bound=0.2)
+    assert pa.SimulationSettings(duration=1.0, health=stop).health is stop

@@ -63,3 +63,17 @@ def test_with_error_control_a_stiff_loop_runs_with_a_warning(tmp_path: Path) -> 
     with pytest.warns(UserWarning, match=r"rate of .* 1/s \(set by KD \(K_D/D on joint 'joint7'\)\): rk45 will take"):
         result = stiff.run()
     assert result.t[-1] == pytest.approx(0.02)
+
+
+def test_the_rate_at_a_pose_names_the_joint_its_gain_acts_on(tmp_path: Path) -> None:
+    """What a loop that learns its period as it runs checks (RealtimeController): K_D = 10 N·m·s/rad on a 50 g
+    wrist is the fastest rate, on joint 7; computed torque's K0, K1 act on no joint of their own."""
+    from piecewise_adaptive.simulation.step_check import rate_at  # noqa: PLC0415
+
+    sc = _scenario(tmp_path, KD=10.0)
+    rate, gain, joint = rate_at(sc.build_controller(), 0, sc.robot, sc.q0)
+    assert (gain, joint) == ("KD (K_D/D on joint 'joint7')", "joint7")
+    assert rate > 1e3
+    nominal = sc.replace(controller=pa.ControllerSettings(kind="mode_bank", k0=400.0, k1=40.0))
+    rate, gain, joint = rate_at(nominal.build_controller(), 0, sc.robot, sc.q0)
+    assert (rate, gain, joint) == (pytest.approx(20.0), "K0 and K1", "")  # a double pole at 20 1/s

@@ -4,7 +4,7 @@ A ``HealthMonitor`` judges the loop once per ``window`` [s] of control steps (``
 tracking error against a bound set from the run itself, the share of samples whose torque was clipped, the norm of
 the estimate against its first value, each joint's extremes against its position limits, and (a loop whose period
 is known only once it runs) whether the period resolves the closed loop's fastest rate. Between two judgements a
-step costs eight in-place operations on vectors over the joints: no allocation, no Python loop over joints; a
+step costs seven in-place operations on vectors over the joints: no allocation, no Python loop over joints; a
 judgement allocates a few vectors once per window. The onset of a failure (a kind failing in a window after one in
 which it did not) is an event: kept in ``events``, warned of once per kind (HealthWarning), or with
 ``on_failure = "stop"`` raised as HealthError before the monitor changes anything.
@@ -66,11 +66,11 @@ class HealthMonitor:
         self._limit = np.full(n, np.inf) if torque_limit is None else np.broadcast_to(
             np.asarray(torque_limit, dtype=float), (n,)).copy()
         self._e, self._abs, self._at = np.zeros(n), np.zeros(n), np.zeros(n, dtype=bool)
-        self._acc = np.zeros(n)  # Σ e² h over the window [rad² s]
+        self._acc = np.zeros(n)  # Σ e² over the window's terms (its steps, or its log's rows) [rad²]
         self._clips = np.zeros(n)  # samples of the window clipped, per joint
         self._qmax, self._qmin = np.full(n, -np.inf), np.full(n, np.inf)  # the window's extremes of q
         self._dmax, self._dmin = np.full(n, -np.inf), np.full(n, np.inf)  # the run's extremes of q_d
-        self._time, self._samples, self._clipped = 0.0, 0, 0
+        self._time, self._samples, self._clipped, self._terms = 0.0, 0, 0, 0
         self._rms0: float | None = None  # RMS ‖q − q_d‖ over the first window [rad]
         self._theta0: FloatArray | None = None
         self._norm0 = 0.0
@@ -90,7 +90,7 @@ class HealthMonitor:
         n, zeros = len(self.joints), np.zeros(len(self.joints))
         saved, self._rms0 = self._rms0, 1.0
         try:
-            self._judge(0.0, 0, zeros, 1.0, 1, 0, zeros, zeros, zeros, zeros, zeros, None, zeros)
+            self._judge(0.0, 0, zeros, 1, 1.0, 1, 0, zeros, zeros, zeros, zeros, zeros, None, zeros)
             if self.rate is not None and n:
                 self.rate(0, zeros)
         finally:
@@ -125,7 +125,6 @@ class HealthMonitor:
         e = self._e
         np.subtract(q, q_des, out=e)
         np.multiply(e, e, out=e)
-        np.multiply(e, h, out=e)
         if self._time + h < self._edge:  # within the window: accumulate in place
             if self._theta0 is None and theta is not None:
                 self._first_estimate(theta)
@@ -136,6 +135,7 @@ class HealthMonitor:
             np.minimum(self._dmin, q_des, out=self._dmin)
             self._time += h
             self._samples += 1
+            self._terms += 1
             if saturated:
                 self._clipped += 1
                 np.abs(tau, out=self._abs)
@@ -145,10 +145,10 @@ class HealthMonitor:
         # the step that closes the window, judged on copies: a stop leaves the monitor as it was
         clips = self._clips + (np.abs(tau) >= self._limit) if saturated else self._clips
         dmax, dmin = np.maximum(self._dmax, q_des), np.minimum(self._dmin, q_des)
-        found = self._judge(t, mode, self._acc + e, self._time + h, self._samples + 1,
+        found = self._judge(t, mode, self._acc + e, self._terms + 1, self._time + h, self._samples + 1,
                             self._clipped + int(saturated), clips, np.maximum(self._qmax, q),
                             np.minimum(self._qmin, q), dmax, dmin, theta, q)
-        warn = self._close(found, dmax, dmin, self._acc + e, self._time + h)
+        warn = self._close(found, dmax, dmin, self._acc + e, self._terms + 1)
         if self._theta0 is None and theta is not None:
             self._first_estimate(theta)
         return warn
@@ -184,9 +184,10 @@ class HealthMonitor:
                 return
             if self._samples:  # else a window without a row (a gap in the log): nothing to judge
                 last_mode, last_theta, last_q = self._tail  # the window's last row, maybe of an earlier call
-                found = self._judge(self.due, last_mode, self._acc, self._time, self._samples, self._clipped,
+                found = self._judge(self.due, last_mode, self._acc, self._terms, self._time, self._samples,
+                                    self._clipped,
                                     self._clips, self._qmax, self._qmin, self._dmax, self._dmin, last_theta, last_q)
-                self.warn(self._close(found, self._dmax.copy(), self._dmin.copy(), self._acc, self._time),
+                self.warn(self._close(found, self._dmax.copy(), self._dmin.copy(), self._acc, self._terms),
                           stacklevel=5)
             self.due += self.settings.window
             i = j
@@ -194,7 +195,8 @@ class HealthMonitor:
     def _add_rows(self, q: FloatArray, q_des: FloatArray, clipped: IntArray, tau: FloatArray | None,
                   interval: float, per_row: int) -> None:
         e = q - q_des
-        self._acc += interval * np.einsum("ij,ij->j", e, e)
+        self._acc += np.einsum("ij,ij->j", e, e)
+        self._terms += len(q)
         self._time += interval * len(q)
         self._samples += per_row * len(q)
         self._clipped += int(clipped.sum())
@@ -217,7 +219,7 @@ class HealthMonitor:
         if norm > 0.0:
             self._theta0, self._norm0 = rows.copy(), norm
 
-    def _judge(self, t: float, mode: int, acc: FloatArray, time: float, samples: int, clipped: int,
+    def _judge(self, t: float, mode: int, acc: FloatArray, terms: int, time: float, samples: int, clipped: int,
                clips: FloatArray, qmax: FloatArray, qmin: FloatArray, dmax: FloatArray, dmin: FloatArray,
                theta: FloatArray | None, q: FloatArray) -> list[HealthEvent]:
         """The kinds failing over a window ending at t [s], each on its worst joint."""
@@ -237,7 +239,7 @@ class HealthMonitor:
                   f"past its range [{self._lower[j]:.4g}, {self._upper[j]:.4g}] (range_margin {s.range_margin:g})")
         bound, rule = self._error_bound(dmax, dmin)
         if bound is not None:
-            rms = np.sqrt(acc / time)
+            rms = np.sqrt(acc / terms)
             ratio = rms / bound
             j = int(np.argmax(ratio))
             if not ratio[j] <= 1.0:
@@ -301,20 +303,20 @@ class HealthMonitor:
             return ""
         return self.joints[k // 10] if k < 10 * n else self.joints[(k - 10 * n) % n]
 
-    def _close(self, found: list[HealthEvent], dmax: FloatArray, dmin: FloatArray, acc: FloatArray, time: float
+    def _close(self, found: list[HealthEvent], dmax: FloatArray, dmin: FloatArray, acc: FloatArray, terms: int
                ) -> tuple[HealthEvent, ...]:
         """Stop on a failure (HealthError, nothing changed) or commit the window: onsets recorded, the window reset;
         the events to warn of (each kind's first)."""
         if found and self.settings.on_failure == "stop":
             first = found[0]
             raise HealthError(first.t, first.mode, first.kind, first.joint, first.value, first.message)
-        if self._rms0 is None and time > 0.0:
-            self._rms0 = math.sqrt(float(acc.sum()) / time)
+        if self._rms0 is None and terms:
+            self._rms0 = math.sqrt(float(acc.sum()) / terms)
         self._dmax[:], self._dmin[:] = dmax, dmin
         self._acc[:] = 0.0
         self._clips[:] = 0.0
         self._qmax[:], self._qmin[:] = -np.inf, np.inf
-        self._time, self._samples, self._clipped = 0.0, 0, 0
+        self._time, self._samples, self._clipped, self._terms = 0.0, 0, 0, 0
         self.windows += 1
         onsets = [e for e in found if e.kind not in self._failing]
         failing = {}
