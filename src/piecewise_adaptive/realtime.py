@@ -15,6 +15,7 @@ changed) that ends a failing window; on the first window it also checks that the
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import TYPE_CHECKING
 
@@ -97,7 +98,7 @@ class RealtimeController:
         robot, p, law = self._robot, self._p, self.law
         if robot is not None and robot.nv == self.n:
             monitor = HealthMonitor.of_robot(chosen, robot, self.mode_names, self.limit,
-                                             rate=lambda mode, q: _rate_at(law, mode, robot, q))
+                                             rate=functools.partial(_rate_at, law, robot))  # picklable
             if len(monitor.parameters) != p:
                 monitor.parameters = [f"#{k}" for k in range(p)]
         else:
@@ -324,7 +325,7 @@ class RealtimeController:
 _F64 = np.dtype(np.float64)  # native byte order
 
 
-def _rate_at(law: Controller, mode: int, robot: object, q: FloatArray) -> tuple[float, str, str]:
+def _rate_at(law: Controller, robot: object, mode: int, q: FloatArray) -> tuple[float, str, str]:
     """The law's fastest closed-loop rate in ``mode`` at q, on its own model (``step_check.rate_at``)."""
     from piecewise_adaptive.simulation.step_check import rate_at  # noqa: PLC0415 (simulation imports this module)
 
