@@ -31,7 +31,7 @@ def true_robot(arm: pa.Robot, mode: str) -> pa.Robot:
     return arm if payload is None else arm.with_payload(payload[0], payload[1])
 
 
-def recorded(robot: pa.Robot, duration: float, seed: int, *, repeats: float = 0.05) -> JointLog:
+def recorded(robot: pa.Robot, duration: float, seed: int, *, repeats: float = 0.05, ramp: bool = False) -> JointLog:
     """What a 1 kHz recorder writes of ``robot`` following an exciting motion exactly: τ its inverse dynamics
     (friction included), then noise on q, v, τ, v late by ``LAG`` ticks, ``repeats`` of the samples read twice (q,
     v repeated, t advancing), stamps jittering by up to half a tick."""
@@ -40,6 +40,9 @@ def recorded(robot: pa.Robot, duration: float, seed: int, *, repeats: float = 0.
     n = round(duration / PERIOD) + 1
     t = np.arange(n) * PERIOD
     q, v, a = reference.evaluate_many(t)
+    if ramp:  # the first joint turns one way only: q̇ 0.15 ± 0.03 rad/s, never reversing
+        q[:, 0], v[:, 0], a[:, 0] = 0.15 * t + 0.05 * np.sin(0.6 * t), 0.15 + 0.03 * np.cos(0.6 * t), \
+            -0.018 * np.sin(0.6 * t)
     tau = np.array([robot.regressor(q[k], v[k], a[k]) @ robot.parameters() for k in range(n)])
     v_late = np.concatenate([np.repeat(v[:1], LAG, axis=0), v[:-LAG]])
     q_log = q + NOISE_Q * rng.standard_normal(q.shape)
@@ -134,3 +137,21 @@ def test_least_squares_and_the_options(arm: pa.Robot, tmp_path: Path) -> None:
         identify(arm, log, prior=np.zeros(3))
     with pytest.raises(pa.LogError, match="velocity"):
         identify(arm, log, velocity="guessed")  # type: ignore[arg-type]
+
+
+def test_a_joint_that_never_reverses_keeps_its_friction_and_offset_from_the_model(arm: pa.Robot) -> None:
+    """Found by an independent check: a joint that turns one way only makes its Coulomb friction and its torque
+    offset one column (sign q̇ = 1 throughout), which the data cannot split; they went to ±1.8e9 N·m, predicting
+    the log as well and any other motion 1e10 % off. The scalars' prior (the model's value, as wide as the value
+    that alone explains the joint's torque) holds the split: the identified model predicts the validation motion,
+    which reverses, within a few percent, and the pair stays within the torques' scale."""
+    truth = true_robot(arm, "empty")
+    ident = identify(arm, recorded(truth, 12.0, 3, ramp=True))
+    lay = arm.layout
+    assert lay.coulomb is not None
+    torque_scale = float(np.abs(ident.holdout.tau).max())
+    assert abs(ident.theta[lay.coulomb][0]) < torque_scale
+    assert ident.offsets is not None
+    assert abs(ident.offsets[0]) < torque_scale
+    error = validation_error(ident.robot, truth)
+    assert error < 0.05, error

@@ -127,12 +127,16 @@ class ConsistentFit:
 
 def consistent_fit(
     gram: FloatArray, rhs: FloatArray, y2: float, prior: FloatArray, n_bodies: int, nonnegative: IntArray,
-    prior_weight: float, start: FloatArray,
+    prior_weight: float, start: FloatArray, scalars: tuple[IntArray, FloatArray, FloatArray] | None = None,
 ) -> ConsistentFit:
-    """Minimise ½xᵀGx − bᵀx + ½y² + λ Σ_b D(J_b‖J_b⁰) over x with J_b ≻ 0 and x[nonnegative] ≥ 0.
+    """Minimise ½xᵀGx − bᵀx + ½y² + λ Σ_b D(J_b‖J_b⁰) + λ Σ_i ½((x_i − c_i)/s_i)² over x with J_b ≻ 0 and
+    x[nonnegative] ≥ 0.
 
     ``gram`` G = AᵀΣ⁻²A and ``rhs`` b = AᵀΣ⁻²τ of the weighted data, ``y2`` = ‖Σ⁻¹τ‖²; ``prior`` the inertial
-    block of the prior θ⁰ (10 per body, each J⁰ ≻ 0); ``start`` strictly feasible.
+    block of the prior θ⁰ (10 per body, each J⁰ ≻ 0); ``start`` strictly feasible; ``scalars`` = (i, c, s): the
+    scalar parameters' prior (armature, friction, offsets: centre c and width s, a width that leaves the data in
+    charge wherever the data sees the parameter and holds it where it does not, e.g. a Coulomb friction and a torque
+    offset on a joint that never reverses, which the data cannot tell apart).
     """
     if not prior_weight > 0.0 or not np.isfinite(prior_weight):
         raise ConfigError("prior_weight", prior_weight, "a finite number > 0")
@@ -142,12 +146,17 @@ def consistent_fit(
     e = consistency.PSEUDO_BASIS.reshape(10, 16)  # row i: vec ∂J/∂π_i
     grad_trace = (j0_inv.reshape(-1, 16) @ e.T).reshape(-1)  # ∂ tr(J⁰⁻¹J) / ∂π, per body
 
+    s_index, s_centre, s_scale = scalars if scalars is not None else (
+        np.zeros(0, dtype=np.int64), np.zeros(0), np.ones(0))
+    s_curvature = 1.0 / s_scale**2
+
     def terms(x: FloatArray, mu: float, weight: float) -> tuple[float, float, float] | None:
         if not consistency.is_consistent(x[inertial]) or np.any(x[nonnegative] <= 0.0):
             return None
         j = consistency.pseudo_inertias(x[inertial])
         logdet = float(np.sum(np.linalg.slogdet(j)[1]))
         prior_term = -logdet + logdet0 + float(grad_trace @ x[inertial]) - 4.0 * n_bodies
+        prior_term += 0.5 * float(np.sum(s_curvature * (x[s_index] - s_centre) ** 2))
         data = 0.5 * float(x @ gram @ x) - float(rhs @ x) + 0.5 * y2
         return weight * data, prior_weight * prior_term, -mu * float(np.sum(np.log(x[nonnegative])))
 
@@ -168,6 +177,8 @@ def consistent_fit(
             g[inertial] += prior_weight * (grad_trace - (j_inv.reshape(-1, 16) @ e.T).reshape(-1))
             h = weight * gram
             h[inertial, inertial] += prior_weight * linalg.block_diag(*consistency.hessian(x[inertial]))
+            g[s_index] += prior_weight * s_curvature * (x[s_index] - s_centre)
+            h[s_index, s_index] += prior_weight * s_curvature
             xb = x[nonnegative]
             g[nonnegative] -= mu / xb
             h[nonnegative, nonnegative] += mu / xb**2
@@ -182,6 +193,8 @@ def consistent_fit(
                 if trial is not None and sum(trial) <= f0 - 0.25 * t * decrement:
                     break
                 t *= 0.5
+            else:  # no descent left at this weight (rounding): the next stage starts here
+                break
             x = x + t * step
         if weight >= 1.0:
             break

@@ -165,5 +165,15 @@ def _consistent(model: Robot, w: FloatArray, tau: FloatArray, sigma: FloatArray,
     lift = 1e-2 * max(float(np.abs(x0[index]).max()), 1.0)
     start[index] = np.maximum(start[index], lift)
     nb = (lay.inertial.stop - lay.inertial.start) // 10
-    result = consistent_fit(gram, rhs, y2, x0[lay.inertial], nb, index, prior_weight, start)
+    # every scalar (armature, friction, offsets) gets a Gaussian prior at the model's value whose width is the value
+    # that alone would explain its joint's RMS torque: nothing where the data sees the parameter, a hold where it
+    # does not (a Coulomb friction and an offset on a joint that never reverses, the data's own null direction)
+    scalar = np.arange(lay.armature.start, columns)
+    joint = np.argmax(np.abs(w[:, :, scalar]).sum(axis=0), axis=0)  # the joint each diagonal column acts on
+    column_rms = np.sqrt(np.mean(w[:, joint, scalar] ** 2, axis=0))
+    torque_rms = np.sqrt(np.mean(tau**2, axis=0))[joint]
+    width = np.where(column_rms > 0.0, torque_rms / np.where(column_rms > 0.0, column_rms, 1.0), 1.0)
+    width = np.maximum(width, 1e-12 * max(float(width.max()), 1e-300))
+    result = consistent_fit(gram, rhs, y2, x0[lay.inertial], nb, index, prior_weight, start,
+                            (scalar.astype(np.int64), x0[scalar], width))
     return result.x, result.iterations
