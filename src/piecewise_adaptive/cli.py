@@ -79,6 +79,12 @@ def _parser() -> argparse.ArgumentParser:
     ide.add_argument("--least-squares", action="store_true", help="base parameters by WLS, not the consistent fit")
     ide.add_argument("--cutoff", type=float, help="the zero-phase filter's cut-off [Hz] (default: from the spectrum)")
     ide.add_argument("--holdout", type=float, default=0.3, help="fraction at each log's end kept to check the fit")
+    ide.add_argument("--velocity", choices=["derived", "logged"], default="derived",
+                     help="q̇ from the filtered q (default) or the log's own")
+    ide.add_argument("--prior-weight", type=float, default=0.01, help="the model's weight as a prior [fraction of "
+                     "the data] (default 0.01)")
+    ide.add_argument("--max-gap", type=int, default=50, help="longest run of missing ticks filled in (default 50)")
+    ide.add_argument("--topic", help="a bag's sensor_msgs/JointState topic, where it has several")
     ide.add_argument("--bank-out", type=Path, help="save a bank with one slot per mode, and where each came from")
     ide.add_argument("--plots", type=Path, help="folder for each mode's measured-against-predicted figure")
     ide.set_defaults(func=_identify)
@@ -259,6 +265,10 @@ def _identify(args: argparse.Namespace) -> int:
     _check_parent(args.bank_out, "--bank-out")
     if args.plots is not None:
         _check_folder(args.plots, "--plots")
+        try:
+            args.plots.mkdir(parents=True, exist_ok=True)  # before the work: a folder that cannot be made says so now
+        except OSError as error:
+            raise ConfigError("--plots", str(args.plots), f"a folder that can be created ({error.strerror})") from error
     logs: dict[str, Path] = {}
     for entry in args.logs:
         mode, _, path = entry.rpartition("=") if "=" in entry else ("", "", entry)
@@ -276,10 +286,11 @@ def _identify(args: argparse.Namespace) -> int:
     found = {}
     for mode, path in logs.items():
         found[mode] = identify(robot, path, mode=mode, offsets=not args.no_offsets,
-                               consistent=not args.least_squares, cutoff=args.cutoff, holdout=args.holdout)
+                               consistent=not args.least_squares, cutoff=args.cutoff, holdout=args.holdout,
+                               velocity=args.velocity, prior_weight=args.prior_weight, max_gap=args.max_gap,
+                               topic=args.topic)
         print(found[mode].summary())
         if args.plots is not None:
-            args.plots.mkdir(parents=True, exist_ok=True)
             found[mode].figure(args.plots / f"{mode}.png")
             print(f"wrote {args.plots / f'{mode}.png'}")
     if args.bank_out is not None:

@@ -25,6 +25,7 @@ from piecewise_adaptive.identification.log_files import match_joints, read_log
 from piecewise_adaptive.identification.report import Holdout, Identification, holdout_report
 from piecewise_adaptive.identification.signals import Velocity, filtered, zero_phase
 from piecewise_adaptive.identification.ticks import to_ticks
+from piecewise_adaptive.identification.units import check_units
 from piecewise_adaptive.robot import Robot
 
 DEFAULT_HOLDOUT = 0.3  # the last 30 % of the log checks the fit
@@ -46,6 +47,8 @@ def identify(
     velocity: Velocity = "derived",
     holdout: float = DEFAULT_HOLDOUT,
     period: float | None = None,
+    max_gap: int = 50,
+    topic: str | None = None,
 ) -> Identification:
     """Fit ``robot``'s parameters θ to ``log`` (a ``JointLog`` or the path of a CSV, NPZ or ROS 2 bag).
 
@@ -57,16 +60,21 @@ def identify(
     squares on the base parameters, the undetermined combinations taken from the prior. ``cutoff`` [Hz] of the
     zero-phase filter (None: from the spectrum of q); ``velocity``: ``"derived"`` from q or the log's
     ``"logged"`` one; ``holdout``: the fraction at the end of the log kept out of the fit to check it; ``period``
-    [s]: the robot's tick (None: estimated from the log).
+    [s]: the robot's tick (None: estimated from the log); ``max_gap`` [ticks]: the longest run of missing ticks
+    filled in (``to_ticks``); ``topic``: a bag's JointState topic where it has several.
+
+    A log whose positions leave the model's joint ranges, or whose logged velocity disagrees with dq/dt by more than
+    a factor 2 (degrees for radians, milliseconds for seconds, another arm), is refused with a LogError saying so.
     """
     started = time.perf_counter()
     if not isinstance(log, JointLog):
-        log = read_log(log, mode=mode)
+        log = read_log(log, topic=topic, mode=mode)
     _check_options(holdout, prior_weight)
     friction = robot.friction if friction is None else bool(friction)
     model = _with_friction(robot, friction)
     log = match_joints(log, model)
-    ticks = to_ticks(log, period)
+    check_units(log, model)
+    ticks = to_ticks(log, period, max_gap=max_gap)
     sig = filtered(ticks, cutoff, velocity)
     n, p = model.nv, model.n_parameters
     extra = tuple(f"{j}.offset" for j in model.joint_names) if offsets else ()

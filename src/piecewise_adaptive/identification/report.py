@@ -110,12 +110,15 @@ class Identification:
             f"identification of {self.robot.name!r}{'' if self.mode is None else f' in mode {self.mode!r}'} from "
             f"{self.source or 'a log'} ({self.method}, {self.seconds:.1f} s)",
             f"  hold-out torque error {100 * h.overall:.2f} % (raw torque {100 * h.raw:.2f} %; the prior: "
-            f"{100 * self.prior_holdout.overall:.1f} %), last {h.edge:g} s / interior {h.edge_ratio:.2f}",
+            f"{100 * self.prior_holdout.overall:.1f} %), " + (
+                f"error in the last {h.edge:g} s / the interior's {h.edge_ratio:.2f}" if np.isfinite(h.edge_ratio)
+                else f"(the hold-out is too short to compare its last {h.edge:g} s with its interior)"),
             "  per joint: " + ", ".join(f"{j} {100 * e:.2f} %" for j, e in zip(names, h.per_joint, strict=True)),
             f"  {self.base.rank} base parameters of {len(self.base.names)}, condition number {self.condition:.3g}, "
             f"largest relative std {100 * float(np.max(self.wls.relative_std)):.3g} %",
             f"  cut-off {self.cutoff:.3g} Hz, tick {1e3 * self.period:.6g} ms, {self.ticks.repeats} repeated and "
-            f"{self.ticks.torn} torn samples dropped, {self.ticks.filled} ticks filled in, logged velocity "
+            f"{self.ticks.torn} torn samples dropped, {self.ticks.filled} ticks filled in (theirs and skipped "
+            f"ones), logged velocity "
             f"{1e3 * self.velocity_lag:.3g} ms behind dq/dt",
             "  masses [kg] (prior): " + ", ".join(
                 f"{self.robot.body_name(b + 1)} {m:.3g} ({m0:.3g})" for b, (m, m0) in enumerate(self.masses())),
