@@ -111,24 +111,31 @@ def _friction_arm_of_our_own(base: Path, kind: str, **controller: object) -> pa.
 
 @pytest.mark.parametrize(("kind", "kd"), [("slotine_li_bank", None), ("slotine_li", 4.0), ("mode_bank", None)])
 def test_positive_parameters_adapt_with_the_laws_own_joint_scale(kind: str, kd: float | None, tmp_path: Path) -> None:
-    """Γ of an armature or friction parameter = γ · K_D,jj for Slotine–Li (s ≈ K_D⁻¹Wθ̃), γ · D_jj(q0)² for
-    computed torque (its regressor is D̂⁻¹W)."""
+    """Γ of an armature or friction parameter, written out for this arm (b = 0.4 N·m·s/rad, f = 0.3 N·m on every
+    joint; a loop fast enough that no cap binds): Slotine–Li γ · (K_D,jj + b) with K_D,jj = max(10 D_jj, b,
+    f / (Λ · 0.01 rad) = 3 N·m·s/rad) from the bandwidth, or the given KD (s ≈ (K_D + b)⁻¹Wθ̃); computed torque
+    γ · D_jj² for the armatures and γ · 2 · 0.05 · (D_jj K0_j)² for the frictions, the stiffness D_jj K0_j =
+    max(100 D_jj, f / 0.01 rad = 30 N·m/rad) (its regressor is D̂⁻¹W: rate 0.05 γ E[W²])."""
     sc = _friction_arm_of_our_own(tmp_path, kind, **({} if kd is None else {"KD": kd}))
-    d = np.diag(sc.builder.reference_inertia())
-    per_joint = {"slotine_li_bank": 10.0 * d, "slotine_li": np.full(5, 4.0), "mode_bank": d**2}[kind]
-    gam = sc.builder.gamma_matrix([sc.modes[0]])[0]
+    builder = ControllerBuilder(sc.controller, sc.robot, sc.modes, first_mode="empty", q0=sc.q0, control_rate=1e9)
+    d = np.diag(builder.reference_inertia())
+    kd_jj = {"slotine_li_bank": np.maximum(10.0 * d, 3.0), "slotine_li": np.full(5, 4.0)}
     lay = sc.robot.layout
     assert lay.viscous is not None
     assert lay.coulomb is not None
+    blocks = {lay.armature.start: d**2, lay.viscous.start: 0.1 * np.maximum(100.0 * d, 30.0) ** 2}
+    gam = builder.gamma_matrix([sc.modes[0]])[0]
     for block in (lay.armature, lay.viscous, lay.coulomb):
-        assert np.allclose(gam[block], per_joint, rtol=1e-12)
+        expected = kd_jj[kind] + 0.4 if kind in kd_jj else blocks.get(block.start, blocks[lay.viscous.start])
+        np.testing.assert_allclose(gam[block], expected, rtol=1e-12)
 
 
 def test_slotine_li_learns_a_light_wrists_friction(tmp_path: Path) -> None:
     """With Γ ∝ D_jj² (the computed-torque scale) the wrist's friction hardly moved: after 16 s its estimates were
     still 19.9 % and 20.0 % off (they start 20 % low) and the 2nd-visit RMS was 48.9/35.7 mrad (empty/part). With
-    Γ ∝ K_D,jj the last two joints' estimates end 0.4–13.3 % off and the 2nd-visit RMS is 25.2/18.2 mrad. Bounds:
-    18 % off (the old scale's 19.9 % fails it) and 1.3× the RMS (the old scale's is 1.9×)."""
+    Γ ∝ K_D,jj and K_D = 10 D̂ the last two joints' estimates ended 0.4–13.3 % off, the 2nd-visit RMS 25.2/18.2 mrad.
+    With the friction floors (K_D,jj ≥ b, K_D Λ ≥ f / 0.01 rad; Γ ∝ K_D,jj + b): 0.2–10.7 % off, 2.27/3.07 mrad.
+    Bounds: 18 % off (the D_jj² scale's 19.9 % fails it) and 1.3× today's RMS (K_D = 10 D̂'s is 11× and 5.9×)."""
     sc = _friction_arm_of_our_own(tmp_path, "slotine_li_bank")
     result = sc.run()
     lay = sc.robot.layout
@@ -137,10 +144,10 @@ def test_slotine_li_learns_a_light_wrists_friction(tmp_path: Path) -> None:
     true, end = result.theta_true[0], result.theta_hat[-1, 0]
     for block in (lay.viscous, lay.coulomb):
         off = np.abs(end[block] - true[block]) / true[block]
-        assert np.all(off[3:] <= 0.18), off  # measured 0.036 and 0.133 (viscous), 0.004 and 0.133 (Coulomb)
+        assert np.all(off[3:] <= 0.18), off  # measured 0.002 and 0.015 (viscous), 0.025 and 0.107 (Coulomb)
     rms = result.visits().rms_by_mode()
-    assert rms["empty"][1] <= 1.3 * 0.0252, rms
-    assert rms["part"][1] <= 1.3 * 0.0182, rms
+    assert rms["empty"][1] <= 1.3 * 0.00227, rms
+    assert rms["part"][1] <= 1.3 * 0.00307, rms
 
 
 #: the groups of relative Γ, by parameter name: each parameter's floor is gamma_floor × the largest |θ̂(0)| of its
@@ -312,3 +319,145 @@ def test_a_bad_kd_bandwidth_of_a_mode_is_refused_naming_the_key_and_the_mode() -
         ControllerBuilder(settings, robot, modes, q0=np.array([0.1, 0.3])).passivity_gains()
     assert caught.value.what == "KD_bandwidth [1/s]"
     assert caught.value.__notes__ == ["in the gains of mode 'part'"]
+
+
+# ---------------------------------------------------------------- the default gains with the joints' friction in view
+#: per joint (viscous b [N·m·s/rad], Coulomb f [N·m]): heavy damping at the shoulder, a light wrist with large
+#: friction for its inertia, a wrist whose damping time D/b (0.14 ms) is shorter than a 1 ms loop's period
+ROUGH = ((8.0, 1.0), (4.0, 0.8), (2.0, 0.5), (1.0, 0.3))
+
+
+def _rough_urdf_arm(friction: bool = True) -> pa.Robot:
+    """4 joints (the last two light: 0.4 and 0.05 kg) with ROUGH's friction in <dynamics> and a large rotor inertia on
+    joint 2 (0.2 kg·m²)."""
+    text = arm_urdf(4, masses=(4.0, 3.0, 0.4, 0.05), lengths=(0.3, 0.4, 0.15, 0.05))
+    for j, (b, f) in enumerate(ROUGH, start=1):
+        text = text.replace(f'<joint name="joint{j}" type="revolute">',
+                            f'<joint name="joint{j}" type="revolute"><dynamics damping="{b}" friction="{f}"/>', 1)
+    robot = pa.Robot.from_urdf_text(text, name="rough", friction=friction)
+    theta = robot.parameters()
+    theta[robot.layout.armature.start + 1] = 0.2
+    return robot.with_parameters(theta)
+
+
+def test_the_default_gains_meet_each_joints_friction_as_far_as_the_loop_resolves_it() -> None:
+    """Per joint, written out: Slotine–Li's K_D,jj ≥ b_j and K_D,jj Λ ≥ f_j / 0.01 rad, computed torque's D̂ K1 ≥ b_j
+    and D̂ K0 ≥ f_j / 0.01 rad (D̂ the mode's starting model at q0), each as far as half a 1 kHz loop resolves on the
+    joint (Slotine–Li: K_D,jj ≤ 500/s times the least inertia the joint shows anywhere, here within 10 % of the least
+    over 300 configurations; computed torque: K1 ≤ 500/s, K0 ≤ 500²/4): the wrist whose damping outweighs what a
+    1 ms period can hold gets that much and no more; at those configurations every mode's fastest rate stays within
+    what the step check asks of 1 kHz (rate · 1 ms ≤ 1); a model without friction keeps the bandwidth rule exactly."""
+    robot = _rough_urdf_arm()
+    modes = [pa.Mode("empty", robot), pa.Mode("part", robot.with_payload(0.3, [0.0, 0.0, 0.02]))]
+    q0 = np.array([0.2, 0.5, -0.6, 0.3])
+    b, f = (np.array(x) for x in zip(*ROUGH, strict=True))
+    draws = np.random.default_rng(7).uniform(-3.0, 3.0, (300, 4))
+    least = np.min([1.0 / np.diag(np.linalg.inv(robot.mass_matrix(q))) for q in [q0, *draws]], axis=0)
+    for kind in ("slotine_li_bank", "mode_bank"):
+        builder = ControllerBuilder(pa.ControllerSettings(kind=kind), robot, modes, q0=q0)  # type: ignore[arg-type]
+        law = builder.build()
+        for index, mode in enumerate(modes):
+            d = np.diag(robot.with_parameters(0.8 * mode.robot.parameters()).mass_matrix(q0))  # the slot's θ̂(0)
+            if kind == "slotine_li_bank":
+                kd, lam = np.diag(law.gains[index].kd), np.diag(law.gains[index].lam)  # type: ignore[attr-defined]
+                damping, stiffness, most = kd, kd * lam, 1.1 * 500.0 * least
+                assert np.all(damping >= np.minimum(b, 0.9 * 500.0 * least) - 1e-12), (kind, damping)
+                assert np.all(stiffness >= np.minimum(f / 0.01, 0.9 * 500.0 * least * lam) - 1e-9), (kind, stiffness)
+            else:
+                gains = law.gains[index]  # type: ignore[attr-defined]
+                damping, stiffness, most = d * gains.k1, d * gains.k0, 500.0 * d
+                assert np.all(damping >= np.minimum(b, 500.0 * d) * (1 - 1e-12)), (kind, damping)
+                assert np.all(stiffness >= np.minimum(f / 0.01, 500.0**2 / 4.0 * d) * (1 - 1e-12)), (kind, stiffness)
+            assert np.all(damping <= np.maximum(most, 10.0 * 1.25 * d)), (kind, damping)  # the cap, or the bandwidth
+            if mode.name == "empty":  # joint4: D = 1.4·10⁻⁴ kg·m², b/D = 7·10³ 1/s (the part adds 1.5·10⁻³)
+                assert damping[3] < 0.1 * b[3], (kind, damping)
+            rates = [law.fastest_rate(index, mode.robot.mass_matrix(q))[0] for q in draws]
+            assert max(rates) * 1e-3 <= 1.0, (kind, max(rates))
+    bare = _rough_urdf_arm(friction=False)
+    gains = ControllerBuilder(pa.ControllerSettings(kind="slotine_li_bank"), bare, [pa.Mode("empty", bare)],
+                              q0=q0).passivity_gains()[0]
+    start = bare.with_parameters(0.8 * bare.parameters())
+    np.testing.assert_allclose(gains.kd, 10.0 * start.mass_matrix(q0), rtol=1e-12)
+    np.testing.assert_allclose(gains.lam, 10.0 * np.eye(4), rtol=0.0)
+
+
+def rough_mjcf(friction: bool = True) -> str:
+    """An MJCF arm of our own with ROUGH's damping and frictionloss (or none), Menagerie-style: rotor armature on
+    the first two joints (0.2 kg·m² on joint 2), actuator force ranges, an attachment site on a 0.2 kg wrist whose
+    D/b (0.12 ms) is shorter than a 1 ms period."""
+    def dynamics(j: int) -> str:
+        b, f = ROUGH[j] if friction else (0.0, 0.0)
+        return f'damping="{b}" frictionloss="{f}"'
+
+    return f"""<mujoco model="rough_arm">
+  <compiler angle="radian" autolimits="true"/>
+  <option integrator="implicitfast"/>
+  <default><joint axis="0 1 0" range="-2.5 2.5"/></default>
+  <worldbody>
+    <body name="link1" pos="0 0 0.1">
+      <joint name="joint1" axis="0 0 1" {dynamics(0)} armature="0.1" actuatorfrcrange="-80 80"/>
+      <inertial pos="0 0 0.1" mass="4" diaginertia="0.03 0.03 0.01"/>
+      <body name="link2" pos="0 0 0.2">
+        <joint name="joint2" {dynamics(1)} armature="0.2" actuatorfrcrange="-80 80"/>
+        <inertial pos="0 0 0.17" mass="3" diaginertia="0.03 0.03 0.005"/>
+        <body name="link3" pos="0 0 0.35">
+          <joint name="joint3" {dynamics(2)} actuatorfrcrange="-30 30"/>
+          <inertial pos="0 0 0.1" mass="1" diaginertia="0.004 0.004 0.001"/>
+          <body name="link4" pos="0 0 0.2">
+            <joint name="joint4" axis="0 0 1" {dynamics(3)} actuatorfrcrange="-10 10"/>
+            <inertial pos="0 0.01 0.03" mass="0.2" diaginertia="2e-4 2e-4 1e-4"/>
+            <site name="attachment_site" pos="0 0 0.06"/>
+          </body>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+def _rough_run(path: Path, kind: str, duration: float) -> pa.Result:
+    """The library's defaults on MuJoCo's plant of ``path``, the model from the same file with friction: empty and a
+    0.5 kg part in turn every 2 s, a Fourier reference within 30 % of the ranges at most 1 rad/s, 1 kHz."""
+    from piecewise_adaptive.reference import Fourier  # noqa: PLC0415
+    from piecewise_adaptive.simulation.mujoco import simulate_on_mujoco  # noqa: PLC0415
+
+    robot = pa.Robot.from_mjcf(path, friction=True)
+    modes = [pa.Mode("empty", robot), pa.Mode("part", robot.with_payload(0.5, [0.0, 0.0, 0.03]))]
+    draft = Fourier.within_limits(robot, 0.5, 3, 0.3)
+    scale = np.minimum(1.0, 1.0 / draft.bounds()[1])[:, None]
+    reference = Fourier(0.5, draft.a * scale, draft.b * scale, draft.offset)
+    ctrl = pa.make_controller(robot=robot, modes=modes, settings=pa.ControllerSettings(kind=kind),  # type: ignore[arg-type]
+                              reference=reference)
+    q0, v0, _ = reference.evaluate(0.0)
+    switches = [2.0 * k for k in range(int(duration / 2.0))]
+    return simulate_on_mujoco(robot, modes, [modes[k % 2].name for k in range(len(switches))], switches, ctrl, q0, v0,
+                              duration)
+
+
+@pytest.mark.parametrize("kind", ["mode_bank", "slotine_li_bank"])
+def test_the_defaults_hold_on_real_joint_friction_as_on_the_same_arm_without_it(kind: str, tmp_path: Path) -> None:
+    """issue 33's floors on an arm of our own (heavy damping, a large rotor inertia, light wrists), 12 s on MuJoCo:
+    both runs complete, no sample clipped, the 3rd visit of each mode with the file's damping and frictionloss
+    within 2× of the same arm without them (measured 0.44–0.49× both laws; the previous defaults, K_D and K0, K1
+    from the inertia alone, Γ ∝ K_D or D²: mode_bank 21–89×). Slotine–Li's viscous estimates of the two light
+    joints close at least a quarter of their 20 % gap to the file's values (measured 45 % and 35 %; before: 19 %
+    and 0 %); computed torque's friction estimates also take up its slowly learnt gravity errors (not bounded)."""
+    pytest.importorskip("mujoco", reason="the [mujoco] extra")
+    results = {}
+    for friction in (True, False):
+        path = tmp_path / f"rough_{friction}.xml"
+        path.write_text(rough_mjcf(friction))
+        results[friction] = _rough_run(path, kind, 12.0)
+        assert int(results[friction].saturations.sum()) == 0, (kind, friction)
+    third = {f: [v.rms_error for v in r.visits() if v.number >= 3] for f, r in results.items()}
+    assert len(third[True]) == len(third[False]) == 2
+    for rough, smooth in zip(third[True], third[False], strict=True):
+        assert rough <= 2.0 * smooth, (kind, third)
+    if kind == "slotine_li_bank":
+        result = results[True]
+        lay = pa.Robot.from_mjcf(tmp_path / "rough_True.xml", friction=True).layout
+        assert lay.viscous is not None
+        viscous = result.theta_hat[-1, 0, lay.viscous]
+        closed = (viscous[2:] - 0.8 * np.array([2.0, 1.0])) / (0.2 * np.array([2.0, 1.0]))
+        assert np.all(closed >= 0.25), closed

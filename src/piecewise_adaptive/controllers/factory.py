@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any, Literal, TypeVar
 
 import numpy as np
@@ -11,11 +12,12 @@ from numpy.typing import NDArray
 
 from piecewise_adaptive import _checks, urdf
 from piecewise_adaptive._typing import FloatArray
+from piecewise_adaptive.controllers import settings as rule
 from piecewise_adaptive.controllers.bank_law import Adaptation
 from piecewise_adaptive.controllers.base import Controller
 from piecewise_adaptive.controllers.computed_torque import AdaptiveComputedTorque, ModeGains, NominalComputedTorque
 from piecewise_adaptive.controllers.detection import auto_names
-from piecewise_adaptive.controllers.settings import FREEZE_GROUPS, ControllerSettings, ModeSettings
+from piecewise_adaptive.controllers.settings import ControllerSettings, ModeSettings
 from piecewise_adaptive.controllers.slotine_li import PassivityGains, PassivityNominal, SlotineLi
 from piecewise_adaptive.errors import BankFileError, ConfigError, UnknownNameError
 from piecewise_adaptive.estimators import ModeBank
@@ -37,6 +39,7 @@ class ControllerBuilder:
     modes: Sequence[Mode]
     first_mode: str | None = None
     q0: FloatArray | None = None  # [rad] where D(q0) sets K_D from its bandwidth (default: q = 0)
+    control_rate: float = rule.CONTROL_RATE  # [Hz] the loop's: the friction floors set no rate above its LOOP_SHARE
 
     def __post_init__(self) -> None:
         created = auto_names(self.settings.detection.new_slots)
@@ -76,11 +79,17 @@ class ControllerBuilder:
 
     # ------------------------------------------------------------------ gains
     def mode_gains(self) -> list[ModeGains]:
-        """K0, K1 and P of every mode (computed torque)."""
+        """K0, K1 and P of every mode (computed torque); with friction in the model, K0 and K1 per joint with the
+        damping floor of ``settings.friction_k0_k1`` on D̂(q0) of the model the law starts the mode with."""
         c, n = self.settings, self.robot.nv
-        def make(_: Mode, mode: ModeSettings) -> ModeGains:
-            return ModeGains.make(c.k0 if mode.k0 is None else mode.k0, c.k1 if mode.k1 is None else mode.k1,
-                                  c.q_weight, n)
+        begin = {"mode_bank": "bank", "computed_torque": "shared"}.get(c.kind, "true")
+
+        def make(m: Mode, mode: ModeSettings) -> ModeGains:
+            k0 = _checks.diagonal_gain(c.k0 if mode.k0 is None else mode.k0, n, "K0")
+            k1 = _checks.diagonal_gain(c.k1 if mode.k1 is None else mode.k1, n, "K1")
+            if (friction := self._friction()) is not None:
+                k0, k1 = rule.friction_k0_k1(k0, k1, np.diag(self._start_inertia(m, begin)), friction)
+            return ModeGains.make(k0, k1, c.q_weight, n)
 
         return self._per_mode(make)
 
@@ -90,23 +99,31 @@ class ControllerBuilder:
         D̂ is the inertia of the model the law starts the mode with, what the controller knows before it
         runs: ``start`` "bank" the mode's own initial estimate (``slotine_li_bank``), "shared" the first
         mode's (``slotine_li``, a single estimate), "true" the mode's true model (``passivity_nominal``);
-        None: the one of the settings' kind.
+        None: the one of the settings' kind. With friction in the model, a K_D from the bandwidth has each
+        diagonal entry at least ``settings.friction_kd``.
         """
         c, n = self.settings, self.robot.nv
-        first = self._first()
         kind_start: dict[str, Literal["bank", "shared", "true"]] = {"slotine_li_bank": "bank", "slotine_li": "shared"}
         begin = kind_start.get(c.kind, "true") if start is None else start
 
         def make(mode: Mode, settings: ModeSettings) -> PassivityGains:
-            kd = c.kd if settings.kd is None else settings.kd
-            if kd is None or settings.kd_bandwidth is not None:
-                bandwidth = c.kd_bandwidth if settings.kd_bandwidth is None else settings.kd_bandwidth
-                model = {"bank": mode, "shared": first}.get(begin)
-                theta = mode.robot.parameters() if model is None else self.initial_estimate(model)
-                kd = _checks.positive(bandwidth, "KD_bandwidth [1/s]") * self.starting_inertia(theta)
-            return PassivityGains.make(c.lam if settings.lam is None else settings.lam, kd, n)
+            kd, lam = (c.kd if settings.kd is None else settings.kd), (c.lam if settings.lam is None else settings.lam)
+            if kd is not None and settings.kd_bandwidth is None:
+                return PassivityGains.make(lam, kd, n)
+            bandwidth = c.kd_bandwidth if settings.kd_bandwidth is None else settings.kd_bandwidth
+            inertia = self._start_inertia(mode, begin)
+            gains = PassivityGains.make(lam, _checks.positive(bandwidth, "KD_bandwidth [1/s]") * inertia, n)
+            friction = self._friction()
+            if friction is None:
+                return gains
+            return PassivityGains(gains.lam, rule.friction_passivity(gains.lam, gains.kd, inertia, friction))
 
         return self._per_mode(make)
+
+    def _start_inertia(self, mode: Mode, begin: str) -> FloatArray:
+        """D̂(q0) [kg·m²] of the model the law starts ``mode`` with (see passivity_gains)."""
+        start = {"bank": mode, "shared": self._first()}.get(begin)
+        return self.starting_inertia(self.initial_estimate(start) if start else mode.robot.parameters())
 
     def starting_inertia(self, theta: FloatArray) -> FloatArray:
         """D̂(q0) [kg·m²] of the model with parameters θ (armature included)."""
@@ -119,6 +136,15 @@ class ControllerBuilder:
     def _q0(self) -> FloatArray:
         """Where the gains that depend on D(q) are set: the given q0, else q = 0 brought inside the joint limits."""
         return urdf.neutral_within_limits(self.robot.model) if self.q0 is None else self.q0
+
+    def _friction(self) -> rule.JointFriction | None:
+        """The model's joint friction and the rates its floors stay within (None: a model without friction)."""
+        m, top = self.robot.model, rule.LOOP_SHARE * _checks.positive(self.control_rate, "control_rate [Hz]")
+        return rule.JointFriction(m.damping, m.friction, top, self._least_inertia) if self.robot.friction else None
+
+    @cached_property
+    def _least_inertia(self) -> FloatArray:
+        return rule.least_inertia(self.robot, self._q0())
 
     def _first(self) -> Mode:
         """The mode active at t = 0."""
@@ -167,7 +193,7 @@ class ControllerBuilder:
         gam = np.array(rows)
         if c.consistency == "logdet":  # the positive scalars get their scale (see positive_scales)
             gam[:, self.robot.layout.inertial.stop:] *= self.positive_gains()
-        gam[:, self.frozen_mask()] = 0.0
+        gam[:, c.frozen_mask(self.robot)] = 0.0
         return gam
 
     def positive_gains(self) -> FloatArray:
@@ -177,26 +203,26 @@ class ControllerBuilder:
         number as the inertial block's, units of 1 s folded in) and are kept ≥ 0 by projection (a bound at 0 after
         each step), so that one γ means the same on every joint of any arm, a parameter that starts at 0 can still
         grow, and the Lyapunov balance holds (a component held at 0 whose true value is 0 has θ̃ = 0 and leaves V̇
-        unchanged). The factor follows how the law's regressor column reaches the tracking error:
-
-        - computed torque: D_jj(q0)² of the joint, the arm as loaded (its regressor is D̂⁻¹W, so the column of a
-          joint's parameter scales like 1/D_jj and the adaptation rate like Γ_jj / D_jj²);
-        - Slotine–Li: K_D,jj of the joint (K_D absolute where given, else KD_bandwidth · D_jj(q0)): s settles to
-          about K_D⁻¹Wθ̃, so the rate of the parameter is about Γ_jj E[W_j²] / K_D,jj. (A factor D_jj² here made a
-          wrist's friction adapt about 10⁻³ times slower than a shoulder's: friction hardly moved in 40 s.)
+        unchanged). The factor follows how the law's regressor column reaches the tracking error (D = D(q0) of the
+        arm as loaded, b_j its viscous friction if the model has friction): Slotine–Li K_D,jj + b_j, computed torque
+        D_jj² and 2 ρ (D_jj K0_j)² for friction (why: the notes in ``settings``).
         """
-        c = self.settings
-        diag = np.diag(self.reference_inertia())
+        c, n, friction = self.settings, self.robot.nv, self._friction()
+        diag, b = np.diag(self.reference_inertia()), np.zeros(n) if friction is None else friction.damping
         if c.kind in ("slotine_li", "slotine_li_bank", "passivity_nominal"):
-            if c.kd is None:
-                per_joint = _checks.positive(c.kd_bandwidth, "KD_bandwidth [1/s]") * diag
+            if c.kd is not None:
+                kd = np.diag(PassivityGains.make(c.lam, c.kd, n).kd)
             else:
-                per_joint = np.diag(PassivityGains.make(c.lam, c.kd, self.robot.nv).kd).copy()
-        else:
-            per_joint = diag**2
-        lay = self.robot.layout
-        out: FloatArray = np.tile(per_joint, 3 if lay.viscous is not None else 1)
-        return out
+                kd = _checks.positive(c.kd_bandwidth, "KD_bandwidth [1/s]") * diag
+                lam = np.diag(_checks.spd_matrix(c.lam, n, "Lambda"))
+                kd = kd if friction is None else np.maximum(kd, rule.friction_kd(diag, lam, friction))
+            out: FloatArray = np.tile(kd + b, 1 if friction is None else 3)
+            return out
+        k0 = _checks.diagonal_gain(c.k0, n, "K0")
+        k1 = _checks.diagonal_gain(c.k1, n, "K1")
+        stiff = k0 if friction is None else rule.friction_k0_k1(k0, k1, diag, friction)[0]
+        rate = 2.0 * rule.COMPUTED_TORQUE_FRICTION_RATE * (diag * stiff) ** 2
+        return np.concatenate([diag**2, *([] if friction is None else [rate, rate])])
 
     def _gamma_of(self, mode: Mode) -> Any:  # noqa: ANN401 (a number, a vector or "relative", checked by the caller)
         mode_settings = self.settings.modes.get(mode.name, ModeSettings())
@@ -269,24 +295,6 @@ class ControllerBuilder:
             index = names.index(name)
             lower[index], upper[index] = max(lo, lower[index]), hi  # never below a physical bound
         return lower, upper
-
-    def frozen_mask(self) -> NDArray[np.bool_]:
-        """True for the parameters ``freeze`` keeps at their initial value."""
-        lay, names = self.robot.layout, self.robot.parameter_names()
-        mask = np.zeros(self.robot.n_parameters, dtype=bool)
-        for item in self.settings.freeze:
-            if item == "armature":
-                mask[lay.armature] = True
-            elif item == "friction":
-                if lay.viscous is None or lay.coulomb is None:
-                    raise ConfigError("freeze", item, "'friction' only for a robot with friction = true")
-                mask[lay.viscous] = True
-                mask[lay.coulomb] = True
-            elif item in names:
-                mask[names.index(item)] = True
-            else:
-                raise UnknownNameError("freeze entry", item, [*FREEZE_GROUPS, *names])
-        return mask
 
     # ------------------------------------------------------------------ banks
     def single_bank(self, bank: ModeBank | None) -> tuple[ModeBank, FloatArray, Adaptation]:
