@@ -158,7 +158,8 @@ def make_controller(
                                torque_limit)
         law = scenario.build_controller(bank)
         declared = [m.name for m in scenario.modes if m.declared]  # the loop adds the slots detection may create
-        return RealtimeController(law, scenario.reference, declared, torque_limit=limits)
+        return RealtimeController(law, scenario.reference, declared, torque_limit=limits,
+                                  health=scenario.simulation.health)
     if robot is None or modes is None:
         raise ConfigError("make_controller", "neither a scenario nor robot and modes",
                           "a scenario, or robot= and modes=")
