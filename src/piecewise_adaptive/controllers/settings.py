@@ -155,7 +155,9 @@ class ControllerSettings:
     replaces the bandwidth (Slotine–Li); ``gamma`` = Γ, which multiplies in θ̂̇ = −Γ(D̂⁻¹W)ᵀBᵀPe
     (or divides, ``gamma_convention = "inverse"``); ``estimate_source``/``estimate_scale`` =
     ``initial_estimate = {source, scale}``; ``modes`` = ``[controller.modes.NAME]``. The other
-    names are the TOML keys themselves. ``Scenario.from_dict`` takes the TOML names in Python.
+    names are the TOML keys themselves. ``Scenario.from_dict`` takes the TOML names in Python. A robot
+    loaded with ``friction = true`` raises K_D (or K0, K1) per joint to its friction's floors
+    (``friction_kd``, ``friction_k0_k1``); a given KD is used as it is.
     """
 
     kind: ControllerKind = "mode_bank"
