@@ -88,11 +88,12 @@ class HealthMonitor:
         """Judge a window of zeros once, its verdict dropped: the first judgement's one-off allocations (NumPy's
         caches, the rate's first call) happen now, not at the end of a loop's first window."""
         n, zeros = len(self.joints), np.zeros(len(self.joints))
-        saved, self._rms0 = self._rms0, 1.0
+        inside = np.clip(zeros, self._lower, self._upper)  # q = 0 brought inside the joint limits (D may be singular
+        saved, self._rms0 = self._rms0, 1.0  # at 0: a slide at zero reach)
         try:
-            self._judge(0.0, 0, zeros, 1, 1.0, 1, 0, zeros, zeros, zeros, zeros, zeros, None, zeros)
+            self._judge(0.0, 0, zeros, 1, 1.0, 1, 0, zeros, inside, inside, zeros, zeros, None, inside)
             if self.rate is not None and n:
-                self.rate(0, zeros)
+                self.rate(0, inside)
         finally:
             self._rms0 = saved
 
