@@ -78,6 +78,15 @@ def natural_direction(inertial: FloatArray, gradient: FloatArray) -> FloatArray:
     return out
 
 
+def natural_directions(inertial: FloatArray, rows: FloatArray) -> FloatArray:
+    """``natural_direction`` of every row of ``rows`` [m × 10 n_bodies] at one estimate, in one batch."""
+    j = pseudo_inertias(inertial)
+    m = rows.shape[0]
+    g = (rows.reshape(m, -1, 10) @ _F_T).reshape(m, -1, 4, 4)
+    out: FloatArray = ((j @ g @ j).reshape(m, -1, 16) @ _E_PINV_T).reshape(m, -1)
+    return out
+
+
 def hessian(inertial: FloatArray) -> FloatArray:
     """H_ij = tr(J⁻¹E_i J⁻¹E_j) of every body [n_bodies × 10 × 10] (for checks; the law never forms it)."""
     j_inv = np.linalg.inv(pseudo_inertias(inertial))

@@ -6,7 +6,8 @@ layout), the modes and, from version 2, each slot's history stack of concurrent 
 files still load, with empty stacks), and from version 3 the modes whose slots detection created (``found``:
 the others were told), and from version 4 the hint each found slot was found under (``hints``) and where each
 slot came from (``provenance``: the log and the hold-out error of an identification,
-``ModeBank.from_identification``); it is written atomically (temporary file, fsync, rename), so a killed writer
+``ModeBank.from_identification``), and from version 5 how many rows each stack summarises (``count``; an older
+file's stack counts its rows); it is written atomically (temporary file, fsync, rename), so a killed writer
 never leaves a half-written bank in place.
 """
 
@@ -19,6 +20,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
 from piecewise_adaptive import _checks, _files
@@ -31,26 +33,39 @@ if TYPE_CHECKING:
 FloatArray = NDArray[np.float64]
 
 FORMAT = "piecewise_adaptive.mode_bank"
-VERSION = 4
+VERSION = 5
 #: the versions ``load`` reads
-READABLE = (1, 2, 3, 4)
+READABLE = (1, 2, 3, 4, 5)
 
 
 @dataclass(frozen=True)
 class Stack:
-    """A slot's history stack: rows φ_k [W per unit parameter, normalised] and y_k [W, same normalisation] of
-    the filtered power balance φ_k θ* = y_k, recorded while the slot's mode was active."""
+    """A slot's history stack: the rows φ_k θ* = y_k [N·m] of the filtered torque equation recorded while the slot's
+    mode was active, kept in square-root form: ``phi``, ``y`` (at most p + 1 rows) have the same ΦᵀΦ, Φᵀy and yᵀy
+    as all ``count`` rows they summarise."""
 
     phi: FloatArray
     y: FloatArray
+    count: int = -1  # -1: as many as its rows
+
+    def __post_init__(self) -> None:
+        if self.count < 0:
+            object.__setattr__(self, "count", self.rows)
 
     @classmethod
     def empty(cls, n_parameters: int) -> Stack:
-        return cls(np.zeros((0, n_parameters)), np.zeros(0))
+        return cls(np.zeros((0, n_parameters)), np.zeros(0), 0)
 
     @property
     def rows(self) -> int:
         return int(self.y.shape[0])
+
+    def absorb(self, phi: FloatArray, y: FloatArray) -> Stack:
+        """A new stack that also summarises the rows ``phi`` [m × p], ``y`` [m] (one QR of its rows and the new)."""
+        p = self.phi.shape[1]
+        stacked = np.vstack([np.column_stack([self.phi, self.y]), np.column_stack([phi, y])])
+        r = scipy.linalg.qr(stacked, mode="r", check_finite=False)[0][: p + 1]
+        return Stack(r[:, :p].copy(), r[:, p].copy(), self.count + int(y.shape[0]))
 
 
 class ModeBank:
@@ -199,7 +214,7 @@ class ModeBank:
                 "modes": self.mode_names,
                 "slot_of_mode": self.slot_of_mode.tolist(),
                 "estimates": self.estimates.tolist(),
-                "stacks": [{"phi": st.phi.tolist(), "y": st.y.tolist()} for st in self.stacks],
+                "stacks": [{"phi": st.phi.tolist(), "y": st.y.tolist(), "count": st.count} for st in self.stacks],
                 "found": list(self.found),
                 "hints": self.hints,
                 "provenance": self.provenance,
@@ -233,7 +248,7 @@ class ModeBank:
                 parameter_names=info["parameter_names"],
             )
             if data["version"] >= 2:
-                bank.stacks = _stacks(data["stacks"], bank.n_slots, bank.n_parameters, path)
+                bank.stacks = _stacks(data["stacks"], bank.n_slots, bank.n_parameters, path, data["version"] >= 5)
             if data["version"] >= 3:
                 bank.found = _found(data["found"], bank.mode_names, path)
             if data["version"] >= 4:
@@ -250,8 +265,9 @@ class ModeBank:
         return bank
 
 
-def _stacks(entries: object, slots: int, p: int, path: Path) -> list[Stack]:
-    """The stacks of a version-2 file, checked: one per slot, rows of p finite numbers and as many values."""
+def _stacks(entries: object, slots: int, p: int, path: Path, counted: bool) -> list[Stack]:
+    """The stacks of a version-2 file, checked: one per slot, rows of p finite numbers and as many values, and from
+    version 5 the count of rows summarised (a whole number, at least the rows)."""
     if not isinstance(entries, list) or len(entries) != slots:
         raise BankFileError(f"{path}: 'stacks' must hold one entry per slot ({slots})")
     out = []
@@ -260,7 +276,11 @@ def _stacks(entries: object, slots: int, p: int, path: Path) -> list[Stack]:
         y = np.asarray(entry["y"], dtype=float).reshape(-1)
         if phi.shape[0] != y.shape[0] or not (np.isfinite(phi).all() and np.isfinite(y).all()):
             raise BankFileError(f"{path}: the stack of slot {slot} is malformed (rows {phi.shape}, values {y.shape})")
-        out.append(Stack(phi, y))
+        count = entry["count"] if counted else phi.shape[0]
+        if isinstance(count, bool) or not isinstance(count, int) or count < phi.shape[0]:
+            raise BankFileError(f"{path}: the stack of slot {slot} has count {count!r}; expected a whole number of "
+                                f"rows, at least its {phi.shape[0]}")
+        out.append(Stack(phi, y, count))
     return out
 
 

@@ -2,7 +2,9 @@
 
 The estimate is updated by a discrete-time rule (explicit Euler over the time since the last step)
 of the same law as the continuous-time simulation; q̈, where the law reads it, is the caller's
-``a_meas`` or a backward difference of the velocities. A step is all or nothing: every input is
+``a_meas`` or a backward difference of the velocities. Composite and concurrent learning and detection read the
+torque the robot measured (``tau_meas``, taken linear between two measured steps) where the caller gives it, and
+otherwise the torque commanded at the previous step, held. A step is all or nothing: every input is
 checked before anything changes, and a failure inside the step (an estimate leaving the consistent
 set, D̂ singular, a non-finite torque or estimate) raises our error and leaves the bank, the active
 estimate, the previous velocity and the clock exactly as they were. The state is of fixed size.
@@ -61,9 +63,10 @@ class RealtimeController:
         robot = getattr(law, "robot", None) or next(iter(getattr(law, "robots", [])), None)
         slides = robot is not None and bool(robot.prismatic.any())  # units in messages: [rad or m] with a slide
         pos, vel, acc = ("rad or m", "rad/s or m/s", "rad/s² or m/s²") if slides else ("rad", "rad/s", "rad/s²")
-        #: the inputs' names in messages, made once (q, v, a_meas, q_des, v_des, a_des)
+        force = "N·m or N" if slides else "N·m"
+        #: the inputs' names in messages, made once (q, v, a_meas, q_des, v_des, a_des, tau_meas)
         self._names = (f"q [{pos}]", f"v [{vel}]", f"a_meas [{acc}]", f"q_des [{pos}]", f"v_des [{vel}]",
-                       f"a_des [{acc}]")
+                       f"a_des [{acc}]", f"tau_meas [{force}]")
         self._mode: int | None = None
         self._z = np.zeros(law.n_state)
         self._z_next = np.zeros(law.n_state)  # the compiled step's output, swapped with _z when it commits
@@ -73,8 +76,9 @@ class RealtimeController:
         self._v_prev = np.zeros(self.n)
         self._q_prev = np.zeros(self.n)
         self._tau_prev = np.zeros(self.n)
+        self._tau_meas: FloatArray | None = None  # the last step's measured torque (None: that step had none)
         self._p = law.estimate_shape[1]
-        self._learns = law.n_state > self._p  # z carries the power balance's integrals: the law learns from it
+        self._learns = law.n_state > self._p  # z carries the filtered torque: the law learns from it
         self._periods: list[float] = []
         self._state = LoopState(self.n)
         self.limit = np.full(self.n, np.inf) if torque_limit is None else np.broadcast_to(
@@ -135,7 +139,7 @@ class RealtimeController:
     def step(
         self, t: float, q: ArrayLike, v: ArrayLike, mode: str | int | None = None, a_meas: ArrayLike | None = None,
         *, q_des: ArrayLike | None = None, v_des: ArrayLike | None = None, a_des: ArrayLike | None = None,
-        hint: str | None = None,
+        hint: str | None = None, tau_meas: ArrayLike | None = None,
     ) -> FloatArray:
         """Joint torques u [N·m] for time t [s], measured q [rad] and q̇ [rad/s], in ``mode`` (name or index).
 
@@ -143,6 +147,9 @@ class RealtimeController:
         controller's reference). ``a_meas`` [rad/s²]: measured q̈ for the laws that read it. A controller built
         with detection takes ``mode=None`` (it decides; ``mode_used`` and ``indices`` say what it chose) and an
         optional ``hint`` (one of its detection hints, e.g. "closed"); a mode given to it is taken as told.
+        ``tau_meas`` [N·m]: the joint torque the robot measured at t (its torque sensors, or motor currents times
+        torque constants, friction included): what composite and concurrent learning and detection learn from;
+        without it they use the torque this controller commanded.
         """
         kernel = native.kernel_of(self.law)  # the compiled law; None without one or once a compiled method is replaced
         if (kernel is not None and hint is None and self._t is not None and type(mode) is type(self._told)
@@ -152,14 +159,15 @@ class RealtimeController:
                                         and a_meas.dtype == _F64))
                 and (type(t) is float or type(t) is int)
                 and self._t < t < math.inf and q.shape == v.shape == (self.n,)):
-            tau = self._step_native(kernel, float(t), q, v, a_meas, q_des, v_des, a_des)
+            meas = None if tau_meas is None else self._vector(tau_meas, self._names[6])  # unread by a compiled law
+            tau = self._step_native(kernel, float(t), q, v, a_meas, q_des, v_des, a_des, meas)
             if tau is not None:
                 return tau
-        return self._step_python(t, q, v, mode, a_meas, q_des, v_des, a_des, hint)
+        return self._step_python(t, q, v, mode, a_meas, q_des, v_des, a_des, hint, tau_meas)
 
     def _step_native(
         self, kernel: native.LawKernel, t: float, q: FloatArray, v: FloatArray, a_meas: FloatArray | None,
-        q_des: ArrayLike | None, v_des: ArrayLike | None, a_des: ArrayLike | None,
+        q_des: ArrayLike | None, v_des: ArrayLike | None, a_des: ArrayLike | None, tau_meas: FloatArray | None,
     ) -> FloatArray | None:
         """A step in the previous step's mode by the compiled law; None where it fails (nothing changed: the Python
         path then computes it again and raises the error that fits)."""
@@ -192,13 +200,13 @@ class RealtimeController:
         if code & 2:  # adapted: the new estimate is the state, and the bank's slot
             self._z, self._z_next = self._z_next, self._z
             law.bank.estimates[slot] = self._z  # type: ignore[attr-defined]
-        self._commit(t, h, saturated, not saturated and h > self._gap, q, v, tau)
+        self._commit(t, h, saturated, not saturated and h > self._gap, q, v, tau, tau_meas)
         if events:
             self.health.warn(events, stacklevel=4)
         return tau
 
     def _commit(self, t: float, h: float | None, saturated: bool, skipped: bool, q: FloatArray, v: FloatArray,
-                tau: FloatArray) -> None:
+                tau: FloatArray, tau_meas: FloatArray | None) -> None:
         """The loop's bookkeeping after a step succeeded (the mode and the estimate already committed)."""
         if h is not None:
             periods = self._periods
@@ -210,14 +218,17 @@ class RealtimeController:
         self._v_prev[:] = v
         self._q_prev[:] = q
         self._tau_prev[:] = tau
+        self._tau_meas = None if tau_meas is None else tau_meas.copy()
 
     def _step_python(
         self, t: float, q: ArrayLike, v: ArrayLike, mode: str | int | None, a_meas: ArrayLike | None,
         q_des: ArrayLike | None, v_des: ArrayLike | None, a_des: ArrayLike | None, hint: str | None,
+        tau_meas: ArrayLike | None,
     ) -> FloatArray:
         names = self._names
         q_, v_ = self._vector(q, names[0]), self._vector(v, names[1])
         a_ = None if a_meas is None else self._vector(a_meas, names[2])
+        meas = None if tau_meas is None else self._vector(tau_meas, names[6])
         detector = getattr(self.law, "detector", None)
         if mode is None:
             if detector is None:
@@ -251,9 +262,10 @@ class RealtimeController:
             if self._learns or detector is not None:
                 if switching or self._t is None:
                     law.restart(q_, v_, z)
-                else:  # the torque held since the last step did the work u_prevᵀ(q − q_prev), exactly
-                    work = self._work(q_, v_, t - self._t) if self._learns else None
-                    law.observe(q_, v_, z, t - self._t, work, self._tau_prev, hint)
+                else:  # the torque over the last period: measured at both ends, or the command held
+                    applied = self._applied(meas)
+                    torque = applied[0] if applied[0] is applied[1] else 0.5 * (applied[0] + applied[1])
+                    law.observe(q_, v_, z, t - self._t, applied, torque, hint)
                     index = law.mode  # the mode a detecting law chose
             tau: FloatArray = law.torque(state, z)
             if not _finite(tau):
@@ -283,16 +295,18 @@ class RealtimeController:
         if law.n_state:
             law.end_segment(index, self._z)  # the bank always holds the active estimate
         self._mode, self._told = index, mode
-        self._commit(t, None if self._t is None else t - self._t, saturated, skipped, q_, v_, tau)
+        self._commit(t, None if self._t is None else t - self._t, saturated, skipped, q_, v_, tau, meas)
         if events:
             self.health.warn(events, stacklevel=4)
         return tau
 
-    def _work(self, q: FloatArray, v: FloatArray, h: float) -> tuple[float, FloatArray | None]:
-        """(u_prevᵀ(q − q_prev) [J], (∫q̇², ∫|q̇|) per joint by the trapezoid rule) over the last period."""
-        work = float(self._tau_prev @ (q - self._q_prev))
-        v0 = self._v_prev
-        return work, np.concatenate([0.5 * h * (v0 * v0 + v * v), 0.5 * h * (np.abs(v0) + np.abs(v))])
+    def _applied(self, tau_meas: FloatArray | None) -> tuple[FloatArray, FloatArray]:
+        """The torque over the last period [N·m] at its start and end: linear between two measurements, held at
+        the one measurement there is, or the previous step's command held (the same array twice: held)."""
+        if tau_meas is None:
+            return self._tau_prev, self._tau_prev
+        before = self._tau_meas
+        return (tau_meas, tau_meas) if before is None else (before, tau_meas)
 
     def _desired(
         self, t: float, q_des: ArrayLike | None, v_des: ArrayLike | None, a_des: ArrayLike | None

@@ -12,7 +12,7 @@ from numpy.typing import ArrayLike
 
 from piecewise_adaptive import _checks, consistency, native
 from piecewise_adaptive._typing import CONSISTENCIES, SIGMA_TARGETS, Consistency, FloatArray, IntArray, SigmaTarget
-from piecewise_adaptive.controllers.base import Controller, LoopState, Trace, Work
+from piecewise_adaptive.controllers.base import Applied, Controller, LoopState, Trace
 from piecewise_adaptive.controllers.bounds import Bounds
 from piecewise_adaptive.controllers.detection import Detection, Detector
 from piecewise_adaptive.controllers.learning import Learner, Learning
@@ -50,9 +50,8 @@ class Adaptation:
 class BankLaw(Controller):
     """An adaptive law whose state z is the active slot's estimate θ̂, with diagonal gains Γ per slot.
 
-    With ``learning`` other than "gradient", z = (θ̂, the integrals of the power balance over the segment:
-    work [J], then ∫q̇² and ∫|q̇| per joint with friction columns), and the gradient gains the prediction
-    terms of ``controllers.learning``.
+    With ``learning`` other than "gradient", z = (θ̂, the filtered torque H¹[τ], H²[τ] of the segment [N·m],
+    which a continuous loop integrates), and the gradient gains the prediction terms of ``controllers.learning``.
     """
 
     def __init__(
@@ -139,7 +138,7 @@ class BankLaw(Controller):
 
     def restart(self, q: FloatArray, v: FloatArray, z: FloatArray) -> None:
         if self.learner is not None:
-            self.learner.restart(self._slot, q, v, self.direction, self.metric_roots, z[: self._p])
+            self.learner.restart(self._slot, q, v, self.directions, self.metric_roots, z[: self._p])
         detector = self.detector
         if detector is not None:
             if detector.started:  # told a mode: the detector follows
@@ -157,10 +156,10 @@ class BankLaw(Controller):
         return out
 
     def observe(
-        self, q: FloatArray, v: FloatArray, z: FloatArray, h: float, work: Work | None = None,
+        self, q: FloatArray, v: FloatArray, z: FloatArray, h: float, applied: Applied | None = None,
         torque: FloatArray | None = None, hint: str | None = None,
     ) -> bool:
-        changed = self._learn(q, v, z, h, work)
+        changed = self._learn(q, v, z, h, applied)
         detector = self.detector
         if detector is None or torque is None:
             return changed
@@ -176,25 +175,19 @@ class BankLaw(Controller):
                 self.bank.found = (*self.bank.found, name)
                 self.bank.hints = {**self.bank.hints, name: detector.created_under[mode]}  # replaced: snapshots
             if self.learner is not None:
-                self.learner.restart(self._slot, q, v, self.direction, self.metric_roots, z[: self._p])
+                self.learner.restart(self._slot, q, v, self.directions, self.metric_roots, z[: self._p])
             changed = True
         self._adapting = detector.trusts
         if self._adapting:
             self._trusted = z[: self._p].copy()
         return changed
 
-    def _learn(self, q: FloatArray, v: FloatArray, z: FloatArray, h: float, work: Work | None) -> bool:
+    def _learn(self, q: FloatArray, v: FloatArray, z: FloatArray, h: float, applied: Applied | None) -> bool:
         learner = self.learner
         if learner is None:
             return False
-        if work is None:  # a continuous loop: the integrals are in z's tail
-            tail = z[self._p :]
-            step = tail - learner.tail_last
-            learner.tail_last = tail.copy()
-            learner.observe(q, v, h, float(step[0]), step[1:] if learner.friction else None, self.direction,
-                            self.metric_roots, z[: self._p], self._adapting)
-        else:
-            learner.observe(q, v, h, work[0], work[1], self.direction, self.metric_roots, z[: self._p], self._adapting)
+        learner.observe(q, v, h, applied, z[self._p :] if applied is None else None, self.directions,
+                        self.metric_roots, z[: self._p], self._adapting)
         return True
 
     def direction(self, theta: FloatArray, gradient: FloatArray) -> FloatArray:
@@ -204,6 +197,15 @@ class BankLaw(Controller):
             inertial = self._inertial
             out[inertial] = self._body_gain[self._slot, inertial] * consistency.natural_direction(
                 theta[inertial], gradient[inertial])
+        return out
+
+    def directions(self, theta: FloatArray, rows: FloatArray) -> FloatArray:
+        """``direction`` of every row of ``rows`` [m × p] at θ̂, in one batch."""
+        out: FloatArray = self._gamma_active * rows
+        if self._logdet:
+            inertial = self._inertial
+            out[:, inertial] = self._body_gain[self._slot, inertial] * consistency.natural_directions(
+                theta[inertial], rows[:, inertial])
         return out
 
     def metric_roots(self, theta: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -257,12 +259,10 @@ class BankLaw(Controller):
             return float(np.linalg.norm(state.q - state.q_des))
         return float("inf")
 
-    def update(
-        self, z: FloatArray, gradient: FloatArray, error_norm: float = float("inf"), v: FloatArray | None = None,
-    ) -> FloatArray:
+    def update(self, z: FloatArray, gradient: FloatArray, error_norm: float = float("inf")) -> FloatArray:
         """ż: θ̂̇ from the law's gradient g (θ̂̇ = −Γ g for the plain law) with the learning terms and the
         modifications applied (``error_norm`` ‖q − q_d‖ [rad] for the dead zone), then the rates of z's tail
-        (the power balance's integrals, from q̇ = ``v`` [rad/s]) where it has one."""
+        (the filter's torque sections, from the law's last torque) where it has one."""
         adaptation = self.adaptation
         learner = self.learner
         p = self._p
@@ -282,7 +282,7 @@ class BankLaw(Controller):
         self.bounds.block(theta, dz)
         if learner is None:
             return dz
-        return np.concatenate([dz, learner.tail_rate(np.zeros(self.robot.nv) if v is None else v, self._tau)])
+        return np.concatenate([dz, learner.tail_rate(z[p:], self._tau)])
 
     def project(self, z: FloatArray) -> None:
         self.bounds.enforce(z[: self._p])

@@ -10,7 +10,8 @@ import numpy as np
 from piecewise_adaptive._typing import FloatArray, IntArray
 
 #: (the joint torques' work [J] over a step, with friction columns (∫q̇², ∫|q̇|) per joint, else None)
-Work = tuple[float, FloatArray | None]
+#: the torque over a step of a digital loop, at its start and its end [N·m] (held: the same twice)
+Applied = tuple[FloatArray, FloatArray]
 
 
 class LoopState:
@@ -95,14 +96,14 @@ class Controller(ABC):
         """The segment ``begin_segment`` started begins at (q [rad], q̇ [rad/s]) with state z."""
 
     def observe(
-        self, q: FloatArray, v: FloatArray, z: FloatArray, h: float, work: Work | None = None,
+        self, q: FloatArray, v: FloatArray, z: FloatArray, h: float, applied: Applied | None = None,
         torque: FloatArray | None = None, hint: str | None = None,
     ) -> bool:
         """A step of h [s] ended at (q, q̇) with state z, which a detecting law may change (the slot in use).
-        ``work``: (the joint torques' work [J], with friction columns (∫q̇², ∫|q̇|) per joint) over the step where
-        the loop knows it (a digital loop, torque held: uᵀΔq); None where z carries the integrals (a continuous
-        loop). ``torque`` [N·m]: the torque held over the step (digital loops; what detection needs); ``hint``:
-        the detection hint. True if ż's law or z changed (learning, detection)."""
+        ``applied``: the joint torque at the step's start and end [N·m] where the loop knows it (a digital loop:
+        held, or measured); None where z carries the filtered torque (a continuous loop). ``torque`` [N·m]: the
+        torque over the step (digital loops; what detection needs); ``hint``: the detection hint. True if ż's law
+        or z changed (learning, detection)."""
         return False
 
     def end_segment(self, mode: int, z: FloatArray) -> None:  # noqa: B027 (optional hook)

@@ -190,7 +190,7 @@ class AdaptiveComputedTorque(BankLaw):
         if lay.viscous is not None and lay.coulomb is not None:
             np.multiply(v, y, out=gradient[lay.viscous])
             np.multiply(np.sign(v), y, out=gradient[lay.coulomb])
-        return self.update(z, gradient, self.error_norm(state), state.v)
+        return self.update(z, gradient, self.error_norm(state))
 
     def solve_inertia(self, q: FloatArray, theta: FloatArray, rhs: FloatArray) -> FloatArray:
         """D̂(θ, q)⁻¹ rhs; EstimateInertiaError naming the joint and the body at fault if D̂ is not positive definite.

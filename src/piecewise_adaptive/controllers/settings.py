@@ -183,7 +183,6 @@ class ControllerSettings:
     learning: LearningMethod = "gradient"
     filter_bandwidth: float = 10.0
     prediction_rate: float = 5.0
-    stack_size: int = 0
     stack_rate: float = 20.0
     detection: Detection = field(default_factory=Detection)
 
@@ -211,7 +210,7 @@ class ControllerSettings:
 
     def learning_settings(self) -> Learning:
         """The ``learning`` keys as the laws take them."""
-        return Learning(self.learning, self.filter_bandwidth, self.prediction_rate, self.stack_size, self.stack_rate)
+        return Learning(self.learning, self.filter_bandwidth, self.prediction_rate, self.stack_rate)
 
     def frozen_mask(self, robot: Robot) -> NDArray[np.bool_]:
         """True for the parameters of ``robot`` that ``freeze`` keeps at their initial value."""

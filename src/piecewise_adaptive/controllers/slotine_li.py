@@ -201,7 +201,7 @@ class SlotineLi(BankLaw):
         if lay.viscous is not None and lay.coulomb is not None:
             np.multiply(self._v_r, s, out=gradient[lay.viscous])
             np.multiply(self._sign, s, out=gradient[lay.coulomb])
-        return self.update(z, gradient, self.error_norm(state), state.v)
+        return self.update(z, gradient, self.error_norm(state))
 
     def fastest_rate(self, mode: int, inertia: FloatArray) -> tuple[float, str]:
         return self.gains[mode].fastest_rate(inertia)
