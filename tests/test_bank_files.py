@@ -33,7 +33,7 @@ def test_round_trip_is_exact(ur5: pa.Robot, tmp_path: Path) -> None:
     assert back.robot_name == "ur5"
     text = json.loads((tmp_path / "b.bank").read_text())
     assert text["format"] == "piecewise_adaptive.mode_bank"
-    assert text["version"] == 4
+    assert text["version"] == 5
     assert text["robot"]["nv"] == 6
 
 

@@ -98,14 +98,15 @@ def test_bank_errors_name_the_estimates_and_the_path(tmp_path: Path) -> None:
 def _bank_with_stacks() -> pa.ModeBank:
     """Two modes, three parameters, a stack of two rows in slot 0, an empty one in slot 1, ``b`` found."""
     bank = pa.ModeBank.per_mode({"a": np.arange(3.0), "b": np.ones(3)})
-    bank.stacks = [Stack(np.array([[0.5, 0.25, 1.0], [1.0, 0.0, -1.0]]), np.array([2.0, -0.5])), Stack.empty(3)]
+    bank.stacks = [Stack(np.array([[0.5, 0.25, 1.0], [1.0, 0.0, -1.0]]), np.array([2.0, -0.5]), 40), Stack.empty(3)]
     bank.found = ("b",)
     return bank
 
 
 def _same_stacks(a: pa.ModeBank, b: pa.ModeBank) -> bool:
     return len(a.stacks) == len(b.stacks) and all(
-        np.array_equal(x.phi, y.phi) and np.array_equal(x.y, y.y) for x, y in zip(a.stacks, b.stacks, strict=True))
+        np.array_equal(x.phi, y.phi) and np.array_equal(x.y, y.y) and x.count == y.count
+        for x, y in zip(a.stacks, b.stacks, strict=True))
 
 
 def test_a_copy_keeps_the_stacks_and_the_found_modes() -> None:
@@ -118,14 +119,22 @@ def test_a_copy_keeps_the_stacks_and_the_found_modes() -> None:
 
 
 def test_every_format_version_loads_with_what_it_holds(tmp_path: Path) -> None:
-    """Version 4 (the one written) holds stacks, found modes and provenance, version 3 no provenance, version 2
-    stacks only, version 1 neither: each loads what it holds, and what it does not hold starts empty."""
+    """Version 5 (the one written) holds stacks with their row counts, found modes and provenance, version 4 stacks
+    without counts (each counts its rows), version 3 no provenance, version 2 stacks only, version 1 neither: each
+    loads what it holds, and what it does not hold starts empty."""
     bank = _bank_with_stacks()
     bank.provenance = {"b": {"source": "b.bag"}}
-    bank.save(tmp_path / "v4.bank")
-    data = json.loads((tmp_path / "v4.bank").read_text())
-    assert data["version"] == 4
-    v3 = {k: v for k, v in data.items() if k != "provenance"} | {"version": 3}
+    bank.save(tmp_path / "v5.bank")
+    data = json.loads((tmp_path / "v5.bank").read_text())
+    assert data["version"] == 5
+    assert [st["count"] for st in data["stacks"]] == [40, 0]
+    v4 = data | {"version": 4, "stacks": [{"phi": st["phi"], "y": st["y"]} for st in data["stacks"]]}
+    (tmp_path / "v4.bank").write_text(json.dumps(v4))
+    five = pa.ModeBank.load(tmp_path / "v5.bank")
+    assert _same_stacks(five, bank)
+    assert [st.count for st in pa.ModeBank.load(tmp_path / "v4.bank").stacks] == [2, 0]
+    bank.stacks = [Stack(st.phi, st.y) for st in bank.stacks]  # what the older versions hold: rows counted
+    v3 = {k: v for k, v in v4.items() if k != "provenance"} | {"version": 3}
     v2 = {k: v for k, v in v3.items() if k != "found"} | {"version": 2}
     v1 = {k: v for k, v in v2.items() if k != "stacks"} | {"version": 1}
     for name, content in [("v3", v3), ("v2", v2), ("v1", v1)]:
@@ -152,6 +161,10 @@ def test_every_format_version_loads_with_what_it_holds(tmp_path: Path) -> None:
         (lambda d: d["stacks"][0]["y"].__setitem__(1, float("nan")), r"the stack of slot 0 is malformed"),
         (lambda d: d["stacks"][0]["phi"][0].__setitem__(2, float("inf")), r"the stack of slot 0 is malformed"),
         (lambda d: d["stacks"][0]["y"].append(1.0), r"the stack of slot 0 is malformed \(rows \(2, 3\), values \(3,\)"),
+        (lambda d: d["stacks"][0].update(count=1), r"the stack of slot 0 has count 1; expected a whole number of rows, "
+                                                   r"at least its 2"),
+        (lambda d: d["stacks"][0].update(count=2.5), r"the stack of slot 0 has count 2.5"),
+        (lambda d: d["stacks"][0].pop("count"), r"the stack of slot 0 has no count"),
         (lambda d: d.update(found=["b", "b"]), r"'found' must list distinct modes of the bank \(a, b\)"),
         (lambda d: d.update(found=["c"]), r"'found' must list distinct modes of the bank \(a, b\), got \['c'\]"),
     ],
@@ -172,7 +185,7 @@ def test_stacks_written_by_hand_with_whole_numbers_load_as_floats(tmp_path: Path
     """A stack row later swapped in place must not be truncated to integers."""
     _bank_with_stacks().save(tmp_path / "b.bank")
     data = json.loads((tmp_path / "b.bank").read_text())
-    data["stacks"][0] = {"phi": [[1, 0, 2], [0, 1, 0]], "y": [3, 1]}
+    data["stacks"][0] = {"phi": [[1, 0, 2], [0, 1, 0]], "y": [3, 1], "count": 2}
     (tmp_path / "ints.bank").write_text(json.dumps(data))
     stack = pa.ModeBank.load(tmp_path / "ints.bank").stacks[0]
     assert stack.phi.dtype == np.float64

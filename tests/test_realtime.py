@@ -463,10 +463,11 @@ def test_what_numpy_cannot_make_numbers_of_is_refused_with_our_error() -> None:
             ctrl.step(0.01, np.zeros(6), np.zeros(6), "empty", a_meas=bad)  # type: ignore[arg-type]
 
 
-def test_a_learning_law_is_handed_the_work_the_held_torque_did() -> None:
-    """With concurrent learning, each step hands the law u_prevᵀ(q − q_prev) [J] (exactly: the torque was held) and
-    the trapezoid integrals of q̇² and |q̇| over the period; a gradient law is handed nothing. Before the first step
-    the loop reports no saturation."""
+def test_a_learning_law_is_handed_the_torque_held_or_measured() -> None:
+    """With concurrent learning, each step hands the law the torque over the last period: without ``tau_meas`` the
+    previous command held (the same array twice), with it the previous and the current measurement (linear in
+    between; the first measured step after one without: held at it); a gradient law is handed nothing. Before the
+    first step the loop reports no saturation."""
     sc = pa.load_scenario("ur5_payload_cycle")
     for learning, learns in (("concurrent", True), ("gradient", False)):
         ctrl = pa.make_controller(sc.replace(controller=dataclasses.replace(sc.controller, learning=learning)))
@@ -475,23 +476,54 @@ def test_a_learning_law_is_handed_the_work_the_held_torque_did() -> None:
         observe = ctrl.law.observe
 
         def spy(*args: object, _observe: object = observe, _seen: list[object] = seen) -> bool:
-            _seen.append(args[4])  # (q, v, z, h, work, torque, hint)
+            applied, torque = args[4], args[5]  # (q, v, z, h, applied, torque, hint): read now, the loop reuses arrays
+            _seen.append(None if applied is None else ((applied[0].copy(), applied[1].copy()),  # type: ignore[index]
+                                                       torque.copy(), applied[0] is applied[1],  # type: ignore[union-attr]
+                                                       torque is applied[0]))  # type: ignore[index]
             return _observe(*args)  # type: ignore[operator, no-any-return]
 
         ctrl.law.observe = spy  # type: ignore[method-assign]
         rng = np.random.default_rng(3)
         q, v = sc.q0.copy(), sc.v0.copy()
         tau = ctrl.step(0.0, q, v, "empty")
+        measured = [None, None, rng.normal(size=6), rng.normal(size=6)]
         for k in range(1, 4):
             q_next, v_next = q + 1e-3 * v + rng.normal(0.0, 1e-4, 6), v + rng.normal(0.0, 1e-2, 6)
-            tau_next = ctrl.step(k * 1e-3, q_next, v_next, "empty")
+            tau_next = ctrl.step(k * 1e-3, q_next, v_next, "empty", tau_meas=measured[k])
             if learns:
-                work, integrals = seen[-1]  # type: ignore[misc]
-                assert work == float(tau @ (q_next - q))
-                np.testing.assert_array_equal(integrals, np.concatenate(
-                    [0.5e-3 * (v * v + v_next * v_next), 0.5e-3 * (np.abs(v) + np.abs(v_next))]))
+                (start, end), torque, held, same = seen[-1]  # type: ignore[misc]
+                if k == 1:  # the command held
+                    np.testing.assert_array_equal(start, tau)
+                    assert held and same
+                elif k == 2:  # the first measurement: held at it
+                    np.testing.assert_array_equal(start, measured[2])
+                    np.testing.assert_array_equal(end, measured[2])
+                else:  # from the last measurement to this one; detection reads their mean
+                    np.testing.assert_array_equal(start, measured[2])
+                    np.testing.assert_array_equal(end, measured[3])
+                    np.testing.assert_array_equal(torque, 0.5 * (measured[2] + measured[3]))
             q, v, tau = q_next, v_next, tau_next
         assert (len(seen) == 3) is learns
+
+
+def test_a_bad_measured_torque_is_refused_before_any_work() -> None:
+    """tau_meas of the wrong shape, non-finite or not numbers: our error naming tau_meas [N·m], the controller as
+    it was (the next good step gives what it would have given), on the Python and the compiled path alike."""
+    sc = pa.load_scenario("ur5_payload_cycle")
+    for learning in ("concurrent", "gradient"):  # gradient: the compiled path where the core is built
+        ctrl = pa.make_controller(sc.replace(controller=dataclasses.replace(sc.controller, learning=learning)))
+        twin = pa.make_controller(sc.replace(controller=dataclasses.replace(sc.controller, learning=learning)))
+        q, v = sc.q0.copy(), sc.v0.copy()
+        for c in (ctrl, twin):
+            c.step(0.0, q, v, "empty", tau_meas=np.zeros(6))
+        for bad, error in (([1.0] * 5, pa.ShapeError), ([np.nan] * 6, pa.ConfigError), (["a"] * 6, pa.ConfigError)):
+            with pytest.raises(error, match=r"tau_meas \[N·m\]"):
+                ctrl.step(1e-3, q + 1e-4, v, "empty", tau_meas=np.array(bad, dtype=object) if bad[0] == "a" else
+                          np.array(bad, dtype=float))
+        good = np.full(6, 0.5)
+        np.testing.assert_array_equal(ctrl.step(1e-3, q + 1e-4, v, "empty", tau_meas=good),
+                                      twin.step(1e-3, q + 1e-4, v, "empty", tau_meas=good))
+        np.testing.assert_array_equal(ctrl.estimate, twin.estimate)
 
 
 def test_a_torque_exactly_at_its_limit_is_not_clipped_and_adapts() -> None:

@@ -276,6 +276,9 @@ def _stacks(entries: object, slots: int, p: int, path: Path, counted: bool) -> l
         y = np.asarray(entry["y"], dtype=float).reshape(-1)
         if phi.shape[0] != y.shape[0] or not (np.isfinite(phi).all() and np.isfinite(y).all()):
             raise BankFileError(f"{path}: the stack of slot {slot} is malformed (rows {phi.shape}, values {y.shape})")
+        if counted and "count" not in entry:
+            raise BankFileError(f"{path}: the stack of slot {slot} has no count (version 5 records how many rows "
+                                "each stack summarises)")
         count = entry["count"] if counted else phi.shape[0]
         if isinstance(count, bool) or not isinstance(count, int) or count < phi.shape[0]:
             raise BankFileError(f"{path}: the stack of slot {slot} has count {count!r}; expected a whole number of "

@@ -1,5 +1,5 @@
-"""Composite and concurrent learning: the filtered power balance is exact, V keeps its balance with the learning
-terms, only the active slot (and its stack) moves, a failed step undoes the learning state, the settings."""
+"""Composite and concurrent learning: the filtered torque equation is exact along a run, V keeps its balance with the
+learning terms, only the active slot (and its stack) moves, a failed step undoes the learning state, the settings."""
 
 from __future__ import annotations
 
@@ -38,16 +38,16 @@ def _run(sc: pa.Scenario, ctrl: pa.Controller) -> pa.Result:
     return run(sc.modes, sc.schedule, sc.reference, ctrl, sc.q0, sc.v0, sc.simulation)
 
 
-# (integrator or loop, measured max |φθ* − y| / max |y| over the run): the bound is 10× it (float round-off
-# accumulates with the number of steps; rk45's integrals carry its error tolerance), far below what a real
-# error gives (the wrist's mass 1 % off: 4.3e-3)
-IDENTITY = [("rk45", 2.4e-9), ("rk4", 2.8e-11), ("sampled", 6.4e-14)]
+# (integrator or loop, measured max ‖Φθ* − y‖∞ / max ‖y‖∞ over the run): the bound is 10× it (the first-order hold
+# of the regressors over a step is O(h²); rk45's filtered torque carries its error tolerance), far below what a real
+# error gives (the wrist's mass 1 % off: 1e-4 at least, the test's last check)
+IDENTITY = [("rk45", 1.9e-4), ("rk4", 2.9e-6), ("sampled", 4.1e-7)]
 
 
 @pytest.mark.slow
 @pytest.mark.mutation
 @pytest.mark.parametrize(("loop", "measured"), IDENTITY)
-def test_the_filtered_power_balance_holds_exactly_along_a_run(loop: str, measured: float) -> None:
+def test_the_filtered_torque_equation_holds_along_a_run(loop: str, measured: float) -> None:
     sc = shortened("ur5_payload_cycle", period=1.0, duration=2.0, kind="mode_bank", learning="composite",
                    integrator="rk4" if loop == "rk4" else "rk45")
     if loop == "sampled":
@@ -62,14 +62,14 @@ def test_the_filtered_power_balance_holds_exactly_along_a_run(loop: str, measure
     def record(law: BankLaw, _: np.ndarray, __: float) -> None:
         learner = law.learner
         assert learner is not None
-        residual.append(abs(learner.phi @ theta[law.mode] - learner.y))
-        wrong.append(abs(learner.phi @ heavier[law.mode] - learner.y))
-        size.append(abs(learner.y))
+        residual.append(np.abs(learner.phi @ theta[law.mode] - learner.y).max())
+        wrong.append(np.abs(learner.phi @ heavier[law.mode] - learner.y).max())
+        size.append(np.abs(learner.y).max())
 
     _watch(ctrl, theta, record)
     _run(sc, ctrl)
     scale = max(size)
-    assert scale > 1.0  # [W]: the arm really moved
+    assert scale > 1.0  # [N·m]: the arm really moved
     assert max(residual) / scale < 10 * measured
     assert max(wrong) / scale > 1e-4
 
@@ -101,10 +101,11 @@ def _balance_terms(ctrl: BankLaw, theta: np.ndarray) -> list[list[tuple[float, f
 
 
 # (law, learning, |balance| measured on a 2 s run, RK4 at 0.5 ms, log-det metric): bounds are 2× it; the
-# composite term with its sign flipped is off by 1.78 (the test below)
-BALANCE_CASES = [("mode_bank", "composite", 9.1e-6), ("mode_bank", "concurrent", 7.9e-5),
-                 ("slotine_li_bank", "concurrent", 9.7e-5), ("computed_torque", "concurrent", 7.9e-5),
-                 ("slotine_li", "composite", 5.3e-6)]  # the single-estimate laws too
+# composite term with its sign flipped is off by more than 1e-2 (the test below). The learning terms change only at
+# a step's end, and their part of the balance is a trapezoid over steps: the residual is that rule's
+BALANCE_CASES = [("mode_bank", "composite", 7.1e-5), ("mode_bank", "concurrent", 2.1e-4),
+                 ("slotine_li_bank", "concurrent", 1.1e-4), ("computed_torque", "concurrent", 2.1e-4),
+                 ("slotine_li", "composite", 2.5e-5)]  # the single-estimate laws too
 
 
 @pytest.mark.slow
@@ -245,8 +246,8 @@ def test_learning_settings_are_checked() -> None:
         pa.ControllerSettings(learning="fast")  # type: ignore[arg-type]
     with pytest.raises(pa.ConfigError, match="filter_bandwidth"):
         pa.ControllerSettings(learning="composite", filter_bandwidth=0.0)
-    with pytest.raises(pa.ConfigError, match="stack_size"):
-        pa.ControllerSettings(learning="concurrent", stack_size=2.5)  # type: ignore[arg-type]
+    with pytest.raises(pa.ConfigError, match="stack_rate"):
+        pa.ControllerSettings(learning="concurrent", stack_rate=-1.0)
     with pytest.raises(pa.ConfigError, match="nominal"):
         pa.ControllerSettings(kind="nominal", learning="composite")
     assert Learning().method == "gradient"
@@ -257,14 +258,14 @@ def test_the_scenario_file_takes_the_learning_keys(tmp_path: Path) -> None:
             "schedule": {"kind": "periodic", "sequence": ["a"], "period": 1.0},
             "reference": {"kind": "sinusoid", "amplitude": [0.2, 0.2], "frequency": [0.5, 0.5]},
             "controller": {"kind": "slotine_li_bank", "learning": "concurrent", "filter_bandwidth": 20.0,
-                           "prediction_rate": 3.0, "stack_size": 40, "stack_rate": 2.0},
+                           "prediction_rate": 3.0, "stack_rate": 2.0},
             "simulation": {"duration": 0.5}}
     built = pa.Scenario.from_dict(data, tmp_path)
     ctrl = built.build_controller()
     assert isinstance(ctrl, BankLaw)
     assert ctrl.learner is not None
-    assert ctrl.learning == Learning("concurrent", 20.0, 3.0, 40, 2.0)
-    assert ctrl.n_state == built.robot.n_parameters + 1  # θ̂ and the work integral (no friction columns)
+    assert ctrl.learning == Learning("concurrent", 20.0, 3.0, 2.0)
+    assert ctrl.n_state == built.robot.n_parameters + 2 * built.robot.nv  # θ̂ and the filter's two torque sections
     result = built.run()
     assert result.theta_hat.shape[2] == built.robot.n_parameters
 
@@ -306,8 +307,9 @@ def test_a_single_estimate_restarts_its_stack_with_every_mode() -> None:
 def test_the_stack_ridge_follows_the_data_noise_and_eases_down() -> None:
     """Clean data: once the stack has twice its rank in rows, the ridge ε is its own noise (far below the fixed
     10⁻⁴ λ_max, which left a light wrist's directions unlearnt), reached by steps of at most 100× (freed at once,
-    the directions' transient looked like a new payload to a detecting law). Measured on a 10 s UR5 visit: ε at
-    1e-4 λ_max for 11 reloads, then 8.6e-7, 8.2e-9, 8.1e-11, and 2.5e-11 to 7.6e-11 to the end; bound 1.5e-10 (2×)."""
+    the directions' transient looked like a new payload to a detecting law). Measured on a 10 s UR5 visit (rk45,
+    whose steps leave the filtered rows 2e-4 off: their "noise"): ε at 1e-4 λ_max for 2 reloads, then 6.1e-7 down
+    to 7.9e-8 at the end; bound 1.6e-7 (2×)."""
     sc = shortened("ur5_payload_cycle", period=10.0, duration=10.0, learning="concurrent")
     ctrl = sc.build_controller()
     assert isinstance(ctrl, BankLaw)
@@ -329,7 +331,7 @@ def test_the_stack_ridge_follows_the_data_noise_and_eases_down() -> None:
     ridges = np.array([r for r, _ in seen])
     assert ridges[0] / seen[0][1] == pytest.approx(1e-4)  # a stack too small to tell its noise: the fixed ridge
     assert np.all(ridges[1:] >= 0.01 * ridges[:-1] * (1.0 - 1e-12))  # eased down, 100× per reload at most
-    assert ridges[-1] / seen[-1][1] < 1.5e-10  # the noise of clean data
+    assert ridges[-1] / seen[-1][1] < 1.6e-7  # the noise of clean data
 
 
 def test_the_dissipation_of_a_slow_stack_term_is_its_quadratic_form() -> None:
@@ -362,87 +364,45 @@ def test_the_dissipation_of_a_slow_stack_term_is_its_quadratic_form() -> None:
     assert dissipation == pytest.approx(float(err @ added), rel=1e-9)
 
 
-def _d_optimal(stack: Stack, phi: np.ndarray, y: float, scale: np.ndarray, size: int) -> Stack:
-    """What the stack should become when (φ, y) is offered, by brute force: the candidate is normalised so that its
-    row scaled by the parameters' magnitudes is a unit vector; on the scaled rows, log det(Σ r_kᵀr_k + 10⁻⁶ I) is
-    computed for the stack as it is, with the candidate added (a stack not full) or swapped for each row in turn
-    (a full one), and the best change is kept if it raises det by at least 5 %."""
-    norm = float(np.linalg.norm(phi * scale))
-    if norm == 0.0:
-        return stack
-    row, value = phi / norm, y / norm
-
-    def logdet(rows: np.ndarray) -> float:
-        scaled = rows * scale
-        return float(np.linalg.slogdet(scaled.T @ scaled + 1e-6 * np.eye(scale.size))[1])
-
-    before = logdet(stack.phi)
-    if stack.rows < size:
-        if logdet(np.vstack([stack.phi, row])) - before < np.log(1.05):
-            return stack
-        return Stack(np.vstack([stack.phi, row]), np.append(stack.y, value))
-    changes = []
-    for k in range(stack.rows):
-        rows = stack.phi.copy()
-        rows[k] = row
-        changes.append(logdet(rows) - before)
-    k = int(np.argmax(changes))
-    if changes[k] < np.log(1.05):
-        return stack
-    rows, values = stack.phi.copy(), stack.y.copy()
-    rows[k], values[k] = row, value
-    return Stack(rows, values)
-
-
-def test_the_stack_keeps_the_rows_that_keep_it_best_conditioned() -> None:
-    """Each offer of a filtered pair to a slot's stack of 4 rows against the D-optimal rule computed by brute force
-    (``_d_optimal``): 60 candidates with scaled norms from 0.02 to 50 (φ of the parameters' own magnitudes, many
-    near an earlier one, and φ = 0, which is no row and no warning), the stack filled, then swapped into. The stack
-    never holds more than 4 rows and every decision is the brute force's (rows equal to 1e-12: the normalised
-    rows are O(1) in the scaled space)."""
+def test_the_stack_summarises_every_row_offered() -> None:
+    """Each offer adds the n rows of the current Φ, y to the slot's stack in square-root form: after 40 offers of
+    rows of magnitudes 1e-2 to 1e1 (and one Φ = 0, which adds nothing), the stack has at most p + 1 rows, counts
+    every row offered, and its ΦᵀΦ, Φᵀy and yᵀy are those of all the rows (relative to the Gram matrix's norm, a
+    QR's backward error: a few ε per row absorbed, bound 1e-13)."""
     robot = pa.Robot.from_urdf_text(arm_urdf(2), name="two")
     modes = {"empty": robot, "part": robot.with_payload(1.0, [0.0, 0.0, 0.05])}
-    settings = pa.ControllerSettings(kind="mode_bank", learning="concurrent", stack_size=4)
+    settings = pa.ControllerSettings(kind="mode_bank", learning="concurrent")
     law = pa.make_controller(robot=robot, modes=modes, settings=settings).law
     assert isinstance(law, BankLaw)
     learner = law.learner
     assert learner is not None
-    p = robot.n_parameters
-    scale = learner._scale
-    assert scale.max() / scale.min() > 100.0  # magnitudes of kinds apart: the scaling matters
+    p, n = robot.n_parameters, robot.nv
     learner.slot = 0
     rng = np.random.default_rng(21)
-    outcomes = {"added": 0, "swapped": 0, "kept": 0}
-    small = 0
-    previous = rng.normal(size=p) / scale
-    for i in range(60):
-        if i == 3:
-            phi = np.zeros(p)
-        elif i % 3 == 2:
-            phi = previous * (1.0 + 0.01 * rng.normal(size=p))  # much like the last one
-        else:
-            phi = rng.normal(size=p) / scale * 10.0 ** rng.uniform(-2.0, 1.0)
-        previous = phi
-        norm = float(np.linalg.norm(phi * scale))
-        small += 0.0 < norm < 1.0
-        learner.filter.phi, learner.filter.y = phi, float(rng.normal())
-        stack = law.bank.stacks[0]
-        expected = _d_optimal(stack, phi, learner.filter.y, scale, 4)
+    rows, values = [], []
+    for i in range(40):
+        phi = np.zeros((n, p)) if i == 3 else rng.normal(size=(n, p)) * 10.0 ** rng.uniform(-2.0, 1.0)
+        y = rng.normal(size=n)
+        learner.filter.phi, learner.filter.y = phi, y
+        before = law.bank.stacks[0]
         learner._offer()
-        got = law.bank.stacks[0]
-        assert got.rows <= 4
-        assert got.rows == expected.rows, i
-        np.testing.assert_allclose(got.phi, expected.phi, rtol=1e-12, atol=0.0)
-        np.testing.assert_allclose(got.y, expected.y, rtol=1e-12, atol=0.0)
-        if got is stack:
-            outcomes["kept"] += 1
-        else:
-            outcomes["added" if got.rows > stack.rows else "swapped"] += 1
-    # measured: 4 added, 5 swaps, 51 offers kept out, 15 candidates of scaled norm below 1: every branch is taken
-    assert outcomes["added"] == 4
-    assert outcomes["swapped"] >= 3
-    assert outcomes["kept"] >= 3
-    assert small >= 5  # candidates of scaled norm below 1 were offered too
+        after = law.bank.stacks[0]
+        if i == 3:
+            assert after is before  # nothing to add
+            continue
+        rows.append(phi)
+        values.append(y)
+        assert after.rows <= p + 1
+    stack = law.bank.stacks[0]
+    everything, targets = np.concatenate(rows), np.concatenate(values)
+    assert stack.count == everything.shape[0] == 39 * n
+    gram = everything.T @ everything
+    scale = np.linalg.norm(gram)
+    np.testing.assert_allclose(stack.phi.T @ stack.phi, gram, rtol=0.0, atol=1e-13 * scale)
+    np.testing.assert_allclose(stack.phi.T @ stack.y, everything.T @ targets, rtol=0.0,
+                               atol=1e-13 * np.linalg.norm(everything) * np.linalg.norm(targets))
+    assert stack.y @ stack.y == pytest.approx(targets @ targets, rel=1e-13)
+
 
 def _concurrent_bank(joints: int) -> tuple[pa.Robot, dict[str, pa.Robot], BankLaw, Learner]:
     """An own arm of ``joints`` joints, empty and with 1 kg, under a concurrent-learning mode bank."""
@@ -512,45 +472,37 @@ def test_the_stack_is_reloaded_once_five_filter_time_constants_have_passed() -> 
     for step in range(1, 101):
         q, v, a = reference.evaluate(step * h)
         tau = robot.inverse_dynamics(q, v, a)
-        law.observe(q, v, z, h, (float(v @ tau) * h, None))
+        law.observe(q, v, z, h, (tau, tau))
         assert learner.loaded == h * (step - (reloads[-1] if reloads else 0))  # exact: multiples of 2^-6
     assert law.bank.stacks[0].rows >= 3  # offers were taken: the stack kept changing
     assert reloads == [32, 64, 96]
 
 
-def test_a_continuous_loop_carries_the_friction_integrals_and_the_filter_uses_them() -> None:
-    """An arm with friction columns: z's tail is the work [J] and ∫q̇², ∫|q̇| per joint (1 + 2n entries), their rates
-    q̇ᵀu, q̇², |q̇| exactly. At a constant velocity the integrals are exact in closed form (work = ΔE + (b q̇² + c|q̇|)t),
-    so fed as a continuous loop's tail they make φθ* = y to round-off; θ* without its friction misses by the friction
-    power. Measured: 4.2e-15 of |y| = 3.4 W (bound ~100 eps, 2.5e-14) against 0.39 without friction (bound 0.2)."""
+def test_a_continuous_loop_carries_the_filtered_torque_and_the_filter_uses_it() -> None:
+    """z's tail is the filter's two torque sections H¹τ, H²τ (2n entries), their rates a(τ − H¹τ), a(H¹τ − H²τ)
+    exactly. Fed as a continuous loop's tail the exact sections of a constant torque τ (H¹τ = τ(1 − e^{−at}),
+    H²τ = τ(1 − e^{−at}(1 + at))), the filter's y is H²τ itself (the regressor side is the filter's own)."""
     own = pa.Robot.from_urdf_text(arm_urdf(2), name="own2", friction=True)
-    theta = own.parameters()
-    lay = own.layout
-    theta[lay.viscous], theta[lay.coulomb] = [0.3, 0.5], [0.2, 0.4]
-    arm = own.with_parameters(theta)
     settings = pa.ControllerSettings(kind="mode_bank", learning="composite", consistency="none")
-    law = pa.make_controller(robot=arm, modes={"a": arm}, settings=settings).law
+    law = pa.make_controller(robot=own, modes={"a": own}, settings=settings).law
     assert isinstance(law, BankLaw)
     learner = law.learner
     assert learner is not None
-    p, n = arm.n_parameters, arm.nv
-    assert (learner.tail, law.n_state) == (1 + 2 * n, p + 1 + 2 * n)
+    p, n = own.n_parameters, own.nv
+    a = learner.settings.bandwidth
+    assert (learner.tail, law.n_state) == (2 * n, p + 2 * n)
+    tail, tau = np.array([0.3, -0.2, 0.1, 0.4]), np.array([1.5, -2.0])
+    rate = learner.tail_rate(tail, tau)
+    np.testing.assert_array_equal(rate, a * (np.concatenate([tau, tail[:n]]) - tail))
     q0, v = np.array([0.2, -0.4]), np.array([0.7, -1.1])
-    tau = np.array([1.5, -2.0])
-    np.testing.assert_array_equal(learner.tail_rate(v, tau), np.concatenate([[v @ tau], v * v, np.abs(v)]))
     z = law.begin_segment(0)
     law.restart(q0, v, z)
-    e0 = energy_regressor(arm, q0, v) @ theta
-    loss = float(theta[lay.viscous] @ (v * v) + theta[lay.coulomb] @ np.abs(v))  # [W]
-    frictionless = theta.copy()
-    frictionless[lay.viscous], frictionless[lay.coulomb] = 0.0, 0.0
+    np.testing.assert_array_equal(learner.phi, np.zeros((n, p)))  # at rest: Φ = 0, y = 0
+    np.testing.assert_array_equal(learner.y, np.zeros(n))
     h = 1.0 / 64.0
-    for step in range(1, 33):
+    for step in range(1, 9):
         t = step * h
-        q = q0 + v * t
-        z[p:] = np.concatenate([[energy_regressor(arm, q, v) @ theta - e0 + loss * t], v * v * t, np.abs(v) * t])
-        law.observe(q, v, z, h)
-    scale = abs(learner.y)
-    assert scale > 1.0  # [W]
-    assert abs(learner.phi @ theta - learner.y) <= 2.5e-14 * scale  # ~100 eps
-    assert abs(learner.phi @ frictionless - learner.y) >= 0.2 * scale
+        decay = np.exp(-a * t)
+        z[p:] = np.concatenate([tau * (1.0 - decay), tau * (1.0 - decay * (1.0 + a * t))])
+        law.observe(q0 + v * t, v, z, h)
+        np.testing.assert_array_equal(learner.y, z[p + n :])

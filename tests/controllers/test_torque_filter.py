@@ -1,0 +1,95 @@
+"""The filtered torque equation: its pieces give τ = ṗ − ℓ, and Φ θ* = y along a motion to the first-order hold's
+O(h²), on an arm with armature and friction; a wrong θ misses by far more."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from helpers import arm_urdf
+
+import piecewise_adaptive as pa
+from piecewise_adaptive.controllers.torque_filter import TorqueFilter
+
+
+def _arm() -> tuple[pa.Robot, np.ndarray]:
+    """An own 4-joint arm with rotor armature, viscous and Coulomb friction in θ."""
+    robot = pa.Robot.from_urdf_text(arm_urdf(4), name="own4", friction=True)
+    theta = robot.parameters()
+    lay = robot.layout
+    theta[lay.armature] = [0.2, 0.1, 0.05, 0.01]
+    theta[lay.viscous], theta[lay.coulomb] = [0.5, 0.4, 0.2, 0.1], [0.3, 0.2, 0.1, 0.05]
+    return robot, theta
+
+
+W = np.array([0.7, 1.3, 1.9, 2.6])  # [rad/s]: the motion's frequencies
+
+
+def _motion(t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    return 0.5 * np.sin(W * t) + 0.2, 0.5 * W * np.cos(W * t), -0.5 * W * W * np.sin(W * t)
+
+
+def test_the_pieces_give_the_torque_as_the_momentum_rate_less_the_rest() -> None:
+    """d/dt(Y_p θ) − Y_ℓ θ = W(q, q̇, q̈) θ along the motion: ṗ by a central difference in time (δ = 1e-4 s, error
+    ~δ² ‖p⃛‖ ≈ 1e-8 of τ; measured 2e-9 relative), bound 1e-7."""
+    robot, theta = _arm()
+    flt = TorqueFilter(robot, 10.0)
+    worst = 0.0
+    for t in np.linspace(0.1, 3.0, 12):
+        q, v, a = _motion(t)
+        delta = 1e-4
+        before, after = (flt.pieces(*_motion(t + s)[:2])[0] @ theta for s in (-delta, delta))
+        rest = flt.pieces(q, v)[1] @ theta
+        tau = robot.regressor(q, v, a) @ theta
+        worst = max(worst, float(np.abs((after - before) / (2 * delta) - rest - tau).max() / np.abs(tau).max()))
+    assert worst < 1e-7
+
+
+@pytest.mark.parametrize("order", [1, 2])
+def test_the_filtered_equation_holds_to_the_hold_s_second_order(order: int) -> None:
+    """Fed τ = W θ* at every sample (linear in between), ‖Φθ* − y‖∞ / ‖y‖∞ over the last 2 s of 4 s: measured
+    6.4e-7 (order 1) and 6.7e-7 (order 2) at h = 1 ms, and ~16× less at h/4 (O(h²)): bounds 1.5e-6 and a ratio of
+    at least 10. θ* with
+    the wrist's friction 20 % off misses by at least 1e-3 (measured ~1e-2)."""
+
+    def worst(h: float, theta_used: np.ndarray) -> float:
+        robot, theta = _arm()
+        flt = TorqueFilter(robot, 10.0, order)
+        q, v, a = _motion(0.0)
+        flt.restart(q, v)
+        np.testing.assert_array_equal(flt.phi, 0.0)
+        np.testing.assert_array_equal(flt.y, 0.0)
+        tau0 = robot.regressor(q, v, a) @ theta
+        out = 0.0
+        steps = round(4.0 / h)
+        for k in range(1, steps + 1):
+            q, v, a = _motion(k * h)
+            tau = robot.regressor(q, v, a) @ theta
+            flt.step(q, v, h, tau0, tau)
+            tau0 = tau
+            if k > steps // 2:
+                out = max(out, float(np.abs(flt.phi @ theta_used - flt.y).max() / np.abs(flt.y).max()))
+        return out
+
+    _, theta = _arm()
+    coarse, fine = worst(1e-3, theta), worst(2.5e-4, theta)
+    assert coarse < 1.5e-6
+    assert coarse / fine > 10.0
+    wrong = theta.copy()
+    lay = _arm()[0].layout
+    wrong[lay.coulomb.stop - 1] *= 1.2  # type: ignore[union-attr]
+    assert worst(1e-3, wrong) > 1e-3
+
+
+def test_a_snapshot_restores_the_filter_exactly() -> None:
+    robot, theta = _arm()
+    flt = TorqueFilter(robot, 10.0)
+    q, v, a = _motion(0.0)
+    flt.restart(q, v)
+    tau = robot.regressor(q, v, a) @ theta
+    flt.step(*_motion(1e-3)[:2], 1e-3, tau, tau)
+    saved = flt.snapshot()
+    phi, y = flt.phi.copy(), flt.y.copy()
+    flt.step(*_motion(2e-3)[:2], 1e-3, tau, 2 * tau)
+    flt.restore(saved)
+    np.testing.assert_array_equal(flt.phi, phi)
+    np.testing.assert_array_equal(flt.y, y)
