@@ -494,7 +494,8 @@ def test_a_learning_law_is_handed_the_torque_held_or_measured() -> None:
                 (start, end), torque, held, same = seen[-1]  # type: ignore[misc]
                 if k == 1:  # the command held
                     np.testing.assert_array_equal(start, tau)
-                    assert held and same
+                    assert held
+                    assert same
                 elif k == 2:  # the first measurement: held at it
                     np.testing.assert_array_equal(start, measured[2])
                     np.testing.assert_array_equal(end, measured[2])

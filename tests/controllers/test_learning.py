@@ -16,7 +16,6 @@ from scipy.integrate import simpson
 import piecewise_adaptive as pa
 from piecewise_adaptive.controllers.bank_law import BankLaw
 from piecewise_adaptive.controllers.learning import Learner, Learning
-from piecewise_adaptive.energy import energy_regressor
 from piecewise_adaptive.errors import EstimateConsistencyError
 from piecewise_adaptive.estimators import Stack
 
