@@ -36,7 +36,8 @@ def test_the_compiled_core_is_built() -> None:
 def own(base: Path, kind: str, control: str, integrator: str = "rk4", friction: bool = False,
         simulation: dict[str, Any] | None = None, schedule: dict[str, Any] | None = None,
         **controller: Any) -> pa.Scenario:
-    """A 4-joint arm of our own with two payloads; visits of 0.37 s (not whole steps nor samples), 1.2 s."""
+    """A 4-joint arm of our own with two payloads; visits of 0.37 s (not whole steps nor samples), 1.2 s; gradient
+    learning (what the compiled core runs) unless told otherwise."""
     (base / "own4.urdf").write_text(arm_urdf(4, masses=(4.0, 2.5, 1.2, 0.5)))
     return pa.Scenario.from_dict({
         "robot": {"urdf": "own4.urdf", "friction": friction},
@@ -45,7 +46,8 @@ def own(base: Path, kind: str, control: str, integrator: str = "rk4", friction: 
                                                  "inertia": [0.002, 0.003, 0.001]}]}],
         "schedule": schedule or {"kind": "periodic", "sequence": ["empty", "part", "tool", "part"], "period": 0.37},
         "reference": {"kind": "fourier", "base_frequency": 0.5, "harmonics": 3, "fraction": 0.5},
-        "controller": {"kind": kind, "initial_estimate": {"source": "true", "scale": 0.7}} | controller,
+        "controller": {"kind": kind, "learning": "gradient", "initial_estimate": {"source": "true", "scale": 0.7}}
+        | controller,
         "simulation": {"duration": 1.2, "control": control, "control_rate": 500.0, "integrator": integrator,
                        "dt": 1e-3} | (simulation or {}),
     }, base)
@@ -545,7 +547,7 @@ def test_the_gap_rule_after_a_compiled_block_is_the_median_of_the_last_periods(
         "modes": [{"name": "empty"}, {"name": "part", "payloads": [{"mass": 1.5, "com": [0.02, 0.0, 0.05]}]}],
         "schedule": {"kind": "periodic", "sequence": ["empty", "part"], "period": 0.005},
         "reference": {"kind": "fourier", "base_frequency": 0.5, "harmonics": 3, "fraction": 0.5},
-        "controller": {"kind": "mode_bank", "initial_estimate": {"source": "true", "scale": 0.7}},
+        "controller": {"kind": "mode_bank", "learning": "gradient", "initial_estimate": {"source": "true", "scale": 0.7}},
         "simulation": {"duration": 0.012, "control": "sampled", "control_rate": 500.0, "dt": 1e-3},
     }, tmp_path)
     monkeypatch.setattr(sampled, "RealtimeController", _SeededGaps)

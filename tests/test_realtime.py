@@ -21,9 +21,9 @@ from piecewise_adaptive.controllers.detection import Detection
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "realtime_loop.py"
 
 
-def _warm(kind: str = "mode_bank") -> tuple[pa.RealtimeController, pa.Scenario]:
+def _warm(kind: str = "mode_bank", learning: str = "concurrent") -> tuple[pa.RealtimeController, pa.Scenario]:
     sc = pa.load_scenario("ur5_payload_cycle")
-    sc = sc.replace(controller=dataclasses.replace(sc.controller, kind=kind))
+    sc = sc.replace(controller=dataclasses.replace(sc.controller, kind=kind, learning=learning))
     ctrl = pa.make_controller(sc)
     q, v = sc.q0.copy(), sc.v0.copy() + 0.01
     for k in range(5):
@@ -55,8 +55,13 @@ def test_bad_input_raises_and_leaves_the_bank_unchanged(args: tuple[object, ...]
         ctrl.step(0.02, np.zeros(6), np.zeros(6), "empty", a_meas=np.zeros(3))
 
 
-def test_step_does_not_grow_memory() -> None:
-    ctrl, sc = _warm("slotine_li_bank")
+@pytest.mark.parametrize("learning", ["gradient", "concurrent"])
+def test_step_does_not_grow_memory(learning: str) -> None:
+    """Nothing accumulates with the number of steps once each slot's stack holds its p + 1 rows (a slot's stack
+    fills within its first second of offers: 0.5 s visits, 6 rows every 0.1 s, p + 1 = 61 rows): measured 32 bytes
+    more after 2000 more steps with gradient learning, and 32 after 4000; at most 1000, so a leak of one byte per
+    step fails."""
+    ctrl, sc = _warm("slotine_li_bank", learning)
 
     def run(k0: int, k1: int) -> None:
         for k in range(k0, k1):
@@ -64,16 +69,17 @@ def test_step_does_not_grow_memory() -> None:
             q, v, _ = sc.reference.evaluate(t)  # no plant here: measurements on the reference
             ctrl.step(t, q, v, mode="empty" if (k // 500) % 2 else "carrying")
 
+    run(5, 3005)  # both stacks full
     tracemalloc.start()
     try:
-        run(5, 1005)
+        run(3005, 4005)
         first = tracemalloc.get_traced_memory()[0]
-        run(1005, 3005)
+        run(4005, 6005)
         second = tracemalloc.get_traced_memory()[0]
     finally:
         tracemalloc.stop()
-    # nothing accumulates with the number of steps: measured 32 bytes more after 2000 more steps (and 32 after
-    # 4000); at most 1000, so a leak of one byte per step fails
+    if learning == "concurrent":
+        assert all(st.rows == ctrl.law.robot.n_parameters + 1 for st in ctrl.bank.stacks)  # type: ignore[union-attr, attr-defined]
     assert second - first < 1_000
 
 

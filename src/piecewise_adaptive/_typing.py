@@ -23,7 +23,7 @@ EstimateSource = Literal["true", "robot"]
 ControlMode = Literal["continuous", "sampled"]
 AccelerationSource = Literal["exact", "finite_difference", "noisy"]
 Integrator = Literal["rk45", "rk4"]
-#: How a slot learns: the tracking error only, + the filtered power balance, + a history stack per slot.
+#: How a slot learns: the tracking error only, + the filtered torque equation, + a history stack per slot.
 LearningMethod = Literal["gradient", "composite", "concurrent"]
 #: Where a mode taken up as a new payload starts: the closest learnt mode's estimate, or its own initial one.
 NewModeStart = Literal["closest", "prior"]

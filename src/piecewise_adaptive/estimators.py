@@ -20,7 +20,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
 from piecewise_adaptive import _checks, _files
@@ -64,7 +63,7 @@ class Stack:
         """A new stack that also summarises the rows ``phi`` [m × p], ``y`` [m] (one QR of its rows and the new)."""
         p = self.phi.shape[1]
         stacked = np.vstack([np.column_stack([self.phi, self.y]), np.column_stack([phi, y])])
-        r = scipy.linalg.qr(stacked, mode="r", check_finite=False)[0][: p + 1]
+        r = np.linalg.qr(stacked, mode="r")[: p + 1]
         return Stack(r[:, :p].copy(), r[:, p].copy(), self.count + int(y.shape[0]))
 
 

@@ -70,6 +70,8 @@ def test_inconsistent_step_is_reported_as_too_coarse() -> None:
 
 
 def _controller(**changes: object) -> pa.BankLaw:
+    """The mode bank with gradient learning (z is θ̂ alone) and ``changes``."""
+    changes = {"learning": "gradient"} | changes
     sc = sweep_scenario("mode_bank", 1.0, 1.0)
     ctrl = sc.replace(controller=dataclasses.replace(sc.controller, **changes)).build_controller()  # type: ignore[arg-type]
     assert isinstance(ctrl, pa.BankLaw)

@@ -172,7 +172,7 @@ def test_adaptive_computed_torque_reads_the_acceleration_in_its_law(rng: np.rand
     accelerations, on a 3-joint arm of our own (the rate changes with q̈ alone)."""
     arm = pa.Robot.from_urdf_text(arm_urdf(3))
     modes = {"empty": arm, "part": arm.with_payload(1.0, [0.0, 0.0, 0.05])}
-    settings = pa.ControllerSettings(kind="mode_bank", consistency="none", gamma=2.0)
+    settings = pa.ControllerSettings(kind="mode_bank", consistency="none", gamma=2.0, learning="gradient")
     law = pa.make_controller(robot=arm, modes=modes, settings=settings).law
     assert isinstance(law, pa.AdaptiveComputedTorque)
     assert law.reads_acceleration is True

@@ -249,7 +249,9 @@ def test_learning_settings_are_checked() -> None:
         pa.ControllerSettings(learning="concurrent", stack_rate=-1.0)
     with pytest.raises(pa.ConfigError, match="nominal"):
         pa.ControllerSettings(kind="nominal", learning="composite")
-    assert Learning().method == "gradient"
+    assert Learning().method == "concurrent"  # the default (README, "Learning the model")
+    assert pa.ControllerSettings().learning_method == "concurrent"
+    assert pa.ControllerSettings(kind="nominal").learning_method == "gradient"  # nothing to learn: no error
 
 
 def test_the_scenario_file_takes_the_learning_keys(tmp_path: Path) -> None:

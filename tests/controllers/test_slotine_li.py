@@ -68,8 +68,8 @@ UR5 = {"gamma": 0.2, "lam": 10.0, "kd": 10.0}
 CASES = [
     ("thesis_case1_adaptive", "slotine_li_bank", 5e-4, THESIS, 4.98e-5),
     ("thesis_case1_adaptive", "slotine_li", 5e-4, THESIS, 1.22e-6),
-    ("ur5_payload_cycle", "slotine_li_bank", 1e-3, UR5, 2.82e-9),
-    ("ur5_payload_cycle", "slotine_li", 1e-3, UR5, 2.82e-9),
+    ("ur5_payload_cycle", "slotine_li_bank", 1e-3, UR5 | {"learning": "gradient"}, 2.82e-9),  # the gradient law's V
+    ("ur5_payload_cycle", "slotine_li", 1e-3, UR5 | {"learning": "gradient"}, 2.82e-9),
 ]
 
 
@@ -128,13 +128,15 @@ def test_the_laws_never_read_the_acceleration(ur5: pa.Robot, rng: np.random.Gene
     fresh = sc.build_controller()
     assert isinstance(fresh, SlotineLi)
     fresh.begin_segment(1)
-    # measured equal (0.0, |θ̂̇| up to 45): the same computation; rtol 0 so that the bound is the round-off atol
-    assert np.allclose(fresh.state_derivative(state, z.copy()), dz_real, rtol=0.0, atol=1e-14)
+    # measured equal (0.0, |θ̂̇| up to 45): the same computation; rtol 0 so that the bound is the round-off atol. θ̂̇
+    # only: z's tail (the learning filter's torque) follows the torque the law computed last, which fresh has not
+    p = ur5.n_parameters
+    assert np.allclose(fresh.state_derivative(state, z.copy())[:p], dz_real[:p], rtol=0.0, atol=1e-14)
     # a new state (same arrays changed in place, as a loop does) is not served the cached Y
     q[:] += 0.1
     moved = ctrl.state_derivative(state.set(0.2, q, v, *sc.reference.evaluate(0.2)), z)
     assert not np.allclose(moved, dz_real)
-    assert np.allclose(moved, fresh.state_derivative(state, z.copy()), rtol=0.0, atol=1e-14)  # measured equal
+    assert np.allclose(moved[:p], fresh.state_derivative(state, z.copy())[:p], rtol=0.0, atol=1e-14)  # equal
 
 
 @pytest.mark.slow

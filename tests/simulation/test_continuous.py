@@ -26,14 +26,15 @@ def _q_weight(sc: pa.Scenario) -> np.ndarray:
     return q * np.eye(2 * n) if q.ndim == 0 else (np.diag(q) if q.ndim == 1 else q)
 
 
-# (scenario, law, step [s], controller overrides); the thesis's K = 1000 mode is stiff, hence its finer step
+# (scenario, law, step [s], controller overrides); the thesis's K = 1000 mode is stiff, hence its finer step; the
+# gradient law's V (learning adds its own dissipation: tests/controllers/test_learning.py)
 LYAPUNOV_CASES = [
-    ("thesis_case1_adaptive", "mode_bank", 5e-4, {"gamma": 0.001, "gamma_convention": "inverse"}),
-    ("thesis_case1_adaptive", "computed_torque", 5e-4, {"gamma": 0.001, "gamma_convention": "inverse"}),
-    ("ur5_payload_cycle", "mode_bank", 1e-3, {"gamma": 0.2, "consistency": "none"}),
-    ("ur5_payload_cycle", "computed_torque", 1e-3, {"gamma": 0.2, "consistency": "none"}),
-    ("ur5_payload_cycle", "mode_bank", 1e-3, {"gamma": 10.0, "consistency": "logdet"}),  # V with the Bregman term
-    ("ur5_payload_cycle", "computed_torque", 1e-3, {"gamma": 10.0, "consistency": "logdet"}),
+    ("thesis_case1_adaptive", "mode_bank", 5e-4, {"gamma": 0.001, "gamma_convention": "inverse", "learning": "gradient"}),
+    ("thesis_case1_adaptive", "computed_torque", 5e-4, {"gamma": 0.001, "gamma_convention": "inverse", "learning": "gradient"}),
+    ("ur5_payload_cycle", "mode_bank", 1e-3, {"gamma": 0.2, "consistency": "none", "learning": "gradient"}),
+    ("ur5_payload_cycle", "computed_torque", 1e-3, {"gamma": 0.2, "consistency": "none", "learning": "gradient"}),
+    ("ur5_payload_cycle", "mode_bank", 1e-3, {"gamma": 10.0, "consistency": "logdet", "learning": "gradient"}),  # V with the Bregman term
+    ("ur5_payload_cycle", "computed_torque", 1e-3, {"gamma": 10.0, "consistency": "logdet", "learning": "gradient"}),
 ]
 
 #: |balance| measured in each case above (quadrature and integration error); each test bound is 1.6× it, so
@@ -83,7 +84,7 @@ def test_lyapunov_balance_catches_a_law_without_the_inverse_inertia(
     sc = shortened(name, period=1.0, duration=2.0, dt=dt, **extra)
     good = sc.build_controller()
     assert isinstance(good, AdaptiveComputedTorque)
-    bad = _NoInverse(sc.robot, good.bank, good.gains, good.gamma)
+    bad = _NoInverse(sc.robot, good.bank, good.gains, good.gamma, learning=good.learning)
     result = pa.simulate(sc.modes, sc.schedule, sc.reference, bad, sc.q0, sc.v0, sc.simulation)
     # measured 0.061 (thesis arm) and 0.39 (UR5), where the right law is within 4.2e-5: 1e-2 sits between them
     assert np.abs(_balance(sc, result)).max() > 1e-2

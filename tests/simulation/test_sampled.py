@@ -24,7 +24,8 @@ from piecewise_adaptive.studies.sampled_loop import condition_scenario
 def test_fast_sampling_reproduces_the_continuous_law(kind: str) -> None:
     sc = pa.load_scenario("ur5_payload_cycle")
     sc = dataclasses.replace(sc, schedule=pa.PeriodicSchedule(["empty", "carrying"], 1.0))
-    sc = sc.replace(controller=dataclasses.replace(sc.controller, kind=kind), duration=3.0, dt=5e-4)
+    sc = sc.replace(controller=dataclasses.replace(sc.controller, kind=kind, learning="gradient"), duration=3.0,
+                    dt=5e-4)  # the gradient law: learning's filter has its own hold error (test_learning)
     continuous = sc.run()
     sampled = dataclasses.replace(sc, simulation=dataclasses.replace(
         sc.simulation, control="sampled", control_rate=2000.0, acceleration="exact", torque_limit="none")).run()
@@ -215,6 +216,7 @@ def test_a_noisy_acceleration_is_seeded_and_a_difference_follows_the_plant() -> 
     (measured, against a learnt change of 0.73; bound 1.8e-4 (1.5×), so feeding anything but a q̈ close to the
     plant's, or one twice as far from it, fails)."""
     sc = condition_scenario("mode_bank", "b", duration=0.5)
+    sc = sc.replace(controller=dataclasses.replace(sc.controller, learning="gradient"))  # the law that reads q̈
 
     def run(**simulation: object) -> pa.Result:
         return dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, **simulation)).run()
@@ -477,7 +479,7 @@ def test_the_compiled_blocks_skipped_steps_add_to_the_loops_count(tmp_path: Path
         "modes": [{"name": "empty"}, {"name": "part", "payloads": [{"mass": 1.0, "com": [0.0, 0.0, 0.05]}]}],
         "schedule": {"kind": "periodic", "sequence": ["empty", "part"], "period": 0.05},
         "reference": {"kind": "fourier", "base_frequency": 0.5, "harmonics": 2, "fraction": 0.3},
-        "controller": {"kind": "mode_bank"},
+        "controller": {"kind": "mode_bank", "learning": "gradient"},  # what the compiled core runs
         "simulation": {"duration": 0.1, "control": "sampled", "control_rate": 500.0, "dt": 1e-3,
                        "torque_limit": "none"},
     }, tmp_path)

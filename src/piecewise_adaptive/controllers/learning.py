@@ -56,13 +56,13 @@ _RANK = 1e-12
 class Learning:
     """How each slot learns its mode's model besides the tracking error (TOML ``[controller]`` keys).
 
-    ``method``: "gradient" (the tracking error only), "composite" (+ the prediction error of the filtered
-    power balance), "concurrent" (+ the prediction errors of a history stack per slot as well).
+    ``method``: "gradient" (the tracking error only), "composite" (+ the prediction error of the filtered torque
+    equation), "concurrent" (the default: + the prediction errors of the slot's history stack as well).
     ``bandwidth`` a [1/s]: the filter's; ``rate`` κ [1/s]: how fast the prediction error decays;
     ``stack_rate`` κ_c [1/s]: how fast the estimate moves to what the stack says.
     """
 
-    method: LearningMethod = "gradient"
+    method: LearningMethod = "concurrent"
     bandwidth: float = 10.0
     rate: float = 5.0
     stack_rate: float = 20.0

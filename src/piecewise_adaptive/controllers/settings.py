@@ -180,7 +180,7 @@ class ControllerSettings:
     sigma_target: SigmaTarget = "entry"
     dead_zone: float = 0.0
     bounds: Mapping[str, Sequence[float]] = field(default_factory=dict)
-    learning: LearningMethod = "gradient"
+    learning: LearningMethod | None = None
     filter_bandwidth: float = 10.0
     prediction_rate: float = 5.0
     stack_rate: float = 20.0
@@ -204,13 +204,21 @@ class ControllerSettings:
         _checks.nonnegative(self.gamma_floor, "gamma_floor")
         _checks.nonnegative(self.sigma, "sigma [1/s]")
         _checks.nonnegative(self.dead_zone, "dead_zone [rad]")
-        if self.learning != "gradient" and not self.is_adaptive:
+        if self.learning not in (None, "gradient") and not self.is_adaptive:
             raise ConfigError("learning", self.learning, f"'gradient' for controller kind {self.kind!r} (no estimate)")
         self.learning_settings()  # checks the learning keys
 
+    @property
+    def learning_method(self) -> LearningMethod:
+        """``learning``, or where it is not given the default: "concurrent" for an adaptive law (README, "Learning
+        the model"), "gradient" (nothing to learn) for the nominal one."""
+        if self.learning is not None:
+            return self.learning
+        return "concurrent" if self.is_adaptive else "gradient"
+
     def learning_settings(self) -> Learning:
         """The ``learning`` keys as the laws take them."""
-        return Learning(self.learning, self.filter_bandwidth, self.prediction_rate, self.stack_rate)
+        return Learning(self.learning_method, self.filter_bandwidth, self.prediction_rate, self.stack_rate)
 
     def frozen_mask(self, robot: Robot) -> NDArray[np.bool_]:
         """True for the parameters of ``robot`` that ``freeze`` keeps at their initial value."""

@@ -188,7 +188,7 @@ class _Run:
             scale[lay.inertial.stop :] = np.maximum(theta[lay.inertial.stop :].max(), floor)
             p = scale.shape[0]
             atol[2 * self.n : 2 * self.n + p] = self.settings.rtol * scale
-            atol[2 * self.n + p :] = np.inf  # the power balance's integrals: read only as differences over a step
+            atol[2 * self.n + p :] = np.inf  # the learning filter's torque sections: slow (a), not error-controlled
         return atol
 
     def _log_until(

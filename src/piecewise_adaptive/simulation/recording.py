@@ -66,7 +66,7 @@ class StateNames:
             return f"the velocity of joint {self.joints[k - n]!r}"
         if k - 2 * n < len(self.parameters):
             return f"the estimate of parameter {self.parameters[k - 2 * n]!r}"
-        return "an integral of the power balance (learning)"
+        return "a filtered torque of the learning filter"
 
 
 class Progress:

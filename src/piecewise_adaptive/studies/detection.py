@@ -68,7 +68,7 @@ def scenario_for(case: str, law: ControllerKind, how: str, duration: float | Non
     detection = Detection(enabled=how != "told", give_hint=how == "detected + hint",
                           hints={"open": names[:1], "closed": names[1:]},
                           new_slots=1 if case == "ur5_unseen" and how != "told" else 0)
-    learning = "concurrent" if case.startswith("ur5") else sc.controller.learning
+    learning = "concurrent" if case.startswith("ur5") else sc.controller.learning_method
     controller = dataclasses.replace(sc.controller, kind=law, learning=learning, detection=detection)
     sc = dataclasses.replace(sc, controller=controller, simulation=sim)
     return sc.replace(duration=duration, name=f"{case} {law} {how}")
