@@ -547,7 +547,8 @@ def test_the_gap_rule_after_a_compiled_block_is_the_median_of_the_last_periods(
         "modes": [{"name": "empty"}, {"name": "part", "payloads": [{"mass": 1.5, "com": [0.02, 0.0, 0.05]}]}],
         "schedule": {"kind": "periodic", "sequence": ["empty", "part"], "period": 0.005},
         "reference": {"kind": "fourier", "base_frequency": 0.5, "harmonics": 3, "fraction": 0.5},
-        "controller": {"kind": "mode_bank", "learning": "gradient", "initial_estimate": {"source": "true", "scale": 0.7}},
+        "controller": {"kind": "mode_bank", "learning": "gradient",
+                       "initial_estimate": {"source": "true", "scale": 0.7}},
         "simulation": {"duration": 0.012, "control": "sampled", "control_rate": 500.0, "dt": 1e-3},
     }, tmp_path)
     monkeypatch.setattr(sampled, "RealtimeController", _SeededGaps)

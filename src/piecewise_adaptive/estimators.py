@@ -63,7 +63,7 @@ class Stack:
         """A new stack that also summarises the rows ``phi`` [m × p], ``y`` [m] (one QR of its rows and the new)."""
         p = self.phi.shape[1]
         stacked = np.vstack([np.column_stack([self.phi, self.y]), np.column_stack([phi, y])])
-        r = np.linalg.qr(stacked, mode="r")[: p + 1]
+        r: FloatArray = np.asarray(np.linalg.qr(stacked, mode="r"))[: p + 1]
         return Stack(r[:, :p].copy(), r[:, p].copy(), self.count + int(y.shape[0]))
 
 

@@ -38,9 +38,9 @@ def _run(sc: pa.Scenario, ctrl: pa.Controller) -> pa.Result:
 
 
 # (integrator or loop, measured max ‖Φθ* − y‖∞ / max ‖y‖∞ over the run): the bound is 10× it (the first-order hold
-# of the regressors over a step is O(h²); rk45's filtered torque carries its error tolerance), far below what a real
+# of the regressors over a step is O(h²), rk45's steps split at 1 ms), far below what a real
 # error gives (the wrist's mass 1 % off: 1e-4 at least, the test's last check)
-IDENTITY = [("rk45", 1.9e-4), ("rk4", 2.9e-6), ("sampled", 4.1e-7)]
+IDENTITY = [("rk45", 2.5e-6), ("rk4", 2.9e-6), ("sampled", 4.1e-7)]
 
 
 @pytest.mark.slow

@@ -28,13 +28,14 @@ def _q_weight(sc: pa.Scenario) -> np.ndarray:
 
 # (scenario, law, step [s], controller overrides); the thesis's K = 1000 mode is stiff, hence its finer step; the
 # gradient law's V (learning adds its own dissipation: tests/controllers/test_learning.py)
+_G = {"learning": "gradient"}
 LYAPUNOV_CASES = [
-    ("thesis_case1_adaptive", "mode_bank", 5e-4, {"gamma": 0.001, "gamma_convention": "inverse", "learning": "gradient"}),
-    ("thesis_case1_adaptive", "computed_torque", 5e-4, {"gamma": 0.001, "gamma_convention": "inverse", "learning": "gradient"}),
-    ("ur5_payload_cycle", "mode_bank", 1e-3, {"gamma": 0.2, "consistency": "none", "learning": "gradient"}),
-    ("ur5_payload_cycle", "computed_torque", 1e-3, {"gamma": 0.2, "consistency": "none", "learning": "gradient"}),
-    ("ur5_payload_cycle", "mode_bank", 1e-3, {"gamma": 10.0, "consistency": "logdet", "learning": "gradient"}),  # V with the Bregman term
-    ("ur5_payload_cycle", "computed_torque", 1e-3, {"gamma": 10.0, "consistency": "logdet", "learning": "gradient"}),
+    ("thesis_case1_adaptive", "mode_bank", 5e-4, {"gamma": 0.001, "gamma_convention": "inverse"} | _G),
+    ("thesis_case1_adaptive", "computed_torque", 5e-4, {"gamma": 0.001, "gamma_convention": "inverse"} | _G),
+    ("ur5_payload_cycle", "mode_bank", 1e-3, {"gamma": 0.2, "consistency": "none"} | _G),
+    ("ur5_payload_cycle", "computed_torque", 1e-3, {"gamma": 0.2, "consistency": "none"} | _G),
+    ("ur5_payload_cycle", "mode_bank", 1e-3, {"gamma": 10.0, "consistency": "logdet"} | _G),  # V with the Bregman term
+    ("ur5_payload_cycle", "computed_torque", 1e-3, {"gamma": 10.0, "consistency": "logdet"} | _G),
 ]
 
 #: |balance| measured in each case above (quadrature and integration error); each test bound is 1.6× it, so

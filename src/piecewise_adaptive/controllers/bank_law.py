@@ -80,6 +80,7 @@ class BankLaw(Controller):
         self.learner: Learner | None = None
         if self.learning.method != "gradient":
             self.learner = Learner(robot, self.learning, bank)
+            self.observe_step = self.learner.hold_step
         self.detection = detection or Detection()
         self.detector: Detector | None = None
         if self.detection.enabled:

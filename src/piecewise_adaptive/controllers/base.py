@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
@@ -9,7 +10,6 @@ import numpy as np
 
 from piecewise_adaptive._typing import FloatArray, IntArray
 
-#: (the joint torques' work [J] over a step, with friction columns (∫q̇², ∫|q̇|) per joint, else None)
 #: the torque over a step of a digital loop, at its start and its end [N·m] (held: the same twice)
 Applied = tuple[FloatArray, FloatArray]
 
@@ -86,6 +86,8 @@ class Controller(ABC):
     n_state: int = 0
     reads_acceleration: bool = False
     mode: int = 0
+    #: the longest step [s] ``observe`` should be handed: a continuous loop splits a longer one (dense output)
+    observe_step: float = math.inf
 
     def begin_segment(self, mode: int) -> FloatArray:
         """Make ``mode`` the active one; return the state z it starts from."""

@@ -32,6 +32,9 @@ from piecewise_adaptive.controllers.torque_filter import Order, TorqueFilter
 from piecewise_adaptive.estimators import ModeBank, Stack
 from piecewise_adaptive.robot import Robot
 
+#: the filter's first-order hold is handed steps of at most HOLD / a [s] (a continuous loop splits longer ones): its
+#: error is O((a h)²)-small then, ~4e-7 of the filtered torque on the UR5 cycle at 1 ms (a = 10 1/s)
+HOLD = 0.01
 #: A_w is recomputed at most every _RELOAD filter time constants (1/a) while the stack changes
 _RELOAD = 5.0
 #: a stack with fewer rows than twice its rank cannot tell its noise: directions below this fraction of its largest
@@ -99,6 +102,7 @@ class Learner:
         #: of the last mode hold other parameters (kept across visits, it made the single estimates diverge)
         self._shared = np.bincount(bank.slot_of_mode, minlength=bank.n_slots) > 1
         self.filter = TorqueFilter(robot, settings.bandwidth, ORDER)  # one per law: only the active slot's mode runs
+        self.hold_step = HOLD / settings.bandwidth
         self.rho = 0.0
         self.since = 0.0
         self.peak = 0.0

@@ -164,7 +164,7 @@ class _Run:
             self.bar.update(round((t + h) * 1000))
             check_state(x_new, n, t + h, seg.mode, settings.max_speed, self.state_names)
             self.health.poll()
-            learnt = self.controller.observe(x_new[:n], x_new[n : 2 * n], z, h)  # then f(x_new) is stale
+            learnt = self._observe(solver, x_old, x_new, h)  # then f(x_new) is stale
             return x_new if learnt or not np.array_equal(z, before) else None
 
         try:
@@ -172,6 +172,18 @@ class _Run:
         except StepSizeError as error:
             raise self._step_error(seg, error) from error
         return x
+
+    def _observe(self, solver: DormandPrince, x_old: FloatArray, x_new: FloatArray, h: float) -> bool:
+        """Hand the controller the accepted step, split into pieces of at most its ``observe_step`` at the step's
+        dense output (a learning filter's hold stays fine on rk45's long steps)."""
+        n, controller = self.n, self.controller
+        pieces = math.ceil(h / controller.observe_step - 1e-9) if h > controller.observe_step else 1
+        learnt = False
+        for k in range(1, pieces):
+            x = solver.dense(x_old, h, k / pieces)
+            learnt = controller.observe(x[:n], x[n : 2 * n], x[2 * n :], h / pieces) or learnt
+        z = x_new[2 * n :]
+        return controller.observe(x_new[:n], x_new[n : 2 * n], z, h / pieces) or learnt
 
     def _atol(self, x: FloatArray) -> FloatArray:
         """atol for q and q̇; for θ̂, rtol times a scale of each kind of parameter: its largest true value, and

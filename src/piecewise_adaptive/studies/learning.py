@@ -3,9 +3,10 @@
 ``learning_report(path)`` runs, in parallel (joblib), the UR5 payload cycle (80 s) and the thesis's Case I
 arm with every law and learning method, then the bank laws under the digital-loop conditions of
 docs/realtime.md: (b) sampled at 1 kHz with finite-difference q̈; (c) (b) with measurement noise and
-plant friction, the controller's model including friction (its columns adapted and kept ≥ 0); and (c)
-with a model *without* friction, where the power balance is biased by the friction's power, with and
-without the σ-modification and dead-zone remedies. It reports per-visit RMS, the validation error of
+plant friction, the controller's model including friction (its columns adapted and kept ≥ 0); (c) with a
+model *without* friction, where the torque equation is biased by the friction the model lacks, with and
+without the σ-modification and dead-zone remedies; and a 7-joint arm of ours with a light wrist under
+(c)'s noise with its friction modelled, three payloads. It reports per-visit RMS, the validation error of
 each mode's estimate per visit (``validation_errors``), the time each mode's first visit takes to bring
 it below 2 %, and the peak parameter error of the biased runs.
 """
@@ -13,6 +14,7 @@ it below 2 %, and the peak parameter error of the biased runs.
 from __future__ import annotations
 
 import dataclasses
+import tempfile
 import time
 import tomllib
 from collections.abc import Sequence
@@ -43,7 +45,9 @@ CASES = {
     "b": "UR5 cycle, condition (b): sampled 1 kHz, finite-difference q̈",
     "c_model": "UR5 cycle, condition (c) (noise q 1e-5 rad, q̇ 1e-3 rad/s, plant friction 0.5 N·m·s/rad and 0.5 N·m, "
                "σ = 0.05 1/s) with the friction in the controller's model",
-    "c_biased": "UR5 cycle, condition (c) with a model without friction: τ_f biased by the friction's power",
+    "c_biased": "UR5 cycle, condition (c) with a model without friction: the torque equation biased by it",
+    "light": "a 7-joint arm of ours with a light wrist (0.4 to 0.05 kg links), three payloads of 3 s, 45 s, sampled "
+             "1 kHz, finite-difference q̈, (c)'s noise, friction 0.1 N·m·s/rad and 0.1 N·m in the plant and the model",
 }
 #: remedies tried on the biased case: label -> controller overrides
 REMEDIES: dict[str, dict[str, float]] = {"none": {"sigma": 0.0}, "σ = 0.05 1/s": {"sigma": 0.05},
@@ -85,6 +89,8 @@ def scenario_for(case: str, law: ControllerKind, method: LearningMethod, remedy:
         sc = load_scenario("thesis_case1_adaptive")
         if case == "case1":
             sc = sc.replace(controller=dataclasses.replace(sc.controller, consistency="logdet"))
+    elif case == "light":
+        sc = _light_wrist(law)
     elif case == "c_model":  # the plant's friction in every mode's model (θ* has it), none plant-only
         data = tomllib.loads((SCENARIO_DIR / "ur5_payload_cycle.toml").read_text())
         data["robot"]["friction"] = True
@@ -101,6 +107,52 @@ def scenario_for(case: str, law: ControllerKind, method: LearningMethod, remedy:
     if case == "c_biased":
         controller = dataclasses.replace(controller, **REMEDIES[remedy])  # type: ignore[arg-type]
     return sc.replace(controller=controller, duration=duration, name=f"{case} {law} {method} {remedy}")
+
+
+#: the light-wrist arm: rods along z, joint axes, lengths [m] and masses [kg]
+LIGHT_AXES = ("0 0 1", "0 1 0", "0 1 0", "1 0 0", "0 1 0", "0 0 1", "0 1 0")
+LIGHT_LENGTHS = (0.3, 0.4, 0.35, 0.1, 0.1, 0.08, 0.06)
+LIGHT_MASSES = (6.0, 4.0, 3.0, 0.4, 0.2, 0.1, 0.05)
+
+
+def light_wrist_urdf() -> str:
+    """The study's 7-joint arm with a light wrist, as URDF text (a rod per link, limits ±3 rad)."""
+    parts = ['<robot name="light_wrist">', '<link name="base"><inertial><mass value="5"/>'
+             '<inertia ixx="0.05" iyy="0.05" izz="0.05" ixy="0" ixz="0" iyz="0"/></inertial></link>']
+    parent, z = "base", 0.1
+    for k, (axis, length, m) in enumerate(zip(LIGHT_AXES, LIGHT_LENGTHS, LIGHT_MASSES, strict=True)):
+        rod = m * length**2 / 12.0 + 1e-4
+        parts.append(f'<link name="link{k + 1}"><inertial><origin xyz="0 0 {length / 2:.6g}"/><mass value="{m}"/>'
+                     f'<inertia ixx="{rod:.6g}" iyy="{rod:.6g}" izz="{1e-3 * m:.6g}" ixy="0" ixz="0" iyz="0"/>'
+                     '</inertial></link>')
+        parts.append(f'<joint name="joint{k + 1}" type="revolute"><parent link="{parent}"/><child link="link{k + 1}"/>'
+                     f'<origin xyz="0 0 {z:.6g}"/><axis xyz="{axis}"/>'
+                     '<limit lower="-3.0" upper="3.0" effort="150" velocity="3"/></joint>')
+        parent, z = f"link{k + 1}", length
+    parts += ['<link name="flange"/>', f'<joint name="flange_joint" type="fixed"><parent link="{parent}"/>'
+              f'<child link="flange"/><origin xyz="0 0 {z:.6g}"/></joint>', "</robot>"]
+    return "\n".join(parts)
+
+
+def _light_wrist(law: ControllerKind) -> Scenario:
+    """The light-wrist case (CASES["light"]); its URDF is written to a temporary folder for the scenario to read."""
+    with tempfile.TemporaryDirectory() as folder:
+        (Path(folder) / "light_wrist.urdf").write_text(light_wrist_urdf())
+        sc = Scenario.from_dict({
+            "robot": {"urdf": "light_wrist.urdf", "friction": True},
+            "modes": [{"name": "part", "payloads": [{"mass": 0.3, "com": [0, 0, 0.05]}]},
+                      {"name": "heavy", "payloads": [{"mass": 0.8, "com": [0.03, 0, 0.08]}]},
+                      {"name": "tool", "payloads": [{"mass": 0.2, "com": [0, 0.05, 0.12],
+                                                     "inertia": [0.002, 0.003, 0.001]}]}],
+            "schedule": {"kind": "periodic", "sequence": ["part", "heavy", "tool"], "period": 3.0},
+            "reference": {"kind": "fourier", "base_frequency": 0.25, "harmonics": 3, "fraction": 0.5},
+            "controller": {"kind": law},
+            "simulation": {"duration": 45.0, "control": "sampled", "control_rate": 1000.0,
+                           "acceleration": "finite_difference", "position_noise": 1e-5, "velocity_noise": 1e-3,
+                           "seed": 3},
+        }, Path(folder))
+    modes = [dataclasses.replace(m, robot=_with_friction(m.robot, 0.1, 0.1)) for m in sc.modes]
+    return dataclasses.replace(sc, robot=_with_friction(sc.robot, 0.1, 0.1), modes=modes)
 
 
 def _with_friction(robot: Robot, viscous: float | tuple[float, ...], coulomb: float | tuple[float, ...]) -> Robot:
@@ -165,6 +217,7 @@ def study_runs() -> list[tuple[str, ControllerKind, LearningMethod, str]]:
     out += [(case, law, m, "none") for case in ("b", "c_model") for law in BANK_LAWS
             for m in ("gradient", "concurrent")]
     out += [("c_biased", law, "concurrent", r) for law in BANK_LAWS for r in REMEDIES]
+    out += [("light", law, m, "none") for law in BANK_LAWS for m in ("gradient", "concurrent")]
     return out
 
 
@@ -220,6 +273,7 @@ def render(runs: list[LearningRun], seconds: float) -> str:
                 lines.append(f"| {r.law} | {r.method} | {val} | {two} | {rms} |")
         lines.append("")
     lines += _real_conditions(runs)
+    lines += _light_against_gradient(runs)
     lines += ["Regenerate with `make learning` (writes this file) at a clean commit.", ""]
     return "\n".join(lines)
 
@@ -228,6 +282,23 @@ def _ratio_from_third(c: Sequence[float], b: Sequence[float]) -> float:
     """The largest RMS ratio (c)/(b) over the visits from the 3rd on (NaN: fewer than three)."""
     pairs = [x / y for x, y in zip(c[2:], b[2:], strict=False) if y > 0.0]
     return max(pairs) if pairs else float("nan")
+
+
+def _light_against_gradient(runs: list[LearningRun]) -> list[str]:
+    """The light-wrist arm under noise: each law's concurrent RMS over its gradient RMS, from the 3rd visit."""
+    by_key = {(r.law, r.method): r for r in runs if r.case == "light" and r.stopped is None}
+    laws = [law for law in BANK_LAWS if (law, "gradient") in by_key and (law, "concurrent") in by_key]
+    if not laws:
+        return []
+    lines = ["## Concurrent against gradient learning on the light wrist under noise", "",
+             "The largest ratio of concurrent learning's per-visit RMS to gradient learning's over the visits from the "
+             "3rd on, each mode (below 1: concurrent tracks better).", "",
+             "| law | concurrent / gradient, from the 3rd visit |", "| --- | --- |"]
+    for law in laws:
+        c, g = by_key[(law, "concurrent")], by_key[(law, "gradient")]
+        ratio = "; ".join(f"{m}: {_ratio_from_third(c.rms[m], g.rms.get(m, [])):.2f}×" for m in c.rms)
+        lines.append(f"| {law} | {ratio} |")
+    return [*lines, ""]
 
 
 def _real_conditions(runs: list[LearningRun]) -> list[str]:
@@ -262,11 +333,7 @@ def _real_conditions(runs: list[LearningRun]) -> list[str]:
               f"of friction error on each joint costs, in mrad:", ""]
     lines += [f"- {law}: {' '.join(f'{10.0 * x:.2f}' for x in values)}" for law, values in per.items()]
     lines += ["", f"Computed torque divides by the inertia, so its light joint {light + 1} needs a friction estimate "
-              "many times finer than Slotine–Li's with an absolute K_D. It also learns that joint's friction more "
-              "slowly. Its gradient term is driven by BᵀPe, a small multiple of the tracking error. Its concurrent "
-              "term's power balance is one scalar equation per sample, in which a light joint's friction power is a "
-              "small part. The data then pin that friction only loosely (the table's last columns), while the "
-              "validation error, dominated by the heavy joints' torques, stays low. **What to pick** under noise "
-              "and friction: `slotine_li_bank`, with the friction in the model. A computed-torque law needs the "
-              "friction of its light joints known in advance.", ""]
+              "many times finer than Slotine–Li's with an absolute K_D. The prediction terms read the n torque "
+              "equations, filtered, so a light joint's friction has a row of its own rather than a small share of "
+              "one scalar power balance.", ""]
     return lines
