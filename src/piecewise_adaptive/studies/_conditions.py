@@ -1,12 +1,20 @@
-"""The conditions of a digital loop the studies share (docs/realtime.md): the UR5 cycle under (a)–(d)."""
+"""The conditions of a digital loop the studies share (docs/realtime.md): the UR5 cycle under (a)–(d).
+
+``STUDY_LEARNING``: the studies of the digital loop, the comparison, the robustness sweeps and the Monte Carlo runs
+were measured with gradient learning (the default until concurrent learning became it) and keep it, so that their
+reports stay what they measured; the learning study (``studies.learning``) compares the methods.
+"""
 
 from __future__ import annotations
 
 import dataclasses
 
-from piecewise_adaptive._typing import ControllerKind
+from piecewise_adaptive._typing import ControllerKind, LearningMethod
 from piecewise_adaptive.errors import ConfigError
 from piecewise_adaptive.scenario import Scenario, load_scenario
+
+#: the learning method of the studies other than the learning study (module docstring)
+STUDY_LEARNING: LearningMethod = "gradient"
 
 CONDITIONS = {
     "a": "continuous time, exact q̈",
@@ -22,7 +30,7 @@ def condition_scenario(law: ControllerKind, condition: str, duration: float | No
     if condition not in CONDITIONS:
         raise ConfigError("condition", condition, f"one of {sorted(CONDITIONS)}")
     scenario = load_scenario("ur5_payload_cycle")
-    controller = dataclasses.replace(scenario.controller, kind=law)
+    controller = dataclasses.replace(scenario.controller, kind=law, learning=STUDY_LEARNING)
     sim = scenario.simulation
     if condition != "a":
         sim = dataclasses.replace(sim, control="sampled", control_rate=1000.0, acceleration="finite_difference",

@@ -32,6 +32,7 @@ from piecewise_adaptive.reference import Sinusoid
 from piecewise_adaptive.result import Result
 from piecewise_adaptive.scenario import Scenario, load_scenario
 from piecewise_adaptive.studies import _report
+from piecewise_adaptive.studies._conditions import STUDY_LEARNING
 from piecewise_adaptive.sweep import SweepRun, sweep
 
 FloatArray = NDArray[np.float64]
@@ -95,7 +96,7 @@ def comparison_scenario(system: str, law: str, duration: float | None = None) ->
     name, overrides, _ = SYSTEMS[system]
     kind, variant, _ = LAWS[law]
     scenario = load_scenario(name)
-    settings = dataclasses.replace(scenario.controller, kind=kind, **overrides)  # type: ignore[arg-type]
+    settings = dataclasses.replace(scenario.controller, kind=kind, **({"learning": STUDY_LEARNING} | overrides))  # type: ignore[arg-type]
     scenario = scenario.replace(controller=settings)
     modes = matched_passivity(scenario, scale_gamma=variant == "matched")
     settings = dataclasses.replace(scenario.controller, modes=modes)

@@ -15,6 +15,7 @@ import numpy as np
 
 from piecewise_adaptive._typing import ControllerKind
 from piecewise_adaptive.studies import _report
+from piecewise_adaptive.studies._conditions import STUDY_LEARNING
 from piecewise_adaptive.sweep import SweepRun, SweepTable, draws, sweep
 
 LAWS: tuple[ControllerKind, ...] = ("mode_bank", "slotine_li_bank")
@@ -34,7 +35,7 @@ def montecarlo_runs(runs: int, seed: int = 0, duration: float | None = None) -> 
     for law in LAWS:
         for run in draws("ur5_payload_cycle", DISTRIBUTIONS, runs, seed):
             data = dict(run.scenario)  # type: ignore[arg-type]
-            data["controller"] = {**data["controller"], "kind": law}
+            data["controller"] = {**data["controller"], "kind": law, "learning": STUDY_LEARNING}
             if duration is not None:
                 data["simulation"] = {**data["simulation"], "duration": duration}
             out.append(SweepRun({"law": law, **run.labels}, data, run.base_dir))
@@ -64,7 +65,8 @@ def render(table: SweepTable, runs: int, seed: int, seconds: float, csv: str) ->
     lines = ["# Monte Carlo: the UR5 cycle with random payloads and initial estimates", "",
              _report.generated(f"piecewise-adaptive montecarlo --runs {runs}", seconds)
              + f" {runs} draws (seed {seed}), each run with both bank laws on the bundled `ur5_payload_cycle` "
-             "(80 s, five visits per mode), every other setting as bundled. Drawn uniformly:", ""]
+             f"(80 s, five visits per mode) with learning `{STUDY_LEARNING}`, every other setting as bundled. Drawn "
+             "uniformly:", ""]
     lines += [f"- `{key}` in [{low:g}, {high:g}]" for key, (low, high) in DISTRIBUTIONS.items()]
     lines += ["", "| law | mode | runs | stopped | 5th/1st RMS: 5th percentile | median | 95th percentile |",
               "| --- | --- | --- | --- | --- | --- | --- |"]

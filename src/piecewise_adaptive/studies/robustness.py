@@ -29,6 +29,7 @@ from piecewise_adaptive.estimators import ModeBank
 from piecewise_adaptive.result import Result
 from piecewise_adaptive.scenario import SCENARIO_DIR, Scenario, load_scenario
 from piecewise_adaptive.studies import _report
+from piecewise_adaptive.studies._conditions import STUDY_LEARNING
 from piecewise_adaptive.sweep import SweepRun, sweep
 
 LAWS: tuple[ControllerKind, ...] = ("mode_bank", "computed_torque", "slotine_li_bank", "slotine_li")
@@ -52,7 +53,8 @@ def sweep_scenario(law: ControllerKind, multiplier: float, duration: float) -> S
     gamma = scenario.controller.gamma
     if not isinstance(gamma, (int, float)):
         raise ConfigError("ur5_payload_cycle gamma", gamma, "a number (the recommended body gain)")
-    settings = dataclasses.replace(scenario.controller, kind=law, gamma=float(gamma) * multiplier)
+    settings = dataclasses.replace(scenario.controller, kind=law, gamma=float(gamma) * multiplier,
+                                   learning=STUDY_LEARNING)
     return scenario.replace(controller=settings, duration=duration, name=f"{law} {multiplier:g}x")
 
 
@@ -75,7 +77,8 @@ def gain_sweep(
 def warm_start(duration: float = 16.0, kind: ControllerKind = "mode_bank") -> tuple[Result, Result]:
     """(cold run, warm run): the warm one starts from the bank the cold one saved to a file."""
     scenario = load_scenario("ur5_payload_cycle")
-    scenario = scenario.replace(controller=dataclasses.replace(scenario.controller, kind=kind), duration=duration)
+    scenario = scenario.replace(controller=dataclasses.replace(scenario.controller, kind=kind, learning=STUDY_LEARNING),
+                                duration=duration)
     controller = scenario.build_controller()
     cold = scenario.run(controller=controller)
     if not isinstance(controller, BankLaw):
@@ -135,7 +138,8 @@ def _render(
         "",
         f"Recommended settings (`scenarios/ur5_payload_cycle.toml`): consistency = `{settings.consistency}`, "
         f"Γ = {settings.gamma} on the log-det metric, K0 = {settings.k0}, K1 = {settings.k1}, "
-        f"Λ = {settings.lam}, K_D = {settings.kd}, integrator {scenario.simulation.integrator}. Entries: RMS "
+        f"Λ = {settings.lam}, K_D = {settings.kd}, integrator {scenario.simulation.integrator}, learning "
+        f"`{STUDY_LEARNING}`. Entries: RMS "
         "‖q − q_d‖ [rad] of each mode's first and fifth visit and their ratio.",
         "",
         "| law | Γ × | empty 1st | empty 5th | ratio | carrying 1st | carrying 5th | ratio | outcome |",
