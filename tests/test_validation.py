@@ -69,8 +69,9 @@ def _order_bound(w: np.ndarray, error: np.ndarray, true: np.ndarray) -> float:
 def test_a_run_reports_each_visit_from_its_last_estimate_and_the_bank_learns() -> None:
     """On the UR5 cycle (32 s: two visits per mode) one row per visit, each the error of the visited slot's
     estimate at the visit's last sample; the mode bank's second visit predicts better than its first
-    (measured 0.63 and 0.52 of the first; at most 0.8, so that a law learning half as fast fails)."""
-    sc = shortened("ur5_payload_cycle", period=8.0, duration=32.0)
+    (measured 0.63 and 0.52 of the first; at most 0.8, so that a law learning half as fast fails). Gradient
+    learning: concurrent learning's first visit is already at 6e-6, where a second cannot be told better."""
+    sc = shortened("ur5_payload_cycle", period=8.0, duration=32.0, learning="gradient")
     result = sc.run()
     table = validation_errors(result, sc.robot)
     visits = result.visits()

@@ -507,3 +507,29 @@ def test_a_continuous_loop_carries_the_filtered_torque_and_the_filter_uses_it() 
         z[p:] = np.concatenate([tau * (1.0 - decay), tau * (1.0 - decay * (1.0 + a * t))])
         law.observe(q0 + v * t, v, z, h)
         np.testing.assert_array_equal(learner.y, z[p + n :])
+
+
+def test_the_ridge_is_a_hundred_times_the_stack_s_noise_over_the_prior() -> None:
+    """The ridge of a stack that can tell its noise is ε = 100 σ̂²/s²: σ̂² the least-squares residual per degree of
+    freedom of all its rows, s² a 20 % prior on the whitened estimate. The factor is measured to matter: at 10 the
+    light-wrist arm's computed-torque bank under (c)'s noise (docs/learning.md) left the consistent set at 40 s of
+    45, at 100 and 1000 it ran to the end (21–78 and 27–102 mrad); the noisy UR5 was insensitive (validation
+    0.10–0.17 % at 10, 100, 1000). Here 400 noisy rows of an own 3-joint arm's model (σ = 0.01 N·m) summarised by
+    the stack: ε against the formula recomputed from the rows themselves, to rounding."""
+    robot, _, law, learner = _concurrent_bank(3)
+    p = robot.n_parameters
+    rng = np.random.default_rng(5)
+    rows = rng.normal(size=(400, p))
+    values = rows @ robot.parameters() + 0.01 * rng.normal(size=400)
+    law.bank.stacks[0] = Stack.empty(p).absorb(rows, values)
+    z = law.begin_segment(0)
+    law.restart(np.zeros(3), np.zeros(3), z)
+    half, inverse = law.metric_roots(z[:p])
+    lam = np.linalg.eigvalsh(half @ (rows.T @ rows) @ half)
+    rank = int(np.sum(lam > 1e-12 * lam.max()))
+    theta = np.linalg.lstsq(rows, values, rcond=None)[0]
+    noise = float(np.sum((rows @ theta - values) ** 2)) / (400 - rank)
+    xi = inverse @ z[:p]
+    prior = 0.2**2 * float(xi @ xi) / p
+    assert rank == p
+    assert learner.ridges[0] == pytest.approx(100.0 * noise / prior, rel=1e-9)

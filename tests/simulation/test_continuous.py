@@ -188,13 +188,14 @@ def test_singular_estimate_stops_with_time_mode_joint_and_body() -> None:
     # the plain law (no metric) at Γ = 1 drives the forearm's estimate out of the consistent set at 44 s; with
     # error control that is the law's own doing, not the step's (rk4 at 1 ms already failed at Γ = 100 in 0.17 s,
     # which rk45 integrates without trouble)
-    sc = shortened("ur5_payload_cycle", period=8.0, duration=50.0, gamma=1.0, consistency="none")
+    sc = shortened("ur5_payload_cycle", period=8.0, duration=50.0, gamma=1.0, consistency="none", learning="gradient")
     with pytest.raises(pa.SingularInertiaError, match=r"in mode 'carrying': D̂ is not positive definite at joint "
                                                       r"'wrist_3_joint': body 'forearm_link' is not physically "
                                                       r"consistent.*Use consistency = 'logdet'") as info:
         sc.run()
     assert 40.0 < info.value.t < 48.0
-    assert shortened("ur5_payload_cycle", period=8.0, duration=50.0, gamma=1.0).run().t[-1] == pytest.approx(50.0)
+    assert shortened("ur5_payload_cycle", period=8.0, duration=50.0, gamma=1.0,
+                     learning="gradient").run().t[-1] == pytest.approx(50.0)
     negative = shortened("ur5_payload_cycle", period=8.0, duration=1.0, estimate_scale=-1.0, consistency="none")
     with pytest.raises(pa.SingularInertiaError, match="t = 0 s in mode 'empty'"):
         negative.run()

@@ -14,7 +14,12 @@ import piecewise_adaptive as pa
 
 
 def _shortened(name: str, **simulation: object) -> pa.Scenario:
+    """``name`` for 2 s with switches off the step grid and gradient learning: the ODE alone (concurrent learning
+    offers its stack rows at instants set by the step sequence, so two integrators' runs differ by more than the
+    integration error)."""
     sc = pa.load_scenario(name)
+    if sc.controller.is_adaptive:
+        sc = sc.replace(controller=dataclasses.replace(sc.controller, learning="gradient"))
     schedule = sc.schedule
     if isinstance(schedule, pa.PeriodicSchedule):
         schedule = pa.PeriodicSchedule(schedule.sequence, 0.7)  # switches off any step grid

@@ -57,7 +57,8 @@ def cycle() -> dict[str, pa.Visits]:
     segments = sc.schedule.segments(sc.simulation.duration)
     out = {}
     for kind in ("slotine_li_bank", "slotine_li", "mode_bank", "computed_torque"):
-        law = sc.replace(controller=dataclasses.replace(sc.controller, kind=kind))
+        # gradient learning: the README's "A plant we did not write" figures (the default's: test_factory, rough arms)
+        law = sc.replace(controller=dataclasses.replace(sc.controller, kind=kind, learning="gradient"))
         result = simulate_on_mujoco(law.robot, law.modes, [s.mode for s in segments], [s.start for s in segments],
                                     pa.make_controller(law), law.q0, law.v0, sc.simulation.duration)
         out[kind] = result.visits()

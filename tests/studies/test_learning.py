@@ -73,15 +73,13 @@ def test_condition_c_is_set_against_b_and_the_error_located_joint_by_joint() -> 
 
 
 @pytest.mark.slow
-def test_case_one_learns_in_the_logdet_metric_and_its_plain_law_stops_with_advice_that_works() -> None:
-    """The thesis's consistency = "none" with concurrent learning stops at 1.007 s (D̂ indefinite); its advice,
-    consistency = "logdet", runs and learns: measured 1.58 % validation error after 3 s (the gradient law, with the
-    thesis's Γ = 0.001, stays at the initial 20 %); bound 4 %."""
+def test_case_one_learns_with_and_without_the_logdet_metric() -> None:
+    """The thesis's consistency = "none" with concurrent learning: with the power balance it drove D̂ indefinite and
+    stopped at 1.007 s; with the filtered torque equation it runs, and learns as the log-det metric does (measured
+    0.03 % and 0.04 % validation error after 3 s; the gradient law with the thesis's Γ = 0.001 stays at the initial
+    20 %); bound 2 %, the issue's first-visit floor."""
     assert learning.scenario_for("case1", "mode_bank", "concurrent").controller.consistency == "logdet"
-    plain = learning.run_one("case1_plain", "mode_bank", "concurrent", duration=1.5)
-    assert plain.stopped is not None
-    assert "not positive definite" in plain.stopped
-    assert "Use consistency = 'logdet'" in plain.stopped
-    followed = learning.run_one("case1", "mode_bank", "concurrent", duration=3.0)
-    assert followed.stopped is None
-    assert followed.validation["heavy"][0] <= 0.04
+    for case in ("case1_plain", "case1"):
+        run = learning.run_one(case, "mode_bank", "concurrent", duration=3.0)
+        assert run.stopped is None, case
+        assert run.validation["heavy"][0] <= 0.02, case

@@ -42,10 +42,9 @@ _RELOAD = 5.0
 _WHITEN = 1e-4
 #: the ridge ε = _NOISE σ̂² / s² of a stack that can tell its noise: σ̂² its least-squares residual per degree of
 #: freedom [normalised (N·m)²], s² the prior variance of a whitened parameter (_PRIOR² ‖G^-½ θ̂‖² / p: a 20 % error).
-#: The residual misses the noise in the rows φ themselves (errors in variables) and the rows the D-optimal selection
-#: kept because they fit: _NOISE inflates it. Measured window: at 10 the UR5 under noise and friction degrades
-#: (validation 0.8 → 3.8 %), at 1000 the own 7-joint arm's computed-torque bank is at 0.5–1.0 mrad on its 5th
-#: visits (0.1–0.3 at 100).
+#: The residual misses the noise in the rows φ themselves (errors in variables): _NOISE inflates it. Measured: at
+#: 10 the light-wrist arm's computed-torque bank under noise left the consistent set (docs/learning.md's case), at
+#: 100 and 1000 it ran through; the noisy UR5 cycle was insensitive from 10 to 1000.
 _NOISE, _PRIOR = 100.0, 0.2
 #: the ridge falls at most by this factor per reload of the stack (every _RELOAD filter time constants while it
 #: changes): freed all at once, a light wrist's directions moved the estimate so fast that a detecting law took

@@ -39,9 +39,8 @@ BANK_LAWS: tuple[ControllerKind, ...] = ("mode_bank", "slotine_li_bank")
 CASES = {
     "ur5": "UR5 payload cycle, continuous time, 80 s",
     "case1": "thesis Case I arm (two links, payload switching), its own settings but consistency = \"logdet\"",
-    "case1_plain": "thesis Case I arm with its own consistency = \"none\" (the thesis's plain law): the prediction "
-                   "terms drive a computed-torque law's D̂ indefinite, and the run stops with the advice to use "
-                   "consistency = \"logdet\" (the rows above follow it)",
+    "case1_plain": "thesis Case I arm with its own consistency = \"none\" (the thesis's plain law) and the prediction "
+                   "terms (with the power balance they drove D̂ indefinite and the run stopped at 1.007 s)",
     "b": "UR5 cycle, condition (b): sampled 1 kHz, finite-difference q̈",
     "c_model": "UR5 cycle, condition (c) (noise q 1e-5 rad, q̇ 1e-3 rad/s, plant friction 0.5 N·m·s/rad and 0.5 N·m, "
                "σ = 0.05 1/s) with the friction in the controller's model",
