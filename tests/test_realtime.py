@@ -684,3 +684,30 @@ def test_more_inputs_that_are_not_numbers_and_units_on_an_arm_with_a_slide(tmp_p
     nominal = pa.make_controller(sc.replace(controller=dataclasses.replace(sc.controller, kind="nominal")))
     with pytest.raises(pa.ConfigError, match=r"^q_des \[rad or m\]: got \[0.0, nan, 0.0\]"):  # no bank: its robots
         nominal.step(0.0, q, v, "empty", q_des=[0.0, float("nan"), 0.0], v_des=v, a_des=v)
+
+
+def test_a_held_measured_torque_is_the_torque_over_the_period_it_ends() -> None:
+    """measured_torque = "held": each tau_meas is the torque over the period that ends at its step (a simulated
+    plant's zero-order hold, or a drive reporting what it applied), so the law is handed it alone, held, where
+    "sampled" (the default) takes it linear from the last one; anything else is refused naming the choices."""
+    sc = pa.load_scenario("ur5_payload_cycle")
+    ctrl = pa.make_controller(sc, measured_torque="held")
+    seen: list[tuple[np.ndarray, np.ndarray]] = []
+    observe = ctrl.law.observe
+
+    def spy(*args: object) -> bool:
+        applied = args[4]
+        seen.append((applied[0].copy(), applied[1].copy()))  # type: ignore[index]
+        return observe(*args)  # type: ignore[arg-type]
+
+    ctrl.law.observe = spy  # type: ignore[method-assign]
+    q, v = sc.q0.copy(), sc.v0.copy()
+    rng = np.random.default_rng(4)
+    for k in range(4):
+        measured = rng.normal(size=6)
+        ctrl.step(k * 1e-3, q + 1e-4 * k, v, "empty", tau_meas=measured)
+        if k:
+            np.testing.assert_array_equal(seen[-1][0], measured)
+            np.testing.assert_array_equal(seen[-1][1], measured)
+    with pytest.raises(pa.UnknownNameError, match="measured_torque"):
+        pa.make_controller(sc, measured_torque="late")  # type: ignore[arg-type]

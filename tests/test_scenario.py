@@ -249,3 +249,12 @@ def test_an_initial_state_outside_the_joint_limits_is_refused_by_joint_and_unit(
     with pytest.raises(pa.ConfigError, match=re.escape("initial q of joint 'joint3' [rad]: got 3.5")):
         pa.Scenario.from_dict(data | {"initial": {"q": [0.0, 0.1, 3.5]}}, tmp_path)
     assert pa.Scenario.from_dict(data | {"initial": {"q": [0.0, 0.2, -3.0]}}, tmp_path).q0.tolist() == [0.0, 0.2, -3.0]
+
+
+def test_the_law_is_built_for_the_sampled_loop_s_rate() -> None:
+    """A sampled scenario's gains are set for its own control_rate (the friction floors stay below half of it); a
+    continuous one for the 1 kHz of a real arm's loop."""
+    sc = pa.load_scenario("ur5_payload_cycle")
+    assert sc.builder.control_rate == 1000.0
+    slow = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, control="sampled", control_rate=250.0))
+    assert slow.builder.control_rate == 250.0

@@ -41,3 +41,7 @@ NEW_MODE_STARTS: tuple[str, ...] = get_args(NewModeStart)
 
 #: Old names still accepted, with a FutureWarning: old -> new.
 RENAMED_KINDS: dict[str, str] = {"adaptive": "computed_torque"}
+#: What a RealtimeController's tau_meas is: a sensor's sample at t (linear between samples), or the torque held over
+#: the period that ends at t.
+MeasuredTorque = Literal["sampled", "held"]
+MEASURED_TORQUES: tuple[MeasuredTorque, ...] = ("sampled", "held")

@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from piecewise_adaptive import _checks, native
-from piecewise_adaptive._typing import FloatArray
+from piecewise_adaptive._typing import MEASURED_TORQUES, FloatArray, MeasuredTorque
 from piecewise_adaptive.controllers.bank_law import BankLaw
 from piecewise_adaptive.controllers.base import Controller, LoopState
 from piecewise_adaptive.errors import ConfigError, EstimateConsistencyError, ShapeError, UnknownNameError
@@ -47,11 +47,15 @@ class RealtimeController:
     counted in ``skipped``. ``health``: the thresholds of the loop's health monitor, ``health`` (default
     ``HealthSettings()``: warn; ``HealthSettings(enabled=False)`` turns it off); the steps after a gap are not
     judged. With ``on_failure = "stop"`` a failing loop's steps are refused (HealthError) until ``set_health``.
+    ``measured_torque``: what a step's ``tau_meas`` is, "sampled" (a torque sensor read at t with q and q̇: the
+    torque over the last period is taken linear between two such samples) or "held" (the torque the drive applied
+    over the period that ends at t, e.g. a simulated plant's zero-order hold).
     """
 
     def __init__(
         self, law: Controller, reference: Reference | None, mode_names: list[str], n: int | None = None,
         torque_limit: ArrayLike | None = None, max_gap: float = 10.0, health: HealthSettings | None = None,
+        measured_torque: MeasuredTorque = "sampled",
     ) -> None:
         if reference is None and n is None:
             raise ConfigError("RealtimeController", "neither a reference nor n", "a reference or the number of joints")
@@ -85,6 +89,7 @@ class RealtimeController:
             np.asarray(torque_limit, dtype=float), (self.n,)).copy()
         self._limited = bool(np.isfinite(self.limit).any())
         self.max_gap = _checks.positive(max_gap, "max_gap [periods]")
+        self.measured_torque: MeasuredTorque = _checks.choice(measured_torque, MEASURED_TORQUES, "measured_torque")
         self.saturated = False
         self.skipped = 0
         self._robot = robot
@@ -301,12 +306,14 @@ class RealtimeController:
         return tau
 
     def _applied(self, tau_meas: FloatArray | None) -> tuple[FloatArray, FloatArray]:
-        """The torque over the last period [N·m] at its start and end: linear between two measurements, held at
-        the one measurement there is, or the previous step's command held (the same array twice: held)."""
+        """The torque over the last period [N·m] at its start and end: linear between two sampled measurements, the
+        measurement held ("held", or the first one), or the previous step's command held (the same array twice)."""
         if tau_meas is None:
             return self._tau_prev, self._tau_prev
         before = self._tau_meas
-        return (tau_meas, tau_meas) if before is None else (before, tau_meas)
+        if before is None or self.measured_torque == "held":
+            return tau_meas, tau_meas
+        return before, tau_meas
 
     def _desired(
         self, t: float, q_des: ArrayLike | None, v_des: ArrayLike | None, a_des: ArrayLike | None

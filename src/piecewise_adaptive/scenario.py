@@ -18,10 +18,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from piecewise_adaptive import _checks, scenario_format
-from piecewise_adaptive._typing import FloatArray
+from piecewise_adaptive._typing import FloatArray, MeasuredTorque
 from piecewise_adaptive.controllers.base import Controller
 from piecewise_adaptive.controllers.factory import ControllerBuilder
-from piecewise_adaptive.controllers.settings import ControllerSettings
+from piecewise_adaptive.controllers.settings import CONTROL_RATE, ControllerSettings
 from piecewise_adaptive.errors import ConfigError, PiecewiseAdaptiveError, ScenarioError, UnknownNameError
 from piecewise_adaptive.estimators import ModeBank
 from piecewise_adaptive.modes import Mode, Schedule
@@ -87,9 +87,13 @@ class Scenario:
 
     @cached_property
     def builder(self) -> ControllerBuilder:
-        """Builds this scenario's law: per-mode gains, Γ, modifications (see ControllerBuilder)."""
+        """Builds this scenario's law: per-mode gains, Γ, modifications (see ControllerBuilder), for the sampled loop's
+        ``control_rate`` (a continuous run: the 1 kHz of a real arm's loop)."""
         first = self.schedule.segments(self.simulation.duration)[0].mode
-        return ControllerBuilder(self.controller, self.robot, self.modes, first_mode=first, q0=self.q0)
+        sim = self.simulation
+        rate = sim.control_rate if sim.control == "sampled" else CONTROL_RATE
+        return ControllerBuilder(self.controller, self.robot, self.modes, first_mode=first, q0=self.q0,
+                                 control_rate=rate)
 
     def replace(
         self,
@@ -136,6 +140,7 @@ def make_controller(
     reference: Reference | None = None,
     q0: ArrayLike | None = None,
     torque_limit: str | float | tuple[float, ...] | None = None,
+    measured_torque: MeasuredTorque = "sampled",
 ) -> RealtimeController:
     """A law for your own loop: ``tau = ctrl.step(t, q, v, mode, q_des=..., v_des=..., a_des=...)``.
 
@@ -145,7 +150,8 @@ def make_controller(
     (default: ``ControllerSettings()``, the mode bank of computed torque) and optionally a ``reference``
     (without one, every ``step`` is given the desired state). ``q0`` [rad] is where K_D's bandwidth is set
     (default: where the reference starts, else q = 0); ``torque_limit``: "urdf" (effort limits), "none",
-    or [N·m] per joint (default: the scenario's ``[simulation] torque_limit``, else "urdf").
+    or [N·m] per joint (default: the scenario's ``[simulation] torque_limit``, else "urdf"); ``measured_torque``:
+    what ``step``'s ``tau_meas`` is ("sampled" by a sensor at t, or "held" over the last period: RealtimeController).
     """
     if scenario is not None:
         given = [name for name, value in (("robot", robot), ("modes", modes), ("settings", settings),
@@ -159,7 +165,7 @@ def make_controller(
         law = scenario.build_controller(bank)
         declared = [m.name for m in scenario.modes if m.declared]  # the loop adds the slots detection may create
         return RealtimeController(law, scenario.reference, declared, torque_limit=limits,
-                                  health=scenario.simulation.health)
+                                  health=scenario.simulation.health, measured_torque=measured_torque)
     if robot is None or modes is None:
         raise ConfigError("make_controller", "neither a scenario nor robot and modes",
                           "a scenario, or robot= and modes=")
@@ -175,7 +181,8 @@ def make_controller(
         start = np.asarray(reference.evaluate(0.0)[0], dtype=float)
     builder = ControllerBuilder(settings or ControllerSettings(), robot, mode_list, q0=start)
     return RealtimeController(builder.build(bank), reference, [m.name for m in mode_list if m.declared], n=robot.nv,
-                              torque_limit=torque_limits(robot, "urdf" if torque_limit is None else torque_limit))
+                              torque_limit=torque_limits(robot, "urdf" if torque_limit is None else torque_limit),
+                              measured_torque=measured_torque)
 
 
 def load_scenario(path: str | Path) -> Scenario:

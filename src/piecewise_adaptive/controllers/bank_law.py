@@ -7,7 +7,6 @@ from dataclasses import dataclass
 from typing import Any, cast
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import ArrayLike
 
 from piecewise_adaptive import _checks, consistency, native
@@ -230,9 +229,8 @@ class BankLaw(Controller):
             val = np.maximum(val, 0.0)
             root_b = np.sqrt(val)
             inv_b = np.where(val > 0.0, 1.0 / np.where(val > 0.0, root_b, 1.0), 0.0)
-            half[inertial, inertial] = scipy.linalg.block_diag(*((vec * root_b[:, None, :]) @ vec.transpose(0, 2, 1)))
-            inverse[inertial, inertial] = scipy.linalg.block_diag(
-                *((vec * inv_b[:, None, :]) @ vec.transpose(0, 2, 1)))
+            half[inertial, inertial] = _block_diagonal((vec * root_b[:, None, :]) @ vec.transpose(0, 2, 1))
+            inverse[inertial, inertial] = _block_diagonal((vec * inv_b[:, None, :]) @ vec.transpose(0, 2, 1))
         return half, inverse
 
     def segment_state(self) -> object:
@@ -358,6 +356,17 @@ class BankLaw(Controller):
                 value += float(np.sum(2.0 * div / self._body_gain[slot, inertial][::10]))
             value += float(np.sum(err[live] ** 2 / self.gamma[slot][live]))
         return value
+
+
+def _block_diagonal(blocks: FloatArray) -> FloatArray:
+    """The block-diagonal matrix of ``blocks`` [b × k × k] (NumPy only: SciPy's block_diag keeps small objects per
+    call, which a real-time loop's memory would show)."""
+    b, k, _ = blocks.shape
+    out = np.zeros((b, k, b, k))
+    index = np.arange(b)
+    out[index, :, index, :] = blocks
+    result: FloatArray = out.reshape(b * k, b * k)
+    return result
 
 
 def estimate_fault(robot: Robot, theta: FloatArray, what: str) -> str:
