@@ -76,11 +76,16 @@ def test_inertias_near_the_largest_float_are_judged_without_overflow() -> None:
 @pytest.mark.parametrize(
     ("value", "match"),
     [
-        (np.array([True, False]), r"got array\(\[ True, False\]\), expected numbers \(real ones, not bool values\)"),
+        (np.array([True, False]),
+         r"got array\(\[ True, False\]\), expected numbers \(real ones, not true/false values: NumPy dtype bool\)"),
         ([True, 1.0], None),  # NumPy makes one float array of it: a bool among numbers is a number
-        (np.array([1.0 + 2.0j, 0.0]), r"got .*, expected numbers \(real ones, not complex128 values\)"),
+        (np.array([1.0 + 2.0j, 0.0]),
+         r"got .*, expected numbers \(real ones, not complex numbers: NumPy dtype complex128\)"),
         (np.array([1.0, 2.0]).astype("datetime64[s]"),
-         r"got .*, expected numbers \(real ones, not datetime64\[s\] values\)"),
+         r"got .*, expected numbers \(real ones, not dates: NumPy dtype datetime64\[s\]\)"),
+        (np.array(["a", "b"]), r"got .*, expected numbers \(real ones, not text: NumPy dtype <U1\)"),
+        ([1.0, None], r"got \[1.0, None\], expected numbers \(real ones, not None\)"),
+        (np.array([True, None], dtype=object), r"got .*, expected numbers \(real ones, not None or True or False\)"),
         (np.ma.masked_array([1.0, 2.0, 3.0], mask=[False, True, False]),
          r"got \[1.0, None, 3.0\], expected numbers \(masked entries hold no value: fill or drop them\)"),
         ([[1.0, 2.0], [3.0]], r"got \[\[1.0, 2.0\], \[3.0\]\], expected numbers$"),

@@ -20,6 +20,11 @@ _S = TypeVar("_S", bound=str)
 _REAL_KINDS = frozenset("fiuO")
 
 
+#: what a NumPy dtype kind that is not a real number holds, in words
+_KIND_NAMES = {"b": "true/false values", "c": "complex numbers", "M": "dates", "m": "time spans", "U": "text",
+               "S": "bytes", "V": "records"}
+
+
 def real(value: ArrayLike, what: str, expected: str = "numbers") -> FloatArray:
     """``value`` as a new float array, or ConfigError for what is not real numbers: bools, complex numbers (NumPy
     would drop the imaginary part with a warning), dates, text, and masked entries (a masked array's mask would be
@@ -34,9 +39,15 @@ def real(value: ArrayLike, what: str, expected: str = "numbers") -> FloatArray:
     except (TypeError, ValueError) as error:  # ragged lists
         raise ConfigError(what, value, expected) from error
     if raw.dtype.kind not in _REAL_KINDS:
-        raise ConfigError(what, value, f"{expected} (real ones, not {raw.dtype} values)")
-    if raw.dtype.kind == "O" and any(isinstance(x, (bool, np.bool_)) or x is None for x in raw.flat):
-        raise ConfigError(what, value, f"{expected} (real ones, not True, False or None)")
+        kind = _KIND_NAMES.get(raw.dtype.kind, "values")
+        raise ConfigError(what, value, f"{expected} (real ones, not {kind}: NumPy dtype {raw.dtype})")
+    if raw.dtype.kind == "O":
+        entries = list(raw.flat)
+        found = [name for name, hit in (("None", any(x is None for x in entries)),
+                                        ("True or False", any(isinstance(x, (bool, np.bool_)) for x in entries)))
+                 if hit]
+        if found:
+            raise ConfigError(what, value, f"{expected} (real ones, not {' or '.join(found)})")
     try:
         out: FloatArray = np.array(raw, dtype=float)
     except (TypeError, ValueError, OverflowError) as error:  # objects that are not numbers, or beyond a float's range
