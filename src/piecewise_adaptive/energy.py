@@ -1,5 +1,5 @@
-"""The power balance q̇ᵀu = d/dt E(q, q̇) + P_f(q̇), linear in θ and free of q̈: what the prediction-error
-learning of ``controllers.learning`` is built on.
+"""The power balance q̇ᵀu = d/dt E(q, q̇) + P_f(q̇), linear in θ and free of q̈ (a public tool; the learning terms
+of ``controllers.learning`` use the n-row torque equation of ``controllers.torque_filter`` instead).
 
 E = T + U is the arm's energy (kinetic, rotor armature included, and potential) and P_f the friction
 power; both are linear in θ, with the regressors

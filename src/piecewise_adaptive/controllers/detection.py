@@ -4,9 +4,9 @@ taken as the active mode (multiple-model identification, Narendra & Balakrishnan
 Each mode i's model predicts the torque through the momentum balance ṗ = u − β_i(q, q̇), p = D_i(q) q̇,
 β_i = g_i(q) + F_i(q̇) − C_i(q, q̇)ᵀq̇ (Pinocchio's C, for which Ḋ = C + Cᵀ), which needs no q̈: over each step
 of a digital loop, Δp_i = u h − ∫β_i dt with u the torque held over it. The residual of each model is the
-same exponentially weighted average of these step equations as ``power_filter`` uses (bandwidth
-``bandwidth``, never restarted), ε_i = avg(Δp_i/h) + avg(β_i) − avg(u) [N·m], an n-vector that is zero for
-the true model up to the trapezoid rule on β. Unlike the scalar power balance it sees a payload at rest
+exponentially weighted average of these step equations, φ ← λφ + (1 − λ)·(step equation)/h with λ = exp(−a h)
+(a = ``bandwidth``, never restarted), ε_i = avg(Δp_i/h) + avg(β_i) − avg(u) [N·m], an n-vector that is zero for
+the true model up to the trapezoid rule on β. Unlike a scalar power balance it sees a payload at rest
 (through gravity). The squared residual is normalised by the running mean of ‖avg(u)‖², e_i = ‖ε_i‖²/‖u‖²,
 and the performance index is
 

@@ -28,6 +28,7 @@ import numpy as np
 
 from piecewise_adaptive import _checks
 from piecewise_adaptive._typing import LEARNING_METHODS, FloatArray, LearningMethod
+from piecewise_adaptive.controllers.base import Applied
 from piecewise_adaptive.controllers.torque_filter import Order, TorqueFilter
 from piecewise_adaptive.estimators import ModeBank, Stack
 from piecewise_adaptive.robot import Robot
@@ -78,8 +79,6 @@ class Learning:
 
 Directions = Callable[[FloatArray, FloatArray], FloatArray]
 Roots = Callable[[FloatArray], tuple[FloatArray, FloatArray]]
-#: the torque over a step in a digital loop: at its start and at its end [N·m] (held: the same array twice)
-Applied = tuple[FloatArray, FloatArray]
 #: the filter's order k in H = (a/(s + a))ᵏ
 ORDER: Order = 2
 
