@@ -98,12 +98,12 @@ def test_friction_in_every_dynamics_path(rng: np.random.Generator) -> None:
     assert np.allclose(tau - rigid, f_v * v + f_c * np.sign(v), rtol=0.0, atol=1e-12)
     assert np.allclose(arm.forward_dynamics(q, v, tau), a, rtol=0.0, atol=1e-9)
     assert np.allclose(arm.regressor(q, v, a) @ theta, tau, rtol=0.0, atol=1e-9)
-    # Y θ = D a_r + C(q, q̇) q̇_r + g + F_v q̇_r + F_c sign(q̇): the Coulomb sign is the measured velocity's
+    # Y θ = D a_r + C(q, q̇) q̇_r + g + F_v q̇_r + F_c sign(q̇_r): the Coulomb sign is the reference velocity's
     data = arm.model.createData()
     d = arm.mass_matrix(q)
     c = pin.computeCoriolisMatrix(arm.model, data, q, v)
     g = pin.computeGeneralizedGravity(arm.model, data, q)
-    expected = d @ a_r + c @ v_r + g + f_v * v_r + f_c * np.sign(v)
+    expected = d @ a_r + c @ v_r + g + f_v * v_r + f_c * np.sign(v_r)
     assert np.allclose(arm.slotine_li_regressor(q, v, v_r, a_r) @ theta, expected, rtol=0.0, atol=1e-9)
 
 

@@ -149,6 +149,8 @@ class Law {
         f_t_(std::move(f_t)), e_pinv_t_(std::move(e_pinv_t)), singular_ratio_(singular_ratio) {
     n_ = model_.nv;
     p_ = static_cast<int>(gamma_.cols());
+    for (std::size_t m = 0; m < btp_v_.size(); ++m)  // (BᵀP)_v is P's positive definite velocity block
+      rate_q_.push_back(btp_v_[m].llt().solve(btp_q_[m]));
     gravity_ = est_.gravity;
     for (int k = 0; k < p_; ++k)
       if (std::isfinite(lower_[k]) || std::isfinite(upper_[k])) bounded_.push_back(k);
@@ -171,15 +173,17 @@ class Law {
       a_q_ = ad - k1_[mode].cwiseProduct(v - vd) - k0_[mode].cwiseProduct(q - qd);
       load(z);
       tau = rnea(est_, est_data_, q, v, a_q_);
-      if (viscous_ >= 0)
-        for (int j = 0; j < n_; ++j) tau[j] += z[viscous_ + j] * v[j] + z[coulomb_ + j] * sign(v[j]);
+      if (viscous_ >= 0) {
+        reference_velocity(mode, q, qd, vd);  // the Coulomb column's sign q̇_r (ModeGains.reference_velocity)
+        for (int j = 0; j < n_; ++j) tau[j] += z[viscous_ + j] * v[j] + z[coulomb_ + j] * sign(v_r_[j]);
+      }
     } else {
       regress(mode, q, v, qd, vd, ad, key);
       tau.noalias() = block_ * z.head(10 * nb_);
       tau += z.segment(10 * nb_, n_).cwiseProduct(a_r_);
       tau.noalias() -= kd_[mode] * s_;
       if (viscous_ >= 0)
-        for (int j = 0; j < n_; ++j) tau[j] += z[viscous_ + j] * v_r_[j] + z[coulomb_ + j] * sign(v[j]);
+        for (int j = 0; j < n_; ++j) tau[j] += z[viscous_ + j] * v_r_[j] + z[coulomb_ + j] * sign(v_r_[j]);
     }
     return finite(tau);
   }
@@ -201,11 +205,12 @@ class Law {
       w_a_ = a;
       const auto& w = regressor(model_, data_, q_, v_, w_a_);
       gradient_.head(inertial).noalias() = w.transpose() * y_;
-      diagonal_gradient(a, v, v, y_);
+      if (viscous_ >= 0) reference_velocity(mode, q, qd, vd);
+      diagonal_gradient(a, v, v_r_, y_);
     } else {
       regress(mode, q, v, qd, vd, ad, key);
       gradient_.head(inertial).noalias() = block_.transpose() * s_;
-      diagonal_gradient(a_r_, v_r_, v, s_);
+      diagonal_gradient(a_r_, v_r_, v_r_, s_);
     }
     const double error_norm = dead_zone_ > 0.0 ? (q - qd).norm() : std::numeric_limits<double>::infinity();
     if (error_norm < dead_zone_ || !adapting) {
@@ -388,8 +393,14 @@ class Law {
            ad.size() == n_ && z.size() == p_;
   }
 
+  // computed torque's q̇_r = q̇_d − R (q − q_d) into v_r_, R = (BᵀP)_v⁻¹ (BᵀP)_q (ModeGains.rate_q)
+  void reference_velocity(int mode, CVecRef q, CVecRef qd, CVecRef vd) {
+    v_r_ = vd;
+    v_r_.noalias() -= rate_q_[mode] * (q - qd);
+  }
+
   // the gradient's armature and friction entries: the regressor's diagonal columns (armature ``a``, viscous ``w``,
-  // Coulomb sign ``v``) times the law's error signal ``y``
+  // Coulomb sign ``v``, the law's q̇_r) times the law's error signal ``y``
   void diagonal_gradient(CVecRef a, CVecRef w, CVecRef v, CVecRef y) {
     gradient_.segment(10 * nb_, n_) = a.cwiseProduct(y);
     if (viscous_ < 0) return;
@@ -463,7 +474,7 @@ class Law {
   Data est_data_;
   int kind_, nb_, viscous_, coulomb_, n_ = 0, p_ = 0;
   std::vector<Vec> k0_, k1_;
-  std::vector<RowMat> btp_q_, btp_v_, lam_, kd_;
+  std::vector<RowMat> btp_q_, btp_v_, lam_, kd_, rate_q_;
   RowMat gamma_, body_gain_;
   bool logdet_;
   double sigma_, dead_zone_;

@@ -283,7 +283,7 @@ class Robot:
         return out
 
     def slotine_li_regressor(self, q: ArrayLike, v: ArrayLike, v_r: ArrayLike, a_r: ArrayLike) -> FloatArray:
-        """Y(q, q̇, q̇_r, q̈_r) with ``Y @ θ == D(q) q̈_r + C(q, q̇) q̇_r + g(q)`` (+ F_v q̇_r + F_c sign q̇).
+        """Y(q, q̇, q̇_r, q̈_r) with ``Y @ θ == D(q) q̈_r + C(q, q̇) q̇_r + g(q)`` (+ F_v q̇_r + F_c sign q̇_r).
 
         C is the Christoffel-consistent Coriolis matrix (Ḋ − 2C skew-symmetric). ``Y(q, v, v, a)``
         equals ``regressor(q, v, a)``.
@@ -302,7 +302,7 @@ class Robot:
         W(q, x, 0)θ − g(q), so by polarisation C(q, v) v_r = ¼[W(q, v + v_r, 0) − W(q, v − v_r, 0)]θ.
         """
         out[:, self.layout.inertial] = self.slotine_li_inertial_into(self._block, q, v, v_r, a_r)
-        return self._diagonal_columns(out, a_r, v_r, v)
+        return self._diagonal_columns(out, a_r, v_r, v_r)
 
     def slotine_li_inertial_into(
         self, out: FloatArray, q: FloatArray, v: FloatArray, v_r: FloatArray, a_r: FloatArray

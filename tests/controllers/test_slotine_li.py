@@ -26,7 +26,7 @@ def test_slotine_li_regressor_identity(name: str, friction: bool, rng: np.random
         g = pin.computeGeneralizedGravity(robot.model, robot.data, q)
         expected = d @ a_r + c @ v_r + g
         if friction:
-            expected += robot.model.damping * v_r + robot.model.friction * np.sign(v)
+            expected += robot.model.damping * v_r + robot.model.friction * np.sign(v_r)
         # identities, bounds at round-off: measured at most 4.3e-14 N·m on |τ| up to 94 N·m (all four arms), and
         # 2.1e-14 on |Y| up to 73; bounds 2e-12 (~100 ε·|τ|, ~120 ε·|Y|)
         assert np.allclose(y @ theta, expected, rtol=0.0, atol=2e-12)

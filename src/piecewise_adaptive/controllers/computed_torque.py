@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
-from scipy.linalg import lapack
+from scipy.linalg import cho_factor, cho_solve, lapack
 
 from piecewise_adaptive import _checks, native
 from piecewise_adaptive._typing import FloatArray
@@ -33,13 +33,15 @@ SINGULAR_PIVOT_RATIO = 1e-7
 
 @dataclass(frozen=True)
 class ModeGains:
-    """K0 [1/s²], K1 [1/s] (diagonals), the Lyapunov matrix P and the two blocks of BᵀP of one mode."""
+    """K0 [1/s²], K1 [1/s] (diagonals), the Lyapunov matrix P, the two blocks of BᵀP of one mode, and
+    R = (BᵀP)_v⁻¹ (BᵀP)_q [1/s], which writes BᵀP e = (BᵀP)_v (q̇ − q̇_r) with q̇_r = q̇_d − R (q − q_d)."""
 
     k0: FloatArray
     k1: FloatArray
     p: FloatArray
     btp_q: FloatArray  # the position and velocity blocks of Bᵀ P
     btp_v: FloatArray
+    rate_q: FloatArray
 
     @classmethod
     def make(cls, k0: ArrayLike, k1: ArrayLike, q_weight: ArrayLike, n: int) -> ModeGains:
@@ -49,11 +51,20 @@ class ModeGains:
         q = _checks.spd_matrix(q_weight, 2 * n, "Q")
         a, _ = error_matrices(k0v, k1v)
         p = lyapunov_matrix(a, q)
-        return cls(k0v, k1v, p, np.ascontiguousarray(p[n:, :n]), np.ascontiguousarray(p[n:, n:]))
+        btp_q, btp_v = np.ascontiguousarray(p[n:, :n]), np.ascontiguousarray(p[n:, n:])
+        # P is positive definite, so is its velocity block: R by one Cholesky solve, once
+        rate_q = np.ascontiguousarray(cho_solve(cho_factor(btp_v), btp_q))
+        return cls(k0v, k1v, p, btp_q, btp_v, rate_q)
 
     def command(self, state: LoopState) -> FloatArray:
         """a_q = q̈_d − K1 (q̇ − q̇_d) − K0 (q − q_d) [rad/s²] (eq. 5.20)."""
         out: FloatArray = state.a_des - self.k1 * (state.v - state.v_des) - self.k0 * (state.q - state.q_des)
+        return out
+
+    def reference_velocity(self, state: LoopState) -> FloatArray:
+        """q̇_r = q̇_d − R (q − q_d) [rad/s]: the velocity the Coulomb terms take their sign from (sign q̇_r, not sign q̇:
+        at a reversal the feed-forward turns with the motion asked for, not after the joint has turned)."""
+        out: FloatArray = state.v_des - self.rate_q @ (state.q - state.q_des)
         return out
 
     def projected_error(self, state: LoopState) -> FloatArray:
@@ -91,9 +102,10 @@ class NominalComputedTorque(Controller):
     def torque(self, state: LoopState, z: FloatArray) -> FloatArray:
         robot = self.robots[self.mode]
         q, v = state.q, state.v
-        tau = np.asarray(pin.rnea(robot.model, robot.data, q, v, self.gains[self.mode].command(state)))
+        gains = self.gains[self.mode]
+        tau = np.asarray(pin.rnea(robot.model, robot.data, q, v, gains.command(state)))
         if robot.friction:
-            tau = tau + robot.model.damping * v + robot.model.friction * np.sign(v)
+            tau = tau + robot.model.damping * v + robot.model.friction * np.sign(gains.reference_velocity(state))
         return tau
 
     def fastest_rate(self, mode: int, inertia: FloatArray) -> tuple[float, str]:
@@ -146,7 +158,8 @@ class AdaptiveComputedTorque(BankLaw):
         return self._estimate
 
     def torque(self, state: LoopState, z: FloatArray) -> FloatArray:
-        """u = W(q, q̇, a_q) θ̂ (eq. 5.19), as RNEA on the model that carries θ̂ (armature and friction included)."""
+        """u = W(q, q̇, a_q) θ̂ (eq. 5.19), as RNEA on the model that carries θ̂ (armature and friction included; the
+        Coulomb column sign q̇_r, ``ModeGains.reference_velocity``)."""
         kernel = native.kernel_of(self)  # None if a compiled method was replaced on this law
         if kernel is not None:
             tau = np.empty(self.robot.nv)
@@ -158,12 +171,14 @@ class AdaptiveComputedTorque(BankLaw):
         tau = np.asarray(pin.rnea(est.model, est.data, q, v, self.gains[self.mode].command(state)))
         lay = est.layout
         if lay.viscous is not None and lay.coulomb is not None:
-            tau = tau + z[lay.viscous] * v + z[lay.coulomb] * np.sign(v)
+            tau = tau + z[lay.viscous] * v + z[lay.coulomb] * np.sign(self.gains[self.mode].reference_velocity(state))
         self._tau = tau
         return tau
 
     def state_derivative(self, state: LoopState, z: FloatArray) -> FloatArray:
-        """θ̂̇ = −Γ Wᵀ(q, q̇, q̈) D̂⁻¹ Bᵀ P e (eq. 5.35), q̈ = ``state.a``; Wᵀy without forming W's extra columns."""
+        """θ̂̇ = −Γ Wᵀ(q, q̇, q̈) D̂⁻¹ Bᵀ P e (eq. 5.35), q̈ = ``state.a``, W's Coulomb column sign q̇_r as
+        in the torque (the error equation D̂(a_q − q̈) = −W θ̃ + F_c (sign q̇ − sign q̇_r)); Wᵀy without forming W's
+        extra columns."""
         kernel = native.kernel_of(self)
         if kernel is not None:
             dz = np.empty(self._p)
@@ -171,7 +186,8 @@ class AdaptiveComputedTorque(BankLaw):
                            self._ref, self._adapting, -1, dz):
                 return dz  # else Python recomputes it, raising the error that fits
         q, v, a = state.q, state.v, state.a
-        r = self.gains[self.mode].projected_error(state)  # Bᵀ P e
+        gains = self.gains[self.mode]
+        r = gains.projected_error(state)  # Bᵀ P e
         if self._logdet:
             est = self._load(state, z)
             model = est.model
@@ -189,7 +205,7 @@ class AdaptiveComputedTorque(BankLaw):
         np.multiply(a, y, out=gradient[lay.armature])
         if lay.viscous is not None and lay.coulomb is not None:
             np.multiply(v, y, out=gradient[lay.viscous])
-            np.multiply(np.sign(v), y, out=gradient[lay.coulomb])
+            np.multiply(np.sign(gains.reference_velocity(state)), y, out=gradient[lay.coulomb])
         return self.update(z, gradient, self.error_norm(state))
 
     def solve_inertia(self, q: FloatArray, theta: FloatArray, rhs: FloatArray) -> FloatArray:

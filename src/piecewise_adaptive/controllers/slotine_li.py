@@ -3,7 +3,9 @@
 q̇_r = q̇_d − Λ(q − q_d), s = q̇ − q̇_r, u = Y(q, q̇, q̇_r, q̈_r) θ̂ − K_D s, and the update
 θ̂̇_i = −Γ_i Yᵀ s χ_i: with one slot per mode the mode bank of ch. 6 item (iii), with one shared
 slot the constant-parameter law of sec. 4.2. V = ½ sᵀ D s + ½ Σ_j θ̃_jᵀ Γ_j⁻¹ θ̃_j decreases at
-V̇ = −sᵀ K_D s (− sᵀ F_v s with viscous friction) inside each mode.
+V̇ = −sᵀ K_D s (− sᵀ F_v s with viscous friction) inside each mode. The Coulomb column is sign q̇_r: the
+plant's F_c sign q̇ then leaves F_c (sign q̇_r − sign q̇) in the error equation, and sᵀ of it is ≤ 0 on every joint
+(where the signs differ s has q̇'s), so a reversal the estimate has not caught up with only adds dissipation.
 """
 
 from __future__ import annotations
@@ -105,7 +107,7 @@ class PassivityNominal(Controller):
         tau += 0.25 * pin.rnea(model, data, q, v + v_r, zero)
         tau -= 0.25 * pin.rnea(model, data, q, v - v_r, zero)
         if robot.friction:
-            tau += model.damping * v_r + model.friction * np.sign(v)
+            tau += model.damping * v_r + model.friction * np.sign(v_r)
         tau -= g.kd @ s
         return tau
 
@@ -157,7 +159,7 @@ class SlotineLi(BankLaw):
     def _regress(self, state: LoopState) -> None:
         """Y's inertial block, q̇_r, q̈_r and s into the workspace; computed once per state version.
 
-        Y's other columns are diagonal (q̈_r for the armatures, q̇_r and sign q̇ for friction), so they are
+        Y's other columns are diagonal (q̈_r for the armatures, q̇_r and sign q̇_r for friction), so they are
         applied elementwise instead of being written into a matrix.
         """
         key = (id(state), state.version)
@@ -165,7 +167,7 @@ class SlotineLi(BankLaw):
             self._v_r, self._a_r, self._s = self.gains[self.mode].reference(state)
             self.robot.slotine_li_inertial_into(self._block, state.q, state.v, self._v_r, self._a_r)
             if self._friction:
-                self._sign = np.sign(state.v)
+                self._sign = np.sign(self._v_r)
             self._key = key
 
     def torque(self, state: LoopState, z: FloatArray) -> FloatArray:
