@@ -384,3 +384,13 @@ def test_a_payload_on_the_base_is_refused() -> None:
                                                (0.01, 0.0, 0.0, 0.01, 0.0, 0.01)),)).urdf())
     with pytest.raises(pa.ConfigError, match="moves with a joint"):
         robot.with_payload(1.0, [0.0, 0.0, 0.0], frame="base")
+
+
+def test_a_robot_knows_the_file_its_model_came_from(tmp_path: Path) -> None:
+    """``Robot.file``: the URDF path, carried by every variant (a payload, new parameters); None for URDF text."""
+    (tmp_path / "arm.urdf").write_text(arm_urdf(2))
+    arm = pa.Robot.from_urdf(tmp_path / "arm.urdf")
+    assert arm.file == str(tmp_path / "arm.urdf")
+    assert arm.with_payload(1.0, [0.0, 0.0, 0.05]).file == arm.file
+    assert arm.with_parameters(arm.parameters()).file == arm.file
+    assert pa.Robot.from_urdf_text(arm_urdf(2)).file is None

@@ -205,8 +205,7 @@ class Law {
       w_a_ = a;
       const auto& w = regressor(model_, data_, q_, v_, w_a_);
       gradient_.head(inertial).noalias() = w.transpose() * y_;
-      if (viscous_ >= 0) reference_velocity(mode, q, qd, vd);
-      diagonal_gradient(a, v, v_r_, y_);
+      diagonal_gradient(a, v, v, y_);  // the plant's regressor: Coulomb sign q̇ (state_derivative says why)
     } else {
       regress(mode, q, v, qd, vd, ad, key);
       gradient_.head(inertial).noalias() = block_.transpose() * s_;
@@ -400,7 +399,7 @@ class Law {
   }
 
   // the gradient's armature and friction entries: the regressor's diagonal columns (armature ``a``, viscous ``w``,
-  // Coulomb sign ``v``, the law's q̇_r) times the law's error signal ``y``
+  // Coulomb sign ``v``) times the law's error signal ``y``
   void diagonal_gradient(CVecRef a, CVecRef w, CVecRef v, CVecRef y) {
     gradient_.segment(10 * nb_, n_) = a.cwiseProduct(y);
     if (viscous_ < 0) return;

@@ -21,6 +21,7 @@ SigmaTarget = Literal["entry", "prior"]
 GammaConvention = Literal["multiply", "inverse"]
 EstimateSource = Literal["true", "robot"]
 ControlMode = Literal["continuous", "sampled"]
+PlantKind = Literal["model", "mujoco"]
 AccelerationSource = Literal["exact", "finite_difference", "noisy"]
 Integrator = Literal["rk45", "rk4"]
 #: How a slot learns: the tracking error only, + the filtered torque equation, + a history stack per slot.
@@ -34,6 +35,7 @@ SIGMA_TARGETS: tuple[str, ...] = get_args(SigmaTarget)
 GAMMA_CONVENTIONS: tuple[str, ...] = get_args(GammaConvention)
 ESTIMATE_SOURCES: tuple[str, ...] = get_args(EstimateSource)
 CONTROL_MODES: tuple[str, ...] = get_args(ControlMode)
+PLANT_KINDS: tuple[str, ...] = get_args(PlantKind)
 ACCELERATION_SOURCES: tuple[str, ...] = get_args(AccelerationSource)
 INTEGRATORS: tuple[str, ...] = get_args(Integrator)
 LEARNING_METHODS: tuple[str, ...] = get_args(LearningMethod)

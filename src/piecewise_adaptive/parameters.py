@@ -26,6 +26,15 @@ class ParameterLayout:
     coulomb: slice | None
     size: int
 
+    @classmethod
+    def of(cls, bodies: int, nv: int, friction: bool) -> ParameterLayout:
+        """10 per body, then nv armatures, then (with friction) nv viscous and nv Coulomb coefficients."""
+        offset = 10 * bodies
+        return cls(inertial=slice(0, offset), armature=slice(offset, offset + nv),
+                   viscous=slice(offset + nv, offset + 2 * nv) if friction else None,
+                   coulomb=slice(offset + 2 * nv, offset + 3 * nv) if friction else None,
+                   size=offset + (3 if friction else 1) * nv)
+
 
 def set_model_parameters(model: pin.Model, layout: ParameterLayout, theta: FloatArray) -> None:
     """Write θ into a Pinocchio model (inertias, armature and friction), in place."""

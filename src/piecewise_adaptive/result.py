@@ -34,12 +34,14 @@ VERSION = 2
 
 @dataclass(frozen=True)
 class RobotRecord:
-    """Enough of the arm to draw it again: name, URDF text, mesh folders, locked joints [rad or m]."""
+    """Enough of the arm to draw it again: name, URDF text, mesh folders, locked joints [rad or m], and the URDF or
+    MJCF file the controller's model was read from ("" for URDF text or a model built in code)."""
 
     name: str = ""
     urdf_xml: str | None = None
     package_dirs: tuple[str, ...] = ()
     locked_joints: tuple[tuple[str, float], ...] = ()
+    file: str = ""
 
 
 @dataclass(frozen=True)
@@ -62,7 +64,8 @@ class HealthEvent:
 
 @dataclass(frozen=True)
 class RunInfo:
-    """What ran: the scenario's name, the law, the loop, step and duration [s], the arm and each mode's payloads."""
+    """What ran: the scenario's name, the law, the loop, step and duration [s], the arm and each mode's payloads,
+    and the plant: "model" (the modes' Pinocchio models) or "mujoco", with the file MuJoCo's arm was built from."""
 
     name: str = "run"
     controller: str = ""
@@ -72,6 +75,8 @@ class RunInfo:
     robot: RobotRecord = field(default_factory=RobotRecord)
     payloads: tuple[tuple[str, tuple[Payload, ...]], ...] = ()  # (mode name, its payloads)
     health: tuple[HealthEvent, ...] = ()  # every failure's onset, in time order (older files: none)
+    plant: str = "model"
+    plant_file: str = ""
 
     def payloads_of(self, mode: str) -> tuple[Payload, ...]:
         """The payloads a mode carries (empty if none)."""
@@ -87,6 +92,7 @@ class RunInfo:
             name=str(robot.get("name", "")), urdf_xml=robot.get("urdf_xml"),
             package_dirs=tuple(robot.get("package_dirs", ())),
             locked_joints=tuple((str(j), float(x)) for j, x in robot.get("locked_joints", ())),
+            file=str(robot.get("file", "")),
         )
         payloads = tuple(
             (str(mode), tuple(Payload(str(p["frame"]), float(p["mass"]), tuple(p["com"]),
@@ -101,6 +107,7 @@ class RunInfo:
             name=str(data.get("name", "run")), controller=str(data.get("controller", "")),
             control=str(data.get("control", "continuous")), dt=float(data.get("dt", 0.0)),
             duration=float(data.get("duration", 0.0)), robot=record, payloads=payloads, health=health,
+            plant=str(data.get("plant", "model")), plant_file=str(data.get("plant_file", "")),
         )
 
 

@@ -10,15 +10,16 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from piecewise_adaptive import _checks, _examples, mjcf, payloads, urdf
+from piecewise_adaptive import _checks, _examples, mjcf, model_checks, payloads, urdf
 from piecewise_adaptive._typing import FloatArray
-from piecewise_adaptive.errors import ConfigError, RobotLoadError, UnknownNameError
+from piecewise_adaptive.errors import RobotLoadError, UnknownNameError
 from piecewise_adaptive.parameters import BODY_PARAMETER_NAMES, ParameterLayout, set_model_parameters
 from piecewise_adaptive.payloads import Payload
 
 
 class Robot:
-    """A fixed-base arm: Pinocchio model, parameters θ and regressor W with ``W θ = τ``."""
+    """A fixed-base arm: Pinocchio model, parameters θ and regressor W with ``W θ = τ``. ``Robot(model, name=...)``
+    checks a model built in code as a file's would be (``model_checks``; ``check=False`` skips that)."""
 
     def __init__(
         self,
@@ -30,30 +31,22 @@ class Robot:
         package_dirs: tuple[str, ...] = (),
         locked_joints: Mapping[str, float] | None = None,
         mjcf_path: str | None = None,
+        urdf_path: str | None = None,
+        check: bool = True,
     ) -> None:
-        if model.nq != model.nv:
-            raise ConfigError(
-                f"robot {name!r}", f"nq = {model.nq}, nv = {model.nv}",
-                "a model with one coordinate per degree of freedom (revolute or prismatic joints)",
-            )
+        model_checks.admit(model, name, check)  # a file's model was checked as it was read (check=False then)
         self.model = model
         self.data = model.createData()
         self.name = name
         self.friction = friction
         self.urdf_xml = urdf_xml
         self.package_dirs = package_dirs
-        self.mjcf_path = mjcf_path  # the MJCF file the model came from (MuJoCo's plant is built from it)
+        self.mjcf_path, self.urdf_path = mjcf_path, urdf_path  # the file the model came from (``file``)
         self.locked_joints: dict[str, float] = dict(locked_joints or {})  # [rad or m], removed from the model
         self.payloads: tuple[Payload, ...] = ()  # what with_payload added
         nb, nv = model.njoints - 1, model.nv
         offset = 10 * nb
-        self.layout = ParameterLayout(
-            inertial=slice(0, offset),
-            armature=slice(offset, offset + nv),
-            viscous=slice(offset + nv, offset + 2 * nv) if friction else None,
-            coulomb=slice(offset + 2 * nv, offset + 3 * nv) if friction else None,
-            size=offset + (3 if friction else 1) * nv,
-        )
+        self.layout = ParameterLayout.of(nb, nv, friction)
         self.tool_frame = urdf.default_tool_frame(model)
         self._diag = np.arange(nv)
         self._zero = np.zeros(nv)
@@ -114,7 +107,7 @@ class Robot:
             model.gravity.linear = _checks.vector(gravity, 3, "gravity [m/s²]")
         dirs = tuple(str(d) for d in (package_dirs or ()))
         robot = cls(model, name=name, friction=friction, urdf_xml=text, package_dirs=dirs,
-                    locked_joints=dict(locked_joints or {}))
+                    locked_joints=dict(locked_joints or {}), urdf_path=source, check=False)
         if tool_frame is not None:
             robot.tool_frame = tool_frame
         return robot
@@ -128,7 +121,7 @@ class Robot:
         g = None if gravity is None else _checks.vector(gravity, 3, "gravity [m/s²]")
         loaded = mjcf.load_model(path, locked_joints, tool_frame, gravity=g, check=check)
         robot = cls(loaded.model, name=name or Path(path).stem, friction=friction, locked_joints=loaded.locked,
-                    mjcf_path=loaded.path)
+                    mjcf_path=loaded.path, check=False)
         robot.tool_frame = loaded.tool_frame or robot.tool_frame
         return robot
 
@@ -159,6 +152,11 @@ class Robot:
         return _examples.names()
 
     # ------------------------------------------------------------------ sizes and names
+    @property
+    def file(self) -> str | None:
+        """The URDF or MJCF file the model was read from (None: URDF text, or a model built in code)."""
+        return self.mjcf_path or self.urdf_path
+
     @property
     def nv(self) -> int:
         """Number of degrees of freedom."""
@@ -258,7 +256,7 @@ class Robot:
         """An independent copy (its own Pinocchio model and data), optionally with another model."""
         robot = Robot(model if model is not None else self.model.copy(), name=self.name, friction=self.friction,
                       urdf_xml=self.urdf_xml, package_dirs=self.package_dirs, locked_joints=self.locked_joints,
-                      mjcf_path=self.mjcf_path)
+                      mjcf_path=self.mjcf_path, urdf_path=self.urdf_path, check=False)
         robot.payloads = self.payloads
         robot.tool_frame = self.tool_frame
         return robot
@@ -398,3 +396,4 @@ class Robot:
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, nv={self.nv}, n_parameters={self.n_parameters})"
+

@@ -30,6 +30,7 @@ from piecewise_adaptive.reference import Reference, check_configuration, check_l
 from piecewise_adaptive.result import Result
 from piecewise_adaptive.robot import Robot
 from piecewise_adaptive.simulation import SimulationSettings, simulate, simulate_sampled, torque_limits
+from piecewise_adaptive.simulation.mujoco import simulate_on_mujoco  # MuJoCo itself is imported when a plant is built
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
 
@@ -120,14 +121,33 @@ class Scenario:
     def run(
         self, progress: bool = False, bank: ModeBank | None = None, controller: Controller | None = None
     ) -> Result:
-        """Simulate the scenario. ``bank`` (optional) is used and updated in place; or pass a built controller."""
+        """Simulate the scenario. ``bank`` (optional) is used and updated in place; or pass a built controller.
+        With ``[simulation] plant = "mujoco"`` the plant is MuJoCo's (``simulation.mujoco.simulate_on_mujoco``)."""
         if controller is None:
             controller = self.build_controller(bank)
+        if self.simulation.plant == "mujoco":
+            return self._run_on_mujoco(controller, progress)
         run = simulate_sampled if self.simulation.control == "sampled" else simulate
         return run(
             self.modes, self.schedule, self.reference, controller, self.q0, self.v0, self.simulation,
             progress=progress, name=self.name,
         )
+
+    def _run_on_mujoco(self, controller: Controller, progress: bool) -> Result:
+        """The sampled loop on MuJoCo's arm, through the RealtimeController a robot's own loop would use."""
+        hidden = [m.name for m in self.modes if not m.declared]
+        if hidden or getattr(controller, "detector", None) is not None:
+            what = f"modes {hidden} the controller is not told of" if hidden else "detection"
+            raise ConfigError("[simulation] plant", "mujoco", f"a told bank: MuJoCo's loop tells the controller each "
+                                                               f"mode, so {what} cannot run on it yet")
+        sim = self.simulation
+        segments = self.schedule.segments(sim.duration)
+        loop = RealtimeController(controller, self.reference, self.mode_names,
+                                  torque_limit=torque_limits(self.robot, sim.torque_limit), health=sim.health)
+        return simulate_on_mujoco(self.robot, self.modes, [s.mode for s in segments], [s.start for s in segments],
+                                  loop, self.q0, self.v0, sim.duration, sim.control_rate, log_every=sim.log_every,
+                                  max_speed=sim.max_speed, name=self.name, progress=progress, mjcf=sim.plant_file,
+                                  health=sim.health)
 
 
 def make_controller(

@@ -75,16 +75,18 @@ def parse(data: Mapping[str, Any], base: Path) -> dict[str, Any]:
         "robot": robot, "modes": modes, "schedule": tied or parse_schedule(top["schedule"]), "reference": reference,
         "controller": dataclasses.replace(parse_controller(top.get("controller", {})),
                                           detection=parse_detection(top.get("detection", {}))),
-        "simulation": parse_simulation(top["simulation"]),
+        "simulation": parse_simulation(top["simulation"], base),
         "q0": q0, "v0": v0, "name": str(top.get("name", "scenario")), "description": str(top.get("description", "")),
     }
 
 
-def parse_simulation(data: object) -> SimulationSettings:
+def parse_simulation(data: object, base: Path = Path()) -> SimulationSettings:
     """[simulation]: the keys are the fields of SimulationSettings; lists become tuples; ``[simulation.health]``
-    the fields of HealthSettings."""
+    the fields of HealthSettings; ``plant_file`` relative to ``base``."""
     sim = table(data, "[simulation]", SIMULATION, ("duration",))
     values: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in sim.items()}
+    if isinstance(values.get("plant_file"), str):
+        values["plant_file"] = str(base / values["plant_file"])
     if "health" in sim:
         values["health"] = HealthSettings(**table(sim["health"], "[simulation.health]", HEALTH))
     return SimulationSettings(**values)

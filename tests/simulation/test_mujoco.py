@@ -219,3 +219,54 @@ def test_the_loop_runs_on_the_users_mjcf_as_on_pinocchio(tmp_path: Path, kind: s
     for ours, theirs in zip(on_mujoco, on_pinocchio, strict=True):
         assert ours.rms_error <= 2.0 * theirs.rms_error, (kind, ours.mode, ours.number)
         assert theirs.rms_error <= 2.0 * ours.rms_error, (kind, ours.mode, ours.number)
+
+
+def test_a_scenario_runs_on_mujoco_and_its_record_names_both_files(tmp_path: Path) -> None:
+    """``[simulation] plant = "mujoco"``: the scenario's own loop on MuJoCo's arm, built from ``plant_file``
+    (relative to the scenario, here a worn copy of the model's file) or the robot's own; the run is the one
+    ``simulate_on_mujoco`` gives with the scenario's controller (the same computation: equal to rounding), and its
+    record, saved and loaded, says which file the controller's model and which the plant came from."""
+    from test_mjcf import ARM  # noqa: PLC0415
+    from test_scenario import MJCF_SCENARIO  # noqa: PLC0415
+
+    (tmp_path / "models").mkdir()
+    (tmp_path / "models" / "arm.xml").write_text(ARM)
+    (tmp_path / "models" / "worn.xml").write_text(ARM.replace('damping="0.5"', 'damping="2.5"'))
+    data = tomllib.loads(MJCF_SCENARIO)
+    data["robot"] = {"mjcf": "models/arm.xml", "friction": True}
+    data["simulation"] = {"duration": 1.0, "control": "sampled", "plant": "mujoco", "plant_file": "models/worn.xml"}
+    sc = pa.Scenario.from_dict(data, tmp_path)
+    result = sc.run()
+    segments = sc.schedule.segments(sc.simulation.duration)
+    direct = simulate_on_mujoco(sc.robot, sc.modes, [s.mode for s in segments], [s.start for s in segments],
+                                pa.make_controller(sc), sc.q0, sc.v0, 1.0, mjcf=tmp_path / "models" / "worn.xml",
+                                log_every=1)
+    np.testing.assert_allclose(result.q, direct.q, rtol=0.0, atol=1e-12)
+    info = pa.Result.load(result.save(tmp_path / "run.npz")).info
+    assert (info.plant, info.plant_file) == ("mujoco", str((tmp_path / "models" / "worn.xml").resolve()))
+    assert info.robot.file == str((tmp_path / "models" / "arm.xml").resolve())
+    del data["simulation"]["plant_file"]
+    own = pa.Scenario.from_dict(data, tmp_path).run().info
+    assert own.plant_file == own.robot.file == str((tmp_path / "models" / "arm.xml").resolve())
+    assert pa.Scenario.from_dict(data | {"simulation": {"duration": 1.0, "control": "sampled"}},
+                                 tmp_path).run().info.plant == "model"
+
+
+@pytest.mark.parametrize(("extra", "key", "valid"), [
+    ({"control": "continuous"}, "simulation control", "'sampled' with plant = 'mujoco'"),
+    ({"coulomb": 0.5}, "simulation coulomb", "0 with plant = 'mujoco'"),
+    ({"velocity_noise": 1e-3}, "simulation velocity_noise", "0 with plant = 'mujoco'"),
+    ({"acceleration": "noisy"}, "simulation acceleration", "'exact'"),
+])
+def test_what_mujocos_loop_would_not_honour_is_refused_by_name(extra: dict[str, object], key: str, valid: str) -> None:
+    settings = {"duration": 1.0, "control": "sampled", "plant": "mujoco"} | extra
+    with pytest.raises(pa.ConfigError, match=key) as error:
+        pa.SimulationSettings(**settings)  # type: ignore[arg-type]
+    assert valid in str(error.value)
+
+
+def test_a_plant_file_needs_the_mujoco_plant_and_a_plant_is_one_of_two() -> None:
+    with pytest.raises(pa.ConfigError, match=r"simulation plant_file.*with plant = 'mujoco'"):
+        pa.SimulationSettings(duration=1.0, plant_file="arm.xml")
+    with pytest.raises(pa.UnknownNameError, match=r"bullet.*'model', 'mujoco'"):
+        pa.SimulationSettings(duration=1.0, plant="bullet")  # type: ignore[arg-type]

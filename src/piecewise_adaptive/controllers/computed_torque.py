@@ -176,9 +176,10 @@ class AdaptiveComputedTorque(BankLaw):
         return tau
 
     def state_derivative(self, state: LoopState, z: FloatArray) -> FloatArray:
-        """θ̂̇ = −Γ Wᵀ(q, q̇, q̈) D̂⁻¹ Bᵀ P e (eq. 5.35), q̈ = ``state.a``, W's Coulomb column sign q̇_r as
-        in the torque (the error equation D̂(a_q − q̈) = −W θ̃ + F_c (sign q̇ − sign q̇_r)); Wᵀy without forming W's
-        extra columns."""
+        """θ̂̇ = −Γ Wᵀ(q, q̇, q̈) D̂⁻¹ Bᵀ P e (eq. 5.35), q̈ = ``state.a``; W is the plant's regressor at the
+        measured state, its Coulomb column sign q̇ (sign q̇_r there, as in the torque, was measured worse: on the
+        xArm7 of the Menagerie with its friction, 3.2× the frictionless arm's RMS against 2.5×); Wᵀy without forming
+        W's extra columns."""
         kernel = native.kernel_of(self)
         if kernel is not None:
             dz = np.empty(self._p)
@@ -186,8 +187,7 @@ class AdaptiveComputedTorque(BankLaw):
                            self._ref, self._adapting, -1, dz):
                 return dz  # else Python recomputes it, raising the error that fits
         q, v, a = state.q, state.v, state.a
-        gains = self.gains[self.mode]
-        r = gains.projected_error(state)  # Bᵀ P e
+        r = self.gains[self.mode].projected_error(state)  # Bᵀ P e
         if self._logdet:
             est = self._load(state, z)
             model = est.model
@@ -205,7 +205,7 @@ class AdaptiveComputedTorque(BankLaw):
         np.multiply(a, y, out=gradient[lay.armature])
         if lay.viscous is not None and lay.coulomb is not None:
             np.multiply(v, y, out=gradient[lay.viscous])
-            np.multiply(np.sign(gains.reference_velocity(state)), y, out=gradient[lay.coulomb])
+            np.multiply(np.sign(v), y, out=gradient[lay.coulomb])
         return self.update(z, gradient, self.error_norm(state))
 
     def solve_inertia(self, q: FloatArray, theta: FloatArray, rhs: FloatArray) -> FloatArray:

@@ -133,7 +133,8 @@ def _with_friction(robot: Robot, friction: bool) -> Robot:
     if robot.friction == friction:
         return robot.copy()
     out = Robot(robot.model.copy(), name=robot.name, friction=friction, urdf_xml=robot.urdf_xml,
-                package_dirs=robot.package_dirs, locked_joints=robot.locked_joints, mjcf_path=robot.mjcf_path)
+                package_dirs=robot.package_dirs, locked_joints=robot.locked_joints, mjcf_path=robot.mjcf_path,
+                urdf_path=robot.urdf_path, check=False)
     out.payloads, out.tool_frame = robot.payloads, robot.tool_frame
     return out
 

@@ -63,6 +63,9 @@ class MujocoPlant:
             raise ConfigError("MuJoCo plant", robot.name, "a robot loaded from a URDF or an MJCF file (or mjcf=...)")
         self._mj = mujoco
         self.robot = robot
+        #: the file MuJoCo's arm was built from (a URDF: the robot's own, its text if it has no file)
+        self.source = str(Path(source).resolve()) if source is not None else (robot.urdf_path or
+                                                                              f"URDF text of {robot.name!r}")
         if source is not None:
             self.model = mjcf_plant(mujoco, Path(source), robot.locked_joints)
         else:
@@ -285,7 +288,8 @@ def simulate_on_mujoco(
         check_state(x, n, t + period, names[mode], max_speed, state_names)
         bar.update(k + 1)
     bar.close()
-    info = run_info(modes, law, _settings(duration, period, log_every), name, controller.health.events)
+    info = run_info(modes, law, _settings(duration, period, log_every), name, controller.health.events,
+                    plant="mujoco", plant_file=plant.source)
     return log.result(names, robot.parameter_names(), np.array([m.robot.parameters() for m in modes]), info,
                       controller.reference)
 

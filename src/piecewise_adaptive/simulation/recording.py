@@ -21,14 +21,17 @@ from piecewise_adaptive.simulation.settings import SimulationSettings
 
 
 def run_info(modes: Sequence[Mode], controller: Controller, settings: SimulationSettings, name: str,
-             health: Sequence[HealthEvent] = ()) -> RunInfo:
-    """The typed record of a run: what the viewer and the reports need to know about it, and what failed."""
+             health: Sequence[HealthEvent] = (), plant: str = "model", plant_file: str = "") -> RunInfo:
+    """The typed record of a run: what the viewer and the reports need to know about it, what the controller's model
+    and the plant came from, and what failed."""
     robot = modes[0].robot
     return RunInfo(
         name=name, controller=controller.kind, control=settings.control, dt=settings.dt,
         duration=settings.duration,
-        robot=RobotRecord(robot.name, robot.urdf_xml, robot.package_dirs, tuple(robot.locked_joints.items())),
-        payloads=tuple((m.name, m.robot.payloads) for m in modes), health=tuple(health),
+        robot=RobotRecord(robot.name, robot.urdf_xml, robot.package_dirs, tuple(robot.locked_joints.items()),
+                          robot.file or ""),
+        payloads=tuple((m.name, m.robot.payloads) for m in modes), health=tuple(health), plant=plant,
+        plant_file=plant_file,
     )
 
 

@@ -12,10 +12,12 @@ from piecewise_adaptive._typing import (
     ACCELERATION_SOURCES,
     CONTROL_MODES,
     INTEGRATORS,
+    PLANT_KINDS,
     AccelerationSource,
     ControlMode,
     FloatArray,
     Integrator,
+    PlantKind,
 )
 from piecewise_adaptive.errors import ConfigError, UnknownNameError
 
@@ -82,6 +84,10 @@ class SimulationSettings:
     since error control cannot follow its jumps), and Gaussian noise of standard deviation
     ``acceleration_noise`` [rad/s²] on the q̈ the controller reads (drawn once per step, ``seed``).
     ``health``: when the run is failing, and whether it then warns or stops (HealthSettings).
+
+    ``plant``: "model" (the modes' Pinocchio models, ABA) or "mujoco" (MuJoCo's arm, ``simulation.mujoco``: built
+    from ``plant_file``, an MJCF path, default the robot's own URDF or MJCF file; the sampled loop at
+    ``control_rate``, so ``control = "sampled"``; the plant-only friction and noise keys do not apply to it).
     """
 
     duration: float
@@ -105,10 +111,17 @@ class SimulationSettings:
     max_step: float = 0.02
     min_step: float = 1e-9
     health: HealthSettings = field(default_factory=HealthSettings)
+    plant: PlantKind = "model"
+    plant_file: str | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.health, HealthSettings):
             raise ConfigError("simulation health", self.health, "a HealthSettings")
+        _checks.choice(self.plant, PLANT_KINDS, "simulation plant")
+        if self.plant_file is not None and (self.plant != "mujoco" or not isinstance(self.plant_file, str)):
+            raise ConfigError("simulation plant_file", self.plant_file, "an MJCF path (str), with plant = 'mujoco'")
+        if self.plant == "mujoco":
+            self._check_mujoco()
         _checks.choice(self.control, CONTROL_MODES, "simulation control")
         _checks.choice(self.integrator, INTEGRATORS, "simulation integrator")
         for key in ("rtol", "atol", "max_step", "min_step"):
@@ -153,6 +166,20 @@ class SimulationSettings:
                 f"a log of at most {MAX_LOG_SAMPLES:.0e} samples ({samples:.3g} at dt = {self.dt:g} s and log_every = "
                 f"{self.log_every}): raise log_every or dt, or split the run",
             )
+
+    def _check_mujoco(self) -> None:
+        """ConfigError naming the first key MuJoCo's loop would not honour."""
+        if self.control != "sampled":
+            raise ConfigError("simulation control", self.control,
+                              "'sampled' with plant = 'mujoco' (MuJoCo steps once per control period)")
+        for key in ("viscous", "coulomb", "acceleration_noise", "position_noise", "velocity_noise", "delay"):
+            if np.any(np.asarray(getattr(self, key)) != 0):
+                raise ConfigError(f"simulation {key}", getattr(self, key),
+                                  "0 with plant = 'mujoco' (its friction is the MJCF file's; its q, q̇ are MuJoCo's)")
+        if self.acceleration != "exact":
+            raise ConfigError("simulation acceleration", self.acceleration,
+                              "'exact' (the default) with plant = 'mujoco': the controller's loop differences q̇ "
+                              "itself (RealtimeController)")
 
     def plant_friction(self, n: int) -> tuple[FloatArray, FloatArray]:
         """Plant-only viscous [N·m·s/rad] and Coulomb [N·m] coefficients, one per joint."""
