@@ -174,8 +174,8 @@ class Law {
       load(z);
       tau = rnea(est_, est_data_, q, v, a_q_);
       if (viscous_ >= 0) {
-        reference_velocity(mode, q, qd, vd);  // the Coulomb column's sign q̇_r (ModeGains.reference_velocity)
-        for (int j = 0; j < n_; ++j) tau[j] += z[viscous_ + j] * v[j] + z[coulomb_ + j] * sign(v_r_[j]);
+        reference_velocity(mode, q, qd, vd);  // friction at q̇_r (ModeGains.reference_velocity)
+        for (int j = 0; j < n_; ++j) tau[j] += z[viscous_ + j] * v_r_[j] + z[coulomb_ + j] * sign(v_r_[j]);
       }
     } else {
       regress(mode, q, v, qd, vd, ad, key);

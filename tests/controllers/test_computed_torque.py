@@ -72,9 +72,9 @@ def test_nominal_computed_torque_includes_the_models_friction(mode: int, rng: np
     state = pa.LoopState(6).set(0.1, q, v, qd, vd, ad)
     robot: pa.Robot = list(modes.values())[mode]  # type: ignore[assignment]
     gains = law.gains[mode]
-    # the Coulomb term takes its sign from q̇_r = q̇_d − (BᵀP)_v⁻¹(BᵀP)_q (q − q_d), written out with a dense solve
+    # the friction terms are at q̇_r = q̇_d − (BᵀP)_v⁻¹(BᵀP)_q (q − q_d), written out with a dense solve
     v_r = vd - np.linalg.solve(gains.btp_v, gains.btp_q) @ (q - qd)
-    expected = (pin.rnea(robot.model, robot.data, q, v, gains.command(state)) + robot.model.damping * v
+    expected = (pin.rnea(robot.model, robot.data, q, v, gains.command(state)) + robot.model.damping * v_r
                 + robot.model.friction * np.sign(v_r))
     # measured: at most 7.1e-15 N·m apart on |τ| up to 161 N·m; bound 3e-12 (~85 ε·|τ|, round-off)
     assert np.allclose(law.torque(state, np.zeros(0)), expected, rtol=0.0, atol=3e-12)
@@ -154,11 +154,12 @@ def test_the_pivot_rule_is_decided_away_from_the_rounding_floor() -> None:
                 law.solve_inertia(q, theta, np.ones(2))
 
 
-def test_nominal_computed_torque_takes_the_coulomb_sign_from_the_reference_velocity() -> None:
-    """The Coulomb term is friction · sign(q̇_r), q̇_r = q̇_d − R (q − q_d): 0 where q̇_r = 0 (joint 1: on its
-    reference, which is at rest), against the joint's motion where the motion asked for has already turned (joint
-    2: q̇ = 0.5, q̇_d = −0.3 on q_d), with the motion otherwise (joint 3); the torque is RNEA + viscous + Coulomb
-    written out, finite, on an arm of our own with damping 0.4 N·m·s/rad and friction 0.3 N·m on every joint."""
+def test_nominal_computed_torque_takes_its_friction_at_the_reference_velocity() -> None:
+    """The friction terms are damping · q̇_r + friction · sign(q̇_r), q̇_r = q̇_d − R (q − q_d): Coulomb 0 where
+    q̇_r = 0 (joint 1: on its reference, which is at rest), against the joint's motion where the motion asked for
+    has already turned (joint 2: q̇ = 0.5, q̇_d = −0.3 on q_d), with the motion otherwise (joint 3); the torque is
+    RNEA + viscous + Coulomb written out, finite, on an arm of our own with damping 0.4 N·m·s/rad and friction
+    0.3 N·m on every joint."""
     text = arm_urdf(3).replace("</joint>", '<dynamics damping="0.4" friction="0.3"/></joint>')
     arm = pa.Robot.from_urdf_text(text, friction=True)
     law = pa.NominalComputedTorque([arm], [pa.ModeGains.make(100.0, 20.0, 1.0, 3)])
@@ -166,7 +167,10 @@ def test_nominal_computed_torque_takes_the_coulomb_sign_from_the_reference_veloc
                                 np.array([0.1, -0.4, 0.5]), np.array([0.0, -0.3, -0.3]), np.array([1.0, -2.0, 0.5]))
     a_q = law.gains[0].command(state)
     rnea = pin.rnea(arm.model, arm.data, state.q, state.v, a_q)
-    expected = rnea + 0.4 * state.v + 0.3 * np.array([0.0, -1.0, -1.0])
+    v_r = state.v_des - np.linalg.solve(law.gains[0].btp_v, law.gains[0].btp_q) @ (state.q - state.q_des)
+    assert v_r[0] == 0.0
+    assert v_r[1] == -0.3
+    expected = rnea + 0.4 * v_r + 0.3 * np.array([0.0, -1.0, -1.0])
     tau = law.torque(state, np.zeros(0))
     assert np.all(np.isfinite(tau))
     # measured equal (0.0) on |τ| up to 3.7 N·m; bound 1e-13 (~120 ε·|τ|, round-off)

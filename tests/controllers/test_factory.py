@@ -438,8 +438,8 @@ def _rough_run(path: Path, kind: str, duration: float, learning: str | None = No
 ROUGH_CASES = [
     pytest.param("slotine_li_bank", None, id="slotine_li_bank-default"),
     pytest.param("mode_bank", None, id="mode_bank-default", marks=pytest.mark.xfail(
-        strict=True, reason="issue 33's floor with the concurrent default: the 3rd visits at 4.3× the smooth arm's "
-                            "(3.2 against 0.75 mrad; gradient learning: 10.5 against 22.7)")),
+        strict=True, reason="issue 33's floor with the concurrent default: the 3rd visits at 2.6× the smooth arm's "
+                            "(1.9–2.0 against 0.75 mrad; gradient learning: 6.2–7.2 against 22.7)")),
     pytest.param("slotine_li_bank", "gradient", id="slotine_li_bank-gradient"),
     pytest.param("mode_bank", "gradient", id="mode_bank-gradient"),
 ]
@@ -451,13 +451,13 @@ def test_the_defaults_hold_on_real_joint_friction_as_on_the_same_arm_without_it(
 ) -> None:
     """issue 33's floors on an arm of our own (heavy damping, a large rotor inertia, light wrists), 12 s on MuJoCo:
     both runs complete, no sample clipped, the 3rd visit of each mode with the file's damping and frictionloss
-    within 2× of the same arm without them. Measured, 3rd to 6th visits [mrad], rough / smooth: slotine_li_bank
-    with the default (concurrent) learning 0.38–0.39 / 0.86–2.56, with gradient learning 4.9–5.8 / 10.1–21.2;
-    mode_bank with gradient learning 10.4–11.5 / 22.7–26.6, with the default 3.2–3.4 / 0.75–1.6: better on the
-    rough arm than gradient learning, but 4.3× the smooth arm (xfail: issue 33 stays open on it). The previous
-    gains (K_D and K0, K1 from the inertia alone, Γ ∝ K_D or D²) gave mode_bank 21–89×. With gradient learning
-    Slotine–Li's viscous estimates of the two light joints close at least a quarter of their 20 % gap to the file's
-    values (measured 45 % and 35 %)."""
+    within 2× of the same arm without them. Measured, 3rd visits [mrad], rough / smooth: slotine_li_bank with the
+    default (concurrent) learning 0.22 / 0.89–1.62, with gradient learning 4.8–5.0 / 9.9–11.8; mode_bank with
+    gradient learning 6.2–7.2 / 22.7–22.9, with the default 1.9–2.0 / 0.75: better on the rough arm than gradient
+    learning, but 2.6× the smooth arm (xfail). The friction feed-forward at q̇ (not q̇_r) gave 0.38 and 3.2 with the
+    defaults; the previous gains (K_D and K0, K1 from the inertia alone, Γ ∝ K_D or D²) gave mode_bank 21–89×. With
+    gradient learning Slotine–Li's viscous estimates of the two light joints close at least a quarter of their 20 %
+    gap to the file's values (measured 45 % and 35 %)."""
     pytest.importorskip("mujoco", reason="the [mujoco] extra")
     results = {}
     for friction in (True, False):

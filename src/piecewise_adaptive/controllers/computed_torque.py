@@ -62,8 +62,11 @@ class ModeGains:
         return out
 
     def reference_velocity(self, state: LoopState) -> FloatArray:
-        """q̇_r = q̇_d − R (q − q_d) [rad/s]: the velocity the Coulomb terms take their sign from (sign q̇_r, not sign q̇:
-        at a reversal the feed-forward turns with the motion asked for, not after the joint has turned)."""
+        """q̇_r = q̇_d − R (q − q_d) [rad/s]: the velocity of the friction feed-forward F_v q̇_r + F_c sign q̇_r.
+
+        Against the plant's F_v q̇ + F_c sign q̇ it leaves −F_v (ė + R e) − F_c (sign q̇ − sign q̇_r) in the error
+        equation: the joint's own damping damps the error instead of being cancelled by a held torque (which no
+        sample rate can do where b T > D), and at a reversal the Coulomb term turns with the motion asked for."""
         out: FloatArray = state.v_des - self.rate_q @ (state.q - state.q_des)
         return out
 
@@ -105,7 +108,8 @@ class NominalComputedTorque(Controller):
         gains = self.gains[self.mode]
         tau = np.asarray(pin.rnea(robot.model, robot.data, q, v, gains.command(state)))
         if robot.friction:
-            tau = tau + robot.model.damping * v + robot.model.friction * np.sign(gains.reference_velocity(state))
+            v_r = gains.reference_velocity(state)
+            tau = tau + robot.model.damping * v_r + robot.model.friction * np.sign(v_r)
         return tau
 
     def fastest_rate(self, mode: int, inertia: FloatArray) -> tuple[float, str]:
@@ -158,8 +162,8 @@ class AdaptiveComputedTorque(BankLaw):
         return self._estimate
 
     def torque(self, state: LoopState, z: FloatArray) -> FloatArray:
-        """u = W(q, q̇, a_q) θ̂ (eq. 5.19), as RNEA on the model that carries θ̂ (armature and friction included; the
-        Coulomb column sign q̇_r, ``ModeGains.reference_velocity``)."""
+        """u = W(q, q̇, a_q) θ̂ (eq. 5.19), as RNEA on the model that carries θ̂, armature included, with the friction
+        columns at q̇_r (F̂_v q̇_r + F̂_c sign q̇_r: ``ModeGains.reference_velocity``)."""
         kernel = native.kernel_of(self)  # None if a compiled method was replaced on this law
         if kernel is not None:
             tau = np.empty(self.robot.nv)
@@ -171,15 +175,15 @@ class AdaptiveComputedTorque(BankLaw):
         tau = np.asarray(pin.rnea(est.model, est.data, q, v, self.gains[self.mode].command(state)))
         lay = est.layout
         if lay.viscous is not None and lay.coulomb is not None:
-            tau = tau + z[lay.viscous] * v + z[lay.coulomb] * np.sign(self.gains[self.mode].reference_velocity(state))
+            v_r = self.gains[self.mode].reference_velocity(state)
+            tau = tau + z[lay.viscous] * v_r + z[lay.coulomb] * np.sign(v_r)
         self._tau = tau
         return tau
 
     def state_derivative(self, state: LoopState, z: FloatArray) -> FloatArray:
         """θ̂̇ = −Γ Wᵀ(q, q̇, q̈) D̂⁻¹ Bᵀ P e (eq. 5.35), q̈ = ``state.a``; W is the plant's regressor at the
-        measured state, its Coulomb column sign q̇ (sign q̇_r there, as in the torque, was measured worse: on the
-        xArm7 of the Menagerie with its friction, 3.2× the frictionless arm's RMS against 2.5×); Wᵀy without forming
-        W's extra columns."""
+        measured state, its Coulomb column sign q̇ (sign q̇_r there, as in the torque, was measured worse on the
+        Menagerie's xArm7: 3.2× the frictionless arm's RMS against 2.5×); Wᵀy without forming W's extra columns."""
         kernel = native.kernel_of(self)
         if kernel is not None:
             dz = np.empty(self._p)
