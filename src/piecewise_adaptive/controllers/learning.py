@@ -13,9 +13,8 @@ of an estimate is ε = Φ θ̂ − y = Φ θ̃ [N·m], one row per joint. The te
   noise in the rows themselves).
 
 V gains nothing and loses more (V̇ = the law's − c ρ‖ε‖² − c κ_c θ̃ᵀA_wθ̃), since A_w θ_s = A_w θ* inside the mode.
-The stack keeps, among the rows offered (the n rows of Φ every 1/a seconds), those that keep it best conditioned
-(D-optimality on rows scaled by the parameters' magnitudes). The derivation and the measurements behind each
-constant: docs/learning.md.
+The stack keeps every row offered (the n rows of Φ every 1/a seconds) in square-root form (``Stack.absorb``: at
+most p + 1 rows from a QR). The derivation and the measurements behind each constant: docs/learning.md.
 """
 
 from __future__ import annotations
