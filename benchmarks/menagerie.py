@@ -2,7 +2,7 @@
 built from the same file as MuJoCo's plant (friction = true), once with the file's damping and frictionloss, once
 with them removed from the file (armature kept), and, without a floor, the file's model on the plant without them.
 
-    .venv/bin/python benchmarks/menagerie.py PATH [--duration 20] [--arms fr3,xarm7]
+    .venv/bin/python benchmarks/menagerie.py PATH [--duration 20] [--arms fr3,xarm7,kuka_iiwa_14/iiwa14.xml:14]
 
 PATH holds the arms as Menagerie lays them out (``franka_fr3/fr3.xml``, ``universal_robots_ur5e/ur5e.xml``,
 ``ufactory_xarm7/xarm7_nohand.xml``, ``franka_emika_panda/panda_nohand.xml``; meshes may be stripped). Two modes:
@@ -11,7 +11,7 @@ its peak speed 1 rad/s per joint (the files give no speed limits), one period (2
 sees the same motion; 1 kHz. Per run: the per-visit RMS ‖q − q_d‖ from the 3rd visit, the clipped samples, and at
 the end the armature and friction estimates of the empty mode's slot beside the plant's values. Floors (issue 33):
 every run completes, no sample clipped, each visit's RMS with the file's friction within 2× of the same visit of
-the arm without it.
+the arm without it. Another arm: ``FILE:RATED`` in ``--arms``, FILE under PATH, RATED its rated payload [kg].
 """
 
 from __future__ import annotations
@@ -106,6 +106,18 @@ def compared(visits: pa.Visits) -> list[tuple[str, int, float]]:
     return [(v.mode, v.number, v.rms_error) for v in visits if v.number >= FROM_VISIT]
 
 
+def _other(spec: str) -> tuple[str, float]:
+    """(file, rated payload [kg]) of a ``FILE:RATED`` entry of ``--arms``."""
+    file, _, rated = spec.rpartition(":")
+    if not file:
+        raise SystemExit(f"--arms: {spec!r} is neither one of {', '.join(ARMS)} nor FILE:RATED (e.g. "
+                         "kuka_iiwa_14/iiwa14.xml:14)")
+    try:
+        return file, float(rated)
+    except ValueError:
+        raise SystemExit(f"--arms: the rated payload of {spec!r} is not a number [kg]") from None
+
+
 def _row(values: np.ndarray) -> str:
     return " ".join(f"{x:6.3g}" for x in values)
 
@@ -119,14 +131,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("path", type=Path, help="folder holding the Menagerie arms")
     parser.add_argument("--duration", type=float, default=20.0, help="run time [s] (5 visits per mode at 20)")
-    parser.add_argument("--arms", default=",".join(ARMS), help="comma-separated: " + ", ".join(ARMS))
+    parser.add_argument("--arms", default=",".join(ARMS),
+                        help="comma-separated: " + ", ".join(ARMS) + ", or FILE:RATED (FILE under PATH, RATED [kg])")
     args = parser.parse_args()
     folder = Path(tempfile.mkdtemp())
     print("with: model and plant from the file; without: both from the file without damping and frictionloss "
           "(armature kept); mismatch: the file's model on the plant without them (no floor)")
     table, failed, clipped = [], [], 0
     for name in args.arms.split(","):
-        file, rated = ARMS[name]
+        file, rated = ARMS[name] if name in ARMS else _other(name)
         path = (args.path / file).resolve()
         files = {False: path, True: without_friction(path, folder)}
         for kind in LAWS:

@@ -113,14 +113,14 @@ def test_rk45_runs_agree(tmp_path: Path, kind: str) -> None:
 
 @pytest.mark.parametrize("kind", ["mode_bank", "slotine_li_bank"])
 def test_the_modifications_and_friction_agree(tmp_path: Path, kind: str) -> None:
-    """σ-modification, dead zone, a bound that binds (an armature that rises to 0.05 kg·m² held at 0.02), friction
-    columns."""
+    """σ-modification, dead zone, a bound that binds (an armature that rises to 5.5e-3 kg·m² with computed torque,
+    held at 2e-3), friction columns."""
     sc = own(tmp_path, kind, "sampled", friction=True, sigma=0.2, dead_zone=1e-4,
-             bounds={"joint2.armature": [0.0, 0.02]})
+             bounds={"joint2.armature": [0.0, 0.002]})
     python, compiled = both(sc)
     assert_same_run(python, compiled)
     armature = compiled.parameter_names.index("joint2.armature")
-    assert compiled.theta_hat[:, :, armature].max() == 0.02  # the bound did bind
+    assert compiled.theta_hat[:, :, armature].max() == 0.002  # the bound did bind
 
 
 @pytest.mark.parametrize("kind", ["mode_bank", "slotine_li_bank"])

@@ -563,7 +563,7 @@ def test_a_joint_that_moves_exactly_the_bound_of_the_largest_entry_moves_almost_
     assert str(error.value) == (
         "cannot load robot from URDF text of 'own': joint 'wrist' moves almost no mass: the links after it have almost "
         "no mass and inertia about its axis (D[wrist, wrist] = 1e-10 kg·m², at most 1e-10 of D's largest diagonal "
-        "entry, 1); give them an <inertial> or lock the joint")
+        "entry, 1); give them an <inertial> (in code: a body inertia) or lock the joint")
     assert _load(_slide_and_wrist("2e-10")).nv == 2
 
 

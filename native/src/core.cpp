@@ -149,8 +149,8 @@ class Law {
         f_t_(std::move(f_t)), e_pinv_t_(std::move(e_pinv_t)), singular_ratio_(singular_ratio) {
     n_ = model_.nv;
     p_ = static_cast<int>(gamma_.cols());
-    for (std::size_t m = 0; m < btp_v_.size(); ++m)  // (BᵀP)_v is P's positive definite velocity block
-      rate_q_.push_back(btp_v_[m].llt().solve(btp_q_[m]));
+    for (std::size_t m = 0; m < k0_.size(); ++m)  // ModeGains.slow: the slower root's real part of s² + K1 s + K0
+      slow_.push_back(k1_[m] / 2.0 - (k1_[m].array().square() / 4.0 - k0_[m].array()).max(0.0).sqrt().matrix());
     gravity_ = est_.gravity;
     for (int k = 0; k < p_; ++k)
       if (std::isfinite(lower_[k]) || std::isfinite(upper_[k])) bounded_.push_back(k);
@@ -392,10 +392,9 @@ class Law {
            ad.size() == n_ && z.size() == p_;
   }
 
-  // computed torque's q̇_r = q̇_d − R (q − q_d) into v_r_, R = (BᵀP)_v⁻¹ (BᵀP)_q (ModeGains.rate_q)
+  // computed torque's q̇_r = q̇_d − λ (q − q_d) into v_r_ (ModeGains.reference_velocity)
   void reference_velocity(int mode, CVecRef q, CVecRef qd, CVecRef vd) {
-    v_r_ = vd;
-    v_r_.noalias() -= rate_q_[mode] * (q - qd);
+    v_r_ = vd - slow_[mode].cwiseProduct(q - qd);
   }
 
   // the gradient's armature and friction entries: the regressor's diagonal columns (armature ``a``, viscous ``w``,
@@ -473,7 +472,8 @@ class Law {
   Data est_data_;
   int kind_, nb_, viscous_, coulomb_, n_ = 0, p_ = 0;
   std::vector<Vec> k0_, k1_;
-  std::vector<RowMat> btp_q_, btp_v_, lam_, kd_, rate_q_;
+  std::vector<RowMat> btp_q_, btp_v_, lam_, kd_;
+  std::vector<Vec> slow_;
   RowMat gamma_, body_gain_;
   bool logdet_;
   double sigma_, dead_zone_;

@@ -168,7 +168,8 @@ def check_mass_matrix(model: pin.Model, where: str) -> None:
             raise RobotLoadError(
                 where, f"joint {joint!r} moves {some} mass: the links after it have {some} mass and inertia about "
                        f"its axis (D[{joint}, {joint}] = {value:.3g} {unit}, at most {SINGULAR_PIVOT_RATIO:g} of D's "
-                       f"largest diagonal entry, {float(diag.max()):.3g}); give them an <inertial> or lock the joint"
+                       f"largest diagonal entry, {float(diag.max()):.3g}); give them an <inertial> (in code: a body "
+                       "inertia) or lock the joint"
             )
         try:
             pivots = np.diag(np.linalg.cholesky(d))

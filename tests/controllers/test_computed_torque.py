@@ -72,8 +72,9 @@ def test_nominal_computed_torque_includes_the_models_friction(mode: int, rng: np
     state = pa.LoopState(6).set(0.1, q, v, qd, vd, ad)
     robot: pa.Robot = list(modes.values())[mode]  # type: ignore[assignment]
     gains = law.gains[mode]
-    # the friction terms are at q̇_r = q̇_d − (BᵀP)_v⁻¹(BᵀP)_q (q − q_d), written out with a dense solve
-    v_r = vd - np.linalg.solve(gains.btp_v, gains.btp_q) @ (q - qd)
+    # the friction terms are at q̇_r = q̇_d − λ (q − q_d), λ the slower root's real part of s² + K1 s + K0 (np.roots)
+    slow = np.array([-max(np.roots([1.0, k1, k0]).real) for k0, k1 in zip(gains.k0, gains.k1, strict=True)])
+    v_r = vd - slow * (q - qd)
     expected = (pin.rnea(robot.model, robot.data, q, v, gains.command(state)) + robot.model.damping * v_r
                 + robot.model.friction * np.sign(v_r))
     # measured: at most 7.1e-15 N·m apart on |τ| up to 161 N·m; bound 3e-12 (~85 ε·|τ|, round-off)
@@ -155,7 +156,7 @@ def test_the_pivot_rule_is_decided_away_from_the_rounding_floor() -> None:
 
 
 def test_nominal_computed_torque_takes_its_friction_at_the_reference_velocity() -> None:
-    """The friction terms are damping · q̇_r + friction · sign(q̇_r), q̇_r = q̇_d − R (q − q_d): Coulomb 0 where
+    """The friction terms are damping · q̇_r + friction · sign(q̇_r), q̇_r = q̇_d − λ (q − q_d): Coulomb 0 where
     q̇_r = 0 (joint 1: on its reference, which is at rest), against the joint's motion where the motion asked for
     has already turned (joint 2: q̇ = 0.5, q̇_d = −0.3 on q_d), with the motion otherwise (joint 3); the torque is
     RNEA + viscous + Coulomb written out, finite, on an arm of our own with damping 0.4 N·m·s/rad and friction
@@ -167,7 +168,7 @@ def test_nominal_computed_torque_takes_its_friction_at_the_reference_velocity() 
                                 np.array([0.1, -0.4, 0.5]), np.array([0.0, -0.3, -0.3]), np.array([1.0, -2.0, 0.5]))
     a_q = law.gains[0].command(state)
     rnea = pin.rnea(arm.model, arm.data, state.q, state.v, a_q)
-    v_r = state.v_des - np.linalg.solve(law.gains[0].btp_v, law.gains[0].btp_q) @ (state.q - state.q_des)
+    v_r = state.v_des - 10.0 * (state.q - state.q_des)  # λ = 10 1/s: s² + 20 s + 100 = (s + 10)²
     assert v_r[0] == 0.0
     assert v_r[1] == -0.3
     expected = rnea + 0.4 * v_r + 0.3 * np.array([0.0, -1.0, -1.0])

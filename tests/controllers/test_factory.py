@@ -437,9 +437,7 @@ def _rough_run(path: Path, kind: str, duration: float, learning: str | None = No
 
 ROUGH_CASES = [
     pytest.param("slotine_li_bank", None, id="slotine_li_bank-default"),
-    pytest.param("mode_bank", None, id="mode_bank-default", marks=pytest.mark.xfail(
-        strict=True, reason="issue 33's floor with the concurrent default: the 3rd visits at 2.6× the smooth arm's "
-                            "(1.9–2.0 against 0.75 mrad; gradient learning: 6.2–7.2 against 22.7)")),
+    pytest.param("mode_bank", None, id="mode_bank-default"),
     pytest.param("slotine_li_bank", "gradient", id="slotine_li_bank-gradient"),
     pytest.param("mode_bank", "gradient", id="mode_bank-gradient"),
 ]
@@ -452,10 +450,11 @@ def test_the_defaults_hold_on_real_joint_friction_as_on_the_same_arm_without_it(
     """issue 33's floors on an arm of our own (heavy damping, a large rotor inertia, light wrists), 12 s on MuJoCo:
     both runs complete, no sample clipped, the 3rd visit of each mode with the file's damping and frictionloss
     within 2× of the same arm without them. Measured, 3rd visits [mrad], rough / smooth: slotine_li_bank with the
-    default (concurrent) learning 0.22 / 0.89–1.62, with gradient learning 4.8–5.0 / 9.9–11.8; mode_bank with
-    gradient learning 6.2–7.2 / 22.7–22.9, with the default 1.9–2.0 / 0.75: better on the rough arm than gradient
-    learning, but 2.6× the smooth arm (xfail). The friction feed-forward at q̇ (not q̇_r) gave 0.38 and 3.2 with the
-    defaults; the previous gains (K_D and K0, K1 from the inertia alone, Γ ∝ K_D or D²) gave mode_bank 21–89×. With
+    default (concurrent) learning 0.22 / 0.89–1.62, with gradient learning 4.8–5.0 / 9.9–11.8; mode_bank with the
+    default 0.21–0.23 / 0.75, with gradient learning 4.4–5.2 / 22.9–23.1. With the friction feed-forward at q̇ (not
+    q̇_r) the defaults gave 0.38 and 3.2–3.4 (mode_bank 4.3×), and at computed torque's q̇_r = q̇_d − (BᵀP)_v⁻¹(BᵀP)_q e
+    (not the slow mode's λ) 1.9–2.0 (2.6×); the previous gains (K_D and K0, K1 from the inertia alone, Γ ∝ K_D or
+    D²) gave mode_bank 21–89×. With
     gradient learning Slotine–Li's viscous estimates of the two light joints close at least a quarter of their 20 %
     gap to the file's values (measured 45 % and 35 %)."""
     pytest.importorskip("mujoco", reason="the [mujoco] extra")

@@ -255,7 +255,7 @@ def test_a_scenario_runs_on_mujoco_and_its_record_names_both_files(tmp_path: Pat
 @pytest.mark.parametrize(("extra", "key", "valid"), [
     ({"control": "continuous"}, "simulation control", "'sampled' with plant = 'mujoco'"),
     ({"coulomb": 0.5}, "simulation coulomb", "0 with plant = 'mujoco'"),
-    ({"velocity_noise": 1e-3}, "simulation velocity_noise", "0 with plant = 'mujoco'"),
+    ({"velocity_noise": 1e-3}, "simulation velocity_noise", "0 with plant = 'mujoco' (its q and q̇ are MuJoCo's"),
     ({"acceleration": "noisy"}, "simulation acceleration", "'exact'"),
 ])
 def test_what_mujocos_loop_would_not_honour_is_refused_by_name(extra: dict[str, object], key: str, valid: str) -> None:
@@ -266,7 +266,10 @@ def test_what_mujocos_loop_would_not_honour_is_refused_by_name(extra: dict[str, 
 
 
 def test_a_plant_file_needs_the_mujoco_plant_and_a_plant_is_one_of_two() -> None:
-    with pytest.raises(pa.ConfigError, match=r"simulation plant_file.*with plant = 'mujoco'"):
+    with pytest.raises(pa.ConfigError, match=r"simulation plant_file: got 'arm.xml', expected no plant_file with "
+                                             r"plant = 'model' \(it names the MJCF of plant = 'mujoco'\)"):
         pa.SimulationSettings(duration=1.0, plant_file="arm.xml")
+    with pytest.raises(pa.ConfigError, match=r"simulation plant_file: got 3, expected an MJCF file's path"):
+        pa.SimulationSettings(duration=1.0, plant="mujoco", control="sampled", plant_file=3)  # type: ignore[arg-type]
     with pytest.raises(pa.UnknownNameError, match=r"bullet.*'model', 'mujoco'"):
         pa.SimulationSettings(duration=1.0, plant="bullet")  # type: ignore[arg-type]

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
-from scipy.linalg import cho_factor, cho_solve, lapack
+from scipy.linalg import lapack
 
 from piecewise_adaptive import _checks, native
 from piecewise_adaptive._typing import FloatArray
@@ -33,15 +33,15 @@ SINGULAR_PIVOT_RATIO = 1e-7
 
 @dataclass(frozen=True)
 class ModeGains:
-    """K0 [1/s²], K1 [1/s] (diagonals), the Lyapunov matrix P, the two blocks of BᵀP of one mode, and
-    R = (BᵀP)_v⁻¹ (BᵀP)_q [1/s], which writes BᵀP e = (BᵀP)_v (q̇ − q̇_r) with q̇_r = q̇_d − R (q − q_d)."""
+    """K0 [1/s²], K1 [1/s] (diagonals), the Lyapunov matrix P, the two blocks of BᵀP of one mode, and per joint
+    λ [1/s], the real part of the slower root of s² + K1 s + K0: ë + K1 ė + K0 e = (d/dt + λ')(ė + λ e)."""
 
     k0: FloatArray
     k1: FloatArray
     p: FloatArray
     btp_q: FloatArray  # the position and velocity blocks of Bᵀ P
     btp_v: FloatArray
-    rate_q: FloatArray
+    slow: FloatArray
 
     @classmethod
     def make(cls, k0: ArrayLike, k1: ArrayLike, q_weight: ArrayLike, n: int) -> ModeGains:
@@ -51,10 +51,8 @@ class ModeGains:
         q = _checks.spd_matrix(q_weight, 2 * n, "Q")
         a, _ = error_matrices(k0v, k1v)
         p = lyapunov_matrix(a, q)
-        btp_q, btp_v = np.ascontiguousarray(p[n:, :n]), np.ascontiguousarray(p[n:, n:])
-        # P is positive definite, so is its velocity block: R by one Cholesky solve, once
-        rate_q = np.ascontiguousarray(cho_solve(cho_factor(btp_v), btp_q))
-        return cls(k0v, k1v, p, btp_q, btp_v, rate_q)
+        slow = k1v / 2.0 - np.sqrt(np.maximum(k1v**2 / 4.0 - k0v, 0.0))  # complex roots: their real part K1/2
+        return cls(k0v, k1v, p, np.ascontiguousarray(p[n:, :n]), np.ascontiguousarray(p[n:, n:]), slow)
 
     def command(self, state: LoopState) -> FloatArray:
         """a_q = q̈_d − K1 (q̇ − q̇_d) − K0 (q − q_d) [rad/s²] (eq. 5.20)."""
@@ -62,12 +60,13 @@ class ModeGains:
         return out
 
     def reference_velocity(self, state: LoopState) -> FloatArray:
-        """q̇_r = q̇_d − R (q − q_d) [rad/s]: the velocity of the friction feed-forward F_v q̇_r + F_c sign q̇_r.
+        """q̇_r = q̇_d − λ (q − q_d) [rad/s]: the velocity of the friction feed-forward F_v q̇_r + F_c sign q̇_r.
 
-        Against the plant's F_v q̇ + F_c sign q̇ it leaves −F_v (ė + R e) − F_c (sign q̇ − sign q̇_r) in the error
-        equation: the joint's own damping damps the error instead of being cancelled by a held torque (which no
-        sample rate can do where b T > D), and at a reversal the Coulomb term turns with the motion asked for."""
-        out: FloatArray = state.v_des - self.rate_q @ (state.q - state.q_des)
+        σ = q̇ − q̇_r = ė + λ e is the error's slow mode (σ̇ + λ' σ = 0 with the true model). Against the plant's
+        F_v q̇ + F_c sign q̇ the feed-forward leaves −F_v σ − F_c (sign q̇ − sign q̇_r) in the error equation: the
+        joint's own damping damps σ instead of being cancelled by a held torque (which no sample rate can do where
+        b T > D), and at a reversal the Coulomb term turns with the motion asked for."""
+        out: FloatArray = state.v_des - self.slow * (state.q - state.q_des)
         return out
 
     def projected_error(self, state: LoopState) -> FloatArray:

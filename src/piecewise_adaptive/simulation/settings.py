@@ -118,8 +118,11 @@ class SimulationSettings:
         if not isinstance(self.health, HealthSettings):
             raise ConfigError("simulation health", self.health, "a HealthSettings")
         _checks.choice(self.plant, PLANT_KINDS, "simulation plant")
-        if self.plant_file is not None and (self.plant != "mujoco" or not isinstance(self.plant_file, str)):
-            raise ConfigError("simulation plant_file", self.plant_file, "an MJCF path (str), with plant = 'mujoco'")
+        if self.plant_file is not None and self.plant != "mujoco":
+            raise ConfigError("simulation plant_file", self.plant_file,
+                              f"no plant_file with plant = {self.plant!r} (it names the MJCF of plant = 'mujoco')")
+        if self.plant_file is not None and not isinstance(self.plant_file, str):
+            raise ConfigError("simulation plant_file", self.plant_file, "an MJCF file's path (a string)")
         if self.plant == "mujoco":
             self._check_mujoco()
         _checks.choice(self.control, CONTROL_MODES, "simulation control")
@@ -172,10 +175,13 @@ class SimulationSettings:
         if self.control != "sampled":
             raise ConfigError("simulation control", self.control,
                               "'sampled' with plant = 'mujoco' (MuJoCo steps once per control period)")
-        for key in ("viscous", "coulomb", "acceleration_noise", "position_noise", "velocity_noise", "delay"):
+        for key, why in (("viscous", "its friction is the MJCF file's"), ("coulomb", "its friction is the MJCF file's"),
+                         ("acceleration_noise", "the controller differences q̇ itself"),
+                         ("position_noise", "its q and q̇ are MuJoCo's: add noise in a loop of your own"),
+                         ("velocity_noise", "its q and q̇ are MuJoCo's: add noise in a loop of your own"),
+                         ("delay", "the controller reads MuJoCo's state of the same sample")):
             if np.any(np.asarray(getattr(self, key)) != 0):
-                raise ConfigError(f"simulation {key}", getattr(self, key),
-                                  "0 with plant = 'mujoco' (its friction is the MJCF file's; its q, q̇ are MuJoCo's)")
+                raise ConfigError(f"simulation {key}", getattr(self, key), f"0 with plant = 'mujoco' ({why})")
         if self.acceleration != "exact":
             raise ConfigError("simulation acceleration", self.acceleration,
                               "'exact' (the default) with plant = 'mujoco': the controller's loop differences q̇ "
