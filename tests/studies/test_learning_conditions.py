@@ -21,8 +21,10 @@ def test_slotine_li_bank_under_noise_and_friction_tracks_within_three_times_its_
         assert len(rms) == 3
         assert rms[2] <= 3.0 * b.rms[mode][2], (mode, rms, b.rms[mode])  # measured 0.81× and 1.09× (empty, carrying)
         assert c.validation[mode][2] <= 0.02, (mode, c.validation[mode])
-    # where the error sits: the light wrist's friction (start 0.4 for 0.5) learnt, measured −0.008 N·m·s/rad and
-    # +0.017 N·m off at 48 s (the old Γ ∝ D_jj² left it at −0.1: it hardly moved); bounds at about 2×
+    # where the error sits: the light wrist's friction (start 0.4 for 0.5) learnt, measured −0.026 N·m·s/rad and
+    # +0.035 N·m off at 48 s (−0.008 and +0.017 with the Coulomb column at sign q̇, not sign q̇_r: near a reversal
+    # the law's column and the plant's friction now differ; the old Γ ∝ D_jj² left it at −0.1: it hardly moved);
+    # bounds at about 2×, half the start's error
     assert len(c.viscous_error) == 6
-    assert abs(c.viscous_error[5]) <= 0.02
-    assert abs(c.coulomb_error[5]) <= 0.04
+    assert abs(c.viscous_error[5]) <= 0.05
+    assert abs(c.coulomb_error[5]) <= 0.07
