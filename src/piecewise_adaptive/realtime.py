@@ -30,6 +30,7 @@ from piecewise_adaptive.controllers.bank_law import BankLaw
 from piecewise_adaptive.controllers.base import Controller, LoopState
 from piecewise_adaptive.errors import ConfigError, EstimateConsistencyError, ShapeError, UnknownNameError
 from piecewise_adaptive.estimators import ModeBank
+from piecewise_adaptive.input_bounds import MAX_TIME_STEP, RANGE_SLACK, InputBounds
 from piecewise_adaptive.reference import Reference
 
 if TYPE_CHECKING:
@@ -40,11 +41,13 @@ if TYPE_CHECKING:
 class RealtimeController:
     """A law with its own state for a sampled loop: ``tau = ctrl.step(t, q, v, mode=...)``.
 
-    ``reference`` (optional) gives q_d, q̇_d, q̈_d when ``step`` is not handed them. ``torque_limit``
-    [N·m] per joint (None: none): torques are clipped and adaptation pauses on a clipped sample
-    (anti-windup). ``max_gap`` [-]: a step that comes more than this many typical periods after the
-    previous one does not adapt (the Euler update would multiply the rate by the gap); such steps are
-    counted in ``skipped``. ``health``: the thresholds of the loop's health monitor, ``health`` (default
+    ``reference`` (optional) gives q_d, q̇_d, q̈_d when ``step`` is not handed them. ``torque_limit`` [N·m] per
+    joint (None: none): torques are clipped and adaptation pauses on a clipped sample (anti-windup). ``max_gap``
+    [-]: a step that comes more than this many typical periods after the previous one does not adapt (the Euler
+    update would multiply the rate by the gap); such steps are counted in ``skipped``. ``max_speed`` [rad/s or m/s],
+    ``range_slack`` [-] and ``max_time_step`` [s]: a measured speed or a time step beyond them, or a position
+    further outside its range than ``range_slack`` of its width, is refused as bad input (``input_bounds``: default
+    twice the model's velocity limits). ``health``: the thresholds of the loop's health monitor, ``health`` (default
     ``HealthSettings()``: warn; ``HealthSettings(enabled=False)`` turns it off); the steps after a gap are not
     judged. With ``on_failure = "stop"`` a failing loop's steps are refused (HealthError) until ``set_health``.
     ``measured_torque``: what a step's ``tau_meas`` is, "sampled" (a torque sensor read at t with q and q̇: the
@@ -55,7 +58,8 @@ class RealtimeController:
     def __init__(
         self, law: Controller, reference: Reference | None, mode_names: list[str], n: int | None = None,
         torque_limit: ArrayLike | None = None, max_gap: float = 10.0, health: HealthSettings | None = None,
-        measured_torque: MeasuredTorque = "sampled",
+        measured_torque: MeasuredTorque = "sampled", max_speed: ArrayLike | None = None,
+        max_time_step: float = MAX_TIME_STEP, range_slack: float = RANGE_SLACK,
     ) -> None:
         if reference is None and n is None:
             raise ConfigError("RealtimeController", "neither a reference nor n", "a reference or the number of joints")
@@ -93,6 +97,9 @@ class RealtimeController:
         self.saturated = False
         self.skipped = 0
         self._robot = robot
+        #: what a measured state may be (input_bounds): refused beyond it, by joint, before any work
+        self.bounds = InputBounds.of_robot(robot, max_speed, max_time_step, range_slack) if robot is not None and \
+            robot.nv == self.n else None
         self.health: HealthMonitor
         self.set_health(health)
 
@@ -165,6 +172,10 @@ class RealtimeController:
                 and (type(t) is float or type(t) is int)
                 and self._t < t < math.inf and q.shape == v.shape == (self.n,)):
             meas = None if tau_meas is None else self._vector(tau_meas, self._names[6])  # unread by a compiled law
+            if self.bounds is not None:
+                self.bounds.check_step(t, self._t)
+                if _finite(q) and _finite(v):  # (else the Python path says which is not finite)
+                    self.bounds.check(q, v)
             tau = self._step_native(kernel, float(t), q, v, a_meas, q_des, v_des, a_des, meas)
             if tau is not None:
                 return tau
@@ -256,6 +267,10 @@ class RealtimeController:
         t = float(t)
         if self._t is not None and t <= self._t:
             raise ConfigError("t [s]", t, f"a time strictly later than the previous step's {self._t!r} s")
+        if self.bounds is not None:
+            if self._t is not None:
+                self.bounds.check_step(t, self._t)
+            self.bounds.check(q_, v_)
         desired = self._desired(t, q_des, v_des, a_des)
         # every check passed: the step is computed on the side and committed only if all of it succeeds
         law = self.law

@@ -142,8 +142,9 @@ class Scenario:
                                                                f"mode, so {what} cannot run on it yet")
         sim = self.simulation
         segments = self.schedule.segments(sim.duration)
-        loop = RealtimeController(controller, self.reference, self.mode_names,
-                                  torque_limit=torque_limits(self.robot, sim.torque_limit), health=sim.health)
+        loop = RealtimeController(controller, self.reference, self.mode_names,  # MuJoCo's state is the truth here
+                                  torque_limit=torque_limits(self.robot, sim.torque_limit), health=sim.health,
+                                  max_speed=np.inf, range_slack=np.inf)
         return simulate_on_mujoco(self.robot, self.modes, [s.mode for s in segments], [s.start for s in segments],
                                   loop, self.q0, self.v0, sim.duration, sim.control_rate, log_every=sim.log_every,
                                   max_speed=sim.max_speed, name=self.name, progress=progress, mjcf=sim.plant_file,
@@ -161,6 +162,7 @@ def make_controller(
     q0: ArrayLike | None = None,
     torque_limit: str | float | tuple[float, ...] | None = None,
     measured_torque: MeasuredTorque = "sampled",
+    max_speed: ArrayLike | None = None,
 ) -> RealtimeController:
     """A law for your own loop: ``tau = ctrl.step(t, q, v, mode, q_des=..., v_des=..., a_des=...)``.
 
@@ -171,7 +173,8 @@ def make_controller(
     (without one, every ``step`` is given the desired state). ``q0`` [rad] is where K_D's bandwidth is set
     (default: where the reference starts, else q = 0); ``torque_limit``: "urdf" (effort limits), "none",
     or [N·m] per joint (default: the scenario's ``[simulation] torque_limit``, else "urdf"); ``measured_torque``:
-    what ``step``'s ``tau_meas`` is ("sampled" by a sensor at t, or "held" over the last period: RealtimeController).
+    what ``step``'s ``tau_meas`` is ("sampled" by a sensor at t, or "held" over the last period: RealtimeController);
+    ``max_speed`` [rad/s or m/s]: a measured speed beyond it is refused (default: twice the model's velocity limits).
     """
     if scenario is not None:
         given = [name for name, value in (("robot", robot), ("modes", modes), ("settings", settings),
@@ -185,7 +188,8 @@ def make_controller(
         law = scenario.build_controller(bank)
         declared = [m.name for m in scenario.modes if m.declared]  # the loop adds the slots detection may create
         return RealtimeController(law, scenario.reference, declared, torque_limit=limits,
-                                  health=scenario.simulation.health, measured_torque=measured_torque)
+                                  health=scenario.simulation.health, measured_torque=measured_torque,
+                                  max_speed=max_speed)
     if robot is None or modes is None:
         raise ConfigError("make_controller", "neither a scenario nor robot and modes",
                           "a scenario, or robot= and modes=")
@@ -202,7 +206,7 @@ def make_controller(
     builder = ControllerBuilder(settings or ControllerSettings(), robot, mode_list, q0=start)
     return RealtimeController(builder.build(bank), reference, [m.name for m in mode_list if m.declared], n=robot.nv,
                               torque_limit=torque_limits(robot, "urdf" if torque_limit is None else torque_limit),
-                              measured_torque=measured_torque)
+                              measured_torque=measured_torque, max_speed=max_speed)
 
 
 def load_scenario(path: str | Path) -> Scenario:

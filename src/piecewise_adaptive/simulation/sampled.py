@@ -87,8 +87,9 @@ def simulate_sampled(
     viscous, coulomb = settings.plant_friction(n)
     rng = np.random.default_rng(settings.seed)
     grid = _Grid(reference, period)
+    # watched here, from the log; the plant's state is the truth: divergence is the run's max_speed's to say
     loop = RealtimeController(controller, grid, mode_map.controller, torque_limit=limits,
-                              health=HealthSettings(enabled=False))  # watched here, from the log
+                              health=HealthSettings(enabled=False), max_speed=np.inf, range_slack=np.inf)
     log = Log(samples // settings.log_every + 2, n, controller)
     bar = Progress(samples, name, progress)
     robot = modes[0].robot
