@@ -1,0 +1,161 @@
+"""The worst step, not the median: ``RealtimeController.step`` timed alone in a closed loop at 1 kHz.
+
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/latency.py [--steps 100000] [--arms ur5,panda]
+
+For each arm (the bundled UR5 and Panda, the Panda's fingers locked), each bank law and each learning
+(gradient, composite, concurrent) and detection (``mode_bank`` with concurrent learning, told nothing): a loop on
+our own plant (Pinocchio's ABA, RK4 over the held torque, 1 kHz), two modes (empty, 20 % of a 5 kg payload) in turn
+every 2 s, a Fourier reference within the arm's limits; the desired state is computed outside the timed call.
+Each ``step`` is timed with ``time.perf_counter_ns`` over ``--steps`` steps, once with the garbage collector as
+it is and once frozen (``gc.freeze()``, ``gc.disable()``). Printed: median, p99, p99.9 and max [µs], the median
+in bare regressor calls (one ``computeJointTorqueRegressor`` of the same arm, timed in the same process), the steps
+over 1 ms. Floors (issue 35): every median ≤ 10 regressor calls, p99.9 ≤ 3× its median, no step over 1 ms.
+Numbers depend on the machine: run it on a quiet one; ratios within one run are what compares.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+import piecewise_adaptive as pa
+from piecewise_adaptive.controllers.detection import Detection
+from piecewise_adaptive.reference import Fourier
+
+RATE = 1000.0  # [Hz]
+VISIT = 2.0  # [s] per mode
+SUBSTEPS = 4  # RK4 steps of the plant per period
+CASES: tuple[tuple[str, str | None, bool], ...] = (
+    ("mode_bank", "gradient", False), ("slotine_li_bank", "gradient", False),
+    ("mode_bank", "composite", False), ("slotine_li_bank", "composite", False),
+    ("mode_bank", "concurrent", False), ("slotine_li_bank", "concurrent", False),
+    ("mode_bank", "concurrent", True),
+)
+
+
+@dataclass(frozen=True)
+class Timing:
+    """Step times [µs] of one case."""
+
+    median: float
+    p99: float
+    p999: float
+    worst: float
+    over: int  # steps over 1 ms
+
+    @classmethod
+    def of(cls, ns: np.ndarray) -> Timing:
+        us = ns / 1e3
+        p50, p99, p999 = np.percentile(us, [50.0, 99.0, 99.9])
+        return cls(float(p50), float(p99), float(p999), float(us.max()), int((us > 1e3).sum()))
+
+
+def _arm(name: str) -> pa.Robot:
+    return pa.Robot.from_example(name)
+
+
+def bare_regressor_us(robot: pa.Robot, calls: int = 20000) -> float:
+    """The median of one bare ``computeJointTorqueRegressor`` call [µs], timed in blocks of 100."""
+    rng = np.random.default_rng(0)
+    q, v, a = rng.uniform(-1.0, 1.0, (3, robot.nv))
+    model, data = robot.model, robot.model.createData()
+    blocks = []
+    for _ in range(calls // 100):
+        start = time.perf_counter_ns()
+        for _ in range(100):
+            pin.computeJointTorqueRegressor(model, data, q, v, a)
+        blocks.append((time.perf_counter_ns() - start) / 100)
+    return float(np.median(blocks)) / 1e3
+
+
+@contextmanager
+def collector(frozen: bool) -> Iterator[None]:
+    """The garbage collector as it is, or frozen and disabled for the block."""
+    if not frozen:
+        yield
+        return
+    gc.collect()
+    gc.freeze()
+    gc.disable()
+    try:
+        yield
+    finally:
+        gc.enable()
+        gc.unfreeze()
+
+
+def run_case(robot: pa.Robot, kind: str, learning: str | None, detect: bool, steps: int, frozen: bool) -> Timing:
+    """``steps`` closed-loop steps of one law; the time of each ``step`` call [ns]."""
+    modes = [pa.Mode("empty", robot), pa.Mode("part", robot.with_payload(1.0, [0.0, 0.0, 0.05]))]
+    draft = Fourier.within_limits(robot, 0.25, 3, 0.3)
+    scale = np.minimum(1.0, 1.0 / draft.bounds()[1])[:, None]
+    ref = Fourier(0.25, draft.a * scale, draft.b * scale, draft.offset)
+    settings = pa.ControllerSettings(kind=kind, learning=learning,  # type: ignore[arg-type]
+                                     detection=Detection(enabled=detect))
+    ctrl = pa.make_controller(robot=robot, modes=modes, settings=settings, reference=ref)
+    plants = [m.robot.copy() for m in modes]
+    period, h = 1.0 / RATE, 1.0 / (RATE * SUBSTEPS)
+    q, v, _ = ref.evaluate(0.0)
+    q, v = q.copy(), v.copy()
+    times = np.empty(steps, dtype=np.int64)
+    with collector(frozen):
+        for k in range(steps):
+            t = k * period
+            mode = int(t // VISIT) % 2
+            q_d, v_d, a_d = ref.evaluate(t)
+            start = time.perf_counter_ns()
+            tau = ctrl.step(t, q, v, None if detect and k > 0 else modes[mode].name, q_des=q_d, v_des=v_d,
+                            a_des=a_d)
+            times[k] = time.perf_counter_ns() - start
+            plant = plants[mode]
+            for _ in range(SUBSTEPS):  # classical RK4 of (q, q̇) under the held torque, on the mode's model
+                v1 = v
+                a1 = plant.forward_dynamics_unchecked(q, v1, tau)
+                v2 = v + 0.5 * h * a1
+                a2 = plant.forward_dynamics_unchecked(q + 0.5 * h * v1, v2, tau)
+                v3 = v + 0.5 * h * a2
+                a3 = plant.forward_dynamics_unchecked(q + 0.5 * h * v2, v3, tau)
+                v4 = v + h * a3
+                a4 = plant.forward_dynamics_unchecked(q + h * v3, v4, tau)
+                q = q + h / 6.0 * (v1 + 2.0 * v2 + 2.0 * v3 + v4)
+                v = v + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+            if not np.all(np.isfinite(q)):
+                raise SystemExit(f"{robot.name} {kind} {learning}: the loop diverged at t = {t:.3f} s")
+    return Timing.of(times)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--steps", type=int, default=100_000, help="closed-loop steps per case (1 kHz)")
+    parser.add_argument("--arms", default="ur5,panda", help="comma-separated bundled arms")
+    args = parser.parse_args()
+    print(f"{'arm':6} {'law':16} {'learning':11} {'detect':6} {'gc':6} {'median':>8} {'[W]':>6} {'p99':>8} "
+          f"{'p99.9':>8} {'max':>8} {'>1ms':>5}  (µs; W: bare regressor calls)")
+    worst_ratio, worst_tail, over = 0.0, 0.0, 0
+    for name in args.arms.split(","):
+        robot = _arm(name)
+        w = bare_regressor_us(robot)
+        print(f"{name}: one bare regressor call W = {w:.2f} µs")
+        for kind, learning, detect in CASES:
+            for frozen in (False, True):
+                out = run_case(robot, kind, learning, detect, args.steps, frozen)
+                ratio = out.median / w
+                worst_ratio, worst_tail = max(worst_ratio, ratio), max(worst_tail, out.p999 / out.median)
+                over += out.over
+                print(f"{name:6} {kind:16} {learning or 'default':11} {'yes' if detect else 'no':6} "
+                      f"{'frozen' if frozen else 'on':6} {out.median:8.1f} {ratio:6.1f} {out.p99:8.1f} "
+                      f"{out.p999:8.1f} {out.worst:8.1f} {out.over:5d}", flush=True)
+    print(f"floors: median ≤ 10 W: largest {worst_ratio:.1f} W ({'met' if worst_ratio <= 10 else 'not met'}); "
+          f"p99.9 ≤ 3× median: largest {worst_tail:.2f}× ({'met' if worst_tail <= 3 else 'not met'}); steps over "
+          f"1 ms: {over} ({'met' if over == 0 else 'not met'})")
+
+
+if __name__ == "__main__":
+    main()
