@@ -258,3 +258,24 @@ def test_the_law_is_built_for_the_sampled_loop_s_rate() -> None:
     assert sc.builder.control_rate == 1000.0
     slow = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, control="sampled", control_rate=250.0))
     assert slow.builder.control_rate == 250.0
+
+
+def test_make_controller_builds_a_detecting_loop_without_a_scenario() -> None:
+    """``make_controller(robot=..., modes=..., detection=pa.Detection(enabled=True))``: the loop decides the mode
+    (``step(..., mode=None)``); with a scenario, which brings its own ``[detection]``, it is refused."""
+    from helpers import arm_urdf  # noqa: PLC0415
+
+    arm = pa.Robot.from_urdf_text(arm_urdf(3))
+    modes = {"empty": arm, "part": arm.with_payload(1.0, [0.0, 0.0, 0.05])}
+    ctrl = pa.make_controller(robot=arm, modes=modes, detection=pa.Detection(enabled=True))
+    assert ctrl.law.detector is not None  # type: ignore[attr-defined]
+    zero = np.zeros(3)
+    for k in range(3):
+        ctrl.step(0.001 * k, zero, zero, None, q_des=zero, v_des=zero, a_des=zero)
+    assert ctrl.mode in ("empty", "part")
+    with pytest.raises(pa.ConfigError, match="detection"):
+        pa.make_controller(robot=arm, modes=modes).step(0.0, zero, zero, None, q_des=zero, v_des=zero, a_des=zero)
+    with pytest.raises(pa.ConfigError, match="a scenario and detection"):
+        pa.make_controller("ur5_payload_cycle", detection=pa.Detection(enabled=True))
+    with pytest.raises(pa.ConfigError, match=r"detection: got \{'enabled': True\}, expected a Detection"):
+        pa.make_controller(robot=arm, modes=modes, detection={"enabled": True})  # type: ignore[arg-type]

@@ -20,6 +20,7 @@ from numpy.typing import ArrayLike
 from piecewise_adaptive import _checks, scenario_format
 from piecewise_adaptive._typing import FloatArray, MeasuredTorque
 from piecewise_adaptive.controllers.base import Controller
+from piecewise_adaptive.controllers.detection import Detection
 from piecewise_adaptive.controllers.factory import ControllerBuilder
 from piecewise_adaptive.controllers.settings import CONTROL_RATE, ControllerSettings
 from piecewise_adaptive.errors import ConfigError, PiecewiseAdaptiveError, ScenarioError, UnknownNameError
@@ -163,6 +164,7 @@ def make_controller(
     torque_limit: str | float | tuple[float, ...] | None = None,
     measured_torque: MeasuredTorque = "sampled",
     max_speed: ArrayLike | None = None,
+    detection: Detection | None = None,
 ) -> RealtimeController:
     """A law for your own loop: ``tau = ctrl.step(t, q, v, mode, q_des=..., v_des=..., a_des=...)``.
 
@@ -174,11 +176,14 @@ def make_controller(
     (default: where the reference starts, else q = 0); ``torque_limit``: "urdf" (effort limits), "none",
     or [N·m] per joint (default: the scenario's ``[simulation] torque_limit``, else "urdf"); ``measured_torque``:
     what ``step``'s ``tau_meas`` is ("sampled" by a sensor at t, or "held" over the last period: RealtimeController);
-    ``max_speed`` [rad/s or m/s]: a measured speed beyond it is refused (default: twice the model's velocity limits).
+    ``max_speed`` [rad/s or m/s]: a measured speed beyond it is refused (default: twice the model's velocity limits);
+    ``detection``: the modes detected, not told (``Detection(enabled=True, ...)``: then ``step(..., mode=None)``),
+    as ``settings.detection`` or a scenario's ``[detection]``.
     """
     if scenario is not None:
         given = [name for name, value in (("robot", robot), ("modes", modes), ("settings", settings),
-                                          ("reference", reference), ("q0", q0)) if value is not None]
+                                          ("reference", reference), ("q0", q0), ("detection", detection))
+                 if value is not None]
         if given:
             raise ConfigError("make_controller", f"a scenario and {'/'.join(given)}",
                               "one or the other (a scenario brings its own; torque_limit may override its limits)")
@@ -203,7 +208,12 @@ def make_controller(
         start = _checks.vector(q0, robot.nv, "q0 [rad]")
     elif reference is not None:  # where the reference starts
         start = np.asarray(reference.evaluate(0.0)[0], dtype=float)
-    builder = ControllerBuilder(settings or ControllerSettings(), robot, mode_list, q0=start)
+    chosen = settings or ControllerSettings()
+    if detection is not None:
+        if not isinstance(detection, Detection):
+            raise ConfigError("detection", detection, "a Detection (pa.Detection(enabled=True, ...))")
+        chosen = dataclasses.replace(chosen, detection=detection)
+    builder = ControllerBuilder(chosen, robot, mode_list, q0=start)
     return RealtimeController(builder.build(bank), reference, [m.name for m in mode_list if m.declared], n=robot.nv,
                               torque_limit=torque_limits(robot, "urdf" if torque_limit is None else torque_limit),
                               measured_torque=measured_torque, max_speed=max_speed)

@@ -7,6 +7,7 @@ from piecewise_adaptive.controllers.computed_torque import (
     ModeGains,
     NominalComputedTorque,
 )
+from piecewise_adaptive.controllers.detection import Detection
 from piecewise_adaptive.controllers.factory import LAWS, ControllerBuilder, build_controller
 from piecewise_adaptive.controllers.learning import Learner, Learning
 from piecewise_adaptive.controllers.settings import ControllerSettings, ModeSettings
@@ -20,6 +21,7 @@ __all__ = [
     "Controller",
     "ControllerBuilder",
     "ControllerSettings",
+    "Detection",
     "Learner",
     "Learning",
     "LoopState",
