@@ -34,7 +34,7 @@ def _steps(loop: pa.RealtimeController, times: list[float]) -> list[np.ndarray]:
 def test_the_defaults_come_from_the_model() -> None:
     arm = pa.Robot.from_urdf_text(ARM)
     bounds = InputBounds.of_robot(arm)
-    assert bounds.speed.tolist() == [6.0, 6.0, 6.0, 2.0]  # twice the velocity limits
+    assert bounds.speed.tolist() == [30.0, 30.0, 30.0, 10.0]  # ten times the velocity limits
     assert bounds.low.tolist() == [-6.0, -6.0, -6.0, -0.4]  # the range widened by half its width on each side
     assert bounds.high.tolist() == [6.0, 6.0, 6.0, 0.4]
     open_arm = arm.copy()
@@ -49,8 +49,8 @@ def test_the_defaults_come_from_the_model() -> None:
 
 @pytest.mark.parametrize("learning", ["gradient", None], ids=["compiled", "python"])
 @pytest.mark.parametrize(("joint", "what", "value", "message"), [
-    (1, "v", 1e200, r"v of joint 'joint2' \[rad/s\]: got 1e\+200, expected \|v\| at most 6 "),
-    (3, "v", -2.5, r"v of joint 'joint4' \[m/s\]: got -2.5, expected \|v\| at most 2 "),
+    (1, "v", 1e200, r"v of joint 'joint2' \[rad/s\]: got 1e\+200, expected \|v\| at most 30 "),
+    (3, "v", -12.5, r"v of joint 'joint4' \[m/s\]: got -12.5, expected \|v\| at most 10 "),
     (2, "q", 40.0, r"q of joint 'joint3' \[rad\]: got 40.0, expected within \[-6, 6\]"),
     (3, "q", -0.5, r"q of joint 'joint4' \[m\]: got -0.5, expected within \[-0.4, 0.4\]"),
 ])

@@ -111,13 +111,20 @@ def _same(a: tuple[object, ...], b: tuple[object, ...]) -> None:
 
 
 def test_the_reported_sequence_leaves_the_bank_physical() -> None:
-    """step(0), step(1e-3), then step(1e6, q + 1): the first release wrote a link mass of -13658 kg."""
+    """step(0), step(1e-3), then step(1e6, q + 1): the first release wrote a link mass of -13658 kg. Now the step
+    of 1e6 s is refused as a clock fault (max_time_step); allowed, it still leaves the bank as it was."""
     sc = pa.load_scenario("ur5_payload_cycle")
     ctrl = pa.make_controller(sc)
     q, v = sc.q0.copy(), sc.v0.copy()
     ctrl.step(0.0, q, v, "carrying")
     ctrl.step(1e-3, q, v, "carrying")
     before = _snapshot(ctrl)
+    with pytest.raises(pa.ConfigError, match="max_time_step = 60 s"):
+        ctrl.step(1e6, q + 1.0, v, "carrying")
+    assert ctrl.bank is not None
+    assert np.array_equal(ctrl.bank.estimates, before[0])  # type: ignore[arg-type]
+    assert ctrl.bounds is not None
+    ctrl.bounds = dataclasses.replace(ctrl.bounds, max_time_step=np.inf)
     ctrl.step(1e6, q + 1.0, v, "carrying")  # clipped torques and a gap of a million periods: no adaptation
     assert ctrl.saturated
     assert ctrl.bank is not None
@@ -148,6 +155,8 @@ def _failing_step(kind: str) -> tuple[pa.RealtimeController, dict[str, object], 
     if kind == "inconsistent":  # no gap rule: one Euler step of 1e5 s leaves the consistent set
         ctrl = pa.make_controller(sc)
         ctrl.max_gap, ctrl.limit[:] = np.inf, np.inf
+        assert ctrl.bounds is not None
+        ctrl.bounds = dataclasses.replace(ctrl.bounds, max_time_step=np.inf)  # nor the clock's bound
         call: dict[str, object] = {"t": 1e5, "q": q + 1.0, "v": v, "mode": "carrying"}
         return _warmed(ctrl, q, v), call, pa.EstimateConsistencyError
     if kind == "singular":  # the plain law with an estimate whose wrist has a negative mass

@@ -21,8 +21,9 @@ from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.errors import ConfigError, ShapeError
 from piecewise_adaptive.robot import Robot
 
-#: the speed bound is this multiple of a joint's velocity limit (a measured speed at twice the limit is a fault)
-DEFAULT_SPEED_FACTOR = 2.0
+#: the speed bound is this multiple of a joint's velocity limit: a rated limit, which a joint falling under a weak
+#: torque passes (measured: 2.0× on a test arm with 4 N·m limits on MuJoCo), but ten times it is no arm's motion
+DEFAULT_SPEED_FACTOR = 10.0
 #: [rad/s] for a revolute joint without a velocity limit, [m/s] for a prismatic one (no arm joint moves that fast)
 DEFAULT_SPEED = (100.0, 10.0)
 #: a position further outside its range than this share of the range's width, on either side, is a fault

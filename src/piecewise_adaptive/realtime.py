@@ -47,7 +47,7 @@ class RealtimeController:
     update would multiply the rate by the gap); such steps are counted in ``skipped``. ``max_speed`` [rad/s or m/s],
     ``range_slack`` [-] and ``max_time_step`` [s]: a measured speed or a time step beyond them, or a position
     further outside its range than ``range_slack`` of its width, is refused as bad input (``input_bounds``: default
-    twice the model's velocity limits). ``health``: the thresholds of the loop's health monitor, ``health`` (default
+    ten times the model's velocity limits). ``health``: the thresholds of the loop's health monitor, ``health`` (default
     ``HealthSettings()``: warn; ``HealthSettings(enabled=False)`` turns it off); the steps after a gap are not
     judged. With ``on_failure = "stop"`` a failing loop's steps are refused (HealthError) until ``set_health``.
     ``measured_torque``: what a step's ``tau_meas`` is, "sampled" (a torque sensor read at t with q and q̇: the

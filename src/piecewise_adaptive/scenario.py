@@ -176,7 +176,7 @@ def make_controller(
     (default: where the reference starts, else q = 0); ``torque_limit``: "urdf" (effort limits), "none",
     or [N·m] per joint (default: the scenario's ``[simulation] torque_limit``, else "urdf"); ``measured_torque``:
     what ``step``'s ``tau_meas`` is ("sampled" by a sensor at t, or "held" over the last period: RealtimeController);
-    ``max_speed`` [rad/s or m/s]: a measured speed beyond it is refused (default: twice the model's velocity limits);
+    ``max_speed`` [rad/s or m/s]: a measured speed beyond it is refused (default: ten times the velocity limits);
     ``detection``: the modes detected, not told (``Detection(enabled=True, ...)``: then ``step(..., mode=None)``),
     as ``settings.detection`` or a scenario's ``[detection]``.
     """
