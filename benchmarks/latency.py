@@ -28,6 +28,7 @@ import pinocchio as pin
 import piecewise_adaptive as pa
 from piecewise_adaptive.controllers.detection import Detection
 from piecewise_adaptive.reference import Fourier
+from piecewise_adaptive.simulation.sampled import _HeldTorque  # the plant of the library's own sampled loop
 
 RATE = 1000.0  # [Hz]
 VISIT = 2.0  # [s] per mode
@@ -100,7 +101,7 @@ def run_case(robot: pa.Robot, kind: str, learning: str | None, detect: bool, ste
     settings = pa.ControllerSettings(kind=kind, learning=learning,  # type: ignore[arg-type]
                                      detection=Detection(enabled=detect))
     ctrl = pa.make_controller(robot=robot, modes=modes, settings=settings, reference=ref)
-    plants = [m.robot.copy() for m in modes]
+    plant = _HeldTorque([m.robot.copy() for m in modes], np.zeros(robot.nv), np.zeros(robot.nv))
     period, h = 1.0 / RATE, 1.0 / (RATE * SUBSTEPS)
     q, v, _ = ref.evaluate(0.0)
     q, v = q.copy(), v.copy()
@@ -114,18 +115,7 @@ def run_case(robot: pa.Robot, kind: str, learning: str | None, detect: bool, ste
             tau = ctrl.step(t, q, v, None if detect and k > 0 else modes[mode].name, q_des=q_d, v_des=v_d,
                             a_des=a_d)
             times[k] = time.perf_counter_ns() - start
-            plant = plants[mode]
-            for _ in range(SUBSTEPS):  # classical RK4 of (q, q̇) under the held torque, on the mode's model
-                v1 = v
-                a1 = plant.forward_dynamics_unchecked(q, v1, tau)
-                v2 = v + 0.5 * h * a1
-                a2 = plant.forward_dynamics_unchecked(q + 0.5 * h * v1, v2, tau)
-                v3 = v + 0.5 * h * a2
-                a3 = plant.forward_dynamics_unchecked(q + 0.5 * h * v2, v3, tau)
-                v4 = v + h * a3
-                a4 = plant.forward_dynamics_unchecked(q + h * v3, v4, tau)
-                q = q + h / 6.0 * (v1 + 2.0 * v2 + 2.0 * v3 + v4)
-                v = v + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+            q, v = plant.advance(mode, q, v, tau, h, SUBSTEPS)  # the sampled loop's plant: RK4, the torque held
             if not np.all(np.isfinite(q)):
                 raise SystemExit(f"{robot.name} {kind} {learning}: the loop diverged at t = {t:.3f} s")
     return Timing.of(times)
