@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from piecewise_adaptive.errors import ConfigError
-from piecewise_adaptive.lyapunov import error_matrices, lyapunov_matrix
+from piecewise_adaptive.lyapunov import error_matrices, lyapunov_matrix, slow_pole
 
 
 @pytest.mark.parametrize(("k0", "k1"), [(100.0, 100.0), (1000.0, 1000.0), (100.0, 20.0)])
@@ -43,3 +43,11 @@ def test_a_q_that_is_not_positive_definite_is_refused() -> None:
         lyapunov_matrix(a, np.zeros((2, 2)))  # P = 0 exactly
     with pytest.raises(ConfigError, match="not positive definite"):
         lyapunov_matrix(a, -np.eye(2))
+
+
+def test_the_slow_pole_is_the_slower_roots_real_part() -> None:
+    """Against np.roots: real roots (overdamped, critical) and complex ones (underdamped: K1/2)."""
+    k0, k1 = np.array([100.0, 100.0, 100.0, 62500.0]), np.array([50.0, 20.0, 5.0, 500.0])
+    expected = [-max(np.roots([1.0, b, a]).real) for a, b in zip(k0, k1, strict=True)]
+    # a double root (K1 = 20, K0 = 100) is known to √ε ≈ 1.5e-8 relative by either computation: bound 1e-7
+    np.testing.assert_allclose(slow_pole(k0, k1), expected, rtol=1e-7, atol=0.0)

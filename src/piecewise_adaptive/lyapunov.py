@@ -31,3 +31,10 @@ def lyapunov_matrix(a: FloatArray, q: FloatArray) -> FloatArray:
     if np.linalg.eigvalsh(p).min() <= 0.0:  # cannot happen for Hurwitz A and Q > 0; kept as a guard
         raise ConfigError("Lyapunov matrix P", "not positive definite", "Q symmetric positive definite")
     return p
+
+
+def slow_pole(k0: FloatArray, k1: FloatArray) -> FloatArray:
+    """Per joint, the real part λ [1/s] of the slower root of s² + K1 s + K0 (K1/2 for complex roots), so that
+    ë + K1 ė + K0 e = (d/dt + λ')(ė + λ e)."""
+    out: FloatArray = k1 / 2.0 - np.sqrt(np.maximum(k1**2 / 4.0 - k0, 0.0))
+    return out

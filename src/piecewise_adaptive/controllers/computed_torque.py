@@ -23,7 +23,7 @@ from piecewise_adaptive.controllers.detection import Detection
 from piecewise_adaptive.controllers.learning import Learning
 from piecewise_adaptive.errors import EstimateInertiaError
 from piecewise_adaptive.estimators import ModeBank
-from piecewise_adaptive.lyapunov import error_matrices, lyapunov_matrix
+from piecewise_adaptive.lyapunov import error_matrices, lyapunov_matrix, slow_pole
 from piecewise_adaptive.parameters import set_model_parameters
 from piecewise_adaptive.robot import Robot
 
@@ -51,8 +51,7 @@ class ModeGains:
         q = _checks.spd_matrix(q_weight, 2 * n, "Q")
         a, _ = error_matrices(k0v, k1v)
         p = lyapunov_matrix(a, q)
-        slow = k1v / 2.0 - np.sqrt(np.maximum(k1v**2 / 4.0 - k0v, 0.0))  # complex roots: their real part K1/2
-        return cls(k0v, k1v, p, np.ascontiguousarray(p[n:, :n]), np.ascontiguousarray(p[n:, n:]), slow)
+        return cls(k0v, k1v, p, np.ascontiguousarray(p[n:, :n]), np.ascontiguousarray(p[n:, n:]), slow_pole(k0v, k1v))
 
     def command(self, state: LoopState) -> FloatArray:
         """a_q = q̈_d − K1 (q̇ − q̇_d) − K0 (q − q_d) [rad/s²] (eq. 5.20)."""

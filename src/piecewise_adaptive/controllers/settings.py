@@ -29,6 +29,7 @@ from piecewise_adaptive._typing import (
 from piecewise_adaptive.controllers.detection import Detection
 from piecewise_adaptive.controllers.learning import Learning
 from piecewise_adaptive.errors import ConfigError, UnknownNameError
+from piecewise_adaptive.lyapunov import slow_pole
 
 if TYPE_CHECKING:
     from piecewise_adaptive.robot import Robot
@@ -125,7 +126,7 @@ def friction_k0_k1(k0: FloatArray, k1: FloatArray, inertia: FloatArray, friction
     (the damping ratio kept); K0_j at least p (K1_j − p), p the slower pole of s² + K1 s + K0 (its real part), so
     that the position error keeps its rate; K1_j and the poles at most ``top`` [1/s] (K0_j ≤ top²/4). Uncapped, a
     wrist's K0 raised 10⁴-fold put D̂'s coupling errors times that gain on the shoulder (the xArm7 saturated)."""
-    slow = k1 / 2.0 - np.sqrt(np.maximum(k1**2 / 4.0 - k0, 0.0))
+    slow = slow_pole(k0, k1)
     stiff = np.minimum(friction.coulomb / (inertia * STICK_ERROR), friction.top**2 / 4.0)
     damp = np.maximum(DAMPING_MULTIPLE * friction.damping / inertia, k1 * np.sqrt(stiff / k0))
     k1_out = np.maximum(k1, np.minimum(damp, friction.top))
