@@ -138,13 +138,13 @@ def test_a_long_gap_skips_that_samples_adaptation_and_counts_it() -> None:
     ctrl.limit[:] = np.inf
     q, v = sc.q0.copy(), sc.v0.copy() + 0.01
     for k in range(5):
-        ctrl.step(k * 1e-3, q, v, "carrying")
+        ctrl.step(k * 1e-3, q + 1e-4 * k, v, "carrying")  # fresh samples (a repeated one would only control)
     assert ctrl.bank is not None
     before = ctrl.bank.estimates.copy()
-    ctrl.step(4e-3 + 11e-3, q, v, "carrying")  # 11 periods: more than max_gap = 10
+    ctrl.step(4e-3 + 11e-3, q + 1e-3, v, "carrying")  # 11 periods: more than max_gap = 10
     assert ctrl.skipped == 1
     assert np.array_equal(ctrl.bank.estimates, before)
-    ctrl.step(4e-3 + 20e-3, q, v, "carrying")  # 9 periods: adapts
+    ctrl.step(4e-3 + 20e-3, q + 2e-3, v, "carrying")  # 9 periods: adapts
     assert ctrl.skipped == 1
     assert not np.array_equal(ctrl.bank.estimates, before)
 
@@ -152,12 +152,10 @@ def test_a_long_gap_skips_that_samples_adaptation_and_counts_it() -> None:
 def _failing_step(kind: str) -> tuple[pa.RealtimeController, dict[str, object], type[Exception]]:
     sc = pa.load_scenario("ur5_payload_cycle")
     q, v = sc.q0.copy(), sc.v0.copy()
-    if kind == "inconsistent":  # no gap rule: one Euler step of 1e5 s leaves the consistent set
+    if kind == "inconsistent":  # a measured q̈ of 1e9 rad/s²: one Euler step of 1 ms leaves the consistent set
         ctrl = pa.make_controller(sc)
-        ctrl.max_gap, ctrl.limit[:] = np.inf, np.inf
-        assert ctrl.bounds is not None
-        ctrl.bounds = dataclasses.replace(ctrl.bounds, max_time_step=np.inf)  # nor the clock's bound
-        call: dict[str, object] = {"t": 1e5, "q": q + 1.0, "v": v, "mode": "carrying"}
+        ctrl.limit[:] = np.inf
+        call: dict[str, object] = {"t": 3e-3, "q": q + 1.0, "v": v, "mode": "carrying", "a_meas": np.full(6, 1e9)}
         return _warmed(ctrl, q, v), call, pa.EstimateConsistencyError
     if kind == "singular":  # the plain law with an estimate whose wrist has a negative mass
         plain = sc.replace(controller=dataclasses.replace(sc.controller, consistency="none", gamma=1.0))
@@ -176,7 +174,7 @@ def _failing_step(kind: str) -> tuple[pa.RealtimeController, dict[str, object], 
 def _warmed(ctrl: pa.RealtimeController, q: np.ndarray, v: np.ndarray, mode: str = "carrying"
             ) -> pa.RealtimeController:
     for k in range(3):
-        ctrl.step(k * 1e-3, q, v, mode)
+        ctrl.step(k * 1e-3, q + 1e-4 * k, v, mode)  # fresh samples (a repeated one would only control)
     return ctrl
 
 
@@ -383,9 +381,9 @@ def test_a_gap_is_judged_against_the_median_of_the_last_nine_periods(periods: li
     q, v, _ = sc.reference.evaluate(0.0)
     t = 0.0
     ctrl.step(t, q, v, "carrying")
-    for h in [*periods, gap]:
+    for i, h in enumerate([*periods, gap]):
         t += h
-        ctrl.step(t, q, v + 0.01, "carrying")
+        ctrl.step(t, q, v + 0.01 * (i + 1), "carrying")  # fresh samples
     assert ctrl.skipped == skipped
 
 
@@ -399,12 +397,12 @@ def test_sigma_leaks_towards_the_estimate_of_the_modes_entry() -> None:
     q, v, _ = sc.reference.evaluate(0.0)
     entry = ctrl.law.bank.estimate("carrying")  # type: ignore[attr-defined]
     t = 0.0
-    for _ in range(5):  # outside the dead zone: the gradient moves θ̂
-        ctrl.step(t, q + 0.1, v + 0.1, "carrying")
+    for k in range(5):  # outside the dead zone: the gradient moves θ̂
+        ctrl.step(t, q + 0.1 + 1e-6 * k, v + 0.1, "carrying")
         t += 1e-3
     moved = ctrl.estimate.copy()
-    for _ in range(5):  # inside it: only the leakage
-        ctrl.step(t, q, v, "carrying")
+    for k in range(5):  # inside it: only the leakage (fresh samples: a repeated one would only control)
+        ctrl.step(t, q + 1e-6 * k, v, "carrying")
         t += 1e-3
     before, after = np.linalg.norm(moved - entry), np.linalg.norm(ctrl.estimate - entry)
     assert before > 0.0
@@ -598,9 +596,9 @@ def test_a_step_that_fails_after_a_detected_switch_leaves_the_estimates_and_the_
         enabled=True, hints={"open": ["empty"], "closed": ["carrying"]})))
     loop, twin = (pa.RealtimeController(detecting.build_controller(), sc.reference, sc.mode_names) for _ in "ab")
     q, v, _ = sc.reference.evaluate(0.0)
-    for k in range(5):  # adapting in "empty", off the reference
+    for k in range(5):  # adapting in "empty", off the reference (fresh samples)
         for each in (loop, twin):
-            each.step(k * 1e-3, q + 0.02, v - 0.1, hint="open")
+            each.step(k * 1e-3, q + 0.02 + 1e-5 * k, v - 0.1, hint="open")
     assert loop.bank is not None
     assert twin.bank is not None
     before, bank = loop.estimate, loop.bank.estimates.copy()

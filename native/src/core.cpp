@@ -244,12 +244,16 @@ class Law {
     return true;
   }
 
-  // One step of the realtime loop in a told mode, no switch: torque, clip, Euler update of the slot.
-  // Returns -1 on any failure (nothing written that the caller keeps), else saturated | adapted << 1.
-  int step(int mode, int slot, double h, CVecRef q, CVecRef v, bool measured, CVecRef a_meas, CVecRef v_prev, CVecRef qd,
-           CVecRef vd, CVecRef ad, CVecRef z, CVecRef ref, CVecRef limit, bool limited, bool may_adapt,
-           VecRef tau, VecRef z_out) {
-    if (a_meas.size() != n_ || v_prev.size() != n_ || limit.size() != n_ || z_out.size() != p_ || !(h > 0.0))
+  // One step of the realtime loop in a told mode, no switch: torque, clip, Euler update of the slot. ``h`` [s]: the
+  // time since the last fresh sample (v_prev, q_prev), the finite difference's; ``h_euler`` [s]: the update's step
+  // (RealtimeController: h capped at LATE typical periods). A sample whose q and v equal the last fresh one exactly
+  // is repeated (stale): it only controls. Returns -1 on any failure (nothing written that the caller keeps), else
+  // saturated | adapted << 1 | repeated << 2.
+  int step(int mode, int slot, double h, double h_euler, CVecRef q, CVecRef v, bool measured, CVecRef a_meas,
+           CVecRef v_prev, CVecRef q_prev, CVecRef qd, CVecRef vd, CVecRef ad, CVecRef z, CVecRef ref, CVecRef limit,
+           bool limited, bool may_adapt, VecRef tau, VecRef z_out) {
+    if (a_meas.size() != n_ || v_prev.size() != n_ || q_prev.size() != n_ || limit.size() != n_ ||
+        z_out.size() != p_ || !(h > 0.0) || !(h_euler > 0.0))
       return -1;
     if (!finite(q) || !finite(v) || !finite(qd) || !finite(vd) || !finite(ad) || (measured && !finite(a_meas)))
       return -1;
@@ -260,14 +264,15 @@ class Law {
       for (int j = 0; j < n_; ++j)
         if (std::abs(tau[j]) > limit[j]) saturated = true;
     if (saturated) tau = tau.cwiseMax(-limit).cwiseMin(limit);
-    if (saturated || !may_adapt) return saturated ? 1 : 0;
+    const bool repeated = (q.array() == q_prev.array()).all() && (v.array() == v_prev.array()).all();
+    if (saturated || repeated || !may_adapt) return (saturated ? 1 : 0) | (repeated ? 4 : 0);
     if (measured) {
       accel_ = a_meas;
     } else {
       accel_ = (v - v_prev) / h;
     }
     if (!rate(mode, slot, q, v, accel_, qd, vd, ad, z, ref, true, key_, dz_)) return -1;
-    z_out = z + h * dz_;
+    z_out = z + h_euler * dz_;
     if (!post_step(z_out)) return -1;
     return (saturated ? 1 : 0) | 2;
   }
@@ -295,27 +300,29 @@ class Law {
   // ``accel`` 0 exact q̈, 1 noisy, 2 backward difference. Updates in place the plant (q, v, a_plant), the delayed
   // measurement (prev_q, prev_v), the loop's state (z, v_prev, q_prev, tau_prev) and the bank's row, and logs the
   // samples with k % log_every == 0 from log row ``row``. Returns (samples done, clipped samples since the last
-  // log row, the last sample clipped, steps skipped, rows logged, periods, status): status 0 all done, 1 the step
-  // of the next sample failed (nothing of it done: the caller redoes it in Python, which raises), 2 a joint went
-  // faster than ``max_speed`` in the last sample done.
-  std::tuple<long, long, bool, long, long, std::vector<double>, int> sampled(
+  // log row, the last sample clipped, steps skipped, rows logged, periods, status, samples repeated, samples late,
+  // samples clipped, the time of the last fresh sample): status 0 all done, 1 the step of the next sample failed
+  // (nothing of it done: the caller redoes it in Python, which raises), 2 a joint went faster than ``max_speed`` in
+  // the last sample done. ``late`` [periods] and ``t_fresh`` [s] as RealtimeController's LATE and _t_fresh.
+  using Samples = std::tuple<long, long, bool, long, long, std::vector<double>, int, long, long, long, double>;
+  Samples sampled(
       long k0, long k1, double period, int mode, int slot, Plant& plant, int plant_mode, int log_mode, int log_used,
       int substeps, CRowRef qd, CRowRef vd, CRowRef ad, CRowRef noise_q, CRowRef noise_v, CRowRef noise_a,
-      int accel, bool delay, double max_speed, CVecRef limit, bool limited, double max_gap,
+      int accel, bool delay, double max_speed, CVecRef limit, bool limited, double max_gap, double late, double t_fresh,
       std::vector<double> periods, long clipped, VecRef q, VecRef v, VecRef a_plant, VecRef prev_q, VecRef prev_v,
       VecRef z, CVecRef ref, VecRef v_prev, VecRef q_prev, VecRef tau_prev, RowRef bank, long log_every, long row,
       VecRef log_t, RowRef log_q, RowRef log_v, IndexRef log_mode_out, IndexRef log_used_out, RowRef log_tau,
       IndexRef log_saturations, RowRef log_theta) {
     const long count = k1 - k0;
     const bool noisy_q = noise_q.rows() > 0, noisy_v = noise_v.rows() > 0;
-    long done = 0, skipped = 0, logged = 0;
+    long done = 0, skipped = 0, logged = 0, repeated = 0, lates = 0, clipped_all = 0;
     bool saturated = false;
     if (count <= 0 || qd.rows() < count || vd.rows() < count || ad.rows() < count || (noisy_q && noise_q.rows() < count) ||
         (noisy_v && noise_v.rows() < count) || (accel == 1 && noise_a.rows() < count) || q.size() != n_ ||
         v.size() != n_ || a_plant.size() != n_ || prev_q.size() != n_ || prev_v.size() != n_ || z.size() != p_ ||
         bank.cols() != p_ || slot >= bank.rows() || log_theta.cols() != bank.size() ||
         row + (k1 - 1) / log_every - (k0 - 1) / log_every > log_t.size())
-      return {0, clipped, false, 0, 0, periods, 1};
+      return {0, clipped, false, 0, 0, periods, 1, 0, 0, 0, t_fresh};
     Vec mq(n_), mv(n_), uq(n_), uv(n_), tau(n_), z_out(p_), a_meas(n_), sorted;
     for (; done < count; ++done) {
       const long k = k0 + done;
@@ -333,29 +340,38 @@ class Law {
       }
       if (accel == 0) a_meas = a_plant;
       if (accel == 1) a_meas = a_plant + noise_a.row(done).transpose();
-      const double h = t - t_prev;
-      double gap = std::numeric_limits<double>::infinity();
+      const double h = t - t_prev, h_fresh = t - t_fresh;
+      double gap = std::numeric_limits<double>::infinity(), longest = gap;
       if (!periods.empty()) {
         sorted.resize(static_cast<long>(periods.size()));
         for (size_t i = 0; i < periods.size(); ++i) sorted[static_cast<long>(i)] = periods[i];
         std::sort(sorted.data(), sorted.data() + sorted.size());
         gap = max_gap * sorted[sorted.size() / 2];
+        longest = late * sorted[sorted.size() / 2];
       }
-      const int code = step(mode, slot, h, uq, uv, accel != 2, accel != 2 ? CVecRef(a_meas) : CVecRef(uv), v_prev,
-                            qd.row(done).transpose(), vd.row(done).transpose(), ad.row(done).transpose(), z, ref,
-                            limit, limited, h <= gap, tau, z_out);
-      if (code < 0) return {done, clipped, saturated, skipped, logged, periods, 1};
+      const int code = step(mode, slot, h_fresh, std::min(h_fresh, longest), uq, uv, accel != 2,
+                            accel != 2 ? CVecRef(a_meas) : CVecRef(uv), v_prev, q_prev, qd.row(done).transpose(),
+                            vd.row(done).transpose(), ad.row(done).transpose(), z, ref, limit, limited,
+                            h_fresh <= gap, tau, z_out);
+      if (code < 0) return {done, clipped, saturated, skipped, logged, periods, 1, repeated, lates, clipped_all, t_fresh};
       // commit, as RealtimeController does
       if (code & 2) {
         z = z_out;
         bank.row(slot) = z.transpose();
       }
       saturated = code & 1;
-      if (!saturated && h > gap) ++skipped;
+      const bool stale = code & 4;
+      if (!saturated && !stale && h_fresh > gap) ++skipped;
+      if (!saturated && !stale && h_fresh <= gap && h_fresh > longest) ++lates;
+      repeated += stale && !saturated ? 1 : 0;  // (a clipped sample is counted as clipped)
+      clipped_all += saturated ? 1 : 0;
       periods.push_back(h);
       if (periods.size() > 9) periods.erase(periods.begin());
-      v_prev = uv;
-      q_prev = uq;
+      if (!stale) {
+        v_prev = uv;
+        q_prev = uq;
+        t_fresh = t;
+      }
       tau_prev = tau;
       if (delay) {
         prev_q = mq;
@@ -379,9 +395,10 @@ class Law {
       const int steps = static_cast<int>(std::max(1.0, std::ceil(substeps * (t_end - t) / period - 1e-9)));
       plant.rk4(plant_mode, q, v, tau, (t_end - t) / steps, steps);
       if (accel != 2) a_plant = plant.aba(plant_mode, q, v, tau);
-      if (!(v.cwiseAbs().maxCoeff() <= max_speed)) return {done + 1, clipped, saturated, skipped, logged, periods, 2};
+      if (!(v.cwiseAbs().maxCoeff() <= max_speed))
+        return {done + 1, clipped, saturated, skipped, logged, periods, 2, repeated, lates, clipped_all, t_fresh};
     }
-    return {done, clipped, saturated, skipped, logged, periods, 0};
+    return {done, clipped, saturated, skipped, logged, periods, 0, repeated, lates, clipped_all, t_fresh};
   }
 
  private:

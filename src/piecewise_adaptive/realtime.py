@@ -13,6 +13,12 @@ C++; anything else (a switch, the first step, detection, learning, a failure to 
 Python path, which the compiled one reproduces. A health monitor (``simulation.health``) watches every regular
 step: it warns once per kind of failure, or with ``on_failure = "stop"`` refuses the step (HealthError, nothing
 changed) that ends a failing window; on the first window it also checks that the period resolves the law.
+
+What a step does with a faulty sample is a policy (the README's real-loop section has its table): a sample whose q
+and q̇ are exactly those of the last fresh one is stale and only controls (it is not read as zero acceleration); the
+next fresh sample takes its backward difference over the time since the last fresh one; an update's Euler step is
+at most ``LATE`` typical periods (a late sample adapts, over that much); more than ``max_gap`` typical periods, or a
+torque clipped, and the step only controls. ``visits()`` counts each kind, per stay in a mode.
 """
 
 from __future__ import annotations
@@ -31,11 +37,16 @@ from piecewise_adaptive.controllers.base import Controller, LoopState
 from piecewise_adaptive.errors import ConfigError, EstimateConsistencyError, ShapeError, UnknownNameError
 from piecewise_adaptive.estimators import ModeBank
 from piecewise_adaptive.input_bounds import MAX_TIME_STEP, RANGE_SLACK, InputBounds
+from piecewise_adaptive.loop_visits import KEPT, LoopVisit, LoopVisits
 from piecewise_adaptive.reference import Reference
 
 if TYPE_CHECKING:
     from piecewise_adaptive.simulation.health import HealthMonitor
     from piecewise_adaptive.simulation.settings import HealthSettings
+
+#: [typical periods] the longest Euler step of an update: within Euler's stability region (|λ|h < 2) wherever the
+#: health monitor's period check (|λ| T ≤ 1) passes; a later sample adapts over this much, not over its whole gap
+LATE = 1.5
 
 
 class RealtimeController:
@@ -43,8 +54,9 @@ class RealtimeController:
 
     ``reference`` (optional) gives q_d, q̇_d, q̈_d when ``step`` is not handed them. ``torque_limit`` [N·m] per
     joint (None: none): torques are clipped and adaptation pauses on a clipped sample (anti-windup). ``max_gap``
-    [-]: a step that comes more than this many typical periods after the previous one does not adapt (the Euler
-    update would multiply the rate by the gap); such steps are counted in ``skipped``. ``max_speed`` [rad/s or m/s],
+    [-]: a step that comes more than this many typical periods after the last fresh sample does not adapt; such
+    steps are counted in ``skipped`` (a later one than ``LATE`` periods adapts over ``LATE`` periods; a sample
+    repeating the last fresh q and q̇ exactly only controls; ``visits()`` counts each kind). ``max_speed`` [rad/s or m/s],
     ``range_slack`` [-] and ``max_time_step`` [s]: a measured speed or a time step beyond them, or a position
     further outside its range than ``range_slack`` of its width, is refused as bad input (``input_bounds``: default
     ten times the model's velocity limits). ``health``: the thresholds of the loop's health monitor, ``health`` (default
@@ -80,8 +92,10 @@ class RealtimeController:
         self._z_next = np.zeros(law.n_state)  # the compiled step's output, swapped with _z when it commits
         self._told: object = None  # the mode argument of the last step, as given
         self._gap = math.inf  # max_gap × the median of the recent periods [s]
+        self._longest = math.inf  # LATE × that median: the longest Euler step [s]
         self._t: float | None = None
-        self._v_prev = np.zeros(self.n)
+        self._t_fresh = -math.inf  # the time of the last fresh sample (not a repeat) [s]
+        self._v_prev = np.zeros(self.n)  # q̇ and q of the last fresh sample
         self._q_prev = np.zeros(self.n)
         self._tau_prev = np.zeros(self.n)
         self._tau_meas: FloatArray | None = None  # the last step's measured torque (None: that step had none)
@@ -96,12 +110,32 @@ class RealtimeController:
         self.measured_torque: MeasuredTorque = _checks.choice(measured_torque, MEASURED_TORQUES, "measured_torque")
         self.saturated = False
         self.skipped = 0
+        self.refused = 0  # steps refused, in all (visits() has them per visit)
+        self._ring = [LoopVisit("", 0, 0.0, 0.0) for _ in range(KEPT)]  # the last KEPT visits, allocated once
+        self._visit = self._ring[0]  # the current one
+        self._visit_count = 0  # visits so far
+        self._numbers: dict[int, int] = {}  # each mode's visits so far
+        self._visit_mode = -1  # the mode of the last visit
         self._robot = robot
         #: what a measured state may be (input_bounds): refused beyond it, by joint, before any work
         self.bounds = InputBounds.of_robot(robot, max_speed, max_time_step, range_slack) if robot is not None and \
             robot.nv == self.n else None
         self.health: HealthMonitor
         self.set_health(health)
+        self._check_gravity()
+
+    def _check_gravity(self) -> None:
+        """Before the first step: a torque limit below the gravity torque that every declared mode's estimate
+        needs at one of the reference's poses is named (``torque_budget``), warned of or raised as the monitor says."""
+        from piecewise_adaptive.simulation import torque_budget  # noqa: PLC0415 (simulation imports this module)
+
+        robot, bank = self._robot, self.bank
+        if (not self._limited or robot is None or robot.nv != self.n or self.reference is None or bank is None
+                or not self.health.enabled or bank.estimates.shape[1] != robot.n_parameters):
+            return
+        thetas = bank.estimates[np.asarray(bank.slot_of_mode)[: len(self.mode_names)]]
+        self.health.before_run(torque_budget.of_reference(robot, self.reference, thetas, self.limit,
+                                                          robot.joint_names, self.health.units), 4)
 
     def set_health(self, settings: HealthSettings | None = None) -> None:
         """A new health monitor, with ``settings`` (None: the current ones, or the defaults): its windows, counts
@@ -148,6 +182,27 @@ class RealtimeController:
         detector = getattr(self.law, "detector", None)
         return None if detector is None else np.asarray(detector.index).copy()
 
+    def set_torque_limit(self, limit: ArrayLike | None) -> None:
+        """Clip from the next step on at ``limit`` [N·m or N] per joint (one number for all; None or inf: none), e.g.
+        a drive that derates; the health monitor judges clipping against it. Raises ConfigError on a limit that is
+        not positive, nothing changed."""
+        given = np.inf if limit is None else _checks.real(limit, "torque_limit [N·m]")
+        if np.shape(given) not in ((), (self.n,)):
+            raise ShapeError("torque_limit [N·m]", np.shape(given), (self.n,))
+        value = np.broadcast_to(given, (self.n,)).astype(float)
+        if not (value > 0.0).all():
+            raise ConfigError("torque_limit [N·m]", value.tolist(), "positive numbers (inf: no limit)")
+        self.limit[:] = value
+        self._limited = bool(np.isfinite(value).any())
+        self.health._limit[:] = value
+
+    def visits(self) -> LoopVisits:
+        """One row per stay in a mode, in time order: its steps, and how many adapted, repeated, came late, were
+        skipped, clipped or refused (copies)."""
+        count, ring = self._visit_count, self._ring
+        first = max(0, count - KEPT)
+        return LoopVisits(LoopVisit(**vars(ring[k % KEPT])) for k in range(first, count))
+
     def step(
         self, t: float, q: ArrayLike, v: ArrayLike, mode: str | int | None = None, a_meas: ArrayLike | None = None,
         *, q_des: ArrayLike | None = None, v_des: ArrayLike | None = None, a_des: ArrayLike | None = None,
@@ -161,8 +216,22 @@ class RealtimeController:
         optional ``hint`` (one of its detection hints, e.g. "closed"); a mode given to it is taken as told.
         ``tau_meas`` [N·m]: the joint torque the robot measured at t (its torque sensors, or motor currents times
         torque constants, friction included): what composite and concurrent learning and detection learn from;
-        without it they use the torque this controller commanded.
+        without it they use the torque this controller commanded. Raises our error on bad input or a failing step,
+        nothing changed but the count of refused steps.
         """
+        try:
+            return self._step(t, q, v, mode, a_meas, q_des, v_des, a_des, hint, tau_meas)
+        except Exception:
+            self.refused += 1
+            if self._visit_count:
+                self._visit.refused += 1
+            raise
+
+    def _step(
+        self, t: float, q: ArrayLike, v: ArrayLike, mode: str | int | None, a_meas: ArrayLike | None,
+        q_des: ArrayLike | None, v_des: ArrayLike | None, a_des: ArrayLike | None, hint: str | None,
+        tau_meas: ArrayLike | None,
+    ) -> FloatArray:
         kernel = native.kernel_of(self.law)  # the compiled law; None without one or once a compiled method is replaced
         if (kernel is not None and hint is None and self._t is not None and type(mode) is type(self._told)
                 and mode == self._told and type(q) is np.ndarray and type(v) is np.ndarray
@@ -194,6 +263,7 @@ class RealtimeController:
         else:
             return None
         h = t - self._t  # type: ignore[operator]
+        fresh = t - self._t_fresh  # the finite difference's step
         law, mode = self.law, self._mode
         if mode is None:
             return None
@@ -201,10 +271,12 @@ class RealtimeController:
         tau = np.empty(self.n)
         measured = a_meas is not None
         a = v if a_meas is None else a_meas
+        longest = self._longest
         try:
             code = kernel.step(
-                mode, slot, h, q, v, measured, a, self._v_prev, qd, vd, ad, self._z,
-                law._ref, self.limit, self._limited, h <= self._gap, tau, self._z_next)  # type: ignore[attr-defined]
+                mode, slot, fresh, fresh if fresh <= longest else longest, q, v, measured, a, self._v_prev,
+                self._q_prev, qd, vd, ad, self._z, law._ref, self.limit, self._limited,  # type: ignore[attr-defined]
+                fresh <= self._gap, tau, self._z_next)
         except TypeError:  # an array the binding cannot take as it is (a planner's q_des as a list, say): Python
             return None
         if code < 0:
@@ -212,27 +284,64 @@ class RealtimeController:
         saturated = bool(code & 1)
         # judged before the commit: a stop leaves the controller as it was
         events = self.health.step(t, h, q, qd, saturated, tau, self._z_next if code & 2 else self._z, mode) \
-            if h <= self._gap else ()
+            if fresh <= self._gap else ()
         if code & 2:  # adapted: the new estimate is the state, and the bank's slot
             self._z, self._z_next = self._z_next, self._z
             law.bank.estimates[slot] = self._z  # type: ignore[attr-defined]
-        self._commit(t, h, saturated, not saturated and h > self._gap, q, v, tau, tau_meas)
+        self._commit(t, h, code, fresh, mode, q, v, tau, tau_meas)
         if events:
             self.health.warn(events, stacklevel=4)
         return tau
 
-    def _commit(self, t: float, h: float | None, saturated: bool, skipped: bool, q: FloatArray, v: FloatArray,
+    def count_steps(self, t: float, steps: int, repeated: int, late: int, skipped: int, clipped: int) -> None:
+        """Count in the current visit ``steps`` steps up to t [s] that a compiled run of the loop took in its mode
+        (simulate_sampled): of them ``repeated``, ``late``, ``skipped`` and ``clipped`` as ``_commit`` counts."""
+        visit = self._visit
+        visit.end = t
+        visit.steps += steps
+        visit.adapted += steps - repeated - skipped - clipped
+        visit.repeated += repeated
+        visit.late += late
+        visit.skipped += skipped
+        visit.clipped += clipped
+
+    def _commit(self, t: float, h: float | None, code: int, fresh: float, mode: int, q: FloatArray, v: FloatArray,
                 tau: FloatArray, tau_meas: FloatArray | None) -> None:
-        """The loop's bookkeeping after a step succeeded (the mode and the estimate already committed)."""
+        """The loop's bookkeeping after a step succeeded (the mode and the estimate already committed): ``code``
+        saturated | adapted << 1 | repeated << 2 (as the compiled step's), ``fresh`` [s] the time since the last
+        fresh sample, ``mode`` the mode the step used."""
+        if not self._visit_count or mode != self._visit_mode:
+            number = self._numbers[mode] = self._numbers.get(mode, 0) + 1
+            self._visit = self._ring[self._visit_count % KEPT]
+            self._visit.restart(self.mode_names[mode], number, t)
+            self._visit_count += 1
+            self._visit_mode = mode
+        visit = self._visit
+        visit.end = t
+        visit.steps += 1
+        saturated, repeated = bool(code & 1), bool(code & 4)
+        if code & 2:
+            visit.adapted += 1
+            if fresh > self._longest:
+                visit.late += 1
+        elif saturated:
+            visit.clipped += 1
+        elif repeated:
+            visit.repeated += 1
+        elif h is not None and fresh > self._gap and self.law.n_state:
+            visit.skipped += 1
+            self.skipped += 1
         if h is not None:
             periods = self._periods
             periods.append(h)
             del periods[:-9]
-            self._gap = self.max_gap * sorted(periods)[len(periods) // 2]
+            typical = sorted(periods)[len(periods) // 2]
+            self._gap, self._longest = self.max_gap * typical, LATE * typical
         self._t, self.saturated = t, saturated
-        self.skipped += int(skipped)
-        self._v_prev[:] = v
-        self._q_prev[:] = q
+        if not repeated:
+            self._t_fresh = t
+            self._v_prev[:] = v
+            self._q_prev[:] = q
         self._tau_prev[:] = tau
         self._tau_meas = None if tau_meas is None else tau_meas.copy()
 
@@ -275,6 +384,9 @@ class RealtimeController:
         # every check passed: the step is computed on the side and committed only if all of it succeeds
         law = self.law
         switching = index != self._mode
+        repeated = (self._t is not None and hint is None and bool((q_ == self._q_prev).all())  # (a hint is news)
+                    and bool((v_ == self._v_prev).all()))
+        fresh = t - self._t_fresh
         saved = law.segment_state()
         z = law.begin_segment(index) if switching else (self._z.copy() if detector is not None else self._z)
         try:
@@ -282,10 +394,10 @@ class RealtimeController:
             if self._learns or detector is not None:
                 if switching or self._t is None:
                     law.restart(q_, v_, z)
-                else:  # the torque over the last period: measured at both ends, or the command held
+                elif not repeated:  # the torque since the last fresh sample: measured at both ends, or held
                     applied = self._applied(meas)
                     torque = applied[0] if applied[0] is applied[1] else 0.5 * (applied[0] + applied[1])
-                    law.observe(q_, v_, z, t - self._t, applied, torque, hint)
+                    law.observe(q_, v_, z, fresh, applied, torque, hint)
                     index = law.mode  # the mode a detecting law chose
             tau: FloatArray = law.torque(state, z)
             if not _finite(tau):
@@ -293,18 +405,15 @@ class RealtimeController:
             saturated = self._limited and bool((np.abs(tau) > self.limit).any())
             if saturated:
                 tau = np.clip(tau, -self.limit, self.limit)
-            z_new, skipped = z, False
-            if self._t is not None and law.n_state and not saturated:
-                h = t - self._t
-                skipped = h > self._gap
-                if not skipped:
-                    state.a = a_ if a_ is not None else (v_ - self._v_prev) / h
-                    z_new = z + h * law.state_derivative(state, z)
-                    law.post_step(z_new)
-                    if not _finite(z_new):
-                        raise EstimateConsistencyError("the estimate became non-finite within one step")
+            z_new = z
+            if self._t is not None and law.n_state and not saturated and not repeated and fresh <= self._gap:
+                state.a = a_ if a_ is not None else (v_ - self._v_prev) / fresh
+                z_new = z + (fresh if fresh <= self._longest else self._longest) * law.state_derivative(state, z)
+                law.post_step(z_new)
+                if not _finite(z_new):
+                    raise EstimateConsistencyError("the estimate became non-finite within one step")
             events = self.health.step(t, t - self._t, q_, desired[0], saturated, tau, z_new if law.n_state else None,
-                                      index) if self._t is not None and t - self._t <= self._gap else ()
+                                      index) if self._t is not None and fresh <= self._gap else ()
         except BaseException:
             law.restore_segment(saved)
             raise
@@ -315,7 +424,8 @@ class RealtimeController:
         if law.n_state:
             law.end_segment(index, self._z)  # the bank always holds the active estimate
         self._mode, self._told = index, mode
-        self._commit(t, None if self._t is None else t - self._t, saturated, skipped, q_, v_, tau, meas)
+        code = int(saturated) | (2 if z_new is not z else 0) | (4 if repeated else 0)
+        self._commit(t, None if self._t is None else t - self._t, code, fresh, index, q_, v_, tau, meas)
         if events:
             self.health.warn(events, stacklevel=4)
         return tau

@@ -203,20 +203,32 @@ def test_a_saturating_run_warns_once_per_kind_and_says_which_joint(tmp_path: Pat
     with pytest.warns(pa.HealthWarning) as caught:
         result = _scenario(tmp_path, effort=4.0).run()  # 4 N·m: clipped on every sample
     kinds = [str(w.message).split(" at t")[0] for w in caught]
-    assert kinds == ["health: a joint past its range", "health: torque clipped", "health: tracking error"]
+    assert kinds == ["health: torque limit below gravity", "health: a joint past its range", "health: torque clipped",
+                     "health: tracking error"]
     clipping = next(e for e in result.info.health if e.kind == "clipping")
     assert (clipping.joint, clipping.t, clipping.windows, clipping.value) == ("joint2", 1.0, 3, 1.0)
-    assert "joint 'joint2''s torque most often at its limit" in str(caught[1].message)
-    assert [v.health for v in result.visits()] == [3, 3]  # the three failures go on through both visits
+    assert "joint 'joint2''s torque most often at its limit of 4 N·m" in str(caught[2].message)
+    gravity = result.info.health[0]  # named before the run, at the pose that needs the most
+    assert (gravity.kind, gravity.joint, gravity.mode, gravity.bound) == ("gravity", "joint2", "part", 4.0)
+    assert gravity.value > 4.0
+    # the three failures of the run go on through both visits; the gravity pose is in the second
+    assert [v.health for v in result.visits()] == [3, 4]
     assert "health" in str(result.visits())
     again = pa.Result.load(result.save(tmp_path / "run.npz"))
     assert again.info.health == result.info.health
 
 
 def test_a_saturating_run_stops_where_asked(tmp_path: Path) -> None:
-    with pytest.raises(pa.HealthError, match="joint 'joint2'") as stop:
+    """Below the gravity torque of a pose of the reference (4 N·m; joint 2 holds up to 6.1 N·m in "part"): stopped
+    before the first step, naming the pose; above it but below what the motion needs (6.5 N·m): stopped by the
+    clipping the first window saw, naming the joint and its limit."""
+    with pytest.raises(pa.HealthError, match="joint 'joint2' needs 6.093 N·m to hold") as stop:
         _scenario(tmp_path, effort=4.0, on_failure="stop").run()
-    assert (stop.value.what, stop.value.joint, stop.value.t, stop.value.mode) == ("range", "joint2", 1.0, "empty")
+    assert (stop.value.what, stop.value.joint, stop.value.mode) == ("gravity", "joint2", "part")
+    assert "1.52 × its limit of 4 N·m" in str(stop.value)
+    with pytest.raises(pa.HealthError, match="joint 'joint2''s torque most often at its limit of 6.5 N·m") as stop:
+        _scenario(tmp_path, effort=6.5, on_failure="stop").run()
+    assert (stop.value.what, stop.value.joint, stop.value.t, stop.value.mode) == ("clipping", "joint2", 1.0, "empty")
 
 
 def test_the_monitor_can_be_turned_off(tmp_path: Path) -> None:

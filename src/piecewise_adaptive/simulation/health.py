@@ -27,15 +27,16 @@ import numpy as np
 from piecewise_adaptive._typing import FloatArray, IntArray
 from piecewise_adaptive.errors import HealthError, HealthWarning
 from piecewise_adaptive.result import HealthEvent
+from piecewise_adaptive.simulation import torque_budget
 from piecewise_adaptive.simulation.settings import HealthSettings
 
 if TYPE_CHECKING:
     from piecewise_adaptive.robot import Robot
 
 #: the kinds of failure, in the order a window reports them
-KINDS = ("range", "tracking", "clipping", "estimate", "step")
+KINDS = ("range", "tracking", "clipping", "estimate", "step", "gravity")
 LABELS = {"range": "a joint past its range", "tracking": "tracking error", "clipping": "torque clipped",
-          "estimate": "estimate drifting", "step": "period too long"}
+          "estimate": "estimate drifting", "step": "period too long", "gravity": "torque limit below gravity"}
 #: events kept per run (their counts go on in ``counts``)
 MAX_EVENTS = 1000
 _QUIET: tuple[HealthEvent, ...] = ()
@@ -154,6 +155,18 @@ class HealthMonitor:
             self._first_estimate(theta)
         return warn
 
+    def before_run(self, event: HealthEvent | None, stacklevel: int = 3) -> None:
+        """A failure found before the first step (``torque_budget``): kept in ``events`` and counted, then warned
+        of, or raised (HealthError) with ``on_failure = "stop"``; nothing without an event or with the monitor
+        off."""
+        if event is None or not self.settings.enabled:
+            return
+        self.counts[event.kind] += 1
+        if len(self.events) < MAX_EVENTS:
+            self.events.append(event)
+        self._warned.add(event.kind)
+        torque_budget.report(event, self.settings, stacklevel + 1)
+
     def warn(self, events: Sequence[HealthEvent], stacklevel: int = 3) -> None:
         """HealthWarning for each of ``events`` (what ``step`` returned)."""
         for event in events:
@@ -251,9 +264,11 @@ class HealthMonitor:
         if samples and clipped > s.clip_share * samples:
             j = int(np.argmax(clips))
             joint = self.joints[j] if clips[j] > 0 else ""
-            on = f"joint {joint!r}'s torque most often" if joint else "the torque"
+            unit = "N" if joint and self.units[j] == "m" else "N·m"
+            on = f"joint {joint!r}'s torque most often at its limit of {self._limit[j]:.4g} {unit}" if joint else \
+                "the torque at its limit"
             event("clipping", joint, clipped / samples, s.clip_share,
-                  f"{on} at its limit: {clipped} of the last {samples} samples ({clipped / samples:.0%}) clipped, "
+                  f"{on}: {clipped} of the last {samples} samples ({clipped / samples:.0%}) clipped, "
                   f"more than clip_share = {s.clip_share:g} (adaptation pauses on a clipped sample; the arm cannot "
                   "follow this reference with these limits)")
         if theta is not None and self._theta0 is not None:

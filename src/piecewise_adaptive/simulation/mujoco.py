@@ -37,6 +37,7 @@ from piecewise_adaptive.result import Result
 from piecewise_adaptive.robot import Robot
 from piecewise_adaptive.simulation.recording import Log, Progress, StateNames, check_state, run_info
 from piecewise_adaptive.simulation.settings import HealthSettings, SimulationSettings
+from piecewise_adaptive.simulation import torque_budget
 from piecewise_adaptive.simulation.step_check import check_step
 
 if TYPE_CHECKING:
@@ -260,6 +261,8 @@ def simulate_on_mujoco(
     schedule = SwitchTable(list(zip(switch_times, schedule_modes, strict=True)))
     check_step(modes, schedule, controller.reference, controller.law, _settings(duration, period, log_every))
     controller.set_health(health)
+    controller.health.before_run(torque_budget.of_schedule(modes, schedule.segments(duration), controller.reference,
+                                                           duration, controller.limit), 3)
     plant = MujocoPlant(robot, modes, period, mjcf)
     plant.reset(q0, v0)
     samples = math.floor(duration * control_rate + 1e-9)

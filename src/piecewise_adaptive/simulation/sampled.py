@@ -27,10 +27,11 @@ from piecewise_adaptive.errors import (
     SingularInertiaError,
 )
 from piecewise_adaptive.modes import Mode, Schedule
-from piecewise_adaptive.realtime import RealtimeController
+from piecewise_adaptive.realtime import LATE, RealtimeController
 from piecewise_adaptive.reference import Reference
 from piecewise_adaptive.result import Result
 from piecewise_adaptive.robot import Robot
+from piecewise_adaptive.simulation import torque_budget
 from piecewise_adaptive.simulation.health import HealthMonitor
 from piecewise_adaptive.simulation.mode_map import ModeMap
 from piecewise_adaptive.simulation.recording import Log, LogHealth, Progress, StateNames, check_state, run_info
@@ -94,6 +95,7 @@ def simulate_sampled(
     bar = Progress(samples, name, progress)
     robot = modes[0].robot
     monitor = HealthMonitor.of_robot(settings.health, robot, names, limits, estimates=bool(controller.n_state))
+    monitor.before_run(torque_budget.of_schedule(modes, segments, reference, settings.duration, limits), 3)
     health = LogHealth(monitor, log, grid, period * settings.log_every, settings.log_every, clipping=True)
     state_names = StateNames(robot.joint_names, robot.parameter_names() if controller.n_state else [])
     previous: tuple[FloatArray, FloatArray] | None = None
@@ -195,19 +197,22 @@ def _compiled(
     law = loop.law
     bank = law.bank.estimates  # type: ignore[attr-defined]
     accel = 2 if settings.acceleration == "finite_difference" else (0 if draws[2] is None else 1)
-    done, clipped, saturated, skipped, logged, periods, status = kernel.sampled(
+    done, clipped, saturated, skipped, logged, periods, status, repeated, late, clipped_all, t_fresh = kernel.sampled(
         k, end, period, loop._mode, law._slot, held._kernel, mode, mode, loop._mode, substeps,  # type: ignore[attr-defined]
         qd, vd, ad, *(none if d is None else d for d in draws), accel, bool(settings.delay),
-        settings.max_speed, loop.limit, loop._limited, loop.max_gap, loop._periods, clipped, q, v, a_plant, prev_q,
+        settings.max_speed, loop.limit, loop._limited, loop.max_gap, LATE, loop._t_fresh, loop._periods, clipped, q, v,
+        a_plant, prev_q,
         prev_v, loop._z, law._ref, loop._v_prev, loop._q_prev, loop._tau_prev, bank, settings.log_every, log.i,  # type: ignore[attr-defined]
         log.t, log.q, log.v, log.mode, log.used, log.tau, log.saturations, log.theta.reshape(len(log.t), -1))  # type: ignore[union-attr]
     if done:
         log.i += logged
         loop._periods = periods
-        loop._gap = loop.max_gap * sorted(periods)[len(periods) // 2]
-        loop._t = (k + done - 1) * period
+        typical = sorted(periods)[len(periods) // 2]
+        loop._gap, loop._longest = loop.max_gap * typical, LATE * typical
+        loop._t, loop._t_fresh = (k + done - 1) * period, t_fresh
         loop.saturated = saturated
         loop.skipped += skipped
+        loop.count_steps(loop._t, done, repeated, late, skipped, clipped_all)
         previous = (prev_q, prev_v) if settings.delay else None  # not read without a delay
     return done, status, clipped, a_plant, previous
 
