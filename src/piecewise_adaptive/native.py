@@ -36,8 +36,9 @@ class LawKernel(Protocol):
              v_des: FloatArray, a_des: FloatArray, z: FloatArray, ref: FloatArray, adapting: bool, key: int,
              dz: FloatArray, /) -> bool: ...
 
-    def step(self, mode: int, slot: int, h: float, q: FloatArray, v: FloatArray, measured: bool, a: FloatArray,
-             v_prev: FloatArray, q_des: FloatArray, v_des: FloatArray, a_des: FloatArray, z: FloatArray,
+    def step(self, mode: int, slot: int, h: float, h_euler: float, q: FloatArray, v: FloatArray, measured: bool,
+             a: FloatArray, v_prev: FloatArray, q_prev: FloatArray, q_des: FloatArray, v_des: FloatArray,
+             a_des: FloatArray, z: FloatArray,
              ref: FloatArray, limit: FloatArray, limited: bool, may_adapt: bool, tau: FloatArray, z_out: FloatArray,
              /) -> int: ...
 
@@ -47,7 +48,7 @@ class LawKernel(Protocol):
 
     def post_step(self, z: FloatArray, /) -> bool: ...
 
-    def sampled(self, *args: object) -> tuple[int, int, bool, int, int, list[float], int]:
+    def sampled(self, *args: object) -> tuple[int, int, bool, int, int, list[float], int, int, int, int, float]:
         """A run of samples of the sampled loop (see native/src/core.cpp, Law::sampled)."""
         ...
 

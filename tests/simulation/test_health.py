@@ -222,11 +222,11 @@ def test_a_saturating_run_stops_where_asked(tmp_path: Path) -> None:
     """Below the gravity torque of a pose of the reference (4 N·m; joint 2 holds up to 6.1 N·m in "part"): stopped
     before the first step, naming the pose; above it but below what the motion needs (6.5 N·m): stopped by the
     clipping the first window saw, naming the joint and its limit."""
-    with pytest.raises(pa.HealthError, match="joint 'joint2' needs 6.093 N·m to hold") as stop:
+    with pytest.raises(pa.HealthError, match=r"joint 'joint2' needs 6\.093 N·m to hold") as stop:
         _scenario(tmp_path, effort=4.0, on_failure="stop").run()
     assert (stop.value.what, stop.value.joint, stop.value.mode) == ("gravity", "joint2", "part")
     assert "1.52 × its limit of 4 N·m" in str(stop.value)
-    with pytest.raises(pa.HealthError, match="joint 'joint2''s torque most often at its limit of 6.5 N·m") as stop:
+    with pytest.raises(pa.HealthError, match=r"joint 'joint2''s torque most often at its limit of 6\.5 N·m") as stop:
         _scenario(tmp_path, effort=6.5, on_failure="stop").run()
     assert (stop.value.what, stop.value.joint, stop.value.t, stop.value.mode) == ("clipping", "joint2", 1.0, "empty")
 

@@ -35,9 +35,9 @@ from piecewise_adaptive.modes import Mode, SwitchTable
 from piecewise_adaptive.realtime import RealtimeController
 from piecewise_adaptive.result import Result
 from piecewise_adaptive.robot import Robot
+from piecewise_adaptive.simulation import torque_budget
 from piecewise_adaptive.simulation.recording import Log, Progress, StateNames, check_state, run_info
 from piecewise_adaptive.simulation.settings import HealthSettings, SimulationSettings
-from piecewise_adaptive.simulation import torque_budget
 from piecewise_adaptive.simulation.step_check import check_step
 
 if TYPE_CHECKING:

@@ -56,16 +56,16 @@ def shortfall(stretches: Sequence[Stretch], poses: Callable[[FloatArray], FloatA
         t = times(stretch.start, stretch.end, duration)
         g = np.abs(stretch.gravity(poses(t)))
         ratio = g / limit
-        k, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
-        if ratio[k, j] > 1.0 and (worst is None or ratio[k, j] > worst[0]):
-            worst = (float(ratio[k, j]), float(t[k]), stretch.mode, int(j), float(g[k, j]))
+        k, i = (int(x) for x in np.unravel_index(int(np.argmax(ratio)), ratio.shape))
+        if ratio[k, i] > 1.0 and (worst is None or ratio[k, i] > worst[0]):
+            worst = (float(ratio[k, i]), float(t[k]), stretch.mode, i, float(g[k, i]))
     if worst is None:
         return None
-    ratio, t0, mode, j, g0 = worst
+    share, t0, mode, j, g0 = worst
     unit = "N" if units[j] == "m" else "N·m"
     where = f"in mode {mode!r}" if mode else "in every mode (on the controller's estimates)"
     message = (f"health: torque limit below gravity at t = {t0:.6g} s {where}: joint {joints[j]!r} needs "
-               f"{g0:.4g} {unit} to hold the reference's pose there, {ratio:.3g} × its limit of {limit[j]:.4g} {unit}; "
+               f"{g0:.4g} {unit} to hold the reference's pose there, {share:.3g} × its limit of {limit[j]:.4g} {unit}; "
                "every sample there will be clipped (raise the limit, or plan the reference through other poses)")
     return HealthEvent("gravity", t0, mode, joints[j], g0, float(limit[j]), message, t0, t0)
 
