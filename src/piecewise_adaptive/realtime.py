@@ -52,19 +52,19 @@ LATE = 1.5
 class RealtimeController:
     """A law with its own state for a sampled loop: ``tau = ctrl.step(t, q, v, mode=...)``.
 
-    ``reference`` (optional) gives q_d, q̇_d, q̈_d when ``step`` is not handed them. ``torque_limit`` [N·m] per
-    joint (None: none): torques are clipped and adaptation pauses on a clipped sample (anti-windup). ``max_gap``
-    [-]: a step that comes more than this many typical periods after the last fresh sample does not adapt; such
-    steps are counted in ``skipped`` (a later one than ``LATE`` periods adapts over ``LATE`` periods; a sample
-    repeating the last fresh q and q̇ exactly only controls; ``visits()`` counts each kind). ``max_speed``
-    [rad/s or m/s], ``range_slack`` [-] and ``max_time_step`` [s]: a measured speed or a time step beyond them, or a
-    position further outside its range than ``range_slack`` of its width, is refused as bad input (``input_bounds``:
-    default ten times the model's velocity limits). ``health``: the thresholds of the loop's health monitor,
-    ``health`` (default ``HealthSettings()``: warn; ``HealthSettings(enabled=False)`` turns it off); the steps after
-    a gap are not judged. With ``on_failure = "stop"`` a failing loop's steps are refused (HealthError) until
-    ``set_health``. ``measured_torque``: what a step's ``tau_meas`` is, "sampled" (a torque sensor read at t with q and q̇: the
-    torque over the last period is taken linear between two such samples) or "held" (the torque the drive applied
-    over the period that ends at t, e.g. a simulated plant's zero-order hold).
+    ``reference`` (optional) gives q_d, q̇_d, q̈_d when ``step`` is not handed them. ``torque_limit`` [N·m] per joint
+    (None: none): torques are clipped and adaptation pauses on a clipped sample (anti-windup). ``max_gap`` [-]: a step
+    that comes more than this many typical periods after the last fresh sample does not adapt; such steps are counted in
+    ``skipped`` (a later one than ``LATE`` periods adapts over ``LATE`` periods; a sample repeating the last fresh q and
+    q̇ exactly only controls; ``visits()`` counts each kind). ``max_speed`` [rad/s or m/s], ``range_slack`` [-] and
+    ``max_time_step`` [s]: a measured speed or a time step beyond them, or a position further outside its range than
+    ``range_slack`` of its width, is refused as bad input (``input_bounds``: default ten times the model's velocity
+    limits). ``health``: the thresholds of the loop's health monitor, ``health`` (default ``HealthSettings()``: warn;
+    ``HealthSettings(enabled=False)`` turns it off); the steps after a gap are not judged. With ``on_failure = "stop"``
+    a failing loop's steps are refused (HealthError) until ``set_health``. ``measured_torque``: what a step's
+    ``tau_meas`` is, "sampled" (a torque sensor read at t with q and q̇: the torque over the last period is taken linear
+    between two such samples) or "held" (the torque the drive applied over the period that ends at t, e.g. a simulated
+    plant's zero-order hold).
     """
 
     def __init__(
