@@ -142,3 +142,22 @@ def test_a_bad_torque_limit_is_refused_and_nothing_changes() -> None:
     np.testing.assert_array_equal(loop.limit, [1.0, 2.0, np.inf])
     tau = _step(loop, 1)
     assert np.all(np.abs(tau[:2]) <= [1.0, 2.0])
+
+
+def test_after_a_repeated_sample_a_learning_law_reads_the_mean_of_the_torques_held() -> None:
+    """Over the two periods from k = 5 to k = 7 the drive held k = 5's command, then the stale k = 6's: the loop
+    hands its learner their time-weighted mean, exactly what a loop that never saw k = 6 reads when told that mean
+    was the torque held over the span (measured_torque = "held")."""
+    stale, told = _loop("mode_bank", "concurrent"), _loop("mode_bank", "concurrent")
+    told.measured_torque = "held"
+    for k in range(6):
+        taus = [_step(loop, k) for loop in (stale, told)]
+    np.testing.assert_array_equal(taus[0], taus[1])
+    tau5 = taus[0]
+    tau6 = _step(stale, 6, at=5)
+    _step(stale, 7)
+    mean = ((6 * T - 5 * T) * tau5 + (7 * T - 6 * T) * tau6) / (7 * T - 5 * T)
+    q, v, desired = _sample(7)
+    told.step(7 * T, q, v, "part", tau_meas=mean, **desired)
+    np.testing.assert_array_equal(stale.bank.estimates, told.bank.estimates)  # type: ignore[union-attr]
+    assert not np.array_equal(tau5, tau6)

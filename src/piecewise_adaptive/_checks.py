@@ -179,3 +179,14 @@ def inertia_problem(matrix: FloatArray) -> str | None:
         return (f"principal moments {a:.4g}, {b:.4g}, {c:.4g} kg·m² violate the triangle inequality "
                 f"({c:.4g} > {a:.4g} + {b:.4g}): no mass distribution has them")
     return None
+
+
+def limits(value: ArrayLike | None, n: int, what: str) -> FloatArray:
+    """n positive limits from one number or n (None or inf: none), or our error naming ``what``."""
+    given = np.inf if value is None else real(value, what)
+    if np.shape(given) not in ((), (n,)):
+        raise ShapeError(what, np.shape(given), (n,))
+    out: FloatArray = np.broadcast_to(given, (n,)).astype(float)
+    if not (out > 0.0).all():
+        raise ConfigError(what, out.tolist(), "positive numbers (inf: no limit)")
+    return out

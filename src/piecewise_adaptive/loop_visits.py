@@ -53,3 +53,59 @@ class LoopVisits(list[LoopVisit]):
             rows.append(f"{v.mode:<14}{v.number:>6}{v.start:>9.2f}{v.end:>9.2f}{v.steps:>8d}{v.adapted:>9d}"
                         f"{v.repeated:>9d}{v.late:>6d}{v.skipped:>8d}{v.clipped:>8d}{v.refused:>8d}")
         return "\n".join(rows)
+
+
+class VisitLog:
+    """A loop's last ``KEPT`` visits, in records allocated once: ``step`` counts one step, ``steps`` a run of them
+    (a compiled block), ``refuse`` a refused step; ``table()`` copies them out."""
+
+    def __init__(self) -> None:
+        self._ring = [LoopVisit("", 0, 0.0, 0.0) for _ in range(KEPT)]
+        self.current = self._ring[0]
+        self.count = 0  # visits so far
+        self.mode = -1  # the mode (index) of the current visit
+        self._numbers: dict[int, int] = {}  # each mode's visits so far
+
+    def step(self, t: float, mode: int, name: str, code: int, late: bool, skipped: bool) -> None:
+        """One step at t [s] in ``mode`` (``name``): ``code`` saturated | adapted << 1 | repeated << 2, ``late``
+        (adapted over the capped step), ``skipped`` (after a gap, not adapted)."""
+        if not self.count or mode != self.mode:
+            number = self._numbers[mode] = self._numbers.get(mode, 0) + 1
+            self.current = self._ring[self.count % KEPT]
+            self.current.restart(name, number, t)
+            self.count += 1
+            self.mode = mode
+        visit = self.current
+        visit.end = t
+        visit.steps += 1
+        if code & 2:
+            visit.adapted += 1
+            visit.late += late
+        elif code & 1:
+            visit.clipped += 1
+        elif code & 4:
+            visit.repeated += 1
+        elif skipped:
+            visit.skipped += 1
+
+    def steps(self, t: float, steps: int, repeated: int, late: int, skipped: int, clipped: int) -> None:
+        """``steps`` steps up to t [s] in the current visit's mode, of them ``repeated``, ``late``, ``skipped`` and
+        ``clipped`` (each step one of these or adapted; a late one adapted)."""
+        visit = self.current
+        visit.end = t
+        visit.steps += steps
+        visit.adapted += steps - repeated - skipped - clipped
+        visit.repeated += repeated
+        visit.late += late
+        visit.skipped += skipped
+        visit.clipped += clipped
+
+    def refuse(self) -> None:
+        """A step refused, counted in the current visit (none before the first)."""
+        if self.count:
+            self.current.refused += 1
+
+    def table(self) -> LoopVisits:
+        """The visits kept, oldest first (copies)."""
+        first = max(0, self.count - KEPT)
+        return LoopVisits(LoopVisit(**vars(self._ring[k % KEPT])) for k in range(first, self.count))

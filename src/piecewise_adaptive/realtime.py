@@ -34,10 +34,11 @@ from piecewise_adaptive import _checks, native
 from piecewise_adaptive._typing import MEASURED_TORQUES, FloatArray, MeasuredTorque
 from piecewise_adaptive.controllers.bank_law import BankLaw
 from piecewise_adaptive.controllers.base import Controller, LoopState
-from piecewise_adaptive.errors import ConfigError, EstimateConsistencyError, ShapeError, UnknownNameError
+from piecewise_adaptive.errors import ConfigError, EstimateConsistencyError, UnknownNameError
 from piecewise_adaptive.estimators import ModeBank
 from piecewise_adaptive.input_bounds import MAX_TIME_STEP, RANGE_SLACK, InputBounds
-from piecewise_adaptive.loop_visits import KEPT, LoopVisit, LoopVisits
+from piecewise_adaptive.loop_inputs import A_MEAS, TAU_MEAS, LoopInputs, Q, V, finite
+from piecewise_adaptive.loop_visits import LoopVisits, VisitLog
 from piecewise_adaptive.reference import Reference
 
 if TYPE_CHECKING:
@@ -81,12 +82,7 @@ class RealtimeController:
         self.mode_names = list(mode_names) + ([] if created is None else created.mode_names[len(mode_names):])
         self.n = int(n if n is not None else reference.n)  # type: ignore[union-attr]
         robot = getattr(law, "robot", None) or next(iter(getattr(law, "robots", [])), None)
-        slides = robot is not None and bool(robot.prismatic.any())  # units in messages: [rad or m] with a slide
-        pos, vel, acc = ("rad or m", "rad/s or m/s", "rad/s² or m/s²") if slides else ("rad", "rad/s", "rad/s²")
-        force = "N·m or N" if slides else "N·m"
-        #: the inputs' names in messages, made once (q, v, a_meas, q_des, v_des, a_des, tau_meas)
-        self._names = (f"q [{pos}]", f"v [{vel}]", f"a_meas [{acc}]", f"q_des [{pos}]", f"v_des [{vel}]",
-                       f"a_des [{acc}]", f"tau_meas [{force}]")
+        self._inputs = LoopInputs(self.n, robot is not None and bool(robot.prismatic.any()))
         self._mode: int | None = None
         self._z = np.zeros(law.n_state)
         self._z_next = np.zeros(law.n_state)  # the compiled step's output, swapped with _z when it commits
@@ -98,6 +94,7 @@ class RealtimeController:
         self._v_prev = np.zeros(self.n)  # q̇ and q of the last fresh sample
         self._q_prev = np.zeros(self.n)
         self._tau_prev = np.zeros(self.n)
+        self._tau_sum = np.zeros(self.n)  # ∫ of the commands held from the last fresh sample to the last step [N·m·s]
         self._tau_meas: FloatArray | None = None  # the last step's measured torque (None: that step had none)
         self._p = law.estimate_shape[1]
         self._learns = law.n_state > self._p  # z carries the filtered torque: the law learns from it
@@ -111,31 +108,16 @@ class RealtimeController:
         self.saturated = False
         self.skipped = 0
         self.refused = 0  # steps refused, in all (visits() has them per visit)
-        self._ring = [LoopVisit("", 0, 0.0, 0.0) for _ in range(KEPT)]  # the last KEPT visits, allocated once
-        self._visit = self._ring[0]  # the current one
-        self._visit_count = 0  # visits so far
-        self._numbers: dict[int, int] = {}  # each mode's visits so far
-        self._visit_mode = -1  # the mode of the last visit
+        self.visit_log = VisitLog()  # what each step was, per stay in a mode
         self._robot = robot
         #: what a measured state may be (input_bounds): refused beyond it, by joint, before any work
         self.bounds = InputBounds.of_robot(robot, max_speed, max_time_step, range_slack) if robot is not None and \
             robot.nv == self.n else None
         self.health: HealthMonitor
         self.set_health(health)
-        self._check_gravity()
-
-    def _check_gravity(self) -> None:
-        """Before the first step: a torque limit below the gravity torque that every declared mode's estimate
-        needs at one of the reference's poses is named (``torque_budget``), warned of or raised as the monitor says."""
         from piecewise_adaptive.simulation import torque_budget  # noqa: PLC0415 (simulation imports this module)
 
-        robot, bank = self._robot, self.bank
-        if (not self._limited or robot is None or robot.nv != self.n or self.reference is None or bank is None
-                or not self.health.enabled or bank.estimates.shape[1] != robot.n_parameters):
-            return
-        thetas = bank.estimates[np.asarray(bank.slot_of_mode)[: len(self.mode_names)]]
-        self.health.before_run(torque_budget.of_reference(robot, self.reference, thetas, self.limit,
-                                                          robot.joint_names, self.health.units), 4)
+        torque_budget.check_loop(self)  # a limit below the gravity of the reference's poses: named now
 
     def set_health(self, settings: HealthSettings | None = None) -> None:
         """A new health monitor, with ``settings`` (None: the current ones, or the defaults): its windows, counts
@@ -145,16 +127,9 @@ class RealtimeController:
 
         previous = getattr(self, "health", None)
         chosen = settings or (previous.settings if previous is not None else HealthSettings())
-        robot, p, law = self._robot, self._p, self.law
-        if robot is not None and robot.nv == self.n:
-            monitor = HealthMonitor.of_robot(chosen, robot, self.mode_names, self.limit,
-                                             rate=functools.partial(_rate_at, law, robot))  # picklable
-            if len(monitor.parameters) != p:
-                monitor.parameters = [f"#{k}" for k in range(p)]
-        else:
-            monitor = HealthMonitor(chosen, [f"#{j}" for j in range(self.n)], np.full(self.n, -np.inf),
-                                    np.full(self.n, np.inf), self.limit, [f"#{k}" for k in range(p)], self.mode_names)
-        self.health = monitor
+        robot = self._robot if self._robot is not None and self._robot.nv == self.n else None
+        rate = None if robot is None else functools.partial(_rate_at, self.law, robot)  # picklable
+        self.health = HealthMonitor.of_loop(chosen, robot, self.n, self.mode_names, self.limit, self._p, rate)
 
     @property
     def bank(self) -> ModeBank | None:
@@ -186,22 +161,15 @@ class RealtimeController:
         """Clip from the next step on at ``limit`` [N·m or N] per joint (one number for all; None or inf: none), e.g.
         a drive that derates; the health monitor judges clipping against it. Raises ConfigError on a limit that is
         not positive, nothing changed."""
-        given = np.inf if limit is None else _checks.real(limit, "torque_limit [N·m]")
-        if np.shape(given) not in ((), (self.n,)):
-            raise ShapeError("torque_limit [N·m]", np.shape(given), (self.n,))
-        value = np.broadcast_to(given, (self.n,)).astype(float)
-        if not (value > 0.0).all():
-            raise ConfigError("torque_limit [N·m]", value.tolist(), "positive numbers (inf: no limit)")
+        value = _checks.limits(limit, self.n, "torque_limit [N·m]")
         self.limit[:] = value
         self._limited = bool(np.isfinite(value).any())
-        self.health._limit[:] = value
+        self.health.set_torque_limit(value)
 
     def visits(self) -> LoopVisits:
         """One row per stay in a mode, in time order: its steps, and how many adapted, repeated, came late, were
         skipped, clipped or refused (copies)."""
-        count, ring = self._visit_count, self._ring
-        first = max(0, count - KEPT)
-        return LoopVisits(LoopVisit(**vars(ring[k % KEPT])) for k in range(first, count))
+        return self.visit_log.table()
 
     def step(
         self, t: float, q: ArrayLike, v: ArrayLike, mode: str | int | None = None, a_meas: ArrayLike | None = None,
@@ -223,8 +191,7 @@ class RealtimeController:
             return self._step(t, q, v, mode, a_meas, q_des, v_des, a_des, hint, tau_meas)
         except Exception:
             self.refused += 1
-            if self._visit_count:
-                self._visit.refused += 1
+            self.visit_log.refuse()
             raise
 
     def _step(
@@ -240,10 +207,10 @@ class RealtimeController:
                                         and a_meas.dtype == _F64))
                 and (type(t) is float or type(t) is int)
                 and self._t < t < math.inf and q.shape == v.shape == (self.n,)):
-            meas = None if tau_meas is None else self._vector(tau_meas, self._names[6])  # unread by a compiled law
+            meas = None if tau_meas is None else self._inputs.vector(tau_meas, TAU_MEAS)  # unread by a compiled law
             if self.bounds is not None:
                 self.bounds.check_step(t, self._t)
-                if _finite(q) and _finite(v):  # (else the Python path says which is not finite)
+                if finite(q) and finite(v):  # (else the Python path says which is not finite)
                     self.bounds.check(q, v)
             tau = self._step_native(kernel, float(t), q, v, a_meas, q_des, v_des, a_des, meas)
             if tau is not None:
@@ -259,7 +226,7 @@ class RealtimeController:
         if q_des is None and v_des is None and a_des is None and self.reference is not None:
             qd, vd, ad = self.reference.evaluate(t)
         elif q_des is not None and v_des is not None and a_des is not None:
-            qd, vd, ad = self._desired(t, q_des, v_des, a_des)
+            qd, vd, ad = self._inputs.desired(t, q_des, v_des, a_des, self.reference)
         else:
             return None
         h = t - self._t  # type: ignore[operator]
@@ -293,44 +260,15 @@ class RealtimeController:
             self.health.warn(events, stacklevel=4)
         return tau
 
-    def count_steps(self, t: float, steps: int, repeated: int, late: int, skipped: int, clipped: int) -> None:
-        """Count in the current visit ``steps`` steps up to t [s] that a compiled run of the loop took in its mode
-        (simulate_sampled): of them ``repeated``, ``late``, ``skipped`` and ``clipped`` as ``_commit`` counts."""
-        visit = self._visit
-        visit.end = t
-        visit.steps += steps
-        visit.adapted += steps - repeated - skipped - clipped
-        visit.repeated += repeated
-        visit.late += late
-        visit.skipped += skipped
-        visit.clipped += clipped
-
     def _commit(self, t: float, h: float | None, code: int, fresh: float, mode: int, q: FloatArray, v: FloatArray,
                 tau: FloatArray, tau_meas: FloatArray | None) -> None:
         """The loop's bookkeeping after a step succeeded (the mode and the estimate already committed): ``code``
         saturated | adapted << 1 | repeated << 2 (as the compiled step's), ``fresh`` [s] the time since the last
         fresh sample, ``mode`` the mode the step used."""
-        if not self._visit_count or mode != self._visit_mode:
-            number = self._numbers[mode] = self._numbers.get(mode, 0) + 1
-            self._visit = self._ring[self._visit_count % KEPT]
-            self._visit.restart(self.mode_names[mode], number, t)
-            self._visit_count += 1
-            self._visit_mode = mode
-        visit = self._visit
-        visit.end = t
-        visit.steps += 1
         saturated, repeated = bool(code & 1), bool(code & 4)
-        if code & 2:
-            visit.adapted += 1
-            if fresh > self._longest:
-                visit.late += 1
-        elif saturated:
-            visit.clipped += 1
-        elif repeated:
-            visit.repeated += 1
-        elif h is not None and fresh > self._gap and self.law.n_state:
-            visit.skipped += 1
-            self.skipped += 1
+        skipped = not code & 7 and h is not None and fresh > self._gap and bool(self.law.n_state)
+        self.skipped += skipped
+        self.visit_log.step(t, mode, self.mode_names[mode], code, fresh > self._longest, skipped)
         if h is not None:
             periods = self._periods
             periods.append(h)
@@ -338,22 +276,25 @@ class RealtimeController:
             typical = sorted(periods)[len(periods) // 2]
             self._gap, self._longest = self.max_gap * typical, LATE * typical
         self._t, self.saturated = t, saturated
-        if not repeated:
+        if repeated:  # the command held over the period that ended here, summed until the next fresh sample
+            self._tau_sum += h * self._tau_prev  # type: ignore[operator]  # (a repeated step is never the first)
+        else:
             self._t_fresh = t
             self._v_prev[:] = v
             self._q_prev[:] = q
+            self._tau_sum[:] = 0.0
+            self._tau_meas = None if tau_meas is None else tau_meas.copy()  # (a stale sample's is stale too)
         self._tau_prev[:] = tau
-        self._tau_meas = None if tau_meas is None else tau_meas.copy()
 
     def _step_python(
         self, t: float, q: ArrayLike, v: ArrayLike, mode: str | int | None, a_meas: ArrayLike | None,
         q_des: ArrayLike | None, v_des: ArrayLike | None, a_des: ArrayLike | None, hint: str | None,
         tau_meas: ArrayLike | None,
     ) -> FloatArray:
-        names = self._names
-        q_, v_ = self._vector(q, names[0]), self._vector(v, names[1])
-        a_ = None if a_meas is None else self._vector(a_meas, names[2])
-        meas = None if tau_meas is None else self._vector(tau_meas, names[6])
+        inputs = self._inputs
+        q_, v_ = inputs.vector(q, Q), inputs.vector(v, V)
+        a_ = None if a_meas is None else inputs.vector(a_meas, A_MEAS)
+        meas = None if tau_meas is None else inputs.vector(tau_meas, TAU_MEAS)
         detector = getattr(self.law, "detector", None)
         if mode is None:
             if detector is None:
@@ -380,7 +321,7 @@ class RealtimeController:
             if self._t is not None:
                 self.bounds.check_step(t, self._t)
             self.bounds.check(q_, v_)
-        desired = self._desired(t, q_des, v_des, a_des)
+        desired = inputs.desired(t, q_des, v_des, a_des, self.reference)
         # every check passed: the step is computed on the side and committed only if all of it succeeds
         law = self.law
         switching = index != self._mode
@@ -395,12 +336,12 @@ class RealtimeController:
                 if switching or self._t is None:
                     law.restart(q_, v_, z)
                 elif not repeated:  # the torque since the last fresh sample: measured at both ends, or held
-                    applied = self._applied(meas)
+                    applied = self._applied(meas, t)
                     torque = applied[0] if applied[0] is applied[1] else 0.5 * (applied[0] + applied[1])
                     law.observe(q_, v_, z, fresh, applied, torque, hint)
                     index = law.mode  # the mode a detecting law chose
             tau: FloatArray = law.torque(state, z)
-            if not _finite(tau):
+            if not finite(tau):
                 raise EstimateConsistencyError(f"the torque became non-finite ({tau.tolist()})")
             saturated = self._limited and bool((np.abs(tau) > self.limit).any())
             if saturated:
@@ -410,7 +351,7 @@ class RealtimeController:
                 state.a = a_ if a_ is not None else (v_ - self._v_prev) / fresh
                 z_new = z + (fresh if fresh <= self._longest else self._longest) * law.state_derivative(state, z)
                 law.post_step(z_new)
-                if not _finite(z_new):
+                if not finite(z_new):
                     raise EstimateConsistencyError("the estimate became non-finite within one step")
             events = self.health.step(t, t - self._t, q_, desired[0], saturated, tau, z_new if law.n_state else None,
                                       index) if self._t is not None and fresh <= self._gap else ()
@@ -430,42 +371,19 @@ class RealtimeController:
             self.health.warn(events, stacklevel=4)
         return tau
 
-    def _applied(self, tau_meas: FloatArray | None) -> tuple[FloatArray, FloatArray]:
-        """The torque over the last period [N·m] at its start and end: linear between two sampled measurements, the
-        measurement held ("held", or the first one), or the previous step's command held (the same array twice)."""
+    def _applied(self, tau_meas: FloatArray | None, t: float) -> tuple[FloatArray, FloatArray]:
+        """The torque [N·m] at the start and the end of the time since the last fresh sample (to t [s]): linear
+        between two sampled measurements, the measurement held ("held", or the first one), or the commands held
+        (the same array twice: the previous step's, or after repeated samples the mean of those held since)."""
         if tau_meas is None:
-            return self._tau_prev, self._tau_prev
+            if self._t == self._t_fresh:
+                return self._tau_prev, self._tau_prev
+            mean = (self._tau_sum + (t - self._t) * self._tau_prev) / (t - self._t_fresh)  # type: ignore[operator]
+            return mean, mean
         before = self._tau_meas
         if before is None or self.measured_torque == "held":
             return tau_meas, tau_meas
         return before, tau_meas
-
-    def _desired(
-        self, t: float, q_des: ArrayLike | None, v_des: ArrayLike | None, a_des: ArrayLike | None
-    ) -> tuple[FloatArray, FloatArray, FloatArray]:
-        given = [x is not None for x in (q_des, v_des, a_des)]
-        if all(given):
-            names = self._names
-            return (self._vector(q_des, names[3]), self._vector(v_des, names[4]),  # type: ignore[arg-type]
-                    self._vector(a_des, names[5]))  # type: ignore[arg-type]
-        if any(given):
-            named = [n for n, g in zip(("q_des", "v_des", "a_des"), given, strict=True) if g]
-            raise ConfigError("desired state", named, "all of q_des, v_des, a_des, or none (to use the reference)")
-        if self.reference is None:
-            raise ConfigError("desired state", "none given",
-                              "q_des, v_des and a_des (this controller has no reference)")
-        return self.reference.evaluate(t)
-
-    def _vector(self, value: ArrayLike, what: str) -> FloatArray:
-        if type(value) is np.ndarray and value.dtype == np.float64:  # the loop's usual case, checked cheaply
-            out: FloatArray = value
-        else:
-            out = _checks.real(value, what, f"{self.n} numbers")
-        if out.shape != (self.n,):
-            raise ShapeError(what, out.shape, (self.n,))
-        if not _finite(out):
-            raise ConfigError(what, value if isinstance(value, (list, tuple)) else out.tolist(), "finite numbers")
-        return out
 
 
 _F64 = np.dtype(np.float64)  # native byte order
@@ -476,8 +394,3 @@ def _rate_at(law: Controller, robot: object, mode: int, q: FloatArray) -> tuple[
     from piecewise_adaptive.simulation.step_check import rate_at  # noqa: PLC0415 (simulation imports this module)
 
     return rate_at(law, mode, robot, q)  # type: ignore[arg-type]
-
-
-def _finite(x: FloatArray) -> bool:
-    """All entries finite, in two cheap reductions (NaN fails the comparison; no overflow warning)."""
-    return bool(np.abs(x).max() < np.inf)

@@ -112,6 +112,23 @@ class HealthMonitor:
         return cls(settings, robot.joint_names, lower, upper, torque_limit,
                    robot.parameter_names() if estimates else [], modes, units, rate)
 
+    @classmethod
+    def of_loop(cls, settings: HealthSettings, robot: Robot | None, n: int, modes: Sequence[str],
+                torque_limit: FloatArray, p: int, rate: RateOf | None) -> HealthMonitor:
+        """The monitor of a loop over n joints with p estimated parameters: on ``robot`` where it is the loop's
+        arm, else on joints and parameters named by their index, unlimited."""
+        if robot is None:
+            return cls(settings, [f"#{j}" for j in range(n)], np.full(n, -np.inf), np.full(n, np.inf), torque_limit,
+                       [f"#{k}" for k in range(p)], modes)
+        monitor = cls.of_robot(settings, robot, modes, torque_limit, rate=rate)
+        if len(monitor.parameters) != p:
+            monitor.parameters = [f"#{k}" for k in range(p)]
+        return monitor
+
+    def set_torque_limit(self, limit: FloatArray) -> None:
+        """Judge clipping against ``limit`` [N·m or N] from now on."""
+        self._limit[:] = limit
+
     @property
     def enabled(self) -> bool:
         return self.settings.enabled

@@ -212,7 +212,7 @@ def _compiled(
         loop._t, loop._t_fresh = (k + done - 1) * period, t_fresh
         loop.saturated = saturated
         loop.skipped += skipped
-        loop.count_steps(loop._t, done, repeated, late, skipped, clipped_all)
+        loop.visit_log.steps(loop._t, done, repeated, late, skipped, clipped_all)
         previous = (prev_q, prev_v) if settings.delay else None  # not read without a delay
     return done, status, clipped, a_plant, previous
 

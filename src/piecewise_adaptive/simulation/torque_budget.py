@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import warnings
 from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -19,6 +20,9 @@ from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.errors import HealthError, HealthWarning
 from piecewise_adaptive.result import HealthEvent
 from piecewise_adaptive.simulation.settings import HealthSettings
+
+if TYPE_CHECKING:
+    from piecewise_adaptive.realtime import RealtimeController
 
 #: poses checked per run at most, and the finest spacing between them [s]
 MAX_POSES = 2000
@@ -123,3 +127,15 @@ def of_reference(robot: object, reference: object, thetas: FloatArray, limit: Fl
     stretch = Stretch("", 0.0, span, gravity_of_estimates(robot, thetas))
     return shortfall([stretch], lambda t: reference.evaluate_many(t)[0], span, limit,  # type: ignore[attr-defined]
                      joints, units)
+
+
+def check_loop(loop: RealtimeController) -> None:
+    """Before a loop's first step: a torque limit below the gravity torque every declared mode's estimate needs at
+    one of its reference's poses is named, warned of or raised as its health monitor says."""
+    robot, bank = getattr(loop, "_robot", None), loop.bank
+    if (not np.isfinite(loop.limit).any() or robot is None or robot.nv != loop.n or loop.reference is None
+            or bank is None or not loop.health.enabled or bank.estimates.shape[1] != robot.n_parameters):
+        return
+    thetas = bank.estimates[np.asarray(bank.slot_of_mode)[: len(loop.mode_names)]]
+    loop.health.before_run(of_reference(robot, loop.reference, thetas, loop.limit, robot.joint_names,
+                                        loop.health.units), 5)
