@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test numerics lint browser docs pictures reproduce compare robustness realtime montecarlo learning detect bench mutate clean
+.PHONY: demo test numerics lint browser docs pictures reproduce compare robustness realtime montecarlo learning faults detect bench mutate clean
 
 $(STAMP): pyproject.toml native/pyproject.toml native/CMakeLists.txt native/src/core.cpp
 	$(PYTHON) -m venv $(VENV)
@@ -69,6 +69,10 @@ montecarlo: $(STAMP)
 learning: $(STAMP)
 	mkdir -p docs
 	$(BIN)/piecewise-adaptive learning --report docs/learning.md
+
+faults: $(STAMP)
+	mkdir -p docs
+	$(BIN)/piecewise-adaptive faults --report docs/faults.md
 
 detect: $(STAMP)
 	mkdir -p docs/detection

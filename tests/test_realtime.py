@@ -152,10 +152,10 @@ def test_a_long_gap_skips_that_samples_adaptation_and_counts_it() -> None:
 def _failing_step(kind: str) -> tuple[pa.RealtimeController, dict[str, object], type[Exception]]:
     sc = pa.load_scenario("ur5_payload_cycle")
     q, v = sc.q0.copy(), sc.v0.copy()
-    if kind == "inconsistent":  # a measured q̈ of 1e9 rad/s²: one Euler step of 1 ms leaves the consistent set
+    if kind == "inconsistent":  # a measured q̈ of 1e200 rad/s²: even 2^-20 of a step of 1 ms leaves the set
         ctrl = pa.make_controller(sc)
         ctrl.limit[:] = np.inf
-        call: dict[str, object] = {"t": 3e-3, "q": q + 1.0, "v": v, "mode": "carrying", "a_meas": np.full(6, 1e9)}
+        call: dict[str, object] = {"t": 3e-3, "q": q + 1.0, "v": v, "mode": "carrying", "a_meas": np.full(6, 1e200)}
         return _warmed(ctrl, q, v), call, pa.EstimateConsistencyError
     if kind == "singular":  # the plain law with an estimate whose wrist has a negative mass
         plain = sc.replace(controller=dataclasses.replace(sc.controller, consistency="none", gamma=1.0))

@@ -9,7 +9,8 @@ import pytest
 from helpers import arm_urdf
 
 import piecewise_adaptive as pa
-from piecewise_adaptive.realtime import LATE
+from piecewise_adaptive import consistency
+from piecewise_adaptive.realtime import LATE, SHORTENINGS
 
 T = 2.0**-10  # [s] the period: a binary fraction, so that times and their differences are exact
 
@@ -112,7 +113,7 @@ def test_visits_count_each_kind_of_step_per_stay(kind: str, learning: str) -> No
     assert loop.skipped == 1
     table = str(loop.visits())
     assert table.splitlines()[0].split() == ["mode", "visit", "start", "end", "steps", "adapted", "repeated", "late",
-                                             "skipped", "clipped", "refused"]
+                                             "skipped", "clipped", "refused", "shortened"]
     assert len(table.splitlines()) == 5
 
 
@@ -161,3 +162,21 @@ def test_after_a_repeated_sample_a_learning_law_reads_the_mean_of_the_torques_he
     told.step(7 * T, q, v, "part", tau_meas=mean, **desired)
     np.testing.assert_array_equal(stale.bank.estimates, told.bank.estimates)  # type: ignore[union-attr]
     assert not np.array_equal(tau5, tau6)
+
+
+@pytest.mark.parametrize("learning", ["gradient", "concurrent"])
+@pytest.mark.parametrize("scale", [1e4, 1e9])
+def test_an_update_that_would_leave_the_consistent_set_is_shortened(learning: str, scale: float) -> None:
+    """A measured q̈ of 1e4 (1e9) rad/s² 0.5 rad off the reference: the whole step's update leaves the consistent
+    set; a halved one (2^-k, k ≤ SHORTENINGS) is taken instead, counted, and the estimate stays consistent. Far
+    beyond that (1e200) the step is refused: test_realtime's failed-step cases."""
+    loop = _loop("mode_bank", learning)
+    for k in range(6):
+        _step(loop, k)
+    q, v, desired = _sample(6)
+    before = loop.estimate
+    loop.step(6 * T, q + 0.5, v + 5.0, "part", np.full(3, scale), **desired)
+    assert loop.visits().totals()["shortened"] == 1
+    assert consistency.is_consistent(loop.estimate[:30])
+    assert not np.array_equal(loop.estimate, before)
+    assert SHORTENINGS == 20

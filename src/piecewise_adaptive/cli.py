@@ -115,6 +115,12 @@ def _parser() -> argparse.ArgumentParser:
     mc.add_argument("--runs", type=int, default=200, help="draws (default 200), each run with both bank laws")
     _report_command(sub, "learning", "gradient vs composite vs concurrent learning for the four laws: a report",
                     "learning.md", _learning)
+    fa = sub.add_parser("faults", help="faulty samples (repeated, late, dropped, outliers, NaN, lag, quantised, a "
+                                       "low limit) in the real-time loop: a report")
+    fa.add_argument("--report", type=Path, default=Path("out") / "faults.md", help="report file")
+    fa.add_argument("--visits", type=int, help="visits per run (default 6; the figures are from the 3rd)")
+    fa.add_argument("--workers", type=int, default=-1, help="runs at a time (default -1: every core)")
+    fa.set_defaults(func=_faults)
     de = _report_command(sub, "detect", "modes detected, not told: told vs detected vs detected with a hint, a report",
                          "detection.md", _detect)
     de.add_argument("--out", type=Path, default=Path("out/detection"), help="directory for the figures")
@@ -156,6 +162,17 @@ def _learning(args: argparse.Namespace) -> int:
     _check_parent(args.report, "--report")
     _check_workers(args.workers)
     print(learning_report(args.report, args.duration, args.workers).read_text())
+    return 0
+
+
+def _faults(args: argparse.Namespace) -> int:
+    from piecewise_adaptive.studies.faults import faults_report  # noqa: PLC0415
+
+    _check_parent(args.report, "--report")
+    _check_workers(args.workers)
+    if args.visits is not None and args.visits < 3:
+        raise ConfigError("--visits", args.visits, "an integer >= 3 (the figures are from the 3rd visit)")
+    print(faults_report(args.report, args.visits, args.workers).read_text())
     return 0
 
 

@@ -30,11 +30,13 @@ class LoopVisit:
     skipped: int = 0  # more than ``max_gap`` typical periods after it: control only
     clipped: int = 0  # a torque at its limit: control only (anti-windup)
     refused: int = 0  # steps that raised (bad input, a failure inside the step, a health stop): nothing changed
+    shortened: int = 0  # of the adapted, updates shortened (halved) to keep the estimate consistent
 
     def restart(self, mode: str, number: int, t: float) -> None:
         """This record reused for a new visit starting at t [s] (a loop's records are allocated once)."""
         self.mode, self.number, self.start, self.end = mode, number, t, t
         self.steps = self.adapted = self.repeated = self.late = self.skipped = self.clipped = self.refused = 0
+        self.shortened = 0
 
 
 class LoopVisits(list[LoopVisit]):
@@ -42,16 +44,16 @@ class LoopVisits(list[LoopVisit]):
 
     def totals(self) -> dict[str, int]:
         """Each count summed over the visits."""
-        keys = ("steps", "adapted", "repeated", "late", "skipped", "clipped", "refused")
+        keys = ("steps", "adapted", "repeated", "late", "skipped", "clipped", "refused", "shortened")
         return {k: sum(getattr(v, k) for v in self) for k in keys}
 
     def __str__(self) -> str:
         head = (f"{'mode':<14}{'visit':>6}{'start':>9}{'end':>9}{'steps':>8}{'adapted':>9}{'repeated':>9}"
-                f"{'late':>6}{'skipped':>8}{'clipped':>8}{'refused':>8}")
+                f"{'late':>6}{'skipped':>8}{'clipped':>8}{'refused':>8}{'shortened':>10}")
         rows = [head, "-" * len(head)]
         for v in self:
             rows.append(f"{v.mode:<14}{v.number:>6}{v.start:>9.2f}{v.end:>9.2f}{v.steps:>8d}{v.adapted:>9d}"
-                        f"{v.repeated:>9d}{v.late:>6d}{v.skipped:>8d}{v.clipped:>8d}{v.refused:>8d}")
+                        f"{v.repeated:>9d}{v.late:>6d}{v.skipped:>8d}{v.clipped:>8d}{v.refused:>8d}{v.shortened:>10d}")
         return "\n".join(rows)
 
 
@@ -67,7 +69,8 @@ class VisitLog:
         self._numbers: dict[int, int] = {}  # each mode's visits so far
 
     def step(self, t: float, mode: int, name: str, code: int, late: bool, skipped: bool) -> None:
-        """One step at t [s] in ``mode`` (``name``): ``code`` saturated | adapted << 1 | repeated << 2, ``late``
+        """One step at t [s] in ``mode`` (``name``): ``code`` saturated | adapted << 1 | repeated << 2 | shortened << 3,
+        ``late``
         (adapted over the capped step), ``skipped`` (after a gap, not adapted)."""
         if not self.count or mode != self.mode:
             number = self._numbers[mode] = self._numbers.get(mode, 0) + 1
@@ -81,6 +84,7 @@ class VisitLog:
         if code & 2:
             visit.adapted += 1
             visit.late += late
+            visit.shortened += bool(code & 8)
         elif code & 1:
             visit.clipped += 1
         elif code & 4:
@@ -88,9 +92,11 @@ class VisitLog:
         elif skipped:
             visit.skipped += 1
 
-    def steps(self, t: float, steps: int, repeated: int, late: int, skipped: int, clipped: int) -> None:
-        """``steps`` steps up to t [s] in the current visit's mode, of them ``repeated``, ``late``, ``skipped`` and
-        ``clipped`` (each step one of these or adapted; a late one adapted)."""
+    def steps(self, t: float, steps: int, repeated: int, late: int, skipped: int, clipped: int,
+              shortened: int = 0) -> None:
+        """``steps`` steps up to t [s] in the current visit's mode, of them ``repeated``, ``late``, ``skipped``,
+        ``clipped`` and ``shortened`` (each step repeated, skipped, clipped or adapted; a late or shortened one
+        adapted)."""
         visit = self.current
         visit.end = t
         visit.steps += steps
@@ -99,6 +105,7 @@ class VisitLog:
         visit.late += late
         visit.skipped += skipped
         visit.clipped += clipped
+        visit.shortened += shortened
 
     def refuse(self) -> None:
         """A step refused, counted in the current visit (none before the first)."""

@@ -45,6 +45,8 @@ if TYPE_CHECKING:
     from piecewise_adaptive.simulation.health import HealthMonitor
     from piecewise_adaptive.simulation.settings import HealthSettings
 
+#: halvings of an update that would leave the consistent set before the step is refused (2^-20 of it at the least)
+SHORTENINGS = 20
 #: [typical periods] the longest Euler step of an update: within Euler's stability region (|λ|h < 2) wherever the
 #: health monitor's period check (|λ| T ≤ 1) passes; a later sample adapts over this much, not over its whole gap
 LATE = 1.5
@@ -346,13 +348,10 @@ class RealtimeController:
             saturated = self._limited and bool((np.abs(tau) > self.limit).any())
             if saturated:
                 tau = np.clip(tau, -self.limit, self.limit)
-            z_new = z
+            z_new, shortened = z, False
             if self._t is not None and law.n_state and not saturated and not repeated and fresh <= self._gap:
                 state.a = a_ if a_ is not None else (v_ - self._v_prev) / fresh
-                z_new = z + (fresh if fresh <= self._longest else self._longest) * law.state_derivative(state, z)
-                law.post_step(z_new)
-                if not finite(z_new):
-                    raise EstimateConsistencyError("the estimate became non-finite within one step")
+                z_new, shortened = _update(law, z, law.state_derivative(state, z), min(fresh, self._longest))
             events = self.health.step(t, t - self._t, q_, desired[0], saturated, tau, z_new if law.n_state else None,
                                       index) if self._t is not None and fresh <= self._gap else ()
         except BaseException:
@@ -365,7 +364,7 @@ class RealtimeController:
         if law.n_state:
             law.end_segment(index, self._z)  # the bank always holds the active estimate
         self._mode, self._told = index, mode
-        code = int(saturated) | (2 if z_new is not z else 0) | (4 if repeated else 0)
+        code = int(saturated) | (2 if z_new is not z else 0) | (4 if repeated else 0) | (8 if shortened else 0)
         self._commit(t, None if self._t is None else t - self._t, code, fresh, index, q_, v_, tau, meas)
         if events:
             self.health.warn(events, stacklevel=4)
@@ -394,3 +393,24 @@ def _rate_at(law: Controller, robot: object, mode: int, q: FloatArray) -> tuple[
     from piecewise_adaptive.simulation.step_check import rate_at  # noqa: PLC0415 (simulation imports this module)
 
     return rate_at(law, mode, robot, q)  # type: ignore[arg-type]
+
+
+def _update(law: Controller, z: FloatArray, dz: FloatArray, h: float) -> tuple[FloatArray, bool]:
+    """z + h·ż with the law's bounds enforced, h halved (at most SHORTENINGS times) while the estimate would leave
+    the consistent set; (the new state, whether h was shortened). EstimateConsistencyError if it still does."""
+    if not finite(dz):
+        raise EstimateConsistencyError("the estimate's rate became non-finite within one step")
+    step = h
+    for _ in range(SHORTENINGS):
+        z_new: FloatArray = z + step * dz
+        try:
+            law.post_step(z_new)
+            break
+        except EstimateConsistencyError:
+            step *= 0.5
+    else:  # the last try: raises if the estimate still leaves the set
+        z_new = z + step * dz
+        law.post_step(z_new)
+    if not finite(z_new):
+        raise EstimateConsistencyError("the estimate became non-finite within one step")
+    return z_new, step < h

@@ -197,7 +197,8 @@ def _compiled(
     law = loop.law
     bank = law.bank.estimates  # type: ignore[attr-defined]
     accel = 2 if settings.acceleration == "finite_difference" else (0 if draws[2] is None else 1)
-    done, clipped, saturated, skipped, logged, periods, status, repeated, late, clipped_all, t_fresh = kernel.sampled(
+    (done, clipped, saturated, skipped, logged, periods, status, repeated, late, clipped_all, t_fresh,
+     shortened) = kernel.sampled(
         k, end, period, loop._mode, law._slot, held._kernel, mode, mode, loop._mode, substeps,  # type: ignore[attr-defined]
         qd, vd, ad, *(none if d is None else d for d in draws), accel, bool(settings.delay),
         settings.max_speed, loop.limit, loop._limited, loop.max_gap, LATE, loop._t_fresh, loop._periods, clipped, q, v,
@@ -212,7 +213,7 @@ def _compiled(
         loop._t, loop._t_fresh = (k + done - 1) * period, t_fresh
         loop.saturated = saturated
         loop.skipped += skipped
-        loop.visit_log.steps(loop._t, done, repeated, late, skipped, clipped_all)
+        loop.visit_log.steps(loop._t, done, repeated, late, skipped, clipped_all, shortened)
         previous = (prev_q, prev_v) if settings.delay else None  # not read without a delay
     return done, status, clipped, a_plant, previous
 

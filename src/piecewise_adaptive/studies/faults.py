@@ -41,6 +41,8 @@ if TYPE_CHECKING:
 RATE = 1000.0  # [Hz]
 SUBSTEPS = 4  # RK4 steps of our plant per period
 NOISE = (1e-4, 1e-3)  # [rad, rad/s] on every sample
+LIMIT_SHARE = 0.8  # the limit fault's limit, of the peak torque the motion needs [-]
+REFUSALS = 10  # consecutive refused samples that stop a run (a real loop's supervisor would)
 VISITS = 6  # per run, the modes in turn; the figures are from the 3rd visit on
 LAWS: tuple[ControllerKind, ...] = ("mode_bank", "slotine_li_bank")
 ARMS = ("ur5", "own")
@@ -56,8 +58,8 @@ FAULTS = {
     "nan": "0.1 % of samples with a NaN (or, one in two, an inf) on one joint: refused, the last torque held",
     "lag": "the velocity read 5 ms late (q̇ of 5 ticks before)",
     "quantised": "q read by an encoder of 2^17 counts per turn (rounded to 4.8e-5 rad, after the noise)",
-    "limit": "the torque limit at half the motion's peak inverse-dynamics torque per joint, for 2 s inside the "
-             "3rd visit",
+    "limit": "for 2 s in the middle of the 3rd visit, each joint's torque limit at 0.8 × the motion's peak "
+             "inverse-dynamics torque there",
 }
 #: fault -> floor on the RMS ratio against the fault-free run [-]: 1.5 × the largest measured (README, issue 34)
 FLOORS: dict[str, float] = {}
@@ -130,7 +132,7 @@ def run_one(arm: str, plant: str, law: ControllerKind, fault: str, visits: int =
     faults = np.random.default_rng(seed + 1)
     n = qd.shape[1]
     robot = modes[0].robot
-    window = (2.5 * visit, 2.5 * visit + 2.0) if fault == "limit" else (np.inf, np.inf)
+    window = (2.5 * visit - 1.0, 2.5 * visit + 1.0) if fault == "limit" else (np.inf, np.inf)
     need = _need(modes, mode_of, qd, vd, ad, t, window) if fault == "limit" else None
     stale = faults.random(ticks) < 0.05 if fault == "repeated" else np.zeros(ticks, dtype=bool)
     skip = _dropped(faults, ticks) if fault == "dropped" else np.zeros(ticks, dtype=bool)
@@ -160,7 +162,7 @@ def run_one(arm: str, plant: str, law: ControllerKind, fault: str, visits: int =
     consistent, untouched = True, True
     snapshot = bank.estimates.copy()
     last: tuple[FloatArray, FloatArray] | None = None
-    stopped = ""
+    stopped, refusals = "", 0
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the health monitor's words are kept in its events
         for k in range(ticks):
@@ -193,8 +195,12 @@ def run_one(arm: str, plant: str, law: ControllerKind, fault: str, visits: int =
                     q_m[bad_joint[k]] = np.nan if k % 2 else np.inf
                 try:
                     tau = loop.step(float(stamps[k]), q_m, v_m, modes[m].name, q_des=qd[k], v_des=vd[k], a_des=ad[k])
-                except ConfigError:
-                    pass  # the documented recovery: the last torque held
+                    refusals = 0
+                except ConfigError as error:  # the documented recovery: the last torque held, for a while
+                    refusals += 1
+                    if refusals >= REFUSALS:
+                        stopped = f"{REFUSALS} samples in a row refused, the last at t = {t[k]:.3f} s: {error}"
+                        break
                 except PiecewiseAdaptiveError as error:
                     stopped = f"{type(error).__name__}: {error}"
                     break
@@ -218,13 +224,13 @@ def run_one(arm: str, plant: str, law: ControllerKind, fault: str, visits: int =
 
 def _need(modes: Sequence[Mode], mode_of: np.ndarray, qd: FloatArray, vd: FloatArray, ad: FloatArray,
           t: FloatArray, window: tuple[float, float]) -> FloatArray:
-    """Half the largest |τ| per joint of the reference's inverse dynamics over the window, on the true modes [N·m]."""
+    """The limit of the window [N·m]: 0.8 × the largest |τ| of the reference's inverse dynamics there (on the true
+    modes), per joint: every joint's peaks are clipped, and the arm is slowed, not dropped."""
     inside = np.flatnonzero((t >= window[0]) & (t < window[1]))
     peak = np.zeros(qd.shape[1])
-    for k in inside[::10]:
-        tau = modes[int(mode_of[k])].robot.inverse_dynamics(qd[k], vd[k], ad[k])
-        peak = np.maximum(peak, np.abs(tau))
-    return np.maximum(0.5 * peak, 1e-3)
+    for k in inside[::5]:
+        peak = np.maximum(peak, np.abs(modes[int(mode_of[k])].robot.inverse_dynamics(qd[k], vd[k], ad[k])))
+    return np.maximum(LIMIT_SHARE * peak, 1e-3)
 
 
 def _dropped(rng: np.random.Generator, ticks: int) -> np.ndarray:
