@@ -13,6 +13,7 @@ torque of the last step held.
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 import warnings
 from collections.abc import Sequence
@@ -61,8 +62,10 @@ FAULTS = {
     "limit": "for 2 s in the middle of the 3rd visit, each joint's torque limit at 0.8 × the motion's peak "
              "inverse-dynamics torque there",
 }
-#: fault -> floor on the RMS ratio against the fault-free run [-]: 1.5 × the largest measured (README, issue 34)
-FLOORS: dict[str, float] = {}
+#: fault -> floor on the completed runs' RMS ratio against the fault-free run [-]: 1.5 × the largest measured at
+#: 39f0da5 (the report's summary; the limit's from the runs that completed: the others stopped with our error)
+FLOORS: dict[str, float] = {"none": 1.0, "repeated": 3.8, "jitter": 2.5, "dropped": 2.4, "outlier": 5.5, "nan": 1.5,
+                            "lag": 580.0, "quantised": 1.5, "limit": 1150.0}
 
 
 @dataclass(frozen=True)
@@ -286,19 +289,29 @@ def render(runs: list[FaultRun], seconds: float) -> str:
              "| fault | what is injected |", "| --- | --- |"]
     lines += [f"| `{k}` | {v} |" for k, v in FAULTS.items()]
     lines += ["", "## Summary", "",
-              "Largest per-visit RMS ratio against the fault-free run from the 3rd visit, over both arms, plants "
-              "and laws; the floor is 1.5 × that measurement (``FLOORS``).", "",
+              "Largest per-visit RMS ratio against the fault-free run from the 3rd visit, over the runs that "
+              "completed (both arms, plants and laws); a run that did not complete stopped with the library's own "
+              "error, given in its row. The floor is 1.5 × the ratio measured when it was set (`FLOORS`).", "",
               "| fault | runs completed | worst ratio | floor | consistent | unused slots unchanged |",
               "| --- | --- | --- | --- | --- | --- |"]
     for fault in FAULTS:
         mine = [r for r in runs if r.fault == fault]
-        worst = max(ratio(r, clean[(r.arm, r.plant, r.law)]) for r in mine)
+        worst = max((ratio(r, clean[(r.arm, r.plant, r.law)]) for r in mine if not r.stopped), default=math.inf)
         floor = FLOORS.get(fault)
         met = "" if floor is None else (" (met)" if worst <= floor else " (**not met**)")
         bound = "—" if floor is None else f"{floor:.2f}{met}"
         lines.append(f"| `{fault}` | {sum(not r.stopped for r in mine)}/{len(mine)} | {worst:.3f} | {bound} | "
                      f"{sum(r.consistent for r in mine)}/{len(mine)} | {sum(r.untouched for r in mine)}/{len(mine)} |")
-    lines += ["", "## Every run", "",
+    lines += ["", "What the floors say. A repeated, late, dropped or jittered sample, a NaN and an encoder's "
+              "quantisation cost little (the policy of the README's table); an outlier costs most where the "
+              "fault-free run is cleanest (sub-0.1 mrad: the Slotine–Li law on the UR5). A velocity read 5 ms late "
+              "is the costliest: nothing in one sample shows it, the laws' damping acts on a delayed q̇ and the "
+              "learners' filters pair it with a newer q; on the UR5 the Slotine–Li law then clips on most samples. "
+              "A limit below the motion's need for 2 s is recovered from on the UR5 with computed torque (the "
+              "adaptation paused while clipped, the update halved where it would leave the consistent set); our "
+              "arm's light wrist, shaken by the lagging proximal joints, spins past its range, and those runs stop "
+              "with the refused measurement named, or recover visits later.",
+              "", "## Every run", "",
               "RMS: the largest per-visit RMS of q − q_d from the 3rd visit [mrad]; ratio: against the same case's "
               "fault-free run. Counts from `visits()`.", "",
               "| arm | plant | law | fault | completed | RMS | ratio | adapted | repeated | late | skipped | clipped "
