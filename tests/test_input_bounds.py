@@ -79,7 +79,7 @@ def test_a_time_step_of_hours_is_a_clock_fault(learning: str | None) -> None:
     loop = _loop(learning)
     _steps(loop, [0.0, 0.001])
     with pytest.raises(pa.ConfigError, match=r"t \[s\]: got 3600.001, expected at most max_time_step = 60 s after "
-                                             r"the previous step's 0.001 s \(a clock in ms or µs\?"):
+                                             r"the previous step's 0.001 s \(a clock in µs\?"):
         _steps(loop, [3600.001])
     _steps(loop, [0.002])  # the loop goes on
 
@@ -94,3 +94,33 @@ def test_a_speed_bound_of_the_users_and_none_for_a_simulated_plant() -> None:
     free = pa.RealtimeController(loop.law, None, ["empty"], n=4, max_speed=np.inf, range_slack=np.inf)
     free.step(0.0, np.array([0.0, 0.0, 40.0, 0.0]), np.full(4, 1e3), "empty", q_des=np.zeros(4), v_des=np.zeros(4),
               a_des=np.zeros(4))
+
+
+@pytest.mark.parametrize("learning", ["gradient", None], ids=["compiled", "python"])
+def test_a_measured_torque_no_drive_applies_is_refused_by_joint(learning: str | None) -> None:
+    """Found by the independent check: one tau_meas of 1e12 N·m was learnt from and ruined the estimate. Beyond
+    TORQUE_FACTOR × a joint's effort limit (150 N·m, 200 N on the slide) it is refused, nothing changed; within,
+    taken."""
+    from piecewise_adaptive.input_bounds import TORQUE_FACTOR  # noqa: PLC0415
+
+    loop, twin = _loop(learning), _loop(learning)
+    assert loop.bounds is not None
+    assert loop.bounds.torque is not None
+    assert loop.bounds.torque.tolist() == [TORQUE_FACTOR * 150.0] * 3 + [TORQUE_FACTOR * 200.0]
+    for each in (loop, twin):
+        _steps(each, [0.0, 0.001])
+    q = np.array([0.1, -0.2, 0.3, 0.05])
+    bad = np.array([1.0, 1e12, 1.0, 1.0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(pa.ConfigError, match=r"tau_meas of joint 'joint2' \[N·m\]: got 1000000000000.0, expected "
+                                                 r"\|tau_meas\| at most 1500 "):
+            loop.step(0.002, q, np.full(4, 0.01), "empty", q_des=q, v_des=np.zeros(4), a_des=np.zeros(4),
+                      tau_meas=bad)
+        with pytest.raises(pa.ConfigError, match=r"tau_meas of joint 'joint4' \[N\]"):
+            loop.step(0.002, q, np.full(4, 0.01), "empty", q_des=q, v_des=np.zeros(4), a_des=np.zeros(4),
+                      tau_meas=np.array([1.0, 1.0, 1.0, -2001.0]))
+    np.testing.assert_array_equal(loop.estimate, twin.estimate)
+    assert loop.visits().totals()["refused"] == 2
+    loop.step(0.002, q, np.full(4, 0.01), "empty", q_des=q, v_des=np.zeros(4), a_des=np.zeros(4),
+              tau_meas=np.array([1.0, 1499.0, 1.0, 1.0]))  # within the bound: taken

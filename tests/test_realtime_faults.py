@@ -180,3 +180,33 @@ def test_an_update_that_would_leave_the_consistent_set_is_shortened(learning: st
     assert consistency.is_consistent(loop.estimate[:30])
     assert not np.array_equal(loop.estimate, before)
     assert SHORTENINGS == 20
+
+
+@pytest.mark.parametrize(("kind", "learning"), LEARNINGS)
+def test_a_health_warning_made_an_error_refuses_the_step_whole(kind: str, learning: str) -> None:
+    """Found by the independent check: with warnings as errors the warning was raised after the step committed.
+    It is now raised before: the step that ends a failing window is refused whole, as any failing step."""
+    import warnings  # noqa: PLC0415
+
+    loop = _loop(kind, learning)
+    loop.set_torque_limit(1e-3)  # clipped on every sample: the first window's clipping fails
+    k = 0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", pa.HealthWarning)
+        while True:
+            q, v, desired = _sample(k)
+            before, counts = loop.estimate, loop.visits().totals()
+            try:
+                loop.step(k * T, q, v, "part", **desired)
+            except pa.HealthWarning as warning:
+                said = str(warning)
+                break
+            k += 1
+            assert k < 3000
+    assert "torque clipped" in said
+    assert k * T >= 1.0  # the end of the first window
+    np.testing.assert_array_equal(loop.estimate, before)
+    after = loop.visits().totals()
+    assert (after["steps"], after["refused"]) == (counts["steps"], counts["refused"] + 1)
+    loop.step(k * T, q, v, "part", **desired)  # the same step again: taken (the warning was given)
+    assert loop.visits().totals()["steps"] == counts["steps"] + 1

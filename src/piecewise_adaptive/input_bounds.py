@@ -28,8 +28,11 @@ DEFAULT_SPEED_FACTOR = 10.0
 DEFAULT_SPEED = (100.0, 10.0)
 #: a position further outside its range than this share of the range's width, on either side, is a fault
 RANGE_SLACK = 0.5
-#: [s] a longer time step is a clock fault (a time stamp in ms or µs read as s), not a loop's period
+#: [s] a longer time step is a clock fault (a time stamp in µs read as s), not a loop's period
 MAX_TIME_STEP = 60.0
+#: a measured joint torque beyond this multiple of the joint's effort limit is a sensor fault (a drive cannot
+#: apply it; ten times it is no torque the arm's structure carries); no bound where the model gives no limit
+TORQUE_FACTOR = 10.0
 
 
 @dataclass(frozen=True)
@@ -45,6 +48,7 @@ class InputBounds:
     max_time_step: float
     names: tuple[str, ...]
     units: tuple[str, ...]
+    torque: FloatArray | None = None  # the largest plausible |τ_meas| [N·m or N] per joint (None: no bound)
 
     @classmethod
     def of_robot(cls, robot: Robot, speed: ArrayLike | None = None, max_time_step: float = MAX_TIME_STEP,
@@ -70,9 +74,11 @@ class InputBounds:
         share = np.inf if range_slack == np.inf else _checks.nonnegative(range_slack, "range_slack [share of a "
                                                                                      "joint's range]")
         slack = np.where(closed, share * (hi - lo), np.inf) if share < np.inf else np.full(n, np.inf)
+        effort = np.asarray(robot.model.effortLimit, dtype=float)
+        torque = np.where(np.isfinite(effort) & (effort > 0.0) & (effort < 1e300), TORQUE_FACTOR * effort, np.inf)
         return cls(bound, np.where(closed, lo - slack, -np.inf), np.where(closed, hi + slack, np.inf), share,
                    _checks.positive(max_time_step, "max_time_step [s]"), tuple(robot.joint_names),
-                   tuple(robot.joint_unit(j) for j in range(n)))
+                   tuple(robot.joint_unit(j) for j in range(n)), torque)
 
     def check(self, q: FloatArray, v: FloatArray) -> None:
         """ConfigError naming the first joint whose q or q̇ is beyond its bound (q and q̇ finite, checked before)."""
@@ -90,9 +96,20 @@ class InputBounds:
                           "its width on each side: further out it cannot be the arm's position; a sensor fault, or a "
                           "loop that diverged; RealtimeController's range_slack sets the bound)")
 
+    def check_torque(self, tau: FloatArray) -> None:
+        """ConfigError naming the first joint whose measured torque (finite) is beyond its bound."""
+        bound = self.torque
+        if bound is None or (np.abs(tau) <= bound).all():
+            return
+        j = int(np.flatnonzero(~(np.abs(tau) <= bound))[0])
+        unit = "N" if self.units[j] == "m" else "N·m"
+        raise ConfigError(f"tau_meas of joint {self.names[j]!r} [{unit}]", float(tau[j]),
+                          f"|tau_meas| at most {bound[j]:.4g} ({TORQUE_FACTOR:g} × its effort limit: no drive applies "
+                          "more; a sensor fault or a unit error)")
+
     def check_step(self, t: float, previous: float) -> None:
         """ConfigError if t [s] is more than ``max_time_step`` after the previous step's time."""
         if t - previous > self.max_time_step:
             raise ConfigError("t [s]", t, f"at most max_time_step = {self.max_time_step:g} s after the previous step's "
-                                          f"{previous!r} s (a clock in ms or µs? after a long pause, build a new "
+                                          f"{previous!r} s (a clock in µs? after a long pause, build a new "
                                           "controller from the saved bank)")

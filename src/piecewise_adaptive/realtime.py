@@ -214,6 +214,8 @@ class RealtimeController:
                 self.bounds.check_step(t, self._t)
                 if finite(q) and finite(v):  # (else the Python path says which is not finite)
                     self.bounds.check(q, v)
+                if meas is not None:
+                    self.bounds.check_torque(meas)
             tau = self._step_native(kernel, float(t), q, v, a_meas, q_des, v_des, a_des, meas)
             if tau is not None:
                 return tau
@@ -254,12 +256,12 @@ class RealtimeController:
         # judged before the commit: a stop leaves the controller as it was
         events = self.health.step(t, h, q, qd, saturated, tau, self._z_next if code & 2 else self._z, mode) \
             if fresh <= self._gap else ()
+        if events:  # warned before the commit: a warning made an error (-W error) refuses the step whole
+            self.health.warn(events, stacklevel=5)
         if code & 2:  # adapted: the new estimate is the state, and the bank's slot
             self._z, self._z_next = self._z_next, self._z
             law.bank.estimates[slot] = self._z  # type: ignore[attr-defined]
         self._commit(t, h, code, fresh, mode, q, v, tau, tau_meas)
-        if events:
-            self.health.warn(events, stacklevel=4)
         return tau
 
     def _commit(self, t: float, h: float | None, code: int, fresh: float, mode: int, q: FloatArray, v: FloatArray,
@@ -323,6 +325,8 @@ class RealtimeController:
             if self._t is not None:
                 self.bounds.check_step(t, self._t)
             self.bounds.check(q_, v_)
+            if meas is not None:
+                self.bounds.check_torque(meas)
         desired = inputs.desired(t, q_des, v_des, a_des, self.reference)
         # every check passed: the step is computed on the side and committed only if all of it succeeds
         law = self.law
@@ -354,6 +358,8 @@ class RealtimeController:
                 z_new, shortened = _update(law, z, law.state_derivative(state, z), min(fresh, self._longest))
             events = self.health.step(t, t - self._t, q_, desired[0], saturated, tau, z_new if law.n_state else None,
                                       index) if self._t is not None and fresh <= self._gap else ()
+            if events:  # warned before the commit: a warning made an error (-W error) refuses the step whole
+                self.health.warn(events, stacklevel=5)
         except BaseException:
             law.restore_segment(saved)
             raise
@@ -366,8 +372,6 @@ class RealtimeController:
         self._mode, self._told = index, mode
         code = int(saturated) | (2 if z_new is not z else 0) | (4 if repeated else 0) | (8 if shortened else 0)
         self._commit(t, None if self._t is None else t - self._t, code, fresh, index, q_, v_, tau, meas)
-        if events:
-            self.health.warn(events, stacklevel=4)
         return tau
 
     def _applied(self, tau_meas: FloatArray | None, t: float) -> tuple[FloatArray, FloatArray]:

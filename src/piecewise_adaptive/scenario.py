@@ -32,6 +32,7 @@ from piecewise_adaptive.result import Result
 from piecewise_adaptive.robot import Robot
 from piecewise_adaptive.simulation import SimulationSettings, simulate, simulate_sampled, torque_limits
 from piecewise_adaptive.simulation.mujoco import simulate_on_mujoco  # MuJoCo itself is imported when a plant is built
+from piecewise_adaptive.simulation.settings import HealthSettings
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
 
@@ -165,6 +166,7 @@ def make_controller(
     measured_torque: MeasuredTorque = "sampled",
     max_speed: ArrayLike | None = None,
     detection: Detection | None = None,
+    health: HealthSettings | None = None,
 ) -> RealtimeController:
     """A law for your own loop: ``tau = ctrl.step(t, q, v, mode, q_des=..., v_des=..., a_des=...)``.
 
@@ -178,7 +180,9 @@ def make_controller(
     what ``step``'s ``tau_meas`` is ("sampled" by a sensor at t, or "held" over the last period: RealtimeController);
     ``max_speed`` [rad/s or m/s]: a measured speed beyond it is refused (default: ten times the velocity limits);
     ``detection``: the modes detected, not told (``Detection(enabled=True, ...)``: then ``step(..., mode=None)``),
-    as ``settings.detection`` or a scenario's ``[detection]``.
+    as ``settings.detection`` or a scenario's ``[detection]``; ``health``: the health monitor's thresholds (default:
+    the scenario's ``[simulation.health]``, else ``HealthSettings()``; with ``on_failure="stop"`` a limit below a
+    reference pose's gravity torque raises HealthError here).
     """
     if scenario is not None:
         given = [name for name, value in (("robot", robot), ("modes", modes), ("settings", settings),
@@ -193,7 +197,7 @@ def make_controller(
         law = scenario.build_controller(bank)
         declared = [m.name for m in scenario.modes if m.declared]  # the loop adds the slots detection may create
         return RealtimeController(law, scenario.reference, declared, torque_limit=limits,
-                                  health=scenario.simulation.health, measured_torque=measured_torque,
+                                  health=health or scenario.simulation.health, measured_torque=measured_torque,
                                   max_speed=max_speed)
     if robot is None or modes is None:
         raise ConfigError("make_controller", "neither a scenario nor robot and modes",
@@ -216,7 +220,7 @@ def make_controller(
     builder = ControllerBuilder(chosen, robot, mode_list, q0=start)
     return RealtimeController(builder.build(bank), reference, [m.name for m in mode_list if m.declared], n=robot.nv,
                               torque_limit=torque_limits(robot, "urdf" if torque_limit is None else torque_limit),
-                              measured_torque=measured_torque, max_speed=max_speed)
+                              measured_torque=measured_torque, max_speed=max_speed, health=health)
 
 
 def load_scenario(path: str | Path) -> Scenario:

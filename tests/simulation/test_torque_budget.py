@@ -65,3 +65,15 @@ def test_the_times_checked_span_the_stretch_and_are_bounded() -> None:
     t = torque_budget.times(5.0, 1e5, 1e5)
     assert (t[0], t[-1]) == (5.0, 1e5)
     assert len(t) <= torque_budget.MAX_POSES
+
+
+def test_make_controller_takes_health_settings_and_limits_of_the_right_shape() -> None:
+    arm, modes, ref = _arm()
+    with pytest.raises(pa.HealthError, match="torque limit below gravity"):
+        pa.make_controller(robot=arm, modes=modes, reference=ref, torque_limit=(1e3, 1e-2, 1e3),
+                           health=pa.HealthSettings(on_failure="stop"))
+    for bad in ((1.0, 2.0), ((1.0, 2.0), (3.0, 4.0))):
+        with pytest.raises(pa.ShapeError, match=r"torque_limit \[N·m\]"):
+            pa.make_controller(robot=arm, modes=modes, torque_limit=bad)  # type: ignore[arg-type]
+    loop = pa.make_controller(robot=arm, modes=modes, torque_limit=(np.inf, 5.0, np.inf))  # inf: no limit
+    np.testing.assert_array_equal(loop.limit, [np.inf, 5.0, np.inf])

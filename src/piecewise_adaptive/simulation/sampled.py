@@ -40,7 +40,8 @@ from piecewise_adaptive.simulation.step_check import check_step
 
 
 def torque_limits(robot: Robot, setting: str | float | tuple[float, ...]) -> FloatArray:
-    """Limits [N·m] per joint: the URDF's effort limits ("urdf", 0 meaning none), "none", or given values."""
+    """Limits [N·m] per joint: the URDF's effort limits ("urdf", 0 meaning none), "none", or given values (one, or
+    one per joint; inf: none)."""
     n = robot.nv
     if setting == "none":
         return np.full(n, np.inf)
@@ -48,10 +49,7 @@ def torque_limits(robot: Robot, setting: str | float | tuple[float, ...]) -> Flo
         lim = robot.effort_limit.copy()
         lim[lim <= 0.0] = np.inf
         return lim
-    value = np.broadcast_to(_checks.array(setting, "simulation torque_limit [N·m]"), (n,)).copy()
-    if np.any(value <= 0.0):
-        raise ConfigError("simulation torque_limit [N·m]", setting, "positive numbers")
-    return value
+    return _checks.limits(setting, n, "simulation torque_limit [N·m]")
 
 
 def simulate_sampled(

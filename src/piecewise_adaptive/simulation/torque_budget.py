@@ -24,6 +24,8 @@ from piecewise_adaptive.simulation.settings import HealthSettings
 if TYPE_CHECKING:
     from piecewise_adaptive.realtime import RealtimeController
 
+#: the mode named where the need is the least over every declared mode's estimate
+EVERY = "every mode"
 #: poses checked per run at most, and the finest spacing between them [s]
 MAX_POSES = 2000
 SPACING = 0.01
@@ -67,7 +69,7 @@ def shortfall(stretches: Sequence[Stretch], poses: Callable[[FloatArray], FloatA
         return None
     share, t0, mode, j, g0 = worst
     unit = "N" if units[j] == "m" else "N·m"
-    where = f"in mode {mode!r}" if mode else "in every mode (on the controller's estimates)"
+    where = f"in mode {mode!r}" if mode != EVERY else "in every mode (on the controller's estimates)"
     message = (f"health: torque limit below gravity at t = {t0:.6g} s {where}: joint {joints[j]!r} needs "
                f"{g0:.4g} {unit} to hold the reference's pose there, {share:.3g} × its limit of {limit[j]:.4g} {unit}; "
                "every sample there will be clipped (raise the limit, or plan the reference through other poses)")
@@ -124,7 +126,7 @@ def of_reference(robot: object, reference: object, thetas: FloatArray, limit: Fl
                  if isinstance(v, (int, float)) and 0.0 < v < np.inf), None)
     if span is None or not len(thetas):
         return None
-    stretch = Stretch("", 0.0, span, gravity_of_estimates(robot, thetas))
+    stretch = Stretch(EVERY, 0.0, span, gravity_of_estimates(robot, thetas))
     return shortfall([stretch], lambda t: reference.evaluate_many(t)[0], span, limit,  # type: ignore[attr-defined]
                      joints, units)
 
