@@ -35,6 +35,7 @@ from piecewise_adaptive.robot import Robot
 from piecewise_adaptive.scenario import load_scenario, make_controller
 from piecewise_adaptive.simulation.sampled import _HeldTorque
 from piecewise_adaptive.studies import _report
+from piecewise_adaptive.studies._arms import rod_arm_urdf
 
 if TYPE_CHECKING:
     from piecewise_adaptive.simulation.mujoco import MujocoPlant
@@ -88,23 +89,8 @@ class FaultRun:
 
 def own_arm_urdf() -> str:
     """Our 4-joint arm: a yaw base and three pitch joints, the last a light wrist (0.1 kg at 0.08 m)."""
-    links = [(0.30, 4.0), (0.40, 2.5), (0.35, 1.2), (0.08, 0.1)]
-    axes = ["0 0 1", "0 1 0", "0 1 0", "0 1 0"]
-    parts = ['<robot name="faults_arm">', '<link name="base"><inertial><mass value="5"/>'
-             '<inertia ixx="0.05" iyy="0.05" izz="0.05" ixy="0" ixz="0" iyz="0"/></inertial></link>']
-    parent, z = "base", 0.1
-    for k, ((length, mass), axis) in enumerate(zip(links, axes, strict=True)):
-        rod = mass * length**2 / 12.0 + 1e-4
-        parts.append(f'<link name="link{k + 1}"><inertial><origin xyz="0 0 {length / 2:g}"/><mass value="{mass:g}"/>'
-                     f'<inertia ixx="{rod:.6g}" iyy="{rod:.6g}" izz="{2e-3 * mass:.6g}" ixy="0" ixz="0" iyz="0"/>'
-                     "</inertial></link>")
-        parts.append(f'<joint name="joint{k + 1}" type="revolute"><parent link="{parent}"/>'
-                     f'<child link="link{k + 1}"/><origin xyz="0 0 {z:g}"/><axis xyz="{axis}"/>'
-                     '<limit lower="-3" upper="3" effort="200" velocity="3"/></joint>')
-        parent, z = f"link{k + 1}", length
-    parts += ['<link name="tool"/>', f'<joint name="tool_joint" type="fixed"><parent link="{parent}"/>'
-              f'<child link="tool"/><origin xyz="0 0 {z:g}"/></joint>', "</robot>"]
-    return "\n".join(parts)
+    return rod_arm_urdf("faults_arm", ("0 0 1", "0 1 0", "0 1 0", "0 1 0"), (0.30, 0.40, 0.35, 0.08),
+                        (4.0, 2.5, 1.2, 0.1), effort=200.0, spin=2e-3, tool="tool")
 
 
 def _case(arm: str, law: ControllerKind) -> tuple[RealtimeController, list[Mode], Reference, float]:

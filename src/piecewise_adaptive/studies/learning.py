@@ -29,6 +29,7 @@ from piecewise_adaptive.errors import ConfigError, SimulationError
 from piecewise_adaptive.robot import Robot
 from piecewise_adaptive.scenario import SCENARIO_DIR, Scenario, load_scenario
 from piecewise_adaptive.studies import _report
+from piecewise_adaptive.studies._arms import rod_arm_urdf
 from piecewise_adaptive.studies._conditions import condition_scenario
 from piecewise_adaptive.validation import prediction_error, stacked_regressor, validation_errors, validation_motion
 
@@ -116,21 +117,8 @@ LIGHT_MASSES = (6.0, 4.0, 3.0, 0.4, 0.2, 0.1, 0.05)
 
 def light_wrist_urdf() -> str:
     """The study's 7-joint arm with a light wrist, as URDF text (a rod per link, limits ±3 rad)."""
-    parts = ['<robot name="light_wrist">', '<link name="base"><inertial><mass value="5"/>'
-             '<inertia ixx="0.05" iyy="0.05" izz="0.05" ixy="0" ixz="0" iyz="0"/></inertial></link>']
-    parent, z = "base", 0.1
-    for k, (axis, length, m) in enumerate(zip(LIGHT_AXES, LIGHT_LENGTHS, LIGHT_MASSES, strict=True)):
-        rod = m * length**2 / 12.0 + 1e-4
-        parts.append(f'<link name="link{k + 1}"><inertial><origin xyz="0 0 {length / 2:.6g}"/><mass value="{m}"/>'
-                     f'<inertia ixx="{rod:.6g}" iyy="{rod:.6g}" izz="{1e-3 * m:.6g}" ixy="0" ixz="0" iyz="0"/>'
-                     '</inertial></link>')
-        parts.append(f'<joint name="joint{k + 1}" type="revolute"><parent link="{parent}"/><child link="link{k + 1}"/>'
-                     f'<origin xyz="0 0 {z:.6g}"/><axis xyz="{axis}"/>'
-                     '<limit lower="-3.0" upper="3.0" effort="150" velocity="3"/></joint>')
-        parent, z = f"link{k + 1}", length
-    parts += ['<link name="flange"/>', f'<joint name="flange_joint" type="fixed"><parent link="{parent}"/>'
-              f'<child link="flange"/><origin xyz="0 0 {z:.6g}"/></joint>', "</robot>"]
-    return "\n".join(parts)
+    return rod_arm_urdf("light_wrist", LIGHT_AXES, LIGHT_LENGTHS, LIGHT_MASSES, effort=150.0, spin=1e-3,
+                        tool="flange")
 
 
 def _light_wrist(law: ControllerKind) -> Scenario:
