@@ -28,7 +28,7 @@ import pinocchio as pin
 import piecewise_adaptive as pa
 from piecewise_adaptive.controllers.detection import Detection
 from piecewise_adaptive.reference import Fourier
-from piecewise_adaptive.simulation.sampled import _HeldTorque  # the plant of the library's own sampled loop
+from piecewise_adaptive.simulation.sampled import HeldTorque  # the plant of the library's own sampled loop
 
 RATE = 1000.0  # [Hz]
 VISIT = 2.0  # [s] per mode
@@ -101,7 +101,7 @@ def run_case(robot: pa.Robot, kind: str, learning: str | None, detect: bool, ste
     settings = pa.ControllerSettings(kind=kind, learning=learning,  # type: ignore[arg-type]
                                      detection=Detection(enabled=detect))
     ctrl = pa.make_controller(robot=robot, modes=modes, settings=settings, reference=ref)
-    plant = _HeldTorque([m.robot.copy() for m in modes], np.zeros(robot.nv), np.zeros(robot.nv))
+    plant = HeldTorque([m.robot.copy() for m in modes], np.zeros(robot.nv), np.zeros(robot.nv))
     period, h = 1.0 / RATE, 1.0 / (RATE * SUBSTEPS)
     q, v, _ = ref.evaluate(0.0)
     q, v = q.copy(), v.copy()

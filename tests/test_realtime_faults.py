@@ -10,7 +10,8 @@ from helpers import arm_urdf
 
 import piecewise_adaptive as pa
 from piecewise_adaptive import consistency
-from piecewise_adaptive.realtime import LATE, SHORTENINGS
+from piecewise_adaptive.estimate_update import SHORTENINGS
+from piecewise_adaptive.realtime import LATE
 
 T = 2.0**-10  # [s] the period: a binary fraction, so that times and their differences are exact
 

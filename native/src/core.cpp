@@ -42,7 +42,6 @@ namespace {
 
 // a body is physically consistent when J − δ|tr J|·1 is positive definite: consistency.CONSISTENCY_FLOOR (64 ε)
 constexpr double kConsistencyFloor = 64.0 * std::numeric_limits<double>::epsilon();
-constexpr int kShortenings = 20;  // halvings of an update that would leave the consistent set (realtime.SHORTENINGS)
 
 // a copy of the C++ model behind a Python pinocchio.Model (Pinocchio's own boost.python binding)
 Model model_of(nb::handle handle) {
@@ -248,9 +247,9 @@ class Law {
   // One step of the realtime loop in a told mode, no switch: torque, clip, Euler update of the slot. ``h`` [s]: the
   // time since the last fresh sample (v_prev, q_prev), the finite difference's; ``h_euler`` [s]: the update's step
   // (RealtimeController: h capped at LATE typical periods). A sample whose q and v equal the last fresh one exactly
-  // is repeated (stale): it only controls. An update that would leave the consistent set is retried with half the
-  // step, at most kShortenings times (RealtimeController.SHORTENINGS). Returns -1 on any failure (nothing written
-  // that the caller keeps), else saturated | adapted << 1 | repeated << 2 | shortened << 3.
+  // is repeated (stale): it only controls. Returns -1 on any failure (nothing written that the caller keeps: an
+  // update that would leave the consistent set is Python's to shorten or refuse), else saturated | adapted << 1 |
+  // repeated << 2.
   int step(int mode, int slot, double h, double h_euler, CVecRef q, CVecRef v, bool measured, CVecRef a_meas,
            CVecRef v_prev, CVecRef q_prev, CVecRef qd, CVecRef vd, CVecRef ad, CVecRef z, CVecRef ref, CVecRef limit,
            bool limited, bool may_adapt, VecRef tau, VecRef z_out) {
@@ -274,15 +273,9 @@ class Law {
       accel_ = (v - v_prev) / h;
     }
     if (!rate(mode, slot, q, v, accel_, qd, vd, ad, z, ref, true, key_, dz_)) return -1;
-    if (!finite(dz_)) return -1;
-    double step = h_euler;
-    for (int k = 0;; ++k) {
-      z_out = z + step * dz_;
-      if (post_step(z_out)) break;
-      if (k == kShortenings) return -1;
-      step *= 0.5;
-    }
-    return (saturated ? 1 : 0) | 2 | (step < h_euler ? 8 : 0);
+    z_out = z + h_euler * dz_;
+    if (!post_step(z_out)) return -1;
+    return (saturated ? 1 : 0) | 2;
   }
 
   // ẋ = (q̇, q̈, ż) of the continuous closed loop: the law's torque on the plant ``plant_mode`` of ``plant``, q̈ (plus
@@ -309,10 +302,10 @@ class Law {
   // measurement (prev_q, prev_v), the loop's state (z, v_prev, q_prev, tau_prev) and the bank's row, and logs the
   // samples with k % log_every == 0 from log row ``row``. Returns (samples done, clipped samples since the last
   // log row, the last sample clipped, steps skipped, rows logged, periods, status, samples repeated, samples late,
-  // samples clipped, the time of the last fresh sample, updates shortened): status 0 all done, 1 the step of the next sample failed
+  // samples clipped, the time of the last fresh sample): status 0 all done, 1 the step of the next sample failed
   // (nothing of it done: the caller redoes it in Python, which raises), 2 a joint went faster than ``max_speed`` in
   // the last sample done. ``late`` [periods] and ``t_fresh`` [s] as RealtimeController's LATE and _t_fresh.
-  using Samples = std::tuple<long, long, bool, long, long, std::vector<double>, int, long, long, long, double, long>;
+  using Samples = std::tuple<long, long, bool, long, long, std::vector<double>, int, long, long, long, double>;
   Samples sampled(
       long k0, long k1, double period, int mode, int slot, Plant& plant, int plant_mode, int log_mode, int log_used,
       int substeps, CRowRef qd, CRowRef vd, CRowRef ad, CRowRef noise_q, CRowRef noise_v, CRowRef noise_a,
@@ -323,14 +316,14 @@ class Law {
       IndexRef log_saturations, RowRef log_theta) {
     const long count = k1 - k0;
     const bool noisy_q = noise_q.rows() > 0, noisy_v = noise_v.rows() > 0;
-    long done = 0, skipped = 0, logged = 0, repeated = 0, lates = 0, clipped_all = 0, shortened = 0;
+    long done = 0, skipped = 0, logged = 0, repeated = 0, lates = 0, clipped_all = 0;
     bool saturated = false;
     if (count <= 0 || qd.rows() < count || vd.rows() < count || ad.rows() < count || (noisy_q && noise_q.rows() < count) ||
         (noisy_v && noise_v.rows() < count) || (accel == 1 && noise_a.rows() < count) || q.size() != n_ ||
         v.size() != n_ || a_plant.size() != n_ || prev_q.size() != n_ || prev_v.size() != n_ || z.size() != p_ ||
         bank.cols() != p_ || slot >= bank.rows() || log_theta.cols() != bank.size() ||
         row + (k1 - 1) / log_every - (k0 - 1) / log_every > log_t.size())
-      return {0, clipped, false, 0, 0, periods, 1, 0, 0, 0, t_fresh, 0};
+      return {0, clipped, false, 0, 0, periods, 1, 0, 0, 0, t_fresh};
     Vec mq(n_), mv(n_), uq(n_), uv(n_), tau(n_), z_out(p_), a_meas(n_), sorted;
     for (; done < count; ++done) {
       const long k = k0 + done;
@@ -361,7 +354,7 @@ class Law {
                             accel != 2 ? CVecRef(a_meas) : CVecRef(uv), v_prev, q_prev, qd.row(done).transpose(),
                             vd.row(done).transpose(), ad.row(done).transpose(), z, ref, limit, limited,
                             h_fresh <= gap, tau, z_out);
-      if (code < 0) return {done, clipped, saturated, skipped, logged, periods, 1, repeated, lates, clipped_all, t_fresh, shortened};
+      if (code < 0) return {done, clipped, saturated, skipped, logged, periods, 1, repeated, lates, clipped_all, t_fresh};
       // commit, as RealtimeController does
       if (code & 2) {
         z = z_out;
@@ -373,7 +366,6 @@ class Law {
       if (!saturated && !stale && h_fresh <= gap && h_fresh > longest) ++lates;
       repeated += stale && !saturated ? 1 : 0;  // (a clipped sample is counted as clipped)
       clipped_all += saturated ? 1 : 0;
-      shortened += (code & 8) ? 1 : 0;
       periods.push_back(h);
       if (periods.size() > 9) periods.erase(periods.begin());
       if (!stale) {
@@ -405,9 +397,9 @@ class Law {
       plant.rk4(plant_mode, q, v, tau, (t_end - t) / steps, steps);
       if (accel != 2) a_plant = plant.aba(plant_mode, q, v, tau);
       if (!(v.cwiseAbs().maxCoeff() <= max_speed))
-        return {done + 1, clipped, saturated, skipped, logged, periods, 2, repeated, lates, clipped_all, t_fresh, shortened};
+        return {done + 1, clipped, saturated, skipped, logged, periods, 2, repeated, lates, clipped_all, t_fresh};
     }
-    return {done, clipped, saturated, skipped, logged, periods, 0, repeated, lates, clipped_all, t_fresh, shortened};
+    return {done, clipped, saturated, skipped, logged, periods, 0, repeated, lates, clipped_all, t_fresh};
   }
 
  private:

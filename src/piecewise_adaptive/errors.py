@@ -129,6 +129,11 @@ class EstimateConsistencyError(PiecewiseAdaptiveError):
     """An update would make an estimate physically inconsistent (raised by a law; the simulator adds t and mode)."""
 
 
+class EstimateBoundError(EstimateConsistencyError):
+    """An estimate left the consistent set with a mass held at its bound: the bound leaves the true mass out (a
+    shorter step does not help; the message names the bound to widen)."""
+
+
 class EstimateInertiaError(PiecewiseAdaptiveError):
     """D̂(θ̂, q) cannot be factorised (raised by a law; the simulator adds t and mode)."""
 

@@ -48,7 +48,7 @@ class LawKernel(Protocol):
 
     def post_step(self, z: FloatArray, /) -> bool: ...
 
-    def sampled(self, *args: object) -> tuple[int, int, bool, int, int, list[float], int, int, int, int, float, int]:
+    def sampled(self, *args: object) -> tuple[int, int, bool, int, int, list[float], int, int, int, int, float]:
         """A run of samples of the sampled loop (see native/src/core.cpp, Law::sampled)."""
         ...
 

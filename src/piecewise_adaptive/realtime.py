@@ -1,24 +1,17 @@
 """The controller as a robot's loop runs it: ``tau = ctrl.step(t, q, q̇, mode)`` at the control period.
 
-The estimate is updated by a discrete-time rule (explicit Euler over the time since the last step)
-of the same law as the continuous-time simulation; q̈, where the law reads it, is the caller's
-``a_meas`` or a backward difference of the velocities. Composite and concurrent learning and detection read the
-torque the robot measured (``tau_meas``, taken linear between two measured steps) where the caller gives it, and
-otherwise the torque commanded at the previous step, held. A step is all or nothing: every input is
-checked before anything changes, and a failure inside the step (an estimate leaving the consistent
-set, D̂ singular, a non-finite torque or estimate) raises our error and leaves the bank, the active
-estimate, the previous velocity and the clock exactly as they were. The state is of fixed size.
-With the compiled core (``piecewise_adaptive.native``) a step in the mode of the previous one is one call into
-C++; anything else (a switch, the first step, detection, learning, a failure to raise with its message) takes the
-Python path, which the compiled one reproduces. A health monitor (``simulation.health``) watches every regular
-step: it warns once per kind of failure, or with ``on_failure = "stop"`` refuses the step (HealthError, nothing
-changed) that ends a failing window; on the first window it also checks that the period resolves the law.
+The estimate is updated by a discrete-time rule (explicit Euler, ``estimate_update``) of the same law as the
+continuous-time simulation; q̈, where the law reads it, is the caller's ``a_meas`` or a backward difference of the
+velocities. Learning and detection read the measured torque (``tau_meas``) where given, else the commands held. A
+step is all or nothing: every input is checked before anything changes, and a failure inside it raises our error
+and leaves the bank, the estimate, the previous velocity and the clock as they were. The state is of fixed size.
+With the compiled core (``native``) a step in the previous step's mode is one call into C++; anything else takes
+the Python path, which the compiled one reproduces. A health monitor (``simulation.health``) watches every step.
 
-What a step does with a faulty sample is a policy (the README's real-loop section has its table): a sample whose q
-and q̇ are exactly those of the last fresh one is stale and only controls (it is not read as zero acceleration); the
-next fresh sample takes its backward difference over the time since the last fresh one; an update's Euler step is
-at most ``LATE`` typical periods (a late sample adapts, over that much); more than ``max_gap`` typical periods, or a
-torque clipped, and the step only controls. ``visits()`` counts each kind, per stay in a mode.
+What a step does with a faulty sample is a policy (the README's "Faulty samples" table): a sample repeating the
+last fresh q and q̇ exactly only controls (not read as zero acceleration); an update's Euler step is at most
+``LATE`` typical periods; beyond ``max_gap`` periods, or with a torque clipped, a step only controls.
+``visits()`` counts each kind, per stay in a mode.
 """
 
 from __future__ import annotations
@@ -30,7 +23,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
-from piecewise_adaptive import _checks, native
+from piecewise_adaptive import _checks, estimate_update, native
 from piecewise_adaptive._typing import MEASURED_TORQUES, FloatArray, MeasuredTorque
 from piecewise_adaptive.controllers.bank_law import BankLaw
 from piecewise_adaptive.controllers.base import Controller, LoopState
@@ -45,8 +38,6 @@ if TYPE_CHECKING:
     from piecewise_adaptive.simulation.health import HealthMonitor
     from piecewise_adaptive.simulation.settings import HealthSettings
 
-#: halvings of an update that would leave the consistent set before the step is refused (2^-20 of it at the least)
-SHORTENINGS = 20
 #: [typical periods] the longest Euler step of an update: within Euler's stability region (|λ|h < 2) wherever the
 #: health monitor's period check (|λ| T ≤ 1) passes; a later sample adapts over this much, not over its whole gap
 LATE = 1.5
@@ -119,7 +110,10 @@ class RealtimeController:
         self.set_health(health)
         from piecewise_adaptive.simulation import torque_budget  # noqa: PLC0415 (simulation imports this module)
 
-        torque_budget.check_loop(self)  # a limit below the gravity of the reference's poses: named now
+        if self.health.enabled:  # a limit below the gravity of the reference's poses: named now
+            self.health.before_run(torque_budget.of_loop(self._robot if self._robot is not None and
+                                                         self._robot.nv == self.n else None, self.reference,
+                                                         self.bank, self.limit, len(mode_names), self.health.units), 4)
 
     def set_health(self, settings: HealthSettings | None = None) -> None:
         """A new health monitor, with ``settings`` (None: the current ones, or the defaults): its windows, counts
@@ -355,7 +349,8 @@ class RealtimeController:
             z_new, shortened = z, False
             if self._t is not None and law.n_state and not saturated and not repeated and fresh <= self._gap:
                 state.a = a_ if a_ is not None else (v_ - self._v_prev) / fresh
-                z_new, shortened = _update(law, z, law.state_derivative(state, z), min(fresh, self._longest))
+                z_new, shortened = estimate_update.update(law, z, law.state_derivative(state, z),
+                                                          min(fresh, self._longest))
             events = self.health.step(t, t - self._t, q_, desired[0], saturated, tau, z_new if law.n_state else None,
                                       index) if self._t is not None and fresh <= self._gap else ()
             if events:  # warned before the commit: a warning made an error (-W error) refuses the step whole
@@ -397,24 +392,3 @@ def _rate_at(law: Controller, robot: object, mode: int, q: FloatArray) -> tuple[
     from piecewise_adaptive.simulation.step_check import rate_at  # noqa: PLC0415 (simulation imports this module)
 
     return rate_at(law, mode, robot, q)  # type: ignore[arg-type]
-
-
-def _update(law: Controller, z: FloatArray, dz: FloatArray, h: float) -> tuple[FloatArray, bool]:
-    """z + h·ż with the law's bounds enforced, h halved (at most SHORTENINGS times) while the estimate would leave
-    the consistent set; (the new state, whether h was shortened). EstimateConsistencyError if it still does."""
-    if not finite(dz):
-        raise EstimateConsistencyError("the estimate's rate became non-finite within one step")
-    step = h
-    for _ in range(SHORTENINGS):
-        z_new: FloatArray = z + step * dz
-        try:
-            law.post_step(z_new)
-            break
-        except EstimateConsistencyError:
-            step *= 0.5
-    else:  # the last try: raises if the estimate still leaves the set
-        z_new = z + step * dz
-        law.post_step(z_new)
-    if not finite(z_new):
-        raise EstimateConsistencyError("the estimate became non-finite within one step")
-    return z_new, step < h

@@ -12,7 +12,7 @@ import numpy as np
 
 from piecewise_adaptive import consistency
 from piecewise_adaptive._typing import FloatArray, IntArray
-from piecewise_adaptive.errors import ConfigError, EstimateConsistencyError
+from piecewise_adaptive.errors import ConfigError, EstimateBoundError
 from piecewise_adaptive.robot import Robot
 
 _BODY = np.arange(10)  # a body's parameters from its mass on: m, m c (3), I (6)
@@ -74,7 +74,7 @@ class Bounds:
                 z[index[out]] = target[out]  # exactly on the bound
 
     def blame(self, z: FloatArray) -> None:
-        """EstimateConsistencyError naming a body that left the consistent set while its mass sat on its bound: its
+        """EstimateBoundError naming a body that left the consistent set while its mass sat on its bound: its
         other parameters took up what the mass could not, the sign of a bound that leaves the true mass out."""
         if not self.masses.size:
             return
@@ -84,7 +84,7 @@ class Bounds:
         lowest = consistency.smallest_eigenvalues(z[self._inertial])
         for k in np.flatnonzero(held & (lowest[index // 10] <= 0.0)):
             name = self.names[int(index[k])]
-            raise EstimateConsistencyError(
+            raise EstimateBoundError(
                 f"body {name.split('.')[0]!r} left the physically consistent set with its mass held at its bound "
                 f"({float(mass[k]):g} kg): its first moment and inertia took up what the mass could not, which is "
                 f"what a bound that leaves out the true mass does. Widen bounds[{name!r}] "

@@ -27,7 +27,6 @@ import numpy as np
 from piecewise_adaptive._typing import FloatArray, IntArray
 from piecewise_adaptive.errors import HealthError, HealthWarning
 from piecewise_adaptive.result import HealthEvent
-from piecewise_adaptive.simulation import torque_budget
 from piecewise_adaptive.simulation.settings import HealthSettings
 
 if TYPE_CHECKING:
@@ -182,7 +181,9 @@ class HealthMonitor:
         if len(self.events) < MAX_EVENTS:
             self.events.append(event)
         self._warned.add(event.kind)
-        torque_budget.report(event, self.settings, stacklevel + 1)
+        if self.settings.on_failure == "stop":
+            raise HealthError(event.t, event.mode, event.kind, event.joint, event.value, event.message)
+        warnings.warn(HealthWarning(event.message), stacklevel=stacklevel)
 
     def warn(self, events: Sequence[HealthEvent], stacklevel: int = 3) -> None:
         """HealthWarning for each of ``events`` (what ``step`` returned)."""

@@ -195,8 +195,7 @@ def _compiled(
     law = loop.law
     bank = law.bank.estimates  # type: ignore[attr-defined]
     accel = 2 if settings.acceleration == "finite_difference" else (0 if draws[2] is None else 1)
-    (done, clipped, saturated, skipped, logged, periods, status, repeated, late, clipped_all, t_fresh,
-     shortened) = kernel.sampled(
+    done, clipped, saturated, skipped, logged, periods, status, repeated, late, clipped_all, t_fresh = kernel.sampled(
         k, end, period, loop._mode, law._slot, held._kernel, mode, mode, loop._mode, substeps,  # type: ignore[attr-defined]
         qd, vd, ad, *(none if d is None else d for d in draws), accel, bool(settings.delay),
         settings.max_speed, loop.limit, loop._limited, loop.max_gap, LATE, loop._t_fresh, loop._periods, clipped, q, v,
@@ -211,7 +210,7 @@ def _compiled(
         loop._t, loop._t_fresh = (k + done - 1) * period, t_fresh
         loop.saturated = saturated
         loop.skipped += skipped
-        loop.visit_log.steps(loop._t, done, repeated, late, skipped, clipped_all, shortened)
+        loop.visit_log.steps(loop._t, done, repeated, late, skipped, clipped_all)
         previous = (prev_q, prev_v) if settings.delay else None  # not read without a delay
     return done, status, clipped, a_plant, previous
 
@@ -334,3 +333,8 @@ class _HeldTorque:
         a4 = accel(mode, q + h * v3, v4, tau)
         sixth = h / 6.0
         return q + sixth * (v + 2.0 * (v2 + v3) + v4), v + sixth * (a1 + 2.0 * (a2 + a3) + a4)
+
+
+#: the sampled loop's plant (the torque held over a period), for the studies and benchmarks that drive a loop of
+#: their own on it
+HeldTorque = _HeldTorque

@@ -4,25 +4,25 @@ Holding a pose takes at least its gravity torque g(q) = τ(q, 0, 0); where a joi
 sample there is clipped whatever the law does. Where the reference's poses and each mode's model are known (a
 simulated run: its schedule says which mode holds at each pose; a loop with a reference: every declared mode's
 estimate, the limit named only when it is below the lightest mode's need), the worst such joint is named before
-the first step, as the health monitor's kind "gravity": warned of, or with ``on_failure = "stop"`` raised.
+the first step, as the health monitor's kind "gravity" (``HealthMonitor.before_run``: warned of, or with
+``on_failure = "stop"`` raised).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import warnings
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from piecewise_adaptive._typing import FloatArray
-from piecewise_adaptive.errors import HealthError, HealthWarning
 from piecewise_adaptive.result import HealthEvent
-from piecewise_adaptive.simulation.settings import HealthSettings
 
 if TYPE_CHECKING:
-    from piecewise_adaptive.realtime import RealtimeController
+    from piecewise_adaptive.estimators import ModeBank
+    from piecewise_adaptive.reference import Reference
+    from piecewise_adaptive.robot import Robot
 
 #: the mode named where the need is the least over every declared mode's estimate
 EVERY = "every mode"
@@ -76,15 +76,6 @@ def shortfall(stretches: Sequence[Stretch], poses: Callable[[FloatArray], FloatA
     return HealthEvent("gravity", t0, mode, joints[j], g0, float(limit[j]), message, t0, t0)
 
 
-def report(event: HealthEvent | None, settings: HealthSettings, stacklevel: int = 3) -> None:
-    """Before the run: nothing (no event, or the monitor off), a HealthWarning, or HealthError (``"stop"``)."""
-    if event is None or not settings.enabled:
-        return
-    if settings.on_failure == "stop":
-        raise HealthError(event.t, event.mode, event.kind, event.joint, event.value, event.message)
-    warnings.warn(HealthWarning(event.message), stacklevel=stacklevel)
-
-
 def gravity_of(robot: object) -> GravityOf:
     """The gravity torques [N·m] of rows of q on a ``Robot`` (its inverse dynamics at rest)."""
     def gravity(q: FloatArray) -> FloatArray:
@@ -131,13 +122,12 @@ def of_reference(robot: object, reference: object, thetas: FloatArray, limit: Fl
                      joints, units)
 
 
-def check_loop(loop: RealtimeController) -> None:
-    """Before a loop's first step: a torque limit below the gravity torque every declared mode's estimate needs at
-    one of its reference's poses is named, warned of or raised as its health monitor says."""
-    robot, bank = getattr(loop, "_robot", None), loop.bank
-    if (not np.isfinite(loop.limit).any() or robot is None or robot.nv != loop.n or loop.reference is None
-            or bank is None or not loop.health.enabled or bank.estimates.shape[1] != robot.n_parameters):
-        return
-    thetas = bank.estimates[np.asarray(bank.slot_of_mode)[: len(loop.mode_names)]]
-    loop.health.before_run(of_reference(robot, loop.reference, thetas, loop.limit, robot.joint_names,
-                                        loop.health.units), 5)
+def of_loop(robot: Robot | None, reference: Reference | None, bank: ModeBank | None, limit: FloatArray,
+            modes: int, units: Sequence[str]) -> HealthEvent | None:
+    """``shortfall`` of a loop before its first step (``RealtimeController``): on its reference's poses, the least
+    any of its ``modes`` declared modes' estimates needs; None without a limit, a reference or a bank on its arm."""
+    if (not np.isfinite(limit).any() or robot is None or reference is None or bank is None
+            or bank.estimates.shape[1] != robot.n_parameters):
+        return None
+    thetas = bank.estimates[np.asarray(bank.slot_of_mode)[:modes]]
+    return of_reference(robot, reference, thetas, limit, robot.joint_names, units)

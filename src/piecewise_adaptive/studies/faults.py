@@ -33,7 +33,7 @@ from piecewise_adaptive.realtime import RealtimeController
 from piecewise_adaptive.reference import Fourier, Reference
 from piecewise_adaptive.robot import Robot
 from piecewise_adaptive.scenario import load_scenario, make_controller
-from piecewise_adaptive.simulation.sampled import _HeldTorque
+from piecewise_adaptive.simulation.sampled import HeldTorque
 from piecewise_adaptive.studies import _report
 from piecewise_adaptive.studies._arms import rod_arm_urdf
 
@@ -136,7 +136,7 @@ def run_one(arm: str, plant: str, law: ControllerKind, fault: str, visits: int =
     bad_joint = faults.integers(0, n, ticks)
     step = 2.0 * np.pi / 2**17
     mujoco = _mujoco_plant(robot, modes, period) if plant == "mujoco" else None
-    ours = _HeldTorque([m.robot.copy() for m in modes], np.zeros(n), np.zeros(n)) if mujoco is None else None
+    ours = HeldTorque([m.robot.copy() for m in modes], np.zeros(n), np.zeros(n)) if mujoco is None else None
     q, v = qd[0].copy(), vd[0].copy()
     if mujoco is not None:
         mujoco.reset(q, v)
