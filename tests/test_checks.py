@@ -106,3 +106,13 @@ def test_a_masked_array_without_masked_entries_and_exact_fractions_are_numbers()
 
     assert _checks.array(np.ma.masked_array([1.0, 2.0], mask=False), "x").tolist() == [1.0, 2.0]
     assert _checks.array([Fraction(1, 4), 2], "x").tolist() == [0.25, 2.0]
+
+
+def test_limits_are_one_number_or_one_per_joint_positive_and_inf_is_none() -> None:
+    np.testing.assert_array_equal(_checks.limits(None, 2, "limit"), [np.inf, np.inf])
+    np.testing.assert_array_equal(_checks.limits(3, 2, "limit"), [3.0, 3.0])
+    np.testing.assert_array_equal(_checks.limits([1.0, np.inf], 2, "limit"), [1.0, np.inf])
+    for bad, error in ((0.0, pa.ConfigError), ([1.0, -2.0], pa.ConfigError), ([np.nan, 1.0], pa.ConfigError),
+                       ([1.0, 2.0, 3.0], pa.ShapeError), ("x", pa.ConfigError)):
+        with pytest.raises(error, match="limit"):
+            _checks.limits(bad, 2, "limit")  # type: ignore[arg-type]

@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike
 
 from piecewise_adaptive import _checks
 from piecewise_adaptive._typing import FloatArray
-from piecewise_adaptive.errors import ConfigError, ShapeError
+from piecewise_adaptive.errors import ConfigError
 from piecewise_adaptive.robot import Robot
 
 #: the speed bound is this multiple of a joint's velocity limit: a rated limit, which a joint falling under a weak
@@ -59,15 +59,7 @@ class InputBounds:
         limit = np.asarray(robot.model.velocityLimit, dtype=float)
         default = np.where(np.isfinite(limit) & (limit > 0.0), DEFAULT_SPEED_FACTOR * limit,
                            np.where(slides, DEFAULT_SPEED[1], DEFAULT_SPEED[0]))
-        what = "max_speed [rad/s or m/s]"
-        given = default if speed is None else _checks.real(speed, what, f"a number or {n} numbers")
-        if given.ndim == 0:
-            given = np.full(n, float(given))
-        if given.shape != (n,):
-            raise ShapeError(what, given.shape, (n,))
-        if not np.all(given > 0.0):
-            raise ConfigError(what, given.tolist(), "numbers > 0 (inf: no bound)")
-        bound = given.astype(float)
+        bound = default if speed is None else _checks.limits(speed, n, "max_speed [rad/s or m/s]")
         lo = np.asarray(robot.model.lowerPositionLimit, dtype=float)
         hi = np.asarray(robot.model.upperPositionLimit, dtype=float)
         closed = np.isfinite(lo) & np.isfinite(hi)
