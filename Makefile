@@ -29,7 +29,7 @@ browser: $(STAMP)
 
 # the API reference from the docstrings, warnings as errors: docs/_build/html/index.html
 docs: $(STAMP)
-	$(BIN)/sphinx-build -W --keep-going -b html docs/api docs/_build/html
+	$(BIN)/sphinx-build -W --keep-going -b html docs/site docs/_build/html
 
 # then the numerically sensitive tests (marker `numerics`) again under OpenBLAS's Sandybridge kernel (AVX, no FMA:
 # every x86-64 CPU of the last decade runs it, and its sums differ from the Haswell/SkylakeX kernels a machine picks

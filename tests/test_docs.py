@@ -39,7 +39,7 @@ def built(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("docs")
     build = subprocess.run(  # noqa: S603 (our own docs, with this interpreter's Sphinx)
         [sys.executable, "-m", "sphinx", "-W", "--keep-going", "-q", "-b", "html",
-         "-d", str(out / "doctrees"), str(ROOT / "docs" / "api"), str(out / "html")],
+         "-d", str(out / "doctrees"), str(ROOT / "docs" / "site"), str(out / "html")],
         capture_output=True, text=True, timeout=300, check=False,
     )
     assert build.returncode == 0, f"sphinx-build failed:\n{build.stdout}\n{build.stderr}"

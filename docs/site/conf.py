@@ -1,4 +1,4 @@
-"""Sphinx configuration of the API reference: ``make docs`` builds it into docs/_build/html."""
+"""Sphinx configuration of the documentation site: ``make docs`` builds it into docs/_build/html."""
 
 from __future__ import annotations
 
@@ -17,12 +17,12 @@ copyright = "2026, the piecewise_adaptive developers"
 release = importlib.metadata.version("piecewise_adaptive")
 version = release
 
-extensions = ["myst_parser", "sphinx.ext.autodoc", "sphinx.ext.mathjax"]
+extensions = ["myst_parser", "sphinx.ext.autodoc", "sphinx.ext.mathjax", "sphinx_gallery.gen_gallery"]
 source_suffix = {".md": "markdown"}
-exclude_patterns = ["_build"]
+exclude_patterns = ["_build", "auto_examples/*.ipynb", "auto_examples/*.py"]
 myst_heading_anchors = 3
 # {{ release }} in a page is the installed version (MyST substitutes nothing without this)
-myst_enable_extensions = ["substitution"]
+myst_enable_extensions = ["substitution", "dollarmath", "amsmath", "colon_fence"]
 myst_substitutions = {"release": release}
 smartquotes = False  # the docstrings are full of code: keep their quotes and "..." as written
 
@@ -34,11 +34,32 @@ autodoc_type_aliases = {"ArrayLike": "ArrayLike", "FloatArray": "FloatArray"}
 sphinx.util.inspect.TypeAliasForwardRef.__repr__ = lambda self: self.name  # type: ignore[method-assign]
 autodoc_default_options = {"members": True, "show-inheritance": True}
 
-html_theme = "alabaster"
-html_title = f"piecewise_adaptive {release}"
+# furo: maintained, light and dark, a sidebar that holds the four kinds of pages and a page's own contents
+html_theme = "furo"
+html_title = "piecewise_adaptive"
+html_static_path = ["_static"]
+html_css_files = ["site.css"]
+pygments_style = "friendly"
+pygments_dark_style = "monokai"
+
+# The gallery: every examples/*.py whose name does not start with "_" is run at build time, its figures kept;
+# an example that raises fails the build. Outputs are cached by checksum in auto_examples/.
+sphinx_gallery_conf = {
+    "examples_dirs": "../../examples",
+    "gallery_dirs": "auto_examples",
+    "filename_pattern": r"/[^_][^/]*\.py$",
+    "ignore_pattern": r"/_|readme_pictures\.py$",
+    "abort_on_example_error": True,
+    "only_warn_on_example_error": False,
+    "download_all_examples": False,
+    "matplotlib_animations": False,
+    "remove_config_comments": True,
+    "show_memory": False,
+    "within_subsection_order": "FileNameSortKey",
+}
 
 # The page whose body is generated from ``piecewise_adaptive.__all__`` at every build.
-REFERENCE_DOC = "reference"
+REFERENCE_DOC = "reference/api"
 PLACEHOLDER = "<!-- generated from piecewise_adaptive.__all__ by conf.py -->"
 
 
