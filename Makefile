@@ -21,11 +21,11 @@ lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/mypy
 
-# the browser tests drive a headless Chromium or Chrome (software WebGL), found by piecewise_adaptive.viz_browser;
+# the browser tests drive a headless Chromium or Chrome (software WebGL), found by piecewise_adaptive.viz.browser;
 # where none is found it installs one if it can (apt as root on Debian, as CI runs; else Playwright's own
 # build, which needs the network), and otherwise says in one line that those tests are skipped. Never fails.
 browser: $(STAMP)
-	$(BIN)/python -m piecewise_adaptive.viz_browser --install
+	$(BIN)/python -m piecewise_adaptive.viz.browser --install
 
 # the API reference from the docstrings, warnings as errors: docs/_build/html/index.html
 docs: $(STAMP)
@@ -86,8 +86,8 @@ bench: $(STAMP)
 # against the fast tests of its module that reach its function. Verdicts are cached in mutants/: a second run redoes
 # the survivors and the mutants without one (delete mutants/ to start over). Then docs/mutation.md from the
 # verdicts and tests/mutation_notes.toml.
-MUTATE_MODULES ?= parameters lyapunov consistency simulation.integrators controllers estimators realtime \
-	simulation.sampled simulation.continuous urdf robot
+MUTATE_MODULES ?= model.parameters model.consistency simulation.integrators controllers estimators loop.realtime \
+	simulation.sampled simulation.continuous model.urdf model.robot
 mutate: $(STAMP)
 	$(BIN)/python tests/mutation_run.py run $(MUTATE_MODULES)
 	$(BIN)/python tests/mutation_run.py report docs/mutation.md $(MUTATE_MODULES)

@@ -18,7 +18,7 @@ os.environ.setdefault("PIECEWISE_ADAPTIVE_CORE", "python")  # the wrapped step m
 
 import numpy as np
 
-from piecewise_adaptive import realtime
+from piecewise_adaptive.loop import realtime
 from piecewise_adaptive.studies import detection
 
 DELAYS = (0.0, 1e-3, 2e-3, 5e-3)  # [s]

@@ -20,7 +20,8 @@ import numpy as np
 import pinocchio as pin
 
 import piecewise_adaptive as pa
-from piecewise_adaptive import _examples, native
+from piecewise_adaptive import native
+from piecewise_adaptive.model import bundled
 from piecewise_adaptive.reference import Fourier
 
 FLOORS = {"continuous": 25.0, "sampled": 25.0, "step": 10.0, "modes": 1.10}
@@ -138,8 +139,8 @@ def _many_modes(scenario: pa.Scenario, count: int) -> pa.Scenario:
 
 
 def _dof_arms() -> dict[str, pa.Robot]:
-    baxter = _examples.robots_dir() / "baxter_description" / "urdf" / "baxter.urdf"
-    share = str(_examples.robots_dir().parent.parent)
+    baxter = bundled.robots_dir() / "baxter_description" / "urdf" / "baxter.urdf"
+    share = str(bundled.robots_dir().parent.parent)
     arms = {name: pa.Robot.from_example(name) for name in ("two_link", "ur5", "xarm7", "panda")}
     # Baxter's right fingers mimic the left ones: they are locked (a mimic joint is not controlled)
     mimics = {"l_gripper_r_finger_joint": 0.0, "r_gripper_r_finger_joint": 0.0}

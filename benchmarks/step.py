@@ -13,9 +13,9 @@ import numpy as np
 import pinocchio as pin
 
 import piecewise_adaptive as pa
-from piecewise_adaptive.consistency import natural_direction
 from piecewise_adaptive.controllers.computed_torque import AdaptiveComputedTorque
-from piecewise_adaptive.parameters import set_model_parameters
+from piecewise_adaptive.model.consistency import natural_direction
+from piecewise_adaptive.model.parameters import set_model_parameters
 
 REPEAT, NUMBER = 15, 2000
 

@@ -1,5 +1,5 @@
 """The README's pictures, made by the project's own commands: the UR5 cycle's figure, the thesis's Case I
-comparison and a screenshot of the UR5 page in a headless browser (``piecewise_adaptive.viz_browser``).
+comparison and a screenshot of the UR5 page in a headless browser (``piecewise_adaptive.viz.browser``).
 
 Run ``python examples/readme_pictures.py [--out docs/pictures] [--duration S]`` (about a minute);
 each PNG is written with an adaptive 256-colour palette to stay well under 150 kB.
@@ -12,8 +12,9 @@ from pathlib import Path
 from PIL import Image
 
 import piecewise_adaptive as pa
-from piecewise_adaptive import viz, viz_browser
+from piecewise_adaptive import viz
 from piecewise_adaptive.plotting import plot_error_comparison, plot_result
+from piecewise_adaptive.viz import browser as viz_browser
 
 
 def small(png: Path) -> None:

@@ -1,4 +1,4 @@
-"""The browser the tests drive, from the package's one lookup (``piecewise_adaptive.viz_browser``)."""
+"""The browser the tests drive, from the package's one lookup (``piecewise_adaptive.viz.browser``)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from piecewise_adaptive.viz_browser import ARGS, HOW, find
+from piecewise_adaptive.viz.browser import ARGS, HOW, find
 
 __all__ = ["ARGS", "require"]
 

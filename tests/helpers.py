@@ -232,15 +232,17 @@ def record_figures(monkeypatch: object) -> list[tuple[object, Path]]:
     example run in this process), with its path, so that a test can read the data on its axes; the files
     are still written."""
     from piecewise_adaptive import plotting  # noqa: PLC0415
+    from piecewise_adaptive.plotting import figures  # noqa: PLC0415
 
     saved: list[tuple[object, Path]] = []
-    original = plotting.save
+    original = figures.save
 
     def save(fig: object, path: object, *args: object, **kwargs: object) -> None:
         saved.append((fig, Path(str(path))))
         original(fig, path, *args, **kwargs)  # type: ignore[arg-type]
 
-    monkeypatch.setattr(plotting, "save", save)  # type: ignore[attr-defined]
+    monkeypatch.setattr(figures, "save", save)  # type: ignore[attr-defined]  (what the figures call)
+    monkeypatch.setattr(plotting, "save", save)  # type: ignore[attr-defined]  (what callers of pa.plotting call)
     return saved
 
 
@@ -252,7 +254,7 @@ def bodies_with_spectra(rng: np.random.Generator, spectra: list[list[float]]) ->
         basis, _ = np.linalg.qr(rng.normal(size=(4, 4)))
         js.append(basis @ np.diag(spectrum) @ basis.T)
     j = np.array(js)
-    return (0.5 * (j + j.transpose(0, 2, 1))).reshape(-1, 16) @ pa.consistency._E_PINV_T
+    return (0.5 * (j + j.transpose(0, 2, 1))).reshape(-1, 16) @ pa.model.consistency._E_PINV_T
 
 
 def refuse_import(monkeypatch: Any, module: str) -> None:

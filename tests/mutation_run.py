@@ -33,24 +33,26 @@ NOTES = ROOT / "tests" / "mutation_notes.toml"
 MUTMUT = Path(sys.executable).with_name("mutmut")
 #: the fast tests that a module's mutants run against (mutmut then picks, per mutated function, those that reach it)
 TESTS = {
-    "parameters": ["tests/test_parameters.py", "tests/test_robot.py"],
-    "lyapunov": ["tests/test_lyapunov.py", "tests/simulation/test_continuous.py"],
-    "consistency": ["tests/test_consistency.py", "tests/controllers/test_bank_law.py"],
+    "model.parameters": ["tests/model/test_parameters.py", "tests/model/test_robot.py"],
+    "model.consistency": ["tests/model/test_consistency.py", "tests/controllers/test_bank_law.py"],
     "simulation.integrators": ["tests/simulation/test_integrators.py", "tests/simulation/test_continuous.py"],
-    "controllers": ["tests/controllers/", "tests/simulation/test_continuous.py", "tests/test_realtime.py",
+    "controllers": ["tests/controllers/", "tests/simulation/test_continuous.py", "tests/loop/test_realtime.py",
                     "tests/test_scenario.py", "tests/test_bad_inputs.py", "tests/test_bank_files.py",
                     "tests/test_native.py", "tests/simulation/test_mode_map.py",
                     "tests/studies/test_detection_slots.py"],
-    "estimators": ["tests/test_estimators.py", "tests/test_bank_files.py", "tests/test_realtime.py"],
-    "realtime": ["tests/test_realtime.py", "tests/simulation/test_sampled.py", "tests/controllers/test_detection.py",
-                 "tests/simulation/test_mode_map.py", "tests/test_native.py"],
+    "estimators": ["tests/test_estimators.py", "tests/test_bank_files.py", "tests/loop/test_realtime.py"],
+    "loop.realtime": ["tests/loop/test_realtime.py", "tests/simulation/test_sampled.py",
+                      "tests/controllers/test_detection.py", "tests/simulation/test_mode_map.py",
+                      "tests/test_native.py"],
     "simulation.sampled": ["tests/simulation/test_sampled.py", "tests/simulation/test_sampled_plant.py",
                            "tests/simulation/test_mode_map.py", "tests/test_native.py"],  # native: compiled loop
     "simulation.continuous": ["tests/simulation/test_continuous.py", "tests/controllers/test_slotine_li.py",
                               "tests/test_two_link.py", "tests/simulation/test_error_control.py",
                               "tests/controllers/test_learning.py", "tests/simulation/test_mode_map.py"],
-    "urdf": ["tests/test_urdf.py", "tests/test_robot.py", "tests/test_payloads.py", "tests/test_bad_inputs.py"],
-    "robot": ["tests/test_robot.py", "tests/test_payloads.py", "tests/test_two_link.py", "tests/test_urdf.py"],
+    "model.urdf": ["tests/model/test_urdf.py", "tests/model/test_robot.py", "tests/model/test_payloads.py",
+                   "tests/test_bad_inputs.py"],
+    "model.robot": ["tests/model/test_robot.py", "tests/model/test_payloads.py", "tests/test_two_link.py",
+                    "tests/model/test_urdf.py"],
 }
 COPIED = ("src", "tests", "urdf", "scenarios", "examples")
 #: mutmut's exit codes (mutmut.stats.status_by_exit_code), as the report counts them

@@ -19,7 +19,7 @@ EDGE = ("piecewise_adaptive.cli", "piecewise_adaptive.viz", "piecewise_adaptive.
 #: modules without a test module of their own, and why
 UNTESTED = {
     "piecewise_adaptive._typing": "type aliases and option names only",
-    "piecewise_adaptive._meshcat_server": "runs in the server process; exercised by tests/test_viz.py",
+    "piecewise_adaptive.viz._meshcat_server": "runs in the server process; exercised by tests/viz/test_viewer.py",
 }
 
 

@@ -229,7 +229,7 @@ def test_a_failed_compiled_step_leaves_the_loop_as_it_was(tmp_path: Path) -> Non
 def test_the_compiled_consistency_decision_is_pythons(tmp_path: Path, rng: np.random.Generator) -> None:
     """The compiled check applies the rule of ``consistency.CONSISTENCY_FLOOR`` (the same δ): bodies at 1e-18 of
     their largest eigenvalue (0 to rounding, either sign) are refused by both, bodies at 1e-12 accepted by both."""
-    assert piecewise_adaptive_core.consistency_floor == pa.consistency.CONSISTENCY_FLOOR
+    assert piecewise_adaptive_core.consistency_floor == pa.model.consistency.CONSISTENCY_FLOOR
     ctrl = pa.make_controller(own(tmp_path, "mode_bank", "sampled"))
     kernel = native.kernel_of(ctrl.law)
     assert kernel is not None
@@ -238,7 +238,7 @@ def test_the_compiled_consistency_decision_is_pythons(tmp_path: Path, rng: np.ra
         z = theta.copy()
         z[10:20] = bodies_with_spectra(rng, [[0.3, 0.1, 0.02, s * 0.3]])[0]
         assert kernel.consistent(z) is expected, s
-        assert pa.consistency.is_consistent(z[ctrl.law.robot.layout.inertial]) is expected, s
+        assert pa.model.consistency.is_consistent(z[ctrl.law.robot.layout.inertial]) is expected, s
 
 
 def test_estimate_is_a_copy(tmp_path: Path) -> None:

@@ -9,9 +9,9 @@ import pytest
 from helpers import arm_urdf
 
 import piecewise_adaptive as pa
-from piecewise_adaptive import consistency
-from piecewise_adaptive.estimate_update import SHORTENINGS
-from piecewise_adaptive.realtime import LATE
+from piecewise_adaptive.loop.estimate_update import SHORTENINGS
+from piecewise_adaptive.loop.realtime import LATE
+from piecewise_adaptive.model import consistency
 
 T = 2.0**-10  # [s] the period: a binary fraction, so that times and their differences are exact
 
@@ -119,7 +119,7 @@ def test_visits_count_each_kind_of_step_per_stay(kind: str, learning: str) -> No
 
 
 def test_visits_are_copies_and_a_long_run_keeps_the_last_ones() -> None:
-    from piecewise_adaptive.loop_visits import KEPT  # noqa: PLC0415
+    from piecewise_adaptive.loop.visits import KEPT  # noqa: PLC0415
 
     loop = _loop()
     for k in range(KEPT + 10):

@@ -147,7 +147,7 @@ duration = 1.0
 
 def test_user_mjcf_relative_to_the_scenario(tmp_path: Path) -> None:
     pytest.importorskip("mujoco", reason="the [mujoco] extra reads MJCF files")
-    from test_mjcf import ARM  # noqa: PLC0415
+    from model.test_mjcf import ARM  # noqa: PLC0415
 
     (tmp_path / "models").mkdir()
     (tmp_path / "models" / "arm.xml").write_text(ARM)
@@ -170,7 +170,7 @@ def test_user_mjcf_relative_to_the_scenario(tmp_path: Path) -> None:
 ])
 def test_a_bad_mjcf_robot_is_refused_before_any_work(tmp_path: Path, robot: dict[str, object], message: str) -> None:
     pytest.importorskip("mujoco", reason="the [mujoco] extra reads MJCF files")
-    from test_mjcf import ARM  # noqa: PLC0415
+    from model.test_mjcf import ARM  # noqa: PLC0415
 
     (tmp_path / "models").mkdir()
     (tmp_path / "models" / "arm.xml").write_text(ARM)

@@ -27,7 +27,6 @@ from piecewise_adaptive.controllers import (
     SlotineLi,
     build_controller,
 )
-from piecewise_adaptive.energy import energy_regressor, friction_power_regressor
 from piecewise_adaptive.errors import (
     BankFileError,
     ConfigError,
@@ -50,12 +49,13 @@ from piecewise_adaptive.errors import (
     VizError,
 )
 from piecewise_adaptive.estimators import ModeBank, Stack
+from piecewise_adaptive.loop.realtime import RealtimeController
+from piecewise_adaptive.model.energy import energy_regressor, friction_power_regressor
+from piecewise_adaptive.model.payloads import Payload
+from piecewise_adaptive.model.robot import Robot
 from piecewise_adaptive.modes import Mode, PeriodicSchedule, Schedule, Segment, SwitchTable
-from piecewise_adaptive.payloads import Payload
-from piecewise_adaptive.realtime import RealtimeController
 from piecewise_adaptive.reference import Reference, Sinusoid
 from piecewise_adaptive.result import HealthEvent, Result, RobotRecord, RunInfo, Visit, Visits
-from piecewise_adaptive.robot import Robot
 from piecewise_adaptive.scenario import Scenario, bundled_scenarios, load_scenario, make_controller
 from piecewise_adaptive.simulation import SimulationSettings, simulate, simulate_sampled
 from piecewise_adaptive.simulation.settings import HealthSettings

@@ -14,7 +14,7 @@ from piecewise_adaptive._files import check_writable
 from piecewise_adaptive.controllers import BankLaw
 from piecewise_adaptive.errors import ConfigError, PiecewiseAdaptiveError, SimulationError
 from piecewise_adaptive.estimators import ModeBank
-from piecewise_adaptive.robot import Robot
+from piecewise_adaptive.model.robot import Robot
 from piecewise_adaptive.scenario import bundled_scenarios, load_scenario
 
 # The studies, matplotlib and meshcat are imported inside the commands that use them, so that

@@ -27,7 +27,7 @@ from piecewise_adaptive.errors import BankFileError, ConfigError, ShapeError
 
 if TYPE_CHECKING:
     from piecewise_adaptive.identification.report import Identification
-    from piecewise_adaptive.robot import Robot
+    from piecewise_adaptive.model.robot import Robot
 
 FloatArray = NDArray[np.float64]
 

@@ -12,7 +12,7 @@ import numpy as np
 
 from piecewise_adaptive import _checks
 from piecewise_adaptive.errors import ConfigError, UnknownNameError
-from piecewise_adaptive.robot import Robot
+from piecewise_adaptive.model.robot import Robot
 
 
 @dataclass(frozen=True)

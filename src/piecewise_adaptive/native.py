@@ -21,9 +21,9 @@ from typing import Any, Literal, Protocol, cast, get_args
 import numpy as np
 import pinocchio as pin
 
-from piecewise_adaptive import consistency
 from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.errors import ConfigError
+from piecewise_adaptive.model import consistency
 
 
 class LawKernel(Protocol):

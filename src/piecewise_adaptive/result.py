@@ -16,12 +16,12 @@ import numpy as np
 from piecewise_adaptive import _files
 from piecewise_adaptive._typing import FloatArray, IntArray
 from piecewise_adaptive.errors import ConfigError, ResultFileError
-from piecewise_adaptive.payloads import Payload
+from piecewise_adaptive.model.payloads import Payload
 from piecewise_adaptive.validation import ValidationVisits, validation_errors
 
 if TYPE_CHECKING:
+    from piecewise_adaptive.model.robot import Robot
     from piecewise_adaptive.reference import Reference
-    from piecewise_adaptive.robot import Robot
 
 _ARRAYS = (
     "t", "q", "v", "q_des", "v_des", "tau", "mode", "theta_hat", "theta_true", "V", "slot_of_mode", "saturations",

@@ -25,11 +25,11 @@ from piecewise_adaptive.controllers.factory import ControllerBuilder
 from piecewise_adaptive.controllers.settings import CONTROL_RATE, ControllerSettings
 from piecewise_adaptive.errors import ConfigError, PiecewiseAdaptiveError, ScenarioError, UnknownNameError
 from piecewise_adaptive.estimators import ModeBank
+from piecewise_adaptive.loop.realtime import RealtimeController
+from piecewise_adaptive.model.robot import Robot
 from piecewise_adaptive.modes import Mode, Schedule
-from piecewise_adaptive.realtime import RealtimeController
 from piecewise_adaptive.reference import Reference, check_configuration, check_limits
 from piecewise_adaptive.result import Result
-from piecewise_adaptive.robot import Robot
 from piecewise_adaptive.simulation import SimulationSettings, simulate, simulate_sampled, torque_limits
 from piecewise_adaptive.simulation.mujoco import simulate_on_mujoco  # MuJoCo itself is imported when a plant is built
 from piecewise_adaptive.simulation.settings import HealthSettings

@@ -16,9 +16,9 @@ from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.controllers.detection import Detection
 from piecewise_adaptive.controllers.settings import ControllerSettings, ModeSettings
 from piecewise_adaptive.errors import ScenarioError, UnknownNameError
+from piecewise_adaptive.model.robot import Robot
 from piecewise_adaptive.modes import Mode, PeriodicSchedule, Schedule, SwitchTable
 from piecewise_adaptive.reference import Reference, from_table, schedule_of
-from piecewise_adaptive.robot import Robot
 from piecewise_adaptive.simulation.settings import HealthSettings, SimulationSettings
 
 TOP = ("name", "description", "robot", "modes", "schedule", "reference", "initial", "controller", "simulation",

@@ -22,8 +22,8 @@ import numpy as np
 
 from piecewise_adaptive._typing import FloatArray, IntArray
 from piecewise_adaptive.errors import ConfigError
+from piecewise_adaptive.model.robot import Robot
 from piecewise_adaptive.reference import Fourier, Reference
-from piecewise_adaptive.robot import Robot
 
 
 class Run(Protocol):

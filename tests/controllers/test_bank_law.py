@@ -118,7 +118,7 @@ def test_an_arm_of_twelve_bodies_has_its_energy_and_faults_per_body(tmp_path: ob
     assert gains.shape == (2, 12)
     expected = 0.0
     for slot in range(2):
-        div = pa.consistency.bregman(truth[slot, law._inertial], estimates[slot, law._inertial])
+        div = pa.model.consistency.bregman(truth[slot, law._inertial], estimates[slot, law._inertial])
         expected += float(np.sum(2.0 * div / gains[slot]))
         live = law.gamma[slot] > 0.0
         live[law._inertial] = False
@@ -152,7 +152,7 @@ def test_metric_roots_are_the_square_root_and_pseudo_inverse_of_the_metric() -> 
     body_gain[0, 4] = 0.0  # link5 frozen
     bank = pa.ModeBank.per_mode({"empty": theta}, robot=arm)
     gains = [pa.ModeGains.make(100.0, 20.0, 1.0, arm.nv)]
-    h = pa.consistency.hessian(theta[inertial])
+    h = pa.model.consistency.hessian(theta[inertial])
     logdet_block = scipy.linalg.block_diag(*(g * np.linalg.inv(hb) for g, hb in zip(body_gain[0], h, strict=True)))
     for adaptation in (Adaptation(), Adaptation(consistency="logdet", body_gain=body_gain)):
         law = pa.AdaptiveComputedTorque(arm, bank, gains, gamma, adaptation=adaptation)

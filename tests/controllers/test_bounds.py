@@ -12,9 +12,9 @@ import pytest
 from helpers import arm_urdf
 
 import piecewise_adaptive as pa
-from piecewise_adaptive import consistency
 from piecewise_adaptive.controllers.bounds import Bounds
 from piecewise_adaptive.errors import EstimateConsistencyError
+from piecewise_adaptive.model import consistency
 from piecewise_adaptive.studies.robustness import sweep_scenario
 
 

@@ -110,9 +110,10 @@ def test_singular_means_a_ratio_of_pivots_whatever_the_scale(rng: np.random.Gene
     rods[10:30] *= 1e-8  # link2, link3: light rods (each body's consistency is judged relative to its own size)
     rods[[19, 29]] = 1e-18  # link2.I_zz, link3.I_zz: thin rods about the roll axis, still consistent
     bodies = rods[arm.layout.inertial]
-    size = np.einsum("bxx->b", pa.consistency.pseudo_inertias(bodies))
+    size = np.einsum("bxx->b", pa.model.consistency.pseudo_inertias(bodies))
     # λ_min = I_zz / 2 = 5e-19 kg·m², 1e3 times the floor δ·tr J (3e-22 and 4e-22): consistent on every kernel
-    assert np.all(pa.consistency.smallest_eigenvalues(bodies) > 100.0 * pa.consistency.CONSISTENCY_FLOOR * size)
+    floor = pa.model.consistency.CONSISTENCY_FLOOR
+    assert np.all(pa.model.consistency.smallest_eigenvalues(bodies) > 100.0 * floor * size)
     with pytest.raises(pa.EstimateInertiaError, match=r"D̂ is not positive definite at joint 'joint2': every body is "
                                                       r"consistent but D̂ is numerically singular"):
         law.solve_inertia(np.zeros(3), rods, np.ones(3))

@@ -14,7 +14,7 @@ from helpers import arm_urdf
 
 import piecewise_adaptive as pa
 from piecewise_adaptive.controllers.detection import MAX_NEW, RESOLUTION, Detection, Detector, auto_names
-from piecewise_adaptive.parameters import set_model_parameters
+from piecewise_adaptive.model.parameters import set_model_parameters
 
 
 def _rate(plant: pa.Robot, x: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -183,7 +183,7 @@ def test_a_run_keeps_the_mode_used_and_its_file_too(tmp_path: Path) -> None:
     # the plots show the mode used as a second strip above the true one: one band per stretch of mode_used
     from matplotlib.figure import Figure  # noqa: PLC0415
 
-    from piecewise_adaptive.plotting_axes import shade_modes  # noqa: PLC0415
+    from piecewise_adaptive.plotting.axes import shade_modes  # noqa: PLC0415
 
     told, detected = Figure().subplots(), Figure().subplots()
     shade_modes(told, dataclasses.replace(result, mode_used=result.mode.copy()))

@@ -16,10 +16,10 @@ import pytest
 from helpers import arm_urdf
 
 import piecewise_adaptive as pa
-from piecewise_adaptive import consistency
 from piecewise_adaptive.errors import ConfigError
 from piecewise_adaptive.identification.base import BaseParameters, base_parameters
 from piecewise_adaptive.identification.fit import ConsistentFit, LeastSquares, consistent_fit, weighted_least_squares
+from piecewise_adaptive.model import consistency
 
 EPS = float(np.finfo(float).eps)
 SAMPLES = 300

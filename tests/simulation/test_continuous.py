@@ -14,8 +14,8 @@ import piecewise_adaptive as pa
 from piecewise_adaptive import native
 from piecewise_adaptive.controllers.base import Controller, LoopState
 from piecewise_adaptive.controllers.computed_torque import AdaptiveComputedTorque
+from piecewise_adaptive.controllers.lyapunov import error_matrices
 from piecewise_adaptive.errors import EstimateConsistencyError
-from piecewise_adaptive.lyapunov import error_matrices
 from piecewise_adaptive.simulation.continuous import ClosedLoop
 from piecewise_adaptive.simulation.integrators import DormandPrince, StepSizeError, rk4_step
 

@@ -14,7 +14,7 @@ import pytest
 from helpers import arm_urdf, refuse_import
 
 import piecewise_adaptive as pa
-from piecewise_adaptive import mjcf
+from piecewise_adaptive.model import mjcf
 
 mujoco = pytest.importorskip("mujoco", reason="the [mujoco] extra (make test installs it)")
 from piecewise_adaptive.simulation.mujoco import MujocoPlant, simulate_on_mujoco  # noqa: E402
@@ -88,7 +88,7 @@ def test_the_example_runs() -> None:
 
 # ---------------------------------------------------------------------------------------------------- the user's MJCF
 def _mjcf_arm(tmp_path: Path, **kwargs: object) -> pa.Robot:
-    from test_mjcf import ARM  # noqa: PLC0415 (an arm as Menagerie writes one: armature, damping, frictionloss, a hand)
+    from model.test_mjcf import ARM  # noqa: PLC0415 (an arm as Menagerie writes one: armature, damping, frictionloss, a hand)
 
     (tmp_path / "arm.xml").write_text(ARM)
     return pa.Robot.from_mjcf(tmp_path / "arm.xml", **kwargs)  # type: ignore[arg-type]
@@ -103,8 +103,8 @@ def test_the_mjcf_plant_is_the_users_file_and_agrees_with_the_robot_in_every_mod
         tmp_path: Path, rng: np.random.Generator, locked: dict[str, float]) -> None:
     """The fingers (and an arm joint) welded where they are held, what coupled them gone, the file's joint terms
     kept; D(q) and c + g of every mode (a payload at the attachment site, a heavier link3) are the mode robot's to
-    ROUNDING n ε of the largest entry (the bound of tests/test_mjcf.py, measured there)."""
-    from test_mjcf import ROUNDING  # noqa: PLC0415
+    ROUNDING n ε of the largest entry (the bound of tests/model/test_mjcf.py, measured there)."""
+    from model.test_mjcf import ROUNDING  # noqa: PLC0415
 
     robot = _mjcf_arm(tmp_path, friction=True, locked_joints=locked)
     modes = [pa.Mode("empty", robot),
@@ -131,7 +131,7 @@ def test_the_mjcf_plant_is_the_users_file_and_agrees_with_the_robot_in_every_mod
 
 
 def test_a_tendon_driven_hand_is_welded_with_its_tendon_and_actuator_gone(tmp_path: Path) -> None:
-    from test_mjcf import TENDON_HAND  # noqa: PLC0415
+    from model.test_mjcf import TENDON_HAND  # noqa: PLC0415
 
     (tmp_path / "hand.xml").write_text(TENDON_HAND)
     robot = pa.Robot.from_mjcf(tmp_path / "hand.xml", locked_joints=OPEN)
@@ -174,7 +174,7 @@ def test_torques_reach_the_joints_through_the_files_actuators_within_their_range
 def test_a_plant_of_another_file_and_a_mismatched_one(tmp_path: Path) -> None:
     """The controller's model is the user's to choose (here without the hand's joints in the file's damping), the
     plant is the file given; a file whose joints are not the robot's is refused by name."""
-    from test_mjcf import ARM, BARE  # noqa: PLC0415
+    from model.test_mjcf import ARM, BARE  # noqa: PLC0415
 
     robot = _mjcf_arm(tmp_path, locked_joints=OPEN)
     (tmp_path / "worn.xml").write_text(ARM.replace('damping="0.5"', 'damping="2.5"'))
@@ -202,7 +202,7 @@ def test_the_loop_runs_on_the_users_mjcf_as_on_pinocchio(tmp_path: Path, kind: s
     plant (frictionloss as its dry-friction constraint) tracks within 2× of the same scenario on Pinocchio's plant
     (sign friction). Measured: within 1.15× (4 s, both laws); a plant without the payload, the locked fingers or
     the actuators' gears is further off."""
-    from test_mjcf import ARM  # noqa: PLC0415
+    from model.test_mjcf import ARM  # noqa: PLC0415
     from test_scenario import MJCF_SCENARIO  # noqa: PLC0415
 
     (tmp_path / "models").mkdir()
@@ -226,7 +226,7 @@ def test_a_scenario_runs_on_mujoco_and_its_record_names_both_files(tmp_path: Pat
     (relative to the scenario, here a worn copy of the model's file) or the robot's own; the run is the one
     ``simulate_on_mujoco`` gives with the scenario's controller (the same computation: equal to rounding), and its
     record, saved and loaded, says which file the controller's model and which the plant came from."""
-    from test_mjcf import ARM  # noqa: PLC0415
+    from model.test_mjcf import ARM  # noqa: PLC0415
     from test_scenario import MJCF_SCENARIO  # noqa: PLC0415
 
     (tmp_path / "models").mkdir()

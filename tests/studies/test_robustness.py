@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import piecewise_adaptive as pa
-from piecewise_adaptive import consistency
+from piecewise_adaptive.model import consistency
 from piecewise_adaptive.studies.robustness import sweep_scenario
 
 pytestmark = pytest.mark.slow  # long runs of the studies

@@ -7,7 +7,7 @@ import pytest
 import scipy.linalg
 
 import piecewise_adaptive as pa
-from piecewise_adaptive.lyapunov import error_matrices
+from piecewise_adaptive.controllers.lyapunov import error_matrices
 from piecewise_adaptive.studies.thesis_cases import CASES, READINGS, Reproduction, run_study, thesis_parameters
 
 pytestmark = pytest.mark.slow  # long runs of the studies

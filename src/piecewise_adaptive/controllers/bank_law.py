@@ -9,7 +9,7 @@ from typing import Any, cast
 import numpy as np
 from numpy.typing import ArrayLike
 
-from piecewise_adaptive import _checks, consistency, native
+from piecewise_adaptive import _checks, native
 from piecewise_adaptive._typing import CONSISTENCIES, SIGMA_TARGETS, Consistency, FloatArray, IntArray, SigmaTarget
 from piecewise_adaptive.controllers.base import Applied, Controller, LoopState, Trace
 from piecewise_adaptive.controllers.bounds import Bounds
@@ -17,7 +17,8 @@ from piecewise_adaptive.controllers.detection import Detection, Detector
 from piecewise_adaptive.controllers.learning import Learner, Learning
 from piecewise_adaptive.errors import ConfigError, EstimateConsistencyError, ShapeError
 from piecewise_adaptive.estimators import ModeBank
-from piecewise_adaptive.robot import Robot
+from piecewise_adaptive.model import consistency
+from piecewise_adaptive.model.robot import Robot
 
 
 @dataclass(frozen=True)

@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from piecewise_adaptive import consistency
 from piecewise_adaptive._typing import FloatArray, IntArray
 from piecewise_adaptive.errors import ConfigError, EstimateBoundError
-from piecewise_adaptive.robot import Robot
+from piecewise_adaptive.model import consistency
+from piecewise_adaptive.model.robot import Robot
 
 _BODY = np.arange(10)  # a body's parameters from its mass on: m, m c (3), I (6)
 

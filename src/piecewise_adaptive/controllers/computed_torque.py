@@ -21,11 +21,11 @@ from piecewise_adaptive.controllers.bank_law import Adaptation, BankLaw, estimat
 from piecewise_adaptive.controllers.base import Controller, LoopState, Trace
 from piecewise_adaptive.controllers.detection import Detection
 from piecewise_adaptive.controllers.learning import Learning
+from piecewise_adaptive.controllers.lyapunov import error_matrices, lyapunov_matrix, slow_pole
 from piecewise_adaptive.errors import EstimateInertiaError
 from piecewise_adaptive.estimators import ModeBank
-from piecewise_adaptive.lyapunov import error_matrices, lyapunov_matrix, slow_pole
-from piecewise_adaptive.parameters import set_model_parameters
-from piecewise_adaptive.robot import Robot
+from piecewise_adaptive.model.parameters import set_model_parameters
+from piecewise_adaptive.model.robot import Robot
 
 #: D̂ counts as singular when its Cholesky pivots span more than this ratio (condition ≈ 1e14).
 SINGULAR_PIVOT_RATIO = 1e-7

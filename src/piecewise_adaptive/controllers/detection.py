@@ -36,8 +36,8 @@ import pinocchio as pin
 from piecewise_adaptive import _checks
 from piecewise_adaptive._typing import NEW_MODE_STARTS, FloatArray, IntArray, NewModeStart
 from piecewise_adaptive.errors import ConfigError, UnknownNameError
-from piecewise_adaptive.parameters import set_model_parameters
-from piecewise_adaptive.robot import Robot
+from piecewise_adaptive.model.parameters import set_model_parameters
+from piecewise_adaptive.model.robot import Robot
 
 #: the lowest floor [-]: no model is trusted to predict the torque better than 0.1 % of its RMS (an index of 1e-6),
 #: however well it has done. Learnt to 0.02 % (a floor of 2e-7 on the UR5 cycle), a model's ordinary residual

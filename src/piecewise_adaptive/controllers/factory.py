@@ -10,7 +10,7 @@ from typing import Any, Literal, TypeVar
 import numpy as np
 from numpy.typing import NDArray
 
-from piecewise_adaptive import _checks, urdf
+from piecewise_adaptive import _checks
 from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.controllers import settings as rule
 from piecewise_adaptive.controllers.bank_law import Adaptation
@@ -21,8 +21,9 @@ from piecewise_adaptive.controllers.settings import ControllerSettings, ModeSett
 from piecewise_adaptive.controllers.slotine_li import PassivityGains, PassivityNominal, SlotineLi
 from piecewise_adaptive.errors import BankFileError, ConfigError, UnknownNameError
 from piecewise_adaptive.estimators import ModeBank
+from piecewise_adaptive.model import urdf
+from piecewise_adaptive.model.robot import Robot
 from piecewise_adaptive.modes import Mode
-from piecewise_adaptive.robot import Robot
 
 _T = TypeVar("_T")
 

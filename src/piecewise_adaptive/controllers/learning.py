@@ -30,7 +30,7 @@ from piecewise_adaptive._typing import LEARNING_METHODS, FloatArray, LearningMet
 from piecewise_adaptive.controllers.base import Applied
 from piecewise_adaptive.controllers.torque_filter import Order, TorqueFilter
 from piecewise_adaptive.estimators import ModeBank, Stack
-from piecewise_adaptive.robot import Robot
+from piecewise_adaptive.model.robot import Robot
 
 #: the filter's first-order hold is handed steps of at most HOLD / a [s] (a continuous loop splits longer ones): its
 #: error is O((a h)²)-small then, ~4e-7 of the filtered torque on the UR5 cycle at 1 ms (a = 10 1/s)

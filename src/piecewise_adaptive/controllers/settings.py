@@ -28,11 +28,11 @@ from piecewise_adaptive._typing import (
 )
 from piecewise_adaptive.controllers.detection import Detection
 from piecewise_adaptive.controllers.learning import Learning
+from piecewise_adaptive.controllers.lyapunov import slow_pole
 from piecewise_adaptive.errors import ConfigError, UnknownNameError
-from piecewise_adaptive.lyapunov import slow_pole
 
 if TYPE_CHECKING:
-    from piecewise_adaptive.robot import Robot
+    from piecewise_adaptive.model.robot import Robot
 
 #: Groups ``freeze`` accepts besides single parameter names.
 FREEZE_GROUPS = ("armature", "friction")

@@ -25,7 +25,7 @@ from piecewise_adaptive.controllers.base import Controller, LoopState, Trace
 from piecewise_adaptive.controllers.detection import Detection
 from piecewise_adaptive.controllers.learning import Learning
 from piecewise_adaptive.estimators import ModeBank
-from piecewise_adaptive.robot import Robot
+from piecewise_adaptive.model.robot import Robot
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 from piecewise_adaptive._typing import FloatArray
-from piecewise_adaptive.robot import Robot
+from piecewise_adaptive.model.robot import Robot
 
 #: the central difference's half step [rad or m] along q̇/‖q̇‖ for Ḋ q̇: its truncation (δ²) and rounding (ε/δ)
 #: errors are both about 1e-11 of the regressor

@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 from scipy import linalg
 
 from piecewise_adaptive._typing import FloatArray
-from piecewise_adaptive.robot import Robot
+from piecewise_adaptive.model.robot import Robot
 
 RANK_TOLERANCE = 1e-8
 IntArray = NDArray[np.int64]

@@ -34,9 +34,9 @@ from numpy.typing import ArrayLike
 from piecewise_adaptive import _checks
 from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.errors import ConfigError, ShapeError
+from piecewise_adaptive.model.robot import Robot
 from piecewise_adaptive.reference.fourier import UNLIMITED_PRISMATIC, UNLIMITED_REVOLUTE, Fourier
 from piecewise_adaptive.reference.limits import joint_limits
-from piecewise_adaptive.robot import Robot
 
 DEFAULT_ACCELERATION = 5.0  # [rad/s²] ([m/s²] prismatic) acceleration limit when none is given
 ZERO_TOLERANCE = 1e-9  # a column of the stacked W whose norm is at most this times the largest is zero

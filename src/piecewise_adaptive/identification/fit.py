@@ -27,9 +27,9 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import linalg
 
-from piecewise_adaptive import consistency
 from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.errors import ConfigError
+from piecewise_adaptive.model import consistency
 
 IntArray = NDArray[np.int64]
 _BARRIER = 1e-3  # the weight of the bounds' log barrier, relative to the prior's

@@ -25,7 +25,7 @@ from piecewise_adaptive._files import atomic_write_bytes
 from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.errors import LogError
 from piecewise_adaptive.identification.log import JointLog
-from piecewise_adaptive.robot import Robot
+from piecewise_adaptive.model.robot import Robot
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
 _PREFIXES = ("q", "v", "tau")

@@ -15,7 +15,6 @@ from pathlib import Path
 
 import numpy as np
 
-from piecewise_adaptive import consistency
 from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.errors import ConfigError
 from piecewise_adaptive.identification.base import base_parameters
@@ -26,7 +25,8 @@ from piecewise_adaptive.identification.report import Holdout, Identification, ho
 from piecewise_adaptive.identification.signals import Velocity, filtered, zero_phase
 from piecewise_adaptive.identification.ticks import to_ticks
 from piecewise_adaptive.identification.units import check_units
-from piecewise_adaptive.robot import Robot
+from piecewise_adaptive.model import consistency
+from piecewise_adaptive.model.robot import Robot
 
 DEFAULT_HOLDOUT = 0.3  # the last 30 % of the log checks the fit
 DEFAULT_PRIOR_WEIGHT = 0.01  # the prior counts as this fraction of the data: λ = 0.01 · (fit samples × joints)

@@ -9,13 +9,13 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
-from piecewise_adaptive import consistency
 from piecewise_adaptive._files import atomic_write
 from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.identification.base import BaseParameters
 from piecewise_adaptive.identification.fit import LeastSquares
 from piecewise_adaptive.identification.ticks import TickLog
-from piecewise_adaptive.robot import Robot
+from piecewise_adaptive.model import consistency
+from piecewise_adaptive.model.robot import Robot
 
 
 @dataclass(frozen=True)

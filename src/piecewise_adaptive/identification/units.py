@@ -15,8 +15,8 @@ import numpy as np
 
 from piecewise_adaptive.errors import LogError
 from piecewise_adaptive.identification.log import JointLog
+from piecewise_adaptive.model.robot import Robot
 from piecewise_adaptive.reference.limits import joint_limits
-from piecewise_adaptive.robot import Robot
 
 MARGIN_FRACTION, MARGIN = 0.1, 0.1  # of the joint's range; [rad or m]
 WINDOW = 100  # [samples] over which dq/dt is compared with the logged velocity

@@ -18,9 +18,9 @@ from numpy.typing import ArrayLike
 
 from piecewise_adaptive import _checks
 from piecewise_adaptive.errors import ConfigError, ShapeError
+from piecewise_adaptive.model.robot import Robot
 from piecewise_adaptive.reference.base import FloatArray, Reference
 from piecewise_adaptive.reference.limits import joint_limits
-from piecewise_adaptive.robot import Robot
 
 UNLIMITED_REVOLUTE = math.pi / 2  # [rad] half range assumed for a revolute joint without position limits
 UNLIMITED_PRISMATIC = 0.1  # [m] the same for a prismatic joint

@@ -15,9 +15,9 @@ import numpy as np
 from piecewise_adaptive import _checks
 from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.errors import ConfigError
+from piecewise_adaptive.model.robot import Robot
+from piecewise_adaptive.model.urdf import is_prismatic
 from piecewise_adaptive.reference.base import Reference
-from piecewise_adaptive.robot import Robot
-from piecewise_adaptive.urdf import is_prismatic
 
 _NO_LIMIT = 1e300  # Pinocchio's "unlimited" is the largest double
 _CHUNK = 100_000  # times evaluated at once by check_limits

@@ -70,6 +70,7 @@ from typing import Any
 
 from piecewise_adaptive import _checks
 from piecewise_adaptive.errors import ScenarioError, ShapeError, UnknownNameError
+from piecewise_adaptive.model.robot import Robot
 from piecewise_adaptive.modes import Schedule
 from piecewise_adaptive.reference.base import Reference
 from piecewise_adaptive.reference.fourier import Fourier
@@ -78,7 +79,6 @@ from piecewise_adaptive.reference.samples import Samples
 from piecewise_adaptive.reference.segments import Move, Segments
 from piecewise_adaptive.reference.sinusoid import Sinusoid
 from piecewise_adaptive.reference.waypoints import Waypoints
-from piecewise_adaptive.robot import Robot
 
 KEYS: dict[str, tuple[str, ...]] = {
     "sinusoid": ("kind", "amplitude", "frequency", "phase", "offset"),

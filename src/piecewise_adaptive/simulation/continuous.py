@@ -28,10 +28,10 @@ from piecewise_adaptive.errors import (
     SimulationError,
     SingularInertiaError,
 )
+from piecewise_adaptive.model.robot import Robot
 from piecewise_adaptive.modes import Mode, Schedule, Segment
 from piecewise_adaptive.reference import Reference
 from piecewise_adaptive.result import Result
-from piecewise_adaptive.robot import Robot
 from piecewise_adaptive.simulation.health import HealthMonitor
 from piecewise_adaptive.simulation.integrators import DormandPrince, StepSizeError, rk4_step
 from piecewise_adaptive.simulation.recording import Log, LogHealth, Progress, StateNames, check_state, run_info

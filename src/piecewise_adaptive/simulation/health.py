@@ -30,7 +30,7 @@ from piecewise_adaptive.result import HealthEvent
 from piecewise_adaptive.simulation.settings import HealthSettings
 
 if TYPE_CHECKING:
-    from piecewise_adaptive.robot import Robot
+    from piecewise_adaptive.model.robot import Robot
 
 #: the kinds of failure, in the order a window reports them
 KINDS = ("range", "tracking", "clipping", "estimate", "step", "gravity")

@@ -28,13 +28,13 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from piecewise_adaptive import mjcf_parts
 from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.errors import ConfigError
+from piecewise_adaptive.loop.realtime import RealtimeController
+from piecewise_adaptive.model import mjcf_parts
+from piecewise_adaptive.model.robot import Robot
 from piecewise_adaptive.modes import Mode, SwitchTable
-from piecewise_adaptive.realtime import RealtimeController
 from piecewise_adaptive.result import Result
-from piecewise_adaptive.robot import Robot
 from piecewise_adaptive.simulation import torque_budget
 from piecewise_adaptive.simulation.recording import Log, Progress, StateNames, check_state, run_info
 from piecewise_adaptive.simulation.settings import HealthSettings, SimulationSettings

@@ -26,11 +26,11 @@ from piecewise_adaptive.errors import (
     InconsistentEstimateError,
     SingularInertiaError,
 )
+from piecewise_adaptive.loop.realtime import LATE, RealtimeController
+from piecewise_adaptive.model.robot import Robot
 from piecewise_adaptive.modes import Mode, Schedule
-from piecewise_adaptive.realtime import LATE, RealtimeController
 from piecewise_adaptive.reference import Reference
 from piecewise_adaptive.result import Result
-from piecewise_adaptive.robot import Robot
 from piecewise_adaptive.simulation import torque_budget
 from piecewise_adaptive.simulation.health import HealthMonitor
 from piecewise_adaptive.simulation.mode_map import ModeMap

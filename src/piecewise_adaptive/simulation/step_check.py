@@ -17,9 +17,9 @@ import numpy as np
 from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.controllers.base import Controller
 from piecewise_adaptive.errors import ConfigError
+from piecewise_adaptive.model.robot import Robot
 from piecewise_adaptive.modes import Mode, Schedule
 from piecewise_adaptive.reference import Reference
-from piecewise_adaptive.robot import Robot
 from piecewise_adaptive.simulation.mode_map import ModeMap
 from piecewise_adaptive.simulation.settings import SimulationSettings
 

@@ -21,8 +21,8 @@ from piecewise_adaptive.result import HealthEvent
 
 if TYPE_CHECKING:
     from piecewise_adaptive.estimators import ModeBank
+    from piecewise_adaptive.model.robot import Robot
     from piecewise_adaptive.reference import Reference
-    from piecewise_adaptive.robot import Robot
 
 #: the mode named where the need is the least over every declared mode's estimate
 EVERY = "every mode"

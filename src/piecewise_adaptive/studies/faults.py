@@ -24,14 +24,14 @@ from typing import TYPE_CHECKING
 import joblib
 import numpy as np
 
-from piecewise_adaptive import consistency
 from piecewise_adaptive._typing import ControllerKind, FloatArray
 from piecewise_adaptive.controllers.settings import ControllerSettings
 from piecewise_adaptive.errors import ConfigError, PiecewiseAdaptiveError
+from piecewise_adaptive.loop.realtime import RealtimeController
+from piecewise_adaptive.model import consistency
+from piecewise_adaptive.model.robot import Robot
 from piecewise_adaptive.modes import Mode
-from piecewise_adaptive.realtime import RealtimeController
 from piecewise_adaptive.reference import Fourier, Reference
-from piecewise_adaptive.robot import Robot
 from piecewise_adaptive.scenario import load_scenario, make_controller
 from piecewise_adaptive.simulation.sampled import HeldTorque
 from piecewise_adaptive.studies import _report

@@ -26,7 +26,7 @@ import numpy as np
 
 from piecewise_adaptive._typing import ControllerKind, LearningMethod
 from piecewise_adaptive.errors import ConfigError, SimulationError
-from piecewise_adaptive.robot import Robot
+from piecewise_adaptive.model.robot import Robot
 from piecewise_adaptive.scenario import SCENARIO_DIR, Scenario, load_scenario
 from piecewise_adaptive.studies import _report
 from piecewise_adaptive.studies._arms import rod_arm_urdf

@@ -269,7 +269,8 @@ def _claims_section(w: _Writer, study: Reproduction) -> None:
            "leaving it out breaks V̇ = −eᵀQe.")
     w.line("- Γ (4.23 vs 5.35): both readings are run above; `gamma_convention` selects one.")
     w.line("- The gains change per mode, so P does: one Lyapunov equation per mode "
-           "(`tests/test_lyapunov.py`), and V may jump at a switch (the property is checked inside segments).")
+           "(`tests/controllers/test_lyapunov.py`), and V may jump at a switch (the property is checked inside "
+           "segments).")
 
 
 #: below this fraction of a run's largest V, V is at the RK4 error floor (errors ~1e-9 rad) and is not judged

@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 
 from piecewise_adaptive._typing import GammaConvention
 from piecewise_adaptive.errors import ConfigError, SimulationError
+from piecewise_adaptive.model.robot import Robot
 from piecewise_adaptive.modes import PeriodicSchedule
 from piecewise_adaptive.plotting import (
     plot_control_input,
@@ -26,7 +27,6 @@ from piecewise_adaptive.plotting import (
     plot_tracking_error,
 )
 from piecewise_adaptive.result import Result
-from piecewise_adaptive.robot import Robot
 from piecewise_adaptive.scenario import Scenario, load_scenario
 from piecewise_adaptive.sweep import SweepRun, sweep
 

@@ -1,0 +1,1 @@
+"""Your own real-time loop: ``RealtimeController`` and what a step checks, counts and updates."""
