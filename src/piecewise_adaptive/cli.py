@@ -1,4 +1,4 @@
-"""The ``piecewise-adaptive`` command: run, list, demo, reproduce, compare, robustness."""
+"""The ``piecewise-adaptive`` command: run, identify, list, demo, and the studies that write a report."""
 
 from __future__ import annotations
 
@@ -22,7 +22,8 @@ from piecewise_adaptive.scenario import bundled_scenarios, load_scenario
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; the exit status: 0, 1 for a run that had to stop, 2 for bad input, 130 on Ctrl-C.
+    """Entry point; the exit status: 0, 1 for a run that had to stop, 2 for bad input, 3 for an unexpected error (a
+    bug), 130 on Ctrl-C.
 
     Every error reaches the user as one line on stderr, never as a traceback (set
     ``PIECEWISE_ADAPTIVE_DEBUG=1`` to see the traceback of an unexpected one).

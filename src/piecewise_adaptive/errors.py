@@ -22,7 +22,10 @@ def _rebuild(cls: type[PiecewiseAdaptiveError], args: tuple[object, ...], state:
 
 
 class ConfigError(PiecewiseAdaptiveError, ValueError):
-    """A value given by the user is out of its valid range or has the wrong shape."""
+    """A value given by the user is out of its valid range or has the wrong shape.
+
+    ``what``: the value's name (with its unit, e.g. ``"t [s]"``), ``value``: what was given, ``expected``: what is
+    valid."""
 
     def __init__(self, what: str, value: object, expected: str) -> None:
         self.what = what
@@ -32,7 +35,9 @@ class ConfigError(PiecewiseAdaptiveError, ValueError):
 
 
 class ShapeError(ConfigError):
-    """An array has the wrong shape."""
+    """An array has the wrong shape.
+
+    ``shape``: the shape given (``expected`` says the one wanted)."""
 
     def __init__(self, what: str, shape: Sequence[int], expected: Sequence[int] | str) -> None:
         exp = expected if isinstance(expected, str) else f"shape {tuple(expected)}"
@@ -42,7 +47,9 @@ class ShapeError(ConfigError):
 
 
 class UnknownNameError(PiecewiseAdaptiveError, KeyError):
-    """A name (robot, frame, link, mode, controller kind...) is not among the valid ones."""
+    """A name (robot, frame, link, mode, controller kind...) is not among the valid ones.
+
+    ``kind``: what the name is of, ``name``: the name given, ``choices``: the valid ones, sorted."""
 
     def __init__(self, kind: str, name: object, choices: Iterable[str]) -> None:
         self.kind = kind
@@ -57,7 +64,9 @@ class UnknownNameError(PiecewiseAdaptiveError, KeyError):
 
 
 class RobotLoadError(PiecewiseAdaptiveError):
-    """A URDF file could not be read or parsed."""
+    """A robot model (a URDF or MJCF file, a model built in code) could not be read or breaks a check.
+
+    The message names the joint or link, the value and the rule; ``path``: the file, or what the model came from."""
 
     def __init__(self, path: object, reason: str) -> None:
         self.path = path
@@ -65,7 +74,9 @@ class RobotLoadError(PiecewiseAdaptiveError):
 
 
 class LogError(PiecewiseAdaptiveError):
-    """A robot's log cannot be read, or does not match the model (a joint missing, a column malformed)."""
+    """A robot's log cannot be read, or does not match the model (a joint missing, a column malformed).
+
+    ``source``: the log."""
 
     def __init__(self, source: object, reason: str) -> None:
         self.source = source
@@ -73,7 +84,9 @@ class LogError(PiecewiseAdaptiveError):
 
 
 class ScenarioError(PiecewiseAdaptiveError):
-    """A scenario file or dict is malformed (missing key, unknown key, bad value)."""
+    """A scenario file or dict is malformed (missing key, unknown key, bad value).
+
+    ``where``: the table or key, e.g. ``"[robot]"``."""
 
     def __init__(self, where: str, reason: str) -> None:
         self.where = where
@@ -89,7 +102,9 @@ class ResultFileError(PiecewiseAdaptiveError):
 
 
 class SimulationError(PiecewiseAdaptiveError):
-    """A run had to stop: it says when [s], in which mode, and why."""
+    """A run had to stop: it says when [s], in which mode, and why.
+
+    ``t``: when [s], ``mode``: the active mode's name, ``reason``: why."""
 
     def __init__(self, t: float, mode: str, reason: str) -> None:
         self.t = t

@@ -1,14 +1,8 @@
 """ModeBank: one parameter estimate θ̂_i per working mode; a single estimate is a bank of one slot.
 
-A bank can be saved and loaded (``ModeBank.save`` / ``ModeBank.load``) so that the next shift starts
-from what the last one learnt. The file is versioned JSON that records the robot (name, nv, parameter
-layout), the modes and, from version 2, each slot's history stack of concurrent learning (version 1
-files still load, with empty stacks), and from version 3 the modes whose slots detection created (``found``:
-the others were told), and from version 4 the hint each found slot was found under (``hints``) and where each
-slot came from (``provenance``: the log and the hold-out error of an identification,
-``ModeBank.from_identification``), and from version 5 how many rows each stack summarises (``count``; an older
-file's stack counts its rows); it is written atomically (temporary file, fsync, rename), so a killed writer
-never leaves a half-written bank in place.
+A bank can be saved and loaded (``ModeBank.save`` / ``ModeBank.load``) so that the next shift starts from what the
+last one learnt: versioned JSON (robot, modes, estimates, stacks, found modes, hints, provenance; every version
+from 1 on still loads), written atomically. Its fields and versions: the site's "Bank file format" page.
 """
 
 from __future__ import annotations
@@ -40,8 +34,8 @@ READABLE = (1, 2, 3, 4, 5)
 @dataclass(frozen=True)
 class Stack:
     """A slot's history stack: the rows φ_k θ* = y_k [N·m] of the filtered torque equation recorded while the slot's
-    mode was active, kept in square-root form: ``phi``, ``y`` (at most p + 1 rows) have the same ΦᵀΦ, Φᵀy and yᵀy
-    as all ``count`` rows they summarise."""
+    mode was active, kept in square-root form: ``phi`` [rows × p], ``y`` [rows] (at most p + 1 rows) have the same
+    ΦᵀΦ, Φᵀy and yᵀy as all ``count`` rows they summarise (``count`` -1: as many as its rows)."""
 
     phi: FloatArray
     y: FloatArray
@@ -53,14 +47,16 @@ class Stack:
 
     @classmethod
     def empty(cls, n_parameters: int) -> Stack:
+        """A stack of no rows for θ of ``n_parameters`` entries."""
         return cls(np.zeros((0, n_parameters)), np.zeros(0), 0)
 
     @property
     def rows(self) -> int:
+        """The rows kept (at most p + 1; ``count`` says how many they summarise)."""
         return int(self.y.shape[0])
 
     def absorb(self, phi: FloatArray, y: FloatArray) -> Stack:
-        """A new stack that also summarises the rows ``phi`` [m × p], ``y`` [m] (one QR of its rows and the new)."""
+        """A new stack that also summarises the k rows ``phi`` [k × p], ``y`` [k] (one QR of its rows and the new)."""
         p = self.phi.shape[1]
         stacked = np.vstack([np.column_stack([self.phi, self.y]), np.column_stack([phi, y])])
         r: FloatArray = np.asarray(np.linalg.qr(stacked, mode="r"))[: p + 1]
@@ -72,7 +68,9 @@ class ModeBank:
 
     ``ModeBank.per_mode(...)`` gives each mode its own slot (the thesis's eqs. 5.35–5.36);
     ``ModeBank.single(...)`` maps every mode to one shared slot (the "existing" law of sec. 5.5).
-    ``robot_name``, ``nv`` and ``parameter_names`` identify the arm the estimates belong to.
+    ``robot_name``, ``nv`` and ``parameter_names`` identify the arm the estimates belong to. ``estimates`` [n_slots ×
+    n_parameters] in the robot's θ layout (units: ``Robot.parameters``). Raises ConfigError (repeated mode names, a
+    slot out of range, values not finite), ShapeError (``estimates`` not 2-D, a list of the wrong length).
     """
 
     def __init__(
@@ -114,7 +112,7 @@ class ModeBank:
 
     @classmethod
     def per_mode(cls, initial: Mapping[str, ArrayLike], robot: Robot | None = None) -> ModeBank:
-        """One slot per mode, starting from ``initial[mode]``."""
+        """One slot per mode, starting from ``initial[mode]`` (θ, same length for all); raises as the constructor."""
         names = list(initial)
         est = np.array([np.asarray(initial[m], dtype=float) for m in names])
         return cls(names, range(len(names)), est, **_identity(robot))  # type: ignore[arg-type]
@@ -126,7 +124,8 @@ class ModeBank:
     ) -> ModeBank:
         """One slot per mode from its identification (``pa.identify`` on that mode's log), recorded in the bank's
         ``provenance``; ``others`` gives the modes without a log their starting estimates. ``robot`` (default: the
-        first identification's) is the arm the bank belongs to: every θ must have its parameter layout."""
+        first identification's) is the arm the bank belongs to: every θ must have its parameter layout. Raises
+        ConfigError (no identification, another layout, a mode in both ``identified`` and ``others``)."""
         if not identified:
             raise ConfigError("from_identification", "no identification", "at least one mode's")
         first = next(iter(identified.values()))
@@ -148,36 +147,40 @@ class ModeBank:
 
     @classmethod
     def single(cls, mode_names: Sequence[str], initial: ArrayLike, robot: Robot | None = None) -> ModeBank:
-        """One slot shared by every mode."""
+        """One slot shared by every mode, starting from ``initial`` (θ); raises as the constructor."""
         est = np.atleast_2d(np.asarray(initial, dtype=float))
         return cls(mode_names, [0] * len(mode_names), est, **_identity(robot))  # type: ignore[arg-type]
 
     @property
     def n_slots(self) -> int:
+        """Number of slots (rows of ``estimates``)."""
         return int(self.estimates.shape[0])
 
     @property
     def n_parameters(self) -> int:
+        """Length of each θ̂."""
         return int(self.estimates.shape[1])
 
     def index(self, mode: str | int) -> int:
-        """Index of a mode given by name or index."""
+        """Index of a mode given by name or index; UnknownNameError for another (listing the valid ones)."""
         return _checks.mode_index(mode, self.mode_names)
 
     def slot(self, mode: str | int) -> int:
-        """The slot a mode reads and updates."""
+        """The slot a mode (name or index) reads and updates; UnknownNameError for an unknown mode."""
         return int(self.slot_of_mode[self.index(mode)])
 
     def estimate(self, mode: str | int) -> FloatArray:
-        """A copy of the estimate the mode uses."""
+        """A copy of the estimate θ̂ the mode (name or index) uses; UnknownNameError for an unknown mode."""
         out: FloatArray = self.estimates[self.slot(mode)].copy()
         return out
 
     def store(self, mode: str | int, theta: FloatArray) -> None:
-        """Write the estimate of a mode's slot (only that slot changes)."""
+        """Write θ (n_parameters entries, unchecked) into a mode's slot (only that slot changes; every mode sharing the
+        slot sees it); UnknownNameError for an unknown mode."""
         self.estimates[self.slot(mode)] = theta
 
     def copy(self) -> ModeBank:
+        """An independent copy: estimates, stacks, found modes, hints and provenance."""
         out = ModeBank(
             self.mode_names, self.slot_of_mode.tolist(), self.estimates.copy(), robot_name=self.robot_name,
             nv=self.nv, parameter_names=self.parameter_names,
@@ -222,12 +225,16 @@ class ModeBank:
 
     def save(self, path: str | Path) -> Path:
         """Write the bank atomically (readers see the old file or the new one, never part of one), with the
-        permissions a new file gets under the user's umask."""
+        permissions a new file gets under the user's umask; returns the path. ConfigError for a path that cannot be
+        written (a folder, a missing or read-only folder, a read-only file), checked before writing."""
         return _files.atomic_write_bytes(path, self.to_json().encode(), "bank path")
 
     @classmethod
     def load(cls, path: str | Path, robot: Robot | None = None, mode_names: Sequence[str] | None = None) -> ModeBank:
-        """Read a bank written by ``save``; with ``robot``/``mode_names``, refuse one that does not match."""
+        """Read a bank written by ``save``; with ``robot``/``mode_names``, refuse one that does not match.
+
+        Raises BankFileError (no file, not JSON or not a bank, a version not read, a missing or malformed field, or
+        another robot, parameter layout or mode list than those given)."""
         path = Path(path)
         if not path.is_file():
             raise BankFileError(f"no bank file at {path}")

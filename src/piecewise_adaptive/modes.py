@@ -28,7 +28,7 @@ class Mode:
 
 @dataclass(frozen=True)
 class Segment:
-    """An interval [start, end) [s] during which one mode is active."""
+    """An interval [start, end) [s] during which one mode (``mode``, its name) is active."""
 
     start: float
     end: float
@@ -40,14 +40,16 @@ class Schedule(ABC):
 
     @abstractmethod
     def segments(self, duration: float) -> list[Segment]:
-        """Consecutive segments covering [0, duration] [s]; adjacent segments have different modes."""
+        """Consecutive segments covering [0, duration] [s]; adjacent segments have different modes. ConfigError
+        unless ``duration`` > 0."""
 
     @abstractmethod
     def mode_names(self) -> list[str]:
         """Modes the schedule names."""
 
     def mode_at(self, t: float, duration: float) -> str:
-        """The active mode at time t [s]."""
+        """The name of the mode active at time t [s] of a run of ``duration`` [s] (the last segment's for a t outside
+        [0, duration))."""
         for seg in self.segments(duration):
             if seg.start <= t < seg.end:
                 return seg.mode
@@ -61,7 +63,9 @@ class Schedule(ABC):
 
 
 class PeriodicSchedule(Schedule):
-    """Cycle through ``sequence``, staying ``period`` [s] in each entry (one value or one per entry)."""
+    """Cycle through ``sequence``, staying ``period`` [s] in each entry (one value or one per entry).
+
+    Raises ConfigError (an empty sequence, not one period or one per entry, a period ≤ 0)."""
 
     def __init__(self, sequence: Sequence[str], period: float | Sequence[float]) -> None:
         if len(sequence) == 0:
@@ -89,7 +93,9 @@ class PeriodicSchedule(Schedule):
 
 
 class SwitchTable(Schedule):
-    """Explicit switches: ``[(t0, mode0), (t1, mode1), ...]`` with t0 = 0 and increasing times [s]."""
+    """Explicit switches: ``[(t0, mode0), (t1, mode1), ...]`` with t0 = 0 and increasing times [s].
+
+    Raises ConfigError (no switch, a first time other than 0, times negative or not strictly increasing)."""
 
     def __init__(self, switches: Sequence[tuple[float, str]]) -> None:
         if len(switches) == 0:

@@ -83,10 +83,12 @@ class RunInfo:
         return dict(self.payloads).get(mode, ())
 
     def to_dict(self) -> dict[str, Any]:
+        """The record as nested dicts and lists (what ``Result.save`` writes, as JSON)."""
         return dataclasses.asdict(self)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> RunInfo:
+        """The record ``to_dict`` gave; a key an older file lacks takes its default."""
         robot = dict(data.get("robot", {}))
         record = RobotRecord(
             name=str(robot.get("name", "")), urdf_xml=robot.get("urdf_xml"),
@@ -115,18 +117,18 @@ class RunInfo:
 class Visit:
     """One stay in a mode: error metrics over [start, end] [s]."""
 
-    mode: str
-    number: int  # 1 for the mode's first visit, 2 for its second...
-    start: float
-    end: float
-    peak_error: float  # max ‖q − q_d‖ [rad]
-    rms_error: float  # RMS of ‖q − q_d‖ [rad]
-    peak_torque: float  # max |u| over joints [N·m]
-    parameter_error: float  # ‖θ̂ − θ*‖ / ‖θ*‖ at the end of the visit (NaN without an estimate)
-    saturations: int = 0  # control samples with a torque at its limit
-    detection_delay: float = 0.0  # [s] from the visit's start until the controller used its mode (0: told)
-    wrong_time: float = 0.0  # [s] of the visit the controller spent on another mode
-    health: int = 0  # failures the health monitor saw during the visit (``RunInfo.health``)
+    mode: str  #: the mode's name
+    number: int  #: 1 for the mode's first visit, 2 for its second...
+    start: float  #: [s] the time of the visit's first sample
+    end: float  #: [s] the time of the next visit's first sample (of the run's last sample for the last visit)
+    peak_error: float  #: max ‖q − q_d‖ over the visit [rad] (the norm over joints)
+    rms_error: float  #: RMS of ‖q − q_d‖ over the visit's samples [rad]
+    peak_torque: float  #: the largest torque magnitude over joints and samples [N·m]
+    parameter_error: float  #: ‖θ̂ − θ*‖ / ‖θ*‖ [-] at the end of the visit (NaN without an estimate)
+    saturations: int = 0  #: control samples with a torque at its limit
+    detection_delay: float = 0.0  #: [s] from the visit's start until the controller used its mode (0: told; inf: never)
+    wrong_time: float = 0.0  #: [s] of the visit the controller spent on another mode
+    health: int = 0  #: failures the health monitor saw during the visit (``RunInfo.health``)
 
 
 class Visits(list[Visit]):
@@ -158,22 +160,27 @@ class Visits(list[Visit]):
 
 @dataclass
 class Result:
-    """Logged run. Arrays have one row per logged sample; ``theta_hat`` is [sample, slot, parameter]."""
+    """Logged run. Arrays have one row per logged sample; ``theta_hat`` is [sample, slot, parameter].
 
-    t: FloatArray
-    q: FloatArray
-    v: FloatArray
-    q_des: FloatArray
-    v_des: FloatArray
-    tau: FloatArray
-    mode: IntArray
-    theta_hat: FloatArray
-    theta_true: FloatArray  # [mode, parameter]
-    V: FloatArray
-    slot_of_mode: IntArray
-    mode_names: list[str]
-    parameter_names: list[str]
-    info: RunInfo = field(default_factory=RunInfo)
+    Joint quantities are [sample, joint], in [rad], [rad/s], [N·m] ([m], [m/s], [N] for a prismatic joint); θ's
+    entries have the units of ``Robot.parameters``.
+    """
+
+    t: FloatArray  #: the sample times [s]
+    q: FloatArray  #: the arm's positions q [rad]
+    v: FloatArray  #: its velocities q̇ [rad/s]
+    q_des: FloatArray  #: the desired positions q_d [rad]
+    v_des: FloatArray  #: the desired velocities q̇_d [rad/s]
+    tau: FloatArray  #: the joint torques u [N·m]
+    mode: IntArray  #: the plant's (true) mode at each sample: an index into ``mode_names``
+    theta_hat: FloatArray  #: every slot's estimate θ̂ [sample, slot, parameter] (no slots: a nominal law)
+    theta_true: FloatArray  #: each mode's true θ* [mode, parameter]
+    V: FloatArray  #: the law's Lyapunov function at each sample (analysis only; in the law's own units)
+    slot_of_mode: IntArray  #: the slot each mode of ``mode_names`` uses
+    mode_names: list[str]  #: the plant's modes, then the slots the controller created for modes it was not told
+    parameter_names: list[str]  #: one name per entry of θ (``Robot.parameter_names``)
+    info: RunInfo = field(default_factory=RunInfo)  #: what ran
+    #: per sample, the control samples whose torque was clipped since the previous logged one
     saturations: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     #: the mode the controller used at each sample: the true ``mode`` unless it detected modes itself
     mode_used: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
@@ -213,12 +220,12 @@ class Result:
 
     @property
     def error(self) -> FloatArray:
-        """q − q_d [rad]."""
+        """q − q_d [rad], [sample, joint]."""
         return self.q - self.q_des
 
     @property
     def velocity_error(self) -> FloatArray:
-        """q̇ − q̇_d [rad/s]."""
+        """q̇ − q̇_d [rad/s], [sample, joint]."""
         return self.v - self.v_des
 
     def segments(self) -> list[tuple[int, int]]:
@@ -231,7 +238,8 @@ class Result:
         self, robot: Robot, reference: Reference | None = None, *, duration: float | None = None, samples: int = 500,
     ) -> ValidationVisits:
         """Per visit, what the visited slot knows of its mode's dynamics: ‖W(θ̂_i − θ*_i)‖/‖Wθ*_i‖ [-] at the visit's
-        end on a motion the run never tracked (``pa.validation_errors``; ``robot`` the run's model)."""
+        end on a motion the run never tracked (``pa.validation_errors``, whose arguments and errors these are; ``robot``
+        the run's model)."""
         return validation_errors(self, robot, reference, duration=duration, samples=samples)
 
     def visits(self) -> Visits:
@@ -289,7 +297,7 @@ class Result:
         return float(np.linalg.norm(est - true) / np.linalg.norm(true))
 
     def active_estimate(self) -> FloatArray:
-        """θ̂ of the active mode's slot at each sample [sample, parameter]."""
+        """θ̂ of the active mode's slot at each sample [sample, parameter]; ConfigError for a run without estimates."""
         if self.theta_hat.shape[1] == 0:
             raise ConfigError("active_estimate", self.info.controller, "a run with an adaptive controller")
         slots = self.slot_of_mode[self.mode]
@@ -298,7 +306,8 @@ class Result:
 
     # ------------------------------------------------------------------ files
     def save(self, path: str | Path) -> Path:
-        """Write the run to a compressed ``.npz`` file, atomically (a failed save leaves the old file whole)."""
+        """Write the run to a compressed ``.npz`` file, atomically (a failed save leaves the old file whole); returns
+        the path. ConfigError for a path that cannot be written (a folder, a missing or read-only folder or file)."""
         head = {"format": FORMAT, "version": VERSION, "mode_names": self.mode_names,
                 "parameter_names": self.parameter_names, "info": self.info.to_dict()}
         arrays = {name: getattr(self, name) for name in (*_ARRAYS, *_OPTIONAL)}

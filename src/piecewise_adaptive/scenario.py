@@ -1,6 +1,6 @@
 """Scenario: robot, modes, schedule, reference, controller and simulation settings, from TOML or Python.
 
-``load_scenario`` reads a TOML file (format: ``scenario_format`` and the README); ``Scenario.run``
+``load_scenario`` reads a TOML file (format: ``scenario_format``, the site's scenario reference); ``Scenario.run``
 simulates it; ``make_controller`` turns it into a ``RealtimeController`` for a robot's own loop.
 """
 
@@ -41,19 +41,22 @@ SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
 class Scenario:
     """Everything a run needs. ``run()`` builds a fresh controller and returns a Result.
 
-    In Python, ``Scenario.from_dict`` takes the TOML keys as they are; the constructor takes objects.
+    In Python, ``Scenario.from_dict`` takes the TOML keys as they are; the constructor takes objects, and checks them
+    all (the controller is built once): ConfigError (no mode, repeated mode names, a mode's arm of another layout, a
+    reference for another number of joints or beyond the joint limits, a bad gain), UnknownNameError (a mode the
+    schedule names is not defined), ShapeError.
     """
 
-    robot: Robot
-    modes: Sequence[Mode]
-    schedule: Schedule
-    reference: Reference
-    controller: ControllerSettings
-    simulation: SimulationSettings
-    q0: FloatArray
-    v0: FloatArray
-    name: str = "scenario"
-    description: str = ""
+    robot: Robot  #: the controller's model of the arm
+    modes: Sequence[Mode]  #: the working modes: each one's name and true dynamics
+    schedule: Schedule  #: which mode is active when
+    reference: Reference  #: the desired motion q_d(t)
+    controller: ControllerSettings  #: the law and its gains
+    simulation: SimulationSettings  #: duration [s], step [s], loop and plant
+    q0: FloatArray  #: the initial positions [rad] ([m] for a slide)
+    v0: FloatArray  #: the initial velocities [rad/s] ([m/s] for a slide)
+    name: str = "scenario"  #: the run's name (a TOML file's stem)
+    description: str = ""  #: free text
 
     def __post_init__(self) -> None:
         names = [m.name for m in self.modes]
@@ -75,11 +78,15 @@ class Scenario:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], base_dir: str | Path = ".") -> Scenario:
-        """Build from the nested dict a TOML file gives (the TOML keys; paths relative to ``base_dir``)."""
+        """Build from the nested dict a TOML file gives (the TOML keys; paths relative to ``base_dir``).
+
+        Raises ScenarioError (an unknown or missing key, a value of the wrong type), the value errors of the
+        constructor and of the objects it builds (ConfigError, UnknownNameError, ShapeError), RobotLoadError."""
         return cls(**scenario_format.parse(data, Path(base_dir)))
 
     @property
     def mode_names(self) -> list[str]:
+        """The modes' names, in order."""
         return [m.name for m in self.modes]
 
     @property
@@ -106,7 +113,7 @@ class Scenario:
         controller: ControllerSettings | None = None,
         name: str | None = None,
     ) -> Scenario:
-        """A copy with the duration [s], step [s], controller settings or name replaced."""
+        """A copy with the duration [s], step [s], controller settings or name replaced (checked again: ConfigError)."""
         sim = dataclasses.replace(
             self.simulation,
             duration=self.simulation.duration if duration is None else duration,
@@ -117,14 +124,18 @@ class Scenario:
         )
 
     def build_controller(self, bank: ModeBank | None = None) -> Controller:
-        """The controller this scenario describes (a fresh bank unless one is given)."""
+        """The controller this scenario describes (a fresh bank unless one is given). BankFileError for a bank of
+        another robot, parameter layout, mode list or number of slots; ConfigError for one outside the bounds."""
         return self.builder.build(bank)
 
     def run(
         self, progress: bool = False, bank: ModeBank | None = None, controller: Controller | None = None
     ) -> Result:
         """Simulate the scenario. ``bank`` (optional) is used and updated in place; or pass a built controller.
-        With ``[simulation] plant = "mujoco"`` the plant is MuJoCo's (``simulation.mujoco.simulate_on_mujoco``)."""
+        With ``[simulation] plant = "mujoco"`` the plant is MuJoCo's. Raises a SimulationError when the run has to stop
+        (SingularInertiaError, DivergenceError, InconsistentEstimateError, HealthError), BankFileError as
+        ``build_controller``, ConfigError (a step or control period too coarse for the gains, MuJoCo's plant with
+        detection or an undeclared mode)."""
         if controller is None:
             controller = self.build_controller(bank)
         if self.simulation.plant == "mujoco":
@@ -183,6 +194,10 @@ def make_controller(
     as ``settings.detection`` or a scenario's ``[detection]``; ``health``: the health monitor's thresholds (default:
     the scenario's ``[simulation.health]``, else ``HealthSettings()``; with ``on_failure="stop"`` a limit below a
     reference pose's gravity torque raises HealthError here).
+
+    Raises ConfigError (a scenario and ``robot``/``modes``/... together, neither, no mode, a reference for another
+    number of joints, a bad limit or gain), UnknownNameError and ScenarioError (as ``load_scenario``), BankFileError
+    (a bank of another robot or mode list), HealthError (above).
     """
     if scenario is not None:
         given = [name for name, value in (("robot", robot), ("modes", modes), ("settings", settings),
@@ -224,7 +239,10 @@ def make_controller(
 
 
 def load_scenario(path: str | Path) -> Scenario:
-    """Read a scenario TOML file, or a bundled scenario by name (see ``bundled_scenarios()``)."""
+    """Read a scenario TOML file, or a bundled scenario by name (see ``bundled_scenarios()``).
+
+    Raises UnknownNameError (neither a file nor a bundled name), ScenarioError (not TOML, or a bad key), and the
+    errors of ``Scenario.from_dict``, each with a note naming the file."""
     p = Path(path)
     if not p.is_file() and (SCENARIO_DIR / f"{path}.toml").is_file():
         p = SCENARIO_DIR / f"{path}.toml"

@@ -1,7 +1,7 @@
 """The scenario format: a nested dict (what a TOML file gives) turned into checked objects.
 
 Every key is checked before any work starts; an unknown key or a bad value raises ScenarioError or
-one of our value errors, naming the key, the value and what is valid. The format is in the README.
+one of our value errors, naming the key, the value and what is valid. The format: the site's scenario reference.
 """
 
 from __future__ import annotations

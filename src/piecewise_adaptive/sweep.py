@@ -3,16 +3,9 @@
 A run is a scenario given as the dict of a TOML file (the TOML keys), a TOML path or bundled name, or
 a picklable function that returns a Scenario, with the labels that identify it. ``grid`` crosses the
 values of dotted keys (``"controller.gamma"``, ``"modes.1.payloads.0.mass"``); ``draws`` draws them at
-random. The answer is a ``SweepTable``, one row per visit of a mode per run, saved as CSV (the
-ecosystem's plainest table, read by pandas, R or a spreadsheet); a run that stops gives one row with
-the reason. On a cluster::
-
-    from dask.distributed import Client
-    import joblib
-    with Client("tcp://scheduler:8786"), joblib.parallel_config(backend="dask"):
-        table = pa.sweep(runs)
-
-The runs are rebuilt in each worker from their description, so workers need only this package.
+random. The answer is a ``SweepTable``, one row per visit of a mode per run, saved as CSV (read by
+pandas, R or a spreadsheet); a run that stops gives one row with the reason. The runs are rebuilt in each
+worker from their description, so workers need only this package (a Dask cluster: the site's sweeps how-to).
 """
 
 from __future__ import annotations
@@ -45,14 +38,15 @@ VISIT_COLUMNS = ("run", "mode", "visit", "start", "end", "rms_error", "peak_erro
 
 @dataclass(frozen=True)
 class SweepRun:
-    """One run: its ``labels`` (the columns that tell it apart) and the scenario (dict, path or function)."""
+    """One run: its ``labels`` (the columns that tell it apart) and the scenario (dict, path or function);
+    ``base_dir``: where a dict's relative paths start."""
 
     labels: Mapping[str, Any]
     scenario: ScenarioSource
     base_dir: str = "."
 
     def build(self) -> Scenario:
-        """The Scenario (built where the run runs)."""
+        """The Scenario (built where the run runs); raises as ``Scenario.from_dict`` or ``load_scenario``."""
         source = self.scenario
         if isinstance(source, Mapping):
             return Scenario.from_dict(source, self.base_dir)
@@ -73,14 +67,18 @@ class RunSummary:
 
 @dataclass
 class SweepTable:
-    """One row per visit per run: the labels, then ``VISIT_COLUMNS``; ``results`` when asked for."""
+    """One row per visit per run: the labels, then ``VISIT_COLUMNS``; ``results`` when asked for.
+
+    The visit columns: ``run`` (its index), ``mode``, ``visit`` (0: the run stopped), ``start`` and ``end`` [s],
+    ``rms_error`` and ``peak_error`` of ‖q − q_d‖ [rad], ``peak_torque`` [N·m], ``parameter_error`` [-],
+    ``saturations`` (clipped samples) and ``stopped`` (why the run stopped; "" if it ran to the end)."""
 
     columns: list[str]
     rows: list[dict[str, Any]]
     results: list[Result | SimulationError] = field(default_factory=list)
 
     def column(self, name: str) -> list[Any]:
-        """A column's values, row by row."""
+        """A column's values, row by row; ConfigError for a name not in ``columns``."""
         if name not in self.columns:
             raise ConfigError("column", name, f"one of {self.columns}")
         return [row[name] for row in self.rows]
@@ -102,7 +100,8 @@ class SweepTable:
         return [out[k] for k in sorted(out)]
 
     def to_csv(self, path: str | Path) -> Path:
-        """Write the table as CSV (written atomically)."""
+        """Write the table as CSV (written atomically); returns the path. ConfigError for a path that cannot be
+        written (a folder, a missing or read-only folder or file)."""
         text = io.StringIO()
         writer = csv.DictWriter(text, fieldnames=self.columns, lineterminator="\n")
         writer.writeheader()
@@ -111,7 +110,8 @@ class SweepTable:
 
     @classmethod
     def from_csv(cls, path: str | Path) -> SweepTable:
-        """Read a table written by ``to_csv`` (numbers back as numbers)."""
+        """Read a table written by ``to_csv`` (numbers back as numbers; no ``results``). A missing file raises
+        Python's OSError."""
         with Path(path).open(newline="") as handle:
             reader = csv.DictReader(handle)
             rows = [{k: _number(v) for k, v in row.items()} for row in reader]
@@ -127,7 +127,9 @@ def grid(
     base: ScenarioSource, axes: Mapping[str, Sequence[Any]], base_dir: str | Path | None = None
 ) -> list[SweepRun]:
     """Every combination of the values of ``axes`` (dotted TOML keys) applied to ``base`` (a scenario dict, or
-    a TOML path or bundled name; relative paths from ``base_dir``, by default the TOML file's folder)."""
+    a TOML path or bundled name; relative paths from ``base_dir``, by default the TOML file's folder). Raises
+    ConfigError (another kind of ``base``), UnknownNameError (no such file or bundled scenario), ScenarioError (a
+    key that leads into no table, or to no index of a list)."""
     data, folder = _data(base), _folder(base, base_dir)
     keys = list(axes)
     runs = []
@@ -141,7 +143,9 @@ def draws(
     base: ScenarioSource, distributions: Mapping[str, tuple[float, float] | Callable[[np.random.Generator], Any]],
     n: int, seed: int = 0, base_dir: str | Path | None = None,
 ) -> list[SweepRun]:
-    """``n`` runs with each dotted key drawn at random: uniform in (low, high), or ``f(rng)`` for anything else."""
+    """``n`` runs with each dotted key drawn at random: uniform in (low, high), or ``f(rng)`` for anything else,
+    from NumPy's generator seeded with ``seed``; labelled ``draw`` (0, 1, ...) and the keys. Raises ConfigError
+    (``n`` not an integer ≥ 1), and as ``grid``."""
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise ConfigError("draws n", n, "an integer >= 1")
     data, folder = _data(base), _folder(base, base_dir)
@@ -160,7 +164,10 @@ def sweep(
     keep_results: bool = False,
 ) -> SweepTable:
     """Run every scenario in parallel (joblib; ``n_jobs=-1``: every core, or every worker of the active
-    ``joblib.parallel_config``, e.g. a Dask cluster) and tabulate their visits, in the runs' order."""
+    ``joblib.parallel_config``, e.g. a Dask cluster) and tabulate their visits, in the runs' order.
+
+    A run that stops (a SimulationError) gives one row with the reason; any other error of a run is raised here.
+    ConfigError for no runs or a Scenario object (pass its dict, path or a function returning it)."""
     jobs = [_as_run(r, k) for k, r in enumerate(runs)]
     if not jobs:
         raise ConfigError("sweep runs", [], "at least one run")

@@ -46,17 +46,17 @@ class Run(Protocol):
 class ValidationVisit:
     """The prediction error of a mode's estimate at the end of one of its visits."""
 
-    mode: str
-    number: int  # 1 for the mode's first visit...
-    end: float  # [s]
-    prediction_error: float  # ‖W(θ̂ − θ*)‖ / ‖Wθ*‖ on the validation motion (0.01 = 1 %)
+    mode: str  #: the mode's name
+    number: int  #: 1 for the mode's first visit...
+    end: float  #: [s] the end of the visit, where its estimate is read
+    prediction_error: float  #: ‖W(θ̂ − θ*)‖ / ‖Wθ*‖ [-] on the validation motion (0.01 = 1 %)
 
 
 class ValidationVisits(list[ValidationVisit]):
     """The validation errors of a run, visit after visit, printed as a table."""
 
     def by_mode(self) -> dict[str, list[float]]:
-        """Each mode's prediction error, visit after visit."""
+        """Each mode's prediction error [-], visit after visit."""
         out: dict[str, list[float]] = {}
         for v in self:
             out.setdefault(v.mode, []).append(v.prediction_error)
@@ -71,7 +71,7 @@ class ValidationVisits(list[ValidationVisit]):
 
 def validation_motion(robot: Robot, seed: int = 1) -> Fourier:
     """The default validation motion: a Fourier excitation (base 0.2 Hz, 3 harmonics) within 80 % of every
-    joint's range and speed limit, drawn with ``seed``."""
+    joint's range and speed limit, drawn with ``seed`` (an integer, else ConfigError)."""
     return Fourier.within_limits(robot, base_frequency=0.2, harmonics=3, fraction=0.8, seed=seed)
 
 
@@ -105,7 +105,9 @@ def validation_errors(
 
     ``robot`` is the controller's model of the run (its parameter layout must be the run's);
     ``reference`` the validation motion (default ``validation_motion(robot)``), sampled at ``samples``
-    instants over ``duration`` [s] (default: its period, else 10 s).
+    instants over ``duration`` [s] (default: its period, else 10 s). Raises ConfigError (a run without estimates,
+    a ``robot`` whose parameter layout is not the run's, a reference for another number of joints, ``samples`` < 1,
+    ``duration`` ≤ 0).
     """
     if result.theta_hat.shape[1] == 0:
         raise ConfigError("validation_errors", result.info.controller, "a run with an adaptive controller")

@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 import piecewise_adaptive as pa
 from piecewise_adaptive.controllers.detection import Detection
 
-EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "realtime_loop.py"
+EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "realtime_loop.py"
 
 
 def _warm(kind: str = "mode_bank", learning: str = "concurrent") -> tuple[pa.RealtimeController, pa.Scenario]:

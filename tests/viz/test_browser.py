@@ -76,7 +76,7 @@ def test_the_readme_pictures_script_writes_small_pictures(tmp_path: Path) -> Non
     import sys  # noqa: PLC0415
 
     browser.require()
-    script = Path(__file__).resolve().parents[1] / "examples" / "readme_pictures.py"
+    script = Path(__file__).resolve().parents[2] / "examples" / "readme_pictures.py"
     done = subprocess.run([sys.executable, str(script), "--out", str(tmp_path), "--duration", "1"],  # noqa: S603
                           capture_output=True, text=True, timeout=300, check=False)
     assert done.returncode == 0, done.stderr

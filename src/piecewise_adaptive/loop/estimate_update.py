@@ -1,9 +1,7 @@
 """One update of a loop's estimate: z + h·ż, shortened where a whole step would leave the consistent set.
 
-Euler's step of the law's flow can cross the boundary the continuous flow never reaches (a large error after a long
-clip, a burst of excitation); the update then takes half the step, and half again, at most SHORTENINGS times. A
-body that left the set with its mass held at its bound is not helped by a shorter step (the bound leaves the true
-mass out): that error is raised as it is (EstimateBoundError, naming the bound).
+Euler's step can cross the boundary the continuous flow never reaches: the update then takes half the step, and half
+again, at most SHORTENINGS times; a body whose mass is held at its bound raises EstimateBoundError at once.
 """
 
 from __future__ import annotations

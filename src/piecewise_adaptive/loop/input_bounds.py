@@ -1,12 +1,9 @@
 """What a measurement may be: finite values beyond physical sense are bad input, refused by joint before any work.
 
-A real loop's sensors fail in ways that stay finite: a velocity of 1e200 rad/s from a torn read, an angle a
-thousand turns off, a time stamp in microseconds read as seconds. ``InputBounds`` holds, per joint, the speed
-[rad/s or m/s] and the positions [rad or m] beyond which a measured state cannot be the arm's, and the longest
-time step [s] a loop can mean; ``RealtimeController.step`` refuses a state outside them (ConfigError naming the
-joint, the value and the bound) before anything changes. The defaults come from the model: DEFAULT_SPEED_FACTOR ×
-its velocity limit where it gives one (else DEFAULT_SPEED), its range widened by RANGE_SLACK of its width on each
-side (none where the range is open).
+``InputBounds`` holds, per joint, the speed [rad/s or m/s], the positions [rad or m] and the measured torque [N·m or
+N] beyond which a sample cannot be the arm's (a torn read, a unit error), and the longest time step [s]; the
+defaults come from the model's limits (the constants below). ``RealtimeController.step`` refuses a sample outside
+them with ConfigError naming the joint, the value and the bound, before anything changes.
 """
 
 from __future__ import annotations

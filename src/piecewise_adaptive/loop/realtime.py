@@ -1,17 +1,9 @@
 """The controller as a robot's loop runs it: ``tau = ctrl.step(t, q, q̇, mode)`` at the control period.
 
-The estimate is updated by a discrete-time rule (explicit Euler, ``estimate_update``) of the same law as the
-continuous-time simulation; q̈, where the law reads it, is the caller's ``a_meas`` or a backward difference of the
-velocities. Learning and detection read the measured torque (``tau_meas``) where given, else the commands held. A
-step is all or nothing: every input is checked before anything changes, and a failure inside it raises our error
-and leaves the bank, the estimate, the previous velocity and the clock as they were. The state is of fixed size.
-With the compiled core (``native``) a step in the previous step's mode is one call into C++; anything else takes
-the Python path, which the compiled one reproduces. A health monitor (``simulation.health``) watches every step.
-
-What a step does with a faulty sample is a policy (the README's "Faulty samples" table): a sample repeating the
-last fresh q and q̇ exactly only controls (not read as zero acceleration); an update's Euler step is at most
-``LATE`` typical periods; beyond ``max_gap`` periods, or with a torque clipped, a step only controls.
-``visits()`` counts each kind, per stay in a mode.
+The estimate is updated by explicit Euler (``estimate_update``) of the continuous-time law, q̈ is ``a_meas`` or a
+backward difference; a step is all or nothing (every input checked first, a failure leaves the state as it was), of
+fixed size, one call into the compiled core (``native``) in the previous step's mode where it can, else Python, and
+watched by a health monitor. Its policy for faulty samples, and why: the site's "The digital loop" page.
 """
 
 from __future__ import annotations
@@ -47,19 +39,21 @@ LATE = 1.5
 class RealtimeController:
     """A law with its own state for a sampled loop: ``tau = ctrl.step(t, q, v, mode=...)``.
 
-    ``reference`` (optional) gives q_d, q̇_d, q̈_d when ``step`` is not handed them. ``torque_limit`` [N·m] per joint
-    (None: none): torques are clipped and adaptation pauses on a clipped sample (anti-windup). ``max_gap`` [-]: a step
-    that comes more than this many typical periods after the last fresh sample does not adapt; such steps are counted in
-    ``skipped`` (a later one than ``LATE`` periods adapts over ``LATE`` periods; a sample repeating the last fresh q and
-    q̇ exactly only controls; ``visits()`` counts each kind). ``max_speed`` [rad/s or m/s], ``range_slack`` [-] and
-    ``max_time_step`` [s]: a measured speed or a time step beyond them, or a position further outside its range than
-    ``range_slack`` of its width, is refused as bad input (``input_bounds``: default ten times the model's velocity
-    limits). ``health``: the thresholds of the loop's health monitor, ``health`` (default ``HealthSettings()``: warn;
-    ``HealthSettings(enabled=False)`` turns it off); the steps after a gap are not judged. With ``on_failure = "stop"``
-    a failing loop's steps are refused (HealthError) until ``set_health``. ``measured_torque``: what a step's
-    ``tau_meas`` is, "sampled" (a torque sensor read at t with q and q̇: the torque over the last period is taken linear
-    between two such samples) or "held" (the torque the drive applied over the period that ends at t, e.g. a simulated
-    plant's zero-order hold).
+    ``reference`` (optional) gives q_d, q̇_d, q̈_d when ``step`` is not handed them. ``torque_limit`` [N·m] (one or one
+    per joint; None: none): torques are clipped and adaptation pauses on a clipped sample (anti-windup). ``max_gap``
+    [typical periods]: a step more than this after the last fresh sample does not adapt (counted in ``skipped``); one
+    more than 1.5 periods (``LATE``) after it adapts over 1.5 periods; a sample repeating the last fresh q and q̇
+    exactly only controls (``visits()`` counts each kind). ``max_speed`` [rad/s or m/s] (default ten times the model's
+    velocity limits), ``range_slack`` [share of a range's width] and ``max_time_step`` [s]: a measured speed or time
+    step beyond them, or a position further outside its range than ``range_slack`` of its width, is refused as bad
+    input (``bounds``). ``health``: the thresholds of the loop's health monitor, ``health`` (default
+    ``HealthSettings()``: warn; ``HealthSettings(enabled=False)`` turns it off); the steps after a gap are not judged.
+    With ``on_failure = "stop"`` a failing loop's steps are refused (HealthError) until ``set_health``.
+    ``measured_torque``: what a step's ``tau_meas`` is, "sampled" (a torque sensor read at t with q and q̇: the torque
+    over the last period is taken linear between two such samples) or "held" (the torque the drive applied over the
+    period that ends at t, e.g. a simulated plant's zero-order hold). Raises ConfigError (neither a reference nor
+    ``n``, ``max_gap`` ≤ 0, a bad bound), UnknownNameError (``measured_torque``), HealthError (``on_failure =
+    "stop"``: a limit below a pose's gravity).
     """
 
     def __init__(
@@ -94,14 +88,15 @@ class RealtimeController:
         self._learns = law.n_state > self._p  # z carries the filtered torque: the law learns from it
         self._periods: list[float] = []
         self._state = LoopState(self.n)
+        #: the torque limit per joint [N·m or N] (inf: none)
         self.limit = np.full(self.n, np.inf) if torque_limit is None else np.broadcast_to(
             np.asarray(torque_limit, dtype=float), (self.n,)).copy()
         self._limited = bool(np.isfinite(self.limit).any())
         self.max_gap = _checks.positive(max_gap, "max_gap [periods]")
         self.measured_torque: MeasuredTorque = _checks.choice(measured_torque, MEASURED_TORQUES, "measured_torque")
-        self.saturated = False
-        self.skipped = 0
-        self.refused = 0  # steps refused, in all (visits() has them per visit)
+        self.saturated = False  #: whether the last step clipped a torque
+        self.skipped = 0  #: steps that came after a gap and did not adapt, in all
+        self.refused = 0  #: steps refused, in all (visits() has them per visit)
         self.visit_log = VisitLog()  # what each step was, per stay in a mode
         self._robot = robot
         #: what a measured state may be (input_bounds): refused beyond it, by joint, before any work
@@ -164,8 +159,9 @@ class RealtimeController:
         self.health.set_torque_limit(value)
 
     def visits(self) -> LoopVisits:
-        """One row per stay in a mode, in time order: its steps, and how many adapted, repeated, came late, were
-        skipped, clipped or refused (copies)."""
+        """One row per stay in a mode (its last 256), in time order (copies): ``mode``, ``number``, ``start`` and
+        ``end`` [s], its ``steps``, and how many ``adapted``, were ``repeated``, came ``late``, were ``skipped``,
+        ``clipped`` or ``refused``, and updates ``shortened`` to keep the estimate consistent."""
         return self.visit_log.table()
 
     def step(
@@ -175,14 +171,18 @@ class RealtimeController:
     ) -> FloatArray:
         """Joint torques u [N·m] for time t [s], measured q [rad] and q̇ [rad/s], in ``mode`` (name or index).
 
-        ``q_des``, ``v_des``, ``a_des``: the desired state from your planner (all three, or none to use the
-        controller's reference). ``a_meas`` [rad/s²]: measured q̈ for the laws that read it. A controller built
-        with detection takes ``mode=None`` (it decides; ``mode_used`` and ``indices`` say what it chose) and an
-        optional ``hint`` (one of its detection hints, e.g. "closed"); a mode given to it is taken as told.
-        ``tau_meas`` [N·m]: the joint torque the robot measured at t (its torque sensors, or motor currents times
-        torque constants, friction included): what composite and concurrent learning and detection learn from;
-        without it they use the torque this controller commanded. Raises our error on bad input or a failing step,
-        nothing changed but the count of refused steps.
+        A prismatic joint's are in [N], [m], [m/s]. ``q_des``, ``v_des``, ``a_des`` [rad, rad/s, rad/s²]: the desired
+        state from your planner (all three, or none to use the controller's reference). ``a_meas`` [rad/s²]: measured
+        q̈ for the laws that read it. A controller built with detection takes ``mode=None`` (it decides; ``mode_used``
+        and ``indices`` say what it chose) and an optional ``hint`` (one of its detection hints, e.g. "closed"); a
+        mode given to it is taken as told. ``tau_meas`` [N·m]: the joint torque the robot measured at t (its torque
+        sensors, or motor currents times torque constants, friction included): what composite and concurrent
+        learning and detection learn from; without it they use the torque this controller commanded.
+
+        Raises, with nothing changed but the count of refused steps: ConfigError or ShapeError (a wrong length, a
+        value not finite or beyond physical sense, t not after the last step's, a desired state given in part),
+        UnknownNameError (an unknown mode or hint), HealthError (``on_failure = "stop"``), EstimateConsistencyError or
+        EstimateBoundError (an update that leaves the consistent set even halved), EstimateInertiaError (D̂ singular).
         """
         try:
             return self._step(t, q, v, mode, a_meas, q_des, v_des, a_des, hint, tau_meas)

@@ -1,10 +1,7 @@
 """What a real-time loop's steps were, one row per stay in a mode (``RealtimeController.visits()``).
 
-Each step a ``RealtimeController`` takes is counted in the visit of the mode it used: the steps that adapted, and
-those that only controlled because their sample was repeated, came after too long a gap, or had a torque clipped;
-steps that came late adapted with a shorter step; refused steps (an error raised, nothing changed) are counted in
-the visit they fell in. The table is what a loop with faulty samples needs to show which samples it learnt from.
-A loop keeps its last ``KEPT`` visits in records allocated once, so that a long run's memory does not grow.
+Each step is counted in the visit of the mode it used, as adapted or as control only (repeated, skipped, clipped),
+late or shortened, or refused; a loop keeps its last ``KEPT`` visits in records allocated once (memory stays fixed).
 """
 
 from __future__ import annotations

@@ -1,11 +1,9 @@
 """The checks a Pinocchio model gets when it comes without a file (``Robot(model, name=...)``), by name, and the
 normalisation every model gets (open limits as ±inf, a frame per joint).
 
-A URDF or MJCF file is checked as it is read (``urdf``, ``mjcf``); a model built in code or by another loader is
-checked here on what Pinocchio holds: one-degree-of-freedom revolute or prismatic joints only, every body's mass
-and inertia physical, limits ordered, armature, damping, friction and effort limits finite and ≥ 0, gravity
-finite, and D(q) positive definite where the arm can reach (``urdf.check_mass_matrix``). RobotLoadError names
-the joint or body, the value and the rule.
+A file is checked as it is read (``urdf``, ``mjcf``); a model built in code is checked here on what Pinocchio holds:
+one-axis revolute or prismatic joints, physical masses and inertias, ordered ranges, armature, damping, friction and
+effort limits finite and ≥ 0, finite gravity, D(q) positive definite (RobotLoadError naming joint, value and rule).
 """
 
 from __future__ import annotations

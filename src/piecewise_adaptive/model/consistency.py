@@ -1,16 +1,8 @@
 """Physical consistency of inertial estimates: pseudo-inertia, the log-det metric, its Bregman divergence.
 
-A body's ten parameters π are physically consistent when its pseudo-inertia J(π) (4×4, linear in π)
-is positive definite (Wensing, Kim & Slotine, RA-L 2017). Adapting with the metric of the log-det
-barrier ψ(π) = −log det J(π) — Hessian H_ij = tr(J⁻¹ E_i J⁻¹ E_j) — keeps J positive definite along
-the continuous-time law, and V keeps its property with θ̃ᵀΓ⁻¹θ̃ replaced by the Bregman divergence
-d(π*‖π̂) = log det(Ĵ J*⁻¹) + tr(Ĵ⁻¹ J*) − 4 (Lee, Wensing & Park, "natural adaptive control").
-H⁻¹ grows like J², so the law respects each parameter's scale by construction. All bodies at once,
-batched in NumPy: no loop over bodies.
-
-H⁻¹ needs no inversion: H = Eᵀ(J⁻¹ ⊗ J⁻¹)E with E the linear map π ↦ vec J, a bijection onto the
-symmetric matrices, on which J⁻¹ ⊗ J⁻¹ has the inverse J ⊗ J. So H⁻¹g = E⁺ vec(J G J) with
-vec G = E(EᵀE)⁻¹ g: three small batched products.
+A body's ten parameters π are consistent when its pseudo-inertia J(π) (4×4, linear in π) is positive definite; the
+laws move them along H⁻¹ of the log-det barrier −log det J, computed without inverting H, for all bodies at once
+(batched in NumPy). The derivation: the site's explanation page "Physically consistent estimates".
 """
 
 from __future__ import annotations

@@ -35,12 +35,14 @@ def energy_regressor_into(robot: Robot, out: FloatArray, q: FloatArray, v: Float
 
 
 def energy_regressor(robot: Robot, q: FloatArray, v: FloatArray) -> FloatArray:
-    """e(q, q̇) as a new array: E(q, q̇) = e θ [J] (the potential energy's zero is Pinocchio's, at the base)."""
+    """e(q, q̇) [J per unit of each parameter] as a new array, so that E(q, q̇) = e θ [J] (the potential energy's zero
+    is Pinocchio's, at the base); q [rad], q̇ [rad/s], nv entries each, unchecked (a wrong length: Pinocchio's error)."""
     return energy_regressor_into(robot, np.zeros(robot.n_parameters), np.asarray(q, float), np.asarray(v, float))
 
 
 def friction_power_regressor(robot: Robot, v: FloatArray) -> FloatArray:
-    """f(q̇): the friction power P_f = f θ [W] (zero without friction columns)."""
+    """f(q̇) [W per unit of each parameter], so that the friction power P_f = f θ [W] (zero without friction columns);
+    q̇ [rad/s], a NumPy array of nv entries, unchecked."""
     out = np.zeros(robot.n_parameters)
     lay = robot.layout
     if lay.viscous is not None and lay.coulomb is not None:

@@ -1,4 +1,4 @@
-"""Robot: a Pinocchio model with its parameter vector θ (layout: ``parameters``) and the regressor
+"""Robot: a Pinocchio model with its parameter vector θ (layout: ``model.parameters``) and the regressor
 W(q, q̇, q̈), with ``W(q, q̇, q̈) @ θ == inverse_dynamics(q, q̇, q̈)`` exactly."""
 
 from __future__ import annotations
@@ -20,7 +20,8 @@ from piecewise_adaptive.model.payloads import Payload
 
 class Robot:
     """A fixed-base arm: Pinocchio model, parameters θ and regressor W with ``W θ = τ``. ``Robot(model, name=...)``
-    checks a model built in code as a file's would be (``model.checks``; ``check=False`` skips that)."""
+    checks a model built in code as a file's would be (``check=False`` skips that). Raises RobotLoadError (a joint
+    that is not revolute or prismatic, a non-physical mass or inertia, D(q) not positive definite...), ConfigError."""
 
     def __init__(
         self,
@@ -43,8 +44,8 @@ class Robot:
         self.urdf_xml = urdf_xml
         self.package_dirs = package_dirs
         self.mjcf_path, self.urdf_path = mjcf_path, urdf_path  # the file the model came from (``file``)
-        self.locked_joints: dict[str, float] = dict(locked_joints or {})  # [rad or m], removed from the model
-        self.payloads: tuple[Payload, ...] = ()  # what with_payload added
+        self.locked_joints: dict[str, float] = dict(locked_joints or {})  #: [rad or m], removed from the model
+        self.payloads: tuple[Payload, ...] = ()  #: what with_payload added
         nb, nv = model.njoints - 1, model.nv
         offset = 10 * nb
         self.layout = ParameterLayout.of(nb, nv, friction)
@@ -71,11 +72,11 @@ class Robot:
     ) -> Robot:
         """Load a fixed-base arm from a URDF file; continuous joints become plain revolute ones.
 
-        ``gravity`` [m/s²] in the base frame (default ``[0, 0, -9.81]``); ``locked_joints`` maps joint
-        names to the position [rad or m] they are held at (a gripper's fingers, say): they leave the
-        controlled joints. ``tool_frame`` is where payloads go by default (default: see
-        ``Robot.tool_frame``). Bad models are refused by name (``piecewise_adaptive.model.urdf``);
-        ``check=False`` skips the physical checks.
+        ``gravity`` [m/s²] in the base frame (default ``[0, 0, -9.81]``); ``locked_joints`` maps joint names to the
+        position [rad or m] they are held at (a gripper's fingers, say): they leave the controlled joints.
+        ``tool_frame`` is where payloads go by default (default: see ``Robot.tool_frame``). ``check=False`` skips the
+        physical checks (masses, inertias, D(q)), not the structural ones. Raises RobotLoadError (no or unreadable
+        file, a bad model, named), UnknownNameError (a locked joint or tool frame not in the file), ConfigError.
         """
         path = Path(path)
         if not path.is_file():
@@ -101,7 +102,7 @@ class Robot:
         check: bool = True,
         source: str | None = None,
     ) -> Robot:
-        """Load a fixed-base arm from URDF text (see ``from_urdf``)."""
+        """Load a fixed-base arm from URDF text (see ``from_urdf``; raises as it does)."""
         where = source or f"URDF text of {name!r}"
         model, text = urdf.load_model(xml, where, locked_joints, check=check)
         if gravity is not None:
@@ -117,8 +118,10 @@ class Robot:
     def from_mjcf(cls, path: str | Path, *, name: str | None = None, friction: bool = False,
                   gravity: ArrayLike | None = None, locked_joints: Mapping[str, float] | None = None,
                   tool_frame: str | None = None, check: bool = True) -> Robot:
-        """Load a fixed-base arm from a MuJoCo MJCF file (the ``[mujoco]`` extra), as ``from_urdf`` a URDF; limits,
-        locked gripper, tool site and checks: ``model.mjcf``. ``gravity`` [m/s²]: default the file's."""
+        """Load a fixed-base arm from a MuJoCo MJCF file (the ``[mujoco]`` extra), as ``from_urdf`` a URDF; a gripper
+        coupled by an equality or tendon is locked, the tool frame is the file's attachment or tool site. ``gravity``
+        [m/s²]: default the file's. Raises RobotLoadError (no file, a model MuJoCo or Pinocchio cannot read or that
+        breaks a check), UnknownNameError (a tool frame not in the file), ConfigError (MuJoCo not installed)."""
         g = None if gravity is None else _checks.vector(gravity, 3, "gravity [m/s²]")
         loaded = mjcf.load_model(path, locked_joints, tool_frame, gravity=g, check=check)
         robot = cls(loaded.model, name=name or Path(path).stem, friction=friction, locked_joints=loaded.locked,
@@ -131,12 +134,11 @@ class Robot:
         cls, name: str, *, gravity: ArrayLike | None = None, friction: bool = False,
         locked_joints: Mapping[str, float] | None = None,
     ) -> Robot:
-        """Load a bundled arm by name (see ``Robot.examples()``).
+        """Load a bundled arm by name (see ``Robot.examples()``); raises UnknownNameError for another name.
 
-        Arms with a gripper come with its joints locked (the Panda's fingers open at 0.04 m): pass
-        ``locked_joints`` to choose others, e.g. ``{}`` for every joint of the URDF (where a mimic
-        joint must then still be locked, like the Panda's ``panda_finger_joint2``).
-        """
+        Arms with a gripper come with its joints locked (the Panda's fingers open at 0.04 m): pass ``locked_joints``
+        to choose others, e.g. ``{}`` for every joint of the URDF (a mimic joint, like the Panda's
+        ``panda_finger_joint2``, must still be locked, else RobotLoadError)."""
         entry = bundled.lookup(name)
         locked = entry.locked if locked_joints is None else locked_joints
         robot = cls.from_urdf(entry.urdf, package_dirs=list(entry.package_dirs), gravity=gravity, name=name,
@@ -170,14 +172,17 @@ class Robot:
 
     @property
     def joint_names(self) -> list[str]:
+        """The controlled joints' names, in the order of q."""
         return [str(n) for n in list(self.model.names)[1:]]
 
     @property
     def frame_names(self) -> list[str]:
+        """Every frame's name (links, joints, fixed frames, an MJCF file's sites)."""
         return [str(f.name) for f in self.model.frames]
 
     @property
     def link_names(self) -> list[str]:
+        """The names of the links (Pinocchio's BODY frames)."""
         return [str(f.name) for f in self.model.frames if f.type == pin.FrameType.BODY]
 
     @property
@@ -187,7 +192,7 @@ class Robot:
 
     @property
     def tool_frame(self) -> str:
-        """The frame payloads attach to by default: the arm's tool or flange frame."""
+        """The frame payloads attach to by default: the arm's tool or flange frame (set: UnknownNameError if none)."""
         return self._tool_frame
 
     @tool_frame.setter
@@ -202,14 +207,14 @@ class Robot:
         return np.array([urdf.is_prismatic(str(joints[j].shortname())) for j in range(1, self.model.njoints)])
 
     def joint_unit(self, index: int, quantity: str = "position") -> str:
-        """The unit of a joint's position, velocity, acceleration or effort: [rad] or [m], ..."""
+        """The unit of a joint's ``quantity`` ("position", "velocity", "acceleration", "effort"): "rad" or "m", ..."""
         table = {"position": ("rad", "m"), "velocity": ("rad/s", "m/s"), "acceleration": ("rad/s²", "m/s²"),
                  "effort": ("N·m", "N")}
         return table[quantity][int(self.prismatic[index])]
 
     @property
     def effort_limit(self) -> FloatArray:
-        """Torque limits of the URDF [N·m]."""
+        """The model's effort limits [N·m or N] per joint (inf: none)."""
         return np.array(self.model.effortLimit, dtype=float)
 
     def parameter_names(self) -> list[str]:
@@ -231,7 +236,8 @@ class Robot:
 
     # ------------------------------------------------------------------ parameters
     def parameters(self) -> FloatArray:
-        """The parameter vector θ of the model as loaded (see the module docstring for the layout)."""
+        """θ of the model as loaded: per body m [kg], m·c [kg·m] and I at the joint frame [kg·m²] (10 numbers), then
+        an armature per joint [kg·m²], then with friction a viscous [N·m·s/rad] and a Coulomb [N·m] term per joint."""
         model, lay = self.model, self.layout
         theta = np.empty(lay.size)
         theta[lay.inertial] = np.concatenate(
@@ -244,7 +250,7 @@ class Robot:
         return theta
 
     def with_parameters(self, theta: ArrayLike) -> Robot:
-        """A copy of this robot whose model carries the parameters θ."""
+        """A copy of this robot whose model carries the parameters θ; ShapeError or ConfigError for a bad θ."""
         theta = _checks.vector(theta, self.layout.size, "theta")
         return self.copy().assign_parameters(theta)
 
@@ -264,7 +270,8 @@ class Robot:
 
     # ------------------------------------------------------------------ dynamics
     def regressor(self, q: ArrayLike, v: ArrayLike, a: ArrayLike) -> FloatArray:
-        """W(q, q̇, q̈) [nv × n_parameters] with ``W @ θ == inverse_dynamics(q, q̇, q̈)``."""
+        """W(q, q̇, q̈) [nv × n_parameters] with ``W @ θ == inverse_dynamics(q, q̇, q̈)``; q [rad], q̇ [rad/s], q̈ [rad/s²]
+        ([m], [m/s], [m/s²] for a slide). Raises ShapeError (not nv entries), ConfigError (not finite)."""
         q, v, a = self._state(q, v, a)
         return self.regressor_into(self._W, q, v, a).copy()
 
@@ -282,11 +289,10 @@ class Robot:
         return out
 
     def slotine_li_regressor(self, q: ArrayLike, v: ArrayLike, v_r: ArrayLike, a_r: ArrayLike) -> FloatArray:
-        """Y(q, q̇, q̇_r, q̈_r) with ``Y @ θ == D(q) q̈_r + C(q, q̇) q̇_r + g(q)`` (+ F_v q̇_r + F_c sign q̇_r).
+        """Y(q, q̇, q̇_r, q̈_r) with ``Y @ θ == D(q) q̈_r + C(q, q̇) q̇_r + g(q)`` (+ F_v q̇_r + F_c sign q̇_r) [N·m].
 
-        C is the Christoffel-consistent Coriolis matrix (Ḋ − 2C skew-symmetric). ``Y(q, v, v, a)``
-        equals ``regressor(q, v, a)``.
-        """
+        C is the Christoffel-consistent Coriolis matrix (Ḋ − 2C skew-symmetric); ``Y(q, v, v, a)`` equals ``regressor(q,
+        v, a)``. Units and raises as ``regressor``."""
         n = self.nv
         q_, v_ = _checks.vector(q, n, "q"), _checks.vector(v, n, "v")
         vr, ar = _checks.vector(v_r, n, "v_r"), _checks.vector(a_r, n, "a_r")
@@ -295,11 +301,10 @@ class Robot:
     def slotine_li_regressor_into(
         self, out: FloatArray, q: FloatArray, v: FloatArray, v_r: FloatArray, a_r: FloatArray
     ) -> FloatArray:
-        """Hot-path Slotine–Li regressor into ``out``, from three Pinocchio regressor calls.
+        """Hot-path Slotine–Li regressor into ``out``, from three Pinocchio regressor calls, unchecked.
 
-        The Christoffel term c(v, w) = C(q, v) w is a symmetric bilinear form with c(x, x) =
-        W(q, x, 0)θ − g(q), so by polarisation C(q, v) v_r = ¼[W(q, v + v_r, 0) − W(q, v − v_r, 0)]θ.
-        """
+        c(v, w) = C(q, v) w is a symmetric bilinear form with c(x, x) = W(q, x, 0)θ − g(q), so by polarisation
+        C(q, v) v_r = ¼[W(q, v + v_r, 0) − W(q, v − v_r, 0)]θ."""
         out[:, self.layout.inertial] = self.slotine_li_inertial_into(self._block, q, v, v_r, a_r)
         return self._diagonal_columns(out, a_r, v_r, v_r)
 
@@ -308,9 +313,7 @@ class Robot:
     ) -> FloatArray:
         """The inertial block of Y [nv × 10 n_bodies] into ``out`` (contiguous): the hot path of Slotine–Li.
 
-        Pinocchio returns its regressor in one buffer that the next call overwrites, so the first two
-        calls are copied out before the third.
-        """
+        Pinocchio returns its regressor in one buffer that the next call overwrites: the first two are copied out."""
         model, data, zero, tmp = self.model, self.data, self._zero, self._tmp
         np.copyto(out, pin.computeJointTorqueRegressor(model, data, q, zero, a_r))  # D a_r + g
         np.copyto(tmp, pin.computeJointTorqueRegressor(model, data, q, v + v_r, zero))
@@ -320,7 +323,7 @@ class Robot:
         return out
 
     def inverse_dynamics(self, q: ArrayLike, v: ArrayLike, a: ArrayLike) -> FloatArray:
-        """τ = D(q) q̈ + C(q, q̇) q̇ + g(q) (+ friction when modelled) [N·m]."""
+        """τ = D(q) q̈ + C(q, q̇) q̇ + g(q) (+ friction when modelled) [N·m]; units and raises as ``regressor``."""
         q, v, a = self._state(q, v, a)
         tau = np.array(pin.rnea(self.model, self.data, q, v, a))
         if self.friction:
@@ -328,7 +331,7 @@ class Robot:
         return tau
 
     def forward_dynamics(self, q: ArrayLike, v: ArrayLike, tau: ArrayLike) -> FloatArray:
-        """q̈ [rad/s²] under the torque τ [N·m] (Pinocchio's ABA, friction added by us)."""
+        """q̈ [rad/s²] at q [rad], q̇ [rad/s] under τ [N·m] (Pinocchio's ABA, our friction); raises as ``regressor``."""
         q, v, tau = self._state(q, v, tau)
         return self.forward_dynamics_unchecked(q, v, tau)
 
@@ -339,7 +342,7 @@ class Robot:
         return np.asarray(pin.aba(self.model, self.data, q, v, tau))
 
     def mass_matrix(self, q: ArrayLike) -> FloatArray:
-        """D(q) [kg·m²], symmetric, armature included."""
+        """D(q) [kg·m²] at q [rad], symmetric, armature included; ShapeError or ConfigError for a bad q."""
         return self.mass_matrix_unchecked(_checks.vector(q, self.nv, "q"))
 
     def mass_matrix_unchecked(self, q: FloatArray) -> FloatArray:
@@ -360,11 +363,10 @@ class Robot:
         inertia: ArrayLike | None = None,
         frame: str | None = None,
     ) -> Robot:
-        """This arm carrying a rigid payload.
-
-        ``mass`` [kg] ≥ 0, ``com`` [m] and ``inertia`` [kg·m², 3×3 about the payload's centre of
-        mass; default a point mass] in the axes of ``frame`` (default: ``tool_frame``).
-        """
+        """This arm carrying a rigid payload: ``mass`` [kg] ≥ 0, ``com`` [m] and ``inertia`` [kg·m², 3 principal values
+        or 3×3 about the payload's centre of mass; default a point mass] in the axes of ``frame`` (default:
+        ``tool_frame``). Raises UnknownNameError (no such frame), ConfigError (a negative mass, an inertia no body has,
+        a frame fixed to the base), ShapeError."""
         mass = _checks.nonnegative(mass, "payload mass [kg]")
         com_v = _checks.vector(com, 3, "payload com [m]")
         rot = _checks.inertia_matrix(inertia, "payload inertia [kg·m²]")
@@ -375,11 +377,9 @@ class Robot:
         return robot
 
     def with_link_inertia(self, link: str, mass: float, com: ArrayLike, inertia: ArrayLike) -> Robot:
-        """This arm with the inertial parameters of one URDF link replaced.
-
-        ``mass`` [kg] ≥ 0, ``com`` [m] in the link frame, ``inertia`` [kg·m², 3×3 about the
-        centre of mass, link axes], as in a URDF ``<inertial>`` element with zero rotation.
-        """
+        """This arm with the inertial parameters of one URDF link replaced: ``mass`` [kg] ≥ 0, ``com`` [m] in the link
+        frame, ``inertia`` [kg·m², 3×3 about the centre of mass, link axes], as a URDF ``<inertial>`` with zero
+        rotation. Raises UnknownNameError (no such link), ConfigError (as ``with_payload``), ShapeError."""
         if link not in self.link_names:
             raise UnknownNameError("link", link, self.link_names)
         mass = _checks.nonnegative(mass, f"mass of link {link!r} [kg]")
@@ -388,7 +388,7 @@ class Robot:
         return self.copy(payloads.replace_link_inertia(self.model, link, pin.Inertia(mass, com_v, rot)))
 
     def frame_index(self, name: str) -> int:
-        """Index of a frame; a link (BODY) frame wins where a joint and a link share the name."""
+        """Index of a frame; a link (BODY) frame wins where a joint and a link share the name; else UnknownNameError."""
         matches = [i for i, f in enumerate(self.model.frames) if f.name == name]
         if not matches:
             raise UnknownNameError("frame", name, self.frame_names)

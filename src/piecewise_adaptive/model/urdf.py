@@ -1,9 +1,8 @@
 """From URDF text to a checked Pinocchio model: continuous joints as revolute, locked joints removed, and
 bad models refused at load, by name (joint types, mimic joints, masses, inertias, a singular D(q)).
 
-Every refusal is a RobotLoadError that names the link or joint, the value and the rule. ``check=False``
-skips the physical checks (masses, inertias, D(q)) for users who know what they do; the structural ones
-(floating, planar and unlocked mimic joints) always apply, since the library cannot control them.
+Every refusal is a RobotLoadError naming the link or joint, the value and the rule; ``check=False`` skips the
+physical checks (masses, inertias, D(q)), never the structural ones (floating, planar, unlocked mimic joints).
 """
 
 from __future__ import annotations
