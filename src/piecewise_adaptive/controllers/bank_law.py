@@ -28,8 +28,9 @@ class Adaptation:
     ``consistency="logdet"``: the inertial block moves by γ_b H(θ̂)⁻¹ (log-det metric), which keeps every
     body's pseudo-inertia positive definite; ``body_gain`` [n_slots × n_bodies] holds γ_b.
     ``sigma`` [1/s]: leakage −σ(θ̂ − θ_ref) towards the estimate at the mode's last entry or the prior.
-    ``dead_zone`` [rad]: no adaptation while ‖q − q_d‖ is below it. ``lower``/``upper``: bounds on θ̂,
-    enforced after every step.
+    ``sigma_target``: "entry" or "prior". ``dead_zone`` [rad]: no adaptation while ‖q − q_d‖ is below it.
+    ``lower``/``upper`` [units of θ, p]: bounds on θ̂, enforced after every step. Raises UnknownNameError (another
+    consistency or sigma_target), ConfigError (a negative sigma or dead_zone).
     """
 
     consistency: Consistency = "none"
@@ -52,6 +53,9 @@ class BankLaw(Controller):
 
     With ``learning`` other than "gradient", z = (θ̂, the filtered torque H¹[τ], H²[τ] of the segment [N·m],
     which a continuous loop integrates), and the gradient gains the prediction terms of ``controllers.learning``.
+    ``gains``: one entry per mode; ``gamma`` Γ: a number, a p-vector or [n_slots × p]. Raises ShapeError (a bank,
+    gamma or body_gain of another shape), ConfigError (gains not one per mode, gamma < 0, detection on a law with
+    a shared estimate, an initial estimate not physically consistent under consistency = "logdet").
     """
 
     def __init__(
@@ -260,9 +264,9 @@ class BankLaw(Controller):
         return float("inf")
 
     def update(self, z: FloatArray, gradient: FloatArray, error_norm: float = float("inf")) -> FloatArray:
-        """ż: θ̂̇ from the law's gradient g (θ̂̇ = −Γ g for the plain law) with the learning terms and the
-        modifications applied (``error_norm`` ‖q − q_d‖ [rad] for the dead zone), then the rates of z's tail
-        (the filter's torque sections, from the law's last torque) where it has one."""
+        """ż [units of z per s]: θ̂̇ from the law's gradient g (θ̂̇ = −Γ g for the plain law) with the learning terms
+        and the modifications applied (``error_norm`` ‖q − q_d‖ [rad] for the dead zone), then the rates of z's tail
+        (the filter's torque sections [N·m/s], from the law's last torque) where it has one."""
         adaptation = self.adaptation
         learner = self.learner
         p = self._p
@@ -288,7 +292,8 @@ class BankLaw(Controller):
         self.bounds.enforce(z[: self._p])
 
     def post_step(self, z: FloatArray) -> None:
-        """Enforce the bounds on θ̂ in place; EstimateConsistencyError if a body left the consistent set."""
+        """Enforce the bounds on θ̂ in place; EstimateConsistencyError if a body left the consistent set
+        (EstimateBoundError, its subclass, if its mass sat on its bound)."""
         kernel = native.kernel_of(self)  # the compiled check; on a failure Python says why
         if kernel is not None and z.shape == (self._p,) and z.flags.c_contiguous and kernel.post_step(z):
             return

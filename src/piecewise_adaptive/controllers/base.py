@@ -15,8 +15,9 @@ Applied = tuple[FloatArray, FloatArray]
 
 
 class LoopState:
-    """What a law sees at one instant: t [s], measured q [rad], q̇ [rad/s], the desired q_d, q̇_d, q̈_d
-    and, for the laws that read it, the measured q̈ [rad/s²] (``a``; NaN until the caller sets it).
+    """What a law sees at one instant: t [s], measured q [rad], q̇ [rad/s], the desired q_d [rad], q̇_d [rad/s],
+    q̈_d [rad/s²] and, for the laws that read it, the measured q̈ [rad/s²] (``a``; NaN until the caller sets it).
+    [m], [m/s] and [m/s²] for prismatic joints; ``n``: the number of joints.
 
     The loop owns one LoopState and refills it with ``set`` (no copy, no allocation); each ``set``
     advances ``version``, so a law may keep work done in ``torque`` for ``state_derivative`` at the
@@ -101,11 +102,12 @@ class Controller(ABC):
         self, q: FloatArray, v: FloatArray, z: FloatArray, h: float, applied: Applied | None = None,
         torque: FloatArray | None = None, hint: str | None = None,
     ) -> bool:
-        """A step of h [s] ended at (q, q̇) with state z, which a detecting law may change (the slot in use).
-        ``applied``: the joint torque at the step's start and end [N·m] where the loop knows it (a digital loop:
-        held, or measured); None where z carries the filtered torque (a continuous loop). ``torque`` [N·m]: the
-        torque over the step (digital loops; what detection needs); ``hint``: the detection hint. True if ż's law
-        or z changed (learning, detection)."""
+        """A step of h [s] ended at (q [rad], q̇ [rad/s]) with state z, which a detecting law may change (the slot
+        in use). ``applied``: the joint torque at the step's start and end [N·m] where the loop knows it (a digital
+        loop: held, or measured); None where z carries the filtered torque (a continuous loop). ``torque`` [N·m]:
+        the torque over the step (digital loops; what detection needs); ``hint``: the detection hint. True if ż's
+        law or z changed (learning, detection). Raises UnknownNameError (a detecting law given a hint its ``hints``
+        lack)."""
         return False
 
     def end_segment(self, mode: int, z: FloatArray) -> None:  # noqa: B027 (optional hook)
@@ -128,7 +130,7 @@ class Controller(ABC):
         """Joint torques u [N·m] (forces [N] for prismatic joints)."""
 
     def state_derivative(self, state: LoopState, z: FloatArray) -> FloatArray:
-        """ż at ``state`` (called after ``torque`` at the same state)."""
+        """ż [units of z per s] at ``state`` (called after ``torque`` at the same state)."""
         return np.zeros(0)
 
     def post_step(self, z: FloatArray) -> None:  # noqa: B027 (optional hook)
@@ -138,7 +140,7 @@ class Controller(ABC):
         """Put z back inside its bounds, in place (no check): for states interpolated inside a step."""
 
     def fastest_rate(self, mode: int, inertia: FloatArray) -> tuple[float, str]:
-        """(The fastest closed-loop rate [1/s] of ``mode`` where the plant's inertia is D(q) = ``inertia``, the
+        """(The fastest closed-loop rate [1/s] of ``mode`` where the plant's inertia is D(q) = ``inertia`` [kg·m²], the
         gain that sets it, "KD #j" for a gain on joint j): what the step must resolve; (0, "") if unknown."""
         return 0.0, ""
 
@@ -148,12 +150,13 @@ class Controller(ABC):
         return (0, 0)
 
     def estimates(self, z: FloatArray) -> FloatArray:
-        """Every estimate slot [n_slots × n_parameters], the active one taken from z (for logging)."""
+        """Every estimate slot [n_slots × n_parameters, units of θ], the active one taken from z (for logging)."""
         return np.zeros((0, 0))
 
     @abstractmethod
     def lyapunov(self, state: LoopState, z: FloatArray, theta_true: FloatArray) -> float:
-        """The law's Lyapunov function V; ``theta_true`` [n_modes × n_parameters] is for analysis only."""
+        """The law's Lyapunov function V at ``state``; ``theta_true`` [n_modes × n_parameters, units of θ] holds each
+        mode's true parameters (analysis only)."""
 
     def slot_of_mode(self) -> IntArray:
         """Which estimate slot each mode uses (all 0 for a law without a bank)."""

@@ -45,7 +45,9 @@ class ModeGains:
 
     @classmethod
     def make(cls, k0: ArrayLike, k1: ArrayLike, q_weight: ArrayLike, n: int) -> ModeGains:
-        """Gains from K0, K1 (numbers or n-vectors) and the weight Q (number, 2n-vector or 2n×2n)."""
+        """Gains from K0 [1/s²], K1 [1/s] (numbers or n-vectors, positive) and the weight Q (number, 2n-vector or
+        2n×2n, symmetric positive definite) for n joints. Raises ShapeError (a wrong shape), ConfigError (a gain
+        <= 0, a Q not symmetric positive definite)."""
         k0v = _checks.diagonal_gain(k0, n, "K0")
         k1v = _checks.diagonal_gain(k1, n, "K1")
         q = _checks.spd_matrix(q_weight, 2 * n, "Q")
@@ -69,7 +71,7 @@ class ModeGains:
         return out
 
     def projected_error(self, state: LoopState) -> FloatArray:
-        """Bᵀ P e with e = (q − q_d, q̇ − q̇_d)."""
+        """Bᵀ P e with e = (q − q_d [rad], q̇ − q̇_d [rad/s])."""
         out: FloatArray = self.btp_q @ (state.q - state.q_des) + self.btp_v @ (state.v - state.v_des)
         return out
 
@@ -79,7 +81,7 @@ class ModeGains:
         return float(np.abs(np.linalg.eigvals(a)).max()), "K0 and K1"
 
     def error_energy_many(self, trace: Trace, mask: NDArray[np.bool_]) -> FloatArray:
-        """eᵀ P e at the logged samples ``mask`` selects."""
+        """eᵀ P e at the logged samples ``mask`` selects (a boolean mask over the trace's samples)."""
         e = np.concatenate([trace.q[mask] - trace.q_des[mask], trace.v[mask] - trace.v_des[mask]], axis=1)
         out: FloatArray = np.einsum("ki,ij,kj->k", e, self.p, e)
         return out
@@ -91,7 +93,10 @@ class ModeGains:
 
 
 class NominalComputedTorque(Controller):
-    """Computed torque with the true parameters of the active mode (eq. 5.32)."""
+    """Computed torque with the true parameters of the active mode (eq. 5.32).
+
+    ``robots``: each mode's arm with its true parameters; ``gains``: each mode's ``ModeGains``, in the same order.
+    """
 
     kind = "nominal"
 
@@ -122,7 +127,11 @@ class NominalComputedTorque(Controller):
 
 
 class AdaptiveComputedTorque(BankLaw):
-    """Adaptive computed torque: a ModeBank of estimates, only the active mode's slot moving."""
+    """Adaptive computed torque: a ModeBank of estimates, only the active mode's slot moving.
+
+    ``kind``: "mode_bank" (one slot per mode) or "computed_torque" (one shared slot); the other arguments, and what
+    they raise, are ``BankLaw``'s. Build it with ``pa.build_controller`` rather than by hand.
+    """
 
     def __init__(
         self,
@@ -160,8 +169,8 @@ class AdaptiveComputedTorque(BankLaw):
         return self._estimate
 
     def torque(self, state: LoopState, z: FloatArray) -> FloatArray:
-        """u = W(q, q̇, a_q) θ̂ (eq. 5.19), as RNEA on the model that carries θ̂, armature included, with the friction
-        columns at q̇_r (F̂_v q̇_r + F̂_c sign q̇_r: ``ModeGains.reference_velocity``)."""
+        """u = W(q, q̇, a_q) θ̂ [N·m] (eq. 5.19), as RNEA on the model that carries θ̂, armature included, with the
+        friction columns at q̇_r (F̂_v q̇_r + F̂_c sign q̇_r: ``ModeGains.reference_velocity``)."""
         kernel = native.kernel_of(self)  # None if a compiled method was replaced on this law
         if kernel is not None:
             tau = np.empty(self.robot.nv)
@@ -181,7 +190,8 @@ class AdaptiveComputedTorque(BankLaw):
     def state_derivative(self, state: LoopState, z: FloatArray) -> FloatArray:
         """θ̂̇ = −Γ Wᵀ(q, q̇, q̈) D̂⁻¹ Bᵀ P e (eq. 5.35), q̈ = ``state.a``; W is the plant's regressor at the
         measured state, its Coulomb column sign q̇ (sign q̇_r there, as in the torque, was measured worse on the
-        Menagerie's xArm7: 3.2× the frictionless arm's RMS against 2.5×); Wᵀy without forming W's extra columns."""
+        Menagerie's xArm7: 3.2× the frictionless arm's RMS against 2.5×); Wᵀy without forming W's extra columns.
+        Raises EstimateInertiaError (D̂ not positive definite, or D̂⁻¹ r not finite: ``solve_inertia``)."""
         kernel = native.kernel_of(self)
         if kernel is not None:
             dz = np.empty(self._p)
@@ -212,6 +222,8 @@ class AdaptiveComputedTorque(BankLaw):
 
     def solve_inertia(self, q: FloatArray, theta: FloatArray, rhs: FloatArray) -> FloatArray:
         """D̂(θ, q)⁻¹ rhs; EstimateInertiaError naming the joint and the body at fault if D̂ is not positive definite.
+
+        ``q`` [rad], ``theta`` [units of θ]; a ``rhs`` in [N·m] gives [rad/s²].
 
         With the log-det metric every body's estimate is physically consistent and the armatures are ≥ 0,
         so D̂ is positive definite by construction and the product is Pinocchio's ABA on the estimate

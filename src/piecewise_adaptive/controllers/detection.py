@@ -1,26 +1,12 @@
 """Modes detected, not told: the bank's estimates as a bank of models, the best predictor of the measured torques
 taken as the active mode (multiple-model identification, Narendra & Balakrishnan, IEEE TAC 1997).
 
-Each mode i's model predicts the torque through the momentum balance ṗ = u − β_i(q, q̇), p = D_i(q) q̇,
-β_i = g_i(q) + F_i(q̇) − C_i(q, q̇)ᵀq̇ (Pinocchio's C, for which Ḋ = C + Cᵀ), which needs no q̈: over each step
-of a digital loop, Δp_i = u h − ∫β_i dt with u the torque held over it. The residual of each model is the
-exponentially weighted average of these step equations, φ ← λφ + (1 − λ)·(step equation)/h with λ = exp(−a h)
-(a = ``bandwidth``, never restarted), ε_i = avg(Δp_i/h) + avg(β_i) − avg(u) [N·m], an n-vector that is zero for
-the true model up to the trapezoid rule on β. Unlike a scalar power balance it sees a payload at rest
-(through gravity). The squared residual is normalised by the running mean of ‖avg(u)‖², e_i = ‖ε_i‖²/‖u‖²,
-and the performance index is
-
-    J_i(t) = α e_i(t)² + β m_i(t),   ṁ_i = −λ m_i + λ e_i²   (m_i: e_i² averaged over the last 1/λ seconds)
-
-and the controller uses the mode with the smallest J_i among the candidates (all modes, or those a hint
-allows), switching only when it beats the one in use by the factor ``1 − hysteresis``, by more than
-``margin`` times the noise floor, and at least ``dwell`` seconds after the last switch. Each learnt mode has a
-floor, its own index while it explains the motion, averaged over about a second (a mode still being learnt
-never sets one); the noise floor is the smallest. A mode is judged against its own floor, since a model is as
-good as it has been: beyond ``novelty`` floors it is distrusted and does not adapt. When no candidate does
-better and no mode is left unused, the motion changed, not the mode: after ``novelty_dwell`` its level becomes
-its floor and it adapts again. A mode being learnt is left only for one that explains the motion, and never
-for another new one. Only the slot in use adapts.
+Each mode's model predicts the torque through the momentum balance ṗ = u − β(q, q̇) (no q̈) over each step of a
+digital loop; its filtered residual [N·m], normalised by the torque, gives an index J_i, and the controller uses the
+candidate with the smallest one, with hysteresis, a margin over the noise floor and a dwell time against chattering.
+A mode predicting worse than ``novelty`` times its own floor is distrusted and does not adapt; one no learnt model
+explains takes up a mode never used (a new payload). The residual, the switching rule and the failures behind each
+default: docs/site/explanation/detection.md.
 """
 
 from __future__ import annotations
@@ -58,22 +44,23 @@ def auto_names(count: int) -> list[str]:
 @dataclass(frozen=True)
 class Detection:
     """The ``[detection]`` settings. ``alpha``, ``beta``: weights of the instantaneous and the averaged normalised
-    prediction error; ``forgetting`` λ [1/s]; ``hysteresis`` [-] in [0, 1); ``dwell`` [s]; ``bandwidth`` [1/s] of
+    prediction error [-]; ``forgetting`` λ [1/s]; ``hysteresis`` [-] in [0, 1); ``dwell`` [s]; ``bandwidth`` [1/s] of
     the detection filter (well above the tracking loop's ~10 1/s and at most about a fifth of the control rate: 200
-    1/s is 5 samples at 1 kHz; with the earlier 40 1/s and λ = 20 1/s the delays were 35–65 ms instead of 5–15 ms on
-    the UR5 cycle, with no false switch under noise either way); ``margin``: how many noise floors a better index
-    must win by; ``hints``: hint name -> the modes it allows (e.g. {"closed": ["part", "tool"]}); ``give_hint``: in
-    a simulation, the controller is given the hint the true mode belongs to (the gripper's open/closed signal of a
-    real cell). A mode is a candidate once it has been in use for ``learn_time`` [s] (its model learnt); when the
-    mode in use and every learnt candidate predict worse than ``novelty`` noise floors for ``novelty_dwell`` [s],
-    the next mode never used yet is taken (a payload not seen before); ``new_from``: it starts from its own initial
-    estimate ("prior", as a told mode does: the user declared its payload) or from the estimate of the learnt mode
-    that predicts best then ("closest": for a spare mode whose declared payload is only a placeholder).
-    ``new_slots``: how many slots the controller may create beyond the declared modes, named ``auto-1``,
-    ``auto-2``, ... and taken, once the declared modes are all used, for a payload no mode explains; a created slot
-    starts from the estimate of the learnt mode that predicts best (there is no declared payload to start from).
-    They are reserved when the controller is built, so that the loop's state keeps its size. ``settle`` [s]: after a
-    switch to a learnt mode, its slot waits this long before it adapts again (see ``Detector.trusts``)."""
+    1/s is 5 samples at 1 kHz); ``margin`` [noise floors]: how much a better index must win by; ``hints``: hint name
+    -> the modes it allows (e.g. {"closed": ["part", "tool"]}); ``give_hint``: in a simulation, the controller is
+    given the hint the true mode belongs to (the gripper's open/closed signal of a real cell). A mode is a candidate
+    once it has been in use for ``learn_time`` [s] (its model learnt); when the mode in use and every learnt
+    candidate predict worse than ``novelty`` [noise floors] for ``novelty_dwell`` [s], the next mode never used yet is
+    taken (a payload not seen before); ``new_from``: it starts from its own initial estimate ("prior", as a told mode
+    does: the user declared its payload) or from the estimate of the learnt mode that predicts best then ("closest":
+    for a spare mode whose declared payload is only a placeholder). ``new_slots`` [-]: how many slots the controller
+    may create beyond the declared modes, named ``auto-1``, ``auto-2``, ... and taken, once the declared modes are
+    all used, for a payload no mode explains; a created slot starts from the estimate of the learnt mode that
+    predicts best. They are reserved when the controller is built, so that the loop's state keeps its size.
+    ``settle`` [s]: after a switch to a learnt mode, its slot waits this long before it adapts again.
+
+    Raises ConfigError (a value out of its range, new_slots > 0 without enabled), UnknownNameError (another
+    new_from)."""
 
     enabled: bool = False
     alpha: float = 1.0

@@ -392,5 +392,8 @@ def build_controller(
     settings: ControllerSettings, robot: Robot, modes: Sequence[Mode], bank: ModeBank | None = None,
     *, first_mode: str | None = None,
 ) -> Controller:
-    """The law ``settings`` describes, for ``robot`` with ``modes`` (see ControllerBuilder)."""
+    """The law ``settings`` describes, for ``robot`` with ``modes`` (see ControllerBuilder); ``bank``: the estimates
+    to start from, checked and updated in place (default: fresh ones); ``first_mode``: the mode active at t = 0.
+    Raises ConfigError (a bad gain, gamma, freeze, bound or mode set), UnknownNameError (a mode, parameter or
+    gamma name that does not exist), BankFileError (a bank of another robot, modes or slot count)."""
     return ControllerBuilder(settings, robot, modes, first_mode).build(bank)

@@ -1,20 +1,10 @@
 """Learning the model, not just the task: composite and concurrent-learning terms from the filtered torque equation.
 
-The prediction equation is ``torque_filter``'s Φ θ* = y: the arm's n torque equations, both sides through one
-low-pass filter, free of q̈ and exact for any motion inside a mode. Its y is the torque the robot measured where the
-loop is given it (``RealtimeController.step(..., tau_meas=...)``), else the torque it commanded. The prediction error
-of an estimate is ε = Φ θ̂ − y = Φ θ̃ [N·m], one row per joint. The terms added to the law's gradient g:
-
-- composite: ρ Φᵀε with ρ = κ / tr(Φ Γ Φᵀ), so that the prediction error decays at most at κ [1/s];
-- concurrent: κ_c A_w(θ̂ − θ_s), the gradient of ½ κ_c θ̃ᵀA_wθ̃ where A = Σ φ_kᵀφ_k is the slot's history stack
-  of filtered rows recorded while its mode was active, whitened in the metric Γ at the stack's last change
-  (Γ^½ A_w Γ^½ = U diag(λ/(λ+ε)) Uᵀ), so that every direction the stack identifies converges at about κ_c;
-  the ridge ε weighs the stack's noise against a 20 % prior (ridge regression's Bayes choice, inflated for the
-  noise in the rows themselves).
-
-V gains nothing and loses more (V̇ = the law's − c ρ‖ε‖² − c κ_c θ̃ᵀA_wθ̃), since A_w θ_s = A_w θ* inside the mode.
-The stack keeps every row offered (the n rows of Φ every 1/a seconds) in square-root form (``Stack.absorb``: at
-most p + 1 rows from a QR). The derivation and the measurements behind each constant: docs/learning.md.
+``Learner`` adds to a law's gradient g the prediction error ε = Φ θ̂ − y [N·m] of ``torque_filter``'s rows
+Φ θ* = y (composite: ρ Φᵀε, so that ε decays at most at κ [1/s]) and of the slot's history stack of those rows,
+whitened and ridge-regularised (concurrent: every direction the stack identifies converges at about κ_c [1/s]);
+both only add dissipation to V. The derivation, the stack, the ridge and the measurements behind each constant:
+docs/site/explanation/learning.md.
 """
 
 from __future__ import annotations
@@ -62,6 +52,8 @@ class Learning:
     equation), "concurrent" (the default: + the prediction errors of the slot's history stack as well).
     ``bandwidth`` a [1/s]: the filter's; ``rate`` κ [1/s]: how fast the prediction error decays;
     ``stack_rate`` κ_c [1/s]: how fast the estimate moves to what the stack says.
+
+    Raises UnknownNameError (another method), ConfigError (bandwidth <= 0, a negative rate).
     """
 
     method: LearningMethod = "concurrent"

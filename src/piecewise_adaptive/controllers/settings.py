@@ -37,7 +37,8 @@ if TYPE_CHECKING:
 #: Groups ``freeze`` accepts besides single parameter names.
 FREEZE_GROUPS = ("armature", "friction")
 
-# ---- the default gains of a model with friction (``friction = true``): see friction_kd and the README
+# ---- the default gains of a model with friction (``friction = true``): see friction_kd and its measurements in
+#      docs/site/explanation/limits.md
 #: The feedback's damping on joint j is at least this multiple of the joint's viscous friction b_j: 1, the largest
 #: multiple that keeps a sample-and-hold loop stable at any rate (see friction_kd).
 DAMPING_MULTIPLE = 1.0
@@ -135,7 +136,11 @@ def friction_k0_k1(k0: FloatArray, k1: FloatArray, inertia: FloatArray, friction
 
 @dataclass(frozen=True)
 class ModeSettings:
-    """Per-mode gains; None means the controller-wide value (TOML ``[controller.modes.NAME]``)."""
+    """Per-mode gains; None means the controller-wide value (TOML ``[controller.modes.NAME]``).
+
+    ``k0`` K0 [1/s²], ``k1`` K1 [1/s], ``gamma`` Γ, ``lam`` Λ [1/s], ``kd`` K_D [N·m·s/rad], ``kd_bandwidth`` [1/s]:
+    as in ``ControllerSettings``, checked when the controller is built.
+    """
 
     k0: Any = None
     k1: Any = None
@@ -158,7 +163,13 @@ class ControllerSettings:
     ``initial_estimate = {source, scale}``; ``modes`` = ``[controller.modes.NAME]``. The other
     names are the TOML keys themselves. ``Scenario.from_dict`` takes the TOML names in Python. A robot
     loaded with ``friction = true`` raises K_D (or K0, K1) per joint to its friction's floors
-    (``friction_kd``, ``friction_k0_k1``); a given KD is used as it is.
+    (``friction_kd``, ``friction_k0_k1``); a given KD is used as it is. ``estimate_scale`` [-], ``gamma_scale``
+    and ``gamma_floor`` [-] (``gamma = "relative"``), ``sigma`` [1/s], ``dead_zone`` [rad], ``bounds`` [units of
+    each parameter], ``filter_bandwidth``, ``prediction_rate`` and ``stack_rate`` [1/s] (``Learning``).
+
+    Raises UnknownNameError (an unknown kind, gamma_convention, estimate_source, consistency, sigma_target or
+    learning), ConfigError (a value out of its range, a learning other than "gradient" for a nominal law); a kind
+    renamed since (``"adaptive"``) warns FutureWarning and is replaced by its new name.
     """
 
     kind: ControllerKind = "mode_bank"
@@ -211,8 +222,8 @@ class ControllerSettings:
 
     @property
     def learning_method(self) -> LearningMethod:
-        """``learning``, or where it is not given the default: "concurrent" for an adaptive law (README, "Learning
-        the model"), "gradient" (nothing to learn) for the nominal one."""
+        """``learning``, or where it is not given the default: "concurrent" for an adaptive law
+        (:doc:`/explanation/learning`), "gradient" (nothing to learn) for the nominal ones."""
         if self.learning is not None:
             return self.learning
         return "concurrent" if self.is_adaptive else "gradient"
@@ -222,7 +233,9 @@ class ControllerSettings:
         return Learning(self.learning_method, self.filter_bandwidth, self.prediction_rate, self.stack_rate)
 
     def frozen_mask(self, robot: Robot) -> NDArray[np.bool_]:
-        """True for the parameters of ``robot`` that ``freeze`` keeps at their initial value."""
+        """True for the parameters of ``robot`` that ``freeze`` keeps at their initial value [n_parameters].
+        Raises ConfigError ("friction" for a robot without friction), UnknownNameError (an entry that is neither a
+        group nor a parameter name)."""
         lay, names = robot.layout, robot.parameter_names()
         mask = np.zeros(robot.n_parameters, dtype=bool)
         for item in self.freeze:

@@ -37,17 +37,18 @@ class PassivityGains:
 
     @classmethod
     def make(cls, lam: ArrayLike, kd: ArrayLike, n: int) -> PassivityGains:
-        """From numbers (times I), n-vectors (diagonals) or n×n matrices."""
+        """From numbers (times I), n-vectors (diagonals) or n×n matrices: Λ [1/s], K_D [N·m·s/rad], n joints.
+        Raises ShapeError (a wrong shape), ConfigError (not symmetric positive definite)."""
         return cls(_checks.spd_matrix(lam, n, "Lambda"), _checks.spd_matrix(kd, n, "KD"))
 
     def reference(self, state: LoopState) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """(q̇_r, q̈_r, s) of eq. 4.27; q̈_r uses q̇, not q̈."""
+        """(q̇_r [rad/s], q̈_r [rad/s²], s [rad/s]) of eq. 4.27; q̈_r uses q̇, not q̈."""
         v_r = state.v_des - self.lam @ (state.q - state.q_des)
         a_r = state.a_des - self.lam @ (state.v - state.v_des)
         return v_r, a_r, state.v - v_r
 
     def fastest_rate(self, inertia: FloatArray) -> tuple[float, str]:
-        """max(λ(Λ), λ(D⁻¹K_D)) [1/s], how fast e and s decay where the plant's inertia is D, and the gain
+        """max(λ(Λ), λ(D⁻¹K_D)) [1/s], how fast e and s decay where the plant's inertia is D [kg·m²], and the gain
         that sets it ("KD #j": K_D on joint j, the joint that moves most in the fastest mode of D⁻¹K_D)."""
         rates, vectors = scipy.linalg.eigh(self.kd, inertia)
         lam = float(np.linalg.eigvalsh(self.lam).max())
@@ -56,7 +57,7 @@ class PassivityGains:
         return float(rates[-1]), f"KD #{int(np.argmax(np.abs(vectors[:, -1])))}"
 
     def sliding(self, state: LoopState) -> FloatArray:
-        """s = q̇ − q̇_r = (q̇ − q̇_d) + Λ(q − q_d)."""
+        """s = q̇ − q̇_r = (q̇ − q̇_d) + Λ(q − q_d) [rad/s]."""
         s: FloatArray = state.v - state.v_des + self.lam @ (state.q - state.q_des)
         return s
 
@@ -85,7 +86,10 @@ def _kinetic_many(robot: Robot, gains: Sequence[PassivityGains], trace: Trace, t
 
 
 class PassivityNominal(Controller):
-    """u = Y θ*_i − K_D s with the true parameters of the active mode (eq. 4.29)."""
+    """u = Y θ*_i − K_D s with the true parameters of the active mode (eq. 4.29).
+
+    ``robots``: each mode's arm with its true parameters; ``gains``: each mode's ``PassivityGains``, in that order.
+    """
 
     kind = "passivity_nominal"
 
@@ -97,7 +101,7 @@ class PassivityNominal(Controller):
         self._analysis = self.robots[0].copy()
 
     def torque(self, state: LoopState, z: FloatArray) -> FloatArray:
-        """u = Y θ*_i − K_D s, as three RNEA calls on the mode's model (no regressor needed for θ* known):
+        """u = Y θ*_i − K_D s [N·m], as three RNEA calls on the mode's model (no regressor needed for θ* known):
         D q̈_r + g = RNEA(q, 0, q̈_r) and C(q, q̇) q̇_r = ¼[RNEA(q, q̇ + q̇_r, 0) − RNEA(q, q̇ − q̇_r, 0)]."""
         g = self.gains[self.mode]
         v_r, a_r, s = g.reference(state)
@@ -123,7 +127,11 @@ class PassivityNominal(Controller):
 
 
 class SlotineLi(BankLaw):
-    """Adaptive Slotine–Li control over a ModeBank: ``kind`` "slotine_li" (one slot) or "slotine_li_bank"."""
+    """Adaptive Slotine–Li control over a ModeBank: ``kind`` "slotine_li" (one slot) or "slotine_li_bank".
+
+    ``gains``: each mode's ``PassivityGains``; the other arguments, and what they raise, are ``BankLaw``'s. Build it
+    with ``pa.build_controller`` rather than by hand.
+    """
 
     def __init__(
         self,
@@ -171,7 +179,7 @@ class SlotineLi(BankLaw):
             self._key = key
 
     def torque(self, state: LoopState, z: FloatArray) -> FloatArray:
-        """u = Y θ̂ − K_D s."""
+        """u = Y θ̂ − K_D s [N·m]."""
         kernel = native.kernel_of(self)  # None if a compiled method was replaced on this law
         if kernel is not None:
             out = np.empty(self.robot.nv)

@@ -1,16 +1,10 @@
 """The filtered torque equation Φ θ* = y [n rows], free of q̈, over the steps of a loop.
 
-The arm's equation τ = W(q, q̇, q̈) θ* is written through the momentum p = D(q) q̇ = Y_p(q, q̇) θ*:
-τ = ṗ − ℓ with ℓ = Y_ℓ(q, q̇) θ* (Cᵀq̇ − g − friction: no q̈). Both sides pass through one low-pass filter
-H = (a/(s + a))ᵏ (k = ``order``); since s·H p needs only H's states, the filtered equation
-
-    Φ = s·H[Y_p] − H[Y_ℓ],   y = H[τ],   Φ θ* = y
-
-holds exactly for any motion while θ* is constant (Slotine & Li's composite adaptation). Each section is
-discretised exactly for inputs linear over a step (first-order hold); a torque held over the step (a digital
-loop) is the case τ0 = τ1. The filter restarts (states at rest) with every segment, so it never mixes two modes.
-Y_p needs one regressor call with gravity off, Y_ℓ three (a central difference of Y_p along q̇ for Ḋq̇,
-and W(q, q̇, 0)). Its state is replaced, never changed in place (snapshots are references).
+τ = W(q, q̇, q̈) θ* is rewritten through the momentum p = D(q) q̇ as τ = ṗ − ℓ (no q̈), and both sides pass through
+one low-pass filter H = (a/(s + a))ᵏ: Φ = s·H[Y_p] − H[Y_ℓ], y = H[τ], exact for any motion while θ* is constant.
+Each section is discretised exactly for inputs linear over a step (first-order hold), the filter restarts at rest
+with every segment, and its state is replaced, never changed in place (snapshots are references). The derivation
+and how each term is computed: docs/site/explanation/learning.md ("The torque equation without q̈").
 """
 
 from __future__ import annotations

@@ -37,6 +37,7 @@ class BaseParameters:
 
     @property
     def rank(self) -> int:
+        """The number of base parameters."""
         return int(self.independent.size)
 
     def of(self, theta: FloatArray) -> FloatArray:
@@ -56,7 +57,8 @@ class BaseParameters:
 def base_parameters(robot: Robot, extra: Sequence[str] = (), *, samples: int | None = None,
                     seed: int = 0) -> BaseParameters:
     """The base parameters of ``robot``'s θ, plus ``extra`` columns that are independent by construction (the
-    torque offsets of each joint, say, appended as identity blocks)."""
+    torque offsets of each joint, say, appended as identity blocks). The split is found on ``samples`` random
+    states (default: enough for four rows per column) drawn with ``seed``."""
     n, p = robot.nv, robot.n_parameters
     m = samples if samples is not None else max(10, 4 * (p + len(extra)) // n + 4)
     rng = np.random.default_rng(seed)

@@ -52,11 +52,11 @@ _STEP = 1e-7  # [rad], [rad/s] forward-difference step of the regressor's deriva
 class Excitation:
     """An optimised excitation: the reference and what it achieved.
 
-    ``condition``, ``initial_condition``: cond of the stacked, column-scaled base regressor on the optimiser's
+    ``condition``, ``initial_condition`` [-]: cond of the stacked, column-scaled base regressor on the optimiser's
     samples, of the result and of the random feasible start. ``base_columns``: the indices into θ
-    (``robot.parameter_names()``) of the base columns. Limits used: ``q_lower``, ``q_upper`` [rad or m],
-    ``v_limit`` [rad/s or m/s] (inf: none), ``a_limit`` [rad/s² or m/s²]. ``samples``: the optimiser's times per
-    period, t_s = (s + ½) T / samples. ``iterations``, ``message``: SLSQP's, over its restarts.
+    (``robot.parameter_names()``) of the base columns. Limits used: ``q_lower``, ``q_upper`` [rad or m], ``v_limit``
+    [rad/s or m/s] (inf: none), ``a_limit`` [rad/s² or m/s²]. ``samples``: the optimiser's times per period,
+    t_s = (s + ½) T / samples. ``iterations``, ``message``: SLSQP's, over its restarts.
     """
 
     reference: Fourier
@@ -89,13 +89,17 @@ def exciting_trajectory(
 ) -> Excitation:
     """The Fourier excitation of ``period`` [s] and ``harmonics`` H minimising the base regressor's cond.
 
-    ``samples``: times per period in the stacked regressor and in the optimiser's limit constraints, ≥ 4·H
-    (default 12·H). ``q_limits``: (lower, upper) n-vectors [rad or m]; default the URDF's (±π/2 rad, ±0.1 m around
-    0 for a joint without), shrunk by ``margin``·(upper − lower)/2 at each end. ``v_limits``: a number or n-vector
-    [rad/s or m/s] (inf allowed); default the URDF's × (1 − ``margin``), inf where the URDF has none.
-    ``a_limits``: a number or n-vector [rad/s² or m/s²], default 5. ``offset`` q0: default the middle of the range.
-    ``at_rest``: q̇(0) = q̈(0) = 0 (needs H ≥ 2). ``seed``: the random start; the same seed, the same result.
-    ``max_iterations``: SLSQP's, over its restarts. A local optimum: another seed, another trajectory.
+    ``samples``: times per period in the stacked regressor and in the optimiser's limit constraints, ≥ 4·H (default
+    12·H). ``q_limits``: (lower, upper) n-vectors [rad or m]; default the URDF's (±π/2 rad, ±0.1 m around 0 for a joint
+    without), shrunk by ``margin``·(upper − lower)/2 at each end. ``v_limits``: a number or n-vector [rad/s or m/s] (inf
+    allowed); default the URDF's × (1 − ``margin``), inf where the URDF has none. ``a_limits``: a number or n-vector
+    [rad/s² or m/s²], default 5. ``offset`` q0 [rad or m]: default the middle of the range. ``at_rest``:
+    q̇(0) = q̈(0) = 0 (needs H ≥ 2). ``seed``: the random start; the same seed, the same result. ``max_iterations``:
+    SLSQP's, over its restarts. A local optimum: another seed, another trajectory.
+
+    Raises ConfigError (not a Robot, a period <= 0, harmonics, samples, seed or max_iterations not a whole number in
+    range, a margin outside [0, 1), position limits not lower < upper, rate limits not positive, an offset outside
+    the limits), ShapeError (limits of the wrong length).
 
     Measured on this machine (2 cores, the other one busy; OPENBLAS_NUM_THREADS=1, as the tests run), defaults:
     panda with friction (62 base columns of 91): cond 12.7 → 5.85 in 0.9–1.5 s (33 iterations); ur5 (40 of 66):

@@ -10,8 +10,9 @@ Consistent fit: over the full θ (and the torque offsets), the convex problem
 
 with every body's pseudo-inertia J_b ≻ 0 and armature and friction ≥ 0 (Lee, Wensing & Park, "Geometric robot
 dynamic identification", 2020: the log-det divergence from a prior J⁰, here the model's own values). −log det is a
-barrier, so every iterate is consistent; the bounds on armature and friction are kept by a log barrier whose weight
-falls to 1e-9 of the data's (an interior-point continuation). λ (``prior_weight``) is small against the N·n rows of
+barrier, so every iterate is consistent; the bounds on armature and friction are kept by a log barrier of weight
+1e-3 λ, while the data's weight rises tenfold per stage from where it balances the prior to 1 (path following, each
+stage's minimum the next one's start). λ (``prior_weight``) is small against the N·n rows of
 data: it decides only what the data leaves undetermined (the directions W does not see, where least squares would
 take any value, and consistency alone allows a 100 kg link), and costs the fit nothing measurable elsewhere. Newton's
 method with a backtracking line search; the data's Hessian AᵀΣ⁻²A is formed once, so an iteration costs one
@@ -40,9 +41,9 @@ _WLS_STAGES = 5  # fits at most, the first unweighted
 
 @dataclass(frozen=True)
 class LeastSquares:
-    """A weighted least-squares fit on columns ``columns``: ``x`` [their units], ``std`` their standard deviations,
-    ``condition`` the condition number of the column-scaled weighted regressor, ``sigma`` (n,) the residual
-    standard deviation per joint [N·m or N]."""
+    """A weighted least-squares fit on columns ``columns``: ``x`` [their units], ``std`` their standard deviations
+    [the same units], ``condition`` [-] the condition number of the column-scaled weighted regressor, ``sigma`` (n,)
+    the residual standard deviation per joint [N·m or N]."""
 
     columns: IntArray
     x: FloatArray
@@ -59,8 +60,8 @@ class LeastSquares:
 
 
 def weighted_least_squares(w: FloatArray, tau: FloatArray, columns: IntArray) -> LeastSquares:
-    """Iterated WLS on ``columns`` of the stacked regressor ``w`` (N × n × P) against ``tau`` (N × n): each joint
-    weighted by the residual σ_j of the previous fit, from an unweighted one, until σ settles (1 %, at most
+    """Iterated WLS on ``columns`` of the stacked regressor ``w`` (N × n × P) against ``tau`` [N·m or N, N × n]: each
+    joint weighted by the residual σ_j of the previous fit, from an unweighted one, until σ settles (1 %, at most
     ``_WLS_STAGES`` fits: one reweighting leaves a quiet joint's σ inflated by the noisy joints' first fit)."""
     a = w[:, :, columns]
     # every fit on the joints' normal equations, their Gram matrices formed once: one (r × r) solve a fit (cond² of
@@ -117,7 +118,8 @@ def _residual_sigma(a: FloatArray, x: FloatArray, tau: FloatArray, p: int) -> Fl
 
 @dataclass(frozen=True)
 class ConsistentFit:
-    """The consistent fit's ``x`` (θ, then the offsets), its Newton iterations and the final objective terms."""
+    """The consistent fit's ``x`` (θ, then the offsets [N·m or N]), its Newton iterations and the final objective
+    terms [-]: ``data_term`` ½‖Σ⁻¹(W x − τ)‖², ``prior_term`` λ times the divergences from the prior."""
 
     x: FloatArray
     iterations: int
@@ -136,7 +138,8 @@ def consistent_fit(
     block of the prior θ⁰ (10 per body, each J⁰ ≻ 0); ``start`` strictly feasible; ``scalars`` = (i, c, s): the
     scalar parameters' prior (armature, friction, offsets: centre c and width s, a width that leaves the data in
     charge wherever the data sees the parameter and holds it where it does not, e.g. a Coulomb friction and a torque
-    offset on a joint that never reverses, which the data cannot tell apart).
+    offset on a joint that never reverses, which the data cannot tell apart). Raises ConfigError (``prior_weight``
+    λ not a finite number > 0, a ``start`` not strictly feasible).
     """
     if not prior_weight > 0.0 or not np.isfinite(prior_weight):
         raise ConfigError("prior_weight", prior_weight, "a finite number > 0")

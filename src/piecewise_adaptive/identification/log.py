@@ -15,7 +15,8 @@ class JointLog:
     ``t`` [s] strictly or loosely increasing as the recorder stamped it; ``q`` [rad or m]; ``v`` [rad/s or m/s],
     ``None`` where the log has no velocity (it is then derived from q); ``tau`` [N·m or N], the measured joint
     torque (torque sensors, or motor current times torque constant), gravity and friction included.
-    ``source`` says where the samples came from (a path, a topic), for the identification's record.
+    ``source`` says where the samples came from (a path, a topic), for the identification's record; ``mode`` the
+    working mode it was recorded in, if known; ``notes`` what the reader noted (e.g. where a bag's t counts from).
     """
 
     t: FloatArray
@@ -29,10 +30,12 @@ class JointLog:
 
     @property
     def n_samples(self) -> int:
+        """The number of samples N."""
         return int(self.t.shape[0])
 
     @property
     def n_joints(self) -> int:
+        """The number of joints n."""
         return len(self.joint_names)
 
     def rows(self, start: int, stop: int) -> JointLog:

@@ -75,7 +75,8 @@ def read_log(path: str | Path, *, topic: str | None = None, mode: str | None = N
     """The log at ``path``: a CSV file, an NPZ archive or a ROS 2 bag (see the module's docstring).
 
     ``topic`` picks the JointState topic of a bag (needed only where it holds several); ``mode`` is the working mode
-    the recording belongs to, kept in the log for the identification's record.
+    the recording belongs to, kept in the log for the identification's record. Raises LogError (no such file, an
+    unknown kind of file, a malformed or unreadable log, a bag with several JointState topics and no ``topic``).
     """
     path = Path(path)
     if not path.exists():
@@ -284,7 +285,11 @@ def _joint_states(source: str, messages: list[tuple[int, Any]], mode: str | None
 
 # ---------------------------------------------------------------------------------------------------- writing
 def write_log(log: JointLog, path: str | Path) -> Path:
-    """Save ``log`` as CSV or NPZ (by ``path``'s suffix), atomically; its source, mode and notes are not stored."""
+    """Save ``log`` as CSV or NPZ (by ``path``'s suffix), atomically; its source, mode and notes are not stored.
+
+    Returns the path written. Raises LogError (another suffix, a malformed log, a joint name with a line break in a
+    CSV), ConfigError (a path that cannot be written).
+    """
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in (".csv", ".npz"):

@@ -65,6 +65,11 @@ def identify(
 
     A log whose positions leave the model's joint ranges, or whose logged velocity disagrees with dq/dt by more than
     a factor 2 (degrees for radians, milliseconds for seconds, another arm), is refused with a LogError saying so.
+    The log is in [s], [rad or m], [rad/s or m/s] and [N·m or N]; θ comes back in the model's units.
+
+    Raises LogError (an unreadable or malformed log, joints the log lacks, other units, a bad ``period``,
+    ``max_gap``, ``cutoff`` or ``velocity``, too few ticks for the filter), ConfigError (``holdout`` not in (0, 1),
+    ``prior_weight`` <= 0, a ``prior`` of the wrong length, too few measured samples for the parameters).
     """
     started = time.perf_counter()
     if not isinstance(log, JointLog):

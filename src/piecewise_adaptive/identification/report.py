@@ -21,9 +21,10 @@ from piecewise_adaptive.model.robot import Robot
 @dataclass(frozen=True)
 class Holdout:
     """Torque prediction on the hold-out: ``overall`` = ‖τ̂ − τ‖/‖τ‖ over every joint and sample [-] against the
-    filtered torque, ``per_joint`` (n,), ``raw`` the same against the unfiltered torque (sensor noise included),
-    ``edge_ratio`` the RMS error of the hold-out's last ``edge`` seconds over that of its interior (its first and last
-    ``edge`` seconds left out): 1 means the log's end costs nothing extra. ``t``, ``tau``, ``tau_hat`` for plots."""
+    filtered torque, ``per_joint`` (n,) [-], ``raw`` [-] the same against the unfiltered torque (sensor noise
+    included), ``edge_ratio`` [-] the RMS error of the hold-out's last ``edge`` [s] over that of its interior (its
+    first and last ``edge`` seconds left out): 1 means the log's end costs nothing extra. ``t`` [s], ``tau`` and
+    ``tau_hat`` [N·m or N, N × n] for plots."""
 
     overall: float
     per_joint: FloatArray
@@ -36,7 +37,8 @@ class Holdout:
 
 
 def holdout_report(tau_hat: FloatArray, tau: FloatArray, raw: FloatArray, t: FloatArray, edge: float) -> Holdout:
-    """The prediction ``tau_hat`` against the filtered ``tau`` and the ``raw`` torque (N × n) at times ``t``."""
+    """The prediction ``tau_hat`` against the filtered ``tau`` and the ``raw`` torque [N·m or N, N × n] at times
+    ``t`` [s]; ``edge`` [s]: the length of the hold-out's end compared with its interior."""
     error = tau_hat - tau
     per_joint = np.linalg.norm(error, axis=0) / np.maximum(np.linalg.norm(tau, axis=0), 1e-300)
     last = t >= t[-1] - edge
@@ -52,11 +54,13 @@ def holdout_report(tau_hat: FloatArray, tau: FloatArray, raw: FloatArray, t: Flo
 class Identification:
     """The result of ``identify``: the parameters, their analysis, and the hold-out check.
 
-    ``robot`` carries θ = ``theta``; ``offsets`` (n,) [N·m or N] per joint or None; ``prior`` the θ⁰ the consistent
-    fit was pulled towards; ``base`` the base parameters and ``wls`` their weighted least-squares fit (relative
-    standard deviations, condition number); ``holdout`` the check of the fit and ``prior_holdout`` the prior's on
-    the same samples; ``cutoff`` [Hz], ``period`` [s], ``velocity_lag`` [s] (how far the logged q̇ trailed dq/dt),
-    ``ticks`` what putting the log on the robot's ticks did; ``seconds`` the run time.
+    ``robot`` carries θ = ``theta`` [the model's units, p]; ``offsets`` (n,) [N·m or N] per joint or None; ``prior`` the
+    θ⁰ the consistent fit was pulled towards; ``base`` the base parameters and ``wls`` their weighted least-squares fit
+    (relative standard deviations, condition number); ``holdout`` the check of the fit and ``prior_holdout`` the prior's
+    on the same samples; ``cutoff`` [Hz], ``period`` [s], ``velocity_lag`` [s] (how far the logged q̇ trailed dq/dt),
+    ``ticks`` what putting the log on the robot's ticks did; ``seconds`` [s] the run time; ``method`` "consistent" or
+    "least squares"; ``prior_weight`` [-]; ``iterations`` of the consistent fit; ``fit_samples`` and
+    ``holdout_samples``: the measured ticks fitted and checked.
     """
 
     robot: Robot
@@ -128,7 +132,8 @@ class Identification:
         return "\n".join(lines)
 
     def figure(self, path: str | Path | None = None) -> Figure:
-        """Measured (filtered) against predicted torque per joint on the hold-out; saved to ``path`` if given."""
+        """Measured (filtered) against predicted torque per joint on the hold-out; saved to ``path`` if given (its
+        suffix gives the format, PNG by default). Raises ConfigError (a ``path`` that cannot be written)."""
         h = self.holdout
         n = h.tau.shape[1]
         fig = Figure(figsize=(9.0, 1.6 * n + 0.8), layout="constrained")

@@ -40,8 +40,10 @@ VELOCITIES: tuple[Velocity, ...] = ("derived", "logged")
 class Signals:
     """Filtered signals on the tick grid, one row per tick: q [rad or m], v [rad/s], a [rad/s²], tau [N·m or N].
 
-    ``measured`` marks the ticks that hold a sample of the log (the others were filled in); ``cutoff`` [Hz];
-    ``period`` [s]; ``lag`` [s]: how far the logged velocity trails dq/dt (0.0 where the log has none).
+    ``t`` [s] the ticks' times; v and a in [m/s] and [m/s²] for prismatic joints; ``velocity`` which q̇ the fit
+    uses ("derived" or "logged"). ``measured`` marks the ticks that hold a sample of the log (the others were filled
+    in); ``cutoff`` [Hz]; ``period`` [s]; ``lag`` [s]: how far the logged velocity trails dq/dt (0.0 where the log
+    has none).
     """
 
     t: FloatArray
@@ -57,7 +59,8 @@ class Signals:
 
 
 def cutoff_from_spectrum(q: FloatArray, period: float) -> float:
-    """The motion's bandwidth [Hz] from the spectrum of q (N × n), by the rule of the module docstring."""
+    """The motion's bandwidth [Hz] from the spectrum of q [rad or m, N × n] sampled every ``period`` [s], by the rule
+    of the module docstring."""
     fs = 1.0 / period
     n = q.shape[0]
     segment = int(min(n, 4096))
@@ -70,7 +73,8 @@ def cutoff_from_spectrum(q: FloatArray, period: float) -> float:
 
 
 def zero_phase(x: FloatArray, cutoff: float, period: float) -> FloatArray:
-    """``x`` (N × n) low-passed at ``cutoff`` [Hz] without phase lag, its ends padded by cubic extrapolation."""
+    """``x`` (N × n, any unit) low-passed at ``cutoff`` [Hz] without phase lag, its ends padded by cubic
+    extrapolation; ``period`` [s]: the sample spacing."""
     fs = 1.0 / period
     sos = signal.butter(ORDER, cutoff, fs=fs, output="sos")
     pad = math.ceil(PAD_PERIODS * fs / cutoff)
@@ -91,7 +95,8 @@ def _extrapolated(end: FloatArray, count: int) -> FloatArray:
 
 
 def velocity_lag(q: FloatArray, v: FloatArray, period: float, max_lag: int = 50) -> float:
-    """How far [s] the logged velocity ``v`` trails dq/dt (both filtered alike): the shift of least misfit."""
+    """How far [s] the logged velocity ``v`` [rad/s or m/s] trails dq/dt (both filtered alike): the shift of least
+    misfit, at most ``max_lag`` [ticks] of ``period`` [s] either way (0 for a log of at most 4 ``max_lag`` ticks)."""
     dq = np.gradient(q, period, axis=0, edge_order=2)
     n = q.shape[0]
     if n <= 4 * max_lag:
@@ -106,7 +111,8 @@ def filtered(ticks: TickLog, cutoff: float | None = None, velocity: Velocity = "
     """The signals of ``ticks`` (a log on its robot's ticks), filtered at ``cutoff`` [Hz] (None: from q's spectrum).
 
     ``velocity``: ``"derived"`` (dq/dt of the filtered q, the default) or ``"logged"`` (the log's own, filtered
-    alike, where a robot's velocity estimate is better than its positions).
+    alike, where a robot's velocity estimate is better than its positions). Raises LogError (another ``velocity``,
+    "logged" for a log without velocities, a cutoff outside (0, Nyquist), a log shorter than two periods of it).
     """
     log, period = ticks.log, ticks.period
     if velocity not in VELOCITIES:

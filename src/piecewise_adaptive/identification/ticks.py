@@ -61,11 +61,11 @@ _MAX_PASSES = 10
 class TickLog:
     """A log on its robot's uniform tick grid, ``log.t = t0 + period·k``, with what was done to get there.
 
-    ``measured`` (N,) is True where the row is a sample of the original log, False where it was filled in;
-    ``rows`` (N,) is the original log's row of each grid row (-1 where filled in). ``repeats``: rows dropped as the
-    same state read again; ``torn``: rows dropped as torn reads; ``late_torques``: kept rows that took their
-    repeat's torque; ``filled``: ticks filled in. ``stamp_rms`` and ``stamp_max`` [s]: the RMS and the largest
-    absolute difference between each sample's stamp and its tick's time on the fitted line.
+    ``measured`` (N,) is True where the row is a sample of the original log, False where it was filled in; ``rows`` (N,)
+    is the original log's row of each grid row (-1 where filled in); ``period`` [s] the tick, fitted or given.
+    ``repeats``: rows dropped as the same state read again; ``torn``: rows dropped as torn reads; ``late_torques``: kept
+    rows that took their repeat's torque; ``filled``: ticks filled in. ``stamp_rms`` and ``stamp_max`` [s]: the RMS and
+    the largest absolute difference between each sample's stamp and its tick's time on the fitted line.
     """
 
     log: JointLog
@@ -84,7 +84,8 @@ def to_ticks(log: JointLog, period: float | None = None, *, max_gap: int = 50) -
     """``log`` on its robot's ticks: repeats dropped, each sample on its tick, skipped ticks filled in.
 
     ``period`` [s] is the robot's tick (estimated from the log when None); ``max_gap`` [ticks] is the longest run of
-    skipped ticks filled in: a longer one is a LogError naming its rows.
+    skipped ticks filled in: a longer one is a LogError naming its rows. Raises LogError also for a bad ``period``
+    or ``max_gap``, a malformed log, fewer than two distinct samples, or stamps whose period cannot be estimated.
     """
     if period is not None and (isinstance(period, bool) or not isinstance(period, int | float)
                                or not (math.isfinite(period) and period > 0)):

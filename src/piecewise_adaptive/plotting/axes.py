@@ -40,7 +40,8 @@ MODE_STYLES = ("-", "--", ":", "-.")
 
 def shade_modes(ax: Axes, result: Result, strip: bool = True) -> None:
     """Shade the background of ``ax`` by active mode, with a stronger strip along its bottom edge; where the
-    controller detected its modes, a second strip above it shows the mode it used."""
+    controller detected its modes, a second strip above it shows the mode it used (``strip=False``: no strips).
+    The x-limits become the run's [s]."""
     along = blended_transform_factory(ax.transData, ax.transAxes)
     for i0, i1 in result.segments():
         m = int(result.mode[i0])

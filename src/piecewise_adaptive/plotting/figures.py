@@ -4,7 +4,9 @@ Every figure reads without its first transient: y-limits come from the data afte
 and what they cut off is marked and written on the axes; estimates are shown as the relative error
 of each parameter group, ‖θ̂_g − θ*_g‖/‖θ*_g‖ (masses, first moments, inertias, armature, friction),
 so learning shows on a scale that starts at zero; legends sit to the right of the data; joints that
-slide are in [m], [m/s] and [N].
+slide are in [m], [m/s] and [N]. Every function returns the Figure; given a ``path``, it also saves it there
+(``save``: ConfigError for a suffix matplotlib cannot write or a path that cannot be written); ``size`` is the
+figure's (width, height) [in].
 """
 
 from __future__ import annotations
@@ -45,7 +47,11 @@ __all__ = ["plot_control_input", "plot_error_comparison", "plot_joint_tracking",
 
 
 def plot_result(result: Result, path: str | Path | None = None, title: str | None = None) -> Figure:
-    """The standard set: position error, velocity error, control input and the estimates' errors."""
+    """The standard set: position error, velocity error, control input and the estimates' errors.
+
+    Each panel in the joints' units ([rad], [rad/s], [N·m]; [m], [m/s], [N] for prismatic joints), against t [s];
+    ``title`` defaults to the run's name and controller. Raises ConfigError (a ``path`` ``save`` refuses).
+    """
     rows = 4 if result.theta_hat.shape[1] else 3
     fig = Figure(figsize=(11, 2.3 * rows + 0.6), layout="constrained")
     axes = fig.subplots(rows, 1, sharex=True)
@@ -106,7 +112,8 @@ def _parameter_panel(ax: Axes, result: Result) -> None:
 
 def plot_parameter_errors(result: Result, title: str | None = None, path: str | Path | None = None,
                           size: tuple[float, float] = (9.0, 3.2)) -> Figure:
-    """‖θ̂_g − θ*_g‖/‖θ*_g‖ [-] of each parameter group and mode's estimate over the run."""
+    """‖θ̂_g − θ*_g‖/‖θ*_g‖ [-] of each parameter group and mode's estimate over the run. Raises ConfigError (a run
+    without estimates, e.g. of a nominal law; a ``path`` ``save`` refuses)."""
     if result.theta_hat.shape[1] == 0:
         raise ConfigError("plot_parameter_errors", result.info.controller, "a run with an adaptive controller")
     fig = Figure(figsize=size, layout="constrained")
@@ -134,7 +141,8 @@ def plot_tracking_error(
     result: Result, which: str = "position", title: str | None = None, path: str | Path | None = None,
     size: tuple[float, float] = (9.0, 3.0),
 ) -> Figure:
-    """q − q_d [rad or m] (``which="position"``) or q̇ − q̇_d [rad/s or m/s] (``"velocity"``) of every joint."""
+    """q − q_d [rad or m] (``which="position"``) or q̇ − q̇_d [rad/s or m/s] (``"velocity"``) of every joint.
+    Raises UnknownNameError (another ``which``), ConfigError (a ``path`` ``save`` refuses)."""
     data, label = _pick(result, which, errors=True)
     fig, ax = _single(title or f"{which} tracking error", label, result, size)
     quantity: Which = "position" if which == "position" else "velocity"
@@ -151,7 +159,8 @@ def plot_joint_tracking(
     result: Result, which: str = "position", title: str | None = None, path: str | Path | None = None,
     size: tuple[float, float] = (9.0, 3.0),
 ) -> Figure:
-    """Joint positions [rad or m] (or velocities) against the desired ones (dashed)."""
+    """Joint positions [rad or m] (or velocities [rad/s or m/s], ``which="velocity"``) against the desired ones
+    (dashed). Raises UnknownNameError (another ``which``), ConfigError (a ``path`` ``save`` refuses)."""
     actual, label = _pick(result, which, errors=False)
     desired = result.q_des if which == "position" else result.v_des
     fig, ax = _single(title or f"joint {which}s and desired ones", label, result, size)
@@ -170,8 +179,8 @@ def plot_control_input(
     result: Result, title: str | None = None, path: str | Path | None = None, size: tuple[float, float] = (9.0, 3.0),
     ylim: tuple[float, float] | None = None,
 ) -> Figure:
-    """Control input u [N·m or N] of every joint; the y-limits leave out the first transient (or ``ylim``),
-    and the peak they cut off is written on the axes."""
+    """Control input u [N·m or N] of every joint; the y-limits leave out the first transient (or ``ylim`` [N·m or
+    N]), and the peak they cut off is written on the axes. Raises ConfigError (a ``path`` ``save`` refuses)."""
     unit = unit_label(result, "effort")
     fig, ax = _single(title or "control input", f"control input u [{unit}]", result, size)
     for j, name in enumerate(joint_labels(result, "effort", prefix="u")):
@@ -200,7 +209,8 @@ def plot_parameters(
     an adaptive run adds a panel of each quantity's relative error ``(θ̂ − θ*)/|θ*|`` [-].
 
     ``transform`` maps parameter rows [sample × n_parameters] to displayed quantities [sample × k]
-    (default: the parameters whose true value changes between modes).
+    (default: the parameters whose true value changes between modes), ``labels`` their names. The values are in
+    SI units (θ: kg, kg·m, kg·m², N·m·s/rad, N·m). Raises ConfigError (a ``path`` ``save`` refuses).
     """
     true = result.theta_true[result.mode]
     if transform is None:
@@ -256,7 +266,8 @@ def plot_error_comparison(
     results: Mapping[str, Result], path: str | Path | None = None, title: str = "tracking error",
     size: tuple[float, float] = (10.0, 3.6),
 ) -> Figure:
-    """‖q − q_d‖ of several runs on one time axis (log scale), mode strip of the first run."""
+    """‖q − q_d‖ [rad or m] of several runs (label -> Result) on one time axis (log scale), mode strip of the first
+    run. Raises ConfigError (no results, a ``path`` ``save`` refuses)."""
     if not results:
         raise ConfigError("results", {}, "at least one labelled Result")
     fig = Figure(figsize=size, layout="constrained")
@@ -283,7 +294,8 @@ def plot_error_comparison(
 
 
 def save(fig: Figure, path: str | Path, dpi: int = 90) -> None:
-    """Write a figure atomically (the previous file survives any failure); ConfigError for a bad path or format."""
+    """Write a figure atomically (the previous file survives any failure) at ``dpi`` [dots per inch], in the format
+    of ``path``'s suffix; ConfigError for a bad path or format."""
     path = Path(path)
     formats = fig.canvas.get_supported_filetypes()
     fmt = path.suffix[1:].lower()

@@ -25,4 +25,4 @@ class Reference(ABC):
 
     @abstractmethod
     def evaluate_many(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """The same for an array of times: three arrays of shape (len(t), n)."""
+        """The same for an array of times t [s]: three arrays of shape (len(t), n)."""

@@ -14,7 +14,8 @@ class Sinusoid(Reference):
     """q_d = offset + amplitude · sin(2π frequency t + phase), joint by joint.
 
     ``offset``, ``amplitude`` [rad], ``frequency`` [Hz] and ``phase`` [rad]: numbers or n-vectors.
-    The thesis's ``q_d = sin(π t)`` is amplitude 1, frequency 0.5.
+    The thesis's ``q_d = sin(π t)`` is amplitude 1, frequency 0.5. ``n``: the number of joints. Raises ShapeError (a
+    vector not of length n), ConfigError (a value not finite, a frequency < 0).
     """
 
     def __init__(

@@ -51,7 +51,18 @@ def simulate(
     progress: bool = False,
     name: str = "run",
 ) -> Result:
-    """Run the closed loop and return the logged Result."""
+    """Run the closed loop and return the logged Result.
+
+    ``modes``: the plant's modes, each with its true robot; ``schedule``: which mode is active when [s];
+    ``reference``: q_d(t) [rad]; ``controller``: the law (``pa.build_controller``), its estimates updated in
+    place; ``q0`` [rad], ``v0`` [rad/s]: the initial state; ``progress``: show a progress bar; ``name``: the run's
+    name in its record. Raises UnknownNameError (a schedule mode not in ``modes``), ShapeError (q0 or v0 of the
+    wrong length), ConfigError (a detecting controller: detection needs ``simulate_sampled``; a step too coarse
+    for the closed loop's fastest rate), SingularInertiaError (D̂ not positive definite), InconsistentEstimateError
+    (an estimate left the physically consistent set), DivergenceError (a non-finite state, a speed beyond
+    max_speed, a step below min_step), HealthError (a health failure with on_failure = "stop"; else HealthWarning
+    is warned).
+    """
     names = [m.name for m in modes]
     schedule.check_modes(names)
     if getattr(controller, "detector", None) is not None:

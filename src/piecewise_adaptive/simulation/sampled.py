@@ -64,7 +64,15 @@ def simulate_sampled(
     progress: bool = False,
     name: str = "run",
 ) -> Result:
-    """Run the loop of a digital controller at ``settings.control_rate`` and return the Result."""
+    """Run the loop of a digital controller at ``settings.control_rate`` and return the Result.
+
+    The arguments are ``simulate``'s; the controller is stepped through a ``RealtimeController`` (a detecting law
+    is told only the first mode). Raises UnknownNameError (a schedule mode not in ``modes``), ShapeError (q0 or v0
+    of the wrong length), ConfigError (not a law, e.g. a RealtimeController: pass its ``.law``; controller modes
+    the plant lacks; a first or hidden mode the controller cannot take; a control rate too low for the closed
+    loop's fastest rate), SingularInertiaError, InconsistentEstimateError, DivergenceError and HealthError as
+    ``simulate``.
+    """
     names = [m.name for m in modes]
     schedule.check_modes(names)
     mode_map = ModeMap.make(modes, controller)

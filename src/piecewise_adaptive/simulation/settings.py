@@ -33,12 +33,16 @@ class HealthSettings:
     """When a loop is failing, and what then: the health monitor's thresholds (``[simulation.health]``).
 
     The monitor judges the loop every ``window`` [s] of control steps. Tracking: a joint's RMS error over a window
-    beyond ``error_bound`` [rad or m] if given, else beyond max(``error_floor``, min(``error_factor`` × the RMS
-    of ‖q − q_d‖ over the first window, ``reference_share`` × the span of that joint's q_d so far)), judged from
-    the second window on. Clipping: torques clipped on more than ``clip_share`` of a window's samples. Estimate:
+    beyond ``error_bound`` [rad or m] if given, else beyond max(``error_floor`` [rad or m], min(``error_factor`` ×
+    the RMS of ‖q − q_d‖ over the first window, ``reference_share`` × the span of that joint's q_d so far)), judged
+    from the second window on. Clipping: torques clipped on more than ``clip_share`` of a window's samples. Estimate:
     ‖θ̂‖ beyond ``drift`` × its first value, or non-finite. Range: a joint past its position limits by more than
     ``range_margin`` [rad or m]. ``on_failure`` "warn" (HealthWarning, once per kind and run) or "stop"
     (HealthError); every onset is kept in the run's record. ``enabled = false`` turns the monitor off.
+    ``error_factor``, ``reference_share``, ``clip_share`` and ``drift`` are pure numbers.
+
+    Raises UnknownNameError (another on_failure), ConfigError (a value out of its range: clip_share outside [0, 1),
+    a drift <= 1, a window <= 0).
     """
 
     enabled: bool = True
@@ -88,6 +92,16 @@ class SimulationSettings:
     ``plant``: "model" (the modes' Pinocchio models, ABA) or "mujoco" (MuJoCo's arm, ``simulation.mujoco``: built
     from ``plant_file``, an MJCF path, default the robot's own URDF or MJCF file; the sampled loop at
     ``control_rate``, so ``control = "sampled"``; the plant-only friction and noise keys do not apply to it).
+
+    ``duration`` [s] of the run. The sampled loop's keys (``control = "sampled"``, ``simulate_sampled``):
+    ``control_rate`` [Hz]; ``acceleration`` "exact" (the plant's q̈ at the sample), "noisy" (plus
+    ``acceleration_noise``) or "finite_difference" (a backward difference of the measured q̇); ``position_noise``
+    [rad] and ``velocity_noise`` [rad/s], standard deviations of the measurement noise; ``delay`` 0 or 1 [samples];
+    ``torque_limit`` "urdf" (the effort limits), "none", or one value or one per joint [N·m].
+
+    Raises UnknownNameError (an unknown plant, control, integrator, acceleration or torque_limit name), ConfigError
+    (a value out of its range, keys that do not go together, e.g. Coulomb friction or acceleration noise with rk45
+    in continuous time, a log of more than 1e7 samples).
     """
 
     duration: float

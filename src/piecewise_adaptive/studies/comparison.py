@@ -121,7 +121,11 @@ def compare(
     out_dir: str | Path = "out/comparison", report: str | Path | None = None, *,
     duration: float | None = None, progress: bool = True,
 ) -> Path:
-    """Run the comparison, write its figures into ``out_dir`` and the report (default ``out_dir/COMPARISON.md``)."""
+    """Run the comparison, write its figures into ``out_dir`` and the report (default ``out_dir/COMPARISON.md``).
+
+    ``duration`` [s] of each run (None: the systems' own); ``progress``: progress bars. Returns the report's path.
+    Raises ConfigError (a report path that cannot be written: checked before any run).
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     path = _report.check_path(report if report is not None else out / "COMPARISON.md")

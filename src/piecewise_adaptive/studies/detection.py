@@ -142,7 +142,9 @@ def _figure(result: Result, indices: np.ndarray, rate: float, path: Path) -> Non
 
 def detection_report(path: str | Path, out_dir: str | Path, duration: float | None = None, workers: int = -1
                      ) -> Path:
-    """Run every case and write the report to ``path``, figures in ``out_dir``."""
+    """Run every case and write the report to ``path``, figures in ``out_dir``; ``duration`` [s] of each run (None:
+    the study's), ``workers``: joblib jobs (-1: every core). Returns ``path``. Raises ConfigError (a report path
+    that cannot be written: checked before any run)."""
     path = _report.check_path(path)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -6,8 +6,8 @@ laws at their default learning: fault-free, then with each fault of ``FAULTS`` i
 reads (noise of 1e-4 rad and 1e-3 rad/s on every sample, in every run, drawn alike). Per run: completed, or the
 error that stopped it; the per-visit RMS of the plant's own q − q_d against the fault-free run's; every estimate
 inside the consistent set at every visit's end; every slot not in use unchanged bit for bit over each visit; the
-loop's counts (``visits()``) and health events. A refused sample is met with the recovery the README documents: the
-torque of the last step held.
+loop's counts (``visits()``) and health events. A refused sample is met with the recovery the how-to on faulty
+samples documents (docs/site/howto/faulty-samples.md): the torque of the last step held.
 """
 
 from __future__ import annotations
@@ -252,7 +252,9 @@ def study_runs() -> list[tuple[str, str, ControllerKind, str]]:
 
 
 def faults_report(path: str | Path, visits: int | None = None, workers: int = -1) -> Path:
-    """Run the study and write the report to ``path``."""
+    """Run the study and write the report to ``path``; ``visits`` per run (None: the study's), ``workers``: joblib
+    jobs (-1: every core). Returns ``path``. Raises ConfigError (a report path that cannot be written: checked
+    before any run)."""
     path = _report.check_path(path)
     start = time.perf_counter()
     runs: list[FaultRun] = joblib.Parallel(n_jobs=workers)(

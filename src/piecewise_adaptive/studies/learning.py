@@ -209,7 +209,9 @@ def study_runs() -> list[tuple[str, ControllerKind, LearningMethod, str]]:
 
 
 def learning_report(path: str | Path, duration: float | None = None, workers: int = -1) -> Path:
-    """Run the study and write the report to ``path``."""
+    """Run the study and write the report to ``path``; ``duration`` [s] of each run (None: each case's own),
+    ``workers``: joblib jobs (-1: every core). Returns ``path``. Raises ConfigError (a report path that cannot be
+    written: checked before any run)."""
     path = _report.check_path(path)
     start = time.perf_counter()
     jobs = study_runs()

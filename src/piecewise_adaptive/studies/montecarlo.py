@@ -51,7 +51,12 @@ def ratios(table: SweepTable, law: str, mode: str) -> tuple[list[float], int, in
 
 def montecarlo_report(path: str | Path, runs: int = 200, seed: int = 0, workers: int = -1,
                       duration: float | None = None, table_path: str | Path | None = None) -> Path:
-    """Run the study and write the report (and the whole table as CSV next to it, or at ``table_path``)."""
+    """Run the study and write the report (and the whole table as CSV next to it, or at ``table_path``).
+
+    ``runs`` draws from ``seed``; ``duration`` [s] of each run (None: the cycle's); ``workers``: joblib jobs (-1:
+    every core). Returns ``path``. Raises ConfigError (a report or table path that cannot be written: checked
+    before any run).
+    """
     path = _report.check_path(path)
     csv = _report.check_path(table_path if table_path is not None else path.with_suffix(".csv"), "table path")
     start = time.perf_counter()

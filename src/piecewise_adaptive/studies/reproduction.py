@@ -33,7 +33,11 @@ def reproduce(
     quick: bool = False,
     progress: bool = True,
 ) -> Path:
-    """Run the study, write the figures into ``out_dir`` and the report (default ``out_dir/REPORT.md``)."""
+    """Run the study, write the figures into ``out_dir`` and the report (default ``out_dir/REPORT.md``).
+
+    ``quick``: 4 s runs with 1 s visits (a smoke test, not the thesis's figures); ``progress``: progress bars.
+    Returns the report's path. Raises ConfigError (a report path that cannot be written: checked before any run).
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     report_path = _report.check_path(report if report is not None else out / "REPORT.md")

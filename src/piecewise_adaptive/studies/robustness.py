@@ -112,7 +112,9 @@ def _drift_one(sigma: float) -> tuple[float, Result | str]:
 
 
 def robustness_report(path: str | Path, duration: float = 200.0, workers: int = -1) -> Path:
-    """Run the three studies and write the report to ``path``."""
+    """Run the three studies and write the report to ``path``; ``duration`` [s] of each gain-sweep run,
+    ``workers``: joblib jobs (-1: every core). Returns ``path``. Raises ConfigError (a report path that cannot be
+    written: checked before any run)."""
     path = _report.check_path(path)
     start = time.perf_counter()
     runs = gain_sweep(duration, workers=workers)

@@ -30,7 +30,9 @@ class ConditionRun:
 
 
 def realtime_report(path: str | Path, duration: float | None = None, workers: int = -1) -> Path:
-    """Run every law under every condition and write the table to ``path``."""
+    """Run every law under every condition and write the table to ``path``; ``duration`` [s] of each run (None: the
+    cycle's), ``workers``: joblib jobs (-1: every core). Returns ``path``. Raises ConfigError (a report path that
+    cannot be written: checked before any run)."""
     path = _report.check_path(path)
     start = time.perf_counter()
     jobs = [SweepRun({"law": law, "condition": c}, functools.partial(condition_scenario, law, c, duration))

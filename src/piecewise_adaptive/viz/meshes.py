@@ -269,7 +269,8 @@ def floor(centre: FloatArray, half: float, height: float) -> tuple[NormalMesh, f
 def visual_geometry(robot: Robot, meshes: MeshKind = "visual") -> pin.GeometryModel:
     """The URDF's visual (or collision) geometry; a drawing of the kinematic tree if it has none.
 
-    Missing mesh files give a warning that names them and the drawing instead.
+    Missing mesh files give a warning that names them and the drawing instead. Raises ConfigError (``meshes``
+    other than "visual" or "collision").
     """
     if meshes not in ("visual", "collision"):
         raise ConfigError("meshes", meshes, "'visual' or 'collision'")
@@ -308,7 +309,7 @@ def resolve(name: str, package_dirs: tuple[str, ...]) -> Path | None:
 
 
 def skeleton(robot: Robot, radius: float = 0.03) -> pin.GeometryModel:
-    """Spheres at the joints and cylinders along the links [m], from the kinematic tree alone."""
+    """Spheres at the joints and cylinders along the links, of ``radius`` [m], from the kinematic tree alone."""
     model = robot.model
     geometry = pin.GeometryModel()
     for j in range(1, model.njoints):

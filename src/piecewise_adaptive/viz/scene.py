@@ -45,8 +45,9 @@ class Scene:
     """The arm, its ghost, the floor, the end-effector paths and the payload box in one meshcat viewer.
 
     ``meshes`` picks the URDF's visual or collision geometry; ``payload_frame`` (default the arm's
-    ``tool_frame``) carries the payload box; ``qs`` [sample × nq] are configurations to frame (default
-    a spread over the joint limits).
+    ``tool_frame``) carries the payload box; ``qs`` [rad or m, sample × nq] are configurations to frame (default
+    a spread over the joint limits); ``colour``: the arm's RGBA (0-1, default orange). Raises ConfigError
+    (another ``meshes``); warns when mesh files are missing (the kinematic tree is drawn instead).
     """
 
     def __init__(self, robot: Robot, viewer: meshcat.Visualizer, meshes: MeshKind = "visual",
@@ -84,7 +85,7 @@ class Scene:
         return cloud.min(axis=0), cloud.max(axis=0)
 
     def frame(self, qs: FloatArray) -> None:
-        """Frame the workspace the arm sweeps over ``qs``: floor, scene offset and camera."""
+        """Frame the workspace the arm sweeps over ``qs`` [rad or m, sample × nq]: floor, scene offset and camera."""
         low, high = self.bounds(qs)
         low[2] = min(low[2], 0.0)
         size = np.maximum(high - low, 0.05)
@@ -108,7 +109,8 @@ class Scene:
 
     # ------------------------------------------------------------------ content
     def add_paths(self, q: FloatArray, q_des: FloatArray) -> None:
-        """Lines of the end effector's desired (blue) and actual (orange) paths through ``q_des``, ``q``."""
+        """Lines of the end effector's desired (blue) and actual (orange) paths through ``q_des``, ``q`` [rad or m,
+        sample × nq]."""
         for name, qs, colour in (("desired", q_des, 0x3399FF), ("actual", q, 0xFF8800)):
             pts = self.tool_positions(qs)
             self.viewer[f"paths/{name}"].set_object(
@@ -129,7 +131,8 @@ class Scene:
         return out
 
     def transforms(self, q: FloatArray, q_des: FloatArray, payload: bool) -> dict[str, FloatArray]:
-        """Path below the viewer -> 4×4 transform of every moving node at (q, q_des)."""
+        """Path below the viewer -> 4×4 transform [m] of every moving node at (q, q_des) [rad or m]; ``payload``:
+        the box at its frame (else scaled to nothing)."""
         out = {}
         for prefix, config in (("robot", q), ("ghost", q_des)):
             pin.forwardKinematics(self.robot.model, self.data, config)
@@ -149,7 +152,8 @@ class Scene:
 
     def animation(self, t: FloatArray, q: FloatArray, q_des: FloatArray, payload: NDArray[np.bool_],
                   fps: float) -> CompactAnimation:
-        """The run as a meshcat animation: one key per sample at times ``t`` [s]."""
+        """The run as a meshcat animation: one key per sample at times ``t`` [s] of (``q``, ``q_des``) [rad or m,
+        sample × nq], the payload box where ``payload`` [sample] is True, played at ``fps`` [1/s]."""
         frames = [self.transforms(q[i], q_des[i], bool(payload[i])) for i in range(len(t))]
         tracks: dict[str, dict[str, FloatArray]] = {}
         root = self.viewer.path.lower()

@@ -39,7 +39,8 @@ class Command(Protocol):
 class MeshcatServer:
     """A meshcat server on 127.0.0.1, stopped when the program ends (or by ``stop``, or ``with``).
 
-    ``timeout`` [s] bounds the wait for it to start.
+    ``timeout`` [s] bounds the wait for it to start. Once started, ``web_url`` is the page to open and ``zmq_url``
+    the socket meshcat clients send to; ``with MeshcatServer() as server:`` starts and stops it.
     """
 
     def __init__(self, timeout: float = 20.0) -> None:
@@ -85,6 +86,7 @@ class MeshcatServer:
 
     @property
     def pid(self) -> int | None:
+        """The server process's id (None before ``start`` and after ``stop``)."""
         return None if self.process is None else self.process.pid
 
     @property

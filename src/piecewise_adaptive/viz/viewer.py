@@ -40,15 +40,16 @@ __all__ = ["ARM_TRIANGLES", "MAX_FPS", "MeshcatServer", "Scene", "Viewer", "anim
 class Viewer:
     """A live meshcat viewer of ``robot``: ``display(q)`` from your own loop; ``url`` to open it.
 
-    In a Jupyter notebook, a Viewer as the last expression of a cell shows the viewer inline.
+    In a Jupyter notebook, a Viewer as the last expression of a cell shows the viewer inline. ``server``: a
+    ``MeshcatServer`` to use (default: a new loopback one, stopped by ``close`` or at the end of a ``with``
+    block); ``scene`` and ``visualizer`` reuse ones already set up on that server; ``timeout`` [s] bounds every
+    wait on it. Raises VizError (the server does not start, or is not alive).
     """
 
     def __init__(
         self, robot: Robot, server: MeshcatServer | None = None, *, scene: Scene | None = None,
         visualizer: meshcat.Visualizer | None = None, timeout: float = 10.0,
     ) -> None:
-        """A viewer on ``server`` (a new loopback one by default, stopped by ``close``); ``scene`` and
-        ``visualizer`` reuse ones already set up on that server; ``timeout`` [s] bounds every wait on it."""
         self.server = server or MeshcatServer().start()
         self._own_server = server is None
         self._window: ServerWindow | None = None
@@ -60,19 +61,23 @@ class Viewer:
 
     @property
     def url(self) -> str:
+        """The address to open in a browser (http://127.0.0.1:PORT/static/)."""
         return self.server.web_url
 
     def display(self, q: FloatArray, q_des: FloatArray | None = None, payload: bool = False) -> None:
-        """Show the arm at q [rad or m] (and the ghost at q_des)."""
+        """Show the arm at q [rad or m] (and the ghost at q_des [rad or m]; ``payload``: draw the payload box).
+        Raises VizError (the server died or did not answer within the timeout)."""
         q = np.asarray(q, float)
         self.scene.pose(self.meshcat, q, np.asarray(q if q_des is None else q_des, float), payload)
 
     def frame(self, qs: FloatArray) -> None:
-        """Point the camera at the workspace the arm sweeps over the configurations ``qs`` [sample × nq]."""
+        """Point the camera at the workspace the arm sweeps over the configurations ``qs`` [rad or m, sample × nq].
+        Raises VizError (the server died or did not answer)."""
         self.scene.frame(np.atleast_2d(np.asarray(qs, float)))
 
     def play(self, result: Result, speed: float = 1.0) -> None:
-        """Play a run at ``speed`` × real time; VizError if the server dies or stops answering."""
+        """Play a run at ``speed`` × real time [-], at most ``MAX_FPS`` frames per second of it; VizError if the
+        server dies or stops answering."""
         idx = frame_indices(result.t)
         carrying = _carrying(result)
         start = time.perf_counter()
@@ -93,6 +98,7 @@ class Viewer:
                 f'<iframe src="{url}" style="width: 100%; height: 100%; border: none"></iframe></div>')
 
     def close(self) -> None:
+        """Close the connection, and stop the server if this viewer started it."""
         if self._window is not None:
             self._window.close()
         if self._own_server:
@@ -106,7 +112,8 @@ class Viewer:
 
 
 def frame_indices(t: FloatArray, fps: float = MAX_FPS) -> NDArray[np.intp]:
-    """Samples to draw: at most ``fps`` per second of simulated time, always the first and last."""
+    """Samples to draw of the times ``t`` [s]: at most ``fps`` [1/s] per second of simulated time, always the first
+    and last."""
     times = np.arange(t[0], t[-1], 1.0 / fps)
     idx = np.unique(np.concatenate([np.searchsorted(t, times), [len(t) - 1]]))
     return np.asarray(idx, dtype=np.intp)
@@ -128,7 +135,8 @@ def _payload_frame(result: Result) -> str | None:
 
 
 def robot_of(result: Result) -> Robot:
-    """The arm a Result was computed on, from what the run recorded."""
+    """The arm a Result was computed on, from what the run recorded. Raises VizError (a Result that does not
+    record its robot's URDF: a model read from MJCF or built in code)."""
     record = result.info.robot
     if record.urdf_xml is None:
         raise VizError("this Result does not record its robot's URDF: pass robot=... to animate")
@@ -143,7 +151,12 @@ def animate(result: Result, html: str | Path | None = None, *, live: bool = Fals
     """Write ``html`` (a self-contained page with play/pause/scrub) and/or play the run live.
 
     ``meshes`` "visual" (decimated to ``ARM_TRIANGLES`` where larger) or "collision". Writing the
-    page starts no server and prints nothing unless ``verbose``; ``live`` prints the viewer's URL.
+    page starts no server and prints nothing unless ``verbose``; ``live`` prints the viewer's URL. ``robot``: the
+    arm to draw (default ``robot_of(result)``). Returns the page's path (None without ``html``).
+
+    Raises ConfigError (another ``meshes``, neither ``html`` nor ``live``, a page that cannot be written),
+    VizError (the page's folder does not exist, the Result records no URDF and no ``robot`` is given, the live
+    server fails).
     """
     if meshes not in ("visual", "collision"):
         raise ConfigError("meshes", meshes, "'visual' or 'collision'")
@@ -192,7 +205,8 @@ def animate(result: Result, html: str | Path | None = None, *, live: bool = Fals
 
 @contextlib.contextmanager
 def serving() -> Iterator[MeshcatServer]:
-    """``with serving() as server:`` a loopback meshcat server for the block."""
+    """``with serving() as server:`` a loopback meshcat server for the block. Raises VizError (it does not
+    start)."""
     server = MeshcatServer().start()
     try:
         yield server
