@@ -185,7 +185,7 @@ def _render(
         )
         visits = outcome.visits()
         lines.append(f"| {sigma:g} | ran 1000 s | {spans} | {visits[0].rms_error:.2e} → {visits[-1].rms_error:.2e} |")
-    lines += ["", "What to read from it: see the README's *Robust modifications*.", ""]
+    lines += ["", "What to read from it: see the explanation page on consistent estimates, *Robust modifications*.", ""]
     return "\n".join(lines) + "\n"
 
 
