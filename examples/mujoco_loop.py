@@ -1,44 +1,47 @@
-"""The UR5 cycle on a plant we did not write: MuJoCo, built from the same URDF, driven only through step().
+"""The UR5 cycle on a plant we did not write: MuJoCo
+==================================================
 
-Needs the extra: ``pip install 'piecewise_adaptive[mujoco]'``. Run ``python examples/mujoco_loop.py
-[--duration S] [--kind slotine_li_bank]``: MuJoCo steps at 1 kHz with its own integrator; at each sample
-the controller reads MuJoCo's joint state, the payload is put on MuJoCo's body at each switch, and the
-RMS tracking error of every visit is printed.
+MuJoCo builds the arm from the same URDF and steps it at 1 kHz with its own integrator; at each sample the
+controller's ``step()`` reads MuJoCo's joint state and the mode, and the payload is put on MuJoCo's body at each
+switch (``[simulation] plant = "mujoco"``, with ``control = "sampled"``). It prints the RMS tracking error of every
+visit and writes ``DIR/mujoco_loop.png``, the standard figure of the run. Needs the extra:
+``pip install 'piecewise_adaptive[mujoco]'``.
+
+Run ``python examples/mujoco_loop.py [--duration S] [--kind slotine_li_bank] [--out DIR]``. The default 16 s are one
+visit of each mode; ``--duration 80`` shows the cycle learning on MuJoCo as it does on Pinocchio, visit after visit.
 """
 
 import argparse
+import contextlib
+import dataclasses
+from pathlib import Path
 
-import numpy as np
+import matplotlib.pyplot as plt
 
 import piecewise_adaptive as pa
-from piecewise_adaptive.simulation.mujoco import MujocoPlant
+from piecewise_adaptive.plotting import plot_result
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--duration", type=float, default=40.0, help="run time [s]")
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--duration", type=float, default=16.0, help="run time [s]")
     parser.add_argument("--kind", default="slotine_li_bank", help="controller kind")
+    parser.add_argument("--out", type=Path, default=Path("out"), help="folder for the plot")
     args = parser.parse_args()
+    args.out.mkdir(parents=True, exist_ok=True)
 
-    scenario = pa.load_scenario("ur5_payload_cycle")
-    scenario = scenario.replace(controller=pa.ControllerSettings(**{**vars(scenario.controller), "kind": args.kind}))
-    ctrl = pa.make_controller(scenario)
-    plant = MujocoPlant(scenario.robot, scenario.modes, timestep=1e-3)
-    plant.reset(scenario.q0, scenario.v0)
-    errors: dict[tuple[str, int], list[float]] = {}
-    visits = {name: 0 for name in scenario.mode_names}
-    for k in range(int(args.duration * 1000)):
-        t = k * 1e-3
-        mode = scenario.schedule.mode_at(t, args.duration)
-        if plant.mode is None or scenario.mode_names[plant.mode] != mode:  # the gripper closes or opens
-            plant.set_mode(scenario.mode_names.index(mode))
-            visits[mode] += 1
-        tau = ctrl.step(t, plant.q, plant.v, mode)  # all the controller sees: MuJoCo's q, q̇ and the mode
-        plant.step(tau)
-        q_des = scenario.reference.evaluate(t + 1e-3)[0]
-        errors.setdefault((mode, visits[mode]), []).append(float(np.linalg.norm(plant.q - q_des)))
-    for (mode, number), e in errors.items():
-        print(f"{mode:<10} visit {number}: RMS |q - q_d| = {np.sqrt(np.mean(np.square(e))):.3e} rad")
+    scenario = pa.load_scenario("ur5_payload_cycle")  # the bundled cycle: empty ↔ 3 kg every 8 s
+    scenario = dataclasses.replace(
+        scenario, controller=dataclasses.replace(scenario.controller, kind=args.kind),
+        simulation=dataclasses.replace(scenario.simulation, duration=args.duration, control="sampled", plant="mujoco"),
+    )
+    result = scenario.run()  # MuJoCo's q, q̇ and the mode are all the controller sees
+    for visit in result.visits():
+        print(f"{visit.mode:<10} visit {visit.number}: RMS |q - q_d| = {visit.rms_error:.3e} rad")
+    fig = plot_result(result, args.out / "mujoco_loop.png", f"UR5 cycle on MuJoCo ({args.kind})")
+    print(f"wrote {args.out / 'mujoco_loop.png'}")
+    with contextlib.suppress(ValueError):  # matplotlib >= 3.11: pyplot adopts the figure (the docs' gallery shows it)
+        plt.figure(fig)
 
 
 if __name__ == "__main__":

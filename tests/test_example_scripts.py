@@ -100,18 +100,20 @@ def test_the_menagerie_example_runs_on_an_mjcf_file_of_our_own(tmp_path: Path, c
     """examples/menagerie_arm.py on an arm written here: what it read from the file (the attachment site as tool
     frame, the motors' gear × ctrlrange as torque limits, and the file's armature, damping and frictionloss printed
     beside the estimates), a visit table of the 4 s (two visits of 2 s) without a clipped sample, and the 2nd visit
-    within 1.5× of its measured 8.71 mrad (the defaults before friction was taken into account: 18.7 mrad)."""
+    within 1.5× of its measured 7.46 mrad (8.71 with the Fourier reference the example had before its sinusoid; the
+    defaults before friction was taken into account: 18.7 mrad)."""
     pytest.importorskip("mujoco", reason="the [mujoco] extra")
     path = EXAMPLES / "menagerie_arm.py"
     assert len(path.read_text().splitlines()) < 60
     (tmp_path / "arm.xml").write_text(MJCF_ARM)
-    monkeypatch.setattr(sys, "argv", [str(path), str(tmp_path / "arm.xml"), "--duration", "4", "--payload", "0.5"])
+    monkeypatch.setattr(sys, "argv", [str(path), str(tmp_path / "arm.xml"), "--duration", "4", "--payload", "0.5",
+                                      "--out", str(tmp_path)])
     runpy.run_path(str(path), run_name="__main__")
     printed = capsys.readouterr().out
     assert "arm: tool frame 'attachment_site', torque limits [50.0, 50.0, 10.0] N·m" in printed
     rows = _tables(printed)[""]
     assert [(mode, start, end) for mode, start, end, _ in rows] == [("empty", 0.0, 2.0), ("part", 2.0, 4.0)]
-    assert rows[1][3] <= 1.5 * 8.71e-3, rows
+    assert rows[1][3] <= 1.5 * 7.46e-3, rows
     assert [line.split()[-1] for line in printed.splitlines() if len(line.split()) == 9] == ["0", "0"]  # sat
     files = [line.split("file")[1].strip() for line in printed.splitlines() if line.strip().startswith("file")]
     assert files == ["[0.05, 0.05, 0.0]", "[4.0, 1.5, 0.5]", "[0.4, 0.4, 0.2]"]  # armature, viscous, Coulomb

@@ -1,4 +1,5 @@
-"""The README's own-arm path runs as written: its Python block and its TOML file through the command line."""
+"""The README's own-arm path runs as written, and the site's blocks that say what it prints: the Python block, the
+same scenario as a TOML file through the command line, and the identification from logs."""
 
 from __future__ import annotations
 
@@ -12,14 +13,17 @@ from helpers import record_figures
 
 from piecewise_adaptive.cli import main
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+ROOT = Path(__file__).resolve().parents[1]
+#: where the marked blocks live: the README, and the site's pages that took the README's long sections
+SOURCES = [ROOT / "README.md", *sorted((ROOT / "docs" / "site").rglob("*.md"))]
 
 
 def _block(name: str) -> str:
-    text = README.read_text()
-    found = re.search(rf"<!-- readme:{name}:start -->\n```\w+\n(.*?)```\n<!-- readme:{name}:end -->", text, re.S)
-    assert found is not None, f"README block {name} is missing"
-    return found.group(1)
+    """The block between ``<!-- readme:NAME:start -->`` and ``<!-- readme:NAME:end -->``, in exactly one source."""
+    pattern = rf"<!-- readme:{name}:start -->\n```(?:\w+|{{code-block}} \w+)\n(.*?)```\n<!-- readme:{name}:end -->"
+    found = [m.group(1) for path in SOURCES for m in re.finditer(pattern, path.read_text(encoding="utf-8"), re.S)]
+    assert len(found) == 1, f"block {name}: found {len(found)} times"
+    return found[0]
 
 
 def _improves(table: str) -> None:

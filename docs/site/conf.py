@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import importlib.metadata
 import inspect
+import sys
+from pathlib import Path
 
 import sphinx.util.inspect
 from sphinx.application import Sphinx
@@ -11,14 +13,17 @@ from sphinx.environment import BuildEnvironment
 
 import piecewise_adaptive as pa
 
+sys.path.insert(0, str(Path(__file__).resolve().parent / "_ext"))  # this site's own directives
+
 project = "piecewise_adaptive"
 author = "the piecewise_adaptive developers"
 copyright = "2026, the piecewise_adaptive developers"
 release = importlib.metadata.version("piecewise_adaptive")
 version = release
 
-extensions = ["myst_parser", "sphinx.ext.autodoc", "sphinx.ext.mathjax", "sphinx_gallery.gen_gallery"]
-source_suffix = {".md": "markdown"}
+extensions = ["myst_parser", "sphinx.ext.autodoc", "sphinx.ext.mathjax", "sphinx_gallery.gen_gallery",
+              "architecture", "generated_reference"]
+source_suffix = {".md": "markdown", ".rst": "restructuredtext"}  # .rst: the gallery's pages
 exclude_patterns = ["_build", "auto_examples/*.ipynb", "auto_examples/*.py"]
 myst_heading_anchors = 3
 # {{ release }} in a page is the installed version (MyST substitutes nothing without this)
@@ -48,7 +53,7 @@ sphinx_gallery_conf = {
     "examples_dirs": "../../examples",
     "gallery_dirs": "auto_examples",
     "filename_pattern": r"/[^_][^/]*\.py$",
-    "ignore_pattern": r"/_|readme_pictures\.py$",
+    "ignore_pattern": r"^_|^readme_pictures\.py$",  # matched against the bare file name: not listed, not run
     "abort_on_example_error": True,
     "only_warn_on_example_error": False,
     "download_all_examples": False,
