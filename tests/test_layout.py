@@ -156,3 +156,42 @@ def test_cli_imports_no_study_until_its_command_runs() -> None:
             "print([m for m in sys.modules if m.startswith(('piecewise_adaptive.studies', 'matplotlib', 'meshcat'))])")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120)  # noqa: S603
     assert done.stdout.strip() == "[]"
+
+
+#: the foundation every room may use: input checks, types, errors, atomic files
+FOUNDATION = {"_checks", "_typing", "errors", "_files"}
+#: what each room of layout v2 may import besides the foundation (a room's own modules aside): the model is the
+#: bottom, the laws know no loop, identification uses the model (and its references) but never a controller, and the
+#: viewer and the figures read a Result and its arm only
+ALLOWED = {
+    "model": set(),
+    "reference": {"model", "modes"},
+    "controllers": {"model", "estimators", "modes", "native"},
+    "identification": {"model", "reference"},
+    "viz": {"model", "result", "_interrupt"},
+    "plotting": {"model", "result"},
+}
+
+
+def room(module: str) -> str:
+    """The subpackage a module lives in, or its own name at the top level."""
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 else "__init__"
+
+
+def room_violations(edges: dict[str, set[str]]) -> list[str]:
+    """The imports that leave a room for one it may not use, as "module -> module"."""
+    return [f"{m} -> {t}" for m, targets in sorted(edges.items()) if room(m) in ALLOWED for t in sorted(targets)
+            if room(t) != room(m) and room(t) not in ALLOWED[room(m)] | FOUNDATION]
+
+
+def test_each_room_imports_only_what_it_may() -> None:
+    assert room_violations(graph()) == []
+    assert set(ALLOWED) <= {room(m) for m in MODULES}  # every room named here exists
+
+
+def test_the_room_rule_catches_a_law_that_imports_the_loop() -> None:
+    law, loop, model = ("piecewise_adaptive.controllers.bank_law", "piecewise_adaptive.loop.realtime",
+                        "piecewise_adaptive.model.robot")
+    assert room_violations({law: {loop, model, "piecewise_adaptive.errors"}}) == [f"{law} -> {loop}"]
+    assert room_violations({model: {law}, loop: {law}}) == [f"{model} -> {law}"]

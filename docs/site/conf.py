@@ -22,7 +22,7 @@ release = importlib.metadata.version("piecewise_adaptive")
 version = release
 
 extensions = ["myst_parser", "sphinx.ext.autodoc", "sphinx.ext.mathjax", "sphinx_gallery.gen_gallery",
-              "architecture", "generated_reference"]
+              "architecture", "generated_reference", "bundled_arms"]
 source_suffix = {".md": "markdown", ".rst": "restructuredtext"}  # .rst: the gallery's pages
 exclude_patterns = ["_build", "auto_examples/*.ipynb", "auto_examples/*.py"]
 myst_heading_anchors = 3

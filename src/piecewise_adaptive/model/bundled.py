@@ -46,7 +46,7 @@ _ERD: dict[str, _Entry] = {
     "double_pendulum": _Entry("double_pendulum_description/urdf/double_pendulum.urdf", tool="link2"),
 }
 
-#: what the README says of each arm: grippers, prismatic joints, rotor data
+#: a note on each arm (grippers, prismatic joints, rotor data), shown by the reference page of bundled arms
 NOTES: dict[str, str] = {
     "two_link": "the thesis's planar arm (this package's URDF)",
     "ur3": "", "ur5": "", "ur10": "",
