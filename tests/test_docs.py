@@ -183,7 +183,7 @@ def test_the_architecture_page_is_the_tree_as_it_is(built: Path) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("page", ["index", "tutorials/own-arm", "reference/api"])
+@pytest.mark.parametrize("page", ["index", "tutorials/own-arm", "explanation/method", "reference/api"])
 def test_a_reader_sees_the_page_rendered(built: Path, page: str, tmp_path: Path) -> None:
     """In headless Chromium: the page's text has no unrendered markup, its code is highlighted, every image loaded,
     no script failed, and the sidebar's title holds on one line."""
@@ -210,6 +210,9 @@ def test_a_reader_sees_the_page_rendered(built: Path, page: str, tmp_path: Path)
             if page != "reference/api":
                 assert blocks > 0
                 assert colored >= 3, "code blocks are not highlighted"  # keywords, names, strings, comments
+            if page == "explanation/method":  # the maths, typeset by the MathJax the site carries (no network)
+                view.wait_for_selector("mjx-container", timeout=30_000)
+                assert "\\dot" not in view.inner_text("article"), "maths shown as its LaTeX source"
             brand = view.evaluate("(() => { const b = document.querySelector('.sidebar-brand-text');"
                                   " const s = getComputedStyle(b); return [b.getBoundingClientRect().height,"
                                   " parseFloat(s.lineHeight) || parseFloat(s.fontSize) * 1.5]; })()")

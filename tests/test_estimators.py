@@ -73,6 +73,9 @@ def test_a_bank_of_another_size_or_layout_is_refused(ur5: pa.Robot) -> None:
         pa.ModeBank(names, [0, 0], [theta], parameter_names=list("x" * theta.size)).check_compatible(ur5, names)
     with pytest.raises(pa.BankFileError, match="has 3 parameters, the robot 66"):
         pa.ModeBank(names, [0, 0], [[1.0, 2.0, 3.0]]).check_compatible(ur5, names)
+    with pytest.raises(pa.BankFileError, match=r"\['empty', 'part'\] are not the controller's \['part', 'empty'\]: "
+                                               "the same names in the same order"):
+        pa.ModeBank(names, [0, 0], [theta]).check_compatible(ur5, ["part", "empty"])
     slots = pa.ModeBank(names, [0.0, 0.0], [theta]).slot_of_mode  # type: ignore[list-item]
     assert np.issubdtype(slots.dtype, np.integer)
 

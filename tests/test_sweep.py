@@ -100,3 +100,8 @@ def test_runs_summarise_each_run() -> None:
     assert (fast.labels, fast.stopped is not None, fast.rms) == ({"case": "fast", "name": ""}, True, {})
     assert normal.stopped is None
     assert normal.rms == {"light": [table.rows[1]["rms_error"]], "heavy": [table.rows[2]["rms_error"]]}
+
+
+def test_a_missing_table_file_is_our_error(tmp_path: Path) -> None:
+    with pytest.raises(pa.ConfigError, match=r"sweep table file.*readable CSV"):
+        pa.SweepTable.from_csv(tmp_path / "none.csv")

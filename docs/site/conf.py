@@ -21,10 +21,13 @@ copyright = "2026, the piecewise_adaptive developers"
 release = importlib.metadata.version("piecewise_adaptive")
 version = release
 
-extensions = ["myst_parser", "sphinx.ext.autodoc", "sphinx.ext.mathjax", "sphinx_gallery.gen_gallery",
-              "architecture", "generated_reference", "bundled_arms"]
+extensions = ["myst_parser", "sphinx.ext.autodoc", "sphinx.ext.mathjax", "sphinx.ext.autosummary",
+              "sphinx_gallery.gen_gallery",
+              "architecture", "generated_reference", "bundled_arms",
+              "sphinx-mathjax-offline"]  # MathJax 3 copied into the site: maths render offline too
 source_suffix = {".md": "markdown", ".rst": "restructuredtext"}  # .rst: the gallery's pages
-exclude_patterns = ["_build", "auto_examples/*.ipynb", "auto_examples/*.py"]
+exclude_patterns = ["_build", "auto_examples/*.ipynb", "auto_examples/*.py", "sg_execution_times.rst",
+                    "auto_examples/sg_execution_times.rst"]  # the gallery's timing tables, which pull scripts off CDNs
 myst_heading_anchors = 3
 # {{ release }} in a page is the installed version (MyST substitutes nothing without this)
 myst_enable_extensions = ["substitution", "dollarmath", "amsmath", "colon_fence"]
@@ -86,16 +89,32 @@ def _home(obj: object) -> str:
     return module if isinstance(module, str) and module.startswith("piecewise_adaptive") else "piecewise_adaptive"
 
 
+#: the order of the reference's groups: what a user meets first (the arm, a scenario, the loop), then the rest
+ROOMS = ("model", "scenario", "loop", "estimators", "result", "controllers", "simulation", "reference", "modes",
+         "sweep", "validation", "identification", "errors")
+
+
+def _order(module: str) -> tuple[int, str]:
+    parts = module.split(".")
+    room = parts[1] if len(parts) > 1 else ""
+    return (ROOMS.index(room) if room in ROOMS else len(ROOMS), module)
+
+
 def reference_rst() -> str:
-    """Autodoc directives for every name in ``pa.__all__``, grouped by defining submodule."""
+    """A summary table of every name in ``pa.__all__``, then their autodoc directives, grouped by defining submodule
+    (the arm, scenarios and the loop first)."""
     groups: dict[str, list[str]] = {}
     for name in pa.__all__:
         obj = getattr(pa, name)
-        groups.setdefault(_home(obj), []).append(_directive(name, obj))
-    parts: list[str] = []
-    for module in sorted(groups):
+        groups.setdefault(_home(obj), []).append(name)
+    modules = sorted(groups, key=_order)
+    summary = [".. rubric:: Every public name", "", ".. autosummary::", "   :nosignatures:", ""]
+    summary += [f"   ~piecewise_adaptive.{name}" for module in modules for name in groups[module]
+                if name != "__version__"]
+    parts: list[str] = [*summary, ""]
+    for module in modules:
         title = f"From ``{module}``"
-        parts += [title, "-" * len(title), "", *groups[module], ""]
+        parts += [title, "-" * len(title), "", *(_directive(n, getattr(pa, n)) for n in groups[module]), ""]
     return "\n".join(parts)
 
 

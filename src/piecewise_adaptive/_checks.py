@@ -190,3 +190,10 @@ def limits(value: ArrayLike | None, n: int, what: str) -> FloatArray:
     if not (out > 0.0).all():
         raise ConfigError(what, out.tolist(), "positive numbers (inf: no limit)")
     return out
+
+
+def count(value: object, what: str) -> int:
+    """A whole number ≥ 1 (a number of joints, of samples...), or ConfigError naming ``what``."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise ConfigError(what, value, "a whole number >= 1")
+    return int(value)

@@ -203,7 +203,8 @@ class ModeBank:
         if self.n_parameters != robot.n_parameters:
             raise BankFileError(f"the bank has {self.n_parameters} parameters, the robot {robot.n_parameters}")
         if list(mode_names) != self.mode_names:
-            raise BankFileError(f"the bank's modes {self.mode_names} are not the scenario's {list(mode_names)}")
+            raise BankFileError(f"the bank's modes {self.mode_names} are not the controller's {list(mode_names)}: "
+                                "the same names in the same order")
 
     # ------------------------------------------------------------------ files
     def to_json(self) -> str:

@@ -46,7 +46,7 @@ class RobotRecord:
 
 @dataclass(frozen=True)
 class HealthEvent:
-    """A failure the health monitor saw: ``kind`` ("tracking", "clipping", "estimate", "range", "step") on
+    """A failure the health monitor saw: ``kind`` ("tracking", "clipping", "estimate", "range", "step", "gravity") on
     ``joint``, judged at t [s] (its first failing window's end) in ``mode``, ``value`` beyond ``bound`` (units in
     ``message``); it lasted ``windows`` windows, from ``start`` to ``end`` [s]."""
 

@@ -110,12 +110,15 @@ class SweepTable:
 
     @classmethod
     def from_csv(cls, path: str | Path) -> SweepTable:
-        """Read a table written by ``to_csv`` (numbers back as numbers; no ``results``). A missing file raises
-        Python's OSError."""
-        with Path(path).open(newline="") as handle:
-            reader = csv.DictReader(handle)
-            rows = [{k: _number(v) for k, v in row.items()} for row in reader]
-            return cls(list(reader.fieldnames or []), rows)
+        """Read a table written by ``to_csv`` (numbers back as numbers; no ``results``). Raises ConfigError (no such
+        file, or not readable)."""
+        try:
+            with Path(path).open(newline="") as handle:
+                reader = csv.DictReader(handle)
+                rows = [{k: _number(v) for k, v in row.items()} for row in reader]
+                return cls(list(reader.fieldnames or []), rows)
+        except OSError as error:
+            raise ConfigError("sweep table file", str(path), f"a readable CSV file ({error.strerror})") from error
 
     def __str__(self) -> str:
         head = "  ".join(f"{c:>12}" for c in self.columns)

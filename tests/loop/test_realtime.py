@@ -312,6 +312,11 @@ def test_errors_name_the_input_at_fault() -> None:
             ctrl.step(0.01, q, v, "empty", a)
     with pytest.raises(pa.ConfigError, match=r"max_gap \[periods\]"):
         pa.RealtimeController(ctrl.law, ctrl.reference, ctrl.mode_names, max_gap=0.0)
+    # a torque limit is checked as set_torque_limit checks it: one number or n, positive
+    with pytest.raises(pa.ShapeError, match=r"torque_limit"):
+        pa.RealtimeController(ctrl.law, ctrl.reference, ctrl.mode_names, torque_limit=[50.0, 50.0])
+    with pytest.raises(pa.ConfigError, match=r"torque_limit.*positive"):
+        pa.RealtimeController(ctrl.law, ctrl.reference, ctrl.mode_names, torque_limit=-1.0)
 
 
 def test_limits_none_or_given_as_integers() -> None:

@@ -75,3 +75,16 @@ def test_work_of_the_torques_is_the_energy_gained_plus_friction(arm: pa.Robot) -
     wrong = theta.copy()
     wrong[10 * (n - 1)] *= 1.1
     assert abs(increment @ wrong - work) > 1e-4 * abs(work)
+
+
+def test_bad_states_are_refused_by_name() -> None:
+    arm = pa.Robot.from_urdf_text(arm_urdf(3), name="own3", friction=True)
+    with pytest.raises(pa.ShapeError, match=r"q \[rad\]"):
+        energy_regressor(arm, np.zeros(2), np.zeros(3))
+    with pytest.raises(pa.ConfigError, match=r"v \[rad/s\]"):
+        energy_regressor(arm, np.zeros(3), [0.0, np.nan, 0.0])
+    with pytest.raises(pa.ShapeError, match=r"v \[rad/s\]"):
+        friction_power_regressor(arm, np.zeros(4))
+    power = friction_power_regressor(arm, [1.0, -2.0, 0.5])  # a list is a vector like any other
+    assert power[arm.layout.viscous].tolist() == [1.0, 4.0, 0.25]
+    assert power[arm.layout.coulomb].tolist() == [1.0, 2.0, 0.5]

@@ -246,9 +246,10 @@ def test_urdf_that_does_not_parse(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("call", "what"),
     [
-        (lambda r: r.inverse_dynamics(np.zeros(5), np.zeros(6), np.zeros(6)), "q"),
-        (lambda r: r.regressor(np.zeros(6), np.zeros(5), np.zeros(6)), "v"),
-        (lambda r: r.forward_dynamics(np.zeros(6), np.zeros(6), np.zeros(5)), "a / tau"),
+        (lambda r: r.inverse_dynamics(np.zeros(5), np.zeros(6), np.zeros(6)), "q [rad]"),
+        (lambda r: r.regressor(np.zeros(6), np.zeros(5), np.zeros(6)), "v [rad/s]"),
+        (lambda r: r.inverse_dynamics(np.zeros(6), np.zeros(6), np.zeros(5)), "a [rad/s²]"),
+        (lambda r: r.forward_dynamics(np.zeros(6), np.zeros(6), np.zeros(5)), "tau [N·m]"),
         (lambda r: r.mass_matrix(np.zeros(7)), "q"),
         (lambda r: r.slotine_li_regressor(np.zeros(5), np.zeros(6), np.zeros(6), np.zeros(6)), "q"),
         (lambda r: r.slotine_li_regressor(np.zeros(6), np.zeros(5), np.zeros(6), np.zeros(6)), "v"),

@@ -23,3 +23,7 @@ def test_per_joint_values_and_errors() -> None:
         pa.Sinusoid(2, frequency=-1.0)
     with pytest.raises(pa.ShapeError, match="amplitude"):
         pa.Sinusoid(2, amplitude=[1.0, 2.0, 3.0])
+    for n in (-1, 0, 2.5, True, "2"):  # our error, not NumPy's ValueError or TypeError, and no empty reference
+        with pytest.raises(pa.ConfigError, match="reference joints n"):
+            pa.Sinusoid(n)  # type: ignore[arg-type]
+    assert pa.Sinusoid(np.int64(2)).n == 2

@@ -70,7 +70,7 @@ def cycle() -> dict[str, pa.Visits]:
 def test_the_ur5_cycle_learns_on_mujoco(cycle: dict[str, pa.Visits], bank: str, single: str) -> None:
     for mode, rms in cycle[bank].rms_by_mode().items():
         assert len(rms) == 5
-        # measured (README, "A plant we did not write"): fifth/first 0.23 and 0.21 (slotine_li_bank), 0.14 and
+        # measured (docs/site/howto/mujoco-plant.md): fifth/first 0.23 and 0.21 (slotine_li_bank), 0.14 and
         # 0.12 (mode_bank); bounds 0.35 and 0.22 (1.5× margins), so a learner half as good fails
         assert rms[4] <= {"slotine_li_bank": 0.35, "mode_bank": 0.22}[bank] * rms[0], (bank, mode, rms)
     for b, s in zip(cycle[bank], cycle[single], strict=True):

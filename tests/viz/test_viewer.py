@@ -89,7 +89,7 @@ def test_no_free_port_is_a_clear_error() -> None:
                 held.append(s)
             except OSError:
                 s.close()
-        with pytest.raises(viz.VizError, match="did not start"):
+        with pytest.raises(pa.VizError, match="did not start"):
             server.start()
     finally:
         server.stop()

@@ -52,8 +52,8 @@ class RealtimeController:
     ``measured_torque``: what a step's ``tau_meas`` is, "sampled" (a torque sensor read at t with q and q̇: the torque
     over the last period is taken linear between two such samples) or "held" (the torque the drive applied over the
     period that ends at t, e.g. a simulated plant's zero-order hold). Raises ConfigError (neither a reference nor
-    ``n``, ``max_gap`` ≤ 0, a bad bound), UnknownNameError (``measured_torque``), HealthError (``on_failure =
-    "stop"``: a limit below a pose's gravity).
+    ``n``, ``max_gap`` ≤ 0, a bad bound or torque limit), ShapeError (a torque limit not one number nor n),
+    UnknownNameError (``measured_torque``), HealthError (``on_failure = "stop"``: a limit below a pose's gravity).
     """
 
     def __init__(
@@ -89,8 +89,7 @@ class RealtimeController:
         self._periods: list[float] = []
         self._state = LoopState(self.n)
         #: the torque limit per joint [N·m or N] (inf: none)
-        self.limit = np.full(self.n, np.inf) if torque_limit is None else np.broadcast_to(
-            np.asarray(torque_limit, dtype=float), (self.n,)).copy()
+        self.limit = _checks.limits(torque_limit, self.n, "torque_limit [N·m]").copy()
         self._limited = bool(np.isfinite(self.limit).any())
         self.max_gap = _checks.positive(max_gap, "max_gap [periods]")
         self.measured_torque: MeasuredTorque = _checks.choice(measured_torque, MEASURED_TORQUES, "measured_torque")
@@ -151,8 +150,8 @@ class RealtimeController:
 
     def set_torque_limit(self, limit: ArrayLike | None) -> None:
         """Clip from the next step on at ``limit`` [N·m or N] per joint (one number for all; None or inf: none), e.g.
-        a drive that derates; the health monitor judges clipping against it. Raises ConfigError on a limit that is
-        not positive, nothing changed."""
+        a drive that derates; the health monitor judges clipping against it. Raises ShapeError (not one number nor n)
+        or ConfigError (not positive), nothing changed."""
         value = _checks.limits(limit, self.n, "torque_limit [N·m]")
         self.limit[:] = value
         self._limited = bool(np.isfinite(value).any())

@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from piecewise_adaptive import _checks
 from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.model.robot import Robot
 
@@ -36,13 +37,16 @@ def energy_regressor_into(robot: Robot, out: FloatArray, q: FloatArray, v: Float
 
 def energy_regressor(robot: Robot, q: FloatArray, v: FloatArray) -> FloatArray:
     """e(q, q̇) [J per unit of each parameter] as a new array, so that E(q, q̇) = e θ [J] (the potential energy's zero
-    is Pinocchio's, at the base); q [rad], q̇ [rad/s], nv entries each, unchecked (a wrong length: Pinocchio's error)."""
-    return energy_regressor_into(robot, np.zeros(robot.n_parameters), np.asarray(q, float), np.asarray(v, float))
+    is Pinocchio's, at the base); q [rad], q̇ [rad/s], nv finite entries each. Raises ShapeError or ConfigError."""
+    q = _checks.vector(q, robot.nv, "q [rad]")
+    v = _checks.vector(v, robot.nv, "v [rad/s]")
+    return energy_regressor_into(robot, np.zeros(robot.n_parameters), q, v)
 
 
 def friction_power_regressor(robot: Robot, v: FloatArray) -> FloatArray:
     """f(q̇) [W per unit of each parameter], so that the friction power P_f = f θ [W] (zero without friction columns);
-    q̇ [rad/s], a NumPy array of nv entries, unchecked."""
+    q̇ [rad/s], nv finite entries. Raises ShapeError or ConfigError."""
+    v = _checks.vector(v, robot.nv, "v [rad/s]")
     out = np.zeros(robot.n_parameters)
     lay = robot.layout
     if lay.viscous is not None and lay.coulomb is not None:

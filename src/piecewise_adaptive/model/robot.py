@@ -272,7 +272,7 @@ class Robot:
     def regressor(self, q: ArrayLike, v: ArrayLike, a: ArrayLike) -> FloatArray:
         """W(q, q̇, q̈) [nv × n_parameters] with ``W @ θ == inverse_dynamics(q, q̇, q̈)``; q [rad], q̇ [rad/s], q̈ [rad/s²]
         ([m], [m/s], [m/s²] for a slide). Raises ShapeError (not nv entries), ConfigError (not finite)."""
-        q, v, a = self._state(q, v, a)
+        q, v, a = self._state(q, v, a, "a [rad/s²]")
         return self.regressor_into(self._W, q, v, a).copy()
 
     def regressor_into(self, out: FloatArray, q: FloatArray, v: FloatArray, a: FloatArray) -> FloatArray:
@@ -324,7 +324,7 @@ class Robot:
 
     def inverse_dynamics(self, q: ArrayLike, v: ArrayLike, a: ArrayLike) -> FloatArray:
         """τ = D(q) q̈ + C(q, q̇) q̇ + g(q) (+ friction when modelled) [N·m]; units and raises as ``regressor``."""
-        q, v, a = self._state(q, v, a)
+        q, v, a = self._state(q, v, a, "a [rad/s²]")
         tau = np.array(pin.rnea(self.model, self.data, q, v, a))
         if self.friction:
             tau += self.model.damping * v + self.model.friction * np.sign(v)
@@ -332,7 +332,7 @@ class Robot:
 
     def forward_dynamics(self, q: ArrayLike, v: ArrayLike, tau: ArrayLike) -> FloatArray:
         """q̈ [rad/s²] at q [rad], q̇ [rad/s] under τ [N·m] (Pinocchio's ABA, our friction); raises as ``regressor``."""
-        q, v, tau = self._state(q, v, tau)
+        q, v, tau = self._state(q, v, tau, "tau [N·m]")
         return self.forward_dynamics_unchecked(q, v, tau)
 
     def forward_dynamics_unchecked(self, q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
@@ -351,9 +351,9 @@ class Robot:
         full: FloatArray = upper + np.triu(upper, 1).T
         return full
 
-    def _state(self, q: ArrayLike, v: ArrayLike, a: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def _state(self, q: ArrayLike, v: ArrayLike, a: ArrayLike, what: str) -> tuple[FloatArray, FloatArray, FloatArray]:
         n = self.nv
-        return _checks.vector(q, n, "q"), _checks.vector(v, n, "v"), _checks.vector(a, n, "a / tau")
+        return _checks.vector(q, n, "q [rad]"), _checks.vector(v, n, "v [rad/s]"), _checks.vector(a, n, what)
 
     # ------------------------------------------------------------------ modes
     def with_payload(

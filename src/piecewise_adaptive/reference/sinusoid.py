@@ -15,7 +15,7 @@ class Sinusoid(Reference):
 
     ``offset``, ``amplitude`` [rad], ``frequency`` [Hz] and ``phase`` [rad]: numbers or n-vectors.
     The thesis's ``q_d = sin(π t)`` is amplitude 1, frequency 0.5. ``n``: the number of joints. Raises ShapeError (a
-    vector not of length n), ConfigError (a value not finite, a frequency < 0).
+    vector not of length n), ConfigError (``n`` not a whole number ≥ 1, a value not finite, a frequency < 0).
     """
 
     def __init__(
@@ -26,7 +26,7 @@ class Sinusoid(Reference):
         phase: ArrayLike = 0.0,
         offset: ArrayLike = 0.0,
     ) -> None:
-        self.n = n
+        self.n = n = _checks.count(n, "reference joints n")
         self.amplitude = _broadcast(amplitude, n, "reference amplitude [rad]")
         self.frequency = _broadcast(frequency, n, "reference frequency [Hz]")
         if np.any(self.frequency < 0.0):

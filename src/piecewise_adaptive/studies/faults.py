@@ -291,9 +291,9 @@ def render(runs: list[FaultRun], seconds: float) -> str:
         lines.append(f"| `{fault}` | {sum(not r.stopped for r in mine)}/{len(mine)} | {worst:.3f} | {bound} | "
                      f"{sum(r.consistent for r in mine)}/{len(mine)} | {sum(r.untouched for r in mine)}/{len(mine)} |")
     lines += ["", "What the floors say. A repeated, late, dropped or jittered sample, a NaN and an encoder's "
-              "quantisation cost little (the policy of the faulty-samples guide's table); an outlier costs most where the "
-              "fault-free run is cleanest (sub-0.1 mrad: the Slotine–Li law on the UR5). A velocity read 5 ms late "
-              "is the costliest: nothing in one sample shows it, the laws' damping acts on a delayed q̇ and the "
+              "quantisation cost little (the policy of the faulty-samples guide's table); an outlier costs most "
+              "where the fault-free run is cleanest (sub-0.1 mrad: the Slotine–Li law on the UR5). A velocity read "
+              "5 ms late is the costliest: nothing in one sample shows it, the laws' damping acts on a delayed q̇ and the "
               "learners' filters pair it with a newer q; on the UR5 the Slotine–Li law then clips on most samples. "
               "A limit below the motion's need for 2 s is recovered from on the UR5 with computed torque (the "
               "adaptation paused while clipped, the update halved where it would leave the consistent set); our "
