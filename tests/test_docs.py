@@ -207,7 +207,7 @@ def test_a_reader_sees_the_page_rendered(built: Path, page: str, tmp_path: Path)
             colored = view.evaluate(
                 "new Set(Array.from(document.querySelectorAll('article div.highlight pre span'))"
                 ".slice(0, 400).map(s => getComputedStyle(s).color)).size")
-            if page != "reference/api":
+            if page in ("index", "tutorials/own-arm"):  # pages with code
                 assert blocks > 0
                 assert colored >= 3, "code blocks are not highlighted"  # keywords, names, strings, comments
             if page == "explanation/method":  # the maths, typeset by the MathJax the site carries (no network)
