@@ -94,10 +94,11 @@ ROOMS = ("model", "scenario", "loop", "estimators", "result", "controllers", "si
          "sweep", "validation", "identification", "errors")
 
 
-def _order(module: str) -> tuple[int, str]:
+def _order(module: str) -> tuple[int, bool, str]:
     parts = module.split(".")
     room = parts[1] if len(parts) > 1 else ""
-    return (ROOMS.index(room) if room in ROOMS else len(ROOMS), module)
+    first = module in ("piecewise_adaptive.model.robot", "piecewise_adaptive.loop.realtime")  # the room's main class
+    return (ROOMS.index(room) if room in ROOMS else len(ROOMS), not first, module)
 
 
 def reference_rst() -> str:
