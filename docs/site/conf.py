@@ -64,6 +64,9 @@ sphinx_gallery_conf = {
     "remove_config_comments": True,
     "show_memory": False,
     "within_subsection_order": "FileNameSortKey",
+    # as scikit-learn's gallery does: names of the package in an example's code link to the API reference
+    "doc_module": ("piecewise_adaptive",),
+    "reference_url": {"piecewise_adaptive": None},
 }
 
 # The page whose body is generated from ``piecewise_adaptive.__all__`` at every build.
