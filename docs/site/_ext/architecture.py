@@ -6,10 +6,8 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-from docutils import nodes
-from docutils.statemachine import StringList
+from markdown_directive import MarkdownDirective
 from sphinx.application import Sphinx
-from sphinx.util.docutils import SphinxDirective
 
 import piecewise_adaptive
 
@@ -17,15 +15,16 @@ PACKAGE = Path(piecewise_adaptive.__file__).resolve().parent
 NAME = "piecewise_adaptive"
 
 
-def first_sentence(path: Path) -> str:
-    """The first sentence of a module's docstring (up to the first period that ends one), on one line."""
+def first_sentence(path: Path, limit: int = 160) -> str:
+    """The first sentence of a module's docstring (up to its first full stop), on one line, cut at ``limit``
+    characters."""
     doc = ast.get_docstring(ast.parse(path.read_text(encoding="utf-8"))) or ""
     text = " ".join(doc.split("\n\n", 1)[0].split())
-    for end in (". ", ": "):
-        if end in text:
-            text = text.split(end, 1)[0] + end.strip()
-            break
-    return text.replace("|", "\\|")
+    text = text.split(". ", 1)[0].rstrip(".").replace("``", "`") + "."
+    if len(text) > limit:
+        text = text[: limit - 1].rsplit(" ", 1)[0]
+        text += ("` …" if text.count("`") % 2 else " …")  # close a code span the cut left open
+    return text
 
 
 def room(path: Path) -> str:
@@ -51,10 +50,10 @@ def imported_rooms(path: Path) -> set[str]:
     return found
 
 
-class PackageTree(SphinxDirective):
+class PackageTree(MarkdownDirective):
     """Lists every subpackage with its modules and what it imports."""
 
-    def run(self) -> list[nodes.Node]:
+    def lines(self) -> list[str]:
         modules = sorted(p for p in PACKAGE.rglob("*.py") if "__pycache__" not in p.parts)
         rooms: dict[str, list[Path]] = {}
         for path in modules:
@@ -75,12 +74,11 @@ class PackageTree(SphinxDirective):
                 module = ".".join(path.relative_to(PACKAGE).with_suffix("").parts)
                 lines.append(f"- ``{module}``: {first_sentence(path)}")
             lines.append("")
-        container = nodes.container()
-        self.state.nested_parse(StringList(lines, source="package-tree"), self.content_offset, container)
-        return container.children
+        return lines
 
 
 def setup(app: Sphinx) -> dict[str, bool]:
-    """Register the directive."""
+    """Register the directive; its page is read again at every build (the code may change, the page not)."""
+    app.connect("env-get-outdated", lambda app, env, added, changed, removed: ["explanation/architecture"])
     app.add_directive("package-tree", PackageTree)
     return {"parallel_read_safe": True}

@@ -3,10 +3,8 @@ tool frame, with the package's own note on it (grippers, prismatic joints, rotor
 
 from __future__ import annotations
 
-from docutils import nodes
-from docutils.statemachine import StringList
+from markdown_directive import MarkdownDirective
 from sphinx.application import Sphinx
-from sphinx.util.docutils import SphinxDirective
 
 import piecewise_adaptive as pa
 from piecewise_adaptive.model import bundled
@@ -23,17 +21,15 @@ def rows() -> list[str]:
     return out
 
 
-class BundledArms(SphinxDirective):
+class BundledArms(MarkdownDirective):
     """The table of bundled arms."""
 
-    def run(self) -> list[nodes.Node]:
-        lines = ["| name | joints controlled | tool frame | notes |", "| --- | --- | --- | --- |", *rows()]
-        container = nodes.container()
-        self.state.nested_parse(StringList(lines, source="bundled-arms"), self.content_offset, container)
-        return container.children
+    def lines(self) -> list[str]:
+        return ["| name | joints controlled | tool frame | notes |", "| --- | --- | --- | --- |", *rows()]
 
 
 def setup(app: Sphinx) -> dict[str, bool]:
-    """Register the directive."""
+    """Register the directive; its page is read again at every build (the code may change, the page not)."""
+    app.connect("env-get-outdated", lambda app, env, added, changed, removed: ["reference/arms"])
     app.add_directive("bundled-arms", BundledArms)
     return {"parallel_read_safe": True}
