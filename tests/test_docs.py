@@ -144,23 +144,32 @@ def test_the_gallery_ran_every_example_and_shows_its_figures(built: Path) -> Non
         assert re.search(r'<img[^>]+src="\.\./_images/sphx_glr_' + re.escape(name), page), f"{name}: no figure"
 
 
+def api_pages(built: Path) -> str:
+    """The API reference's pages, one after the other: the index and a page per part of the library."""
+    pages = [built / "reference" / "api.html", *sorted((built / "reference" / "api").glob("*.html"))]
+    return "\n".join(page.read_text(encoding="utf-8") for page in pages)
+
+
 @pytest.mark.slow
 def test_reference_shows_every_public_name_with_its_docstring(built: Path) -> None:
-    page = (built / "reference" / "api.html").read_text(encoding="utf-8")
+    page = api_pages(built)
     names = [name for name in pa.__all__ if name != "__version__"]
     found = sections(page, names)
     assert sorted(found) == sorted(names), "names of pa.__all__ missing from the reference"
+    index = (built / "reference" / "api.html").read_text(encoding="utf-8")
+    for name in names:  # the index's summary table links every name to its entry on its page
+        assert re.search(rf'href="api/\w+\.html#piecewise_adaptive\.{re.escape(name)}"', index), name
     for name in ("Robot", "ModeBank", "Scenario", "RealtimeController", *names):
         doc = inspect.getdoc(getattr(pa, name))
         assert doc, f"pa.{name} has no docstring"
         assert plain(doc.splitlines()[0]) in plain(found[name]), f"pa.{name}: its docstring is not shown"
-    assert 'id="piecewise_adaptive.__version__"' in page
-    assert f"'{pa.__version__}'" in plain(page)
+    assert 'id="piecewise_adaptive.__version__"' in index
+    assert f"'{pa.__version__}'" in plain(index)
 
 
 @pytest.mark.slow
 def test_reference_shows_the_lazy_subpackages(built: Path) -> None:
-    page = (built / "reference" / "api.html").read_text(encoding="utf-8")
+    page = api_pages(built)
     for module, function in (("piecewise_adaptive.plotting", "plot_result"), ("piecewise_adaptive.viz", "animate")):
         spec = importlib.util.find_spec(module)  # read, not imported: viz would import meshcat here
         assert spec is not None

@@ -92,33 +92,52 @@ def _home(obj: object) -> str:
     return module if isinstance(module, str) and module.startswith("piecewise_adaptive") else "piecewise_adaptive"
 
 
-#: the order of the reference's groups: what a user meets first (the arm, a scenario, the loop), then the rest
-ROOMS = ("model", "scenario", "loop", "estimators", "result", "controllers", "simulation", "reference", "modes",
-         "sweep", "validation", "identification", "errors")
+#: the page of the API reference each defining module's names go to (by the module's room; a top-level module by name)
+API_PAGES = {"model": "model", "scenario": "scenario", "scenario_format": "scenario", "modes": "scenario",
+             "loop": "loop", "estimators": "bank", "result": "result", "validation": "result",
+             "controllers": "controllers", "simulation": "simulation", "reference": "references", "sweep": "sweep",
+             "errors": "errors"}
+#: the modules whose names open their page (the page's main class)
+FIRST = ("piecewise_adaptive.model.robot", "piecewise_adaptive.loop.realtime", "piecewise_adaptive.scenario")
+GENERATED = "<!-- generated: the names of pa.__all__ that live here, by conf.py -->"
 
 
-def _order(module: str) -> tuple[int, bool, str]:
+def api_page(module: str) -> str:
+    """The page (under reference/api/) that documents the names a module defines."""
     parts = module.split(".")
-    room = parts[1] if len(parts) > 1 else ""
-    first = module in ("piecewise_adaptive.model.robot", "piecewise_adaptive.loop.realtime")  # the room's main class
-    return (ROOMS.index(room) if room in ROOMS else len(ROOMS), not first, module)
+    page = API_PAGES.get(parts[1] if len(parts) > 1 else "")
+    if page is None:
+        raise RuntimeError(f"{module} defines a name of pa.__all__ but no API page takes it: add it to API_PAGES")
+    return page
 
 
-def reference_rst() -> str:
-    """A summary table of every name in ``pa.__all__``, then their autodoc directives, grouped by defining submodule
-    (the arm, scenarios and the loop first)."""
-    groups: dict[str, list[str]] = {}
+def api_groups() -> dict[str, dict[str, list[str]]]:
+    """page -> defining module -> the names of ``pa.__all__`` it defines (``__version__`` aside), in page order."""
+    pages: dict[str, dict[str, list[str]]] = {}
     for name in pa.__all__:
-        obj = getattr(pa, name)
-        groups.setdefault(_home(obj), []).append(name)
-    modules = sorted(groups, key=_order)
-    summary = [".. rubric:: Every public name", "", ".. autosummary::", "   :nosignatures:", ""]
-    summary += [f"   ~piecewise_adaptive.{name}" for module in modules for name in groups[module]
-                if name != "__version__"]
-    parts: list[str] = [*summary, ""]
-    for module in modules:
+        if name != "__version__":
+            module = _home(getattr(pa, name))
+            pages.setdefault(api_page(module), {}).setdefault(module, []).append(name)
+    return {page: dict(sorted(groups.items(), key=lambda kv: (kv[0] not in FIRST, kv[0])))
+            for page, groups in pages.items()}
+
+
+def summary_rst() -> str:
+    """The table of every public name with its first line, linking to its entry, then the version."""
+    lines = [".. rubric:: Every public name", "", ".. autosummary::", "   :nosignatures:", ""]
+    order = list(dict.fromkeys(API_PAGES.values()))
+    groups = api_groups()
+    lines += [f"   ~piecewise_adaptive.{name}" for page in order for names in groups.get(page, {}).values()
+              for name in names]
+    return "\n".join([*lines, "", _directive("__version__", pa.__version__)])
+
+
+def page_rst(page: str) -> str:
+    """The autodoc directives of one API page, grouped by defining module."""
+    parts: list[str] = []
+    for module, names in api_groups().get(page, {}).items():
         title = f"From ``{module}``"
-        parts += [title, "-" * len(title), "", *(_directive(n, getattr(pa, n)) for n in groups[module]), ""]
+        parts += [title, "-" * len(title), "", *(_directive(n, getattr(pa, n)) for n in names), ""]
     return "\n".join(parts)
 
 
@@ -126,13 +145,17 @@ def _fill_reference(app: Sphinx, docname: str, source: list[str]) -> None:
     if docname == REFERENCE_DOC:
         if PLACEHOLDER not in source[0]:
             raise RuntimeError(f"{REFERENCE_DOC}.md lost its placeholder {PLACEHOLDER!r}")
-        source[0] = source[0].replace(PLACEHOLDER, "```{eval-rst}\n" + reference_rst() + "\n```")
+        source[0] = source[0].replace(PLACEHOLDER, "```{eval-rst}\n" + summary_rst() + "\n```")
+    elif docname.startswith(f"{REFERENCE_DOC}/") and GENERATED in source[0]:
+        page = docname.rsplit("/", 1)[1]
+        source[0] = source[0].replace(GENERATED, "```{eval-rst}\n" + page_rst(page) + "\n```")
 
 
 def _always_reread_reference(
     app: Sphinx, env: BuildEnvironment, added: set[str], changed: set[str], removed: set[str]
 ) -> list[str]:
-    return [REFERENCE_DOC]  # pa.__all__ may have changed without the page's source changing
+    # pa.__all__ may have changed without the pages' sources changing
+    return [REFERENCE_DOC, *(f"{REFERENCE_DOC}/{page}" for page in set(API_PAGES.values()))]
 
 
 def setup(app: Sphinx) -> dict[str, bool]:
