@@ -142,6 +142,7 @@ fraction = 0.3
 
 [simulation]
 duration = 1.0
+integrator = "rk4"               # the plant has the file's Coulomb friction: rk45 is refused
 """
 
 

@@ -58,7 +58,8 @@ def _one_line(error: BaseException) -> str:
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="piecewise-adaptive", description=__doc__)
+    description = (__doc__ or "").replace("``", "")  # the module's docstring, without its rST literals
+    parser = argparse.ArgumentParser(prog="piecewise-adaptive", description=description)
     sub = parser.add_subparsers(required=True, metavar="COMMAND")
     run = sub.add_parser("run", help="simulate a scenario file (or a bundled scenario by name)")
     run.add_argument("scenario", help="path to a .toml scenario, or a bundled name (see 'list')")

@@ -364,3 +364,17 @@ def test_without_mujoco_the_extra_is_named(tmp_path: Path, monkeypatch: pytest.M
     refuse_import(monkeypatch, "mujoco")
     with pytest.raises(pa.ConfigError, match=r"pip install 'piecewise_adaptive\[mujoco\]'"):
         load(tmp_path)
+
+
+@pytest.mark.parametrize(("change", "message"), [
+    (('armature="0.01" damping="0.1"', 'armature="-0.03" damping="0.1"'), r"joint 'joint4' has armature -0.03 kg·m²"),
+    (('armature="0.01" damping="0.1"', 'armature="0.01" damping="-0.1"'), r"joint 'joint4' has damping -0.1 N·m·s/rad"),
+])
+def test_a_file_is_held_to_the_values_a_model_built_in_code_is(tmp_path: Path, change: tuple[str, str],
+                                                                message: str) -> None:
+    """Armature, damping and friction below zero are refused by joint at load, as pa.Robot(model) refuses them."""
+    assert change[0] in ARM
+    path = tmp_path / "arm.xml"
+    path.write_text(ARM.replace(change[0], change[1]))
+    with pytest.raises(pa.RobotLoadError, match=message):
+        pa.Robot.from_mjcf(path)

@@ -698,3 +698,16 @@ def test_a_joint_whose_range_is_one_position_is_locked_there_only() -> None:
     full = pin.buildModelFromXML(text)
     reduced = pin.buildReducedModel(full, [2], np.array([0.0, 0.3, 0.0]))
     assert _same_arm(locked.model, reduced, seed=7) < 1e-13
+
+
+def test_a_urdf_is_held_to_the_values_a_model_built_in_code_is() -> None:
+    """A negative damping and a reversed range are refused by joint at load, as pa.Robot(model) refuses them."""
+    damped = arm_urdf(3).replace("</joint>", '<dynamics damping="-0.4" friction="0.1"/></joint>', 1)
+    with pytest.raises(pa.RobotLoadError, match=r"joint '\w+' has damping -0.4 N·m·s/rad: it must be finite"):
+        pa.Robot.from_urdf_text(damped, friction=True)
+    text = arm_urdf(3)
+    assert '<limit lower="-3.0" upper="3.0"' in text
+    reversed_range = text.replace('<limit lower="-3.0" upper="3.0"', '<limit lower="2.5" upper="-2.5"', 1)
+    with pytest.raises(pa.RobotLoadError, match=r"has the range \[2.5, -2.5\]: the lower limit must be at most"):
+        pa.Robot.from_urdf_text(reversed_range)
+    assert pa.Robot.from_urdf_text(reversed_range, check=False).nv == 3  # check=False still skips the checks

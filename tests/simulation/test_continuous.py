@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 import scipy.linalg
-from helpers import segments, shortened
+from helpers import arm_urdf, segments, shortened
 from scipy.integrate import simpson
 
 import piecewise_adaptive as pa
@@ -654,3 +654,25 @@ def test_an_output_time_just_before_a_switch_is_logged_in_the_mode_it_lies_in(ga
     assert np.array_equal(result.t, np.append(1e-3 * np.arange(60), 0.06))  # the same grid either way
     names = [result.mode_names[m] for m in result.mode]
     assert names == ["light"] * 50 + [mode_at_50ms] + ["heavy"] * 10
+
+
+def test_rk45_is_refused_with_coulomb_friction_in_the_plant() -> None:
+    """Found by an independent check: a 4-joint arm loaded with friction = true crawled under rk45 (0.13 s of a 3 s
+    run in 29 s of wall time, no warning), as the plant-only coulomb key would, which is refused; so is this, naming
+    the mode and the remedy, and rk4 runs it."""
+    text = arm_urdf(3).replace("</joint>", '<dynamics damping="0.2" friction="0.5"/></joint>')
+    arm = pa.Robot.from_urdf_text(text, name="rough3", friction=True)
+    modes = [pa.Mode("empty", arm)]
+    reference = pa.Sinusoid(3, amplitude=0.3, frequency=0.5)
+    ctrl = pa.build_controller(pa.ControllerSettings(kind="nominal"), arm, modes)
+    q0, v0, _ = reference.evaluate(0.0)
+    schedule = pa.PeriodicSchedule(["empty"], 1.0)
+    with pytest.raises(pa.ConfigError, match=r"integrator: got 'rk45', expected 'rk4'.*mode 'empty' has Coulomb"):
+        pa.simulate(modes, schedule, reference, ctrl, q0, v0, pa.SimulationSettings(duration=0.1))
+    run = pa.simulate(modes, schedule, reference, ctrl, q0, v0,
+                      pa.SimulationSettings(duration=0.1, integrator="rk4", dt=1e-3))
+    assert run.t[-1] == pytest.approx(0.1)
+    smooth = pa.Robot.from_urdf_text(text, name="rough3")  # the same file without its friction modelled: rk45 runs
+    modes = [pa.Mode("empty", smooth)]
+    ctrl = pa.build_controller(pa.ControllerSettings(kind="nominal"), smooth, modes)
+    assert pa.simulate(modes, schedule, reference, ctrl, q0, v0, pa.SimulationSettings(duration=0.1)).t[-1] > 0.09

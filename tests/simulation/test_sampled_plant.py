@@ -29,7 +29,8 @@ def test_the_sampled_plant_has_the_models_friction_like_the_continuous_one() -> 
     q0, v0, _ = reference.evaluate(0.0)
     runs = {}
     for control in ("continuous", "sampled"):
-        settings = pa.SimulationSettings(duration=1.0, dt=5e-4, control=control, control_rate=2000.0)
+        settings = pa.SimulationSettings(duration=1.0, dt=5e-4, control=control, control_rate=2000.0,
+                                         integrator="rk4")  # rk45 is refused with Coulomb friction in the plant
         ctrl = pa.build_controller(pa.ControllerSettings(kind="nominal"), arm, mode_list)
         run = pa.simulate if control == "continuous" else pa.simulate_sampled
         runs[control] = run(mode_list, schedule, reference, ctrl, q0, v0, settings)

@@ -47,21 +47,7 @@ def check_model(model: pin.Model, where: str) -> None:
         problem = _checks.inertia_problem(np.array(inertia.inertia))
         if problem:
             raise RobotLoadError(where, f"{body}: {problem}")
-    for key, unit in (("armature", "kg·m²"), ("damping", "N·m·s/rad"), ("friction", "N·m"), ("effortLimit", "N·m")):
-        values = np.asarray(getattr(model, key), dtype=float)
-        bad = np.flatnonzero(~(values >= 0.0) | (np.isinf(values) & (key != "effortLimit")))
-        if bad.size:
-            k = int(bad[0])
-            raise RobotLoadError(where, f"joint {names[k]!r} has {key} {values[k]:g} {unit}: it must be finite and >= 0"
-                                        + (" (inf: no limit)" if key == "effortLimit" else ""))
-    low, high = np.asarray(model.lowerPositionLimit), np.asarray(model.upperPositionLimit)
-    bad = np.flatnonzero(np.isnan(low) | np.isnan(high) | (low > high))
-    if bad.size:
-        k = int(bad[0])
-        raise RobotLoadError(where, f"joint {names[k]!r} has the range [{low[k]:g}, {high[k]:g}]: the lower limit "
-                                    "must be at most the upper one")
-    if not np.all(np.isfinite(model.gravity.linear)):
-        raise RobotLoadError(where, f"gravity {np.asarray(model.gravity.linear).tolist()} m/s² is not finite")
+    urdf.check_joint_values(model, where)
     urdf.check_mass_matrix(model, where)
 
 

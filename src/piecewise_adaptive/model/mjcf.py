@@ -102,6 +102,7 @@ def load_model(
     if model.nv == 0:
         raise RobotLoadError(where, "no moving joint is left to control")
     if check:
+        urdf.check_joint_values(model, where)
         urdf.check_mass_matrix(model, where)
     kept = tuple(s for name, s in zip(tree.joints, sources, strict=True) if name not in locked)
     return Loaded(model, str(file.resolve()), locked, tool, kept)

@@ -46,6 +46,7 @@ def load_model(
     if model.nv == 0:
         raise RobotLoadError(where, "no moving joint is left to control")
     if check:
+        check_joint_values(model, where)
         check_mass_matrix(model, where)
     return model, text
 
@@ -139,6 +140,27 @@ def _check_inertials(root: ET.Element, where: str) -> None:
         problem = _checks.inertia_problem(matrix)
         if problem:
             raise RobotLoadError(where, f"link {name!r}: {problem}")
+
+
+def check_joint_values(model: pin.Model, where: str) -> None:
+    """RobotLoadError naming the first joint whose armature, damping, friction or effort limit is negative or not
+    finite (an effort limit may be inf) or whose range is reversed, or for gravity that is not finite."""
+    names = [str(model.names[j]) for j in range(1, model.njoints) for _ in range(model.joints[j].nv)]
+    for key, unit in (("armature", "kg·m²"), ("damping", "N·m·s/rad"), ("friction", "N·m"), ("effortLimit", "N·m")):
+        values = np.asarray(getattr(model, key), dtype=float)
+        bad = np.flatnonzero(~(values >= 0.0) | (np.isinf(values) & (key != "effortLimit")))
+        if bad.size:
+            k = int(bad[0])
+            raise RobotLoadError(where, f"joint {names[k]!r} has {key} {values[k]:g} {unit}: it must be finite and >= 0"
+                                        + (" (inf: no limit)" if key == "effortLimit" else ""))
+    low, high = np.asarray(model.lowerPositionLimit), np.asarray(model.upperPositionLimit)
+    bad = np.flatnonzero(np.isnan(low) | np.isnan(high) | (low > high))
+    if bad.size:
+        k = int(bad[0])
+        raise RobotLoadError(where, f"joint {names[k]!r} has the range [{low[k]:g}, {high[k]:g}]: the lower limit "
+                                    "must be at most the upper one")
+    if not np.all(np.isfinite(model.gravity.linear)):
+        raise RobotLoadError(where, f"gravity {np.asarray(model.gravity.linear).tolist()} m/s² is not finite")
 
 
 def check_mass_matrix(model: pin.Model, where: str) -> None:

@@ -57,7 +57,8 @@ def simulate(
     ``reference``: q_d(t) [rad]; ``controller``: the law (``pa.build_controller``), its estimates updated in
     place; ``q0`` [rad], ``v0`` [rad/s]: the initial state; ``progress``: show a progress bar; ``name``: the run's
     name in its record. Raises UnknownNameError (a schedule mode not in ``modes``), ShapeError (q0 or v0 of the
-    wrong length), ConfigError (a detecting controller: detection needs ``simulate_sampled``; a step too coarse
+    wrong length), ConfigError (a detecting controller: detection needs ``simulate_sampled``; rk45 with Coulomb
+    friction in the plant; a step too coarse
     for the closed loop's fastest rate), SingularInertiaError (D̂ not positive definite), InconsistentEstimateError
     (an estimate left the physically consistent set), DivergenceError (a non-finite state, a speed beyond
     max_speed, a step below min_step), HealthError (a health failure with on_failure = "stop"; else HealthWarning
@@ -68,6 +69,11 @@ def simulate(
     if getattr(controller, "detector", None) is not None:
         raise ConfigError("[detection] enabled", True, "[simulation] control = 'sampled': the controller decides at "
                                                        "its samples, from the torque it held over each")
+    coulomb = [m.name for m in modes if m.robot.friction and np.any(m.robot.model.friction != 0.0)]
+    if settings.integrator == "rk45" and coulomb:  # as the plant-only coulomb key: error control stalls at reversals
+        raise ConfigError("[simulation] integrator", "rk45", f"'rk4' (fixed steps of dt) or control = 'sampled': the "
+                          f"plant of mode {coulomb[0]!r} has Coulomb friction (the robot's friction = true), whose "
+                          "F_c·sign(q̇) jumps at every velocity reversal, where error control cannot get small enough")
     check_step(modes, schedule, reference, controller, settings)
     segments = schedule.segments(settings.duration)
     run = _Run(modes, reference, controller, settings, progress, name, len(segments))
