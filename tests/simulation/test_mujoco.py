@@ -79,11 +79,12 @@ def test_the_ur5_cycle_learns_on_mujoco(cycle: dict[str, pa.Visits], bank: str, 
 
 
 @pytest.mark.slow
-def test_the_example_runs() -> None:
-    done = subprocess.run([sys.executable, str(EXAMPLE), "--duration", "2"], capture_output=True, text=True,  # noqa: S603
-                          check=False, timeout=300)
+def test_the_example_runs(tmp_path: Path) -> None:
+    done = subprocess.run([sys.executable, str(EXAMPLE), "--duration", "2", "--out", str(tmp_path)],  # noqa: S603
+                          capture_output=True, text=True, check=False, timeout=300)
     assert done.returncode == 0, done.stderr
     assert "empty      visit 1: RMS |q - q_d| = " in done.stdout
+    assert (tmp_path / "mujoco_loop.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"  # its figure, not in the repo's out/
 
 
 # ---------------------------------------------------------------------------------------------------- the user's MJCF
