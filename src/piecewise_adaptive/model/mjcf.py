@@ -83,6 +83,8 @@ def load_model(
     root = read_xml(file)
     mujoco = parts.import_mujoco(f"MJCF file {where}")
     mj = _compile(mujoco, file, where)
+    if check:  # before MuJoCo runs the model: a negative armature fills MUJOCO_LOG.TXT with singular-matrix warnings
+        _check_dofs(mj, where)
     tree = parts.Tree(mj)
     tree.check(where)
     couplings = [c for c in parts.couplings_of(mujoco, mj, tree) if c.active]
@@ -95,6 +97,7 @@ def load_model(
     limits, sources = parts.effort_limits(mujoco, mj, where, skip=locked)
     model.effortLimit = limits
     if check:
+        urdf.check_joint_values(model, where)
         compare(mujoco, model, mj, where)
     if gravity is not None:
         model.gravity.linear = gravity
@@ -102,7 +105,6 @@ def load_model(
     if model.nv == 0:
         raise RobotLoadError(where, "no moving joint is left to control")
     if check:
-        urdf.check_joint_values(model, where)
         urdf.check_mass_matrix(model, where)
     kept = tuple(s for name, s in zip(tree.joints, sources, strict=True) if name not in locked)
     return Loaded(model, str(file.resolve()), locked, tool, kept)
@@ -167,6 +169,17 @@ def _quiet() -> Iterator[list[str]]:
             os.close(saved)
             sink.seek(0)
             said.append(sink.read().decode(errors="replace").strip())
+
+
+def _check_dofs(mj: MjModel, where: str) -> None:
+    """RobotLoadError naming the first joint whose armature, damping or frictionloss is negative or not finite."""
+    for key, unit in (("armature", "kg·m²"), ("damping", "N·m·s/rad"), ("frictionloss", "N·m")):
+        values = np.asarray(getattr(mj, f"dof_{key}"), dtype=float)
+        bad = np.flatnonzero(~(values >= 0.0) | ~np.isfinite(values))
+        if bad.size:
+            k = int(bad[0])
+            joint = str(mj.joint(int(mj.dof_jntid[k])).name)
+            raise RobotLoadError(where, f"joint {joint!r} has {key} {values[k]:g} {unit}: it must be finite and >= 0")
 
 
 def _compile(mujoco: ModuleType, file: Path, where: str) -> MjModel:
