@@ -14,7 +14,6 @@
 
 #include <pinocchio/algorithm/aba.hpp>
 #include <pinocchio/algorithm/crba.hpp>
-#include <pinocchio/algorithm/regressor.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/multibody.hpp>
 
@@ -38,6 +37,31 @@ using CRowRef = Eigen::Ref<const RowMat>;
 using RowRef = Eigen::Ref<RowMat>;
 using IndexRef = Eigen::Ref<Eigen::Matrix<int64_t, Eigen::Dynamic, 1>>;
 
+// Pinocchio's algorithms, compiled once in its library (libpinocchio_default, at exactly these argument types) and
+// not again here: aba, crba and rnea's kernel are declared extern (their explicit instantiations), and the
+// regressor, which regressor.hpp defines inline (so GCC would compile it again despite an extern declaration), is
+// declared without its definition. Calls reach them only through the wrappers below, qualified (::aba), so that
+// argument-dependent lookup does not pick Pinocchio's templates at other argument types. Compiling them here was
+// most of the build's three minutes.
+namespace pinocchio {
+namespace impl {
+extern template const Data::TangentVectorType& rnea<double, 0, JointCollectionDefaultTpl, CVecRef, CVecRef, CVecRef>(
+    const Model&, Data&, const Eigen::MatrixBase<CVecRef>&, const Eigen::MatrixBase<CVecRef>&,
+    const Eigen::MatrixBase<CVecRef>&);
+}  // namespace impl
+extern template const Data::TangentVectorType& aba<double, 0, JointCollectionDefaultTpl, CVecRef, CVecRef, CVecRef>(
+    const Model&, Data&, const Eigen::MatrixBase<CVecRef>&, const Eigen::MatrixBase<CVecRef>&,
+    const Eigen::MatrixBase<CVecRef>&, Convention);
+extern template const Data::MatrixXs& crba<double, 0, JointCollectionDefaultTpl, CVecRef>(
+    const Model&, Data&, const Eigen::MatrixBase<CVecRef>&, Convention);
+template <typename Scalar, int Options, template <typename, int> class JointCollectionTpl, typename ConfigVectorType,
+          typename TangentVectorType1, typename TangentVectorType2>
+typename DataTpl<Scalar, Options, JointCollectionTpl>::MatrixXs& computeJointTorqueRegressor(
+    const ModelTpl<Scalar, Options, JointCollectionTpl>& model, DataTpl<Scalar, Options, JointCollectionTpl>& data,
+    const Eigen::MatrixBase<ConfigVectorType>& q, const Eigen::MatrixBase<TangentVectorType1>& v,
+    const Eigen::MatrixBase<TangentVectorType2>& a);
+}  // namespace pinocchio
+
 namespace {
 
 // a body is physically consistent when J − δ|tr J|·1 is positive definite: consistency.CONSISTENCY_FLOOR (64 ε)
@@ -55,7 +79,7 @@ bool finite(const Eigen::Ref<const Vec>& x) { return x.allFinite(); }
 
 double sign(double x) { return (x > 0.0) - (x < 0.0); }
 
-// Pinocchio's algorithms at exactly the argument types its library instantiates (no instantiation here)
+// Pinocchio's algorithms at exactly the argument types its library instantiates (declared above)
 const Vec& rnea(const Model& m, Data& d, CVecRef q, CVecRef v, CVecRef a) { return pinocchio::rnea(m, d, q, v, a); }
 const Vec& aba(const Model& m, Data& d, CVecRef q, CVecRef v, CVecRef tau) { return pinocchio::aba(m, d, q, v, tau); }
 void crba(const Model& m, Data& d, CVecRef q) { pinocchio::crba(m, d, q); }
@@ -172,7 +196,7 @@ class Law {
     if (kind_ == 0) {
       a_q_ = ad - k1_[mode].cwiseProduct(v - vd) - k0_[mode].cwiseProduct(q - qd);
       load(z);
-      tau = rnea(est_, est_data_, q, v, a_q_);
+      tau = ::rnea(est_, est_data_, q, v, a_q_);
       if (viscous_ >= 0) {
         reference_velocity(mode, q, qd, vd);  // friction at q̇_r (ModeGains.reference_velocity)
         for (int j = 0; j < n_; ++j) tau[j] += z[viscous_ + j] * v_r_[j] + z[coulomb_ + j] * sign(v_r_[j]);
@@ -203,7 +227,7 @@ class Law {
       q_ = q;
       v_ = v;
       w_a_ = a;
-      const auto& w = regressor(model_, data_, q_, v_, w_a_);
+      const auto& w = ::regressor(model_, data_, q_, v_, w_a_);
       gradient_.head(inertial).noalias() = w.transpose() * y_;
       diagonal_gradient(a, v, v, y_);  // the plant's regressor: Coulomb sign q̇ (state_derivative says why)
     } else {
@@ -441,11 +465,11 @@ class Law {
     load(z);
     if (logdet_) {
       est_.gravity.setZero();
-      y_ = aba(est_, est_data_, q, zero_, r_);
+      y_ = ::aba(est_, est_data_, q, zero_, r_);
       est_.gravity = gravity_;
       return finite(y_);
     }
-    crba(est_, est_data_, q);
+    ::crba(est_, est_data_, q);
     Eigen::LLT<Mat, Eigen::Upper> llt(est_data_.M);
     if (llt.info() != Eigen::Success) return false;
     const Vec pivots = llt.matrixLLT().diagonal();
@@ -461,11 +485,11 @@ class Law {
     a_r_.noalias() = ad - lam_[mode] * (v - vd);
     s_ = v - v_r_;
     q_ = q;
-    block_ = regressor(model_, data_, q_, zero_, a_r_);
+    block_ = ::regressor(model_, data_, q_, zero_, a_r_);
     va_ = v + v_r_;
     vb_ = v - v_r_;
-    tmp_ = regressor(model_, data_, q_, va_, zero_);
-    tmp_ -= regressor(model_, data_, q_, vb_, zero_);
+    tmp_ = ::regressor(model_, data_, q_, va_, zero_);
+    tmp_ -= ::regressor(model_, data_, q_, vb_, zero_);
     tmp_ *= 0.25;
     block_ += tmp_;
     regressed_ = key;
@@ -535,7 +559,7 @@ Vec kinetic(nb::handle model, CRowRef q, CRowRef s) {
   for (Eigen::Index r = 0; r < q.rows(); ++r) {
     qr = q.row(r).transpose();
     sr = s.row(r).transpose();
-    crba(m, d, qr);
+    ::crba(m, d, qr);
     out[r] = 0.5 * sr.dot(d.M.selfadjointView<Eigen::Upper>() * sr);
   }
   return out;
