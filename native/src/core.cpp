@@ -235,6 +235,7 @@ class Law {
       gradient_.head(inertial).noalias() = block_.transpose() * s_;
       diagonal_gradient(a_r_, v_r_, v_r_, s_);
     }
+    if (learn_ != nullptr) add_learning(z);
     const double error_norm = dead_zone_ > 0.0 ? (q - qd).norm() : std::numeric_limits<double>::infinity();
     if (error_norm < dead_zone_ || !adapting) {
       dz.setZero();
@@ -300,6 +301,124 @@ class Law {
     z_out = z + h_euler * dz_;
     if (!post_step(z_out)) return -1;
     return (saturated ? 1 : 0) | 2;
+  }
+
+  // Composite and concurrent learning (controllers.learning.Learner, controllers.torque_filter.TorqueFilter):
+  // the filter's bandwidth a [1/s], the prediction rate κ [1/s] and the filter's order (1 or 2). The free model
+  // (gravity off) gives D(q) q̇'s regressor.
+  void set_learning(double bandwidth, double rate, int order) {
+    bandwidth_ = bandwidth;
+    rate_ = rate;
+    order_ = order;
+    free_ = model_;
+    free_.gravity.setZero();
+    free_data_ = Data(free_);
+    mom_ = rest_ = RowMat::Zero(n_, p_);
+    reg_ = RowMat::Zero(n_, 10 * nb_);
+    tail_rate_ = eps_ = Vec::Zero(n_);
+    stack_ = Vec::Zero(p_);
+    learning_ = true;
+  }
+
+  // One step of the realtime loop in a told mode with the learner (RealtimeController._step_python's order): the
+  // filter absorbs the time h since the last fresh sample, the torque going from tau0 to tau1 [N·m] over it (its
+  // sections p1, p2, l1, l2 [n × p], t1, t2 [n] and its last inputs mom0, rest0 in; the new ones, then Φ, into
+  // ``filter_out`` [7n × p], t1, t2, y into ``vector_out`` [3n]); the composite gain ρ from tr(Φ Γ Φᵀ) and
+  // ``peak``; then torque, clip and the Euler update with ρ Φᵀε + ρ_c (A θ̂ − b) added to the gradient, z's tail
+  // (the filter's torque sections a continuous loop carries) moved by a(τ − H¹τ, H¹τ − H²τ). A stack offer or
+  // reload is not done here: the caller runs those steps in Python. Returns (code as step's, ρ, the new peak).
+  std::tuple<int, double, double> learn_step(
+      int mode, int slot, double h, double h_euler, CVecRef q, CVecRef v, bool measured, CVecRef a_meas,
+      CVecRef v_prev, CVecRef q_prev, CVecRef qd, CVecRef vd, CVecRef ad, CVecRef z, CVecRef ref, CVecRef limit,
+      bool limited, bool may_adapt, CVecRef tau0, CVecRef tau1, CRowRef p1, CRowRef p2, CRowRef l1, CRowRef l2,
+      CVecRef t1, CVecRef t2, CRowRef mom0, CRowRef rest0, double peak, CRowRef a_matrix, CVecRef b_vector,
+      double rho_c, RowRef filter_out, VecRef vector_out, VecRef tau, VecRef z_out) {
+    const std::tuple<int, double, double> failed{-1, 0.0, peak};
+    const int tail = static_cast<int>(z.size()) - p_;
+    if (!learning_ || tail < 0 || (tail != 0 && tail != order_ * n_) || z_out.size() != z.size() ||
+        tau.size() != n_ || tau0.size() != n_ || tau1.size() != n_ || t1.size() != n_ || t2.size() != n_ ||
+        vector_out.size() != 3 * n_ || filter_out.rows() != 7 * n_ || filter_out.cols() != p_)
+      return failed;
+    for (const CRowRef* m : {&p1, &p2, &l1, &l2, &mom0, &rest0})
+      if (m->rows() != n_ || m->cols() != p_) return failed;
+    if (rho_c > 0.0 && (a_matrix.rows() != p_ || a_matrix.cols() != p_ || b_vector.size() != p_)) return failed;
+    if (a_meas.size() != n_ || v_prev.size() != n_ || q_prev.size() != n_ || limit.size() != n_ || !(h > 0.0) ||
+        !(h_euler > 0.0) || mode < 0 || mode >= static_cast<int>(kind_ == 0 ? k0_.size() : lam_.size()) ||
+        q.size() != n_ || v.size() != n_ || qd.size() != n_ || vd.size() != n_ || ad.size() != n_)
+      return failed;
+    if (!finite(q) || !finite(v) || !finite(qd) || !finite(vd) || !finite(ad) || !finite(tau0) || !finite(tau1) ||
+        (measured && !finite(a_meas)))
+      return failed;
+    const auto theta = z.head(p_);
+    ++key_;
+    if (!torque(mode, q, v, qd, vd, ad, theta, key_, tau)) return failed;
+    bool saturated = false;
+    if (limited)
+      for (int j = 0; j < n_; ++j)
+        if (std::abs(tau[j]) > limit[j]) saturated = true;
+    const bool repeated = (q.array() == q_prev.array()).all() && (v.array() == v_prev.array()).all();
+    if (repeated) {  // only controls: the filter does not see a repeated sample
+      if (saturated) tau = tau.cwiseMax(-limit).cwiseMin(limit);
+      return {(saturated ? 1 : 0) | 4, 0.0, peak};
+    }
+    tail_rate_ = tau;  // z's tail follows the law's own (unclipped) torque, as BankLaw._tau
+    if (saturated) tau = tau.cwiseMax(-limit).cwiseMin(limit);
+    // the filter (TorqueFilter.step), in its order of operations
+    pieces(q, v);
+    const double keep = std::exp(-bandwidth_ * h);
+    const double c = -std::expm1(-bandwidth_ * h) / (bandwidth_ * h);
+    const double now = 1.0 - c, before = c - keep;
+    auto p1_new = filter_out.middleRows(0, n_), p2_new = filter_out.middleRows(n_, n_);
+    auto l1_new = filter_out.middleRows(2 * n_, n_), l2_new = filter_out.middleRows(3 * n_, n_);
+    auto phi = filter_out.middleRows(6 * n_, n_);
+    p1_new = keep * p1 + now * mom_ + before * mom0;
+    l1_new = keep * l1 + now * rest_ + before * rest0;
+    p2_new = keep * p2 + now * p1_new + before * p1;
+    l2_new = keep * l2 + now * l1_new + before * l1;
+    filter_out.middleRows(4 * n_, n_) = mom_;
+    filter_out.middleRows(5 * n_, n_) = rest_;
+    auto t1_new = vector_out.segment(0, n_), t2_new = vector_out.segment(n_, n_), y = vector_out.segment(2 * n_, n_);
+    t1_new = keep * t1 + now * tau1 + before * tau0;
+    t2_new = keep * t2 + now * t1_new + before * t1;
+    if (order_ == 1) {
+      phi = bandwidth_ * (mom_ - p1_new) - l1_new;
+      y = t1_new;
+    } else {
+      phi = bandwidth_ * (p1_new - p2_new) - l2_new;
+      y = t2_new;
+    }
+    // ρ = κ / (tr(Φ Γ Φᵀ) + 1e-6 peak)
+    const double seen = trace_metric(theta, slot, phi);
+    const double peak_new = std::max(peak, seen);
+    const double rho = seen > 0.0 ? rate_ / (seen + 1e-6 * peak_new) : 0.0;
+    if (saturated || !may_adapt) return {saturated ? 1 : 0, rho, peak_new};
+    if (measured)
+      accel_ = a_meas;
+    else
+      accel_ = (v - v_prev) / h;
+    learn_phi_ = phi.data();
+    learn_y_ = y.data();
+    learn_rho_ = rho;
+    learn_rho_c_ = rho_c;
+    learn_a_ = rho_c > 0.0 ? a_matrix.data() : nullptr;
+    learn_b_ = rho_c > 0.0 ? b_vector.data() : nullptr;
+    learn_ = this;
+    const bool rated = rate(mode, slot, q, v, accel_, qd, vd, ad, theta, ref, true, key_, dz_);
+    learn_ = nullptr;
+    if (!rated) return failed;
+    z_out.head(p_) = theta + h_euler * dz_;
+    if (tail > 0) {  // Learner.tail_rate: a (τ − H¹τ), a (H¹τ − H²τ), …
+      const auto zt = z.tail(tail);
+      for (int k = 0; k < tail / n_; ++k) {
+        const auto input = k == 0 ? CVecRef(tail_rate_) : CVecRef(zt.segment((k - 1) * n_, n_));
+        z_out.segment(p_ + k * n_, n_) = zt.segment(k * n_, n_) + h_euler * (bandwidth_ * (input - zt.segment(k * n_, n_)));
+      }
+    }
+    if (!finite(z_out)) return failed;
+    auto head = z_out.head(p_);
+    for (int k : bounded_) head[k] = std::min(std::max(head[k], lower_[k]), upper_[k]);
+    if (logdet_ && !consistent(head)) return failed;
+    return {2, rho, peak_new};
   }
 
   // ẋ = (q̇, q̈, ż) of the continuous closed loop: the law's torque on the plant ``plant_mode`` of ``plant``, q̈ (plus
@@ -508,6 +627,71 @@ class Law {
     }
   }
 
+  // TorqueFilter.pieces: Y_p (p = Y_p θ, momentum) into mom_ and Y_ℓ (ℓ = Y_ℓ θ, τ = ṗ − ℓ) into rest_
+  void pieces(CVecRef q, CVecRef v) {
+    constexpr double kDelta = 1e-5;  // torque_filter.DELTA
+    const int inertial = 10 * nb_;
+    q_ = q;
+    v_ = v;
+    mom_.setZero();
+    rest_.setZero();
+    mom_.leftCols(inertial) = ::regressor(free_, free_data_, q_, zero_, v_);
+    for (int j = 0; j < n_; ++j) mom_(j, inertial + j) = v[j];
+    const double speed = std::sqrt(v.dot(v));
+    if (speed > 0.0) {  // Ḋ q̇, a central difference along q̇
+      va_ = q + (kDelta / speed) * v;
+      vb_ = q - (kDelta / speed) * v;
+      reg_ = ::regressor(free_, free_data_, va_, zero_, v_);
+      reg_ -= ::regressor(free_, free_data_, vb_, zero_, v_);
+      reg_ *= speed / (2.0 * kDelta);
+      rest_.leftCols(inertial) = reg_;
+    }
+    rest_.leftCols(inertial) -= ::regressor(model_, data_, q_, v_, zero_);
+    if (viscous_ >= 0)
+      for (int j = 0; j < n_; ++j) {
+        rest_(j, viscous_ + j) = -v[j];
+        rest_(j, coulomb_ + j) = -sign(v[j]);
+      }
+  }
+
+  // tr(Φ Γ Φᵀ) of the slot's metric at θ̂ (BankLaw.directions of Φ's rows, summed against Φ)
+  double trace_metric(CVecRef theta, int slot, const Eigen::Ref<const RowMat>& phi) const {
+    double out = 0.0;
+    const int inertial = 10 * nb_;
+    for (int r = 0; r < n_; ++r) {
+      for (int k = logdet_ ? inertial : 0; k < p_; ++k) out += phi(r, k) * gamma_(slot, k) * phi(r, k);
+      if (!logdet_) continue;
+      Eigen::Matrix<double, 4, 4, Eigen::RowMajor> j, g, jgj;
+      for (int b = 0; b < nb_; ++b) {
+        Eigen::Map<Eigen::Matrix<double, 1, 16>>(j.data()) = theta.segment(10 * b, 10).transpose() * e_t_;
+        Eigen::Map<Eigen::Matrix<double, 1, 16>>(g.data()) = phi.row(r).segment(10 * b, 10) * f_t_;
+        jgj.noalias() = j * g * j;
+        const Eigen::Matrix<double, 1, 10> d = Eigen::Map<const Eigen::Matrix<double, 1, 16>>(jgj.data()) * e_pinv_t_;
+        for (int i = 0; i < 10; ++i) out += phi(r, 10 * b + i) * body_gain_(slot, 10 * b + i) * d[i];
+      }
+    }
+    return out;
+  }
+
+  // Learner.add_gradient: g += ρ Φᵀ(Φ θ̂ − y) + ρ_c (A θ̂ − b)
+  void add_learning(CVecRef z) {
+    const auto theta = z.head(p_);
+    if (learn_rho_ > 0.0) {
+      Eigen::Map<const RowMat> phi(learn_phi_, n_, p_);
+      Eigen::Map<const Vec> y(learn_y_, n_);
+      eps_.noalias() = phi * theta;
+      eps_ -= y;
+      gradient_.noalias() += learn_rho_ * (phi.transpose() * eps_);
+    }
+    if (learn_rho_c_ > 0.0 && learn_a_ != nullptr) {
+      Eigen::Map<const RowMat> a(learn_a_, p_, p_);
+      Eigen::Map<const Vec> b(learn_b_, p_);
+      stack_.noalias() = a * theta;
+      stack_ -= b;
+      gradient_ += learn_rho_c_ * stack_;
+    }
+  }
+
   Model model_;
   Data data_;
   Model est_;
@@ -526,6 +710,16 @@ class Law {
   pinocchio::Motion gravity_;
   RowMat block_, tmp_;
   Vec zero_, gradient_, q_, v_, w_a_, va_, vb_, v_r_, a_r_, s_, a_q_, r_, y_, accel_, dz_;
+  bool learning_ = false;
+  Model free_;
+  Data free_data_;
+  double bandwidth_ = 0.0, rate_ = 0.0;
+  int order_ = 2;
+  RowMat mom_, rest_, reg_;
+  Vec tail_rate_, eps_, stack_;
+  const Law* learn_ = nullptr;  // set during learn_step's rate(): the learning terms below are added
+  const double *learn_phi_ = nullptr, *learn_y_ = nullptr, *learn_a_ = nullptr, *learn_b_ = nullptr;
+  double learn_rho_ = 0.0, learn_rho_c_ = 0.0;
   long regressed_ = -1, key_ = -(1L << 40);  // -1: no cache; the step's own keys count up from -2^40
   int regressed_mode_ = -1;
 };
@@ -578,6 +772,8 @@ NB_MODULE(_core, m) {
       .def("post_step", &Law::post_step)
       .def("consistent", &Law::consistent)
       .def("step", &Law::step)
+      .def("set_learning", &Law::set_learning)
+      .def("learn_step", &Law::learn_step)
       .def("closed_loop", &Law::closed_loop)
       .def("sampled", &Law::sampled)
       .def_prop_ro("n", &Law::n)

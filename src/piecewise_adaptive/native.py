@@ -7,7 +7,8 @@ The choice is made when a law or a loop is built: ``set_core("python")``, ``set_
 ``set_core("auto")`` (the default: native where it is installed and supports the law), or the environment
 variable ``PIECEWISE_ADAPTIVE_CORE`` with the same values. The native core covers the gradient laws
 (``computed_torque``, ``mode_bank``, ``slotine_li``, ``slotine_li_bank``, with any consistency, σ, dead
-zone and bounds); composite or concurrent learning and mode detection run in Python.
+zone and bounds), and in ``RealtimeController.step`` also with composite or concurrent learning; the continuous and
+sampled loops with learning, and mode detection, run in Python.
 """
 
 from __future__ import annotations
@@ -47,6 +48,12 @@ class LawKernel(Protocol):
                     ref: FloatArray, adapting: bool, xdot: FloatArray, tau: FloatArray, /) -> bool: ...
 
     def post_step(self, z: FloatArray, /) -> bool: ...
+
+    def set_learning(self, bandwidth: float, rate: float, order: int, /) -> None: ...
+
+    def learn_step(self, *args: object) -> tuple[int, float, float]:
+        """A realtime step with the learner (see native/src/core.cpp, Law::learn_step)."""
+        ...
 
     def sampled(self, *args: object) -> tuple[int, int, bool, int, int, list[float], int, int, int, int, float]:
         """A run of samples of the sampled loop (see native/src/core.cpp, Law::sampled)."""
@@ -137,6 +144,7 @@ def _wanted() -> bool:
 #: runs in Python, so that what it changed is what runs
 COMPILED_METHODS = ("torque", "state_derivative", "update", "post_step", "error_norm")
 _COMPILED = frozenset(COMPILED_METHODS)
+_LEARNING = _COMPILED | {"observe"}  # and the one that feeds the learner
 
 
 def law_kernel(law: Any, base: type, singular_ratio: float = 0.0) -> LawKernel | None:  # noqa: ANN401  (a BankLaw: no import
@@ -144,7 +152,29 @@ def law_kernel(law: Any, base: type, singular_ratio: float = 0.0) -> LawKernel |
     """The compiled law for ``law`` (a computed-torque or Slotine–Li BankLaw of class ``base``), or None where
     Python runs it. ``singular_ratio``: below this ratio of its Cholesky pivots D̂ counts as singular (computed
     torque without the log-det metric)."""
-    if not _wanted() or law.learner is not None or law.detector is not None:
+    if law.learner is not None:
+        return None
+    return _build(law, base, singular_ratio)
+
+
+def learning_kernel(law: Any, base: type, singular_ratio: float = 0.0) -> LawKernel | None:  # noqa: ANN401
+    """The compiled law with the learner (composite or concurrent learning, no detection) for ``law``, or None where
+    Python runs it. Only ``RealtimeController.step`` uses it (and so the sampled loop, which steps one), on a told
+    mode's steps that offer no stack row and reload no stack (those run in Python); the continuous loop runs such a
+    law in Python."""
+    learner = law.learner
+    if learner is None:
+        return None
+    kernel = _build(law, base, singular_ratio)
+    if kernel is not None:
+        from piecewise_adaptive.controllers.learning import ORDER  # noqa: PLC0415  (controllers import this module)
+
+        kernel.set_learning(learner.settings.bandwidth, learner.settings.rate, ORDER)
+    return kernel
+
+
+def _build(law: Any, base: type, singular_ratio: float) -> LawKernel | None:  # noqa: ANN401
+    if not _wanted() or law.detector is not None:
         return None
     if law.bounds.masses.size:  # mass bounds under the log-det metric (kept by scaling the body): Python
         return None
@@ -177,6 +207,14 @@ def kernel_of(law: object) -> LawKernel | None:
     replaced on the instance since it was built (a spy or a patch: then Python runs it)."""
     kernel: LawKernel | None = getattr(law, "_native", None)
     if kernel is None or not vars(law).keys().isdisjoint(_COMPILED):  # (once per step: a set test, no loop)
+        return None
+    return kernel
+
+
+def learning_kernel_of(law: object) -> LawKernel | None:
+    """``kernel_of`` for the compiled law with the learner (``learning_kernel``)."""
+    kernel: LawKernel | None = getattr(law, "_native_learning", None)
+    if kernel is None or not vars(law).keys().isdisjoint(_LEARNING):
         return None
     return kernel
 

@@ -453,7 +453,7 @@ def test_each_slot_keeps_its_own_ridge_when_another_slot_loads() -> None:
 
 
 def test_the_stack_is_reloaded_once_five_filter_time_constants_have_passed() -> None:
-    """While the stack changes, A_w is recomputed when the time since the last load reaches _RELOAD / a = 0.5 s
+    """While the stack changes, A_w is recomputed when the time since the last load reaches RELOAD / a = 0.5 s
     (a = 10 1/s): with steps of 1/64 s (sums exact in binary) the reloads fall on steps 32, 64, ... after the
     restart, the first offer (step 7, 0.109 s >= 1/a) having made the stack stale."""
     robot, _, law, learner = _concurrent_bank(2)

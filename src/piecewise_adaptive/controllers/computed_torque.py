@@ -156,6 +156,7 @@ class AdaptiveComputedTorque(BankLaw):
         self._key: tuple[int, int] = (0, -1)  # (id, version) of the LoopState whose θ̂ the estimate model holds
         # the compiled law (None: this Python code runs)
         self._native = native.law_kernel(self, AdaptiveComputedTorque, SINGULAR_PIVOT_RATIO)
+        self._native_learning = native.learning_kernel(self, AdaptiveComputedTorque, SINGULAR_PIVOT_RATIO)
 
     def fastest_rate(self, mode: int, inertia: FloatArray) -> tuple[float, str]:
         return self.gains[mode].fastest_rate()

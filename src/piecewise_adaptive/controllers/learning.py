@@ -25,8 +25,8 @@ from piecewise_adaptive.model.robot import Robot
 #: the filter's first-order hold is handed steps of at most HOLD / a [s] (a continuous loop splits longer ones): its
 #: error is O((a h)²)-small then, ~4e-7 of the filtered torque on the UR5 cycle at 1 ms (a = 10 1/s)
 HOLD = 0.01
-#: A_w is recomputed at most every _RELOAD filter time constants (1/a) while the stack changes
-_RELOAD = 5.0
+#: A_w is recomputed at most every RELOAD filter time constants (1/a) while the stack changes
+RELOAD = 5.0
 #: a stack with fewer rows than twice its rank cannot tell its noise: directions below this fraction of its largest
 #: eigenvalue then converge more slowly (λ/(λ+ε))
 _WHITEN = 1e-4
@@ -36,7 +36,7 @@ _WHITEN = 1e-4
 #: 10 the light-wrist arm's computed-torque bank under noise left the consistent set (docs/learning.md's case), at
 #: 100 and 1000 it ran through; the noisy UR5 cycle was insensitive from 10 to 1000.
 _NOISE, _PRIOR = 100.0, 0.2
-#: the ridge falls at most by this factor per reload of the stack (every _RELOAD filter time constants while it
+#: the ridge falls at most by this factor per reload of the stack (every RELOAD filter time constants while it
 #: changes): freed all at once, a light wrist's directions moved the estimate so fast that a detecting law took
 #: the transient for a new payload
 _EASE = 0.01
@@ -158,7 +158,7 @@ class Learner:
                 self.since = 0.0
                 if record:  # not while a detecting law distrusts the mode in use
                     self._offer()
-            if self.stale and self.loaded >= _RELOAD / self.settings.bandwidth:
+            if self.stale and self.loaded >= RELOAD / self.settings.bandwidth:
                 self._load_stack(roots, z)
 
     def add_gradient(self, theta: FloatArray, gradient: FloatArray) -> None:

@@ -155,6 +155,7 @@ class SlotineLi(BankLaw):
         self._key: tuple[int, int] = (0, -1)  # (id, version) of the LoopState Y and s were computed at
         self._analysis = robot.copy()
         self._native = native.law_kernel(self, SlotineLi)  # the compiled law (None: this Python code runs)
+        self._native_learning = native.learning_kernel(self, SlotineLi)  # RealtimeController's, with the learner
         self._native_state = 0  # id of the LoopState whose version keys the compiled law's Y
 
     def _kernel_key(self, state: LoopState) -> int:

@@ -21,7 +21,7 @@ from piecewise_adaptive.controllers.bank_law import BankLaw
 from piecewise_adaptive.controllers.base import Controller, LoopState
 from piecewise_adaptive.errors import ConfigError, EstimateConsistencyError, UnknownNameError
 from piecewise_adaptive.estimators import ModeBank
-from piecewise_adaptive.loop import estimate_update
+from piecewise_adaptive.loop import compiled_step, estimate_update
 from piecewise_adaptive.loop.input_bounds import MAX_TIME_STEP, RANGE_SLACK, InputBounds
 from piecewise_adaptive.loop.inputs import A_MEAS, TAU_MEAS, LoopInputs, Q, V, finite
 from piecewise_adaptive.loop.visits import LoopVisits, VisitLog
@@ -196,6 +196,8 @@ class RealtimeController:
         tau_meas: ArrayLike | None,
     ) -> FloatArray:
         kernel = native.kernel_of(self.law)  # the compiled law; None without one or once a compiled method is replaced
+        learning = native.learning_kernel_of(self.law) if kernel is None else None  # or the one with the learner
+        kernel = kernel or learning
         if (kernel is not None and hint is None and self._t is not None and type(mode) is type(self._told)
                 and mode == self._told and type(q) is np.ndarray and type(v) is np.ndarray
                 and q.dtype == _F64 and v.dtype == _F64
@@ -210,7 +212,7 @@ class RealtimeController:
                     self.bounds.check(q, v)
                 if meas is not None:
                     self.bounds.check_torque(meas)
-            tau = self._step_native(kernel, float(t), q, v, a_meas, q_des, v_des, a_des, meas)
+            tau = self._step_native(kernel, float(t), q, v, a_meas, q_des, v_des, a_des, meas, learning is not None)
             if tau is not None:
                 return tau
         return self._step_python(t, q, v, mode, a_meas, q_des, v_des, a_des, hint, tau_meas)
@@ -218,9 +220,10 @@ class RealtimeController:
     def _step_native(
         self, kernel: native.LawKernel, t: float, q: FloatArray, v: FloatArray, a_meas: FloatArray | None,
         q_des: ArrayLike | None, v_des: ArrayLike | None, a_des: ArrayLike | None, tau_meas: FloatArray | None,
+        learns: bool = False,
     ) -> FloatArray | None:
-        """A step in the previous step's mode by the compiled law; None where it fails (nothing changed: the Python
-        path then computes it again and raises the error that fits)."""
+        """A step in the previous step's mode by the compiled law (``learns``: with the learner); None where it fails
+        or is Python's (nothing changed: the Python path then computes it again and raises the error that fits)."""
         if q_des is None and v_des is None and a_des is None and self.reference is not None:
             qd, vd, ad = self.reference.evaluate(t)
         elif q_des is not None and v_des is not None and a_des is not None:
@@ -238,10 +241,8 @@ class RealtimeController:
         a = v if a_meas is None else a_meas
         longest = self._longest
         try:
-            code = kernel.step(
-                mode, slot, fresh, fresh if fresh <= longest else longest, q, v, measured, a, self._v_prev,
-                self._q_prev, qd, vd, ad, self._z, law._ref, self.limit, self._limited,  # type: ignore[attr-defined]
-                fresh <= self._gap, tau, self._z_next)
+            code, learnt = compiled_step.step(self, kernel, learns, mode, slot, t, fresh, min(fresh, longest), q, v,
+                                              measured, a, qd, vd, ad, tau_meas, tau)
         except TypeError:  # an array the binding cannot take as it is (a planner's q_des as a list, say): Python
             return None
         if code < 0:
@@ -254,7 +255,9 @@ class RealtimeController:
             self.health.warn(events, stacklevel=5)
         if code & 2:  # adapted: the new estimate is the state, and the bank's slot
             self._z, self._z_next = self._z_next, self._z
-            law.bank.estimates[slot] = self._z  # type: ignore[attr-defined]
+            law.bank.estimates[slot] = self._z[: self._p]  # type: ignore[attr-defined]
+        if learnt is not None:
+            learnt()
         self._commit(t, h, code, fresh, mode, q, v, tau, tau_meas)
         return tau
 

@@ -1,0 +1,116 @@
+"""The realtime step with the learner on the compiled core against the Python path: the same torques, estimates,
+filters and stacks to 1e-12 over steps that switch, saturate, repeat, come late, give a measured torque, offer stack
+rows and reload the stack (those two in Python)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+import piecewise_adaptive as pa
+from piecewise_adaptive import native
+from piecewise_adaptive.loop import compiled_step
+from tests.test_native import assert_close, own
+
+pytestmark = pytest.mark.numerics
+
+KINDS = ["mode_bank", "slotine_li_bank"]
+
+
+@pytest.fixture(autouse=True)
+def _auto_core() -> Any:
+    with native.using("auto"):
+        yield
+
+
+def run(tmp_path: Path, kind: str, method: str, core: str, limit: float | None) -> dict[str, Any]:
+    """500 steps of 2 ms of a loop of our own: three told modes, a planner's state every 7th step, a measured
+    torque every 5th, a repeated sample every 13th, one sample 3 periods late; outcomes and the learner's state."""
+    sc = own(tmp_path, kind, "sampled", learning=method)
+    rng = np.random.default_rng(5)
+    with native.using(core):  # type: ignore[arg-type]
+        ctrl = pa.make_controller(sc, torque_limit="none" if limit is None else limit)
+    compiled = []
+    original = compiled_step.step
+
+    def spy(*args: Any, **kwargs: Any) -> Any:
+        out = original(*args, **kwargs)
+        compiled.append(out[0] >= 0)
+        return out
+
+    compiled_step.step = spy  # type: ignore[assignment]
+    try:
+        outcomes: list[Any] = []
+        t, q, v = 0.0, np.zeros(4), np.zeros(4)
+        for k in range(500):
+            t += 2e-3 if k != 250 else 6e-3
+            qd, vd, ad = sc.reference.evaluate(t)
+            if k % 13 != 12:  # else the last sample again (repeated)
+                q, v = qd + rng.normal(0.0, 0.01, 4), vd + rng.normal(0.0, 0.05, 4)
+            mode = ["empty", "part", "tool"][(k // 170) % 3]
+            call: dict[str, Any] = {}
+            if k % 7 == 3:
+                call = {"q_des": qd + 0.01, "v_des": vd - 0.02, "a_des": ad + 0.1}
+            if k % 5 == 1:
+                call["tau_meas"] = rng.normal(0.0, 2.0, 4)
+            outcomes.append(ctrl.step(t, q, v, mode, **call).copy())
+            outcomes.append((ctrl.saturated, ctrl.skipped, ctrl.mode))
+    finally:
+        compiled_step.step = original  # type: ignore[assignment]
+    learner = ctrl.law.learner  # type: ignore[attr-defined]
+    assert ctrl.bank is not None
+    return {"outcomes": outcomes, "bank": ctrl.bank.estimates.copy(), "z": ctrl._z.copy(),
+            "phi": learner.phi.copy(), "y": learner.y.copy(), "rho": learner.rho, "rows": [s.rows for s in
+                                                                                         ctrl.bank.stacks],
+            "compiled": compiled, "ridges": learner.ridges.copy()}
+
+
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("method", ["composite", "concurrent"])
+@pytest.mark.parametrize("limit", [None, 2.0])
+def test_realtime_steps_with_the_learner_agree(tmp_path: Path, kind: str, method: str, limit: float | None) -> None:
+    python = run(tmp_path, kind, method, "python", limit)
+    compiled = run(tmp_path, kind, method, "native", limit)
+    assert not python["compiled"]  # the Python core never calls the kernel
+    share = float(np.mean(compiled["compiled"]))
+    assert share > 0.8, f"only {share:.0%} of the told steps ran compiled"
+    for a, b in zip(python["outcomes"], compiled["outcomes"], strict=True):
+        if isinstance(a, np.ndarray):
+            assert_close(a, b, "torque")
+        else:
+            assert a == b  # the same saturation, skipped count and mode
+    for what in ("bank", "z", "phi", "y"):
+        assert_close(python[what], compiled[what], what)
+    assert python["rho"] == pytest.approx(compiled["rho"], rel=1e-12)
+    assert python["rows"] == compiled["rows"]
+    if method == "concurrent":
+        assert sum(python["rows"]) > 0  # rows were offered (in Python, between compiled steps)
+        assert_close(python["ridges"], compiled["ridges"], "ridges", 1e-9)
+    saturated = [a[0] for a in python["outcomes"] if isinstance(a, tuple)]
+    assert any(saturated) is (limit is not None)
+
+
+def test_a_learner_fed_by_a_replaced_observe_runs_in_python(tmp_path: Path) -> None:
+    """A law whose ``observe`` is replaced on the instance (a spy, a patch) runs in Python, so that what it changed is
+    what runs; without the replacement the same loop's steps run compiled."""
+    sc = own(tmp_path, "mode_bank", "sampled", learning="concurrent")
+    for replaced in (False, True):
+        with native.using("native"):
+            ctrl = pa.make_controller(sc)
+        seen: list[float] = []
+        if replaced:
+            observe = ctrl.law.observe
+
+            def spy(*args: Any, _observe: Any = observe, _seen: list[float] = seen) -> Any:
+                _seen.append(args[3])
+                return _observe(*args)
+
+            ctrl.law.observe = spy  # type: ignore[method-assign]
+        assert (native.learning_kernel_of(ctrl.law) is None) is replaced
+        for k in range(1, 30):
+            qd, vd, _ = sc.reference.evaluate(k * 2e-3)
+            ctrl.step(k * 2e-3, qd + 1e-3 * k, vd, "empty")
+        assert len(seen) == (28 if replaced else 0)  # every step after the first, observed in Python
