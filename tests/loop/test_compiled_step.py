@@ -26,10 +26,12 @@ def _auto_core() -> Any:
         yield
 
 
-def run(tmp_path: Path, kind: str, method: str, core: str, limit: float | None) -> dict[str, Any]:
+def run(tmp_path: Path, kind: str, method: str, core: str, limit: float | None, friction: bool = False
+        ) -> dict[str, Any]:
     """500 steps of 2 ms of a loop of our own: three told modes, a planner's state every 7th step, a measured
-    torque every 5th, a repeated sample every 13th, one sample 3 periods late; outcomes and the learner's state."""
-    sc = own(tmp_path, kind, "sampled", learning=method)
+    torque every 5th, a repeated sample every 13th, one sample 3 periods late; outcomes and the learner's state.
+    ``friction``: the arm's joint friction is learnt too (θ's viscous and Coulomb entries)."""
+    sc = own(tmp_path, kind, "sampled", friction=friction, learning=method)
     rng = np.random.default_rng(5)
     with native.using(core):  # type: ignore[arg-type]
         ctrl = pa.make_controller(sc, torque_limit="none" if limit is None else limit)
@@ -91,6 +93,19 @@ def test_realtime_steps_with_the_learner_agree(tmp_path: Path, kind: str, method
         assert_close(python["ridges"], compiled["ridges"], "ridges", 1e-9)
     saturated = [a[0] for a in python["outcomes"] if isinstance(a, tuple)]
     assert any(saturated) is (limit is not None)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_the_learnt_friction_agrees(tmp_path: Path, kind: str) -> None:
+    python = run(tmp_path, kind, "concurrent", "python", None, friction=True)
+    compiled = run(tmp_path, kind, "concurrent", "native", None, friction=True)
+    assert float(np.mean(compiled["compiled"])) > 0.8
+    for a, b in zip(python["outcomes"], compiled["outcomes"], strict=True):
+        if isinstance(a, np.ndarray):
+            assert_close(a, b, "torque")
+    for what in ("bank", "z", "phi", "y"):
+        assert_close(python[what], compiled[what], what)
+    assert np.abs(python["phi"][:, -8:]).max() > 0.0  # Φ's friction columns are in play
 
 
 def test_a_learner_fed_by_a_replaced_observe_runs_in_python(tmp_path: Path) -> None:
