@@ -2,7 +2,8 @@
 
 ``piecewise_adaptive_core`` (the ``native/`` package, C++ on the headers and libraries of the ``pin`` wheel,
 built by pip) computes the adaptive laws' torque and update and the sampled loop's plant; the pure-Python
-path in ``controllers`` and ``simulation`` is the reference it is tested against (same results to 1e-12).
+path in ``controllers`` and ``simulation`` is the reference it is tested against (same results to 1e-12; over
+seconds of concurrent learning, a stack reload amplifies rounding as it does a 1-ulp change of Python's own input).
 The choice is made when a law or a loop is built: ``set_core("python")``, ``set_core("native")`` or
 ``set_core("auto")`` (the default: native where it is installed and supports the law), or the environment
 variable ``PIECEWISE_ADAPTIVE_CORE`` with the same values. The native core covers the gradient laws
