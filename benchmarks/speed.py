@@ -107,27 +107,42 @@ def _both(measure: object) -> tuple[float, float]:
     return values[0], values[1]
 
 
+def _learning(scenario: pa.Scenario, method: str) -> pa.Scenario:
+    return scenario.replace(controller=dataclasses.replace(scenario.controller, learning=method))  # type: ignore[arg-type]
+
+
 def floors(quick: bool) -> list[Row]:
-    """(figure, Python, compiled, floor, holds) for each floor of the issue, on the UR5 cycle."""
+    """(figure, Python, compiled, floor, holds) for each floor of the speed issues, on the UR5 cycle: the real-time
+    floors with gradient learning (what they were set on; the default learning's for reference), the step floor of
+    every adaptive law with gradient and with concurrent learning (the default)."""
     ur5 = pa.load_scenario("ur5_payload_cycle")
     duration = 16.0 if quick else 80.0
-    bank = _kind(ur5, "mode_bank").replace(duration=duration)
     rows: list[Row] = []
     repeat = 1 if quick else 3
-    py, nat = _both(lambda: real_time_factor(bank, repeat))
-    rows.append(("UR5 mode_bank, continuous (rk45, default tolerances): × real time", py, nat,
-                 FLOORS["continuous"], nat >= FLOORS["continuous"]))
-    py, nat = _both(lambda: real_time_factor(_sampled(bank), repeat))
-    rows.append(("UR5 mode_bank, sampled at 1 kHz: × real time", py, nat, FLOORS["sampled"], nat >= FLOORS["sampled"]))
+    for kind, method, floor in (("mode_bank", "gradient", FLOORS["continuous"]),
+                                ("slotine_li_bank", "gradient", FLOORS["continuous"]),
+                                ("mode_bank", "concurrent", math.nan)):
+        run = _learning(_kind(ur5, kind), method).replace(duration=duration)
+        py, nat = _both(lambda run=run: real_time_factor(run, repeat))
+        rows.append((f"UR5 {kind} {method}, continuous (rk45, default tolerances): × real time", py, nat, floor,
+                     math.isnan(floor) or nat >= floor))
+    for method, floor in (("gradient", FLOORS["sampled"]), ("concurrent", math.nan)):
+        run = _learning(_kind(ur5, "mode_bank"), method).replace(duration=duration)
+        py, nat = _both(lambda run=run: real_time_factor(_sampled(run), repeat))
+        rows.append((f"UR5 mode_bank {method}, sampled at 1 kHz: × real time", py, nat, floor,
+                     math.isnan(floor) or nat >= floor))
     unit = bare_regressor_us(ur5.robot)
     for kind in LAWS:  # the floor is the adaptive laws'; the nominal ones (no estimate, not compiled) for reference
-        py, nat = _both(lambda kind=kind: step_us(_kind(ur5, kind), "carrying") / unit)
         adaptive = "nominal" not in kind
-        rows.append((f"RealtimeController.step, {kind}: bare regressor calls", py, nat,
-                     FLOORS["step"] if adaptive else math.nan, nat <= FLOORS["step"] or not adaptive))
-    many = _many_modes(ur5, 50)
-    py, nat = _both(lambda: step_ratio(many, "m49", _kind(ur5, "mode_bank"), "carrying"))
-    rows.append(("step with 50 modes / with 2 modes", py, nat, FLOORS["modes"], nat <= FLOORS["modes"]))
+        for method in ("gradient", "concurrent") if adaptive else ("gradient",):
+            run = _learning(_kind(ur5, kind), method)
+            py, nat = _both(lambda run=run: step_us(run, "carrying") / unit)
+            label = f"{kind}, {method}" if adaptive else kind
+            rows.append((f"RealtimeController.step, {label}: bare regressor calls", py, nat,
+                         FLOORS["step"] if adaptive else math.nan, nat <= FLOORS["step"] or not adaptive))
+    many = _many_modes(_learning(ur5, "gradient"), 50)
+    py, nat = _both(lambda: step_ratio(many, "m49", _learning(_kind(ur5, "mode_bank"), "gradient"), "carrying"))
+    rows.append(("step with 50 modes / with 2 modes (gradient)", py, nat, FLOORS["modes"], nat <= FLOORS["modes"]))
     return rows
 
 
@@ -178,10 +193,10 @@ def main() -> None:
     if not native.available():
         raise SystemExit(f"the compiled core is not installed: {native.unavailable_reason()}")
     print("Floors (UR5 cycle), the pure-Python path and the compiled core:")
-    print(f"  {'figure':<66} {'Python':>8} {'compiled':>9}   floor")
+    print(f"  {'figure':<78} {'Python':>8} {'compiled':>9}   floor")
     for figure, py, nat, floor, holds in floors(args.quick):
-        verdict = "(no floor: not compiled)" if math.isnan(floor) else ("ok" if holds else "NOT MET")
-        print(f"  {figure:<66} {py:8.2f} {nat:9.2f}   {floor:6.2f}   {verdict}")
+        verdict = "(no floor: for reference)" if math.isnan(floor) else ("ok" if holds else "NOT MET")
+        print(f"  {figure:<78} {py:8.2f} {nat:9.2f}   {floor:6.2f}   {verdict}")
     print("\nAgainst DOF (mode_bank, two modes, a Fourier reference inside the limits), Python / compiled:")
     print(f"  {'arm':<10} {'DOF':>4} {'regressor [µs]':>15} {'step [regressor calls]':>24} {'× real time':>16}")
     for name, dof, unit, cost_py, cost_nat, rtf_py, rtf_nat in dof_table(args.quick):

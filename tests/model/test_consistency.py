@@ -36,6 +36,20 @@ def test_natural_direction_solves_the_hessian(ur5: pa.Robot, rng: np.random.Gene
     assert np.allclose(x, direct, rtol=1e-8, atol=1e-8 * np.abs(direct).max())
 
 
+def test_inverse_hessians_are_natural_directions_linear_map(ur5: pa.Robot, rng: np.random.Generator) -> None:
+    """H_b⁻¹ of every body: its product with a gradient is ``natural_direction``'s answer (the same arithmetic, to a
+    few ε), and it inverts the Hessian to ε·cond(H_b)."""
+    inertial = ur5.parameters()[ur5.layout.inertial] * rng.uniform(0.5, 1.5, 1)
+    inverse = consistency.inverse_hessians(inertial)
+    g = rng.normal(size=inertial.size)
+    x = consistency.natural_direction(inertial, g)
+    mapped = np.einsum("bij,bj->bi", inverse, g.reshape(-1, 10)).reshape(-1)
+    assert np.abs(mapped - x).max() <= 1e-13 * np.abs(x).max()
+    for h_b, inv_b in zip(consistency.hessian(inertial), inverse, strict=True):
+        bound = 10.0 * np.finfo(float).eps * np.linalg.cond(h_b)
+        assert np.abs(h_b @ inv_b - np.eye(10)).max() <= bound
+
+
 def test_hessian_is_the_second_derivative_of_minus_log_det(ur5: pa.Robot, rng: np.random.Generator) -> None:
     inertial = ur5.parameters()[ur5.layout.inertial][:10]  # one well-conditioned body
     d = rng.normal(size=10) * np.abs(inertial)

@@ -222,14 +222,8 @@ class BankLaw(Controller):
         inverse = np.diag(np.where(gam > 0.0, 1.0 / np.where(gam > 0.0, root, 1.0), 0.0))
         if self._logdet:
             inertial = self._inertial
-            nb = (inertial.stop - inertial.start) // 10
-            basis = np.zeros(10 * nb)
-            columns = np.empty((10, nb, 10))
-            for i in range(10):  # H_b⁻¹ e_i for every body at once
-                basis[:] = 0.0
-                basis[i::10] = 1.0
-                columns[i] = consistency.natural_direction(theta[inertial], basis).reshape(nb, 10)
-            blocks = columns.transpose(1, 2, 0) * self._body_gain[self._slot, inertial][::10, None, None]
+            gain = self._body_gain[self._slot, inertial][::10, None, None]
+            blocks = consistency.inverse_hessians(theta[inertial]) * gain
             val, vec = np.linalg.eigh(0.5 * (blocks + blocks.transpose(0, 2, 1)))
             val = np.maximum(val, 0.0)
             root_b = np.sqrt(val)

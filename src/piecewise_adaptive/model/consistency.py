@@ -79,6 +79,15 @@ def natural_directions(inertial: FloatArray, rows: FloatArray) -> FloatArray:
     return out
 
 
+def inverse_hessians(inertial: FloatArray) -> FloatArray:
+    """H(π)⁻¹ of every body [n_bodies × 10 × 10]: ``natural_direction``'s linear map, column i its answer to e_i."""
+    j = pseudo_inertias(inertial)
+    g = _F_T.reshape(10, 4, 4)  # G of each e_i
+    jgj = (j[:, None] @ g[None] @ j[:, None]).reshape(j.shape[0], 10, 16)
+    out: FloatArray = (jgj @ _E_PINV_T).transpose(0, 2, 1)
+    return out
+
+
 def hessian(inertial: FloatArray) -> FloatArray:
     """H_ij = tr(J⁻¹E_i J⁻¹E_j) of every body [n_bodies × 10 × 10] (for checks; the law never forms it)."""
     j_inv = np.linalg.inv(pseudo_inertias(inertial))
