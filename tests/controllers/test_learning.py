@@ -386,7 +386,7 @@ def test_the_stack_summarises_every_row_offered() -> None:
         y = rng.normal(size=n)
         learner.filter.phi, learner.filter.y = phi, y
         before = law.bank.stacks[0]
-        learner._offer()
+        learner.offer()
         after = law.bank.stacks[0]
         if i == 3:
             assert after is before  # nothing to add

@@ -157,7 +157,7 @@ class Learner:
             if self.since >= 1.0 / self.settings.bandwidth:
                 self.since = 0.0
                 if record:  # not while a detecting law distrusts the mode in use
-                    self._offer()
+                    self.offer()
             if self.stale and self.loaded >= RELOAD / self.settings.bandwidth:
                 self._load_stack(roots, z)
 
@@ -223,7 +223,7 @@ class Learner:
         self.b_vector = (back * (1.0 / (lam + ridge))) @ w
         self.rho_c = self.settings.stack_rate
 
-    def _offer(self) -> None:
+    def offer(self) -> None:
         """Add the rows of the current Φ, y to the active slot's stack."""
         if not np.abs(self.phi).max(initial=0.0) > 0.0:
             return

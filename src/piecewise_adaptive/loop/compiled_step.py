@@ -2,8 +2,9 @@
 
 ``RealtimeController.step`` runs a told mode's step here when its law has a compiled kernel (``native.law_kernel``),
 or one with the learner (``native.learning_kernel``: filter, composite gain, torque and update, composite or
-concurrent learning, in one call). A step that offers a stack row or reloads the stack (every 1/a and 5/a seconds of
-concurrent learning) stays Python's, as does any step the kernel refuses.
+concurrent learning, in one call); a stack row is offered after it, as Learner.observe offers it (every 1/a seconds).
+A step that may reload the stack (every 5/a seconds while it changes) stays Python's, as does any step the kernel
+refuses.
 """
 
 from __future__ import annotations
@@ -37,9 +38,9 @@ def step(
     law = ctrl.law
     learner: Learner = law.learner
     bandwidth = learner.settings.bandwidth
-    if learner.concurrent and (learner.since + fresh >= 1.0 / bandwidth
-                               or (learner.stale and learner.loaded + fresh >= RELOAD / bandwidth)):
-        return -1, None
+    offers = learner.concurrent and learner.since + fresh >= 1.0 / bandwidth  # Learner.observe's arithmetic
+    if learner.concurrent and (learner.stale or offers) and learner.loaded + fresh >= RELOAD / bandwidth:
+        return -1, None  # the stack may be reloaded: its update would read the new A_w
     flt = learner.filter
     p1, p2, l1, l2, t1, t2 = flt.states
     mom0, rest0 = flt.last
@@ -60,8 +61,12 @@ def step(
         flt.last = (rows[4], rows[5])
         flt.phi, flt.y = rows[6], vectors[2 * n :]
         learner.rho, learner.peak = rho, peak
-        if learner.concurrent:
+        if learner.concurrent:  # as Learner.observe: the offer changes the stack, not this step's A_w
             learner.since += fresh
             learner.loaded += fresh
+            if learner.since >= 1.0 / bandwidth:
+                learner.since = 0.0
+                if law._adapting:
+                    learner.offer()
 
     return code, commit
