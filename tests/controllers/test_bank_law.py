@@ -324,6 +324,7 @@ def test_a_detected_switch_loads_the_new_slots_stack_whitened_in_its_metric() ->
     assert law.mode == 1
     theta = z[:p]
     np.testing.assert_array_equal(theta, before[1])
+    learner.finish_reload(law.metric_roots)  # (a loop runs its stages over the next steps)
     assert (learner.slot, learner.rho_c) == (1, 0.5)
     err = theta - truth
     # measured: Γ A_w θ̃ equals θ̃ to 6.3e-9 of max|θ̃|, b = A_w θ* to 5.5e-10 of max|b| (the ridge 8e-10 and

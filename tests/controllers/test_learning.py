@@ -15,7 +15,7 @@ from scipy.integrate import simpson
 
 import piecewise_adaptive as pa
 from piecewise_adaptive.controllers.bank_law import BankLaw
-from piecewise_adaptive.controllers.learning import Learner, Learning
+from piecewise_adaptive.controllers.learning import RELOAD_STAGES, Learner, Learning
 from piecewise_adaptive.errors import EstimateConsistencyError
 from piecewise_adaptive.estimators import Stack
 
@@ -317,17 +317,17 @@ def test_the_stack_ridge_follows_the_data_noise_and_eases_down() -> None:
     learner = ctrl.learner
     assert learner is not None
     seen: list[tuple[float, float]] = []  # (ε, λ_max) after each reload
-    load = learner._load_stack
+    advance = learner.advance
 
-    def loaded(roots, z):  # type: ignore[no-untyped-def]
-        load(roots, z)
-        stack = learner.bank.stacks[learner.slot]
-        if stack.rows:
+    def advanced(roots):  # type: ignore[no-untyped-def]
+        _, stack, z, *_ = learner.pending  # type: ignore[misc]
+        advance(roots)
+        if learner.pending is None and stack.rows:  # installed
             half, _ = roots(z)
             top = float(np.linalg.eigvalsh(half @ (stack.phi.T @ stack.phi) @ half).max())
             seen.append((float(learner.ridges[learner.slot]), top))
 
-    learner._load_stack = loaded  # type: ignore[method-assign]
+    learner.advance = advanced  # type: ignore[method-assign]
     _run(sc, ctrl)
     ridges = np.array([r for r, _ in seen])
     assert ridges[0] / seen[0][1] == pytest.approx(1e-4)  # a stack too small to tell its noise: the fixed ridge
@@ -352,6 +352,8 @@ def test_the_dissipation_of_a_slow_stack_term_is_its_quadratic_form() -> None:
     law.restart(np.zeros(3), np.zeros(3), z)
     learner = law.learner
     assert learner is not None
+    assert learner.rho_c == 0.0  # the stack term waits for its reload's stages
+    learner.finish_reload(law.metric_roots)
     assert (learner.rho, learner.rho_c) == (0.0, 0.5)
     theta = z[:p]
     err = theta - truth
@@ -433,6 +435,7 @@ def test_each_slot_keeps_its_own_ridge_when_another_slot_loads() -> None:
     for slot in (0, 1):
         z = law.begin_segment(slot)
         law.restart(np.zeros(3), np.zeros(3), z)
+        learner.finish_reload(law.metric_roots)
         assert learner.slot == slot
         stack = law.bank.stacks[slot]
         half, inverse = law.metric_roots(z[:p])
@@ -453,30 +456,45 @@ def test_each_slot_keeps_its_own_ridge_when_another_slot_loads() -> None:
 
 
 def test_the_stack_is_reloaded_once_five_filter_time_constants_have_passed() -> None:
-    """While the stack changes, A_w is recomputed when the time since the last load reaches RELOAD / a = 0.5 s
-    (a = 10 1/s): with steps of 1/64 s (sums exact in binary) the reloads fall on steps 32, 64, ... after the
-    restart, the first offer (step 7, 0.109 s >= 1/a) having made the stack stale."""
+    """While the stack changes, a reload starts when the time since the last one reaches RELOAD / a = 0.5 s (a = 10
+    1/s): with steps of 1/64 s (sums exact in binary) on steps 32, 64, ... after the restart, the first offer (step
+    7, 0.109 s >= 1/a) having made the stack stale. Its RELOAD_STAGES stages run one per step from the next, and the
+    new A_w is in place for the update of the third (35, 67, ...), equal to the one computed at once from the stack
+    and θ̂ the reload started at."""
     robot, _, law, learner = _concurrent_bank(2)
     h = 1.0 / 64.0
     reference = pa.Sinusoid(2, amplitude=0.5, frequency=[0.7, 1.1])
     q, v, _ = reference.evaluate(0.0)
     z = law.begin_segment(0)
     law.restart(q, v, z)
-    reloads: list[int] = []
-    load = learner._load_stack
+    starts: list[int] = []
+    installed: list[int] = []
+    expected: list[np.ndarray] = []
+    begin = learner.begin_reload
 
-    def loaded(roots, z):  # type: ignore[no-untyped-def]
-        reloads.append(step)
-        load(roots, z)
+    def started(z_now):  # type: ignore[no-untyped-def]
+        starts.append(step)
+        saved = learner.snapshot()  # the same reload done at once, for comparison, then undone
+        begin(z_now)
+        learner.finish_reload(law.metric_roots)
+        expected.append(learner.a_matrix)
+        learner.restore(saved)
+        begin(z_now)
 
-    learner._load_stack = loaded  # type: ignore[method-assign]
+    learner.begin_reload = started  # type: ignore[method-assign]
+    assert RELOAD_STAGES == 3
     for step in range(1, 101):
         q, v, a = reference.evaluate(step * h)
         tau = robot.inverse_dynamics(q, v, a)
+        pending = learner.pending is not None and learner.pending[0] == 2
         law.observe(q, v, z, h, (tau, tau))
-        assert learner.loaded == h * (step - (reloads[-1] if reloads else 0))  # exact: multiples of 2^-6
+        if pending:
+            installed.append(step)
+            np.testing.assert_array_equal(learner.a_matrix, expected[len(installed) - 1])
+        assert learner.loaded == h * (step - (starts[-1] if starts else 0))  # exact: multiples of 2^-6
     assert law.bank.stacks[0].rows >= 3  # offers were taken: the stack kept changing
-    assert reloads == [32, 64, 96]
+    assert starts == [32, 64, 96]
+    assert installed == [35, 67, 99]
 
 
 def test_a_continuous_loop_carries_the_filtered_torque_and_the_filter_uses_it() -> None:
@@ -524,6 +542,7 @@ def test_the_ridge_is_a_hundred_times_the_stack_s_noise_over_the_prior() -> None
     law.bank.stacks[0] = Stack.empty(p).absorb(rows, values)
     z = law.begin_segment(0)
     law.restart(np.zeros(3), np.zeros(3), z)
+    learner.finish_reload(law.metric_roots)
     half, inverse = law.metric_roots(z[:p])
     lam = np.linalg.eigvalsh(half @ (rows.T @ rows) @ half)
     rank = int(np.sum(lam > 1e-12 * lam.max()))

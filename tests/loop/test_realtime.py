@@ -60,7 +60,8 @@ def test_step_does_not_grow_memory(learning: str) -> None:
     """Nothing accumulates with the number of steps once each slot's stack holds its p + 1 rows (a slot's stack
     fills within its first second of offers: 0.5 s visits, 6 rows every 0.1 s, p + 1 = 61 rows): measured 32 bytes
     more after 2000 more steps with gradient learning, and 32 after 4000; at most 1000, so a leak of one byte per
-    step fails."""
+    step fails. Two windows: a one-off allocation in one of them (seen once in a full suite, 1.3 kB with gradient
+    learning, not reproduced alone) is not a leak, which grows in both."""
     ctrl, sc = _warm("slotine_li_bank", learning)
 
     def run(k0: int, k1: int) -> None:
@@ -76,11 +77,13 @@ def test_step_does_not_grow_memory(learning: str) -> None:
         first = tracemalloc.get_traced_memory()[0]
         run(4005, 6005)
         second = tracemalloc.get_traced_memory()[0]
+        run(6005, 8005)
+        third = tracemalloc.get_traced_memory()[0]
     finally:
         tracemalloc.stop()
     if learning == "concurrent":
         assert all(st.rows == ctrl.law.robot.n_parameters + 1 for st in ctrl.bank.stacks)  # type: ignore[union-attr, attr-defined]
-    assert second - first < 1_000
+    assert min(second - first, third - second) < 1_000
 
 
 def test_example_runs(tmp_path: Path) -> None:

@@ -27,6 +27,9 @@ from piecewise_adaptive.model.robot import Robot
 HOLD = 0.01
 #: A_w is recomputed at most every RELOAD filter time constants (1/a) while the stack changes
 RELOAD = 5.0
+#: a reload's stages, one per step after it starts (the metric's roots; the eigendecomposition; A_w, installed), so
+#: that no step does all of it: the new A_w is read from the RELOAD_STAGES-th step after the one that started it
+RELOAD_STAGES = 3
 #: a stack with fewer rows than twice its rank cannot tell its noise: directions below this fraction of its largest
 #: eigenvalue then converge more slowly (λ/(λ+ε))
 _WHITEN = 1e-4
@@ -103,6 +106,9 @@ class Learner:
         self.b_vector = np.zeros(0)
         self.rho_c = 0.0
         self.ridges = np.zeros(bank.n_slots)  # each slot's last ridge ε (0: none yet), replaced, never changed in place
+        #: a reload under way (RELOAD_STAGES): (its next stage, the stack and θ̂ it was started at, what the stages
+        #: before computed), or None; replaced, never changed in place
+        self.pending: tuple[Any, ...] | None = None
 
     @property
     def phi(self) -> FloatArray:
@@ -125,15 +131,16 @@ class Learner:
     def restart(
         self, slot: int, q: FloatArray, v: FloatArray, directions: Directions, roots: Roots, z: FloatArray,
     ) -> None:
-        """A segment of ``slot``'s mode starts at (q, q̇): the filter starts at rest, the stack is the slot's."""
+        """A segment of ``slot``'s mode starts at (q, q̇): the filter starts at rest, the stack is the slot's (its
+        A_w in place from the RELOAD_STAGES-th step: until then the segment learns without the stack term)."""
         self.slot = slot
         if self._shared[slot]:  # one estimate for several modes: the stack holds the current parameters only
             self.bank.stacks[slot] = Stack.empty(self._p)
             self.ridges = _set(self.ridges, slot, 0.0)
         self.filter.restart(q, v)
         self.rho, self.since = 0.0, 0.0
-        self.stale, self.loaded = False, 0.0
-        self._load_stack(roots, z)
+        self.a_matrix, self.b_vector, self.rho_c = np.zeros((0, 0)), np.zeros(0), 0.0  # not the last slot's
+        self.begin_reload(z)  # its stages run over the segment's first steps
 
     def observe(
         self, q: FloatArray, v: FloatArray, h: float, applied: Applied | None, tail: FloatArray | None,
@@ -143,6 +150,8 @@ class Learner:
         the filtered torque carried in z (a continuous loop); ``record``: may offer stack rows."""
         if h <= 0.0:
             return
+        if self.pending is not None:  # a reload under way: its next stage (the last installs A_w for this step)
+            self.advance(roots)
         if applied is not None:
             self.filter.step(q, v, h, applied[0], applied[1])
         else:
@@ -159,7 +168,7 @@ class Learner:
                 if record:  # not while a detecting law distrusts the mode in use
                     self.offer()
             if self.stale and self.loaded >= RELOAD / self.settings.bandwidth:
-                self._load_stack(roots, z)
+                self.begin_reload(z)
 
     def add_gradient(self, theta: FloatArray, gradient: FloatArray) -> None:
         """gradient += ρ Φᵀε (+ ρ_c (A θ̂ − b)), in place."""
@@ -180,35 +189,54 @@ class Learner:
 
     def snapshot(self) -> object:
         return (self.slot, self.filter.snapshot(), self.rho, self.since, self.peak,
-                self.stale, self.loaded, self.a_matrix, self.b_vector, self.rho_c, list(self.bank.stacks), self.ridges)
+                self.stale, self.loaded, self.a_matrix, self.b_vector, self.rho_c, list(self.bank.stacks), self.ridges,
+                self.pending)
 
     def restore(self, saved: object) -> None:
         values = cast("tuple[Any, ...]", saved)
         (self.slot, flt, self.rho, self.since, self.peak,
-         self.stale, self.loaded, self.a_matrix, self.b_vector, self.rho_c, stacks, self.ridges) = values
+         self.stale, self.loaded, self.a_matrix, self.b_vector, self.rho_c, stacks, self.ridges, self.pending) = values
         self.filter.restore(flt)
         self.bank.stacks[:] = stacks
 
     # ------------------------------------------------------------------ the stack
-    def _load_stack(self, roots: Roots, z: FloatArray) -> None:
-        """The active slot's stack as the quadratic ½ ρ_c θ̃ᵀ A_w θ̃ the concurrent term descends: A = Σ φ_kᵀφ_k
-        whitened in the metric at θ̂ = z, so that every direction the stack identifies converges at κ_c."""
-        stack = self.bank.stacks[self.slot]
+    def finish_reload(self, roots: Roots) -> None:
+        """The reload under way, to its end at once (analysis and tests; a loop runs a stage per step)."""
+        while self.pending is not None:
+            self.advance(roots)
+
+    def begin_reload(self, z: FloatArray) -> None:
+        """Start reloading the active slot's stack at θ̂ = z [θ units] as the quadratic ½ ρ_c θ̃ᵀ A_w θ̃ the concurrent
+        term descends: A = Σ φ_kᵀφ_k whitened in the metric at θ̂, so that every direction the stack identifies
+        converges at κ_c. ``advance`` does the work, a stage per step."""
         self.stale, self.loaded = False, 0.0
+        self.pending = (0, self.bank.stacks[self.slot], z[: self._p].copy())
+
+    def advance(self, roots: Roots) -> None:
+        """One stage of the reload under way (RELOAD_STAGES, each of bounded cost): the metric's roots at its θ̂, the
+        eigendecomposition of the whitened stack, then A_w and its target, installed."""
+        stage, stack, z, *done = self.pending  # type: ignore[misc]
         if not self.concurrent or stack.rows == 0 or self.settings.stack_rate == 0.0:
             self.a_matrix, self.b_vector, self.rho_c = np.zeros((0, 0)), np.zeros(0), 0.0
+            self.pending = None
             return
-        a, b = stack.phi.T @ stack.phi, stack.phi.T @ stack.y
-        half, inverse_half = roots(z)
-        lam, u = np.linalg.eigh(half @ a @ half)
-        lam = np.maximum(lam, 0.0)
+        if stage == 0:
+            self.pending = (1, stack, z, *roots(z))
+            return
+        half, inverse_half = done[:2]
+        if stage == 1:
+            b = stack.phi.T @ stack.y
+            lam, u = np.linalg.eigh(half @ (stack.phi.T @ stack.phi) @ half)
+            self.pending = (2, stack, z, half, inverse_half, np.maximum(lam, 0.0), u, b)
+            return
+        lam, u, b = done[2:]
         top = max(float(lam.max()), 1e-300)
         w = u.T @ (half @ b)
         seen = lam > _RANK * top
         rank = int(seen.sum())
         if stack.count >= 2 * rank:  # the residual can tell the noise
             noise = max(float(stack.y @ stack.y - np.sum(w[seen] ** 2 / lam[seen])), 0.0) / (stack.count - rank)
-            xi = inverse_half @ z[: self._p]
+            xi = inverse_half @ z
             prior = _PRIOR * _PRIOR * max(float(xi @ xi), 1e-300) / self._p
             ridge = max(_NOISE * noise / prior, _RANK * top)
         else:
@@ -222,6 +250,7 @@ class Learner:
         self.a_matrix = (back * (lam / (lam + ridge))) @ back.T
         self.b_vector = (back * (1.0 / (lam + ridge))) @ w
         self.rho_c = self.settings.stack_rate
+        self.pending = None
 
     def offer(self) -> None:
         """Add the rows of the current Φ, y to the active slot's stack."""

@@ -2,9 +2,8 @@
 
 ``RealtimeController.step`` runs a told mode's step here when its law has a compiled kernel (``native.law_kernel``),
 or one with the learner (``native.learning_kernel``: filter, composite gain, torque and update, composite or
-concurrent learning, in one call); a stack row is offered after it, as Learner.observe offers it (every 1/a seconds).
-A step that may reload the stack (every 5/a seconds while it changes) stays Python's, as does any step the kernel
-refuses.
+concurrent learning, in one call); a stack row is offered after it and a reload started, as Learner.observe does
+(every 1/a and 5/a seconds), and a reload's stages run before it. A step the kernel refuses is redone in Python.
 """
 
 from __future__ import annotations
@@ -38,21 +37,25 @@ def step(
     law = ctrl.law
     learner: Learner = law.learner
     bandwidth = learner.settings.bandwidth
-    offers = learner.concurrent and learner.since + fresh >= 1.0 / bandwidth  # Learner.observe's arithmetic
-    if learner.concurrent and (learner.stale or offers) and learner.loaded + fresh >= RELOAD / bandwidth:
-        return -1, None  # the stack may be reloaded: its update would read the new A_w
+    saved = None
+    if learner.pending is not None:  # a reload under way: its next stage first, as Learner.observe does
+        saved = learner.snapshot()
+        learner.advance(law.metric_roots)
     flt = learner.filter
     p1, p2, l1, l2, t1, t2 = flt.states
     mom0, rest0 = flt.last
     n, p = ctrl.n, ctrl._p
     block, vectors = np.empty((7 * n, p)), np.empty(3 * n)
     tau0, tau1 = ctrl._applied(tau_meas, t)
+    z_before = ctrl._z  # the estimate a reload starts at (observe's z): intact until the next step writes it
     code, rho, peak = kernel.learn_step(
         mode, slot, fresh, h_euler, q, v, measured, a, ctrl._v_prev, ctrl._q_prev, qd, vd, ad, ctrl._z,
         law._ref, ctrl.limit, ctrl._limited,
         fresh <= ctrl._gap, tau0, tau1, p1, p2, l1, l2, t1, t2, mom0, rest0, learner.peak, learner.a_matrix,
         learner.b_vector, learner.rho_c, block, vectors, tau, ctrl._z_next)
-    if code < 0 or code & 4:  # failed, or a repeated sample: the learner did not see it
+    if saved is not None and (code < 0 or code & 4):  # Python redoes a failed step whole, the stage included; a
+        learner.restore(saved)  # repeated sample is not observed, so the stage waits for the next fresh one
+    if code < 0 or code & 4:  # failed, or a repeated sample: the filter did not see it
         return code, None
 
     def commit() -> None:  # TorqueFilter.step's and Learner.observe's state, replaced as they replace it
@@ -68,5 +71,7 @@ def step(
                 learner.since = 0.0
                 if law._adapting:
                     learner.offer()
+            if learner.stale and learner.loaded >= RELOAD / bandwidth:
+                learner.begin_reload(z_before)
 
     return code, commit
