@@ -658,12 +658,13 @@ class Law {
   double trace_metric(CVecRef theta, int slot, const Eigen::Ref<const RowMat>& phi) const {
     double out = 0.0;
     const int inertial = 10 * nb_;
-    for (int r = 0; r < n_; ++r) {
+    for (int r = 0; r < n_; ++r)
       for (int k = logdet_ ? inertial : 0; k < p_; ++k) out += phi(r, k) * gamma_(slot, k) * phi(r, k);
-      if (!logdet_) continue;
-      Eigen::Matrix<double, 4, 4, Eigen::RowMajor> j, g, jgj;
-      for (int b = 0; b < nb_; ++b) {
-        Eigen::Map<Eigen::Matrix<double, 1, 16>>(j.data()) = theta.segment(10 * b, 10).transpose() * e_t_;
+    if (!logdet_) return out;
+    Eigen::Matrix<double, 4, 4, Eigen::RowMajor> j, g, jgj;
+    for (int b = 0; b < nb_; ++b) {  // each body's J once, for all of Φ's rows
+      Eigen::Map<Eigen::Matrix<double, 1, 16>>(j.data()) = theta.segment(10 * b, 10).transpose() * e_t_;
+      for (int r = 0; r < n_; ++r) {
         Eigen::Map<Eigen::Matrix<double, 1, 16>>(g.data()) = phi.row(r).segment(10 * b, 10) * f_t_;
         jgj.noalias() = j * g * j;
         const Eigen::Matrix<double, 1, 10> d = Eigen::Map<const Eigen::Matrix<double, 1, 16>>(jgj.data()) * e_pinv_t_;

@@ -129,3 +129,44 @@ def test_a_learner_fed_by_a_replaced_observe_runs_in_python(tmp_path: Path) -> N
             qd, vd, _ = sc.reference.evaluate(k * 2e-3)
             ctrl.step(k * 2e-3, qd + 1e-3 * k, vd, "empty")
         assert len(seen) == (28 if replaced else 0)  # every step after the first, observed in Python
+
+
+def test_a_reload_stage_is_taken_only_when_the_step_commits(tmp_path: Path) -> None:
+    """A step that does not commit (the binding refuses an array and Python redoes it, or a health warning made an
+    error refuses it) must not have moved the reload under way: its stage is computed on the side and taken at the
+    commit, so Python's redo takes it once."""
+    sc = own(tmp_path, "mode_bank", "sampled", learning="concurrent")
+    with native.using("native"):
+        ctrl = pa.make_controller(sc)
+    learner = ctrl.law.learner  # type: ignore[attr-defined]
+    k = 0
+    while learner.pending is None or learner.pending[0] != 1:
+        k += 1
+        qd, vd, _ = sc.reference.evaluate(k * 2e-3)
+        ctrl.step(k * 2e-3, qd + 1e-3, vd, "empty")
+    before = (learner.pending, learner.a_matrix, learner.rho_c)
+
+    class Refusing:
+        def __init__(self, kernel: Any) -> None:
+            self.kernel = kernel
+
+        def learn_step(self, *args: Any) -> Any:
+            raise TypeError("an array the binding cannot take")
+
+    kernel = native.learning_kernel_of(ctrl.law)
+    t = (k + 1) * 2e-3
+    qd, vd, ad = sc.reference.evaluate(t)
+    with pytest.raises(TypeError):
+        compiled_step.step(ctrl, Refusing(kernel), True, 0, 0, t, 2e-3, 2e-3, qd + 1e-3, vd, False, vd, qd, vd, ad,
+                           None, np.empty(4))  # type: ignore[arg-type]
+    assert learner.pending is before[0]  # the same objects: nothing taken
+    assert learner.a_matrix is before[1]
+    assert learner.rho_c == before[2]
+    code, commit = compiled_step.step(ctrl, kernel, True, 0, 0, t, 2e-3, 2e-3, qd + 1e-3, vd, False, vd, qd, vd,
+                                      ad, None, np.empty(4))  # type: ignore[arg-type]
+    assert code >= 0
+    assert commit is not None
+    assert learner.pending is before[0]  # computed, not yet taken
+    commit()
+    assert learner.pending is not None
+    assert learner.pending[0] == 2

@@ -72,6 +72,8 @@ class Learning:
 
 
 Directions = Callable[[FloatArray, FloatArray], FloatArray]
+#: a reload stage's result: (pending, A_w, b_w, ρ_c, ridges), see ``Learner.next_stage``
+Staged = tuple[tuple[Any, ...] | None, FloatArray, FloatArray, float, FloatArray]
 Roots = Callable[[FloatArray], tuple[FloatArray, FloatArray]]
 #: the filter's order k in H = (a/(s + a))ᵏ
 ORDER: Order = 2
@@ -213,22 +215,28 @@ class Learner:
         self.pending = (0, self.bank.stacks[self.slot], z[: self._p].copy())
 
     def advance(self, roots: Roots) -> None:
+        """One stage of the reload under way (``next_stage``), applied."""
+        self.apply_stage(self.next_stage(roots))
+
+    def apply_stage(self, staged: Staged) -> None:
+        """Take what ``next_stage`` computed as the learner's state."""
+        self.pending, self.a_matrix, self.b_vector, self.rho_c, self.ridges = staged
+
+    def next_stage(self, roots: Roots) -> Staged:
         """One stage of the reload under way (RELOAD_STAGES, each of bounded cost): the metric's roots at its θ̂, the
-        eigendecomposition of the whitened stack, then A_w and its target, installed."""
+        eigendecomposition of the whitened stack, then A_w and its target. Computed on the side, nothing changed: the
+        new (pending, A_w, b_w, ρ_c, ridges), which ``apply_stage`` takes."""
         stage, stack, z, *done = self.pending  # type: ignore[misc]
+        unchanged = (self.a_matrix, self.b_vector, self.rho_c, self.ridges)
         if not self.concurrent or stack.rows == 0 or self.settings.stack_rate == 0.0:
-            self.a_matrix, self.b_vector, self.rho_c = np.zeros((0, 0)), np.zeros(0), 0.0
-            self.pending = None
-            return
+            return None, np.zeros((0, 0)), np.zeros(0), 0.0, self.ridges
         if stage == 0:
-            self.pending = (1, stack, z, *roots(z))
-            return
+            return (1, stack, z, *roots(z)), *unchanged
         half, inverse_half = done[:2]
         if stage == 1:
             b = stack.phi.T @ stack.y
             lam, u = np.linalg.eigh(half @ (stack.phi.T @ stack.phi) @ half)
-            self.pending = (2, stack, z, half, inverse_half, np.maximum(lam, 0.0), u, b)
-            return
+            return (2, stack, z, half, inverse_half, np.maximum(lam, 0.0), u, b), *unchanged
         lam, u, b = done[2:]
         top = max(float(lam.max()), 1e-300)
         w = u.T @ (half @ b)
@@ -244,13 +252,10 @@ class Learner:
         last = float(self.ridges[self.slot])
         if last > 0.0:  # eased down, a factor _EASE per reload: the directions it frees are learnt a few at a time
             ridge = max(ridge, _EASE * last)
-        self.ridges = _set(self.ridges, self.slot, ridge)
         back = inverse_half @ u
         # Ā_w = U diag(λ/(λ+ε)) Uᵀ and Ā_w ξ* = U diag(1/(λ+ε)) Uᵀ G^½ b, back in θ: A_w = G^-½ Ā_w G^-½
-        self.a_matrix = (back * (lam / (lam + ridge))) @ back.T
-        self.b_vector = (back * (1.0 / (lam + ridge))) @ w
-        self.rho_c = self.settings.stack_rate
-        self.pending = None
+        return (None, (back * (lam / (lam + ridge))) @ back.T, (back * (1.0 / (lam + ridge))) @ w,
+                self.settings.stack_rate, _set(self.ridges, self.slot, ridge))
 
     def offer(self) -> None:
         """Add the rows of the current Φ, y to the active slot's stack."""

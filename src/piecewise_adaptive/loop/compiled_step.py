@@ -37,10 +37,9 @@ def step(
     law = ctrl.law
     learner: Learner = law.learner
     bandwidth = learner.settings.bandwidth
-    saved = None
-    if learner.pending is not None:  # a reload under way: its next stage first, as Learner.observe does
-        saved = learner.snapshot()
-        learner.advance(law.metric_roots)
+    # a reload under way: its next stage first, as Learner.observe does, on the side until the step commits
+    staged = None if learner.pending is None else learner.next_stage(law.metric_roots)
+    a_matrix, b_vector, rho_c = (learner.a_matrix, learner.b_vector, learner.rho_c) if staged is None else staged[1:4]
     flt = learner.filter
     p1, p2, l1, l2, t1, t2 = flt.states
     mom0, rest0 = flt.last
@@ -51,14 +50,14 @@ def step(
     code, rho, peak = kernel.learn_step(
         mode, slot, fresh, h_euler, q, v, measured, a, ctrl._v_prev, ctrl._q_prev, qd, vd, ad, ctrl._z,
         law._ref, ctrl.limit, ctrl._limited,
-        fresh <= ctrl._gap, tau0, tau1, p1, p2, l1, l2, t1, t2, mom0, rest0, learner.peak, learner.a_matrix,
-        learner.b_vector, learner.rho_c, block, vectors, tau, ctrl._z_next)
-    if saved is not None and (code < 0 or code & 4):  # Python redoes a failed step whole, the stage included; a
-        learner.restore(saved)  # repeated sample is not observed, so the stage waits for the next fresh one
-    if code < 0 or code & 4:  # failed, or a repeated sample: the filter did not see it
+        fresh <= ctrl._gap, tau0, tau1, p1, p2, l1, l2, t1, t2, mom0, rest0, learner.peak, a_matrix, b_vector, rho_c,
+        block, vectors, tau, ctrl._z_next)
+    if code < 0 or code & 4:  # failed (Python redoes it whole), or a repeated sample: not observed, the stage waits
         return code, None
 
     def commit() -> None:  # TorqueFilter.step's and Learner.observe's state, replaced as they replace it
+        if staged is not None:
+            learner.apply_stage(staged)
         rows = block.reshape(7, n, p)
         flt.states = (rows[0], rows[1], rows[2], rows[3], vectors[:n], vectors[n : 2 * n])
         flt.last = (rows[4], rows[5])
