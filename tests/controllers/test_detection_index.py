@@ -274,9 +274,10 @@ def test_time_unexplained_counts_only_for_a_learnt_mode_whose_index_is_not_falli
 
 # ------------------------------------------------------------------------------------------------- the switch rule
 def test_a_better_mode_must_win_by_the_hysteresis_and_the_margin(arm: pa.Robot) -> None:
-    """Mode 0 in use, mode 1 predicting 16 times better (a held 0.8 kg between 0 and 1 kg). It is taken when it
-    beats the one in use by the factor 1 − hysteresis (strictly) and by more than ``margin`` noise floors
-    (strictly), and at least ``dwell`` after the last switch (boundary included)."""
+    """Mode 0 in use, its noise not measured yet (so no sequential test), mode 1 predicting 16 times better (a held
+    0.8 kg between 0 and 1 kg). It is taken when it beats the one in use by the factor 1 − hysteresis (strictly) and
+    by more than ``margin`` noise floors (strictly), and at least ``dwell`` after the last switch (boundary
+    included)."""
     det, thetas = _at_rest(arm, [0.0, 1.0], 0.8)
     u = _holding(arm, 0.8)
     used, best = float(det.index[0]), float(det.index[1])
@@ -288,6 +289,7 @@ def test_a_better_mode_must_win_by_the_hysteresis_and_the_margin(arm: pa.Robot) 
     def again(floors: list[float], since: float = math.inf, **changes: object) -> int:
         det.restore(saved)
         det.floors, det.since, det.settings = np.array(floors), since, base
+        det.test.measured = np.zeros(2)  # the index rule: the sequential test waits for a measured noise
         return _again(det, thetas, u, **changes)
 
     nan = math.nan  # no floor: mode 0's becomes its index, the noise floor; no margin then
@@ -305,7 +307,7 @@ def test_a_better_mode_must_win_by_the_hysteresis_and_the_margin(arm: pa.Robot) 
         near += [up, down]
     exact = [hy for hy in near if (1.0 - hy) * used_c == best_c]
     assert exact
-    close.floors = np.array([nan, nan])
+    close.floors, close.test.measured = np.array([nan, nan]), np.zeros(2)
     assert _again(close, thetas_c, _holding(arm, 0.55), hysteresis=exact[0], margin=0.0) == 0
     assert _again(close, thetas_c, _holding(arm, 0.55), hysteresis=exact[0] - 1e-9, margin=0.0) == 1
     # the gain must exceed margin noise floors: 3 floors of a third of the index in use are more than the gain (15/16
@@ -317,6 +319,26 @@ def test_a_better_mode_must_win_by_the_hysteresis_and_the_margin(arm: pa.Robot) 
     # the dwell: since the last switch exactly ``dwell`` is enough
     assert again([nan, nan], since=base.dwell, margin=0.0) == 1
     assert again([nan, nan], since=0.04, margin=0.0) == 0  # the default dwell 0.05
+
+
+def test_a_learnt_mode_whose_noise_is_measured_is_left_by_the_sequential_test_in_two_steps(arm: pa.Robot) -> None:
+    """Mode 0 learnt and exact at rest, its noise measured (at the resolution: its residual is zero): the held torque
+    of mode 1 gives mode 1 half the threshold at the first step (each step's ratio is capped there) and the switch at
+    the second, evidence cleared; the same torque for a single step (a glitch) is forgotten at the next."""
+    det, thetas = _at_rest(arm, [0.0, 1.0], 0.0)
+    assert det.test.ready(0)
+    assert not det.test.evidence.any()
+    u0, u1 = _holding(arm, 0.0), _holding(arm, 1.0)
+    assert det.observe(Q, REST, H, u1, thetas) == 0
+    np.testing.assert_array_equal(det.test.evidence[1], [det.settings.threshold / 2.0] * 2)  # both channels
+    assert det.observe(Q, REST, H, u1, thetas) == 1
+    assert det.since == 0.0
+    assert not det.test.evidence.any()
+    glitch, _ = _at_rest(arm, [0.0, 1.0], 0.0)
+    assert glitch.observe(Q, REST, H, u1, thetas) == 0
+    for _ in range(STEADY):
+        assert glitch.observe(Q, REST, H, u0, thetas) == 0
+    assert not glitch.test.evidence.any()
 
 
 def test_a_mode_being_learnt_is_left_only_for_one_that_explains(arm: pa.Robot) -> None:

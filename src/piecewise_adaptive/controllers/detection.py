@@ -21,6 +21,7 @@ import pinocchio as pin
 
 from piecewise_adaptive import _checks
 from piecewise_adaptive._typing import NEW_MODE_STARTS, FloatArray, IntArray, NewModeStart
+from piecewise_adaptive.controllers.change_test import ChangeTest
 from piecewise_adaptive.errors import ConfigError, UnknownNameError
 from piecewise_adaptive.model.parameters import set_model_parameters
 from piecewise_adaptive.model.robot import Robot
@@ -77,6 +78,7 @@ class Detection:
     new_from: NewModeStart = "prior"
     new_slots: int = 0
     settle: float = 1.0
+    threshold: float = 20.0
     hints: Mapping[str, Sequence[str]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -97,6 +99,7 @@ class Detection:
         _checks.positive(self.novelty, "detection novelty [noise floors]")
         _checks.nonnegative(self.novelty_dwell, "detection novelty_dwell [s]")
         _checks.nonnegative(self.settle, "detection settle [s]")
+        _checks.positive(self.threshold, "detection threshold [-]")
         _checks.choice(self.new_from, NEW_MODE_STARTS, "detection new_from")
         slots = self.new_slots
         if isinstance(slots, bool) or not isinstance(slots, int) or not 0 <= slots <= MAX_NEW:
@@ -159,6 +162,7 @@ class Detector:
         self.closest = -1  # the learnt mode that predicted best when the last new payload was taken up (-1: none)
         self.created_under: tuple[str | None, ...] = (None,) * k  # the hint under which each created slot was taken
         self.new_payload = False  # whether the last observe took up a new payload (a mode never used)
+        self.test = ChangeTest(k, 2, n)  # the switch between learnt modes: the raw and the filtered residual
 
     def _load(self, estimates: FloatArray) -> None:
         """Write each mode's θ̂ into its model where it changed (the inactive slots never do)."""
@@ -202,6 +206,7 @@ class Detector:
         self.new_payload = False
         self._load(estimates)
         p, beta = self._models_at(q, v)
+        raw = (p - self.p_last) / h + 0.5 * (beta + self.beta_last) - torque  # each step's own residual [N·m]
         keep = math.exp(-s.bandwidth * h)
         self.w_p = keep * self.w_p + ((1.0 - keep) / h) * (p - self.p_last)
         self.w_beta = keep * self.w_beta + (1.0 - keep) * 0.5 * (beta + self.beta_last)
@@ -226,12 +231,14 @@ class Detector:
             pool = learnt if learnt.size else allowed[~untaken]
             if pool.size:
                 self.mode, self.since, self.unexplained = int(pool[np.argmin(self.index[pool])]), 0.0, 0.0
+                self.test.reset()
                 return self.mode
             if allowed.size:  # only created slots not taken up: a new payload under it, from the closest learnt model
                 known = np.flatnonzero(self.used_for >= s.learn_time)
                 self.closest = int(known[np.argmin(self.index[known])]) if known.size else self.mode
                 self.mode, self.since, self.unexplained, self.new_payload = int(allowed[0]), 0.0, 0.0, True
                 self._create(self.mode, self.closest, hint)
+                self.test.reset()
             return self.mode  # (a hint that allows no slot any more: the mode in use is kept)
         if self.age < 1.0 / s.bandwidth + 1.0 / s.forgetting:  # the filters are still filling
             return self.mode
@@ -258,13 +265,15 @@ class Detector:
                 self.mode, self.since, self.unexplained, self.new_payload = int(fresh[0]), 0.0, 0.0, True
                 if self.auto[self.mode]:
                     self._create(self.mode, self.closest, hint)
+                self.test.reset()
                 return self.mode
             if int(candidates[np.argmin(self.index[candidates])]) == self.mode:  # none better, none new: the motion
                 self._set_floor(self.mode, current)  # changed, not the mode; its model is the best there is
                 self.unexplained = 0.0
-        best = int(candidates[np.argmin(self.index[candidates])])
-        if best == self.mode:
+        if self.used_for[self.mode] >= s.learn_time and self._tested(np.stack([raw, residual], axis=1), keep, h,
+                                                                      learnt, current):
             return self.mode
+        best = int(candidates[np.argmin(self.index[candidates])])  # (the mode in use itself: never better, below)
         gain = self.index[self.mode] - self.index[best]
         better = self.index[best] < (1.0 - s.hysteresis) * self.index[self.mode] and gain > s.margin * floor
         if self.used_for[self.mode] < s.learn_time:  # a mode still being learnt is left only for one that explains
@@ -272,6 +281,22 @@ class Detector:
         if better and self.since >= s.dwell:
             self.mode, self.since = best, 0.0
         return self.mode
+
+    def _tested(self, residuals: FloatArray, keep: float, h: float, learnt: IntArray, current: float) -> bool:
+        """A learnt mode in use: measure its noise while it explains the motion (``current``: its index), and once
+        measured take the sequential test against the ``learnt`` candidates on the raw and the filtered
+        ``residuals`` [modes × 2 × joints] [N·m] (switching if one wins). Returns whether the test decided the step."""
+        s = self.settings
+        if current <= s.novelty * self._reference_of(self.mode):
+            self.test.measure(self.mode, residuals[self.mode], h, RESOLUTION * self.power / self.robot.nv)
+        if not self.test.ready(self.mode):
+            return False
+        scales = np.array([1.0, (1.0 - keep) / (1.0 + keep)])  # a filtered sample holds (1 − e)/(1 + e) of one
+        winner = self.test.update(self.mode, residuals, scales, learnt, s.threshold)
+        if winner is not None and self.since >= s.dwell:
+            self.mode, self.since = winner, 0.0
+            self.test.reset()
+        return True
 
     def _models_at(self, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:
         """p_i and β_i of every mode's model at (q, q̇); a created slot not taken up yet keeps its (copied) values."""
@@ -302,6 +327,7 @@ class Detector:
             values = getattr(self, name).copy()  # replaced, never changed in place (snapshots hold the old arrays)
             values[slot] = values[source]
             setattr(self, name, values)
+        self.test.copy_slot(slot, source)
         under = list(self.created_under)
         under[slot] = hint
         self.created_under = tuple(under)
@@ -353,12 +379,13 @@ class Detector:
     def snapshot(self) -> object:
         return (self.p_last, self.beta_last, self.w_p, self.w_beta, self.w_u, self.memory, self.index, self.power,
                 self.floors, self.since, self.age, self.mode, self.started, self.used_for.copy(), self.unexplained,
-                self.alone, self.created_under)
+                self.alone, self.created_under, *self.test.snapshot())
 
     def restore(self, saved: object) -> None:
         values = cast("tuple[Any, ...]", saved)
         (self.p_last, self.beta_last, self.w_p, self.w_beta, self.w_u, self.memory, self.index, self.power,
          self.floors, self.since, self.age, self.mode, self.started, self.used_for, self.unexplained,
-         self.alone, self.created_under) = values
+         self.alone, self.created_under) = values[:17]
+        self.test.restore(values[17:])
         self.used_for = self.used_for.copy()  # observe adds to it in place: the snapshot may be restored again
         self._loaded = np.full_like(self._loaded, np.nan)  # reloaded on the next step

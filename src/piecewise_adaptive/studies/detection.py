@@ -19,7 +19,7 @@ import joblib
 import numpy as np
 from matplotlib.figure import Figure
 
-from piecewise_adaptive._typing import ControllerKind
+from piecewise_adaptive._typing import ControllerKind, LearningMethod
 from piecewise_adaptive.controllers.bank_law import BankLaw
 from piecewise_adaptive.controllers.detection import Detection
 from piecewise_adaptive.errors import SimulationError
@@ -61,17 +61,26 @@ def scenario_for(case: str, law: ControllerKind, how: str, duration: float | Non
     """The scenario of one run: sampled at 1 kHz, the law, concurrent learning on the UR5, detection as ``how``."""
     name, _ = CASES[case]
     sc = _with_unseen_payload(declared=how == "told") if case == "ur5_unseen" else load_scenario(name)
-    noise = case == "ur5_noise"
+    learning = "concurrent" if case.startswith("ur5") else sc.controller.learning_method
+    sc = detecting(sc, how, noise=case == "ur5_noise", law=law, learning=learning,
+                   new_slots=1 if case == "ur5_unseen" and how != "told" else 0)
+    return sc.replace(duration=duration, name=f"{case} {law} {how}")
+
+
+def detecting(sc: Scenario, how: str, *, noise: bool = False, law: ControllerKind | None = None,
+              learning: LearningMethod | None = None, new_slots: int = 0) -> Scenario:
+    """Any scenario as the study runs it: sampled at 1 kHz, logged at every sample, detection as ``how`` (the hint
+    open for its first mode, closed for the others), ``noise``: q 1e-4 rad and q̇ 1e-3 rad/s; ``law`` and
+    ``learning`` replace the scenario's where given."""
     sim = dataclasses.replace(sc.simulation, control="sampled", control_rate=1000.0,
-                              position_noise=1e-4 if noise else 0.0, velocity_noise=1e-3 if noise else 0.0, seed=1)
+                              position_noise=1e-4 if noise else 0.0, velocity_noise=1e-3 if noise else 0.0, seed=1,
+                              log_every=1)  # every sample: delays to the control period
     names = [m.name for m in sc.modes if m.declared]
     detection = Detection(enabled=how != "told", give_hint=how == "detected + hint",
-                          hints={"open": names[:1], "closed": names[1:]},
-                          new_slots=1 if case == "ur5_unseen" and how != "told" else 0)
-    learning = "concurrent" if case.startswith("ur5") else sc.controller.learning_method
-    controller = dataclasses.replace(sc.controller, kind=law, learning=learning, detection=detection)
-    sc = dataclasses.replace(sc, controller=controller, simulation=sim)
-    return sc.replace(duration=duration, name=f"{case} {law} {how}")
+                          hints={"open": names[:1], "closed": names[1:]}, new_slots=new_slots)
+    controller = dataclasses.replace(sc.controller, kind=law or sc.controller.kind,
+                                     learning=learning or sc.controller.learning, detection=detection)
+    return dataclasses.replace(sc, controller=controller, simulation=sim)
 
 
 def _with_unseen_payload(declared: bool) -> Scenario:

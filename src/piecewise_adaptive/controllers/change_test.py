@@ -1,0 +1,85 @@
+"""The switch between learnt modes as a sequential test: Page's CUSUM of the log-likelihood ratio of each candidate's
+residual against the mode in use's (Basseville & Nikiforov, *Detection of Abrupt Changes*, 1993, §2.2), with the
+noise of each residual channel measured on the mode in use while it explains the motion.
+
+Under the mode in use m, a residual channel c of joint k is taken as Gaussian with the variance σ²_mck measured on m;
+each step adds the log-likelihood ratio ``scale_c · Σ_k (ρ_mck² − ρ_jck²) / (2 σ²_mck)`` of candidate j, at most
+half the threshold, so that no single step (a glitch, a Coulomb reversal) decides alone: a switch that clean
+measurements show at once is found in two control periods, and one in noise when its evidence allows. The
+explanation: docs/site/explanation/detection.md.
+"""
+
+from __future__ import annotations
+
+from typing import Any, cast
+
+import numpy as np
+
+from piecewise_adaptive._typing import FloatArray, IntArray
+
+#: a residual sample more than this many variances off counts as this many when the noise is measured (once ready)
+WINSOR = 9.0
+#: [s] a mode's noise is measured for this long before it decides (an exact mean until then, a 1 s average after)
+MEASURE_TIME = 0.2
+
+
+class ChangeTest:
+    """Each mode's measured residual noise and each candidate's evidence against the mode in use; state replaced,
+    never changed in place (snapshots hold the old arrays)."""
+
+    def __init__(self, modes: int, channels: int, joints: int) -> None:
+        self.noise = np.full((modes, channels, joints), np.nan)  # σ² [N²·m²] per mode, channel, joint
+        self.measured = np.zeros(modes)  # [s] each mode's noise has been measured
+        self.evidence = np.zeros((modes, channels))  # the CUSUM S_jc [-] of each candidate against the mode in use
+
+    def ready(self, mode: int) -> bool:
+        """Whether ``mode``'s noise has been measured long enough to test against it."""
+        return bool(self.measured[mode] >= MEASURE_TIME)
+
+    def measure(self, mode: int, residuals: FloatArray, h: float, least: float) -> None:
+        """Absorb a step of h [s] of ``mode``'s own residuals [channels × joints] [N·m] into its noise, each
+        variance at least ``least`` [N²·m²]."""
+        x = residuals * residuals
+        known = self.noise[mode] if self.measured[mode] > 0.0 else x
+        if self.ready(mode):  # (not before: a mean of a few samples would clip ordinary ones)
+            x = np.minimum(x, WINSOR * known)
+        weight = max(1.0 - float(np.exp(-h)), h / (self.measured[mode] + h))  # the exact mean over the first second
+        noise = self.noise.copy()
+        noise[mode] = np.maximum(known + weight * (x - known), least)
+        measured = self.measured.copy()
+        measured[mode] += h
+        self.noise, self.measured = noise, measured
+
+    def update(self, mode: int, residuals: FloatArray, scales: FloatArray, candidates: IntArray, threshold: float
+               ) -> int | None:
+        """One step of every candidate's CUSUM against ``mode`` from all modes' ``residuals`` [modes × channels ×
+        joints] [N·m]; ``scales`` [-] per channel: the independent samples a step of it holds. Returns the candidate
+        whose evidence reached ``threshold`` (the strongest), or None."""
+        others = candidates[candidates != mode]
+        evidence = np.zeros_like(self.evidence)
+        if others.size:
+            sq = residuals * residuals
+            llr = scales * np.einsum("jck,ck->jc", sq[mode] - sq[others], 0.5 / self.noise[mode])
+            evidence[others] = np.maximum(0.0, self.evidence[others] + np.minimum(llr, 0.5 * threshold))
+        self.evidence = evidence
+        if not others.size:
+            return None
+        strongest = evidence[others].max(axis=1)
+        best = int(np.argmax(strongest))
+        return int(others[best]) if strongest[best] >= threshold else None
+
+    def reset(self) -> None:
+        """A switch: every candidate's evidence starts again."""
+        self.evidence = np.zeros_like(self.evidence)
+
+    def copy_slot(self, slot: int, source: int) -> None:
+        """A created slot taken up: its model carries ``source``'s estimate, so it starts with ``source``'s noise."""
+        noise, measured = self.noise.copy(), self.measured.copy()
+        noise[slot], measured[slot] = noise[source], measured[source]
+        self.noise, self.measured = noise, measured
+
+    def snapshot(self) -> tuple[FloatArray, FloatArray, FloatArray]:
+        return self.noise, self.measured, self.evidence
+
+    def restore(self, saved: object) -> None:
+        self.noise, self.measured, self.evidence = cast("tuple[Any, ...]", saved)

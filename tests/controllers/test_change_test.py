@@ -1,0 +1,135 @@
+"""ChangeTest: the measured residual noise and the CUSUM of the log-likelihood ratio, against direct computations."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from piecewise_adaptive.controllers.change_test import MEASURE_TIME, WINSOR, ChangeTest
+
+H = 1.0 / 1024.0  # [s] a dyadic step: the times measured add up exactly
+
+
+def _measured(test: ChangeTest, mode: int, samples: np.ndarray, least: float = 0.0) -> None:
+    for x in samples:
+        test.measure(mode, x, H, least)
+
+
+def test_the_noise_is_the_exact_mean_square_over_the_first_second_then_a_one_second_average() -> None:
+    rng = np.random.default_rng(0)
+    samples = rng.normal(size=(200, 2, 3))  # 0.195 s: not ready yet, so nothing is winsorised
+    test = ChangeTest(2, 2, 3)
+    _measured(test, 1, samples)
+    np.testing.assert_allclose(test.noise[1], np.mean(samples**2, axis=0), rtol=1e-12)
+    assert np.all(np.isnan(test.noise[0]))  # the other mode is not touched
+    assert test.measured[1] == 200 * H
+    assert test.measured[0] == 0.0
+    before = test.noise[1].copy()
+    test.measured = np.array([0.0, 5.0])  # after the first second: weight 1 − e^−h
+    x = np.full((2, 3), 2.0) * np.sqrt(before)  # 4 σ²: below the winsor bound
+    test.measure(1, x, H, 0.0)
+    w = 1.0 - np.exp(-H)
+    np.testing.assert_allclose(test.noise[1], before + w * (x**2 - before), rtol=1e-12)
+
+
+def test_an_outlier_counts_as_winsor_variances_and_no_variance_is_below_least() -> None:
+    test = ChangeTest(1, 1, 2)
+    test.measure(0, np.array([[1.0, 1e-9]]), H, 1e-6)
+    np.testing.assert_array_equal(test.noise[0], [[1.0, 1e-6]])  # the second below least
+    test.measure(0, np.array([[1e6, 0.0]]), H, 1e-6)  # not ready: an ordinary mean
+    np.testing.assert_allclose(test.noise[0, 0, 0], (1.0 + 1e12) / 2.0, rtol=1e-15)
+    test.noise, test.measured = np.array([[[1.0, 1e-6]]]), np.array([5.0])  # ready, past the first second
+    test.measure(0, np.array([[1e6, 0.0]]), H, 1e-6)
+    # a glitch of 1e6 counts as WINSOR variances, and no variance falls below least
+    w = 1.0 - np.exp(-H)
+    np.testing.assert_allclose(test.noise[0, 0, 0], 1.0 + w * (WINSOR - 1.0), rtol=1e-15)
+    assert test.noise[0, 0, 1] == 1e-6
+
+
+def test_ready_once_measured_for_measure_time() -> None:
+    test = ChangeTest(1, 1, 1)
+    steps = math.ceil(MEASURE_TIME / H)
+    _measured(test, 0, np.ones((steps - 1, 1, 1)))
+    assert not test.ready(0)
+    _measured(test, 0, np.ones((1, 1, 1)))
+    assert test.measured[0] >= MEASURE_TIME
+    assert test.ready(0)
+
+
+def _tested(noise: float = 1.0) -> ChangeTest:
+    test = ChangeTest(3, 2, 2)
+    test.noise = np.full((3, 2, 2), noise)
+    test.measured = np.full(3, 1.0)
+    return test
+
+
+def test_each_step_adds_the_log_likelihood_ratio_of_each_candidate() -> None:
+    test = _tested()
+    test.noise = np.array([[[1.0, 4.0], [2.0, 0.5]], [[9.0, 9.0], [9.0, 9.0]], [[9.0, 9.0], [9.0, 9.0]]])
+    r = np.array([[[1.0, 2.0], [0.5, 1.0]], [[0.5, 1.0], [0.4, 0.2]], [[2.0, 2.0], [2.0, 2.0]]])
+    scales = np.array([1.0, 0.25])
+    assert test.update(0, r, scales, np.array([0, 1, 2]), threshold=100.0) is None
+    # by hand, against mode 0's own noise (not the candidates')
+    llr_1 = [(1.0 - 0.25) / 2.0 + (4.0 - 1.0) / 8.0, 0.25 * ((0.25 - 0.16) / 4.0 + (1.0 - 0.04) / 1.0)]
+    np.testing.assert_allclose(test.evidence[1], llr_1, rtol=1e-14)
+    np.testing.assert_array_equal(test.evidence[2], [0.0, 0.0])  # worse than the mode in use: no evidence
+    np.testing.assert_array_equal(test.evidence[0], [0.0, 0.0])  # the mode in use is no candidate of its own
+    assert test.update(0, r, scales, np.array([0, 1, 2]), threshold=100.0) is None
+    np.testing.assert_allclose(test.evidence[1], 2 * np.array(llr_1), rtol=1e-14)
+
+
+def test_a_decisive_step_counts_half_the_threshold_so_a_switch_takes_two() -> None:
+    test = _tested()
+    r = np.zeros((3, 2, 2))
+    r[0] = 100.0  # the mode in use predicts very badly, mode 2 perfectly
+    every = np.array([0, 1, 2])
+    assert test.update(0, r, np.ones(2), every, threshold=20.0) is None
+    np.testing.assert_array_equal(test.evidence[1:], 10.0)
+    assert test.update(0, r, np.ones(2), every, threshold=20.0) in (1, 2)
+    # a single glitch is forgotten at the next ordinary step, which gives the candidates negative evidence
+    test.reset()
+    assert test.update(0, r, np.ones(2), every, threshold=20.0) is None
+    calm = np.ones((3, 2, 2)) * 5.0
+    calm[0] = 0.0
+    assert test.update(0, calm, np.ones(2), every, threshold=20.0) is None
+    np.testing.assert_array_equal(test.evidence, 0.0)
+
+
+def test_only_candidates_gather_evidence_and_the_strongest_wins() -> None:
+    test = _tested()
+    r = np.zeros((3, 2, 2))
+    r[0], r[1] = 10.0, 8.0  # per step and channel: 100 − 64 = 36 for mode 1, 100 for mode 2
+    assert test.update(0, r, np.ones(2), np.array([0, 1]), threshold=300.0) is None
+    np.testing.assert_array_equal(test.evidence[1], 36.0)
+    np.testing.assert_array_equal(test.evidence[2], 0.0)  # not a candidate yet
+    every = np.array([0, 1, 2])
+    assert test.update(0, r, np.ones(2), every, threshold=300.0) is None  # 72 and 100
+    assert test.update(0, r, np.ones(2), every, threshold=300.0) is None  # 108 and 200
+    assert test.update(0, r, np.ones(2), every, threshold=300.0) == 2  # 144 and 300: the later, stronger one
+    assert test.update(0, r, np.ones(2), np.array([0]), threshold=300.0) is None  # no candidate: nothing held
+    np.testing.assert_array_equal(test.evidence, 0.0)
+
+
+def test_a_created_slot_takes_its_sources_noise_and_snapshots_are_left_alone() -> None:
+    test = _tested()
+    test.noise = np.arange(12.0).reshape(3, 2, 2) + 1.0
+    saved = test.snapshot()
+    old = test.noise
+    test.copy_slot(2, 0)
+    np.testing.assert_array_equal(test.noise[2], test.noise[0])
+    assert old[2, 0, 0] == 9.0  # replaced, not changed in place
+    test.restore(saved)
+    assert test.noise[2, 0, 0] == 9.0
+
+
+@pytest.mark.parametrize("mode", [0, 2])
+def test_a_reset_clears_every_candidates_evidence(mode: int) -> None:
+    test = _tested()
+    r = np.ones((3, 2, 2))
+    r[mode] = 4.0
+    test.update(mode, r, np.ones(2), np.array([0, 1, 2]), threshold=1e9)
+    assert test.evidence.any()
+    test.reset()
+    np.testing.assert_array_equal(test.evidence, 0.0)
