@@ -61,10 +61,19 @@ def _momentum(r: pa.Robot, q: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def _beta(r: pa.Robot, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """β = g(q) + F(q̇) − C(q, q̇)ᵀq̇, the docstring's momentum balance, from Pinocchio directly."""
+    """β = g(q) + F_v q̇ − C(q, q̇)ᵀq̇, the docstring's momentum balance without its Coulomb term, from Pinocchio."""
     g = pin.computeGeneralizedGravity(r.model, r.data, q).copy()
     c = pin.computeCoriolisMatrix(r.model, r.data, q, v).copy()
-    out: np.ndarray = g + r.model.damping * v + r.model.friction * np.sign(v) - c.T @ v
+    out: np.ndarray = g + r.model.damping * v - c.T @ v
+    return out
+
+
+def _mean_sign(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The mean of sign(q̇) over a step in which q̇ goes linearly from a to b, by where it crosses zero."""
+    out = np.sign(a + b)  # no crossing (or one end at rest): the sign of the other end
+    cross = a * b < 0.0
+    t0 = a[cross] / (a[cross] - b[cross])  # the fraction of the step before the crossing
+    out[cross] = np.sign(a[cross]) * t0 + np.sign(b[cross]) * (1.0 - t0)
     return out
 
 
@@ -95,9 +104,10 @@ def _again(det: Detector, thetas: np.ndarray, held: np.ndarray, **changes: objec
 # ---------------------------------------------------------------------------------------------- the index itself
 def test_the_index_is_the_filtered_momentum_balance_of_each_model(arm: pa.Robot) -> None:
     """Step by step on random states, every filter and the index equal the docstring's formulas computed here from
-    Pinocchio: Δp/h, the trapezoid on β (with friction), the torque, each averaged with exp(−bandwidth·h); the
-    power and the memory averaged with exp(−forgetting·h); J = α e² + β m. The first step has no torque (the power
-    is exactly 0, only the 1e-12 guard keeps e finite), one joint stops for a step (sign 0: no Coulomb term)."""
+    Pinocchio: Δp/h, the trapezoid on β (viscous friction), F_c times the mean sign of a q̇ linear over the step, the
+    torque, each averaged with exp(−bandwidth·h); the power and the memory averaged with exp(−forgetting·h);
+    J = α e² + β m. The first step has no torque (the power is exactly 0, only the 1e-12 guard keeps e finite), one
+    joint stops for a step, and the velocities are random: most steps reverse some joint."""
     settings = Detection(enabled=True, alpha=0.7, beta=1.3)
     thetas = _thetas(arm, [0.0, 1.0])
     models = [arm.with_parameters(t) for t in thetas]
@@ -109,6 +119,7 @@ def test_the_index_is_the_filtered_momentum_balance_of_each_model(arm: pa.Robot)
     p_last = np.array([_momentum(m, q, v) for m in models])
     b_last = np.array([_beta(m, q, v) for m in models])
     w_p, w_b, w_u, power, memory = np.zeros((2, 3)), np.zeros((2, 3)), np.zeros(3), 0.0, np.zeros(2)
+    v_last = v
     keep, forget = math.exp(-settings.bandwidth * h), math.exp(-settings.forgetting * h)
     worst = 0.0
     for k in range(12):
@@ -121,9 +132,10 @@ def test_the_index_is_the_filtered_momentum_balance_of_each_model(arm: pa.Robot)
         p = np.array([_momentum(m, q, v) for m in models])
         b = np.array([_beta(m, q, v) for m in models])
         w_p = keep * w_p + (1.0 - keep) * (p - p_last) / h
-        w_b = keep * w_b + (1.0 - keep) * (b + b_last) / 2.0
+        coulomb = np.array([m.model.friction for m in models]) * _mean_sign(v_last, v)
+        w_b = keep * w_b + (1.0 - keep) * ((b + b_last) / 2.0 + coulomb)
         w_u = keep * w_u + (1.0 - keep) * u
-        p_last, b_last = p, b
+        p_last, b_last, v_last = p, b, v
         residual = w_p + w_b - w_u
         power = forget * power + (1.0 - forget) * float(w_u @ w_u)
         e2 = np.sum(residual**2, axis=1) / (power + 1e-12)

@@ -123,6 +123,16 @@ class Detection:
         return out
 
 
+def mean_sign(a: FloatArray, b: FloatArray) -> FloatArray:
+    """The mean of sign(q̇) over a step in which q̇ goes linearly from ``a`` to ``b`` [-]: (|b| − |a|)/(b − a), sign(a)
+    where they are equal. The end points' mean (0 at a reversal) missed F_c of a joint reversing mid-step by up to
+    F_c, the residual's largest error on an arm with Coulomb friction."""
+    d = b - a
+    moved = d != 0.0
+    out: FloatArray = np.where(moved, (np.abs(b) - np.abs(a)) / np.where(moved, d, 1.0), np.sign(a))
+    return out
+
+
 class Detector:
     """The residuals and indices J_i of every mode and the decision; state replaced, never changed in place."""
 
@@ -136,6 +146,7 @@ class Detector:
         self.allowed = settings.candidates(self.mode_names)
         self._models = [robot.copy() for _ in self.mode_names]  # mode i's model carries θ̂_i
         self._loaded = np.full((len(self.mode_names), robot.n_parameters), np.nan)
+        self._coulomb = np.zeros((len(self.mode_names), robot.nv))  # each model's F_c [N·m] (0 without friction)
         self._zero = np.zeros(robot.nv)
         self.started = False
         self.mode = 0
@@ -147,6 +158,7 @@ class Detector:
         balances = [self._balance(i, q, v) for i in range(k)]
         self.p_last = np.array([p for p, _ in balances])
         self.beta_last = np.array([beta for _, beta in balances])
+        self.v_last = v.copy()
         self.w_p = np.zeros((k, n))
         self.w_beta = np.zeros((k, n))
         self.w_u = np.zeros(n)
@@ -170,18 +182,20 @@ class Detector:
             if not np.array_equal(self._loaded[i], estimates[i]):
                 set_model_parameters(self._models[i].model, self._models[i].layout, estimates[i])
                 self._loaded[i] = estimates[i]
+                if self.robot.friction:
+                    self._coulomb[i] = self._models[i].model.friction
 
     def _balance(self, i: int, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Mode i's momentum p = D_i(q) q̇ (armature included) and β_i = g_i(q) + F_i(q̇) − C_i(q, q̇)ᵀq̇ [N·m], g_i(q)
-        computed once for both. p is RNEA's τ(q, 0, q̇) − g(q): no D(q) (CRBA's upper triangle mirrored took 24 µs on
-        the UR5 where RNEA takes 2)."""
+        """Mode i's momentum p = D_i(q) q̇ (armature included) and β_i = g_i(q) + F_v q̇ − C_i(q, q̇)ᵀq̇ [N·m] (the
+        Coulomb term is averaged over each step apart, ``mean_sign``), g_i(q) computed once for both. p is RNEA's
+        τ(q, 0, q̇) − g(q): no D(q) (CRBA's upper triangle mirrored took 24 µs on the UR5 where RNEA takes 2)."""
         r = self._models[i]
         g = np.array(pin.computeGeneralizedGravity(r.model, r.data, q))  # copied: the next call reuses data
         p: FloatArray = np.array(pin.rnea(r.model, r.data, q, self._zero, v))
         p -= g
         beta: FloatArray = g - pin.computeCoriolisMatrix(r.model, r.data, q, v).T @ v
         if r.friction:
-            beta += r.model.damping * v + r.model.friction * np.sign(v)
+            beta += r.model.damping * v
         return p, beta
 
     def restart(
@@ -206,12 +220,13 @@ class Detector:
         self.new_payload = False
         self._load(estimates)
         p, beta = self._models_at(q, v)
-        raw = (p - self.p_last) / h + 0.5 * (beta + self.beta_last) - torque  # each step's own residual [N·m]
+        balance = 0.5 * (beta + self.beta_last) + self._coulomb * mean_sign(self.v_last, v)  # β over the step [N·m]
+        raw = (p - self.p_last) / h + balance - torque  # each step's own residual [N·m]
         keep = math.exp(-s.bandwidth * h)
         self.w_p = keep * self.w_p + ((1.0 - keep) / h) * (p - self.p_last)
-        self.w_beta = keep * self.w_beta + (1.0 - keep) * 0.5 * (beta + self.beta_last)
+        self.w_beta = keep * self.w_beta + (1.0 - keep) * balance
         self.w_u = keep * self.w_u + (1.0 - keep) * torque
-        self.p_last, self.beta_last = p, beta
+        self.p_last, self.beta_last, self.v_last = p, beta, v.copy()
         residual = self.w_p + self.w_beta - self.w_u
         forget = math.exp(-s.forgetting * h)
         self.power = forget * self.power + (1.0 - forget) * float(self.w_u @ self.w_u)
@@ -270,9 +285,12 @@ class Detector:
             if int(candidates[np.argmin(self.index[candidates])]) == self.mode:  # none better, none new: the motion
                 self._set_floor(self.mode, current)  # changed, not the mode; its model is the best there is
                 self.unexplained = 0.0
-        if self.used_for[self.mode] >= s.learn_time and self._tested(np.stack([raw, residual], axis=1), keep, h,
-                                                                      learnt, current):
-            return self.mode
+        if self.used_for[self.mode] >= s.learn_time:
+            tested = learnt  # and a declared mode never used, by the model its prior gives (new_from "prior")
+            if s.new_from == "prior":
+                tested = np.union1d(learnt, fresh[~self.auto[fresh]])
+            if self._tested(np.stack([raw, residual], axis=1), keep, h, tested, current):
+                return self.mode
         best = int(candidates[np.argmin(self.index[candidates])])  # (the mode in use itself: never better, below)
         gain = self.index[self.mode] - self.index[best]
         better = self.index[best] < (1.0 - s.hysteresis) * self.index[self.mode] and gain > s.margin * floor
@@ -282,9 +300,9 @@ class Detector:
             self.mode, self.since = best, 0.0
         return self.mode
 
-    def _tested(self, residuals: FloatArray, keep: float, h: float, learnt: IntArray, current: float) -> bool:
+    def _tested(self, residuals: FloatArray, keep: float, h: float, candidates: IntArray, current: float) -> bool:
         """A learnt mode in use: measure its noise while it explains the motion (``current``: its index), and once
-        measured take the sequential test against the ``learnt`` candidates on the raw and the filtered
+        measured take the sequential test against the ``candidates`` on the raw and the filtered
         ``residuals`` [modes × 2 × joints] [N·m] (switching if one wins). Returns whether the test decided the step."""
         s = self.settings
         if current <= s.novelty * self._reference_of(self.mode):
@@ -292,9 +310,11 @@ class Detector:
         if not self.test.ready(self.mode):
             return False
         scales = np.array([1.0, (1.0 - keep) / (1.0 + keep)])  # a filtered sample holds (1 − e)/(1 + e) of one
-        winner = self.test.update(self.mode, residuals, scales, learnt, s.threshold)
+        winner = self.test.update(self.mode, residuals, scales, candidates, s.threshold)
         if winner is not None and self.since >= s.dwell:
-            self.mode, self.since = winner, 0.0
+            self.new_payload = bool(self.used_for[winner] == 0.0)  # a declared mode's first use: its own prior
+            self.closest = self.mode if self.new_payload else self.closest
+            self.mode, self.since, self.unexplained = winner, 0.0, 0.0
             self.test.reset()
         return True
 
@@ -377,15 +397,15 @@ class Detector:
         return math.inf if np.all(np.isnan(self.floors)) else self.noise
 
     def snapshot(self) -> object:
-        return (self.p_last, self.beta_last, self.w_p, self.w_beta, self.w_u, self.memory, self.index, self.power,
-                self.floors, self.since, self.age, self.mode, self.started, self.used_for.copy(), self.unexplained,
-                self.alone, self.created_under, *self.test.snapshot())
+        return (self.v_last, self.p_last, self.beta_last, self.w_p, self.w_beta, self.w_u, self.memory, self.index,
+                self.power, self.floors, self.since, self.age, self.mode, self.started, self.used_for.copy(),
+                self.unexplained, self.alone, self.created_under, *self.test.snapshot())
 
     def restore(self, saved: object) -> None:
         values = cast("tuple[Any, ...]", saved)
-        (self.p_last, self.beta_last, self.w_p, self.w_beta, self.w_u, self.memory, self.index, self.power,
-         self.floors, self.since, self.age, self.mode, self.started, self.used_for, self.unexplained,
-         self.alone, self.created_under) = values[:17]
-        self.test.restore(values[17:])
+        (self.v_last, self.p_last, self.beta_last, self.w_p, self.w_beta, self.w_u, self.memory, self.index,
+         self.power, self.floors, self.since, self.age, self.mode, self.started, self.used_for, self.unexplained,
+         self.alone, self.created_under) = values[:18]
+        self.test.restore(values[18:])
         self.used_for = self.used_for.copy()  # observe adds to it in place: the snapshot may be restored again
         self._loaded = np.full_like(self._loaded, np.nan)  # reloaded on the next step
