@@ -353,6 +353,23 @@ def test_a_learnt_mode_whose_noise_is_measured_is_left_by_the_sequential_test_in
     assert not glitch.test.evidence.any()
 
 
+@pytest.mark.parametrize("new_from", ["prior", "closest"])
+def test_a_declared_mode_never_used_is_a_candidate_of_the_test_by_its_prior(arm: pa.Robot, new_from: str) -> None:
+    """Mode 1 never used, its prior the held payload's model: with new_from "prior" the sequential test takes it in
+    two steps as a new payload (from its own prior: closest is the mode left); with "closest" its prior is only a
+    placeholder and the test does not look at it (the novelty rule takes it after novelty_dwell)."""
+    det, thetas = _at_rest(arm, [0.0, 1.0], 0.0, learnt=[True, False], new_from=new_from)
+    u1 = _holding(arm, 1.0)
+    assert det.observe(Q, REST, H, u1, thetas) == 0
+    if new_from == "closest":
+        assert not det.test.evidence.any()
+        assert det.observe(Q, REST, H, u1, thetas) == 0
+        return
+    assert det.observe(Q, REST, H, u1, thetas) == 1
+    assert det.new_payload
+    assert det.closest == 0
+
+
 def test_a_mode_being_learnt_is_left_only_for_one_that_explains(arm: pa.Robot) -> None:
     """Mode 0 in use for less than ``learn_time``: the better mode 1 is taken only if its index is within
     ``novelty`` of its floor (boundary included), and never when it is not better by the hysteresis."""
