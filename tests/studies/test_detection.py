@@ -12,13 +12,14 @@ from piecewise_adaptive.studies import detection
 
 @pytest.mark.slow
 def test_a_new_payload_is_taken_up_and_the_report_says_so(tmp_path: Path) -> None:
-    """9 s of the UR5 cycle: the first mode told, the payload at 8 s never seen: measured 105 ms until the
-    unexplained residual hands the payload to the unused slot (bound 150 ms), no false switch."""
+    """9 s of the UR5 cycle: the first mode told, the payload at 8 s never seen: its declared mode's prior predicts
+    it better than the learnt empty model, and wins the sequential test in 4 ms (measured; bound 5× that, and at
+    least the two steps the test's cap needs), no false switch."""
     run = detection.run_one("ur5", "mode_bank", "detected", tmp_path, duration=9.0)
     assert run.stopped is None
     assert [v[0] for v in run.visits] == ["empty", "carrying"]
     assert run.visits[0][2] == 0.0
-    assert 0.0 < run.visits[1][2] <= 0.15
+    assert 0.002 - 1e-9 <= run.visits[1][2] <= 0.02
     assert run.false_switches == 0
     assert run.figure is not None
     assert (tmp_path / run.figure).stat().st_size > 10_000
@@ -32,15 +33,15 @@ def test_a_new_payload_is_taken_up_and_the_report_says_so(tmp_path: Path) -> Non
 @pytest.mark.parametrize(("case", "law"), [("ur5", "mode_bank"), ("ur5_noise", "slotine_li_bank")])
 def test_detection_floors_on_the_ur5_cycle(case: str, law: str) -> None:
     """The issue's floors on 32 s of the cycle (each mode's 2nd visit; the study runs 80 s, and 40 s here put the whole
-    suite past 5 minutes): from each mode's 2nd visit on, a delay ≤ 100
-    ms after every switch; no false switch, with the noise of q 1e-4 rad and q̇ 1e-3 rad/s. Measured (40 s): 5–15 ms
-    (mode_bank, clean), 10–15 ms (slotine_li_bank, noisy), no false switch (35–65 ms with the detection filter's
-    earlier 40 1/s); bound the issue's 100 ms and 2× the slowest."""
+    suite past 5 minutes): from each mode's 2nd visit on, every switch found within two control periods with clean
+    measurements and within 15 ms with the noise of q 1e-4 rad and q̇ 1e-3 rad/s; no false switch. Measured (80 s):
+    2 ms at every return (clean: the two steps the sequential test's cap allows, each step's evidence far above
+    it), 2–5 ms (slotine_li_bank, noisy); the clean bound is that arithmetic, the noisy one the issue's 15 ms."""
     run = detection.run_one(case, law, "detected", None, duration=32.0)  # type: ignore[arg-type]
     assert run.stopped is None
     later = [v[2] for v in run.visits[2:]]
     assert len(later) == 2
-    assert max(later) <= 0.03
+    assert max(later) <= (0.002 + 1e-9 if case == "ur5" else 0.015)
     assert run.false_switches == 0
     assert np.isfinite(later).all()
 
