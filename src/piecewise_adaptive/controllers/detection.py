@@ -17,11 +17,11 @@ from dataclasses import dataclass, field
 from typing import Any, cast
 
 import numpy as np
-import pinocchio as pin
 
 from piecewise_adaptive import _checks
 from piecewise_adaptive._typing import NEW_MODE_STARTS, FloatArray, IntArray, NewModeStart
 from piecewise_adaptive.controllers.change_test import ChangeTest
+from piecewise_adaptive.controllers.momentum import balance, mean_sign
 from piecewise_adaptive.errors import ConfigError, UnknownNameError
 from piecewise_adaptive.model.parameters import set_model_parameters
 from piecewise_adaptive.model.robot import Robot
@@ -125,16 +125,6 @@ class Detection:
         return out
 
 
-def mean_sign(a: FloatArray, b: FloatArray) -> FloatArray:
-    """The mean of sign(q̇) over a step in which q̇ goes linearly from ``a`` to ``b`` [-]: (|b| − |a|)/(b − a), sign(a)
-    where they are equal. The end points' mean (0 at a reversal) missed F_c of a joint reversing mid-step by up to
-    F_c, the residual's largest error on an arm with Coulomb friction."""
-    d = b - a
-    moved = d != 0.0
-    out: FloatArray = np.where(moved, (np.abs(b) - np.abs(a)) / np.where(moved, d, 1.0), np.sign(a))
-    return out
-
-
 class Detector:
     """The residuals and indices J_i of every mode and the decision; state replaced, never changed in place."""
 
@@ -188,17 +178,8 @@ class Detector:
                     self._coulomb[i] = self._models[i].model.friction
 
     def _balance(self, i: int, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Mode i's momentum p = D_i(q) q̇ (armature included) and β_i = g_i(q) + F_v q̇ − C_i(q, q̇)ᵀq̇ [N·m] (the
-        Coulomb term is averaged over each step apart, ``mean_sign``), g_i(q) computed once for both. p is RNEA's
-        τ(q, 0, q̇) − g(q): no D(q) (CRBA's upper triangle mirrored took 24 µs on the UR5 where RNEA takes 2)."""
-        r = self._models[i]
-        g = np.array(pin.computeGeneralizedGravity(r.model, r.data, q))  # copied: the next call reuses data
-        p: FloatArray = np.array(pin.rnea(r.model, r.data, q, self._zero, v))
-        p -= g
-        beta: FloatArray = g - pin.computeCoriolisMatrix(r.model, r.data, q, v).T @ v
-        if r.friction:
-            beta += r.model.damping * v
-        return p, beta
+        """Mode i's momentum p and β [N·m] (``momentum.balance``)."""
+        return balance(self._models[i], q, v, self._zero)
 
     def restart(
         self, q: FloatArray, v: FloatArray, mode: int, estimates: FloatArray, learnt: Sequence[bool] | None = None,
