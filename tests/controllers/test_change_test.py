@@ -70,13 +70,13 @@ def test_each_step_adds_the_log_likelihood_ratio_of_each_candidate() -> None:
     test.noise = np.array([[[1.0, 4.0], [2.0, 0.5]], [[9.0, 9.0], [9.0, 9.0]], [[9.0, 9.0], [9.0, 9.0]]])
     r = np.array([[[1.0, 2.0], [0.5, 1.0]], [[0.5, 1.0], [0.4, 0.2]], [[2.0, 2.0], [2.0, 2.0]]])
     scales = np.array([1.0, 0.25])
-    assert test.update(0, r, scales, np.array([0, 1, 2]), threshold=100.0) is None
+    assert test.update(0, r, scales, np.array([0, 1, 2]), threshold=100.0).size == 0
     # by hand, against mode 0's own noise (not the candidates')
     llr_1 = [(1.0 - 0.25) / 2.0 + (4.0 - 1.0) / 8.0, 0.25 * ((0.25 - 0.16) / 4.0 + (1.0 - 0.04) / 1.0)]
     np.testing.assert_allclose(test.evidence[1], llr_1, rtol=1e-14)
     np.testing.assert_array_equal(test.evidence[2], [0.0, 0.0])  # worse than the mode in use: no evidence
     np.testing.assert_array_equal(test.evidence[0], [0.0, 0.0])  # the mode in use is no candidate of its own
-    assert test.update(0, r, scales, np.array([0, 1, 2]), threshold=100.0) is None
+    assert test.update(0, r, scales, np.array([0, 1, 2]), threshold=100.0).size == 0
     np.testing.assert_allclose(test.evidence[1], 2 * np.array(llr_1), rtol=1e-14)
 
 
@@ -85,30 +85,30 @@ def test_a_decisive_step_counts_half_the_threshold_so_a_switch_takes_two() -> No
     r = np.zeros((3, 2, 2))
     r[0] = 100.0  # the mode in use predicts very badly, mode 2 perfectly
     every = np.array([0, 1, 2])
-    assert test.update(0, r, np.ones(2), every, threshold=20.0) is None
+    assert test.update(0, r, np.ones(2), every, threshold=20.0).size == 0
     np.testing.assert_array_equal(test.evidence[1:], 10.0)
-    assert test.update(0, r, np.ones(2), every, threshold=20.0) in (1, 2)
+    np.testing.assert_array_equal(test.update(0, r, np.ones(2), every, threshold=20.0), [1, 2])  # both, at once
     # a single glitch is forgotten at the next ordinary step, which gives the candidates negative evidence
     test.reset()
-    assert test.update(0, r, np.ones(2), every, threshold=20.0) is None
+    assert test.update(0, r, np.ones(2), every, threshold=20.0).size == 0
     calm = np.ones((3, 2, 2)) * 5.0
     calm[0] = 0.0
-    assert test.update(0, calm, np.ones(2), every, threshold=20.0) is None
+    assert test.update(0, calm, np.ones(2), every, threshold=20.0).size == 0
     np.testing.assert_array_equal(test.evidence, 0.0)
 
 
-def test_only_candidates_gather_evidence_and_the_strongest_wins() -> None:
+def test_only_candidates_gather_evidence_and_each_over_the_threshold_is_returned() -> None:
     test = _tested()
     r = np.zeros((3, 2, 2))
     r[0], r[1] = 10.0, 8.0  # per step and channel: 100 − 64 = 36 for mode 1, 100 for mode 2
-    assert test.update(0, r, np.ones(2), np.array([0, 1]), threshold=300.0) is None
+    assert test.update(0, r, np.ones(2), np.array([0, 1]), threshold=300.0).size == 0
     np.testing.assert_array_equal(test.evidence[1], 36.0)
     np.testing.assert_array_equal(test.evidence[2], 0.0)  # not a candidate yet
     every = np.array([0, 1, 2])
-    assert test.update(0, r, np.ones(2), every, threshold=300.0) is None  # 72 and 100
-    assert test.update(0, r, np.ones(2), every, threshold=300.0) is None  # 108 and 200
-    assert test.update(0, r, np.ones(2), every, threshold=300.0) == 2  # 144 and 300: the later, stronger one
-    assert test.update(0, r, np.ones(2), np.array([0]), threshold=300.0) is None  # no candidate: nothing held
+    assert test.update(0, r, np.ones(2), every, threshold=300.0).size == 0  # 72 and 100
+    assert test.update(0, r, np.ones(2), every, threshold=300.0).size == 0  # 108 and 200
+    np.testing.assert_array_equal(test.update(0, r, np.ones(2), every, threshold=300.0), [2])  # 144 and 300
+    assert test.update(0, r, np.ones(2), np.array([0]), threshold=300.0).size == 0  # no candidate: nothing held
     np.testing.assert_array_equal(test.evidence, 0.0)
 
 
@@ -133,3 +133,24 @@ def test_a_reset_clears_every_candidates_evidence(mode: int) -> None:
     assert test.evidence.any()
     test.reset()
     np.testing.assert_array_equal(test.evidence, 0.0)
+
+
+def test_of_candidates_that_win_at_once_the_one_with_most_evidence_before_the_cap_is_taken() -> None:
+    """Both candidates far better than the mode in use: each step counts half the threshold for both, so both win
+    at the second step together; mode 2, whose residual is the smaller, has the larger uncapped sum."""
+    test = _tested()
+    r = np.zeros((3, 2, 2))
+    r[0], r[1], r[2] = 100.0, 3.0, 1.0
+    every = np.array([0, 1, 2])
+    assert test.update(0, r, np.ones(2), every, threshold=20.0).size == 0
+    winners = test.update(0, r, np.ones(2), every, threshold=20.0)
+    np.testing.assert_array_equal(winners, [1, 2])
+    np.testing.assert_array_equal(test.evidence[1:], 20.0)  # capped: equal
+    np.testing.assert_allclose(test.score[1], 2 * 2 * (1e4 - 9.0) / 2.0, rtol=1e-15)  # two steps, two joints
+    assert test.strongest(winners) == 2
+    reversed_order = ChangeTest(3, 2, 2)
+    reversed_order.noise, reversed_order.measured = test.noise, test.measured
+    r[1], r[2] = 1.0, 3.0
+    for _ in range(2):
+        winners = reversed_order.update(0, r, np.ones(2), every, threshold=20.0)
+    assert reversed_order.strongest(winners) == 1  # not the order of the modes

@@ -31,6 +31,7 @@ class ChangeTest:
         self.noise = np.full((modes, channels, joints), np.nan)  # σ² [N²·m²] per mode, channel, joint
         self.measured = np.zeros(modes)  # [s] each mode's noise has been measured
         self.evidence = np.zeros((modes, channels))  # the CUSUM S_jc [-] of each candidate against the mode in use
+        self.score = np.zeros((modes, channels))  # the same without the cap: what ranks candidates that win at once
 
     def ready(self, mode: int) -> bool:
         """Whether ``mode``'s noise has been measured long enough to test against it."""
@@ -51,26 +52,29 @@ class ChangeTest:
         self.noise, self.measured = noise, measured
 
     def update(self, mode: int, residuals: FloatArray, scales: FloatArray, candidates: IntArray, threshold: float
-               ) -> int | None:
+               ) -> IntArray:
         """One step of every candidate's CUSUM against ``mode`` from all modes' ``residuals`` [modes × channels ×
-        joints] [N·m]; ``scales`` [-] per channel: the independent samples a step of it holds. Returns the candidate
-        whose evidence reached ``threshold`` (the strongest), or None."""
+        joints] [N·m]; ``scales`` [-] per channel: the independent samples a step of it holds. Returns the candidates
+        whose evidence reached ``threshold`` on a channel (several may at once: each step counts at most half of it,
+        so the evidence does not rank them)."""
         others = candidates[candidates != mode]
-        evidence = np.zeros_like(self.evidence)
+        evidence, score = np.zeros_like(self.evidence), np.zeros_like(self.score)
         if others.size:
             sq = residuals * residuals
             llr = scales * np.einsum("jck,ck->jc", sq[mode] - sq[others], 0.5 / self.noise[mode])
             evidence[others] = np.maximum(0.0, self.evidence[others] + np.minimum(llr, 0.5 * threshold))
-        self.evidence = evidence
-        if not others.size:
-            return None
-        strongest = evidence[others].max(axis=1)
-        best = int(np.argmax(strongest))
-        return int(others[best]) if strongest[best] >= threshold else None
+            score[others] = np.maximum(0.0, self.score[others] + llr)
+        self.evidence, self.score = evidence, score
+        out: IntArray = others[evidence[others].max(axis=1, initial=0.0) >= threshold]
+        return out
+
+    def strongest(self, winners: IntArray) -> int:
+        """Of candidates that won at once, the one with the most evidence before the cap."""
+        return int(winners[np.argmax(self.score[winners].max(axis=1))])
 
     def reset(self) -> None:
         """A switch: every candidate's evidence starts again."""
-        self.evidence = np.zeros_like(self.evidence)
+        self.evidence, self.score = np.zeros_like(self.evidence), np.zeros_like(self.score)
 
     def copy_slot(self, slot: int, source: int) -> None:
         """A created slot taken up: its model carries ``source``'s estimate, so it starts with ``source``'s noise."""
@@ -78,8 +82,8 @@ class ChangeTest:
         noise[slot], measured[slot] = noise[source], measured[source]
         self.noise, self.measured = noise, measured
 
-    def snapshot(self) -> tuple[FloatArray, FloatArray, FloatArray]:
-        return self.noise, self.measured, self.evidence
+    def snapshot(self) -> tuple[FloatArray, ...]:
+        return self.noise, self.measured, self.evidence, self.score
 
     def restore(self, saved: object) -> None:
-        self.noise, self.measured, self.evidence = cast("tuple[Any, ...]", saved)
+        self.noise, self.measured, self.evidence, self.score = cast("tuple[Any, ...]", saved)

@@ -293,8 +293,9 @@ class Detector:
         if not self.test.ready(self.mode):
             return False
         scales = np.array([1.0, (1.0 - keep) / (1.0 + keep)])  # a filtered sample holds (1 − e)/(1 + e) of one
-        winner = self.test.update(self.mode, residuals, scales, candidates, s.threshold)
-        if winner is not None and self.since >= s.dwell:
+        winners = self.test.update(self.mode, residuals, scales, candidates, s.threshold)
+        if winners.size and self.since >= s.dwell:
+            winner = self.test.strongest(winners)
             self.new_payload = bool(self.used_for[winner] == 0.0)  # a declared mode's first use: its own prior
             self.closest = self.mode if self.new_payload else self.closest
             self.mode, self.since, self.unexplained = winner, 0.0, 0.0
