@@ -203,11 +203,11 @@ class Detector:
         self.new_payload = False
         self._load(estimates)
         p, beta = self._models_at(q, v)
-        balance = 0.5 * (beta + self.beta_last) + self._coulomb * mean_sign(self.v_last, v)  # β over the step [N·m]
-        raw = (p - self.p_last) / h + balance - torque  # each step's own residual [N·m]
+        beta_step = 0.5 * (beta + self.beta_last) + self._coulomb * mean_sign(self.v_last, v)  # β over the step [N·m]
+        raw = (p - self.p_last) / h + beta_step - torque  # each step's own residual [N·m]
         keep = math.exp(-s.bandwidth * h)
         self.w_p = keep * self.w_p + ((1.0 - keep) / h) * (p - self.p_last)
-        self.w_beta = keep * self.w_beta + (1.0 - keep) * balance
+        self.w_beta = keep * self.w_beta + (1.0 - keep) * beta_step
         self.w_u = keep * self.w_u + (1.0 - keep) * torque
         self.p_last, self.beta_last, self.v_last = p, beta, v.copy()
         residual = self.w_p + self.w_beta - self.w_u
