@@ -274,10 +274,10 @@ class Law {
   // (RealtimeController: h capped at LATE typical periods). A sample whose q and v equal the last fresh one exactly
   // is repeated (stale): it only controls. Returns -1 on any failure (nothing written that the caller keeps: an
   // update that would leave the consistent set is Python's to shorten or refuse), else saturated | adapted << 1 |
-  // repeated << 2.
+  // repeated << 2. ``adapting``: false while a detecting law distrusts the mode in use (θ̂̇ = 0 but for σ).
   int step(int mode, int slot, double h, double h_euler, CVecRef q, CVecRef v, bool measured, CVecRef a_meas,
            CVecRef v_prev, CVecRef q_prev, CVecRef qd, CVecRef vd, CVecRef ad, CVecRef z, CVecRef ref, CVecRef limit,
-           bool limited, bool may_adapt, VecRef tau, VecRef z_out) {
+           bool limited, bool may_adapt, bool adapting, VecRef tau, VecRef z_out) {
     if (a_meas.size() != n_ || v_prev.size() != n_ || q_prev.size() != n_ || limit.size() != n_ ||
         z_out.size() != p_ || !(h > 0.0) || !(h_euler > 0.0))
       return -1;
@@ -297,10 +297,23 @@ class Law {
     } else {
       accel_ = (v - v_prev) / h;
     }
-    if (!rate(mode, slot, q, v, accel_, qd, vd, ad, z, ref, true, key_, dz_)) return -1;
+    if (!rate(mode, slot, q, v, accel_, qd, vd, ad, z, ref, adapting, key_, dz_)) return -1;
     z_out = z + h_euler * dz_;
     if (!post_step(z_out)) return -1;
     return (saturated ? 1 : 0) | 2;
+  }
+
+  // (Y_p, Y_ℓ) of controllers.momentum.MomentumRegressor at (q, q̇) into ``out`` [2n × p] (detection's momentum
+  // balance of every mode, where no learner step computes them); false on a size or a value it cannot take
+  bool momentum_pieces(CVecRef q, CVecRef v, RowRef out) {
+    if (q.size() != model_.nq || v.size() != n_ || out.rows() != 2 * n_ || out.cols() != p_ || !finite(q) ||
+        !finite(v))
+      return false;
+    if (!pieces_ready_) prepare_pieces();
+    pieces(q, v);
+    out.topRows(n_) = mom_;
+    out.bottomRows(n_) = rest_;
+    return true;
   }
 
   // Composite and concurrent learning (controllers.learning.Learner, controllers.torque_filter.TorqueFilter):
@@ -310,11 +323,7 @@ class Law {
     bandwidth_ = bandwidth;
     rate_ = rate;
     order_ = order;
-    free_ = model_;
-    free_.gravity.setZero();
-    free_data_ = Data(free_);
-    mom_ = rest_ = RowMat::Zero(n_, p_);
-    reg_ = RowMat::Zero(n_, 10 * nb_);
+    prepare_pieces();
     tail_rate_ = eps_ = Vec::Zero(n_);
     stack_ = Vec::Zero(p_);
     learning_ = true;
@@ -330,7 +339,8 @@ class Law {
   std::tuple<int, double, double> learn_step(
       int mode, int slot, double h, double h_euler, CVecRef q, CVecRef v, bool measured, CVecRef a_meas,
       CVecRef v_prev, CVecRef q_prev, CVecRef qd, CVecRef vd, CVecRef ad, CVecRef z, CVecRef ref, CVecRef limit,
-      bool limited, bool may_adapt, CVecRef tau0, CVecRef tau1, CRowRef p1, CRowRef p2, CRowRef l1, CRowRef l2,
+      bool limited, bool may_adapt, bool adapting, CVecRef tau0, CVecRef tau1, CRowRef p1, CRowRef p2, CRowRef l1,
+      CRowRef l2,
       CVecRef t1, CVecRef t2, CRowRef mom0, CRowRef rest0, double peak, CRowRef a_matrix, CVecRef b_vector,
       double rho_c, RowRef filter_out, VecRef vector_out, VecRef tau, VecRef z_out) {
     const std::tuple<int, double, double> failed{-1, 0.0, peak};
@@ -403,7 +413,7 @@ class Law {
     learn_a_ = rho_c > 0.0 ? a_matrix.data() : nullptr;
     learn_b_ = rho_c > 0.0 ? b_vector.data() : nullptr;
     learn_ = this;
-    const bool rated = rate(mode, slot, q, v, accel_, qd, vd, ad, theta, ref, true, key_, dz_);
+    const bool rated = rate(mode, slot, q, v, accel_, qd, vd, ad, theta, ref, adapting, key_, dz_);
     learn_ = nullptr;
     if (!rated) return failed;
     z_out.head(p_) = theta + h_euler * dz_;
@@ -496,7 +506,7 @@ class Law {
       const int code = step(mode, slot, h_fresh, std::min(h_fresh, longest), uq, uv, accel != 2,
                             accel != 2 ? CVecRef(a_meas) : CVecRef(uv), v_prev, q_prev, qd.row(done).transpose(),
                             vd.row(done).transpose(), ad.row(done).transpose(), z, ref, limit, limited,
-                            h_fresh <= gap, tau, z_out);
+                            h_fresh <= gap, true, tau, z_out);
       if (code < 0) return {done, clipped, saturated, skipped, logged, periods, 1, repeated, lates, clipped_all, t_fresh};
       // commit, as RealtimeController does
       if (code & 2) {
@@ -628,6 +638,16 @@ class Law {
   }
 
   // TorqueFilter.pieces: Y_p (p = Y_p θ, momentum) into mom_ and Y_ℓ (ℓ = Y_ℓ θ, τ = ṗ − ℓ) into rest_
+  // the free model (gravity off: D(q) q̇'s regressor) and the buffers of ``pieces``
+  void prepare_pieces() {
+    free_ = model_;
+    free_.gravity.setZero();
+    free_data_ = Data(free_);
+    mom_ = rest_ = RowMat::Zero(n_, p_);
+    reg_ = RowMat::Zero(n_, 10 * nb_);
+    pieces_ready_ = true;
+  }
+
   void pieces(CVecRef q, CVecRef v) {
     constexpr double kDelta = 1e-5;  // torque_filter.DELTA
     const int inertial = 10 * nb_;
@@ -711,7 +731,7 @@ class Law {
   pinocchio::Motion gravity_;
   RowMat block_, tmp_;
   Vec zero_, gradient_, q_, v_, w_a_, va_, vb_, v_r_, a_r_, s_, a_q_, r_, y_, accel_, dz_;
-  bool learning_ = false;
+  bool learning_ = false, pieces_ready_ = false;
   Model free_;
   Data free_data_;
   double bandwidth_ = 0.0, rate_ = 0.0;
@@ -775,6 +795,7 @@ NB_MODULE(_core, m) {
       .def("step", &Law::step)
       .def("set_learning", &Law::set_learning)
       .def("learn_step", &Law::learn_step)
+      .def("momentum_pieces", &Law::momentum_pieces)
       .def("closed_loop", &Law::closed_loop)
       .def("sampled", &Law::sampled)
       .def_prop_ro("n", &Law::n)

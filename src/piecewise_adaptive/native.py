@@ -41,8 +41,8 @@ class LawKernel(Protocol):
     def step(self, mode: int, slot: int, h: float, h_euler: float, q: FloatArray, v: FloatArray, measured: bool,
              a: FloatArray, v_prev: FloatArray, q_prev: FloatArray, q_des: FloatArray, v_des: FloatArray,
              a_des: FloatArray, z: FloatArray,
-             ref: FloatArray, limit: FloatArray, limited: bool, may_adapt: bool, tau: FloatArray, z_out: FloatArray,
-             /) -> int: ...
+             ref: FloatArray, limit: FloatArray, limited: bool, may_adapt: bool, adapting: bool, tau: FloatArray,
+             z_out: FloatArray, /) -> int: ...
 
     def closed_loop(self, mode: int, slot: int, x: FloatArray, q_des: FloatArray, v_des: FloatArray,
                     a_des: FloatArray, plant: PlantKernel, plant_mode: int, noisy: bool, noise: FloatArray,
@@ -51,6 +51,8 @@ class LawKernel(Protocol):
     def post_step(self, z: FloatArray, /) -> bool: ...
 
     def set_learning(self, bandwidth: float, rate: float, order: int, /) -> None: ...
+
+    def momentum_pieces(self, q: FloatArray, v: FloatArray, out: FloatArray, /) -> bool: ...
 
     def learn_step(self, *args: object) -> tuple[int, float, float]:
         """A realtime step with the learner (see native/src/core.cpp, Law::learn_step)."""
@@ -163,19 +165,31 @@ def learning_kernel(law: Any, base: type, singular_ratio: float = 0.0) -> LawKer
     Python runs it. Only ``RealtimeController.step`` uses it (and so the sampled loop, which steps one), on a told
     mode's steps that offer no stack row and reload no stack (those run in Python); the continuous loop runs such a
     law in Python."""
-    learner = law.learner
-    if learner is None:
+    if law.learner is None:
         return None
-    kernel = _build(law, base, singular_ratio)
-    if kernel is not None:
+    return _with_learner(law, _build(law, base, singular_ratio))
+
+
+def detecting_kernel(law: Any, base: type, singular_ratio: float = 0.0) -> LawKernel | None:  # noqa: ANN401
+    """The compiled law for a detecting ``law`` (with its learner where it has one), or None where Python runs it:
+    ``RealtimeController.step`` runs the law's step on it and the detector in Python between the compiled step and its
+    commit, redoing in Python the steps whose decision changes the mode or the trust (``compiled_step``)."""
+    if law.detector is None:
+        return None
+    return _with_learner(law, _build(law, base, singular_ratio, detecting=True))
+
+
+def _with_learner(law: Any, kernel: LawKernel | None) -> LawKernel | None:  # noqa: ANN401
+    learner = law.learner
+    if kernel is not None and learner is not None:
         from piecewise_adaptive.controllers.learning import ORDER  # noqa: PLC0415  (controllers import this module)
 
         kernel.set_learning(learner.settings.bandwidth, learner.settings.rate, ORDER)
     return kernel
 
 
-def _build(law: Any, base: type, singular_ratio: float) -> LawKernel | None:  # noqa: ANN401
-    if not _wanted() or law.detector is not None:
+def _build(law: Any, base: type, singular_ratio: float, detecting: bool = False) -> LawKernel | None:  # noqa: ANN401
+    if not _wanted() or (law.detector is not None) != detecting:
         return None
     if law.bounds.masses.size:  # mass bounds under the log-det metric (kept by scaling the body): Python
         return None
@@ -215,6 +229,14 @@ def kernel_of(law: object) -> LawKernel | None:
 def learning_kernel_of(law: object) -> LawKernel | None:
     """``kernel_of`` for the compiled law with the learner (``learning_kernel``)."""
     kernel: LawKernel | None = getattr(law, "_native_learning", None)
+    if kernel is None or not vars(law).keys().isdisjoint(_LEARNING):
+        return None
+    return kernel
+
+
+def detecting_kernel_of(law: object) -> LawKernel | None:
+    """``kernel_of`` for the compiled law of a detecting law (``detecting_kernel``)."""
+    kernel: LawKernel | None = getattr(law, "_native_detecting", None)
     if kernel is None or not vars(law).keys().isdisjoint(_LEARNING):
         return None
     return kernel

@@ -14,7 +14,7 @@ from helpers import arm_urdf
 
 import piecewise_adaptive as pa
 from piecewise_adaptive.controllers.detection import MAX_NEW, RESOLUTION, Detection, Detector, auto_names
-from piecewise_adaptive.model.parameters import set_model_parameters
+from piecewise_adaptive.controllers.momentum import MomentumRegressor
 
 
 def _rate(plant: pa.Robot, x: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -409,34 +409,39 @@ def test_a_hint_allows_its_modes_and_the_created_slots_taken_up_under_it() -> No
     assert allowed(None) == [0, 1, 2, 3, 4]
 
 
-def test_only_the_estimates_that_changed_are_written_into_the_models(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Writing θ̂ into a model costs a pass over its bodies at every sample: only a mode whose estimate changed is
-    written, and the one written carries the new estimate. A snapshot restored replays the same steps exactly."""
-    written: list[np.ndarray] = []
+def test_every_mode_is_judged_from_one_regressor_evaluation_per_step(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every mode's p and β come from the regressors (Y_p, Y_ℓ) at the step's state, evaluated once per step however
+    many modes there are, and not at all where the caller passes them (the learner's filter has them); an estimate
+    that changed counts at once. A snapshot restored replays the same steps exactly."""
+    calls: list[int] = []
+    original = MomentumRegressor.at
 
-    def counting(model: Any, layout: Any, theta: np.ndarray) -> None:
-        written.append(theta.copy())
-        set_model_parameters(model, layout, theta)
+    def counting(self: MomentumRegressor, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        calls.append(1)
+        return original(self, q, v)
 
-    monkeypatch.setattr("piecewise_adaptive.controllers.detection.set_model_parameters", counting)
+    monkeypatch.setattr(MomentumRegressor, "at", counting)
     detector, estimates = _three_joint_detector()
     q, v = np.array([0.1, -0.6, 0.9]), np.array([0.4, 0.2, -0.3])
     detector.restart(q, v, 0, estimates)
-    assert len(written) == 5 + 5  # zeros when built, then the estimates
-    written.clear()
+    calls.clear()
 
-    def run(theta: np.ndarray, steps: int) -> None:
+    def run(theta: np.ndarray, steps: int, given: bool = False) -> None:
         for step in range(steps):
-            detector.observe(q + 0.001 * step * v, v, 1e-3, np.array([4.0, -18.0, 2.5]), theta, None)
+            at = (q + 0.001 * step * v, v)
+            pieces = original(detector._regressor, *at) if given else None
+            detector.observe(*at, 1e-3, np.array([4.0, -18.0, 2.5]), theta, None, pieces)
 
     run(estimates, 5)
-    assert written == []  # nothing changed
+    assert len(calls) == 5  # five modes, one evaluation per step
+    run(estimates, 5, given=True)
+    assert len(calls) == 5
     changed = estimates.copy()
-    changed[0] *= 1.01  # the mode in use adapted
+    changed[0] *= 1.01  # the mode in use adapted: its p is the new estimate's
     saved = detector.snapshot()
     run(changed, 5)
-    assert len(written) == 1
-    np.testing.assert_array_equal(written[0], changed[0])
+    momentum, _ = original(detector._regressor, q + 0.004 * v, v)
+    np.testing.assert_allclose(detector.p_last[0], momentum @ changed[0], rtol=1e-14, atol=0.0)
     first = detector.snapshot()
     detector.restore(saved)
     run(changed, 5)

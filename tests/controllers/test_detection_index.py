@@ -146,9 +146,10 @@ def test_the_index_is_the_filtered_momentum_balance_of_each_model(arm: pa.Robot)
                               (np.array([det.power]), np.array([power]))):
             scale = max(float(np.max(np.abs(expected))), 1e-300)  # the torque's average is 0 after the first step
             worst = max(worst, float(np.max(np.abs(got - expected))) / scale)
-    # measured: 4e-16 of each array's largest entry (rounding); 1e-12 leaves 2500x for another BLAS's order, and a
-    # wrong term, sign or factor is off by 1e-3 or more
-    assert worst < 1e-12
+    # measured: 4e-12 of each array's largest entry, the regressors' Ḋ q̇ by a central difference (about 1e-11 of
+    # Y_ℓ, momentum.DELTA; 4e-16 with Pinocchio's Coriolis matrix per model); 1e-9 leaves 250x for another BLAS's
+    # order, and a wrong term, sign or factor is off by 1e-3 or more
+    assert worst < 1e-9
 
 
 def test_the_true_models_residual_vanishes_on_a_simulated_arm(arm: pa.Robot) -> None:
@@ -482,4 +483,5 @@ def test_only_the_slots_in_use_or_used_follow_the_motion(arm: pa.Robot) -> None:
         for i, model in enumerate(models):
             at = (q0, v0) if i == 3 else (q, v)
             np.testing.assert_allclose(det.p_last[i], _momentum(model, *at), rtol=1e-12, atol=1e-12)
-            np.testing.assert_allclose(det.beta_last[i], _beta(model, *at), rtol=1e-12, atol=1e-12)
+            # β through the regressors' central difference for Ḋ q̇: about 1e-11 of Y_ℓ (momentum.DELTA)
+            np.testing.assert_allclose(det.beta_last[i], _beta(model, *at), rtol=1e-9, atol=1e-9)

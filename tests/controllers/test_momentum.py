@@ -1,4 +1,4 @@
-"""The momentum balance of a model and the mean sign of a velocity over a step, against direct computations."""
+"""The momentum balance's regressors and the mean sign of a velocity over a step, against direct computations."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import pinocchio as pin
 from helpers import arm_urdf
 
 import piecewise_adaptive as pa
-from piecewise_adaptive.controllers.momentum import balance, mean_sign
+from piecewise_adaptive.controllers.momentum import MomentumRegressor, mean_sign
 
 
 def test_mean_sign_is_the_share_of_the_step_on_each_side_of_the_reversal() -> None:
@@ -24,22 +24,32 @@ def test_mean_sign_is_the_share_of_the_step_on_each_side_of_the_reversal() -> No
     np.testing.assert_allclose(mean_sign(a, b), grid, atol=2e-5)
 
 
-def test_balance_is_the_momentum_and_the_rest_of_the_dynamics() -> None:
-    """p = D(q) q̇ from CRBA and β = g + F_v q̇ − Cᵀq̇ from Pinocchio's own functions, on our own 3-joint arm with
-    friction (its Coulomb term is left to mean_sign)."""
+def test_the_regressors_give_the_momentum_and_the_rest_of_the_dynamics() -> None:
+    """Y_p θ = D(q) q̇ from CRBA, and Y_ℓ θ = Cᵀq̇ − g − F_v q̇ − F_c sign(q̇) from Pinocchio's Coriolis matrix and
+    gravity, on our own 3-joint arm with friction, at random states (some joint at rest in one)."""
     robot = pa.Robot.from_urdf_text(arm_urdf(3), name="own3", friction=True)
     theta = robot.parameters()
-    assert robot.layout.viscous is not None
-    theta[robot.layout.viscous] = [0.4, 0.3, 0.2]
+    lay = robot.layout
+    assert lay.viscous is not None
+    assert lay.coulomb is not None
+    theta[lay.viscous], theta[lay.coulomb] = [0.4, 0.3, 0.2], [1.5, 0.0, 0.7]
     r = robot.with_parameters(theta)
+    regressor = MomentumRegressor(robot)
     rng = np.random.default_rng(4)
-    q, v = rng.uniform(-1.0, 1.0, 3), rng.uniform(-2.0, 2.0, 3)
-    p, beta = balance(r, q, v, np.zeros(3))
-    upper = pin.crba(r.model, r.data, q)
-    d = np.triu(upper) + np.triu(upper, 1).T
-    g = pin.computeGeneralizedGravity(r.model, r.data, q).copy()
-    c = pin.computeCoriolisMatrix(r.model, r.data, q, v).copy()
-    # rounding of the two computations, well below 1e-12 of the largest entry (measured 2e-16)
-    np.testing.assert_allclose(p, d @ v, rtol=0.0, atol=1e-12 * np.max(np.abs(d @ v)))
-    expected = g + np.array([0.4, 0.3, 0.2]) * v - c.T @ v
-    np.testing.assert_allclose(beta, expected, rtol=0.0, atol=1e-12 * np.max(np.abs(expected)))
+    worst = [0.0, 0.0]
+    for k in range(20):
+        q, v = rng.uniform(-2.0, 2.0, 3), rng.uniform(-3.0, 3.0, 3)
+        if k == 3:
+            v[1] = 0.0
+        momentum, rest = regressor.at(q, v)
+        upper = pin.crba(r.model, r.data, q)
+        d = np.triu(upper) + np.triu(upper, 1).T
+        g = pin.computeGeneralizedGravity(r.model, r.data, q).copy()
+        c = pin.computeCoriolisMatrix(r.model, r.data, q, v).copy()
+        expected = c.T @ v - g - theta[lay.viscous] * v - theta[lay.coulomb] * np.sign(v)
+        worst[0] = max(worst[0], float(np.max(np.abs(momentum @ theta - d @ v)) / np.max(np.abs(d @ v))))
+        worst[1] = max(worst[1], float(np.max(np.abs(rest @ theta - expected)) / np.max(np.abs(expected))))
+    # p: rounding (measured 6e-16); ℓ: Ḋ q̇'s central difference, δ² truncation and ε/δ rounding, each about
+    # 1e-11 of the regressor (momentum.DELTA; measured 2e-11 of ℓ's largest entry). A wrong term or sign: 1e-2 or more
+    assert worst[0] < 1e-12
+    assert worst[1] < 1e-9

@@ -4,6 +4,7 @@ rows and reload the stack (those two in Python)."""
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Any
 
@@ -12,6 +13,7 @@ import pytest
 
 import piecewise_adaptive as pa
 from piecewise_adaptive import native
+from piecewise_adaptive.controllers.detection import Detection
 from piecewise_adaptive.loop import compiled_step
 from tests.test_native import assert_close, own
 
@@ -157,16 +159,82 @@ def test_a_reload_stage_is_taken_only_when_the_step_commits(tmp_path: Path) -> N
     t = (k + 1) * 2e-3
     qd, vd, ad = sc.reference.evaluate(t)
     with pytest.raises(TypeError):
-        compiled_step.step(ctrl, Refusing(kernel), True, 0, 0, t, 2e-3, 2e-3, qd + 1e-3, vd, False, vd, qd, vd, ad,
-                           None, np.empty(4))  # type: ignore[arg-type]
+        compiled_step.step(ctrl, compiled_step.Compiled(Refusing(kernel), True, False), 0, 0, t, 2e-3, 2e-3,  # type: ignore[arg-type]
+                           qd + 1e-3, vd, False, vd, qd, vd, ad, None, np.empty(4))
     assert learner.pending is before[0]  # the same objects: nothing taken
     assert learner.a_matrix is before[1]
     assert learner.rho_c == before[2]
-    code, commit = compiled_step.step(ctrl, kernel, True, 0, 0, t, 2e-3, 2e-3, qd + 1e-3, vd, False, vd, qd, vd,
-                                      ad, None, np.empty(4))  # type: ignore[arg-type]
+    code, commit, undo = compiled_step.step(ctrl, compiled_step.Compiled(kernel, True, False), 0, 0, t, 2e-3,  # type: ignore[arg-type]
+                                            2e-3, qd + 1e-3, vd, False, vd, qd, vd, ad, None, np.empty(4))
     assert code >= 0
     assert commit is not None
+    assert undo is None  # (no detector)
     assert learner.pending is before[0]  # computed, not yet taken
     commit()
     assert learner.pending is not None
     assert learner.pending[0] == 2
+
+
+@pytest.mark.parametrize(("kind", "method"), [("mode_bank", "composite"), ("slotine_li_bank", "gradient"),
+                                              ("mode_bank", "concurrent")])
+def test_detecting_steps_agree(tmp_path: Path, kind: str, method: str) -> None:
+    """A detecting loop (our own arm's sampled loop, three modes in 0.37 s visits, learnt after 0.3 s, so that both the
+    index rule and the sequential test decide) runs its law's steps compiled and its detector in Python: the same
+    run as the Python core to rounding, the same modes used, and most steps compiled (the switches are Python's)."""
+    sc = own(tmp_path, kind, "sampled", learning=method, simulation={"duration": 2.5})
+    detection = Detection(enabled=True, learn_time=0.3, settle=0.1)
+    sc = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, detection=detection))
+    calls: list[bool] = []
+    original = compiled_step.step
+
+    def spy(*args: Any, **kwargs: Any) -> Any:
+        out = original(*args, **kwargs)
+        calls.append(out[0] >= 0)
+        return out
+
+    with native.using("python"):
+        python = sc.run()
+    compiled_step.step = spy  # type: ignore[assignment]
+    try:
+        with native.using("native"):
+            compiled = sc.run()
+    finally:
+        compiled_step.step = original  # type: ignore[assignment]
+    share = float(np.mean(calls))
+    assert share > 0.9, f"only {share:.0%} of the detecting steps ran compiled"
+    assert np.array_equal(python.mode_used, compiled.mode_used)
+    assert len(np.unique(python.mode_used)) == 3  # every mode was detected
+    tol = 1e-9 if method == "concurrent" else 1e-12  # a stack reload amplifies rounding (the learner's tests)
+    for what in ("q", "v", "tau", "theta_hat"):
+        assert_close(getattr(python, what), getattr(compiled, what), what, tol)
+
+
+def test_a_refused_detecting_step_leaves_the_detector_as_it_was(tmp_path: Path) -> None:
+    """The detector's step runs between the compiled step and its commit: a step refused after it (a health warning
+    made an error) gives the detector back its state, so that the step taken again sees what the first one saw."""
+    sc = own(tmp_path, "mode_bank", "sampled", learning="concurrent")
+    detection = Detection(enabled=True, learn_time=0.3)
+    with native.using("native"):
+        ctrl = pa.make_controller(dataclasses.replace(sc, controller=dataclasses.replace(sc.controller,
+                                                                                        detection=detection)))
+    detector = ctrl.law.detector  # type: ignore[attr-defined]
+    for k in range(20):
+        qd, vd, _ = sc.reference.evaluate(k * 2e-3)
+        ctrl.step(k * 2e-3, qd + 1e-3, vd, "empty" if k == 0 else None)
+    assert native.detecting_kernel_of(ctrl.law) is not None
+    before = detector.snapshot()
+
+    def refusing(*_: Any, **__: Any) -> None:
+        raise RuntimeError("a warning made an error")
+
+    t = 20 * 2e-3
+    qd, vd, _ = sc.reference.evaluate(t)
+    health = ctrl.health
+    health.step, health.warn = (lambda *_: ("event",)), refusing  # type: ignore[method-assign]
+    with pytest.raises(RuntimeError, match="made an error"):
+        ctrl.step(t, qd + 2e-3, vd)
+    for a, b in zip(detector.snapshot(), before, strict=True):  # type: ignore[arg-type]
+        np.testing.assert_array_equal(a, b)
+    del health.step, health.warn
+    ctrl.step(t, qd + 2e-3, vd)
+    assert detector.age > before[11]  # type: ignore[index]  # the step taken again: the detector moved on

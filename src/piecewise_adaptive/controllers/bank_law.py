@@ -168,7 +168,8 @@ class BankLaw(Controller):
         detector = self.detector
         if detector is None or torque is None:
             return changed
-        mode = detector.observe(q, v, h, torque, self._mode_estimates(z), hint)
+        pieces = self.learner.filter.last if self.learner is not None and h > 0.0 else None  # (Y_p, Y_ℓ) at (q, q̇)
+        mode = detector.observe(q, v, h, torque, self._mode_estimates(z), hint, pieces)
         if mode != self.mode:  # detected: the slot in use changes, z with it; the old slot gets back the estimate
             self.end_segment(self.mode, self._trusted)  # it had before its prediction went bad (rolled back)
             created = detector.new_payload and bool(detector.auto[mode])  # a slot created: no declared payload

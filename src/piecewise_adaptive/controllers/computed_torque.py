@@ -157,6 +157,7 @@ class AdaptiveComputedTorque(BankLaw):
         # the compiled law (None: this Python code runs)
         self._native = native.law_kernel(self, AdaptiveComputedTorque, SINGULAR_PIVOT_RATIO)
         self._native_learning = native.learning_kernel(self, AdaptiveComputedTorque, SINGULAR_PIVOT_RATIO)
+        self._native_detecting = native.detecting_kernel(self, AdaptiveComputedTorque, SINGULAR_PIVOT_RATIO)
 
     def fastest_rate(self, mode: int, inertia: FloatArray) -> tuple[float, str]:
         return self.gains[mode].fastest_rate()

@@ -21,9 +21,8 @@ import numpy as np
 from piecewise_adaptive import _checks
 from piecewise_adaptive._typing import NEW_MODE_STARTS, FloatArray, IntArray, NewModeStart
 from piecewise_adaptive.controllers.change_test import ChangeTest
-from piecewise_adaptive.controllers.momentum import balance, mean_sign
+from piecewise_adaptive.controllers.momentum import MomentumRegressor, mean_sign
 from piecewise_adaptive.errors import ConfigError, UnknownNameError
-from piecewise_adaptive.model.parameters import set_model_parameters
 from piecewise_adaptive.model.robot import Robot
 
 #: the lowest floor [-]: no model is trusted to predict the torque better than 0.1 % of its RMS (an index of 1e-6),
@@ -136,20 +135,17 @@ class Detector:
         #: the slots detection may create: the last ``new_slots`` modes
         self.auto = np.arange(k) >= k - settings.new_slots
         self.allowed = settings.candidates(self.mode_names)
-        self._models = [robot.copy() for _ in self.mode_names]  # mode i's model carries θ̂_i
-        self._loaded = np.full((len(self.mode_names), robot.n_parameters), np.nan)
-        self._coulomb = np.zeros((len(self.mode_names), robot.nv))  # each model's F_c [N·m] (0 without friction)
-        self._zero = np.zeros(robot.nv)
+        self._regressor = MomentumRegressor(robot)  # every mode's p and β: Y_p θ̂_i, −Y_ℓ θ̂_i (no model per mode)
+        coulomb = robot.layout.coulomb
+        self._smooth = robot.n_parameters if coulomb is None else coulomb.start  # the columns before F_c (the last)
+        self._coulomb_of = coulomb  # F_c's columns (None: no friction), averaged over each step apart (mean_sign)
         self.started = False
         self.mode = 0
         self._reset(np.zeros(robot.nv), np.zeros(robot.nv), np.zeros((len(self.mode_names), robot.n_parameters)))
 
     def _reset(self, q: FloatArray, v: FloatArray, estimates: FloatArray) -> None:
         k, n = len(self.mode_names), self.robot.nv
-        self._load(estimates)
-        balances = [self._balance(i, q, v) for i in range(k)]
-        self.p_last = np.array([p for p, _ in balances])
-        self.beta_last = np.array([beta for _, beta in balances])
+        self.p_last, self.beta_last = self._balances(estimates, *self._regressor.at(q, v))
         self.v_last = v.copy()
         self.w_p = np.zeros((k, n))
         self.w_beta = np.zeros((k, n))
@@ -168,18 +164,13 @@ class Detector:
         self.new_payload = False  # whether the last observe took up a new payload (a mode never used)
         self.test = ChangeTest(k, 2, n)  # the switch between learnt modes: the raw and the filtered residual
 
-    def _load(self, estimates: FloatArray) -> None:
-        """Write each mode's θ̂ into its model where it changed (the inactive slots never do)."""
-        for i in range(len(self.mode_names)):
-            if not np.array_equal(self._loaded[i], estimates[i]):
-                set_model_parameters(self._models[i].model, self._models[i].layout, estimates[i])
-                self._loaded[i] = estimates[i]
-                if self.robot.friction:
-                    self._coulomb[i] = self._models[i].model.friction
-
-    def _balance(self, i: int, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Mode i's momentum p and β [N·m] (``momentum.balance``)."""
-        return balance(self._models[i], q, v, self._zero)
+    def _balances(self, estimates: FloatArray, momentum: FloatArray, rest: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Every mode's p = D_i(q) q̇ [N·m·s] and β = g_i(q) + F_v,i q̇ − C_i(q, q̇)ᵀq̇ [N·m] [modes × joints] from the
+        ``estimates`` [modes × parameters] and the regressors (Y_p, Y_ℓ) at (q, q̇) (the Coulomb term apart)."""
+        smooth = self._smooth
+        p: FloatArray = estimates @ momentum.T
+        beta: FloatArray = -(estimates[:, :smooth] @ rest[:, :smooth].T)
+        return p, beta
 
     def restart(
         self, q: FloatArray, v: FloatArray, mode: int, estimates: FloatArray, learnt: Sequence[bool] | None = None,
@@ -193,17 +184,20 @@ class Detector:
 
     def observe(
         self, q: FloatArray, v: FloatArray, h: float, torque: FloatArray, estimates: FloatArray,
-        hint: str | None = None,
+        hint: str | None = None, pieces: tuple[FloatArray, FloatArray] | None = None,
     ) -> int:
-        """Absorb a step of h [s] under the held ``torque`` [N·m] that ended at (q, q̇); return the mode to use."""
+        """Absorb a step of h [s] under the held ``torque`` [N·m] that ended at (q, q̇); return the mode to use.
+        ``pieces``: the regressors (Y_p, Y_ℓ) at (q, q̇) where the caller has them (the learner's filter), else
+        computed here."""
         if hint is not None and hint not in self.allowed:
             raise UnknownNameError("detection hint", hint, sorted(self.allowed))
         s = self.settings
         k = len(self.mode_names)
         self.new_payload = False
-        self._load(estimates)
-        p, beta = self._models_at(q, v)
-        beta_step = 0.5 * (beta + self.beta_last) + self._coulomb * mean_sign(self.v_last, v)  # β over the step [N·m]
+        p, beta = self._models_at(q, v, estimates, pieces)
+        beta_step = 0.5 * (beta + self.beta_last)  # β over the step [N·m]
+        if self._coulomb_of is not None:  # F_c times the mean sign of a q̇ linear over the step
+            beta_step += estimates[:, self._coulomb_of] * mean_sign(self.v_last, v)
         raw = (p - self.p_last) / h + beta_step - torque  # each step's own residual [N·m]
         keep = math.exp(-s.bandwidth * h)
         self.w_p = keep * self.w_p + ((1.0 - keep) / h) * (p - self.p_last)
@@ -302,16 +296,15 @@ class Detector:
             self.test.reset()
         return True
 
-    def _models_at(self, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:
+    def _models_at(self, q: FloatArray, v: FloatArray, estimates: FloatArray,
+                   pieces: tuple[FloatArray, FloatArray] | None) -> tuple[FloatArray, FloatArray]:
         """p_i and β_i of every mode's model at (q, q̇); a created slot not taken up yet keeps its (copied) values."""
+        p, beta = self._balances(estimates, *(self._regressor.at(q, v) if pieces is None else pieces))
         if not self.settings.new_slots:
-            balances = [self._balance(i, q, v) for i in range(len(self.mode_names))]
-            return np.array([p for p, _ in balances]), np.array([beta for _, beta in balances])
-        p, beta = self.p_last.copy(), self.beta_last.copy()
-        live = ~self.auto | (self.used_for > 0.0)
-        live[self.mode] = True  # a slot just taken up (in use for no time yet)
-        for i in np.flatnonzero(live).tolist():
-            p[i], beta[i] = self._balance(i, q, v)
+            return p, beta
+        idle = self.auto & (self.used_for == 0.0)
+        idle[self.mode] = False  # a slot just taken up (in use for no time yet)
+        p[idle], beta[idle] = self.p_last[idle], self.beta_last[idle]
         return p, beta
 
     def _allowed(self, hint: str | None, k: int) -> IntArray:
@@ -392,4 +385,3 @@ class Detector:
          self.alone, self.created_under) = values[:18]
         self.test.restore(values[18:])
         self.used_for = self.used_for.copy()  # observe adds to it in place: the snapshot may be restored again
-        self._loaded = np.full_like(self._loaded, np.nan)  # reloaded on the next step

@@ -1,5 +1,6 @@
-"""A model's momentum balance ṗ = u − β(q, q̇) over a step of a digital loop, the residual detection judges each
-mode's model by (docs/site/explanation/detection.md, "The residual")."""
+"""A robot's momentum balance τ = ṗ − ℓ(q, q̇), linear in θ and free of q̈: its regressors (Y_p, Y_ℓ), which the
+learner's torque filter and the detector's residual share (docs/site/explanation/learning.md, "The torque equation
+without q̈"; detection.md, "The residual")."""
 
 from __future__ import annotations
 
@@ -9,19 +10,49 @@ import pinocchio as pin
 from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.model.robot import Robot
 
+#: the central difference's half step [rad or m] along q̇/‖q̇‖ for Ḋ q̇: its truncation (δ²) and rounding (ε/δ)
+#: errors are both about 1e-11 of the regressor
+DELTA = 1e-5
 
-def balance(r: Robot, q: FloatArray, v: FloatArray, zero: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """The momentum p = D(q) q̇ (armature included) and β = g(q) + F_v q̇ − C(q, q̇)ᵀq̇ [N·m] of ``r``'s model (the
-    Coulomb term is averaged over each step apart, ``mean_sign``), g(q) computed once for both; ``zero``: nv zeros.
-    p is RNEA's τ(q, 0, q̇) − g(q): no D(q) (CRBA's upper triangle mirrored took 24 µs on the UR5 where RNEA takes
-    2)."""
-    g = np.array(pin.computeGeneralizedGravity(r.model, r.data, q))  # copied: the next call reuses data
-    p: FloatArray = np.array(pin.rnea(r.model, r.data, q, zero, v))
-    p -= g
-    beta: FloatArray = g - pin.computeCoriolisMatrix(r.model, r.data, q, v).T @ v
-    if r.friction:
-        beta += r.model.damping * v
-    return p, beta
+
+class MomentumRegressor:
+    """(Y_p, Y_ℓ) of ``robot`` at (q, q̇) [n × p each, in its parameter layout]: p = D(q) q̇ = Y_p θ [N·m·s] (armature
+    included) and ℓ = Ḋ q̇ − C(q, q̇) q̇ − g(q) − F_v q̇ − F_c sign(q̇) = C(q, q̇)ᵀ q̇ − g(q) − friction = Y_ℓ θ [N·m]."""
+
+    def __init__(self, robot: Robot) -> None:
+        self.robot = robot
+        n, p = robot.nv, robot.n_parameters
+        self._n, self._p = n, p
+        lay = robot.layout
+        self._inertial, self._diag = lay.inertial, np.arange(n)
+        self._armature = lay.armature.start + self._diag
+        friction = lay.viscous is not None and lay.coulomb is not None
+        self._viscous = lay.viscous.start + self._diag if friction else None  # type: ignore[union-attr]
+        self._coulomb = lay.coulomb.start + self._diag if friction else None  # type: ignore[union-attr]
+        self._free = robot.model.copy()  # gravity off: its regressor at (q, 0, q̇) is D(q) q̇'s
+        self._free.gravity.linear = np.zeros(3)
+        self._free_data = self._free.createData()
+        self._zero = np.zeros(n)
+
+    def at(self, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """(Y_p, Y_ℓ) at (q [rad], q̇ [rad/s]): four joint-torque regressor calls, Ḋ q̇ by a central difference."""
+        n, p, inertial = self._n, self._p, self._inertial
+        free, data, zero = self._free, self._free_data, self._zero
+        momentum = np.zeros((n, p))
+        momentum[:, inertial] = pin.computeJointTorqueRegressor(free, data, q, zero, v)
+        momentum[self._diag, self._armature] = v
+        rest = np.zeros((n, p))
+        speed = float(np.sqrt(v @ v))
+        if speed > 0.0:  # Ḋ q̇ = ∂(D q̇)/∂q · q̇, a central difference along q̇
+            step = (DELTA / speed) * v
+            np.copyto(rest[:, inertial], pin.computeJointTorqueRegressor(free, data, q + step, zero, v))
+            rest[:, inertial] -= pin.computeJointTorqueRegressor(free, data, q - step, zero, v)
+            rest[:, inertial] *= speed / (2.0 * DELTA)
+        rest[:, inertial] -= pin.computeJointTorqueRegressor(self.robot.model, self.robot.data, q, v, zero)
+        if self._viscous is not None and self._coulomb is not None:
+            rest[self._diag, self._viscous] = -v
+            rest[self._diag, self._coulomb] = -np.sign(v)
+        return momentum, rest
 
 
 def mean_sign(a: FloatArray, b: FloatArray) -> FloatArray:

@@ -156,6 +156,7 @@ class SlotineLi(BankLaw):
         self._analysis = robot.copy()
         self._native = native.law_kernel(self, SlotineLi)  # the compiled law (None: this Python code runs)
         self._native_learning = native.learning_kernel(self, SlotineLi)  # RealtimeController's, with the learner
+        self._native_detecting = native.detecting_kernel(self, SlotineLi)  # a detecting law's
         self._native_state = 0  # id of the LoopState whose version keys the compiled law's Y
 
     def _kernel_key(self, state: LoopState) -> int:

@@ -13,14 +13,10 @@ import math
 from typing import Literal
 
 import numpy as np
-import pinocchio as pin
 
 from piecewise_adaptive._typing import FloatArray
+from piecewise_adaptive.controllers.momentum import MomentumRegressor
 from piecewise_adaptive.model.robot import Robot
-
-#: the central difference's half step [rad or m] along q̇/‖q̇‖ for Ḋ q̇: its truncation (δ²) and rounding (ε/δ)
-#: errors are both about 1e-11 of the regressor
-DELTA = 1e-5
 
 Order = Literal[1, 2]
 
@@ -34,16 +30,7 @@ class TorqueFilter:
         self.order = order
         n, p = robot.nv, robot.n_parameters
         self._n, self._p = n, p
-        lay = robot.layout
-        self._inertial, self._diag = lay.inertial, np.arange(n)
-        self._armature = lay.armature.start + self._diag
-        friction = lay.viscous is not None and lay.coulomb is not None
-        self._viscous = lay.viscous.start + self._diag if friction else None  # type: ignore[union-attr]
-        self._coulomb = lay.coulomb.start + self._diag if friction else None  # type: ignore[union-attr]
-        self._free = robot.model.copy()  # gravity off: its regressor at (q, 0, q̇) is D(q) q̇'s
-        self._free.gravity.linear = np.zeros(3)
-        self._free_data = self._free.createData()
-        self._zero = np.zeros(n)
+        self._regressor = MomentumRegressor(robot)
         zero_np, zero_n = np.zeros((n, p)), np.zeros(n)
         #: the sections' states: H¹, H² of Y_p, Y_ℓ and τ, and the last samples of their inputs
         self.states: tuple[FloatArray, ...] = (zero_np,) * 4 + (zero_n,) * 2
@@ -52,24 +39,8 @@ class TorqueFilter:
         self.y: FloatArray = zero_n
 
     def pieces(self, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """(Y_p, Y_ℓ) at (q, q̇) [n × p each]: p = Y_p θ [N·m·s], ℓ = Y_ℓ θ [N·m], τ = ṗ − ℓ."""
-        n, p, inertial = self._n, self._p, self._inertial
-        free, data, zero = self._free, self._free_data, self._zero
-        momentum = np.zeros((n, p))
-        momentum[:, inertial] = pin.computeJointTorqueRegressor(free, data, q, zero, v)
-        momentum[self._diag, self._armature] = v
-        rest = np.zeros((n, p))
-        speed = float(np.sqrt(v @ v))
-        if speed > 0.0:  # Ḋ q̇ = ∂(D q̇)/∂q · q̇, a central difference along q̇
-            step = (DELTA / speed) * v
-            np.copyto(rest[:, inertial], pin.computeJointTorqueRegressor(free, data, q + step, zero, v))
-            rest[:, inertial] -= pin.computeJointTorqueRegressor(free, data, q - step, zero, v)
-            rest[:, inertial] *= speed / (2.0 * DELTA)
-        rest[:, inertial] -= pin.computeJointTorqueRegressor(self.robot.model, self.robot.data, q, v, zero)
-        if self._viscous is not None and self._coulomb is not None:
-            rest[self._diag, self._viscous] = -v
-            rest[self._diag, self._coulomb] = -np.sign(v)
-        return momentum, rest
+        """(Y_p, Y_ℓ) at (q, q̇) [n × p each]: p = Y_p θ [N·m·s], ℓ = Y_ℓ θ [N·m], τ = ṗ − ℓ (``MomentumRegressor``)."""
+        return self._regressor.at(q, v)
 
     def restart(self, q: FloatArray, v: FloatArray) -> None:
         """Start at rest at (q [rad], q̇ [rad/s]): Φ = 0, y = 0."""

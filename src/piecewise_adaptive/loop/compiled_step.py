@@ -3,38 +3,71 @@
 ``RealtimeController.step`` runs a told mode's step here when its law has a compiled kernel (``native.law_kernel``),
 or one with the learner (``native.learning_kernel``: filter, composite gain, torque and update, composite or
 concurrent learning, in one call); a stack row is offered after it and a reload started, as Learner.observe does
-(every 1/a and 5/a seconds), and a reload's stages run before it. A step the kernel refuses is redone in Python.
+(every 1/a and 5/a seconds), and a reload's stages run before it. A detecting law's step (``native.detecting_kernel``)
+runs the same way, then its detector in Python on the regressors the step computed: a decision that keeps the mode in
+use and the trust lets the compiled step stand, one that changes either (a switch, a novelty, settle's end) is undone
+and the step redone in Python. A step the kernel refuses is redone in Python.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
+from piecewise_adaptive import native
 from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.controllers.learning import RELOAD
 
 if TYPE_CHECKING:
-    from piecewise_adaptive import native
     from piecewise_adaptive.controllers.learning import Learner
 
 
+class Compiled(NamedTuple):
+    """The compiled law a realtime step may use now: its kernel, whether it carries the learner, whether it detects."""
+
+    kernel: native.LawKernel
+    learns: bool
+    detects: bool
+
+
+def compiled_for(law: object) -> Compiled | None:
+    """The kernel ``RealtimeController.step`` runs ``law``'s step on (None: Python's): the plain law, the one with the
+    learner, or a detecting law's (``native``'s ``*_kernel_of``: none once one of its methods is replaced)."""
+    kernel = native.kernel_of(law)
+    if kernel is not None:
+        return Compiled(kernel, False, False)
+    kernel = native.learning_kernel_of(law)
+    if kernel is not None:
+        return Compiled(kernel, True, False)
+    kernel = native.detecting_kernel_of(law)
+    if kernel is not None:
+        return Compiled(kernel, getattr(law, "learner", None) is not None, True)
+    return None
+
+
 def step(
-    ctrl: Any, kernel: native.LawKernel, learns: bool, mode: int, slot: int, t: float, fresh: float,  # noqa: ANN401
+    ctrl: Any, compiled: Compiled, mode: int, slot: int, t: float, fresh: float,  # noqa: ANN401
     h_euler: float, q: FloatArray, v: FloatArray, measured: bool, a: FloatArray, qd: FloatArray, vd: FloatArray,
     ad: FloatArray, tau_meas: FloatArray | None, tau: FloatArray,
-) -> tuple[int, Callable[[], None] | None]:
+) -> tuple[int, Callable[[], None] | None, Callable[[], None] | None]:
     """``ctrl``'s compiled step at t [s], ``fresh`` [s] after the last fresh sample, the update's Euler step
-    ``h_euler`` [s]: (its code, saturated | adapted << 1 | repeated << 2, and the learner's commit to run once the step
-    commits), or (-1, None) where the step is Python's. The torque goes into ``tau`` [N·m], the new state into
-    ``ctrl._z_next``."""
-    if not learns:
-        return kernel.step(mode, slot, fresh, h_euler, q, v, measured, a, ctrl._v_prev, ctrl._q_prev, qd, vd, ad,
-                           ctrl._z, ctrl.law._ref, ctrl.limit, ctrl._limited,
-                           fresh <= ctrl._gap, tau, ctrl._z_next), None
-    law = ctrl.law
+    ``h_euler`` [s]: (its code, saturated | adapted << 1 | repeated << 2; the commit to run once the step commits; the
+    undo of the detector's step if the step is refused after all), or (-1, None, None) where the step is Python's.
+    The torque goes into ``tau`` [N·m], the new state into ``ctrl._z_next``."""
+    law, kernel = ctrl.law, compiled.kernel
+    if not compiled.learns:
+        code = kernel.step(mode, slot, fresh, h_euler, q, v, measured, a, ctrl._v_prev, ctrl._q_prev, qd, vd, ad,
+                           ctrl._z, law._ref, ctrl.limit, ctrl._limited, fresh <= ctrl._gap, law._adapting, tau,
+                           ctrl._z_next)
+        if code < 0 or code & 4 or not compiled.detects:
+            return code, None, None
+        pieces = np.empty((2 * ctrl.n, ctrl._p))
+        if not kernel.momentum_pieces(q, v, pieces):
+            return -1, None, None
+        return _detected(ctrl, code, (pieces[: ctrl.n], pieces[ctrl.n :]), q, v, fresh, t, tau_meas, None)
     learner: Learner = law.learner
     bandwidth = learner.settings.bandwidth
     # a reload under way: its next stage first, as Learner.observe does, on the side until the step commits
@@ -49,11 +82,11 @@ def step(
     z_before = ctrl._z  # the estimate a reload starts at (observe's z): intact until the next step writes it
     code, rho, peak = kernel.learn_step(
         mode, slot, fresh, h_euler, q, v, measured, a, ctrl._v_prev, ctrl._q_prev, qd, vd, ad, ctrl._z,
-        law._ref, ctrl.limit, ctrl._limited,
-        fresh <= ctrl._gap, tau0, tau1, p1, p2, l1, l2, t1, t2, mom0, rest0, learner.peak, a_matrix, b_vector, rho_c,
+        law._ref, ctrl.limit, ctrl._limited, fresh <= ctrl._gap, law._adapting,
+        tau0, tau1, p1, p2, l1, l2, t1, t2, mom0, rest0, learner.peak, a_matrix, b_vector, rho_c,
         block, vectors, tau, ctrl._z_next)
     if code < 0 or code & 4:  # failed (Python redoes it whole), or a repeated sample: not observed, the stage waits
-        return code, None
+        return code, None, None
 
     def commit() -> None:  # TorqueFilter.step's and Learner.observe's state, replaced as they replace it
         if staged is not None:
@@ -73,4 +106,44 @@ def step(
             if learner.stale and learner.loaded >= RELOAD / bandwidth:
                 learner.begin_reload(z_before)
 
-    return code, commit
+    if not compiled.detects:
+        return code, commit, None
+    rows = block.reshape(7, n, p)
+    return _detected(ctrl, code, (rows[4], rows[5]), q, v, fresh, t, tau_meas, commit)
+
+
+def _detected(
+    ctrl: Any, code: int, pieces: tuple[FloatArray, FloatArray], q: FloatArray, v: FloatArray,  # noqa: ANN401
+    fresh: float, t: float, tau_meas: FloatArray | None, learnt: Callable[[], None] | None,
+) -> tuple[int, Callable[[], None] | None, Callable[[], None] | None]:
+    """The detector's step after a compiled one (``pieces``: the regressors at the step's state): ``step``'s return,
+    or (-1, None, None) with the detector as it was where its decision changes the mode or the trust."""
+    law = ctrl.law
+    detector, adapting = law.detector, law._adapting
+    tau0, tau1 = ctrl._applied(tau_meas, t)
+    torque = tau0 if tau0 is tau1 else 0.5 * (tau0 + tau1)
+    z_before = ctrl._z
+    saved = detector.snapshot()
+    chosen = detector.observe(q, v, fresh, torque, law._mode_estimates(z_before), None, pieces)
+    if chosen != law.mode or detector.trusts != adapting:  # a switch, or the trust changed: the step is Python's
+        detector.restore(saved)
+        return -1, None, None
+
+    def commit() -> None:  # BankLaw.observe's, after the detector's step
+        if learnt is not None:
+            learnt()
+        if adapting:
+            law._trusted = z_before[: ctrl._p].copy()
+
+    return code, commit, lambda: detector.restore(saved)
+
+
+@contextmanager
+def undone_on_error(undo: Callable[[], None] | None) -> Iterator[None]:
+    """Run ``undo`` (a detector's step) if the block raises, then raise."""
+    try:
+        yield
+    except BaseException:
+        if undo is not None:
+            undo()
+        raise

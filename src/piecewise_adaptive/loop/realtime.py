@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
-from piecewise_adaptive import _checks, native
+from piecewise_adaptive import _checks
 from piecewise_adaptive._typing import MEASURED_TORQUES, FloatArray, MeasuredTorque
 from piecewise_adaptive.controllers.bank_law import BankLaw
 from piecewise_adaptive.controllers.base import Controller, LoopState
@@ -195,11 +195,10 @@ class RealtimeController:
         q_des: ArrayLike | None, v_des: ArrayLike | None, a_des: ArrayLike | None, hint: str | None,
         tau_meas: ArrayLike | None,
     ) -> FloatArray:
-        kernel = native.kernel_of(self.law)  # the compiled law; None without one or once a compiled method is replaced
-        learning = native.learning_kernel_of(self.law) if kernel is None else None  # or the one with the learner
-        kernel = kernel or learning
-        if (kernel is not None and hint is None and self._t is not None and type(mode) is type(self._told)
-                and mode == self._told and type(q) is np.ndarray and type(v) is np.ndarray
+        compiled = compiled_step.compiled_for(self.law)  # None without one or once a compiled method is replaced
+        if (compiled is not None and hint is None and self._t is not None and type(mode) is type(self._told)
+                and mode == self._told and (mode is None or not compiled.detects) and type(q) is np.ndarray
+                and type(v) is np.ndarray
                 and q.dtype == _F64 and v.dtype == _F64
                 and (a_meas is None or (type(a_meas) is np.ndarray and a_meas.shape == (self.n,)
                                         and a_meas.dtype == _F64))
@@ -212,18 +211,18 @@ class RealtimeController:
                     self.bounds.check(q, v)
                 if meas is not None:
                     self.bounds.check_torque(meas)
-            tau = self._step_native(kernel, float(t), q, v, a_meas, q_des, v_des, a_des, meas, learning is not None)
+            tau = self._step_native(compiled, float(t), q, v, a_meas, q_des, v_des, a_des, meas)
             if tau is not None:
                 return tau
         return self._step_python(t, q, v, mode, a_meas, q_des, v_des, a_des, hint, tau_meas)
 
     def _step_native(
-        self, kernel: native.LawKernel, t: float, q: FloatArray, v: FloatArray, a_meas: FloatArray | None,
+        self, compiled: compiled_step.Compiled, t: float, q: FloatArray, v: FloatArray, a_meas: FloatArray | None,
         q_des: ArrayLike | None, v_des: ArrayLike | None, a_des: ArrayLike | None, tau_meas: FloatArray | None,
-        learns: bool = False,
     ) -> FloatArray | None:
-        """A step in the previous step's mode by the compiled law (``learns``: with the learner); None where it fails
-        or is Python's (nothing changed: the Python path then computes it again and raises the error that fits)."""
+        """A step in the previous step's mode by the compiled law (with the learner, or detecting: ``compiled``); None
+        where it fails or is Python's (nothing changed: the Python path then computes it again and raises the error
+        that fits)."""
         if q_des is None and v_des is None and a_des is None and self.reference is not None:
             qd, vd, ad = self.reference.evaluate(t)
         elif q_des is not None and v_des is not None and a_des is not None:
@@ -241,8 +240,8 @@ class RealtimeController:
         a = v if a_meas is None else a_meas
         longest = self._longest
         try:
-            code, learnt = compiled_step.step(self, kernel, learns, mode, slot, t, fresh, min(fresh, longest), q, v,
-                                              measured, a, qd, vd, ad, tau_meas, tau)
+            code, learnt, undo = compiled_step.step(self, compiled, mode, slot, t, fresh, min(fresh, longest), q, v,
+                                                    measured, a, qd, vd, ad, tau_meas, tau)
         except TypeError:  # an array the binding cannot take as it is (a planner's q_des as a list, say): Python
             return None
         if code < 0:
@@ -252,7 +251,8 @@ class RealtimeController:
         events = self.health.step(t, h, q, qd, saturated, tau, self._z_next if code & 2 else self._z, mode) \
             if fresh <= self._gap else ()
         if events:  # warned before the commit: a warning made an error (-W error) refuses the step whole
-            self.health.warn(events, stacklevel=5)
+            with compiled_step.undone_on_error(undo):  # (and so the detector's step, taken before)
+                self.health.warn(events, stacklevel=5)
         if code & 2:  # adapted: the new estimate is the state, and the bank's slot
             self._z, self._z_next = self._z_next, self._z
             law.bank.estimates[slot] = self._z[: self._p]  # type: ignore[attr-defined]
