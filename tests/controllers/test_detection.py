@@ -299,7 +299,7 @@ def test_one_modes_reference_is_the_arrays_entry(plants: list[pa.Robot]) -> None
                              ([np.nan, 0.5, 2.0], [0.5, 0.5, 2.0]), ([2.0, 0.5, 3.0], [2.0, 0.5, 3.0])]:
         detector.floors = np.array(floors)
         assert [detector._reference_of(m) for m in modes] == expected
-        assert detector._reference(modes).tolist() == expected
+        assert detector._reference(modes, detector.noise).tolist() == expected
 
 
 def test_the_hint_a_simulated_gripper_gives_is_the_first_that_allows_the_mode() -> None:

@@ -36,6 +36,14 @@ MAX_NEW = 16
 AUTO_PREFIX = "auto-"
 
 
+def _union(k: int, a: IntArray, b: IntArray | int) -> IntArray:
+    """The sorted union of two sets of mode indices in 0..k (``np.union1d`` without its sort)."""
+    mask = np.zeros(k, dtype=bool)
+    mask[a] = True
+    mask[b] = True
+    return np.flatnonzero(mask)
+
+
 def auto_names(count: int) -> list[str]:
     """The names of ``count`` created slots."""
     return [f"{AUTO_PREFIX}{i + 1}" for i in range(count)]
@@ -135,6 +143,7 @@ class Detector:
         #: the slots detection may create: the last ``new_slots`` modes
         self.auto = np.arange(k) >= k - settings.new_slots
         self.allowed = settings.candidates(self.mode_names)
+        self._all = np.arange(k)  # the modes no hint limits
         self._regressor = MomentumRegressor(robot)  # every mode's p and β: Y_p θ̂_i, −Y_ℓ θ̂_i (no model per mode)
         coulomb = robot.layout.coulomb
         self._smooth = robot.n_parameters if coulomb is None else coulomb.start  # the columns before F_c (the last)
@@ -198,9 +207,10 @@ class Detector:
         beta_step = 0.5 * (beta + self.beta_last)  # β over the step [N·m]
         if self._coulomb_of is not None:  # F_c times the mean sign of a q̇ linear over the step
             beta_step += estimates[:, self._coulomb_of] * mean_sign(self.v_last, v)
-        raw = (p - self.p_last) / h + beta_step - torque  # each step's own residual [N·m]
+        dp = p - self.p_last
+        raw = dp / h + beta_step - torque  # each step's own residual [N·m]
         keep = math.exp(-s.bandwidth * h)
-        self.w_p = keep * self.w_p + ((1.0 - keep) / h) * (p - self.p_last)
+        self.w_p = keep * self.w_p + ((1.0 - keep) / h) * dp
         self.w_beta = keep * self.w_beta + (1.0 - keep) * beta_step
         self.w_u = keep * self.w_u + (1.0 - keep) * torque
         self.p_last, self.beta_last, self.v_last = p, beta, v.copy()
@@ -218,7 +228,8 @@ class Detector:
         allowed = self._allowed(hint, k)
         self.alone = allowed.size == 1  # the hint leaves no other mode: nothing to distrust the one in use for
         learnt = allowed[self.used_for[allowed] >= s.learn_time]
-        if not np.any(allowed == self.mode):  # the hint rules the mode in use out: the best mode it allows, now
+        if hint is not None and not np.any(allowed == self.mode):  # the hint rules the mode in use out: the best
+            # mode it allows, now
             untaken = self.auto[allowed] & (self.used_for[allowed] == 0.0)  # their indices are copies: not models yet
             pool = learnt if learnt.size else allowed[~untaken]
             if pool.size:
@@ -234,14 +245,14 @@ class Detector:
             return self.mode  # (a hint that allows no slot any more: the mode in use is kept)
         if self.age < 1.0 / s.bandwidth + 1.0 / s.forgetting:  # the filters are still filling
             return self.mode
-        candidates = np.union1d(learnt, [self.mode])
+        candidates = _union(k, learnt, self.mode)
         current = float(self.index[self.mode])
         if self.used_for[self.mode] >= s.learn_time:  # its floor, from learnt models only (not one being learnt)
             own = float(self.floors[self.mode])
             if math.isnan(own) or current <= s.novelty * own:
                 self._set_floor(self.mode, current if math.isnan(own) else slow * own + (1.0 - slow) * current)
         floor = self.noise
-        explained = bool(np.any(self.index[candidates] <= s.novelty * self._reference(candidates)))
+        explained = bool(np.any(self.index[candidates] <= s.novelty * self._reference(candidates, floor)))
         learning = self.used_for[self.mode] < s.learn_time  # a mode being learnt is expected to predict badly
         # an index still falling at half the forgetting rate or faster is the filters forgetting the last switch:
         # the better the model, the lower its floor and the longer that takes (about 0.1 s for 1e5 floors)
@@ -265,7 +276,7 @@ class Detector:
         if self.used_for[self.mode] >= s.learn_time:
             tested = learnt  # and a declared mode never used, by the model its prior gives (new_from "prior")
             if s.new_from == "prior":
-                tested = np.union1d(learnt, fresh[~self.auto[fresh]])
+                tested = _union(k, learnt, fresh[~self.auto[fresh]])
             if self._tested(np.stack([raw, residual], axis=1), keep, h, tested, current):
                 return self.mode
         best = int(candidates[np.argmin(self.index[candidates])])  # (the mode in use itself: never better, below)
@@ -311,7 +322,7 @@ class Detector:
         """The modes a hint allows: its declared ones, the created slots taken up under it or under no known hint,
         the slots not taken up."""
         if hint is None:
-            return np.arange(k)
+            return self._all
         if not self.settings.new_slots:
             return self.allowed[hint]
         # (a slot of unknown hint, created without one or loaded from a bank file, which keeps no hints: under any)
@@ -357,13 +368,14 @@ class Detector:
         floors[mode] = max(value, RESOLUTION)
         self.floors = floors
 
-    def _reference(self, modes: IntArray) -> FloatArray:
+    def _reference(self, modes: IntArray, noise: float) -> FloatArray:
         """What each mode's index is judged against: its own floor (a model is as good as it has been), the noise
-        floor for a mode with none yet, and +inf while no mode has one (everything explains the motion then)."""
+        floor ``noise`` (``self.noise``) for a mode with none yet, and +inf while no mode has one (everything explains
+        the motion then)."""
         if np.all(np.isnan(self.floors)):
             return np.full(modes.shape, np.inf)
         own = self.floors[modes]
-        out: FloatArray = np.where(np.isnan(own), self.noise, own)
+        out: FloatArray = np.where(np.isnan(own), noise, own)
         return out
 
     def _reference_of(self, mode: int) -> float:
