@@ -450,6 +450,26 @@ def test_every_mode_is_judged_from_one_regressor_evaluation_per_step(monkeypatch
         np.testing.assert_array_equal(a, b)
 
 
+@pytest.mark.parametrize(("joints", "modes"), [(3, 5), (4, 3), (5, 5)])
+def test_two_modes_with_the_same_model_get_the_same_bits(joints: int, modes: int) -> None:
+    """A declared twin (the first mode's payload again, as the last mode) gets the same p, β and index to the last bit
+    as the mode it copies, so that a tie between them goes to the first in mode order whatever the BLAS kernel (a BLAS
+    product rounded the first and last rows apart at 4 and 5 joints with 3 or 5 modes under Haswell's kernel)."""
+    arm = pa.Robot.from_urdf_text(arm_urdf(joints), name=f"own{joints}")
+    estimates = np.array([arm.with_payload(0.3 * i, [0.0, 0.0, 0.05]).parameters() for i in range(modes)])
+    estimates[-1] = estimates[0]
+    detector = Detector(arm, Detection(enabled=True), [f"m{i}" for i in range(modes)])
+    rng = np.random.default_rng(8)
+    q, v = rng.uniform(-1.0, 1.0, joints), rng.uniform(-1.0, 1.0, joints)
+    detector.restart(q, v, 0, estimates, learnt=[True] * modes)
+    for _ in range(20):
+        q, v = q + 1e-3 * v, rng.uniform(-2.0, 2.0, joints)
+        detector.observe(q, v, 1e-3, rng.uniform(-20.0, 20.0, joints), estimates)
+        for name in ("p_last", "beta_last", "index"):
+            values = getattr(detector, name)
+            np.testing.assert_array_equal(values[-1], values[0])
+
+
 def test_a_hint_takes_created_slots_only_as_new_payloads() -> None:
     """When a hint rules out the mode in use, a created slot not taken up is no candidate (its index is a copy, not a
     model): a declared mode the hint allows is taken. A hint that allows only such slots takes one up as a new

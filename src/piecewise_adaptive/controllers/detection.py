@@ -176,9 +176,10 @@ class Detector:
     def _balances(self, estimates: FloatArray, momentum: FloatArray, rest: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Every mode's p = D_i(q) q̇ [N·m·s] and β = g_i(q) + F_v,i q̇ − C_i(q, q̇)ᵀq̇ [N·m] [modes × joints] from the
         ``estimates`` [modes × parameters] and the regressors (Y_p, Y_ℓ) at (q, q̇) (the Coulomb term apart)."""
-        smooth = self._smooth
-        p: FloatArray = estimates @ momentum.T
-        beta: FloatArray = -(estimates[:, :smooth] @ rest[:, :smooth].T)
+        smooth = self._smooth  # (einsum, not a BLAS product: two modes with the same model get the same bits, so
+        # that ties between them go to the first in mode order, as with one model evaluation per mode)
+        p: FloatArray = np.einsum("ip,jp->ij", estimates, momentum)
+        beta: FloatArray = -np.einsum("ip,jp->ij", estimates[:, :smooth], rest[:, :smooth])
         return p, beta
 
     def restart(
