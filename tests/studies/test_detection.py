@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import piecewise_adaptive as pa
 from piecewise_adaptive.studies import detection
 
 
@@ -75,3 +76,20 @@ def test_the_unseen_payload_case_and_its_validation_line() -> None:
     text = detection.render([run], 1.0, Path("figures"))
     assert "Validation error [%] of the visited slot at the end of each visit (empty → unseen):" in text
     assert "- mode_bank, detected: 0.23 → 0.79" in text
+
+
+def test_a_first_visit_is_found_by_the_first_prior_that_wins_on_our_light_wrist_arm() -> None:
+    """Our own 4-joint light-wrist arm, priors at 0.8 of the truth, clean: the part's first visit is found within 20
+    control periods (measured 2) and no wrong mode is used. A 2 kg box's prior fitted the 1 kg part's first two steps
+    better than the part's own, so ranking tied priors by those steps took the box, taught its slot the part and the
+    run failed (the part never found, 1.2 rad in the box's visit); of priors that win at once the first declared is
+    taken."""
+    toml = Path(__file__).parents[2] / "benchmarks" / "detection_own_arm" / "arm4_light_wrist.toml"
+    sc = detection.detecting(pa.load_scenario(toml), "detected").replace(duration=6.5)
+    result = sc.run()
+    visits = result.visits()
+    assert [v.mode for v in visits] == ["empty", "part", "tool"]
+    assert visits[1].detection_delay <= 0.02
+    assert visits[1].wrong_time <= 0.02
+    changes = result.mode_used[np.flatnonzero(np.diff(result.mode_used)) + 1]
+    assert set(changes.tolist()) <= {1, 2}  # the part, then the tool: the box (3) never taken

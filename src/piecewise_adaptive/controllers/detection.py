@@ -176,8 +176,7 @@ class Detector:
     def _balances(self, estimates: FloatArray, momentum: FloatArray, rest: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Every mode's p = D_i(q) q̇ [N·m·s] and β = g_i(q) + F_v,i q̇ − C_i(q, q̇)ᵀq̇ [N·m] [modes × joints] from the
         ``estimates`` [modes × parameters] and the regressors (Y_p, Y_ℓ) at (q, q̇) (the Coulomb term apart)."""
-        smooth = self._smooth  # (einsum, not a BLAS product: two modes with the same model get the same bits, so
-        # that ties between them go to the first in mode order, as with one model evaluation per mode)
+        smooth = self._smooth  # (einsum, not BLAS: two modes of one model get the same bits, a tie the first mode)
         p: FloatArray = np.einsum("ip,jp->ij", estimates, momentum)
         beta: FloatArray = -np.einsum("ip,jp->ij", estimates[:, :smooth], rest[:, :smooth])
         return p, beta
@@ -301,7 +300,8 @@ class Detector:
         scales = np.array([1.0, (1.0 - keep) / (1.0 + keep)])  # a filtered sample holds (1 − e)/(1 + e) of one
         winners = self.test.update(self.mode, residuals, scales, candidates, s.threshold)
         if winners.size and self.since >= s.dwell:
-            winner = self.test.strongest(winners)
+            learnt = winners[self.used_for[winners] >= s.learn_time]  # most evidence; of priors, the first declared
+            winner = self.test.strongest(learnt) if learnt.size else int(winners[0])
             self.new_payload = bool(self.used_for[winner] == 0.0)  # a declared mode's first use: its own prior
             self.closest = self.mode if self.new_payload else self.closest
             self.mode, self.since, self.unexplained = winner, 0.0, 0.0
