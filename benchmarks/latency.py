@@ -1,6 +1,6 @@
 """The worst step, not the median: ``RealtimeController.step`` timed alone in a closed loop at 1 kHz.
 
-    OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/latency.py [--steps 100000] [--arms ur5,panda]
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/latency.py [--steps 100000] [--arms ur5,panda] [--only detecting]
 
 For each arm (the bundled UR5 and Panda, the Panda's fingers locked), each bank law and each learning
 (gradient, composite, concurrent) and detection (``mode_bank`` with concurrent learning, told nothing): a loop on
@@ -125,6 +125,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=100_000, help="closed-loop steps per case (1 kHz)")
     parser.add_argument("--arms", default="ur5,panda", help="comma-separated bundled arms")
+    parser.add_argument("--only", choices=("all", "told", "detecting"), default="all", help="the cases to time")
     args = parser.parse_args()
     print(f"{'arm':6} {'law':16} {'learning':11} {'detect':6} {'gc':6} {'median':>8} {'[W]':>6} {'p99':>8} "
           f"{'p99.9':>8} {'max':>8} {'>1ms':>5}  (µs; W: bare regressor calls)")
@@ -134,6 +135,8 @@ def main() -> None:
         w = bare_regressor_us(robot)
         print(f"{name}: one bare regressor call W = {w:.2f} µs")
         for kind, learning, detect in CASES:
+            if args.only != "all" and detect != (args.only == "detecting"):
+                continue
             for frozen in (False, True):
                 out = run_case(robot, kind, learning, detect, args.steps, frozen)
                 ratio = out.median / w

@@ -264,9 +264,10 @@ def test_the_choice_of_core(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> 
         assert pa.make_controller(own(tmp_path, "mode_bank", "sampled")).law._native is None  # type: ignore[attr-defined]
     assert native.core() == "auto"
     assert pa.make_controller(own(tmp_path, "mode_bank", "sampled")).law._native is not None  # type: ignore[attr-defined]
-    # detection and composite learning run in Python whatever the choice
+    # composite learning has no plain compiled law (its step is the learning kernel's, RealtimeController's only)
     learning = pa.make_controller(own(tmp_path, "mode_bank", "sampled", learning="composite"))
     assert learning.law._native is None  # type: ignore[attr-defined]
+    assert learning.law._native_learning is not None  # type: ignore[attr-defined]
     monkeypatch.setattr(native, "_MODULE", None)
     monkeypatch.setattr(native, "_WHY", "piecewise_adaptive_core is not installed; pip install ./native")
     with pytest.raises(ConfigError, match=r"pip install \./native"):

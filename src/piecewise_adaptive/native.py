@@ -8,8 +8,9 @@ The choice is made when a law or a loop is built: ``set_core("python")``, ``set_
 ``set_core("auto")`` (the default: native where it is installed and supports the law), or the environment
 variable ``PIECEWISE_ADAPTIVE_CORE`` with the same values. The native core covers the gradient laws
 (``computed_torque``, ``mode_bank``, ``slotine_li``, ``slotine_li_bank``, with any consistency, σ, dead
-zone and bounds), and in ``RealtimeController.step`` also with composite or concurrent learning; the continuous and
-sampled loops with learning, and mode detection, run in Python.
+zone and bounds), and in ``RealtimeController.step`` (so the sampled loop too) also with composite or concurrent
+learning and with mode detection (the law's step compiled, the detector in Python between it and its commit); the
+continuous loop with learning or detection runs in Python.
 """
 
 from __future__ import annotations

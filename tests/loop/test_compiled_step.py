@@ -238,3 +238,20 @@ def test_a_refused_detecting_step_leaves_the_detector_as_it_was(tmp_path: Path) 
     del health.step, health.warn
     ctrl.step(t, qd + 2e-3, vd)
     assert detector.age > before[11]  # type: ignore[index]  # the step taken again: the detector moved on
+
+
+@pytest.mark.parametrize("learning", ["gradient", "concurrent"])
+def test_a_detecting_law_has_only_the_realtime_kernel(tmp_path: Path, learning: str) -> None:
+    """A detecting law's compiled law is RealtimeController's alone: neither the plain kernel (which the continuous and
+    sampled loops run whole segments on, without a detector) nor the told learner's, and none on the Python core."""
+    sc = own(tmp_path, "slotine_li_bank", "sampled", learning=learning)
+    sc = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, detection=Detection(enabled=True)))
+    with native.using("native"):
+        law = pa.make_controller(sc).law
+    assert native.kernel_of(law) is None
+    assert native.learning_kernel_of(law) is None
+    found = compiled_step.compiled_for(law)
+    assert found is not None
+    assert (found.learns, found.detects) == (learning != "gradient", True)
+    with native.using("python"):
+        assert compiled_step.compiled_for(pa.make_controller(sc).law) is None
