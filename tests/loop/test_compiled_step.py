@@ -255,3 +255,50 @@ def test_a_detecting_law_has_only_the_realtime_kernel(tmp_path: Path, learning: 
     assert (found.learns, found.detects) == (learning != "gradient", True)
     with native.using("python"):
         assert compiled_step.compiled_for(pa.make_controller(sc).law) is None
+
+
+def test_a_detecting_controller_told_its_mode_keeps_it(tmp_path: Path) -> None:
+    """A mode given to a detecting controller is taken as told at every step: the detector observes and decides
+    nothing, and the steps are those of the same controller without detection (the independent check's finding: told
+    "box" at every step, it used empty for one step at 0.8 s and its torques drifted 6.7 N·m from the told one's)."""
+    sc = own(tmp_path, "mode_bank", "sampled", learning="concurrent")
+    detecting = dataclasses.replace(sc, controller=dataclasses.replace(
+        sc.controller, detection=Detection(enabled=True, learn_time=0.1)))
+    rng = np.random.default_rng(3)
+    with native.using("python"):
+        told, ctrl = pa.make_controller(sc), pa.make_controller(detecting)
+    worst = 0.0
+    for k in range(600):
+        t = (k + 1) * 2e-3
+        qd, vd, _ = sc.reference.evaluate(t)
+        q, v = qd + rng.normal(0.0, 0.02, 4), vd + rng.normal(0.0, 0.1, 4)
+        mode = ["empty", "part", "tool"][(k // 150) % 3]
+        a, b = told.step(t, q, v, mode), ctrl.step(t, q, v, mode)
+        assert ctrl.mode == told.mode
+        worst = max(worst, float(np.abs(a - b).max()))
+    assert worst == 0.0  # the same computation: the detector's work touches neither the law nor the learner
+    assert ctrl.law.detector.age > 1.0  # type: ignore[attr-defined]  # (it observed)
+
+
+def test_a_time_from_a_numpy_array_keeps_the_step_compiled(tmp_path: Path) -> None:
+    """t as np.float64 (``ts[k]`` of a log or a clock array) runs the compiled step, as a float does."""
+    sc = own(tmp_path, "mode_bank", "sampled", learning="concurrent")
+    with native.using("native"):
+        ctrl = pa.make_controller(sc)
+    calls: list[int] = []
+    original = compiled_step.step
+
+    def spy(*args: Any, **kwargs: Any) -> Any:
+        out = original(*args, **kwargs)
+        calls.append(out[0])
+        return out
+
+    compiled_step.step = spy  # type: ignore[assignment]
+    try:
+        for t in np.arange(1, 21) * 2e-3:
+            qd, vd, _ = sc.reference.evaluate(float(t))
+            ctrl.step(t, qd + 1e-3, vd, "empty")
+    finally:
+        compiled_step.step = original  # type: ignore[assignment]
+    assert len(calls) == 19  # every step after the first
+    assert min(calls) >= 0

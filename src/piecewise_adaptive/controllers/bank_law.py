@@ -162,14 +162,14 @@ class BankLaw(Controller):
 
     def observe(
         self, q: FloatArray, v: FloatArray, z: FloatArray, h: float, applied: Applied | None = None,
-        torque: FloatArray | None = None, hint: str | None = None,
+        torque: FloatArray | None = None, hint: str | None = None, told: bool = False,
     ) -> bool:
         changed = self._learn(q, v, z, h, applied)
         detector = self.detector
         if detector is None or torque is None:
             return changed
         pieces = self.learner.filter.last if self.learner is not None and h > 0.0 else None  # (Y_p, Y_ℓ) at (q, q̇)
-        mode = detector.observe(q, v, h, torque, self._mode_estimates(z), hint, pieces)
+        mode = detector.observe(q, v, h, torque, self._mode_estimates(z), hint, pieces, told)
         if mode != self.mode:  # detected: the slot in use changes, z with it; the old slot gets back the estimate
             self.end_segment(self.mode, self._trusted)  # it had before its prediction went bad (rolled back)
             created = detector.new_payload and bool(detector.auto[mode])  # a slot created: no declared payload
@@ -183,7 +183,7 @@ class BankLaw(Controller):
             if self.learner is not None:
                 self.learner.restart(self._slot, q, v, self.directions, self.metric_roots, z[: self._p])
             changed = True
-        self._adapting = detector.trusts
+        self._adapting = told or detector.trusts  # (a told mode adapts as a told controller's does)
         if self._adapting:
             self._trusted = z[: self._p].copy()
         return changed

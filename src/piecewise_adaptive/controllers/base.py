@@ -100,14 +100,15 @@ class Controller(ABC):
 
     def observe(
         self, q: FloatArray, v: FloatArray, z: FloatArray, h: float, applied: Applied | None = None,
-        torque: FloatArray | None = None, hint: str | None = None,
+        torque: FloatArray | None = None, hint: str | None = None, told: bool = False,
     ) -> bool:
         """A step of h [s] ended at (q [rad], q̇ [rad/s]) with state z, which a detecting law may change (the slot
         in use). ``applied``: the joint torque at the step's start and end [N·m] where the loop knows it (a digital
         loop: held, or measured); None where z carries the filtered torque (a continuous loop). ``torque`` [N·m]:
-        the torque over the step (digital loops; what detection needs); ``hint``: the detection hint. True if ż's
-        law or z changed (learning, detection). Raises UnknownNameError (a detecting law given a hint its ``hints``
-        lack)."""
+        the torque over the step (digital loops; what detection needs); ``hint``: the detection hint; ``told``: the
+        loop was told this step's mode, which a detecting law then keeps (its detector observes, decides nothing).
+        True if ż's law or z changed (learning, detection). Raises UnknownNameError (a detecting law given a hint its
+        ``hints`` lack)."""
         return False
 
     def end_segment(self, mode: int, z: FloatArray) -> None:  # noqa: B027 (optional hook)

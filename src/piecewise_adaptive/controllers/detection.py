@@ -193,11 +193,10 @@ class Detector:
 
     def observe(
         self, q: FloatArray, v: FloatArray, h: float, torque: FloatArray, estimates: FloatArray,
-        hint: str | None = None, pieces: tuple[FloatArray, FloatArray] | None = None,
+        hint: str | None = None, pieces: tuple[FloatArray, FloatArray] | None = None, told: bool = False,
     ) -> int:
-        """Absorb a step of h [s] under the held ``torque`` [N·m] that ended at (q, q̇); return the mode to use.
-        ``pieces``: the regressors (Y_p, Y_ℓ) at (q, q̇) where the caller has them (the learner's filter), else
-        computed here."""
+        """Absorb a step of h [s] under the held ``torque`` [N·m] that ended at (q, q̇); return the mode to use (the
+        one in use if ``told``). ``pieces``: (Y_p, Y_ℓ) at (q, q̇) where the caller has them, else computed here."""
         if hint is not None and hint not in self.allowed:
             raise UnknownNameError("detection hint", hint, sorted(self.allowed))
         s = self.settings
@@ -225,6 +224,8 @@ class Detector:
         self.age += h
         slow = math.exp(-h)
         self.used_for[self.mode] += h
+        if told:  # (filters and clocks only)
+            return self.mode
         allowed = self._allowed(hint, k)
         self.alone = allowed.size == 1  # the hint leaves no other mode: nothing to distrust the one in use for
         learnt = allowed[self.used_for[allowed] >= s.learn_time]
@@ -235,8 +236,7 @@ class Detector:
             if pool.size:
                 self.mode, self.since, self.unexplained = int(pool[np.argmin(self.index[pool])]), 0.0, 0.0
                 self.test.reset()
-                return self.mode
-            if allowed.size:  # only created slots not taken up: a new payload under it, from the closest learnt model
+            elif allowed.size:  # only created slots not taken up: a new payload under it, from the closest learnt one
                 known = np.flatnonzero(self.used_for >= s.learn_time)
                 self.closest = int(known[np.argmin(self.index[known])]) if known.size else self.mode
                 self.mode, self.since, self.unexplained, self.new_payload = int(allowed[0]), 0.0, 0.0, True
@@ -382,9 +382,7 @@ class Detector:
     def _reference_of(self, mode: int) -> float:
         """``_reference`` of one mode, without building arrays (it runs at every control sample)."""
         own = float(self.floors[mode])
-        if not math.isnan(own):
-            return own
-        return math.inf if np.all(np.isnan(self.floors)) else self.noise
+        return own if not math.isnan(own) else math.inf if np.all(np.isnan(self.floors)) else self.noise
 
     def snapshot(self) -> object:
         return (self.v_last, self.p_last, self.beta_last, self.w_p, self.w_beta, self.w_u, self.memory, self.index,

@@ -202,7 +202,7 @@ class RealtimeController:
                 and q.dtype == _F64 and v.dtype == _F64
                 and (a_meas is None or (type(a_meas) is np.ndarray and a_meas.shape == (self.n,)
                                         and a_meas.dtype == _F64))
-                and (type(t) is float or type(t) is int)
+                and type(t) in _TIMES
                 and self._t < t < math.inf and q.shape == v.shape == (self.n,)):
             meas = None if tau_meas is None else self._inputs.vector(tau_meas, TAU_MEAS)  # unread by a compiled law
             if self.bounds is not None:
@@ -341,7 +341,8 @@ class RealtimeController:
                 elif not repeated:  # the torque since the last fresh sample: measured at both ends, or held
                     applied = self._applied(meas, t)
                     torque = applied[0] if applied[0] is applied[1] else 0.5 * (applied[0] + applied[1])
-                    law.observe(q_, v_, z, fresh, applied, torque, hint)
+                    told = {"told": True} if mode is not None and isinstance(law, BankLaw) and law.detector else {}
+                    law.observe(q_, v_, z, fresh, applied, torque, hint, **told)  # a told mode is kept
                     index = law.mode  # the mode a detecting law chose
             tau: FloatArray = law.torque(state, z)
             if not finite(tau):
@@ -388,6 +389,7 @@ class RealtimeController:
 
 
 _F64 = np.dtype(np.float64)  # native byte order
+_TIMES = (float, int, np.float64)  # the types of t the compiled step takes as they are (np.float64: ts[k])
 
 
 def _rate_at(law: Controller, robot: object, mode: int, q: FloatArray) -> tuple[float, str, str]:
