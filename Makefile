@@ -10,7 +10,7 @@ $(STAMP): pyproject.toml native/pyproject.toml native/CMakeLists.txt native/src/
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[dev,docs,mujoco,cluster,native]'
-	# the compiled core, against this venv's pin wheel (about 3 min of C++; README "Performance")
+	# the compiled core, against this venv's pin wheel (about a minute of C++ on 2 cores; README "Performance")
 	$(BIN)/python -m pip install --quiet --no-build-isolation ./native
 	touch $(STAMP)
 
