@@ -175,14 +175,18 @@ def test_a_reload_stage_is_taken_only_when_the_step_commits(tmp_path: Path) -> N
     assert learner.pending[0] == 2
 
 
-@pytest.mark.parametrize(("kind", "method"), [("mode_bank", "composite"), ("slotine_li_bank", "gradient"),
-                                              ("mode_bank", "concurrent")])
-def test_detecting_steps_agree(tmp_path: Path, kind: str, method: str) -> None:
+@pytest.mark.parametrize(("kind", "method", "hinted"), [("mode_bank", "composite", False),
+                                                        ("slotine_li_bank", "gradient", False),
+                                                        ("mode_bank", "concurrent", False),
+                                                        ("slotine_li_bank", "concurrent", True)])
+def test_detecting_steps_agree(tmp_path: Path, kind: str, method: str, hinted: bool) -> None:
     """A detecting loop (our own arm's sampled loop, three modes in 0.37 s visits, learnt after 0.3 s, so that both the
-    index rule and the sequential test decide) runs its law's steps compiled and its detector in Python: the same
-    run as the Python core to rounding, the same modes used, and most steps compiled (the switches are Python's)."""
+    index rule and the sequential test decide; ``hinted``: given the gripper's hint at every sample) runs its law's
+    steps compiled and its detector in Python: the same run as the Python core to rounding, the same modes used, and
+    most steps compiled (the switches are Python's)."""
     sc = own(tmp_path, kind, "sampled", learning=method, simulation={"duration": 2.5})
-    detection = Detection(enabled=True, learn_time=0.3, settle=0.1)
+    hints = {"open": ["empty"], "closed": ["part", "tool"]} if hinted else {}
+    detection = Detection(enabled=True, learn_time=0.3, settle=0.1, hints=hints, give_hint=hinted)
     sc = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, detection=detection))
     calls: list[bool] = []
     original = compiled_step.step
@@ -302,3 +306,35 @@ def test_a_time_from_a_numpy_array_keeps_the_step_compiled(tmp_path: Path) -> No
         compiled_step.step = original  # type: ignore[assignment]
     assert len(calls) == 19  # every step after the first
     assert min(calls) >= 0
+
+
+def test_hinted_detecting_steps_agree_with_repeated_samples_and_a_wrong_hint(tmp_path: Path) -> None:
+    """With a hint at every step a detecting step stays compiled; a repeated sample with a hint is news (Python's
+    rule: it is observed), so that step is Python's; an unknown hint is refused the same way by both cores, and the
+    loop goes on unchanged."""
+    sc = own(tmp_path, "mode_bank", "sampled", learning="concurrent")
+    detection = Detection(enabled=True, learn_time=0.2, hints={"open": ["empty"], "closed": ["part", "tool"]})
+    sc = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, detection=detection))
+    runs = []
+    for core in ("python", "native"):
+        with native.using(core):  # type: ignore[arg-type]
+            ctrl = pa.make_controller(sc)
+        rng = np.random.default_rng(4)
+        out, errors = [], []
+        q = v = np.zeros(4)
+        for k in range(400):
+            t = (k + 1) * 2e-3
+            qd, vd, _ = sc.reference.evaluate(t)
+            if k % 7 != 6:
+                q, v = qd + rng.normal(0.0, 0.01, 4), vd + rng.normal(0.0, 0.05, 4)
+            hint = "open" if (k // 100) % 2 == 0 else "closed"
+            if k == 250:
+                with pytest.raises(pa.UnknownNameError) as caught:
+                    ctrl.step(t, q, v, None if k else "empty", hint="ajar")
+                errors.append(str(caught.value))
+            out.append(ctrl.step(t, q, v, None if k else "empty", hint=hint).copy())
+        runs.append((np.array(out), errors, ctrl.law.detector.age))  # type: ignore[attr-defined]
+    (python, p_errors, p_age), (compiled, c_errors, c_age) = runs
+    assert_close(python, compiled, "torque", 1e-9)  # (concurrent learning's reloads amplify rounding)
+    assert p_errors == c_errors
+    assert p_age == pytest.approx(c_age, rel=1e-12)

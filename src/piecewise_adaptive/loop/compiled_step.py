@@ -51,23 +51,23 @@ def compiled_for(law: object) -> Compiled | None:
 def step(
     ctrl: Any, compiled: Compiled, mode: int, slot: int, t: float, fresh: float,  # noqa: ANN401
     h_euler: float, q: FloatArray, v: FloatArray, measured: bool, a: FloatArray, qd: FloatArray, vd: FloatArray,
-    ad: FloatArray, tau_meas: FloatArray | None, tau: FloatArray,
+    ad: FloatArray, tau_meas: FloatArray | None, tau: FloatArray, hint: str | None = None,
 ) -> tuple[int, Callable[[], None] | None, Callable[[], None] | None]:
     """``ctrl``'s compiled step at t [s], ``fresh`` [s] after the last fresh sample, the update's Euler step
     ``h_euler`` [s]: (its code, saturated | adapted << 1 | repeated << 2; the commit to run once the step commits; the
     undo of the detector's step if the step is refused after all), or (-1, None, None) where the step is Python's.
-    The torque goes into ``tau`` [N·m], the new state into ``ctrl._z_next``."""
+    The torque goes into ``tau`` [N·m], the new state into ``ctrl._z_next``; ``hint``: the detector's."""
     law, kernel = ctrl.law, compiled.kernel
     if not compiled.learns:
         code = kernel.step(mode, slot, fresh, h_euler, q, v, measured, a, ctrl._v_prev, ctrl._q_prev, qd, vd, ad,
                            ctrl._z, law._ref, ctrl.limit, ctrl._limited, fresh <= ctrl._gap, law._adapting, tau,
                            ctrl._z_next)
-        if code < 0 or code & 4 or not compiled.detects:
-            return code, None, None
+        if code < 0 or not compiled.detects or code & 4:
+            return (-1 if code & 4 and hint is not None else code), None, None  # (a hinted sample is never repeated)
         pieces = np.empty((2 * ctrl.n, ctrl._p))
         if not kernel.momentum_pieces(q, v, pieces):
             return -1, None, None
-        return _detected(ctrl, code, (pieces[: ctrl.n], pieces[ctrl.n :]), q, v, fresh, t, tau_meas, None)
+        return _detected(ctrl, code, (pieces[: ctrl.n], pieces[ctrl.n :]), q, v, fresh, t, tau_meas, None, hint)
     learner: Learner = law.learner
     bandwidth = learner.settings.bandwidth
     # a reload under way: its next stage first, as Learner.observe does, on the side until the step commits
@@ -86,7 +86,7 @@ def step(
         tau0, tau1, p1, p2, l1, l2, t1, t2, mom0, rest0, learner.peak, a_matrix, b_vector, rho_c,
         block, vectors, tau, ctrl._z_next)
     if code < 0 or code & 4:  # failed (Python redoes it whole), or a repeated sample: not observed, the stage waits
-        return code, None, None
+        return (-1 if code & 4 and hint is not None else code), None, None  # (Python's: a hinted one is news)
 
     def commit() -> None:  # TorqueFilter.step's and Learner.observe's state, replaced as they replace it
         if staged is not None:
@@ -109,12 +109,12 @@ def step(
     if not compiled.detects:
         return code, commit, None
     rows = block.reshape(7, n, p)
-    return _detected(ctrl, code, (rows[4], rows[5]), q, v, fresh, t, tau_meas, commit)
+    return _detected(ctrl, code, (rows[4], rows[5]), q, v, fresh, t, tau_meas, commit, hint)
 
 
 def _detected(
     ctrl: Any, code: int, pieces: tuple[FloatArray, FloatArray], q: FloatArray, v: FloatArray,  # noqa: ANN401
-    fresh: float, t: float, tau_meas: FloatArray | None, learnt: Callable[[], None] | None,
+    fresh: float, t: float, tau_meas: FloatArray | None, learnt: Callable[[], None] | None, hint: str | None,
 ) -> tuple[int, Callable[[], None] | None, Callable[[], None] | None]:
     """The detector's step after a compiled one (``pieces``: the regressors at the step's state): ``step``'s return,
     or (-1, None, None) with the detector as it was where its decision changes the mode or the trust."""
@@ -124,7 +124,7 @@ def _detected(
     torque = tau0 if tau0 is tau1 else 0.5 * (tau0 + tau1)
     z_before = ctrl._z
     saved = detector.snapshot()
-    chosen = detector.observe(q, v, fresh, torque, law._mode_estimates(z_before), None, pieces)
+    chosen = detector.observe(q, v, fresh, torque, law._mode_estimates(z_before), hint, pieces)
     if chosen != law.mode or detector.trusts != adapting:  # a switch, or the trust changed: the step is Python's
         detector.restore(saved)
         return -1, None, None

@@ -196,10 +196,9 @@ class RealtimeController:
         tau_meas: ArrayLike | None,
     ) -> FloatArray:
         compiled = compiled_step.compiled_for(self.law)  # None without one or once a compiled method is replaced
-        if (compiled is not None and hint is None and self._t is not None and type(mode) is type(self._told)
-                and mode == self._told and (mode is None or not compiled.detects) and type(q) is np.ndarray
-                and type(v) is np.ndarray
-                and q.dtype == _F64 and v.dtype == _F64
+        if (compiled is not None and (hint is None or compiled.detects) and self._t is not None
+                and type(mode) is type(self._told) and mode == self._told and (mode is None or not compiled.detects)
+                and type(q) is np.ndarray and type(v) is np.ndarray and q.dtype == _F64 and v.dtype == _F64
                 and (a_meas is None or (type(a_meas) is np.ndarray and a_meas.shape == (self.n,)
                                         and a_meas.dtype == _F64))
                 and type(t) in _TIMES
@@ -211,7 +210,7 @@ class RealtimeController:
                     self.bounds.check(q, v)
                 if meas is not None:
                     self.bounds.check_torque(meas)
-            tau = self._step_native(compiled, float(t), q, v, a_meas, q_des, v_des, a_des, meas)
+            tau = self._step_native(compiled, float(t), q, v, a_meas, q_des, v_des, a_des, meas, hint)
             if tau is not None:
                 return tau
         return self._step_python(t, q, v, mode, a_meas, q_des, v_des, a_des, hint, tau_meas)
@@ -219,6 +218,7 @@ class RealtimeController:
     def _step_native(
         self, compiled: compiled_step.Compiled, t: float, q: FloatArray, v: FloatArray, a_meas: FloatArray | None,
         q_des: ArrayLike | None, v_des: ArrayLike | None, a_des: ArrayLike | None, tau_meas: FloatArray | None,
+        hint: str | None = None,
     ) -> FloatArray | None:
         """A step in the previous step's mode by the compiled law (with the learner, or detecting: ``compiled``); None
         where it fails or is Python's (nothing changed: the Python path then computes it again and raises the error
@@ -241,7 +241,7 @@ class RealtimeController:
         longest = self._longest
         try:
             code, learnt, undo = compiled_step.step(self, compiled, mode, slot, t, fresh, min(fresh, longest), q, v,
-                                                    measured, a, qd, vd, ad, tau_meas, tau)
+                                                    measured, a, qd, vd, ad, tau_meas, tau, hint)
         except TypeError:  # an array the binding cannot take as it is (a planner's q_des as a list, say): Python
             return None
         if code < 0:
