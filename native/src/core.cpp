@@ -637,7 +637,7 @@ class Law {
     }
   }
 
-  // TorqueFilter.pieces: Y_p (p = Y_p θ, momentum) into mom_ and Y_ℓ (ℓ = Y_ℓ θ, τ = ṗ − ℓ) into rest_
+  // controllers.momentum.MomentumRegressor.at (TorqueFilter.pieces): Y_p (p = Y_p θ, momentum) into mom_ and Y_ℓ (ℓ = Y_ℓ θ, τ = ṗ − ℓ) into rest_
   // the free model (gravity off: D(q) q̇'s regressor) and the buffers of ``pieces``
   void prepare_pieces() {
     free_ = model_;
@@ -649,7 +649,7 @@ class Law {
   }
 
   void pieces(CVecRef q, CVecRef v) {
-    constexpr double kDelta = 1e-5;  // torque_filter.DELTA
+    constexpr double kDelta = 1e-5;  // momentum.DELTA
     const int inertial = 10 * nb_;
     q_ = q;
     v_ = v;

@@ -67,7 +67,8 @@ def step(
         pieces = np.empty((2 * ctrl.n, ctrl._p))
         if not kernel.momentum_pieces(q, v, pieces):
             return -1, None, None
-        return _detected(ctrl, code, (pieces[: ctrl.n], pieces[ctrl.n :]), q, v, fresh, t, tau_meas, None, hint)
+        return _detected(ctrl, code, (pieces[: ctrl.n], pieces[ctrl.n :]), q, v, fresh, ctrl._applied(tau_meas, t),
+                         None, hint)
     learner: Learner = law.learner
     bandwidth = learner.settings.bandwidth
     # a reload under way: its next stage first, as Learner.observe does, on the side until the step commits
@@ -109,18 +110,19 @@ def step(
     if not compiled.detects:
         return code, commit, None
     rows = block.reshape(7, n, p)
-    return _detected(ctrl, code, (rows[4], rows[5]), q, v, fresh, t, tau_meas, commit, hint)
+    return _detected(ctrl, code, (rows[4], rows[5]), q, v, fresh, (tau0, tau1), commit, hint)
 
 
 def _detected(
     ctrl: Any, code: int, pieces: tuple[FloatArray, FloatArray], q: FloatArray, v: FloatArray,  # noqa: ANN401
-    fresh: float, t: float, tau_meas: FloatArray | None, learnt: Callable[[], None] | None, hint: str | None,
+    fresh: float, applied: tuple[FloatArray, FloatArray], learnt: Callable[[], None] | None, hint: str | None,
 ) -> tuple[int, Callable[[], None] | None, Callable[[], None] | None]:
-    """The detector's step after a compiled one (``pieces``: the regressors at the step's state): ``step``'s return,
-    or (-1, None, None) with the detector as it was where its decision changes the mode or the trust."""
+    """The detector's step after a compiled one (``pieces``: the regressors at the step's state; ``applied``: the
+    torque at the start and end of the step, ``RealtimeController._applied``): ``step``'s return, or (-1, None, None)
+    with the detector as it was where its decision changes the mode or the trust."""
     law = ctrl.law
     detector, adapting = law.detector, law._adapting
-    tau0, tau1 = ctrl._applied(tau_meas, t)
+    tau0, tau1 = applied
     torque = tau0 if tau0 is tau1 else 0.5 * (tau0 + tau1)
     z_before = ctrl._z
     saved = detector.snapshot()
