@@ -637,7 +637,8 @@ class Law {
     }
   }
 
-  // controllers.momentum.MomentumRegressor.at (TorqueFilter.pieces): Y_p (p = Y_p θ, momentum) into mom_ and Y_ℓ (ℓ = Y_ℓ θ, τ = ṗ − ℓ) into rest_
+  // controllers.momentum.MomentumRegressor.at (TorqueFilter.pieces): Y_p (p = Y_p θ, momentum) into mom_ and
+  // Y_ℓ (ℓ = Y_ℓ θ, τ = ṗ − ℓ) into rest_
   // the free model (gravity off: D(q) q̇'s regressor) and the buffers of ``pieces``
   void prepare_pieces() {
     free_ = model_;
