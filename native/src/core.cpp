@@ -637,8 +637,6 @@ class Law {
     }
   }
 
-  // controllers.momentum.MomentumRegressor.at (TorqueFilter.pieces): Y_p (p = Y_p θ, momentum) into mom_ and
-  // Y_ℓ (ℓ = Y_ℓ θ, τ = ṗ − ℓ) into rest_
   // the free model (gravity off: D(q) q̇'s regressor) and the buffers of ``pieces``
   void prepare_pieces() {
     free_ = model_;
@@ -649,6 +647,8 @@ class Law {
     pieces_ready_ = true;
   }
 
+  // controllers.momentum.MomentumRegressor.at (TorqueFilter.pieces): Y_p (p = Y_p θ, momentum) into mom_ and
+  // Y_ℓ (ℓ = Y_ℓ θ, τ = ṗ − ℓ) into rest_
   void pieces(CVecRef q, CVecRef v) {
     constexpr double kDelta = 1e-5;  // momentum.DELTA
     const int inertial = 10 * nb_;
