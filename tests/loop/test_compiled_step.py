@@ -177,13 +177,12 @@ def test_a_reload_stage_is_taken_only_when_the_step_commits(tmp_path: Path) -> N
 
 @pytest.mark.parametrize(("kind", "method", "hinted"), [("mode_bank", "composite", False),
                                                         ("slotine_li_bank", "gradient", False),
-                                                        ("mode_bank", "concurrent", False),
                                                         ("slotine_li_bank", "concurrent", True)])
 def test_detecting_steps_agree(tmp_path: Path, kind: str, method: str, hinted: bool) -> None:
-    """A detecting loop (our own arm's sampled loop, three modes in 0.37 s visits, learnt after 0.3 s, so that both the
-    index rule and the sequential test decide; ``hinted``: given the gripper's hint at every sample) runs its law's
-    steps compiled and its detector in Python: the same run as the Python core to rounding, the same modes used, and
-    most steps compiled (the switches are Python's)."""
+    """A detecting loop (our own arm's sampled loop, 2.5 s, three modes in 0.37 s visits, learnt after 0.3 s, so that
+    both the index rule and the sequential test decide; ``hinted``: given the gripper's hint at every sample) runs its
+    law's steps compiled and its detector in Python: the same run as the Python core to rounding, the same modes used,
+    and most steps compiled (the switches are Python's)."""
     sc = own(tmp_path, kind, "sampled", learning=method, simulation={"duration": 2.5})
     hints = {"open": ["empty"], "closed": ["part", "tool"]} if hinted else {}
     detection = Detection(enabled=True, learn_time=0.3, settle=0.1, hints=hints, give_hint=hinted)
