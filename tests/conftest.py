@@ -59,8 +59,8 @@ settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "suite"))
 # compiled core with Python: each of their tests not marked slow is a `numerics` test, which `make numerics` runs a
 # second time under another OpenBLAS kernel. A slow test with such a bound carries the marker itself.
 NUMERICS_FILES = frozenset({
-    "test_consistency.py", "test_native.py", "test_parameters.py", "test_lyapunov.py", "test_robot.py",
-    "test_urdf.py", "test_payloads.py", "test_two_link.py", "test_validation.py",
+    "model/test_consistency.py", "test_native.py", "model/test_parameters.py", "controllers/test_lyapunov.py",
+    "model/test_robot.py", "model/test_urdf.py", "model/test_payloads.py", "test_two_link.py", "test_validation.py",
     "controllers/test_bank_law.py", "controllers/test_bounds.py", "controllers/test_computed_torque.py",
     "controllers/test_slotine_li.py", "controllers/test_learning.py", "controllers/test_detection_index.py",
     "controllers/test_base.py", "simulation/test_integrators.py", "simulation/test_continuous.py",

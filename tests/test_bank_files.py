@@ -115,6 +115,8 @@ def test_warm_start_halves_the_first_visit_error() -> None:
         assert w.rms_error <= 0.5 * c.rms_error, (c.mode, c.rms_error, w.rms_error)
 
 
+@pytest.mark.slow
+@pytest.mark.mutation
 def test_cli_bank_out_then_in(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     bank = tmp_path / "shift.bank"
     assert main(["run", "ur5_payload_cycle", "--duration", "0.5", "--bank-out", str(bank), "--quiet"]) == 0

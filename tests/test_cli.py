@@ -14,6 +14,7 @@ import piecewise_adaptive as pa
 from piecewise_adaptive.cli import main
 
 
+@pytest.mark.slow
 def test_run_writes_result_and_plot(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch,
 ) -> None:
@@ -67,6 +68,7 @@ def test_user_errors_exit_2_with_a_message(args: list[str], message: str, capsys
     assert "Traceback" not in err
 
 
+@pytest.mark.slow
 def test_console_script_is_installed(tmp_path: Path) -> None:
     exe = shutil.which("piecewise-adaptive")
     if exe is None:  # tests run from the project's venv, where `pip install -e .` put the script
@@ -106,6 +108,7 @@ def test_reproduce_hands_its_options_to_the_study(
     assert "--report" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_identify_writes_a_bank_and_figures_from_logs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """`identify --robot URDF MODE=LOG ...`: a summary per mode, a figure per mode, a bank that keeps each log;
     a missing log, or a mode named twice, is one line and status 2."""

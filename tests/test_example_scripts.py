@@ -37,6 +37,7 @@ def _rms_of_visits(t: np.ndarray, norm: np.ndarray, rows: list[tuple[str, float,
 
 @pytest.mark.parametrize(("script", "png"), [("two_link_mode_bank.py", "two_link_mode_bank.png"),
                                              ("ur5_payload_cycle.py", "ur5_payload_cycle.png")])
+@pytest.mark.slow
 def test_example_runs(script: str, png: str, tmp_path: Path, capsys: pytest.CaptureFixture[str],
                       monkeypatch: pytest.MonkeyPatch) -> None:
     path = EXAMPLES / script
@@ -95,6 +96,7 @@ MJCF_ARM = """<mujoco model="own_arm">
 """
 
 
+@pytest.mark.slow
 def test_the_menagerie_example_runs_on_an_mjcf_file_of_our_own(tmp_path: Path, capsys: pytest.CaptureFixture[str],
                                                                 monkeypatch: pytest.MonkeyPatch) -> None:
     """examples/menagerie_arm.py on an arm written here: what it read from the file (the attachment site as tool

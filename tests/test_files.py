@@ -148,6 +148,7 @@ def _sizes(kind: str, tmp_path: Path) -> int:
 
 
 @pytest.mark.parametrize("kind", sorted(WRITERS))
+@pytest.mark.slow
 def test_a_write_stopped_at_any_byte_leaves_the_previous_file(kind: str, tmp_path: Path) -> None:
     name, write, read = WRITERS[kind]
     size = _sizes(kind, tmp_path)  # of version 2 (versions 1 and 2 have sizes within a few bytes)

@@ -89,6 +89,7 @@ def _subpackage(module: str) -> str:
     return module if MODULES[module].name == "__init__.py" else module.rsplit(".", 1)[0]
 
 
+@pytest.mark.slow
 def test_no_import_cycle() -> None:
     assert find_cycle(graph()) is None
 
@@ -108,6 +109,7 @@ def test_no_private_name_crosses_subpackages() -> None:
     assert crossing == []
 
 
+@pytest.mark.slow
 def test_core_never_imports_the_edge() -> None:
     edges = graph()
     bad = [f"{m} -> {t}" for m, targets in edges.items() if not m.startswith(EDGE) for t in targets
@@ -143,6 +145,7 @@ def test_every_module_has_its_test_module() -> None:
     assert missing == []
 
 
+@pytest.mark.slow
 def test_import_stays_light() -> None:
     code = ("import sys, piecewise_adaptive; heavy = ('matplotlib', 'meshcat', 'piecewise_adaptive.studies', "
             "'piecewise_adaptive.viz', 'piecewise_adaptive.plotting', 'piecewise_adaptive.cli'); "
@@ -151,6 +154,7 @@ def test_import_stays_light() -> None:
     assert done.stdout.strip() == "[]"
 
 
+@pytest.mark.slow
 def test_cli_imports_no_study_until_its_command_runs() -> None:
     code = ("import sys; from piecewise_adaptive.cli import main; "
             "print([m for m in sys.modules if m.startswith(('piecewise_adaptive.studies', 'matplotlib', 'meshcat'))])")
@@ -195,3 +199,13 @@ def test_the_room_rule_catches_a_law_that_imports_the_loop() -> None:
                         "piecewise_adaptive.model.robot")
     assert room_violations({law: {loop, model, "piecewise_adaptive.errors"}}) == [f"{law} -> {loop}"]
     assert room_violations({model: {law}, loop: {law}}) == [f"{model} -> {law}"]
+
+
+def test_every_numerics_file_exists() -> None:
+    # a file moved without its entry silently leaves the second BLAS kernel's run (six did, under tests/model/)
+    tree = ast.parse((TESTS / "conftest.py").read_text())
+    entry = next(node.value for node in ast.walk(tree) if isinstance(node, ast.Assign)
+                 and any(isinstance(t, ast.Name) and t.id == "NUMERICS_FILES" for t in node.targets))
+    names = [node.value for node in ast.walk(entry) if isinstance(node, ast.Constant) and isinstance(node.value, str)]
+    assert len(names) > 10
+    assert [name for name in names if not (TESTS / name).is_file()] == []

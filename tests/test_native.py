@@ -77,6 +77,9 @@ def assert_same_run(python: pa.Result, compiled: pa.Result) -> None:
 
 @pytest.mark.parametrize("kind", KINDS)
 @pytest.mark.parametrize(("control", "integrator"), [("sampled", "rk4"), ("continuous", "rk4")])
+@pytest.mark.slow
+@pytest.mark.numerics
+@pytest.mark.mutation
 def test_runs_agree_with_the_python_path(tmp_path: Path, kind: str, control: str, integrator: str) -> None:
     python, compiled = both(own(tmp_path, kind, control, integrator))
     assert_same_run(python, compiled)
@@ -89,6 +92,9 @@ NUDGES = (1e-15, -1e-15, 2e-15, -2e-15)  # relative moves of γ: one or two ulp 
 
 @pytest.mark.numerics
 @pytest.mark.parametrize("kind", ["mode_bank", "slotine_li_bank"])
+@pytest.mark.slow
+@pytest.mark.numerics
+@pytest.mark.mutation
 def test_rk45_runs_agree(tmp_path: Path, kind: str) -> None:
     """Error control amplifies rounding (a step accepted or rejected by a hair changes the step sequence), so the
     compiled run is compared with how far the Python path itself moves under rounding: the largest move over four
@@ -112,6 +118,9 @@ def test_rk45_runs_agree(tmp_path: Path, kind: str) -> None:
 
 
 @pytest.mark.parametrize("kind", ["mode_bank", "slotine_li_bank"])
+@pytest.mark.slow
+@pytest.mark.numerics
+@pytest.mark.mutation
 def test_the_modifications_and_friction_agree(tmp_path: Path, kind: str) -> None:
     """σ-modification, dead zone, a bound that binds (an armature that rises to 5.5e-3 kg·m² with computed torque,
     held at 2e-3), friction columns."""
@@ -124,6 +133,9 @@ def test_the_modifications_and_friction_agree(tmp_path: Path, kind: str) -> None
 
 
 @pytest.mark.parametrize("kind", ["mode_bank", "slotine_li_bank"])
+@pytest.mark.slow
+@pytest.mark.numerics
+@pytest.mark.mutation
 def test_without_the_logdet_metric(tmp_path: Path, kind: str) -> None:
     sc = own(tmp_path, kind, "sampled", consistency="none", gamma="relative", freeze=["armature"])
     assert_same_run(*both(sc))
@@ -188,6 +200,9 @@ def steps(kind: str, tmp_path: Path, core: str, limit: float | None = None) -> t
 
 @pytest.mark.parametrize("kind", KINDS)
 @pytest.mark.parametrize("limit", [None, 2.0])
+@pytest.mark.slow
+@pytest.mark.numerics
+@pytest.mark.mutation
 def test_realtime_steps_agree(tmp_path: Path, kind: str, limit: float | None) -> None:
     python, bank_py = steps(kind, tmp_path, "python", limit)
     compiled, bank_c = steps(kind, tmp_path, "native", limit)
@@ -300,6 +315,9 @@ def test_bad_measurements_are_refused_on_steps_that_do_not_adapt(tmp_path: Path,
 
 
 @pytest.mark.parametrize("control", ["continuous", "sampled"])
+@pytest.mark.slow
+@pytest.mark.numerics
+@pytest.mark.mutation
 def test_plant_friction_noise_and_a_noisy_loop_agree(tmp_path: Path, control: str) -> None:
     """The plant's own friction (in its model and plant-only), q̈ noise for the law, and the sampled loop's
     position, velocity and q̈ noise with a one-sample delay: the same draws reach both cores."""
@@ -317,6 +335,9 @@ class _Halved(pa.controllers.AdaptiveComputedTorque):  # type: ignore[name-defin
         return 0.5 * super().state_derivative(state, z)
 
 
+@pytest.mark.slow
+@pytest.mark.numerics
+@pytest.mark.mutation
 def test_a_law_whose_methods_are_replaced_runs_in_python(tmp_path: Path) -> None:
     """What the user changed is what runs: a subclass overriding a compiled method gets no compiled law, and a
     method replaced on the instance (a spy) makes the loops call it."""
@@ -347,6 +368,9 @@ def test_the_sampled_loop_reads_the_reference_at_its_samples(tmp_path: Path) -> 
     assert np.array_equal(off[0], reference.evaluate(0.0031)[0])
 
 
+@pytest.mark.slow
+@pytest.mark.numerics
+@pytest.mark.mutation
 def test_a_method_replaced_after_the_loop_is_built_is_what_runs(tmp_path: Path) -> None:
     """From the independent check: a law's torque replaced after make_controller, or its update or error_norm (the
     dead zone's measure) replaced or overridden, ran in C++ as if nothing had changed."""

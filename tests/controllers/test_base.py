@@ -53,6 +53,9 @@ def test_default_hooks_of_a_law_without_estimates() -> None:
     ("thesis_case1_adaptive", "mode_bank", "none"), ("thesis_case1_adaptive", "slotine_li", "none"),
     ("ur5_payload_cycle", "nominal", "none"), ("thesis_case1_adaptive", "passivity_nominal", "none"),
 ])
+@pytest.mark.slow
+@pytest.mark.numerics
+@pytest.mark.mutation
 def test_the_batched_lyapunov_function_equals_the_one_sample_at_a_time(scenario: str, kind: str,
                                                                        consistency: str) -> None:
     """Each law's batched V over a run (what Result.V holds) equals its ``lyapunov`` evaluated sample by sample

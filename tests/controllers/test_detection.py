@@ -108,6 +108,8 @@ def test_noise_causes_no_false_switch_where_a_naive_rule_chatters() -> None:
     assert counts[1] > 10
 
 
+@pytest.mark.slow
+@pytest.mark.mutation
 def test_a_hint_restricts_the_candidates(modes: np.ndarray, plants: list[pa.Robot]) -> None:
     arm = pa.Robot.from_example("ur5")
     settings = Detection(enabled=True, hints={"open": ["empty"], "closed": ["carrying"]})
@@ -243,6 +245,8 @@ def test_an_own_arm_with_three_payloads_finds_every_switch_without_chatter() -> 
     assert max(v.prediction_error for v in pa.validation_errors(result, sc.robot)) <= 0.005
 
 
+@pytest.mark.slow
+@pytest.mark.mutation
 def test_with_no_better_mode_and_no_new_one_the_best_is_trusted_again(modes: np.ndarray) -> None:
     """A 1.5 kg payload that neither learnt mode (empty, 3 kg) explains, and no mode left unused: the detector uses
     the better of the two and, after ``novelty_dwell`` without a better one, takes its level as the floor and

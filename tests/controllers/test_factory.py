@@ -130,6 +130,8 @@ def test_positive_parameters_adapt_with_the_laws_own_joint_scale(kind: str, kd: 
         np.testing.assert_allclose(gam[block], expected, rtol=1e-12)
 
 
+@pytest.mark.slow
+@pytest.mark.mutation
 def test_slotine_li_learns_a_light_wrists_friction(tmp_path: Path) -> None:
     """With Γ ∝ D_jj² (the computed-torque scale) the wrist's friction hardly moved: after 16 s its estimates were
     still 19.9 % and 20.0 % off (they start 20 % low) and the 2nd-visit RMS was 48.9/35.7 mrad (empty/part). With
@@ -444,6 +446,8 @@ ROUGH_CASES = [
 
 
 @pytest.mark.parametrize(("kind", "learning"), ROUGH_CASES)
+@pytest.mark.slow
+@pytest.mark.mutation
 def test_the_defaults_hold_on_real_joint_friction_as_on_the_same_arm_without_it(
     kind: str, learning: str | None, tmp_path: Path,
 ) -> None:

@@ -168,6 +168,9 @@ def test_a_sign_error_in_the_prediction_term_breaks_the_balance() -> None:
     assert abs(drop / (float(simpson(power, x=result.t)) + 2.0 * learning_part) - 1.0) > 1e-2
 
 
+@pytest.mark.slow
+@pytest.mark.numerics
+@pytest.mark.mutation
 def test_only_the_active_slot_and_its_stack_move() -> None:
     sc = shortened("ur5_payload_cycle", period=0.75, duration=3.0, kind="mode_bank", learning="concurrent")
     ctrl = sc.build_controller()
@@ -283,6 +286,9 @@ def test_the_ur5_cycle_learns_within_one_short_visit() -> None:
     assert max(e[0] for e in errors.values()) <= 0.02, errors
 
 
+@pytest.mark.slow
+@pytest.mark.numerics
+@pytest.mark.mutation
 def test_a_single_estimate_restarts_its_stack_with_every_mode() -> None:
     """Rows of the last mode hold other parameters: kept, they made the single estimates diverge (the learning
     study measured 111 % validation error on computed_torque's second visit). Each segment starts empty."""

@@ -74,6 +74,9 @@ CASES = [
 
 
 @pytest.mark.parametrize(("name", "kind", "dt", "extra", "measured"), CASES)
+@pytest.mark.slow
+@pytest.mark.numerics
+@pytest.mark.mutation
 def test_lyapunov_never_increases_inside_a_segment(
     name: str, kind: str, dt: float, extra: dict[str, object], measured: float,
 ) -> None:

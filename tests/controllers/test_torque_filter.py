@@ -45,6 +45,8 @@ def test_the_pieces_give_the_torque_as_the_momentum_rate_less_the_rest() -> None
 
 
 @pytest.mark.parametrize("order", [1, 2])
+@pytest.mark.slow
+@pytest.mark.mutation
 def test_the_filtered_equation_holds_to_the_hold_s_second_order(order: int) -> None:
     """Fed τ = W θ* at every sample (linear in between), ‖Φθ* − y‖∞ / ‖y‖∞ over the last 2 s of 4 s: measured
     6.4e-7 (order 1) and 6.7e-7 (order 2) at h = 1 ms, and ~16× less at h/4 (O(h²)): bounds 1.5e-6 and a ratio of

@@ -71,6 +71,7 @@ def identified(arm: pa.Robot) -> dict[str, pa.identification.Identification]:
             for seed, mode in enumerate(PAYLOADS)}
 
 
+@pytest.mark.slow
 def test_each_mode_is_identified_to_a_percent_from_a_noisy_late_repeated_log(
         arm: pa.Robot, identified: dict[str, pa.identification.Identification]) -> None:
     """Floor of issue 31 (shortened: 20 s logs): each mode's identified θ predicts the torques of a motion it was not
@@ -94,6 +95,7 @@ def test_each_mode_is_identified_to_a_percent_from_a_noisy_late_repeated_log(
         assert "hold-out torque error" in ident.summary()
 
 
+@pytest.mark.slow
 def test_a_bank_from_the_logs_beats_a_cold_bank_on_every_first_visit(
         arm: pa.Robot, identified: dict[str, pa.identification.Identification], tmp_path: Path) -> None:
     """Floor of issue 31 (shortened): the bank warm-started from the identified modes tracks better than the default
@@ -116,6 +118,7 @@ def test_a_bank_from_the_logs_beats_a_cold_bank_on_every_first_visit(
         assert w.rms_error < c.rms_error, (c.mode, c.rms_error, w.rms_error)
 
 
+@pytest.mark.slow
 def test_least_squares_and_the_options(arm: pa.Robot, tmp_path: Path) -> None:
     """Without the consistent fit, the base parameters by WLS (the undetermined part from the prior); without
     friction in the fit, a θ of the frictionless layout; a log given by its path; bad options refused by name."""
@@ -139,6 +142,7 @@ def test_least_squares_and_the_options(arm: pa.Robot, tmp_path: Path) -> None:
         identify(arm, log, velocity="guessed")  # type: ignore[arg-type]
 
 
+@pytest.mark.slow
 def test_a_joint_that_never_reverses_keeps_its_friction_and_offset_from_the_model(arm: pa.Robot) -> None:
     """Found by an independent check: a joint that turns one way only makes its Coulomb friction and its torque
     offset one column (sign q̇ = 1 throughout), which the data cannot split; they went to ±1.8e9 N·m, predicting

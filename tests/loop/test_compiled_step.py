@@ -75,6 +75,7 @@ def run(tmp_path: Path, kind: str, method: str, core: str, limit: float | None, 
 @pytest.mark.parametrize("kind", KINDS)
 @pytest.mark.parametrize("method", ["composite", "concurrent"])
 @pytest.mark.parametrize("limit", [None, 2.0])
+@pytest.mark.slow
 def test_realtime_steps_with_the_learner_agree(tmp_path: Path, kind: str, method: str, limit: float | None) -> None:
     python = run(tmp_path, kind, method, "python", limit)
     compiled = run(tmp_path, kind, method, "native", limit)
@@ -98,6 +99,7 @@ def test_realtime_steps_with_the_learner_agree(tmp_path: Path, kind: str, method
 
 
 @pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.slow
 def test_the_learnt_friction_agrees(tmp_path: Path, kind: str) -> None:
     python = run(tmp_path, kind, "concurrent", "python", None, friction=True)
     compiled = run(tmp_path, kind, "concurrent", "native", None, friction=True)
@@ -178,6 +180,7 @@ def test_a_reload_stage_is_taken_only_when_the_step_commits(tmp_path: Path) -> N
 @pytest.mark.parametrize(("kind", "method", "hinted"), [("mode_bank", "composite", False),
                                                         ("slotine_li_bank", "gradient", False),
                                                         ("slotine_li_bank", "concurrent", True)])
+@pytest.mark.slow
 def test_detecting_steps_agree(tmp_path: Path, kind: str, method: str, hinted: bool) -> None:
     """A detecting loop (our own arm's sampled loop, 2.5 s, three modes in 0.37 s visits, learnt after 0.3 s, so that
     both the index rule and the sequential test decide; ``hinted``: given the gripper's hint at every sample) runs its
@@ -260,6 +263,7 @@ def test_a_detecting_law_has_only_the_realtime_kernel(tmp_path: Path, learning: 
         assert compiled_step.compiled_for(pa.make_controller(sc).law) is None
 
 
+@pytest.mark.slow
 def test_a_detecting_controller_told_its_mode_keeps_it(tmp_path: Path) -> None:
     """A mode given to a detecting controller is taken as told at every step: the detector observes and decides
     nothing, and the steps are those of the same controller without detection (the independent check's finding: told
@@ -307,6 +311,7 @@ def test_a_time_from_a_numpy_array_keeps_the_step_compiled(tmp_path: Path) -> No
     assert min(calls) >= 0
 
 
+@pytest.mark.slow
 def test_hinted_detecting_steps_agree_with_repeated_samples_and_a_wrong_hint(tmp_path: Path) -> None:
     """With a hint at every step a detecting step stays compiled; a repeated sample with a hint is news (Python's
     rule: it is observed), so that step is Python's; an unknown hint is refused the same way by both cores, and the

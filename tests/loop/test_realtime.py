@@ -42,6 +42,8 @@ def _warm(kind: str = "mode_bank", learning: str = "concurrent") -> tuple[pa.Rea
         ((float("inf"), np.zeros(6), np.zeros(6), "empty"), pa.ConfigError, "finite"),
     ],
 )
+@pytest.mark.slow
+@pytest.mark.mutation
 def test_bad_input_raises_and_leaves_the_bank_unchanged(args: tuple[object, ...], error: type[Exception],
                                                         match: str) -> None:
     ctrl, _ = _warm()
@@ -56,6 +58,7 @@ def test_bad_input_raises_and_leaves_the_bank_unchanged(args: tuple[object, ...]
 
 
 @pytest.mark.parametrize("learning", ["gradient", "concurrent"])
+@pytest.mark.slow
 def test_step_does_not_grow_memory(learning: str) -> None:
     """Nothing accumulates with the number of steps once each slot's stack holds its p + 1 rows (a slot's stack
     fills within its first second of offers: 0.5 s visits, 6 rows every 0.1 s, p + 1 = 61 rows): measured 32 bytes
@@ -86,6 +89,7 @@ def test_step_does_not_grow_memory(learning: str) -> None:
     assert min(second - first, third - second) < 1_000
 
 
+@pytest.mark.slow
 def test_example_runs(tmp_path: Path) -> None:
     assert len(EXAMPLE.read_text().splitlines()) < 60
     done = subprocess.run(  # noqa: S603 (our own example)
@@ -451,6 +455,8 @@ def test_kd_is_set_where_the_given_reference_starts() -> None:
 
 
 @pytest.mark.parametrize("bad", ["q", "v", "a_meas", "q_des", "v_des", "a_des"])
+@pytest.mark.slow
+@pytest.mark.mutation
 def test_a_bad_vector_is_named_with_its_unit(bad: str) -> None:
     """Each input of step() is named in its error, with its unit, for a wrong length and for a NaN."""
     unit = {"q": "rad", "v": "rad/s", "a_meas": "rad/s²", "q_des": "rad", "v_des": "rad/s", "a_des": "rad/s²"}[bad]
@@ -631,6 +637,8 @@ def test_a_step_that_fails_after_a_detected_switch_leaves_the_estimates_and_the_
     np.testing.assert_array_equal(loop.bank.estimates, twin.bank.estimates)
 
 
+@pytest.mark.slow
+@pytest.mark.mutation
 def test_a_told_switch_restarts_the_learner_on_the_new_slot() -> None:
     """With concurrent learning, the rows a visit offers go to its own slot's stack: after a told switch the
     learner is restarted on the new slot, and the old slot's stack is left as it was."""

@@ -38,6 +38,7 @@ def test_energy_regressor_gives_kinetic_plus_potential_energy(arm: pa.Robot) -> 
 
 
 @pytest.mark.parametrize("arm", _arms(), ids=["ur5", "own4_prismatic"])
+@pytest.mark.slow
 def test_work_of_the_torques_is_the_energy_gained_plus_friction(arm: pa.Robot) -> None:
     """Along a motion of the plant (ABA with its own friction, a torque varying in time), integrated finely:
     the identity the filter relies on holds to integration accuracy (RK4, 0.1 ms: measured 1.8e-9 and 6.9e-10

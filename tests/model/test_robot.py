@@ -302,6 +302,9 @@ def _close(a: np.ndarray, b: np.ndarray) -> bool:
 
 
 @given(tree=trees(), data=st.data())
+@pytest.mark.slow
+@pytest.mark.numerics
+@pytest.mark.mutation
 def test_regressor_equals_rnea_on_random_arms(tree: Tree, data: st.DataObject) -> None:
     robot = pa.Robot.from_urdf_text(tree.urdf())
     assert robot.nv == len(tree.moving)
@@ -312,6 +315,9 @@ def test_regressor_equals_rnea_on_random_arms(tree: Tree, data: st.DataObject) -
 
 
 @given(tree=trees(), data=st.data())
+@pytest.mark.slow
+@pytest.mark.numerics
+@pytest.mark.mutation
 def test_slotine_li_regressor_on_random_arms(tree: Tree, data: st.DataObject) -> None:
     robot = pa.Robot.from_urdf_text(tree.urdf())
     q, v, v_r, a_r = _state(data.draw, robot)

@@ -79,6 +79,7 @@ def test_the_standard_figure_keeps_the_data_after_the_transient(runs: dict[str, 
     assert len(plot_result(runs["nominal"]).axes) == 3  # no estimate panel without an estimate
 
 
+@pytest.mark.slow
 def test_the_estimate_panel_shows_relative_errors_per_group_without_offset(runs: dict[str, pa.Result]) -> None:
     result = runs["adaptive"]  # the multiply reading of Γ: the estimates move by about 1e-8 in 1 s
     ax = _drawn(plot_result(result)).axes[3]
@@ -127,6 +128,7 @@ def test_single_figures_have_their_lines_limits_and_outside_legends(runs: dict[s
         plot_tracking_error(result, "torque")
 
 
+@pytest.mark.slow
 def test_comparison_figure(runs: dict[str, pa.Result], tmp_path: Path) -> None:
     fig = _drawn(plot_error_comparison(runs, tmp_path / "c.png"))
     legend = fig.axes[0].get_legend()

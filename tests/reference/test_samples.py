@@ -10,6 +10,7 @@ from piecewise_adaptive.errors import ConfigError, ShapeError
 from piecewise_adaptive.reference import Samples
 
 
+@pytest.mark.slow
 def test_smoothing_reduces_noise_and_none_interpolates(rng: np.random.Generator) -> None:
     t = np.linspace(0.0, 4.0, 401)
     exact = np.stack([np.sin(t), np.cos(0.5 * t)], axis=1)

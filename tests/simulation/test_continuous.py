@@ -56,6 +56,9 @@ def _balance(sc: pa.Scenario, result: pa.Result) -> list[float]:
 
 @pytest.mark.parametrize(("name", "kind", "dt", "extra", "measured"),
                          [(*case, m) for case, m in zip(LYAPUNOV_CASES, BALANCE, strict=True)])
+@pytest.mark.slow
+@pytest.mark.numerics
+@pytest.mark.mutation
 def test_lyapunov_never_increases_inside_a_segment(
     name: str, kind: str, dt: float, extra: dict[str, object], measured: float,
 ) -> None:
@@ -79,6 +82,9 @@ class _NoInverse(AdaptiveComputedTorque):
 
 
 @pytest.mark.parametrize(("name", "dt", "extra"), [(c[0], c[2], c[3]) for c in LYAPUNOV_CASES[0:4:2]])
+@pytest.mark.slow
+@pytest.mark.numerics
+@pytest.mark.mutation
 def test_lyapunov_balance_catches_a_law_without_the_inverse_inertia(
     name: str, dt: float, extra: dict[str, object]
 ) -> None:
@@ -91,6 +97,9 @@ def test_lyapunov_balance_catches_a_law_without_the_inverse_inertia(
     assert np.abs(_balance(sc, result)).max() > 1e-2
 
 
+@pytest.mark.slow
+@pytest.mark.numerics
+@pytest.mark.mutation
 def test_inactive_estimates_do_not_move_and_active_ones_do() -> None:
     sc = shortened("ur5_payload_cycle", period=0.5, duration=2.0, gamma=1.0)
     result = sc.run()
@@ -108,6 +117,9 @@ def test_inactive_estimates_do_not_move_and_active_ones_do() -> None:
         assert np.all(result.slot_of_mode[result.mode[change]] == slot)
 
 
+@pytest.mark.slow
+@pytest.mark.numerics
+@pytest.mark.mutation
 def test_a_bank_of_one_reproduces_the_single_estimate_law_exactly() -> None:
     base = shortened("ur5_payload_cycle", period=1.0, duration=1.5, gamma=1.0)
     one_mode = dataclasses.replace(base, modes=base.modes[:1], schedule=pa.PeriodicSchedule(["empty"], 10.0))
@@ -214,6 +226,9 @@ def test_a_step_floor_names_the_state_component_and_its_advice_works() -> None:
     assert sc.run().t[-1] == pytest.approx(1.0)  # min_step back at its default
 
 
+@pytest.mark.slow
+@pytest.mark.numerics
+@pytest.mark.mutation
 def test_a_stage_that_keeps_failing_names_the_bodies_and_its_advice_works() -> None:
     """The plain law at Γ = 1e4 on the UR5 takes D̂ out of the positive definite set within 9 ms: every retried
     stage fails, and the stop names the bodies; each remedy it gives, followed, runs."""
@@ -227,6 +242,9 @@ def test_a_stage_that_keeps_failing_names_the_bodies_and_its_advice_works() -> N
     assert shortened("ur5_payload_cycle", period=0.5, duration=0.3, gamma=1e4).run().t[-1] == pytest.approx(0.3)
 
 
+@pytest.mark.slow
+@pytest.mark.numerics
+@pytest.mark.mutation
 def test_a_step_too_coarse_for_the_gains_is_refused_before_the_run() -> None:
     # K0 = K1 = 1000 in the heavy mode: poles at -1 and -999 1/s, which RK4 at 10 ms cannot follow
     sc = pa.load_scenario("thesis_case1_nominal").replace(dt=0.01, duration=15.0)
@@ -253,6 +271,9 @@ def test_progress_bar_goes_to_stderr(capsys: pytest.CaptureFixture[str]) -> None
 
 
 @pytest.mark.parametrize("integrator", ["rk4", "rk45"])
+@pytest.mark.slow
+@pytest.mark.numerics
+@pytest.mark.mutation
 def test_switches_off_the_step_grid_follow_the_exact_error_dynamics(integrator: str) -> None:
     """Under the nominal law e obeys ė = A_i e exactly inside each mode, so across switches every 0.3337 s
     (not a multiple of dt) e(T) = Π expm(A_i τ_i) e(0). A step that straddles a switch uses the wrong A
@@ -272,6 +293,9 @@ def test_switches_off_the_step_grid_follow_the_exact_error_dynamics(integrator: 
     assert np.abs(result.velocity_error[-1] - e[2:]).max() < v_bound
 
 
+@pytest.mark.slow
+@pytest.mark.numerics
+@pytest.mark.mutation
 def test_fixed_steps_keep_the_bounds_log_every_nth_step_and_draw_seeded_noise() -> None:
     """The RK4 path (mutation survivors): a bound holds after every step and binds (the estimate sits on it), the log
     keeps every log_every-th step exactly, and q̈ noise is drawn per step with the seed."""
@@ -397,6 +421,9 @@ def test_error_control_logs_every_output_time_on_the_exact_error_trajectory() ->
 
 
 @pytest.mark.parametrize("integrator", ["rk4", "rk45"])
+@pytest.mark.slow
+@pytest.mark.numerics
+@pytest.mark.mutation
 def test_a_run_is_quiet_unless_asked_and_its_bar_ends_on_the_simulated_time(
     integrator: str, capsys: pytest.CaptureFixture[str]
 ) -> None:

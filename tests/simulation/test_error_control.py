@@ -63,6 +63,8 @@ def test_the_single_estimate_slotine_li_run_crosses_heavy_to_light_switches(tmp_
     assert np.all(np.isfinite(result.theta_hat))
 
 
+@pytest.mark.slow
+@pytest.mark.mutation
 def test_a_stiff_loop_runs_to_the_end_with_error_control(tmp_path: Path) -> None:
     """K_D = 10 N·m·s/rad on a 50 g wrist: a 8e4 1/s pole that stopped fixed-step runs at 4 ms."""
     sc = _light_wrist(tmp_path, 0.05, kind="slotine_li_bank", KD=10.0)

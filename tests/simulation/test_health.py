@@ -191,6 +191,7 @@ def _scenario(tmp_path: Path, effort: float = 150.0, control: str = "sampled", *
 
 
 @pytest.mark.parametrize("control", ["sampled", "continuous"])
+@pytest.mark.slow
 def test_a_healthy_run_does_not_warn(tmp_path: Path, control: str) -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error", pa.HealthWarning)
@@ -303,6 +304,7 @@ def _on_mujoco(sc: pa.Scenario, rate: float = 1000.0, **kwargs: object) -> pa.Re
                               pa.make_controller(sc), sc.q0, sc.v0, sc.simulation.duration, rate, **kwargs)  # type: ignore[arg-type]
 
 
+@pytest.mark.slow
 def test_the_mujoco_loop_warns_stops_and_checks_its_step(tmp_path: Path) -> None:
     pytest.importorskip("mujoco", reason="the [mujoco] extra")
     with warnings.catch_warnings():

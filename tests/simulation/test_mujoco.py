@@ -198,6 +198,7 @@ def test_a_robot_from_neither_file_is_refused() -> None:
 
 
 @pytest.mark.parametrize("kind", ["slotine_li_bank", "mode_bank"])
+@pytest.mark.slow
 def test_the_loop_runs_on_the_users_mjcf_as_on_pinocchio(tmp_path: Path, kind: str) -> None:
     """Two modes (empty, 0.5 kg at the tool), 2 s at 1 kHz, friction in the controller's model: per visit, MuJoCo's
     plant (frictionloss as its dry-friction constraint) tracks within 2× of the same scenario on Pinocchio's plant
@@ -222,6 +223,7 @@ def test_the_loop_runs_on_the_users_mjcf_as_on_pinocchio(tmp_path: Path, kind: s
         assert theirs.rms_error <= 2.0 * ours.rms_error, (kind, ours.mode, ours.number)
 
 
+@pytest.mark.slow
 def test_a_scenario_runs_on_mujoco_and_its_record_names_both_files(tmp_path: Path) -> None:
     """``[simulation] plant = "mujoco"``: the scenario's own loop on MuJoCo's arm, built from ``plant_file``
     (relative to the scenario, here a worn copy of the model's file) or the robot's own; the run is the one

@@ -21,6 +21,9 @@ from piecewise_adaptive.studies.sampled_loop import condition_scenario
 
 
 @pytest.mark.parametrize("kind", ["mode_bank", "slotine_li_bank"])
+@pytest.mark.slow
+@pytest.mark.numerics
+@pytest.mark.mutation
 def test_fast_sampling_reproduces_the_continuous_law(kind: str) -> None:
     sc = pa.load_scenario("ur5_payload_cycle")
     sc = dataclasses.replace(sc, schedule=pa.PeriodicSchedule(["empty", "carrying"], 1.0))
@@ -93,6 +96,9 @@ def _replay(result: pa.Result, robots: dict[str, pa.Robot], switch: float, subst
     return q, v
 
 
+@pytest.mark.slow
+@pytest.mark.numerics
+@pytest.mark.mutation
 def test_a_switch_inside_a_sampling_period_reaches_the_plant_at_its_instant() -> None:
     """The payload is gripped at 0.1003 s, inside the period [0.100, 0.101) of a 1 kHz loop. Replaying the
     logged held torques through a fine RK4 (16 substeps a piece) whose plant switches at 0.1003 s must land
@@ -122,6 +128,9 @@ def test_a_switch_inside_a_sampling_period_reaches_the_plant_at_its_instant() ->
 
 
 @pytest.mark.parametrize(("dt", "substeps"), [(1e-3, 1), (2.5e-4, 4), (3e-4, 4)])
+@pytest.mark.slow
+@pytest.mark.numerics
+@pytest.mark.mutation
 def test_the_plant_takes_whole_rk4_substeps_of_at_most_dt(dt: float, substeps: int) -> None:
     """ceil(period / dt) RK4 substeps per period, a piece cut by the switch getting its share rounded up: the same
     replay lands on the run's final state to rounding (measured at most 6.7e-16 rad and 7.8e-16 rad/s); one
@@ -194,6 +203,9 @@ def _cycle(**simulation: object) -> pa.Scenario:
 
 
 @pytest.mark.parametrize(("viscous", "coulomb", "rel"), [(0.5, 0.0, 2.1e-3), (0.0, 0.5, 2e-2)])
+@pytest.mark.slow
+@pytest.mark.numerics
+@pytest.mark.mutation
 def test_the_plants_own_friction_acts_in_the_sampled_loop_as_in_the_continuous_one(
     viscous: float, coulomb: float, rel: float
 ) -> None:

@@ -16,6 +16,8 @@ from piecewise_adaptive.simulation import sampled
 from piecewise_adaptive.simulation.sampled import _Grid, _HeldTorque, _Noise
 
 
+@pytest.mark.slow
+@pytest.mark.mutation
 def test_the_sampled_plant_has_the_models_friction_like_the_continuous_one() -> None:
     """Found while building the learning study: the sampled plant ran ABA without the mode's own friction (only the
     plant-only friction of [simulation]), so a robot loaded with friction = true moved differently there. The

@@ -27,6 +27,7 @@ def _scenario(tmp_path: Path, **controller: object) -> pa.Scenario:
     }, tmp_path)
 
 
+@pytest.mark.slow
 def test_an_absolute_kd_on_a_light_wrist_is_refused_and_the_advice_works(tmp_path: Path) -> None:
     sc = _scenario(tmp_path, KD=10.0)
     with pytest.raises(pa.ConfigError, match=r"simulation dt \[s\]: got 0.001, expected at most .* "
@@ -57,6 +58,7 @@ def test_the_sampled_loop_says_which_rate_works(tmp_path: Path) -> None:
     assert follow.run().t[-1] == pytest.approx(0.1, abs=1.0 / rate)
 
 
+@pytest.mark.slow
 def test_with_error_control_a_stiff_loop_runs_with_a_warning(tmp_path: Path) -> None:
     sc = _scenario(tmp_path, KD=10.0)
     stiff = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, integrator="rk45", duration=0.02))

@@ -47,6 +47,7 @@ def test_detection_floors_on_the_ur5_cycle(case: str, law: str) -> None:
     assert np.isfinite(later).all()
 
 
+@pytest.mark.slow
 def test_every_case_builds_a_sampled_scenario_with_the_hint_it_says() -> None:
     for case in detection.CASES:
         told = detection.scenario_for(case, "slotine_li_bank", "told", duration=0.1)
@@ -78,6 +79,7 @@ def test_the_unseen_payload_case_and_its_validation_line() -> None:
     assert "- mode_bank, detected: 0.23 → 0.79" in text
 
 
+@pytest.mark.slow
 def test_a_first_visit_is_found_by_the_first_prior_that_wins_on_our_light_wrist_arm() -> None:
     """Our own 4-joint light-wrist arm, priors at 0.8 of the truth, clean: the part's first visit is found within 20
     control periods (measured 2) and no wrong mode is used. A 2 kg box's prior fitted the 1 kg part's first two steps

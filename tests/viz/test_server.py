@@ -48,6 +48,7 @@ def test_a_silent_server_is_an_error_after_the_timeout() -> None:
         window.close()
 
 
+@pytest.mark.slow
 def test_no_window_on_a_stopped_server_and_the_exit_in_words() -> None:
     server = MeshcatServer().start()
     server.stop()
@@ -57,6 +58,7 @@ def test_no_window_on_a_stopped_server_and_the_exit_in_words() -> None:
     assert MeshcatServer().death() == "meshcat server was never started"
 
 
+@pytest.mark.slow
 def test_the_server_window_prints_nothing(capfd: pytest.CaptureFixture[str]) -> None:
     with MeshcatServer() as server:
         window = ServerWindow(server)
