@@ -781,6 +781,8 @@ Vec kinetic(nb::handle model, CRowRef q, CRowRef s) {
   return out;
 }
 
+void bind_detector(nb::module_& m);  // detect.cpp
+
 NB_MODULE(_core, m) {
   m.doc() = "piecewise_adaptive's compiled core (laws and plant in C++ on Pinocchio)";
   m.attr("pinocchio_version") = PINOCCHIO_VERSION;
@@ -807,4 +809,5 @@ NB_MODULE(_core, m) {
       .def(nb::init<nb::list, std::vector<Vec>, std::vector<Vec>>())
       .def("accel", &Plant::accel)
       .def("rk4", &Plant::rk4);
+  bind_detector(m);
 }

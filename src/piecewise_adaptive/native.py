@@ -16,7 +16,7 @@ continuous loop with learning or detection runs in Python.
 from __future__ import annotations
 
 import os
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from types import ModuleType
 from typing import Any, Literal, Protocol, cast, get_args
@@ -241,6 +241,12 @@ def detecting_kernel_of(law: object) -> LawKernel | None:
     if kernel is None or not vars(law).keys().isdisjoint(_LEARNING):
         return None
     return kernel
+
+
+def detect_function() -> Callable[..., tuple[int, float, float, bool]] | None:
+    """The compiled detector step (detect.cpp's ``detect_step``, ``loop.compiled_detector``), or None where Python's
+    ``Detector.observe`` runs."""
+    return cast("Callable[..., tuple[int, float, float, bool]]", _MODULE.detect_step) if _wanted() else None  # type: ignore[union-attr]
 
 
 def compiled(law: object) -> bool:

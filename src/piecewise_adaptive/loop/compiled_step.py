@@ -20,6 +20,7 @@ import numpy as np
 from piecewise_adaptive import native
 from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.controllers.learning import RELOAD
+from piecewise_adaptive.loop.compiled_detector import compiled_detector
 
 if TYPE_CHECKING:
     from piecewise_adaptive.controllers.learning import Learner
@@ -126,7 +127,10 @@ def _detected(
     torque = tau0 if tau0 is tau1 else 0.5 * (tau0 + tau1)
     z_before = ctrl._z
     saved = detector.snapshot()
-    chosen = detector.observe(q, v, fresh, torque, law._mode_estimates(z_before), hint, pieces)
+    kernel = compiled_detector(detector)
+    estimates = law._mode_estimates(z_before)
+    chosen = (detector.observe(q, v, fresh, torque, estimates, hint, pieces) if kernel is None
+              else kernel.observe(detector, q, v, fresh, torque, estimates, hint, pieces))
     if chosen != law.mode or detector.trusts != adapting:  # a switch, or the trust changed: the step is Python's
         detector.restore(saved)
         return -1, None, None

@@ -1,0 +1,115 @@
+"""The detector's compiled step against Python's ``Detector.observe``: at every step of a detecting loop, the same
+decision and the same state to rounding, and Python's observe wherever the compiled step leaves the decision to it."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from piecewise_adaptive import native
+from piecewise_adaptive.controllers.detection import Detection, Detector
+from piecewise_adaptive.loop import compiled_detector
+from piecewise_adaptive.loop.compiled_detector import CompiledDetector
+from tests.test_native import own
+
+pytestmark = pytest.mark.numerics
+
+
+@pytest.fixture(autouse=True)
+def _auto_core() -> Any:
+    with native.using("auto"):
+        yield
+
+
+#: the state's tolerances, relative to each quantity's largest magnitude: every mode's p and β (the snapshot's 1 and
+#: 2) are sums of p products, so within γ_p ε ≈ 5e-15 of them (measured: at most 9.6e-16); the filters, indices, floors
+#: and the test's noise and evidence carry dp/h, which amplifies p's rounding by |p|/|dp| ~ 1e3 at 1 ms, and the
+#: evidence sums differences of squares over the steps (measured: at most 7.9e-12, on four runs): 1e-10
+MODEL, FILTERED = 1e-14, 1e-10
+
+
+def _same(a: Any, b: Any, where: str, tol: float) -> None:
+    """Equal to ``tol`` of the quantity's largest magnitude (NaN where NaN); the rest exactly."""
+    if isinstance(a, np.ndarray):
+        assert a.shape == b.shape, where
+        assert np.array_equal(np.isnan(a), np.isnan(b)), where
+        scale = max(float(np.nanmax(np.abs(a), initial=0.0)), 1e-300)
+        gap = float(np.nanmax(np.abs(a - b), initial=0.0))
+        assert gap <= tol * scale, f"{where}: {gap / scale:.3g} relative"
+    elif isinstance(a, float) and not (math.isinf(a) and a == b):
+        assert abs(a - b) <= tol * max(abs(a), 1e-300), f"{where}: {a} against {b}"
+    else:
+        assert a == b, f"{where}: {a} against {b}"
+
+
+def _checked_run(tmp_path: Path, kind: str, learning: str, hints: dict[str, list[str]]) -> tuple[int, int, int]:
+    """Our arm's detecting loop (2.5 s, three modes in 0.37 s visits, learnt after 0.3 s, so that the index rule and
+    the sequential test both decide) on the compiled core, each detector step taken twice from the same state: by
+    the compiled step and by Python's observe, compared, Python's kept. Returns (steps, compiled, switches)."""
+    sc = own(tmp_path, kind, "sampled", learning=learning, simulation={"duration": 2.5})
+    detection = Detection(enabled=True, learn_time=0.3, settle=0.1, hints=hints, give_hint=bool(hints))
+    sc = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, detection=detection))
+    counts = {"steps": 0, "compiled": 0, "switches": 0}
+    original = CompiledDetector.observe
+
+    def twice(self: CompiledDetector, det: Detector, *args: Any) -> int:
+        saved, kernel = det.snapshot(), self._function
+        codes: list[int] = []
+
+        def recorded(*call: Any) -> Any:
+            out = kernel(*call)
+            codes.append(out[0])
+            return out
+
+        self._function = recorded
+        try:
+            chosen = original(self, det, *args)
+        finally:
+            self._function = kernel
+        ours = det.snapshot()
+        det.restore(saved)
+        theirs = Detector.observe(det, *args)
+        reference = det.snapshot()
+        assert chosen == theirs
+        for i, (a, b) in enumerate(zip(ours, reference, strict=True)):
+            _same(a, b, f"detector state {i} at step {counts['steps']}", MODEL if i in (1, 2) else FILTERED)
+        counts["steps"] += 1
+        counts["compiled"] += codes == [0]
+        counts["switches"] += theirs != saved[12]  # (the snapshot's mode)
+        return theirs
+
+    CompiledDetector.observe = twice  # type: ignore[method-assign]
+    try:
+        with native.using("native"):
+            sc.run()
+    finally:
+        CompiledDetector.observe = original  # type: ignore[method-assign]
+    return counts["steps"], counts["compiled"], counts["switches"]
+
+
+@pytest.mark.parametrize(("kind", "learning", "hinted"), [("mode_bank", "concurrent", False),
+                                                            ("slotine_li_bank", "gradient", True)])
+def test_every_step_agrees_with_pythons_observe(tmp_path: Path, kind: str, learning: str, hinted: bool) -> None:
+    hints = {"open": ["empty"], "closed": ["part", "tool"]} if hinted else {}
+    steps, compiled, switches = _checked_run(tmp_path, kind, learning, hints)
+    assert steps > 1200  # (2.5 s at 500 Hz)
+    assert switches >= 3  # both rules decided (the run's modes: test_compiled_step)
+    assert compiled > 0.9 * steps, f"only {compiled} of {steps} detector steps compiled"
+
+
+def test_a_detector_with_created_slots_or_a_replaced_observe_runs_in_python(tmp_path: Path) -> None:
+    sc = own(tmp_path, "mode_bank", "sampled")
+    robot, names = sc.robot, ["empty", "part", "tool"]
+    assert compiled_detector.compiled_detector(Detector(robot, Detection(enabled=True), names)) is not None
+    slots = Detector(robot, Detection(enabled=True, new_slots=1), [*names, "auto-1"])
+    assert compiled_detector.compiled_detector(slots) is None
+    spied = Detector(robot, Detection(enabled=True), names)
+    spied.observe = lambda *args, **kwargs: 0  # type: ignore[method-assign]
+    assert compiled_detector.compiled_detector(spied) is None
+    with native.using("python"):
+        assert compiled_detector.compiled_detector(Detector(robot, Detection(enabled=True), names)) is None
