@@ -9,8 +9,8 @@ The choice is made when a law or a loop is built: ``set_core("python")``, ``set_
 variable ``PIECEWISE_ADAPTIVE_CORE`` with the same values. The native core covers the gradient laws
 (``computed_torque``, ``mode_bank``, ``slotine_li``, ``slotine_li_bank``, with any consistency, σ, dead
 zone and bounds), and in ``RealtimeController.step`` (so the sampled loop too) also with composite or concurrent
-learning and with mode detection (the law's step compiled, the detector in Python between it and its commit); the
-continuous loop with learning or detection runs in Python.
+learning and with mode detection (the law's step, then the detector's, ``detect_step``, between it and its commit;
+Python's detector decides the steps that switch); the continuous loop with learning or detection runs in Python.
 """
 
 from __future__ import annotations
@@ -173,8 +173,9 @@ def learning_kernel(law: Any, base: type, singular_ratio: float = 0.0) -> LawKer
 
 def detecting_kernel(law: Any, base: type, singular_ratio: float = 0.0) -> LawKernel | None:  # noqa: ANN401
     """The compiled law for a detecting ``law`` (with its learner where it has one), or None where Python runs it:
-    ``RealtimeController.step`` runs the law's step on it and the detector in Python between the compiled step and its
-    commit, redoing in Python the steps whose decision changes the mode or the trust (``compiled_step``)."""
+    ``RealtimeController.step`` runs the law's step on it and the detector (``loop.compiled_detector``) between the
+    compiled step and its commit, redoing in Python the steps whose decision changes the mode or the trust
+    (``compiled_step``)."""
     if law.detector is None:
         return None
     return _with_learner(law, _build(law, base, singular_ratio, detecting=True))

@@ -465,7 +465,7 @@ def test_the_stack_is_reloaded_once_five_filter_time_constants_have_passed() -> 
     """While the stack changes, a reload starts when the time since the last one reaches RELOAD / a = 0.5 s (a = 10
     1/s): with steps of 1/64 s (sums exact in binary) on steps 32, 64, ... after the restart, the first offer (step
     7, 0.109 s >= 1/a) having made the stack stale. Its RELOAD_STAGES stages run one per step from the next, and the
-    new A_w is in place for the update of the third (35, 67, ...), equal to the one computed at once from the stack
+    new A_w is in place for the update of the fourth (36, 68, ...), equal to the one computed at once from the stack
     and θ̂ the reload started at."""
     robot, _, law, learner = _concurrent_bank(2)
     h = 1.0 / 64.0
@@ -488,11 +488,11 @@ def test_the_stack_is_reloaded_once_five_filter_time_constants_have_passed() -> 
         begin(z_now)
 
     learner.begin_reload = started  # type: ignore[method-assign]
-    assert RELOAD_STAGES == 3
+    assert RELOAD_STAGES == 4
     for step in range(1, 101):
         q, v, a = reference.evaluate(step * h)
         tau = robot.inverse_dynamics(q, v, a)
-        pending = learner.pending is not None and learner.pending[0] == 2
+        pending = learner.pending is not None and learner.pending[0] == RELOAD_STAGES - 1
         law.observe(q, v, z, h, (tau, tau))
         if pending:
             installed.append(step)
@@ -500,7 +500,7 @@ def test_the_stack_is_reloaded_once_five_filter_time_constants_have_passed() -> 
         assert learner.loaded == h * (step - (starts[-1] if starts else 0))  # exact: multiples of 2^-6
     assert law.bank.stacks[0].rows >= 3  # offers were taken: the stack kept changing
     assert starts == [32, 64, 96]
-    assert installed == [35, 67, 99]
+    assert installed == [36, 68, 100]
 
 
 def test_a_continuous_loop_carries_the_filtered_torque_and_the_filter_uses_it() -> None:

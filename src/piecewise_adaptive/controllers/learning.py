@@ -27,9 +27,10 @@ from piecewise_adaptive.model.robot import Robot
 HOLD = 0.01
 #: A_w is recomputed at most every RELOAD filter time constants (1/a) while the stack changes
 RELOAD = 5.0
-#: a reload's stages, one per step after it starts (the metric's roots; the eigendecomposition; A_w, installed), so
-#: that no step does all of it: the new A_w is read from the RELOAD_STAGES-th step after the one that started it
-RELOAD_STAGES = 3
+#: a reload's stages, one per step after it starts (the metric's roots; the whitened stack; its eigendecomposition,
+#: alone: 0.5-0.6 ms on the UR5 and the Panda; A_w, installed), so that no step does all of it: the new A_w is read
+#: from the RELOAD_STAGES-th step after the one that started it
+RELOAD_STAGES = 4
 #: a stack with fewer rows than twice its rank cannot tell its noise: directions below this fraction of its largest
 #: eigenvalue then converge more slowly (λ/(λ+ε))
 _WHITEN = 1e-4
@@ -224,7 +225,7 @@ class Learner:
 
     def next_stage(self, roots: Roots) -> Staged:
         """One stage of the reload under way (RELOAD_STAGES, each of bounded cost): the metric's roots at its θ̂, the
-        eigendecomposition of the whitened stack, then A_w and its target. Computed on the side, nothing changed: the
+        whitened stack, its eigendecomposition, then A_w and its target. Computed on the side, nothing changed: the
         new (pending, A_w, b_w, ρ_c, ridges), which ``apply_stage`` takes."""
         stage, stack, z, *done = self.pending  # type: ignore[misc]
         unchanged = (self.a_matrix, self.b_vector, self.rho_c, self.ridges)
@@ -235,8 +236,10 @@ class Learner:
         half, inverse_half = done[:2]
         if stage == 1:
             b = stack.phi.T @ stack.y
-            lam, u = np.linalg.eigh(half @ (stack.phi.T @ stack.phi) @ half)
-            return (2, stack, z, half, inverse_half, np.maximum(lam, 0.0), u, b), *unchanged
+            return (2, stack, z, half, inverse_half, half @ (stack.phi.T @ stack.phi) @ half, b), *unchanged
+        if stage == 2:
+            lam, u = np.linalg.eigh(done[2])
+            return (3, stack, z, half, inverse_half, np.maximum(lam, 0.0), u, done[3]), *unchanged
         lam, u, b = done[2:]
         top = max(float(lam.max()), 1e-300)
         w = u.T @ (half @ b)

@@ -4,9 +4,9 @@
 or one with the learner (``native.learning_kernel``: filter, composite gain, torque and update, composite or
 concurrent learning, in one call); a stack row is offered after it and a reload started, as Learner.observe does
 (every 1/a and 5/a seconds), and a reload's stages run before it. A detecting law's step (``native.detecting_kernel``)
-runs the same way, then its detector in Python on the regressors the step computed: a decision that keeps the mode in
-use and the trust lets the compiled step stand, one that changes either (a switch, a novelty, settle's end) is undone
-and the step redone in Python. A step the kernel refuses is redone in Python.
+runs the same way, then its detector (compiled: ``compiled_detector``) on the regressors the step computed: a decision
+that keeps the mode in use and the trust lets the compiled step stand, one that changes either (a switch, a novelty,
+settle's end) is undone and the step redone in Python. A step the kernel refuses is redone in Python.
 """
 
 from __future__ import annotations
