@@ -1,7 +1,7 @@
 // A detecting law's detector step on the compiled core: controllers.detection.Detector.observe and its
 // change_test.ChangeTest, for the steps whose decision keeps the mode in use (nearly all of them). Same maths,
 // same order of operations as the Python detector, which stays the reference: a step that would switch, take up
-// a new payload or leave a mode a hint rules out returns -1 and writes nothing the caller keeps, and the caller
+// a new payload (or create a slot) or leave a mode a hint rules out returns -1 and writes nothing the caller keeps, and the caller
 // runs Python's observe on the untouched state instead (tests compare both).
 #include <nanobind/eigen/dense.h>
 #include <nanobind/nanobind.h>
@@ -29,10 +29,10 @@ enum Setting {
   kLearnTime, kPrior, kResolution, kWinsor, kMeasureTime, kSettings
 };
 
-// detection.Detector.observe's step of h [s] at q̇ = v under the held ``torque`` [N·m], for a detector without
-// created slots, from its state (the arguments named as its attributes; ``used_for`` before this step's h) and
+// detection.Detector.observe's step of h [s] at q̇ = v under the held ``torque`` [N·m] from the detector's state (the arguments named as its attributes; ``used_for`` before this step's h) and
 // the regressors (``mom``, ``rest``) = (Y_p, Y_ℓ) at the step's state; ``allowed`` [modes]: 1 for the modes the
-// hint allows (all without one), ``hinted`` whether a hint was given. The new state goes into ``out``, in the order
+// hint allows (all without one), ``hinted`` whether a hint was given, ``automatic`` [modes]: 1 for the slots detection
+// may create (Detector.auto). The new state goes into ``out``, in the order
 // of compiled_detector.LAYOUT: p, β, w_p, w_β [modes × joints each], w_u [joints], memory, index, floors [modes],
 // the test's noise [modes × 2 × joints], measured [modes], evidence and score [modes × 2]. Returns (0, power,
 // unexplained, alone) where the mode in use stays, (-1, ...) where Python must decide the step.
@@ -40,8 +40,8 @@ std::tuple<int, double, double, bool> detect_step(
     CRowRef est, CRowRef mom, CRowRef rest, int smooth, int coulomb, CVecRef v, CVecRef torque, double h,
     CRowRef p_last, CRowRef beta_last, CVecRef v_last, CRowRef w_p, CRowRef w_beta, CVecRef w_u, CVecRef memory,
     CVecRef index, double power, CVecRef floors, double age, double since, CVecRef used_for, double unexplained,
-    int mode, CVecRef allowed, bool hinted, CRowRef noise, CVecRef measured, CRowRef evidence, CRowRef score,
-    CVecRef s, VecRef out) {
+    int mode, CVecRef allowed, bool hinted, CVecRef automatic, CRowRef noise, CVecRef measured, CRowRef evidence,
+    CRowRef score, CVecRef s, VecRef out) {
   constexpr std::tuple<int, double, double, bool> python{-1, 0.0, 0.0, false};
   const Eigen::Index k = est.rows(), n = mom.rows(), np = est.cols();
   const Eigen::Index kn = k * n;
@@ -50,9 +50,9 @@ std::tuple<int, double, double, bool> detect_step(
       p_last.cols() != n || beta_last.rows() != k || beta_last.cols() != n || v_last.size() != n ||
       w_p.rows() != k || w_p.cols() != n || w_beta.rows() != k || w_beta.cols() != n || w_u.size() != n ||
       memory.size() != k || index.size() != k || floors.size() != k || used_for.size() != k ||
-      allowed.size() != k || noise.rows() != k || noise.cols() != 2 * n || measured.size() != k ||
-      evidence.rows() != k || evidence.cols() != 2 || score.rows() != k || score.cols() != 2 ||
-      out.size() != 6 * kn + n + 8 * k || !(h > 0.0))
+      allowed.size() != k || automatic.size() != k || noise.rows() != k || noise.cols() != 2 * n ||
+      measured.size() != k || evidence.rows() != k || evidence.cols() != 2 || score.rows() != k ||
+      score.cols() != 2 || out.size() != 6 * kn + n + 8 * k || !(h > 0.0))
     return python;
   double* o = out.data();
   Eigen::Map<RowMat> p(o, k, n), beta(o + kn, k, n), wp(o + 2 * kn, k, n), wb(o + 3 * kn, k, n);
@@ -67,7 +67,8 @@ std::tuple<int, double, double, bool> detect_step(
   ev = evidence;
   sc = score;
 
-  // every mode's p = Y_p θ̂_i and β = −Y_ℓ θ̂_i over the columns before F_c (Detector._balances), then the residual
+  // every mode's p = Y_p θ̂_i and β = −Y_ℓ θ̂_i over the columns before F_c (Detector._balances), then the residual;
+  // a created slot not taken up yet keeps its (copied) values (Detector._models_at)
   std::vector<double> ms(n), raw(kn), res(kn);
   for (Eigen::Index j = 0; j < n; ++j) {  // momentum.mean_sign
     const double d = v[j] - v_last[j];
@@ -84,11 +85,12 @@ std::tuple<int, double, double, bool> detect_step(
       double a = 0.0, b = 0.0;
       for (Eigen::Index c = 0; c < np; ++c) a += est(i, c) * mom(j, c);
       for (Eigen::Index c = 0; c < smooth; ++c) b += est(i, c) * rest(j, c);
-      p(i, j) = a;
-      beta(i, j) = -b;
+      const bool idle = automatic[i] != 0.0 && used_for[i] == 0.0 && i != mode;
+      p(i, j) = idle ? p_last(i, j) : a;
+      beta(i, j) = idle ? beta_last(i, j) : -b;
       double step = 0.5 * (beta(i, j) + beta_last(i, j));
       if (coulomb >= 0) step += est(i, coulomb + j) * ms[j];
-      const double dp = a - p_last(i, j);
+      const double dp = p(i, j) - p_last(i, j);
       raw[i * n + j] = dp / h + step - torque[j];
       wp(i, j) = keep * w_p(i, j) + ((1.0 - keep) / h) * dp;
       wb(i, j) = keep * w_beta(i, j) + (1.0 - keep) * step;
@@ -179,7 +181,7 @@ std::tuple<int, double, double, bool> detect_step(
       sc.setZero();
       bool won = false;
       for (Eigen::Index i = 0; i < k; ++i) {
-        if (i == mode || !(learnt(i) || (prior && fresh(i)))) continue;
+        if (i == mode || !(learnt(i) || (prior && fresh(i) && automatic[i] == 0.0))) continue;
         for (Eigen::Index c = 0; c < 2; ++c) {
           const std::vector<double>& rho = c == 0 ? raw : res;
           double sum = 0.0;

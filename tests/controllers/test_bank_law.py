@@ -283,8 +283,8 @@ def test_a_created_slot_belongs_to_its_hint_after_a_reload(tmp_path: Path) -> No
     detector = again.detector
     assert detector is not None
     assert detector.created_under == (None, None, "closed")
-    assert 2 in detector._allowed("closed", 3).tolist()
-    assert 2 not in detector._allowed("open", 3).tolist()
+    assert 2 in detector.modes_allowed("closed", 3).tolist()
+    assert 2 not in detector.modes_allowed("open", 3).tolist()
 
 
 def test_a_detected_switch_loads_the_new_slots_stack_whitened_in_its_metric() -> None:

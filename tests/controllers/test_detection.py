@@ -396,7 +396,7 @@ def test_a_hint_allows_its_modes_and_the_created_slots_taken_up_under_it() -> No
     detector.restart(np.zeros(3), np.zeros(3), 0, estimates)
 
     def allowed(hint: str | None) -> list[int]:
-        out = detector._allowed(hint, 5)
+        out = detector.modes_allowed(hint, 5)
         assert out.dtype == np.int64
         indices: list[int] = out.tolist()
         return indices
@@ -494,7 +494,7 @@ def test_a_hint_takes_created_slots_only_as_new_payloads() -> None:
     assert (detector.closest, detector.created_under) == (0, (None, None, None, "unseen", None))
     assert detector.observe(q, v, 1e-3, torque, estimates, hint="unseen") == 3  # taken up: a candidate under "unseen"
     assert not detector.new_payload
-    assert detector._allowed("closed", 5).tolist() == [1, 2, 4]  # and not under another hint
+    assert detector.modes_allowed("closed", 5).tolist() == [1, 2, 4]  # and not under another hint
 
     detector, estimates = _three_joint_detector()
     detector.restart(q, v, 0, estimates, learnt=[True, False, False, False, False])
@@ -530,13 +530,13 @@ def test_a_created_slot_of_no_known_hint_is_a_candidate_under_every_hint() -> No
     q, v = np.array([0.2, -0.5, 0.8]), np.zeros(3)
     torque = pa.Robot.from_urdf_text(arm_urdf(3), name="three_joints").inverse_dynamics(q, v, np.zeros(3))
     detector.restart(q, v, 0, estimates, learnt=[True, False, False, True, False])  # auto-1 from a saved bank
-    assert [detector._allowed(h, 5).tolist() for h in ("open", "closed", "unseen")] == [[0, 3, 4], [1, 2, 3, 4],
+    assert [detector.modes_allowed(h, 5).tolist() for h in ("open", "closed", "unseen")] == [[0, 3, 4], [1, 2, 3, 4],
                                                                                         [3, 4]]
     assert detector.observe(q, v, 1e-3, torque, estimates, hint="unseen") == 3  # the learnt slot, not a new one
     assert not detector.new_payload
     detector._create(4, 0, "closed")
     detector.used_for[4] = 0.1
-    assert detector._allowed("unseen", 5).tolist() == [3]  # one taken up under another hint is that hint's
+    assert detector.modes_allowed("unseen", 5).tolist() == [3]  # one taken up under another hint is that hint's
 
 
 def test_a_hint_to_a_detecting_controller_without_hints_says_so() -> None:

@@ -47,13 +47,18 @@ def _same(a: Any, b: Any, where: str, tol: float) -> None:
         assert a == b, f"{where}: {a} against {b}"
 
 
-def _checked_run(tmp_path: Path, kind: str, learning: str, hints: dict[str, list[str]]) -> tuple[int, int, int]:
+def _checked_run(tmp_path: Path, kind: str, learning: str, hints: dict[str, list[str]], new_slots: int = 0
+                 ) -> tuple[int, int, int, int]:
     """Our arm's detecting loop (2.5 s, three modes in 0.37 s visits, learnt after 0.3 s, so that the index rule and
-    the sequential test both decide) on the compiled core, each detector step taken twice from the same state: by
-    the compiled step and by Python's observe, compared, Python's kept. Returns (steps, compiled, switches)."""
+    the sequential test both decide; with ``new_slots``, the tool is the plant's only, for a created slot to take)
+    on the compiled core, each detector step taken twice from the same state: by the compiled step and by Python's
+    observe, compared, Python's kept. Returns (steps, compiled, switches, the modes used)."""
     sc = own(tmp_path, kind, "sampled", learning=learning, simulation={"duration": 2.5})
-    detection = Detection(enabled=True, learn_time=0.3, settle=0.1, hints=hints, give_hint=bool(hints))
+    detection = Detection(enabled=True, learn_time=0.3, settle=0.1, hints=hints, give_hint=bool(hints),
+                          new_slots=new_slots)
     sc = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, detection=detection))
+    if new_slots:
+        sc = dataclasses.replace(sc, modes=[*sc.modes[:2], dataclasses.replace(sc.modes[2], declared=False)])
     counts = {"steps": 0, "compiled": 0, "switches": 0}
     original = CompiledDetector.observe
 
@@ -86,28 +91,29 @@ def _checked_run(tmp_path: Path, kind: str, learning: str, hints: dict[str, list
     CompiledDetector.observe = twice  # type: ignore[method-assign]
     try:
         with native.using("native"):
-            sc.run()
+            result = sc.run()
     finally:
         CompiledDetector.observe = original  # type: ignore[method-assign]
-    return counts["steps"], counts["compiled"], counts["switches"]
+    return counts["steps"], counts["compiled"], counts["switches"], len(np.unique(result.mode_used))
 
 
-@pytest.mark.parametrize(("kind", "learning", "hinted"), [("mode_bank", "concurrent", False),
-                                                            ("slotine_li_bank", "gradient", True)])
-def test_every_step_agrees_with_pythons_observe(tmp_path: Path, kind: str, learning: str, hinted: bool) -> None:
-    hints = {"open": ["empty"], "closed": ["part", "tool"]} if hinted else {}
-    steps, compiled, switches = _checked_run(tmp_path, kind, learning, hints)
+@pytest.mark.parametrize(("kind", "learning", "hinted", "new_slots"), [
+    ("mode_bank", "concurrent", False, 0), ("slotine_li_bank", "gradient", True, 0),
+    ("mode_bank", "concurrent", True, 1)])
+def test_every_step_agrees_with_pythons_observe(tmp_path: Path, kind: str, learning: str, hinted: bool,
+                                                new_slots: int) -> None:
+    hints = {"open": ["empty"], "closed": ["part"] + ([] if new_slots else ["tool"])} if hinted else {}
+    steps, compiled, switches, used = _checked_run(tmp_path, kind, learning, hints, new_slots)
     assert steps > 1200  # (2.5 s at 500 Hz)
-    assert switches >= 3  # both rules decided (the run's modes: test_compiled_step)
+    assert switches >= 3  # both rules decided
+    assert used == 3  # every mode found (with new_slots, the tool by a created slot)
     assert compiled > 0.9 * steps, f"only {compiled} of {steps} detector steps compiled"
 
 
-def test_a_detector_with_created_slots_or_a_replaced_observe_runs_in_python(tmp_path: Path) -> None:
+def test_a_detector_whose_observe_is_replaced_runs_in_python(tmp_path: Path) -> None:
     sc = own(tmp_path, "mode_bank", "sampled")
     robot, names = sc.robot, ["empty", "part", "tool"]
     assert compiled_detector.compiled_detector(Detector(robot, Detection(enabled=True), names)) is not None
-    slots = Detector(robot, Detection(enabled=True, new_slots=1), [*names, "auto-1"])
-    assert compiled_detector.compiled_detector(slots) is None
     spied = Detector(robot, Detection(enabled=True), names)
     spied.observe = lambda *args, **kwargs: 0  # type: ignore[method-assign]
     assert compiled_detector.compiled_detector(spied) is None

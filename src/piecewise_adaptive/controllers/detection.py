@@ -226,7 +226,7 @@ class Detector:
         self.used_for[self.mode] += h
         if told:  # (filters and clocks only)
             return self.mode
-        allowed = self._allowed(hint, k)
+        allowed = self.modes_allowed(hint, k)
         self.alone = allowed.size == 1  # the hint leaves no other mode: nothing to distrust the one in use for
         learnt = allowed[self.used_for[allowed] >= s.learn_time]
         if hint is not None and not np.any(allowed == self.mode):  # the hint rules the mode in use out: the best
@@ -319,7 +319,7 @@ class Detector:
         p[idle], beta[idle] = self.p_last[idle], self.beta_last[idle]
         return p, beta
 
-    def _allowed(self, hint: str | None, k: int) -> IntArray:
+    def modes_allowed(self, hint: str | None, k: int) -> IntArray:
         """The modes a hint allows: its declared ones, the created slots taken up under it or under no known hint,
         the slots not taken up."""
         if hint is None:

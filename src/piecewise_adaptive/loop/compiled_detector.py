@@ -1,7 +1,7 @@
 """A detector's step on the compiled core (``native.detect_step``): ``Detector.observe`` in one call on the steps
 whose decision keeps the mode in use, and Python's ``observe`` on the untouched state for every other (a switch, a
-new payload, a hint that rules the mode in use out, a value the kernel does not take). A detector with created slots
-(``new_slots``), or whose ``observe`` was replaced, runs in Python.
+new payload or a slot created, a hint that rules the mode in use out, a value the kernel does not take). A detector
+whose ``observe`` was replaced runs in Python.
 """
 
 from __future__ import annotations
@@ -34,6 +34,8 @@ class CompiledDetector:
         s = detector.settings
         k, n = len(detector.mode_names), detector.robot.nv
         self._k, self._n, self._function = k, n, function
+        self._automatic = detector.auto.astype(float)
+        self._created = bool(s.new_slots)  # the modes a hint allows then change as slots are taken up
         self._settings = np.array([float(getattr(s, name)) for name in SETTINGS]
                                   + [float(s.new_from == "prior"), RESOLUTION, WINSOR, MEASURE_TIME])
         self._masks: dict[str | None, FloatArray] = {None: np.ones(k)}
@@ -56,14 +58,17 @@ class CompiledDetector:
                 estimates: FloatArray, hint: str | None, pieces: tuple[FloatArray, FloatArray]) -> int:
         """``det.observe(q, v, h, torque, estimates, hint, pieces)``, compiled where it keeps the mode in use."""
         mask = self._masks.get(hint)
+        if mask is not None and hint is not None and self._created:
+            mask = np.zeros(self._k)
+            mask[det.modes_allowed(hint, self._k)] = 1.0
         if mask is None:  # (an unknown hint: Python's observe names it)
             return det.observe(q, v, h, torque, estimates, hint, pieces)
         test, out = det.test, np.empty(self._size)
         code, power, unexplained, alone = self._function(
             estimates, pieces[0], pieces[1], self._smooth, self._coulomb, v, torque, h, det.p_last, det.beta_last,
             det.v_last, det.w_p, det.w_beta, det.w_u, det.memory, det.index, det.power, det.floors, det.age, det.since,
-            det.used_for, det.unexplained, det.mode, mask, hint is not None, test.noise.reshape(self._k, 2 * self._n),
-            test.measured, test.evidence, test.score, self._settings, out)
+            det.used_for, det.unexplained, det.mode, mask, hint is not None, self._automatic,
+            test.noise.reshape(self._k, 2 * self._n), test.measured, test.evidence, test.score, self._settings, out)
         if code < 0:
             return det.observe(q, v, h, torque, estimates, hint, pieces)
         values: dict[str, Any] = {name: out[a:b].reshape(shape) for name, a, b, shape in self._views}
@@ -83,8 +88,7 @@ class CompiledDetector:
 def compiled_detector(detector: Detector) -> CompiledDetector | None:
     """The compiled step of ``detector`` (built once, kept while it lives), or None where Python's observe runs."""
     function = native.detect_function()
-    if (function is None or detector.settings.new_slots or type(detector) is not Detector
-            or "observe" in vars(detector)):
+    if function is None or type(detector) is not Detector or "observe" in vars(detector):
         return None
     kernel = _CACHE.get(detector)
     if kernel is None:
