@@ -13,6 +13,7 @@ import pytest
 import piecewise_adaptive as pa
 from piecewise_adaptive import native
 from piecewise_adaptive.errors import ConfigError, EstimateConsistencyError, PiecewiseAdaptiveError
+from piecewise_adaptive.simulation import continuous as simulation_continuous
 from tests.helpers import arm_urdf, bodies_with_spectra
 
 pytestmark = pytest.mark.numerics  # every test here compares the compiled core with the Python path
@@ -87,13 +88,53 @@ def test_runs_agree_with_the_python_path(tmp_path: Path, kind: str, control: str
     assert moved > 1e-3  # the estimates did adapt: the comparison is of laws at work
 
 
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("learning", ["composite", "concurrent"])
+def test_continuous_runs_with_the_learner_agree_with_the_python_path(tmp_path: Path, kind: str, learning: str) -> None:
+    """The continuous loop's right-hand side with the learner's terms and the filtered torque's rates compiled (the
+    accepted steps' observe, the offers and the reloads in Python): the same run as Python's, to 1e-12 (concurrent:
+    1e-9, a reload amplifies rounding as in the realtime step's tests), with the estimate learning."""
+    sc = own(tmp_path, kind, "continuous", learning=learning)
+    with native.using("native"):
+        assert native.learning_kernel_of(pa.make_controller(sc).law) is not None
+    calls: list[bool] = []
+    original = simulation_continuous.ClosedLoop.__call__
+
+    class Counting:
+        def __init__(self, kernel: Any) -> None:
+            self.kernel = kernel
+
+        def closed_loop_learning(self, *args: Any) -> bool:
+            calls.append(self.kernel.closed_loop_learning(*args))
+            return calls[-1]
+
+    def spy(self: Any, t: float, x: np.ndarray) -> np.ndarray:
+        if not isinstance(self._learning, Counting):
+            assert self._learning is not None
+            self._learning = Counting(self._learning)
+        return original(self, t, x)
+
+    python, _ = both(sc)
+    simulation_continuous.ClosedLoop.__call__ = spy  # type: ignore[method-assign]
+    try:
+        with native.using("native"):
+            compiled = sc.run()
+    finally:
+        simulation_continuous.ClosedLoop.__call__ = original  # type: ignore[method-assign]
+    assert len(calls) > 1000
+    assert all(calls)  # every right-hand side was compiled, with the learner
+    tol = 1e-9 if learning == "concurrent" else 1e-12
+    for what in ("q", "v", "tau", "theta_hat"):
+        assert_close(getattr(python, what), getattr(compiled, what), what, tol)
+    assert np.abs(compiled.theta_hat[-1] - compiled.theta_hat[0]).max() > 1e-3
+
+
 NUDGES = (1e-15, -1e-15, 2e-15, -2e-15)  # relative moves of γ: one or two ulp of γ, either way
 
 
 @pytest.mark.numerics
 @pytest.mark.parametrize("kind", ["mode_bank", "slotine_li_bank"])
 @pytest.mark.slow
-@pytest.mark.numerics
 @pytest.mark.mutation
 def test_rk45_runs_agree(tmp_path: Path, kind: str) -> None:
     """Error control amplifies rounding (a step accepted or rejected by a hair changes the step sequence), so the

@@ -448,6 +448,44 @@ class Law {
     return rate(mode, slot, q, v, accel_, qd, vd, ad, z, ref, adapting, key_, xdot.tail(p_));
   }
 
+  // closed_loop with the learner (composite or concurrent learning, set_learning): x = (q, q̇, θ̂, z's tail), the
+  // learning terms at the learner's Φ, y, ρ and A_w, b_w, ρ_c of its last observe (Learner.add_gradient), and the
+  // tail's rates, the filter's torque sections from the law's torque (Learner.tail_rate)
+  bool closed_loop_learning(int mode, int slot, CVecRef x, CVecRef qd, CVecRef vd, CVecRef ad, Plant& plant,
+                            int plant_mode, bool noisy, CVecRef noise, CVecRef ref, bool adapting, CRowRef phi,
+                            CVecRef y, double rho, CRowRef a_matrix, CVecRef b_vector, double rho_c, VecRef xdot,
+                            VecRef tau) {
+    const int tail = order_ * n_;
+    if (!learning_ || x.size() != 2 * n_ + p_ + tail || xdot.size() != x.size() || noise.size() != n_ ||
+        phi.rows() != n_ || phi.cols() != p_ || y.size() != n_)
+      return false;
+    if (rho_c > 0.0 && (a_matrix.rows() != p_ || a_matrix.cols() != p_ || b_vector.size() != p_)) return false;
+    const auto q = x.head(n_), v = x.segment(n_, n_), theta = x.segment(2 * n_, p_), zt = x.tail(tail);
+    if (!plant.sized(plant_mode, q, v, tau)) return false;
+    ++key_;
+    if (!torque(mode, q, v, qd, vd, ad, theta, key_, tau)) return false;
+    accel_ = plant.aba(plant_mode, q, v, tau);
+    xdot.head(n_) = v;
+    xdot.segment(n_, n_) = accel_;
+    if (noisy) accel_ += noise;
+    if (!finite(accel_) || !finite(x)) return false;
+    learn_phi_ = phi.data();
+    learn_y_ = y.data();
+    learn_rho_ = rho;
+    learn_rho_c_ = rho_c;
+    learn_a_ = rho_c > 0.0 ? a_matrix.data() : nullptr;
+    learn_b_ = rho_c > 0.0 ? b_vector.data() : nullptr;
+    learn_ = this;
+    const bool rated = rate(mode, slot, q, v, accel_, qd, vd, ad, theta, ref, adapting, key_, xdot.segment(2 * n_, p_));
+    learn_ = nullptr;
+    if (!rated) return false;
+    for (int k = 0; k < order_; ++k) {  // a (τ − H¹τ), a (H¹τ − H²τ), …
+      const auto input = k == 0 ? CVecRef(tau) : CVecRef(zt.segment((k - 1) * n_, n_));
+      xdot.segment(2 * n_ + p_ + k * n_, n_) = bandwidth_ * (input - zt.segment(k * n_, n_));
+    }
+    return true;
+  }
+
   // Samples k0 <= k < k1 of the sampled loop (t_k = k·period [s]) in the told mode ``mode`` (slot ``slot``), the
   // plant in ``plant_mode`` and no switch inside their periods: the Python loop's measurement, step, log row and
   // plant in one call each. Row r of the reference and noise matrices is sample k0 + r (noise: 0 rows where off);
@@ -800,6 +838,7 @@ NB_MODULE(_core, m) {
       .def("learn_step", &Law::learn_step)
       .def("momentum_pieces", &Law::momentum_pieces)
       .def("closed_loop", &Law::closed_loop)
+      .def("closed_loop_learning", &Law::closed_loop_learning)
       .def("sampled", &Law::sampled)
       .def_prop_ro("n", &Law::n)
       .def_prop_ro("p", &Law::p);

@@ -10,7 +10,9 @@ variable ``PIECEWISE_ADAPTIVE_CORE`` with the same values. The native core cover
 (``computed_torque``, ``mode_bank``, ``slotine_li``, ``slotine_li_bank``, with any consistency, σ, dead
 zone and bounds), and in ``RealtimeController.step`` (so the sampled loop too) also with composite or concurrent
 learning and with mode detection (the law's step, then the detector's, ``detect_step``, between it and its commit;
-Python's detector decides the steps that switch); the continuous loop with learning or detection runs in Python.
+Python's detector decides the steps that switch); the continuous loop with learning has its right-hand side
+compiled (``closed_loop_learning``), the learner's observe of each accepted step in Python; with detection it runs in
+Python.
 """
 
 from __future__ import annotations
@@ -48,6 +50,10 @@ class LawKernel(Protocol):
     def closed_loop(self, mode: int, slot: int, x: FloatArray, q_des: FloatArray, v_des: FloatArray,
                     a_des: FloatArray, plant: PlantKernel, plant_mode: int, noisy: bool, noise: FloatArray,
                     ref: FloatArray, adapting: bool, xdot: FloatArray, tau: FloatArray, /) -> bool: ...
+
+    def closed_loop_learning(self, *args: object) -> bool:
+        """``closed_loop`` with the learner's terms and z's tail (continuous loop)."""
+        ...
 
     def post_step(self, z: FloatArray, /) -> bool: ...
 
@@ -164,8 +170,8 @@ def law_kernel(law: Any, base: type, singular_ratio: float = 0.0) -> LawKernel |
 def learning_kernel(law: Any, base: type, singular_ratio: float = 0.0) -> LawKernel | None:  # noqa: ANN401
     """The compiled law with the learner (composite or concurrent learning, no detection) for ``law``, or None where
     Python runs it. Only ``RealtimeController.step`` uses it (and so the sampled loop, which steps one), on a told
-    mode's steps that offer no stack row and reload no stack (those run in Python); the continuous loop runs such a
-    law in Python."""
+    mode's steps that offer no stack row and reload no stack (those run in Python); the continuous loop computes its
+    right-hand side on it (``closed_loop_learning``) and observes the accepted steps in Python."""
     if law.learner is None:
         return None
     return _with_learner(law, _build(law, base, singular_ratio))

@@ -283,8 +283,10 @@ class ClosedLoop:
         self.state = LoopState(self.n)
         # the compiled law and plant (piecewise_adaptive.native): the whole right-hand side in one call
         self._kernel = native.kernel_of(controller)
+        # with the learner: its terms at its last observe's Φ, y, A_w (the accepted step's observe stays Python's)
+        self._learning = native.learning_kernel_of(controller) if self._kernel is None else None
         self._plant: native.PlantKernel | None = None
-        if self._kernel is not None:
+        if self._kernel is not None or self._learning is not None:
             own = plant.friction
             self._plant = native.plant_kernel([plant.model], [viscous + (plant.model.damping if own else 0.0)],
                                               [coulomb + (plant.model.friction if own else 0.0)])
@@ -300,6 +302,17 @@ class ClosedLoop:
                                   q_d if noise is None else noise, law._ref, law._adapting, out, tau):
                 self.tau = tau
                 return out  # else Python computes it, raising the error that fits
+        learning = self._learning
+        if learning is not None and plant is not None:
+            law, learner = self.controller, self.controller.learner  # type: ignore[attr-defined]
+            out, tau, noise = np.empty(x.shape), np.empty(n), self.noise
+            q_d, v_d, a_d = self.reference.evaluate(t)
+            if learning.closed_loop_learning(
+                    law.mode, law._slot, x, q_d, v_d, a_d, plant, 0, noise is not None, q_d if noise is None else noise,
+                    law._ref, law._adapting, learner.phi, learner.y, learner.rho, learner.a_matrix, learner.b_vector,
+                    learner.rho_c, out, tau):
+                self.tau = tau
+                return out
         q, v, z = x[:n], x[n : 2 * n], x[2 * n :]
         state = self.state.set(t, q, v, *self.reference.evaluate(t))
         tau = self.controller.torque(state, z)
