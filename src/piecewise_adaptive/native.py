@@ -257,8 +257,9 @@ def detect_function() -> Callable[..., tuple[int, float, float, bool]] | None:
 
 
 def compiled(law: object) -> bool:
-    """Whether the compiled law runs ``law`` (a law from ``make_controller(...).law`` or ``build_controller``)."""
-    return kernel_of(law) is not None
+    """Whether the compiled law runs ``law`` (a law from ``make_controller(...).law`` or ``build_controller``): its
+    own kernel, or the one with the learner or the detector that ``RealtimeController.step`` runs it on."""
+    return kernel_of(law) is not None or learning_kernel_of(law) is not None or detecting_kernel_of(law) is not None
 
 
 def bregman(true: FloatArray, estimate: FloatArray) -> FloatArray:

@@ -16,11 +16,12 @@ from piecewise_adaptive.loop.input_bounds import InputBounds
 ARM = arm_urdf(4, prismatic=(3,))
 
 
-def _loop(learning: str | None) -> pa.RealtimeController:
+def _loop(core: native.Core) -> pa.RealtimeController:
+    """Our arm's loop with the default (concurrent) learning, on the ``core`` it is built on."""
     arm = pa.Robot.from_urdf_text(ARM)
     modes = {"empty": arm, "part": arm.with_payload(0.5, [0.0, 0.0, 0.05])}
-    settings = pa.ControllerSettings(kind="mode_bank", learning=learning)  # type: ignore[arg-type]
-    return pa.make_controller(robot=arm, modes=modes, settings=settings)
+    with native.using(core):
+        return pa.make_controller(robot=arm, modes=modes, settings=pa.ControllerSettings(kind="mode_bank"))
 
 
 def _steps(loop: pa.RealtimeController, times: list[float]) -> list[np.ndarray]:
@@ -47,7 +48,7 @@ def test_the_defaults_come_from_the_model() -> None:
         InputBounds.of_robot(arm, speed=[1.0, 2.0])
 
 
-@pytest.mark.parametrize("learning", ["gradient", None], ids=["compiled", "python"])
+@pytest.mark.parametrize("core", ["auto", "python"], ids=["compiled", "python"])
 @pytest.mark.parametrize(("joint", "what", "value", "message"), [
     (1, "v", 1e200, r"v of joint 'joint2' \[rad/s\]: got 1e\+200, expected \|v\| at most 30 "),
     (3, "v", -12.5, r"v of joint 'joint4' \[m/s\]: got -12.5, expected \|v\| at most 10 "),
@@ -55,11 +56,11 @@ def test_the_defaults_come_from_the_model() -> None:
     (3, "q", -0.5, r"q of joint 'joint4' \[m\]: got -0.5, expected within \[-0.4, 0.4\]"),
 ])
 def test_an_absurd_state_is_refused_by_joint_and_changes_nothing(
-        learning: str | None, joint: int, what: str, value: float, message: str) -> None:
+        core: native.Core, joint: int, what: str, value: float, message: str) -> None:
     """The bad step raises our error naming the joint, with no NumPy warning, and the loop goes on as a twin that
     never saw it (bit for bit: the same computation)."""
-    loop, twin = _loop(learning), _loop(learning)
-    assert native.compiled(loop.law) == (learning == "gradient" and native.compiled(twin.law))
+    loop, twin = _loop(core), _loop(core)
+    assert native.compiled(loop.law) == (core == "auto" and native.available())
     before = _steps(loop, [0.0, 0.001])
     q, v = np.array([0.1, -0.2, 0.3, 0.05]), np.full(4, 0.01)
     (q if what == "q" else v)[joint] = value
@@ -74,9 +75,9 @@ def test_an_absurd_state_is_refused_by_joint_and_changes_nothing(
     assert np.array_equal(loop.estimate, twin.estimate)
 
 
-@pytest.mark.parametrize("learning", ["gradient", None], ids=["compiled", "python"])
-def test_a_time_step_of_hours_is_a_clock_fault(learning: str | None) -> None:
-    loop = _loop(learning)
+@pytest.mark.parametrize("core", ["auto", "python"], ids=["compiled", "python"])
+def test_a_time_step_of_hours_is_a_clock_fault(core: native.Core) -> None:
+    loop = _loop(core)
     _steps(loop, [0.0, 0.001])
     with pytest.raises(pa.ConfigError, match=r"t \[s\]: got 3600.001, expected at most max_time_step = 60 s after "
                                              r"the previous step's 0.001 s \(a clock in µs\?"):
@@ -96,14 +97,14 @@ def test_a_speed_bound_of_the_users_and_none_for_a_simulated_plant() -> None:
               a_des=np.zeros(4))
 
 
-@pytest.mark.parametrize("learning", ["gradient", None], ids=["compiled", "python"])
-def test_a_measured_torque_no_drive_applies_is_refused_by_joint(learning: str | None) -> None:
+@pytest.mark.parametrize("core", ["auto", "python"], ids=["compiled", "python"])
+def test_a_measured_torque_no_drive_applies_is_refused_by_joint(core: native.Core) -> None:
     """Found by the independent check: one tau_meas of 1e12 N·m was learnt from and ruined the estimate. Beyond
     TORQUE_FACTOR × a joint's effort limit (150 N·m, 200 N on the slide) it is refused, nothing changed; within,
     taken."""
     from piecewise_adaptive.loop.input_bounds import TORQUE_FACTOR  # noqa: PLC0415
 
-    loop, twin = _loop(learning), _loop(learning)
+    loop, twin = _loop(core), _loop(core)
     assert loop.bounds is not None
     assert loop.bounds.torque is not None
     assert loop.bounds.torque.tolist() == [TORQUE_FACTOR * 150.0] * 3 + [TORQUE_FACTOR * 200.0]
