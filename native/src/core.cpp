@@ -406,16 +406,9 @@ class Law {
       accel_ = a_meas;
     else
       accel_ = (v - v_prev) / h;
-    learn_phi_ = phi.data();
-    learn_y_ = y.data();
-    learn_rho_ = rho;
-    learn_rho_c_ = rho_c;
-    learn_a_ = rho_c > 0.0 ? a_matrix.data() : nullptr;
-    learn_b_ = rho_c > 0.0 ? b_vector.data() : nullptr;
-    learn_ = this;
-    const bool rated = rate(mode, slot, q, v, accel_, qd, vd, ad, theta, ref, adapting, key_, dz_);
-    learn_ = nullptr;
-    if (!rated) return failed;
+    if (!learning_rate(mode, slot, q, v, qd, vd, ad, theta, ref, adapting, phi.data(), y.data(), rho, a_matrix,
+                       b_vector, rho_c, dz_))
+      return failed;
     z_out.head(p_) = theta + h_euler * dz_;
     if (tail > 0) {  // Learner.tail_rate: a (τ − H¹τ), a (H¹τ − H²τ), …
       const auto zt = z.tail(tail);
@@ -437,14 +430,7 @@ class Law {
                    bool noisy, CVecRef noise, CVecRef ref, bool adapting, VecRef xdot, VecRef tau) {
     if (x.size() != 2 * n_ + p_ || xdot.size() != 2 * n_ + p_ || noise.size() != n_) return false;
     const auto q = x.head(n_), v = x.segment(n_, n_), z = x.tail(p_);
-    if (!plant.sized(plant_mode, q, v, tau)) return false;
-    ++key_;
-    if (!torque(mode, q, v, qd, vd, ad, z, key_, tau)) return false;
-    accel_ = plant.aba(plant_mode, q, v, tau);
-    xdot.head(n_) = v;
-    xdot.segment(n_, n_) = accel_;
-    if (noisy) accel_ += noise;
-    if (!finite(accel_)) return false;
+    if (!plant_motion(mode, q, v, qd, vd, ad, z, plant, plant_mode, noisy, noise, xdot, tau)) return false;
     return rate(mode, slot, q, v, accel_, qd, vd, ad, z, ref, adapting, key_, xdot.tail(p_));
   }
 
@@ -461,24 +447,11 @@ class Law {
       return false;
     if (rho_c > 0.0 && (a_matrix.rows() != p_ || a_matrix.cols() != p_ || b_vector.size() != p_)) return false;
     const auto q = x.head(n_), v = x.segment(n_, n_), theta = x.segment(2 * n_, p_), zt = x.tail(tail);
-    if (!plant.sized(plant_mode, q, v, tau)) return false;
-    ++key_;
-    if (!torque(mode, q, v, qd, vd, ad, theta, key_, tau)) return false;
-    accel_ = plant.aba(plant_mode, q, v, tau);
-    xdot.head(n_) = v;
-    xdot.segment(n_, n_) = accel_;
-    if (noisy) accel_ += noise;
-    if (!finite(accel_) || !finite(x)) return false;
-    learn_phi_ = phi.data();
-    learn_y_ = y.data();
-    learn_rho_ = rho;
-    learn_rho_c_ = rho_c;
-    learn_a_ = rho_c > 0.0 ? a_matrix.data() : nullptr;
-    learn_b_ = rho_c > 0.0 ? b_vector.data() : nullptr;
-    learn_ = this;
-    const bool rated = rate(mode, slot, q, v, accel_, qd, vd, ad, theta, ref, adapting, key_, xdot.segment(2 * n_, p_));
-    learn_ = nullptr;
-    if (!rated) return false;
+    if (!finite(x) || !plant_motion(mode, q, v, qd, vd, ad, theta, plant, plant_mode, noisy, noise, xdot, tau))
+      return false;
+    if (!learning_rate(mode, slot, q, v, qd, vd, ad, theta, ref, adapting, phi.data(), y.data(), rho, a_matrix,
+                       b_vector, rho_c, xdot.segment(2 * n_, p_)))
+      return false;
     for (int k = 0; k < order_; ++k) {  // a (τ − H¹τ), a (H¹τ − H²τ), …
       const auto input = k == 0 ? CVecRef(tau) : CVecRef(zt.segment((k - 1) * n_, n_));
       xdot.segment(2 * n_ + p_ + k * n_, n_) = bandwidth_ * (input - zt.segment(k * n_, n_));
@@ -734,6 +707,36 @@ class Law {
   }
 
   // Learner.add_gradient: g += ρ Φᵀ(Φ θ̂ − y) + ρ_c (A θ̂ − b)
+  // The continuous loops' plant: the law's torque into ``tau``, q̈ by ABA on ``plant_mode`` into ``accel_`` (plus
+  // the measurement's noise where ``noisy``) and (q̇, q̈) into the head of ``xdot``; false on a size or a value
+  bool plant_motion(int mode, CVecRef q, CVecRef v, CVecRef qd, CVecRef vd, CVecRef ad, CVecRef theta, Plant& plant,
+                    int plant_mode, bool noisy, CVecRef noise, VecRef xdot, VecRef tau) {
+    if (!plant.sized(plant_mode, q, v, tau)) return false;
+    ++key_;
+    if (!torque(mode, q, v, qd, vd, ad, theta, key_, tau)) return false;
+    accel_ = plant.aba(plant_mode, q, v, tau);
+    xdot.head(n_) = v;
+    xdot.segment(n_, n_) = accel_;
+    if (noisy) accel_ += noise;
+    return finite(accel_);
+  }
+
+  // rate() at q̈ = ``accel_`` with the learner's terms (add_learning) at Φ, y [n × p, n], ρ and A_w, b_w, ρ_c
+  bool learning_rate(int mode, int slot, CVecRef q, CVecRef v, CVecRef qd, CVecRef vd, CVecRef ad, CVecRef theta,
+                     CVecRef ref, bool adapting, const double* phi, const double* y, double rho, CRowRef a_matrix,
+                     CVecRef b_vector, double rho_c, VecRef dz) {
+    learn_phi_ = phi;
+    learn_y_ = y;
+    learn_rho_ = rho;
+    learn_rho_c_ = rho_c;
+    learn_a_ = rho_c > 0.0 ? a_matrix.data() : nullptr;
+    learn_b_ = rho_c > 0.0 ? b_vector.data() : nullptr;
+    learn_ = this;
+    const bool rated = rate(mode, slot, q, v, accel_, qd, vd, ad, theta, ref, adapting, key_, dz);
+    learn_ = nullptr;
+    return rated;
+  }
+
   void add_learning(CVecRef z) {
     const auto theta = z.head(p_);
     if (learn_rho_ > 0.0) {
