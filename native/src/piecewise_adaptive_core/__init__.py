@@ -2,6 +2,14 @@
 
 import pinocchio  # noqa: F401  (loads the Pinocchio and boost.python libraries the core links against)
 
-from piecewise_adaptive_core._core import Law, Plant, bregman, consistency_floor, detect_step, kinetic, pinocchio_version
+from piecewise_adaptive_core._core import (
+    Law,
+    Plant,
+    bregman,
+    consistency_floor,
+    detect_step,
+    kinetic,
+    pinocchio_version,
+)
 
 __all__ = ["Law", "Plant", "bregman", "consistency_floor", "detect_step", "kinetic", "pinocchio_version"]
