@@ -88,8 +88,10 @@ def test_runs_agree_with_the_python_path(tmp_path: Path, kind: str, control: str
     assert moved > 1e-3  # the estimates did adapt: the comparison is of laws at work
 
 
-@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("kind", ["mode_bank", "slotine_li_bank"])  # (each law's family; the banks share it)
 @pytest.mark.parametrize("learning", ["composite", "concurrent"])
+@pytest.mark.slow
+@pytest.mark.mutation
 def test_continuous_runs_with_the_learner_agree_with_the_python_path(tmp_path: Path, kind: str, learning: str) -> None:
     """The continuous loop's right-hand side with the learner's terms and the filtered torque's rates compiled (the
     accepted steps' observe, the offers and the reloads in Python): the same run as Python's, to 1e-12 (concurrent:

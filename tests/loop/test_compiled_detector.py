@@ -100,6 +100,7 @@ def _checked_run(tmp_path: Path, kind: str, learning: str, hints: dict[str, list
 @pytest.mark.parametrize(("kind", "learning", "hinted", "new_slots"), [
     ("mode_bank", "concurrent", False, 0), ("slotine_li_bank", "gradient", True, 0),
     ("mode_bank", "concurrent", True, 1)])
+@pytest.mark.slow
 def test_every_step_agrees_with_pythons_observe(tmp_path: Path, kind: str, learning: str, hinted: bool,
                                                 new_slots: int) -> None:
     hints = {"open": ["empty"], "closed": ["part"] + ([] if new_slots else ["tool"])} if hinted else {}
