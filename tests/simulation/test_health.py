@@ -134,12 +134,16 @@ def test_a_step_within_the_window_allocates_nothing() -> None:
     monitor.step(1e-3, 1e-3, q, q_des, True, tau, theta, 0)
     tracemalloc.start()
     try:
-        start = tracemalloc.get_traced_memory()[0]
+        start = tracemalloc.take_snapshot()
         for k in range(2, 900):
             monitor.step(k * 1e-3, 1e-3, q, q_des, True, tau, theta, 0)
-        grown = tracemalloc.get_traced_memory()[0] - start
+        end = tracemalloc.take_snapshot()
     finally:
         tracemalloc.stop()
+    # the library's own lines only: a thread another test left running in this worker allocates too (a fresh clone's
+    # run under load counted 328 bytes)
+    mine = [tracemalloc.Filter(True, str(Path(pa.__file__).parent / "*"))]
+    grown = sum(stat.size_diff for stat in end.filter_traces(mine).compare_to(start.filter_traces(mine), "filename"))
     assert grown < 200  # a byte per step would be 900
 
 

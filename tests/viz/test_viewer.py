@@ -82,7 +82,7 @@ def test_no_free_port_is_a_clear_error() -> None:
     try:
         for port in range(7000, 8000):  # meshcat tries these 1000 web ports
             s = socket.socket()
-            s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 0)
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # a port in TIME_WAIT (another test's) held too
             try:
                 s.bind(("127.0.0.1", port))
                 s.listen()
