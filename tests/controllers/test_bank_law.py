@@ -132,13 +132,14 @@ def test_an_arm_of_twelve_bodies_has_its_energy_and_faults_per_body(tmp_path: ob
     assert "body 'link12' is not physically consistent (mass -1 kg" in estimate_fault(arm, bad, "D̂")
 
 
-def test_metric_roots_are_the_square_root_and_pseudo_inverse_of_the_metric() -> None:
-    """Γ^½ and its pseudo-inverse at θ̂, against the metric written from its definition: Γ = diag(γ) for
-    ``consistency = "none"``; with the log-det metric the inertial block is γ_b H_b(θ̂)⁻¹ per body, H from
-    ``consistency.hessian``. On an arm of twelve bodies (per-body arrays are read with a stride of 10), with
-    gains of either side of 1, frozen armatures (γ = 0) and a frozen body (γ_b = 0): half @ half = Γ,
-    half symmetric, and ``inverse`` is the Moore–Penrose inverse of half (inverse @ half the projector onto
-    the live parameters, 0 on the frozen ones; inverse @ half @ inverse = inverse)."""
+def test_metric_roots_are_a_root_and_the_pseudo_inverse_of_the_metric() -> None:
+    """A root S of the metric (S Sᵀ = Γ) and its pseudo-inverse at θ̂, against the metric written from its
+    definition: Γ = diag(γ) for ``consistency = "none"``; with the log-det metric the inertial block is
+    γ_b H_b(θ̂)⁻¹ per body, H from ``consistency.hessian``, and S its Cholesky factor (lower triangular per body).
+    On an arm of twelve bodies (per-body arrays are read with a stride of 10), with gains of either side of 1,
+    frozen armatures (γ = 0) and a frozen body (γ_b = 0): S Sᵀ = Γ, and ``inverse`` is the Moore–Penrose inverse
+    of S (inverse @ S the projector onto the live parameters, 0 on the frozen ones; inverse @ S @ inverse =
+    inverse)."""
     arm = pa.Robot.from_urdf_text(arm_urdf(12, lengths=(0.3, 0.25, 0.2), masses=(4.0, 3.0, 2.0, 1.5, 1.0, 0.8)),
                                   name="twelve")
     p, nb, inertial = arm.n_parameters, 12, arm.layout.inertial
@@ -167,17 +168,47 @@ def test_metric_roots_are_the_square_root_and_pseudo_inverse_of_the_metric() -> 
             assert spectrum[spectrum > 0.0].min() < 1e-3
             assert spectrum.max() > 10.0
         scale = np.abs(metric).max()
-        # measured (relative to the largest entry): half − halfᵀ 1.7e-17, half² − Γ 5.3e-13, inverse·half − projector
-        # 2.1e-14, inverse·half·inverse − inverse 9.3e-16, inverse − pinv(half) 5.2e-15 (round-off of the
-        # eigendecompositions). Bounds 20–100× those; a factor 2 anywhere in Γ^½ or its inverse is off by O(1)
-        assert np.abs(half - half.T).max() <= 1e-15 * np.abs(half).max()
-        assert np.abs(half @ half - metric).max() <= 1e-11 * scale
+        # measured (relative to the largest entry), log-det metric under Haswell and Sandybridge: S Sᵀ − Γ 2.6e-12
+        # (the reference's own: ``hessian`` inverted against ``inverse_hessians``, 2.4e-12 apart; S Sᵀ is 3e-17 from
+        # the blocks it factors), inverse·S − projector 7.1e-15, inverse·S·inverse − inverse 1.3e-16, inverse −
+        # pinv(S) 2.7e-13. Bounds 20–100× those; a factor 2 anywhere in S or its inverse is off by O(1)
+        if adaptation.consistency == "logdet":  # lower triangular per body
+            body = np.arange(nb)
+            assert np.all(np.triu(half[inertial, inertial].reshape(nb, 10, nb, 10)[body, :, body, :], 1) == 0.0)
+        assert np.abs(half @ half.T - metric).max() <= 5e-11 * scale
         assert np.abs(inverse @ half - np.diag(live)).max() <= 1e-12
         assert np.abs(inverse @ half @ inverse - inverse).max() <= 1e-13 * np.abs(inverse).max()
-        reference = np.linalg.pinv(half, rcond=1e-12, hermitian=True)
-        assert np.abs(inverse - reference).max() <= 1e-12 * np.abs(reference).max()
+        reference = np.linalg.pinv(half, rcond=1e-12)
+        assert np.abs(inverse - reference).max() <= 1e-11 * np.abs(reference).max()
         assert np.all(inverse[live == 0.0] == 0.0)
         assert np.all(half[live == 0.0] == 0.0)
+
+
+def test_a_metric_block_cholesky_refuses_gets_its_symmetric_root(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Where a body's block γ_b H_b⁻¹ is not positive definite in floating point (Cholesky refuses it), the roots
+    are the blocks' symmetric square roots: still S Sᵀ = Γ and S⁺ S the projector, with S = Sᵀ."""
+    arm = pa.Robot.from_urdf_text(arm_urdf(3), name="three")
+    theta = arm.parameters()
+    bank = pa.ModeBank.per_mode({"empty": theta}, robot=arm)
+    law = pa.AdaptiveComputedTorque(arm, bank, [pa.ModeGains.make(100.0, 20.0, 1.0, arm.nv)],
+                                    np.ones(arm.n_parameters),
+                                    adaptation=Adaptation(consistency="logdet", body_gain=np.ones((1, 3))))
+    law.begin_segment(0)
+    factored, _ = law.metric_roots(theta)
+
+    def refuse(blocks: np.ndarray) -> np.ndarray:
+        raise np.linalg.LinAlgError("Matrix is not positive definite")
+
+    monkeypatch.setattr(np.linalg, "cholesky", refuse)
+    half, inverse = law.metric_roots(theta)
+    inertial = arm.layout.inertial
+    assert not np.array_equal(half[inertial, inertial], factored[inertial, inertial])  # the other root
+    metric = factored @ factored.T
+    # measured (Haswell, Sandybridge): S − Sᵀ 3e-17 of the largest entry, S Sᵀ against the Cholesky root's 3.3e-16
+    # (two factorisations of the same blocks), S⁺ S − 1 1.5e-14; bounds 30–100×
+    assert np.abs(half - half.T).max() <= 1e-15 * np.abs(half).max()
+    assert np.abs(half @ half.T - metric).max() <= 3e-14 * np.abs(metric).max()
+    assert np.abs(inverse @ half - np.eye(arm.n_parameters)).max() <= 1e-12
 
 def _held_until_it_switches(law: pa.BankLaw, q: np.ndarray, v: np.ndarray, z: np.ndarray, h: float,
                             torque: np.ndarray, hint: str | None = None) -> int | None:

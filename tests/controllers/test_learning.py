@@ -15,7 +15,7 @@ from scipy.integrate import simpson
 
 import piecewise_adaptive as pa
 from piecewise_adaptive.controllers.bank_law import BankLaw
-from piecewise_adaptive.controllers.learning import RELOAD_STAGES, Learner, Learning
+from piecewise_adaptive.controllers.learning import RELOAD_STAGES, Learner, Learning, _largest_eigenvalue
 from piecewise_adaptive.errors import EstimateConsistencyError
 from piecewise_adaptive.estimators import Stack
 
@@ -330,7 +330,7 @@ def test_the_stack_ridge_follows_the_data_noise_and_eases_down() -> None:
         advance(roots)
         if learner.pending is None and stack.rows:  # installed
             half, _ = roots(z)
-            top = float(np.linalg.eigvalsh(half @ (stack.phi.T @ stack.phi) @ half).max())
+            top = float(np.linalg.eigvalsh(half.T @ (stack.phi.T @ stack.phi) @ half).max())
             seen.append((float(learner.ridges[learner.slot]), top))
 
     learner.advance = advanced  # type: ignore[method-assign]
@@ -429,7 +429,8 @@ def test_each_slot_keeps_its_own_ridge_when_another_slot_loads() -> None:
     """Two slots with stacks of their own: slot 0 three strong rows (too few to tell its noise: the fixed ridge
     10⁻⁴ λ_max), slot 1 a full clean stack of the part's model (its noise-based ridge, far below). Loading one
     slot's stack sets that slot's ridge only: the other slot's stays (0 before its first load), so slot 1's first
-    ridge is its own and is not eased down from slot 0's; A_w is G^-½ U diag(λ/(λ+ε)) Uᵀ G^-½ with that ε."""
+    ridge is its own and is not eased down from slot 0's; A_w is S⁺ᵀ U diag(λ/(λ+ε)) Uᵀ S⁺ with that ε (M = SᵀAS =
+    U diag(λ) Uᵀ, S Sᵀ the metric)."""
     robot, modes, law, learner = _concurrent_bank(3)
     p = robot.n_parameters
     rng = np.random.default_rng(8)
@@ -445,13 +446,19 @@ def test_each_slot_keeps_its_own_ridge_when_another_slot_loads() -> None:
         assert learner.slot == slot
         stack = law.bank.stacks[slot]
         half, inverse = law.metric_roots(z[:p])
-        lam, u = np.linalg.eigh(half @ (stack.phi.T @ stack.phi) @ half)
+        lam, u = np.linalg.eigh(half.T @ (stack.phi.T @ stack.phi) @ half)
         tops.append(float(lam.max()))
         ridge = float(learner.ridges[slot])
         lam = np.maximum(lam, 0.0)
-        back = inverse @ u
+        back = inverse.T @ u
         expected = (back * (lam / (lam + ridge))) @ back.T
-        np.testing.assert_allclose(learner.a_matrix, expected, rtol=0.0, atol=1e-12 * np.abs(expected).max())
+        # one Cholesky factorisation against the eigendecomposition: in ξ both round as ε_mach κ (κ = λ_max/ε, the
+        # condition of M + εI), which S⁺ᵀ · S⁺ scales by |S⁺|² (here up to 1768²: gains of 3.2e-7). Measured: slot 0
+        # (κ = 1e4, 30 directions unseen) 2.1e-7 of the largest entry 5.7, 0.43 ε_mach κ in ξ; slot 1 (κ = 1e12, every
+        # direction far above ε) 3.7e-15 of it. Bound 1e-12 of the largest entry + 4 ε_mach κ |S⁺|²
+        kappa = float(lam.max()) / ridge
+        atol = 1e-12 * np.abs(expected).max() + 4.0 * np.finfo(float).eps * kappa * np.abs(inverse).max() ** 2
+        np.testing.assert_allclose(learner.a_matrix, expected, rtol=0.0, atol=atol)
         if slot == 0:
             assert learner.ridges[0] == pytest.approx(1e-4 * tops[0], rel=1e-12)
             assert learner.ridges[1] == 0.0  # not loaded yet
@@ -465,7 +472,7 @@ def test_the_stack_is_reloaded_once_five_filter_time_constants_have_passed() -> 
     """While the stack changes, a reload starts when the time since the last one reaches RELOAD / a = 0.5 s (a = 10
     1/s): with steps of 1/64 s (sums exact in binary) on steps 32, 64, ... after the restart, the first offer (step
     7, 0.109 s >= 1/a) having made the stack stale. Its RELOAD_STAGES stages run one per step from the next, and the
-    new A_w is in place for the update of the fourth (36, 68, ...), equal to the one computed at once from the stack
+    new A_w is in place for the update of the fifth (37, 69, ...), equal to the one computed at once from the stack
     and θ̂ the reload started at."""
     robot, _, law, learner = _concurrent_bank(2)
     h = 1.0 / 64.0
@@ -488,8 +495,8 @@ def test_the_stack_is_reloaded_once_five_filter_time_constants_have_passed() -> 
         begin(z_now)
 
     learner.begin_reload = started  # type: ignore[method-assign]
-    assert RELOAD_STAGES == 4
-    for step in range(1, 101):
+    assert RELOAD_STAGES == 5
+    for step in range(1, 102):
         q, v, a = reference.evaluate(step * h)
         tau = robot.inverse_dynamics(q, v, a)
         pending = learner.pending is not None and learner.pending[0] == RELOAD_STAGES - 1
@@ -500,7 +507,7 @@ def test_the_stack_is_reloaded_once_five_filter_time_constants_have_passed() -> 
         assert learner.loaded == h * (step - (starts[-1] if starts else 0))  # exact: multiples of 2^-6
     assert law.bank.stacks[0].rows >= 3  # offers were taken: the stack kept changing
     assert starts == [32, 64, 96]
-    assert installed == [36, 68, 100]
+    assert installed == [37, 69, 101]
 
 
 def test_a_continuous_loop_carries_the_filtered_torque_and_the_filter_uses_it() -> None:
@@ -550,7 +557,7 @@ def test_the_ridge_is_a_hundred_times_the_stack_s_noise_over_the_prior() -> None
     law.restart(np.zeros(3), np.zeros(3), z)
     learner.finish_reload(law.metric_roots)
     half, inverse = law.metric_roots(z[:p])
-    lam = np.linalg.eigvalsh(half @ (rows.T @ rows) @ half)
+    lam = np.linalg.eigvalsh(half.T @ (rows.T @ rows) @ half)
     rank = int(np.sum(lam > 1e-12 * lam.max()))
     theta = np.linalg.lstsq(rows, values, rcond=None)[0]
     noise = float(np.sum((rows @ theta - values) ** 2)) / (400 - rank)
@@ -558,3 +565,22 @@ def test_the_ridge_is_a_hundred_times_the_stack_s_noise_over_the_prior() -> None
     prior = 0.2**2 * float(xi @ xi) / p
     assert rank == p
     assert learner.ridges[0] == pytest.approx(100.0 * noise / prior, rel=1e-9)
+
+
+def test_the_largest_eigenvalue_is_found_from_below_at_bounded_cost() -> None:
+    """``_largest_eigenvalue`` (the ridge's λ_max, power iteration from the heaviest column): never above λ_max, and
+    within 1e-9 of it for a well separated top; with the two largest 1 % apart (the slowest case, (0.99)^64 per 32
+    iterations) still above the second; 0 for a zero matrix; exact for a rank-one one."""
+    rng = np.random.default_rng(4)
+    for gap in (0.5, 0.9, 0.99):
+        basis = np.linalg.qr(rng.normal(size=(40, 40)))[0]
+        spectrum = np.concatenate([[1.0, gap], rng.uniform(0.0, 0.5 * gap, 28), np.zeros(10)]) * 3e3
+        gram = (basis * spectrum) @ basis.T
+        top = _largest_eigenvalue(0.5 * (gram + gram.T))
+        assert top <= 3e3 * (1.0 + 1e-12)
+        if gap <= 0.5:
+            assert top == pytest.approx(3e3, rel=1e-9)
+        assert top >= 3e3 * gap * (1.0 - 1e-12)
+    assert _largest_eigenvalue(np.zeros((5, 5))) == 0.0
+    row = rng.normal(size=7)
+    assert _largest_eigenvalue(np.outer(row, row)) == pytest.approx(row @ row, rel=1e-14)

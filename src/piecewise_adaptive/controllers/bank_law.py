@@ -215,22 +215,18 @@ class BankLaw(Controller):
         return out
 
     def metric_roots(self, theta: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Γ^½ and the pseudo-inverse of Γ^½ [p × p] for the active slot at θ̂ (block diagonal: with the log-det
-        metric, γ_b H_b(θ̂)⁻¹ per body; frozen parameters, Γ = 0, get 0 in both)."""
+        """A root S of the metric (S Sᵀ = Γ) and its pseudo-inverse S⁺ [p × p] for the active slot at θ̂ (block
+        diagonal: √γ on the diagonal; with the log-det metric, ``consistency.metric_roots`` per body; frozen
+        parameters, Γ = 0, get 0 in both)."""
         gam = self._gamma_active
         root = np.sqrt(gam)
         half = np.diag(root)
         inverse = np.diag(np.where(gam > 0.0, 1.0 / np.where(gam > 0.0, root, 1.0), 0.0))
         if self._logdet:
             inertial = self._inertial
-            gain = self._body_gain[self._slot, inertial][::10, None, None]
-            blocks = consistency.inverse_hessians(theta[inertial]) * gain
-            val, vec = np.linalg.eigh(0.5 * (blocks + blocks.transpose(0, 2, 1)))
-            val = np.maximum(val, 0.0)
-            root_b = np.sqrt(val)
-            inv_b = np.where(val > 0.0, 1.0 / np.where(val > 0.0, root_b, 1.0), 0.0)
-            half[inertial, inertial] = _block_diagonal((vec * root_b[:, None, :]) @ vec.transpose(0, 2, 1))
-            inverse[inertial, inertial] = _block_diagonal((vec * inv_b[:, None, :]) @ vec.transpose(0, 2, 1))
+            roots, inverses = consistency.metric_roots(theta[inertial], self._body_gain[self._slot, inertial][::10])
+            half[inertial, inertial] = _block_diagonal(roots)
+            inverse[inertial, inertial] = _block_diagonal(inverses)
         return half, inverse
 
     def segment_state(self) -> object:

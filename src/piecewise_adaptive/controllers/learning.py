@@ -14,6 +14,8 @@ from dataclasses import dataclass
 from typing import Any, cast
 
 import numpy as np
+import scipy.linalg
+import scipy.linalg.lapack
 
 from piecewise_adaptive import _checks
 from piecewise_adaptive._typing import LEARNING_METHODS, FloatArray, LearningMethod
@@ -27,15 +29,16 @@ from piecewise_adaptive.model.robot import Robot
 HOLD = 0.01
 #: A_w is recomputed at most every RELOAD filter time constants (1/a) while the stack changes
 RELOAD = 5.0
-#: a reload's stages, one per step after it starts (the metric's roots; the whitened stack; its eigendecomposition,
-#: alone: 0.5-0.6 ms on the UR5 and the Panda; A_w, installed), so that no step does all of it: the new A_w is read
-#: from the RELOAD_STAGES-th step after the one that started it
-RELOAD_STAGES = 4
+#: a reload's stages, one per step after it starts (the metric's root; the whitened stack; its ridge; one Cholesky
+#: factorisation and its solves; A_w, installed: 50-100 µs each on the Panda, against 0.33 ms for the
+#: eigendecomposition they replace), so that no step does all of it: the new A_w is read from the RELOAD_STAGES-th
+#: step after the one that started it
+RELOAD_STAGES = 5
 #: a stack with fewer rows than twice its rank cannot tell its noise: directions below this fraction of its largest
 #: eigenvalue then converge more slowly (λ/(λ+ε))
 _WHITEN = 1e-4
 #: the ridge ε = _NOISE σ̂² / s² of a stack that can tell its noise: σ̂² its least-squares residual per degree of
-#: freedom [normalised (N·m)²], s² the prior variance of a whitened parameter (_PRIOR² ‖G^-½ θ̂‖² / p: a 20 % error).
+#: freedom [normalised (N·m)²], s² the prior variance of a whitened parameter (_PRIOR² ‖S⁺θ̂‖² / p: a 20 % error).
 #: The residual misses the noise in the rows φ themselves (errors in variables): _NOISE inflates it. Measured: at
 #: 10 the light-wrist arm's computed-torque bank under noise left the consistent set (docs/learning.md's case), at
 #: 100 and 1000 it ran through; the noisy UR5 cycle was insensitive from 10 to 1000.
@@ -44,8 +47,11 @@ _NOISE, _PRIOR = 100.0, 0.2
 #: changes): freed all at once, a light wrist's directions moved the estimate so fast that a detecting law took
 #: the transient for a new payload
 _EASE = 0.01
-#: eigenvalues below this fraction of the largest are rounding, not information
+#: eigenvalues below this fraction of the largest are rounding, not information (the pivots of the whitened stack's
+#: pivoted Cholesky factorisation, below it, end its rank)
 _RANK = 1e-12
+#: λ_max by at most _POWER power iterations, stopped once the Rayleigh quotient rises by less than _POWER_TOL of itself
+_POWER, _POWER_TOL = 32, 1e-10
 
 
 @dataclass(frozen=True)
@@ -224,9 +230,10 @@ class Learner:
         self.pending, self.a_matrix, self.b_vector, self.rho_c, self.ridges = staged
 
     def next_stage(self, roots: Roots) -> Staged:
-        """One stage of the reload under way (RELOAD_STAGES, each of bounded cost): the metric's roots at its θ̂, the
-        whitened stack, its eigendecomposition, then A_w and its target. Computed on the side, nothing changed: the
-        new (pending, A_w, b_w, ρ_c, ridges), which ``apply_stage`` takes."""
+        """One stage of the reload under way (RELOAD_STAGES, each of bounded cost): the metric's root S at its θ̂;
+        the whitened stack M = Sᵀ A S; its ridge ε (from λ_max, the rank and the residual); (M + ε I)⁻¹ [M, Sᵀb] by
+        one Cholesky factorisation; then A_w and its target. Computed on the side, nothing changed: the new
+        (pending, A_w, b_w, ρ_c, ridges), which ``apply_stage`` takes."""
         stage, stack, z, *done = self.pending  # type: ignore[misc]
         unchanged = (self.a_matrix, self.b_vector, self.rho_c, self.ridges)
         if not self.concurrent or stack.rows == 0 or self.settings.stack_rate == 0.0:
@@ -235,19 +242,36 @@ class Learner:
             return (1, stack, z, *roots(z)), *unchanged
         half, inverse_half = done[:2]
         if stage == 1:
-            b = stack.phi.T @ stack.y
-            return (2, stack, z, half, inverse_half, half @ (stack.phi.T @ stack.phi) @ half, b), *unchanged
+            whitened = stack.phi @ half  # the stack's square root in ξ = S⁺θ: M = Sᵀ A S, Sᵀ b
+            return (2, stack, z, half, inverse_half, whitened.T @ whitened, whitened.T @ stack.y), *unchanged
+        gram, target = done[2:4]
         if stage == 2:
-            lam, u = np.linalg.eigh(done[2])
-            return (3, stack, z, half, inverse_half, np.maximum(lam, 0.0), u, done[3]), *unchanged
-        lam, u, b = done[2:]
-        top = max(float(lam.max()), 1e-300)
-        w = u.T @ (half @ b)
-        seen = lam > _RANK * top
-        rank = int(seen.sum())
+            return (3, stack, z, half, inverse_half, gram, target, self._ridge(stack, gram, target, inverse_half @ z)
+                    ), *unchanged
+        ridge = done[4]
+        if stage == 3:  # (M + εI)⁻¹ [M, Sᵀb]: one factorisation, two solves, no eigendecomposition
+            factor = scipy.linalg.cho_factor(gram + ridge * np.eye(self._p), lower=True, check_finite=False)
+            solved = scipy.linalg.cho_solve(factor, np.column_stack([gram, target]), check_finite=False)
+            return (4, stack, z, half, inverse_half, gram, target, ridge, solved), *unchanged
+        # A_w = S⁺ᵀ M (M + εI)⁻¹ S⁺ and b_w = S⁺ᵀ (M + εI)⁻¹ Sᵀ b: in M's eigenbasis (M = U diag(λ) Uᵀ),
+        # S⁺ᵀ U diag(λ/(λ+ε)) Uᵀ S⁺ and S⁺ᵀ U diag(1/(λ+ε)) Uᵀ Sᵀb
+        solved = done[5]
+        shrunk = 0.5 * (solved[:, : self._p] + solved[:, : self._p].T)  # symmetric in exact arithmetic
+        return (None, inverse_half.T @ shrunk @ inverse_half, inverse_half.T @ solved[:, self._p],
+                self.settings.stack_rate, _set(self.ridges, self.slot, ridge))
+
+    def _ridge(self, stack: Stack, gram: FloatArray, target: FloatArray, xi: FloatArray) -> float:
+        """The ridge ε of the whitened stack M [normalised (N·m)²]: from the stack's noise where it has rows to tell it
+        (count ≥ 2 rank), else _WHITEN λ_max; eased down from the slot's last (``_EASE``). The rank counts the pivots
+        of M's pivoted Cholesky factorisation above _RANK λ_max, the residual is the least squares on those pivots."""
+        top = max(_largest_eigenvalue(gram), 1e-300)
+        factor, pivots, rank, info = scipy.linalg.lapack.dpstrf(gram, tol=_RANK * top, lower=1)
+        if info < 0:  # an argument LAPACK refused: not reachable with a finite square matrix
+            raise FloatingPointError(f"dpstrf refused argument {-info}")
         if stack.count >= 2 * rank:  # the residual can tell the noise
-            noise = max(float(stack.y @ stack.y - np.sum(w[seen] ** 2 / lam[seen])), 0.0) / (stack.count - rank)
-            xi = inverse_half @ z
+            explained = scipy.linalg.solve_triangular(factor[:rank, :rank], target[pivots[:rank] - 1], lower=True,
+                                                      check_finite=False)
+            noise = max(float(stack.y @ stack.y - explained @ explained), 0.0) / (stack.count - rank)
             prior = _PRIOR * _PRIOR * max(float(xi @ xi), 1e-300) / self._p
             ridge = max(_NOISE * noise / prior, _RANK * top)
         else:
@@ -255,10 +279,7 @@ class Learner:
         last = float(self.ridges[self.slot])
         if last > 0.0:  # eased down, a factor _EASE per reload: the directions it frees are learnt a few at a time
             ridge = max(ridge, _EASE * last)
-        back = inverse_half @ u
-        # Ā_w = U diag(λ/(λ+ε)) Uᵀ and Ā_w ξ* = U diag(1/(λ+ε)) Uᵀ G^½ b, back in θ: A_w = G^-½ Ā_w G^-½
-        return (None, (back * (lam / (lam + ridge))) @ back.T, (back * (1.0 / (lam + ridge))) @ w,
-                self.settings.stack_rate, _set(self.ridges, self.slot, ridge))
+        return float(ridge)
 
     def offer(self) -> None:
         """Add the rows of the current Φ, y to the active slot's stack."""
@@ -266,6 +287,26 @@ class Learner:
             return
         self.bank.stacks[self.slot] = self.bank.stacks[self.slot].absorb(self.phi, self.y)
         self.stale = True
+
+
+def _largest_eigenvalue(gram: FloatArray) -> float:
+    """λ_max of the PSD ``gram`` by power iteration from its heaviest column (at most _POWER products; the Rayleigh
+    quotient rises to λ_max and stops within _POWER_TOL of its last value): a bounded cost, no eigendecomposition."""
+    column = int(np.argmax(np.diag(gram)))
+    top = float(gram[column, column])
+    vector = gram[:, column]
+    for _ in range(_POWER):
+        norm = float(np.linalg.norm(vector))
+        if not norm > 0.0:
+            break
+        vector = vector / norm
+        image = gram @ vector
+        quotient = float(vector @ image)
+        converged = quotient - top <= _POWER_TOL * quotient
+        top, vector = max(top, quotient), image
+        if converged:
+            break
+    return float(top)
 
 
 def _set(values: FloatArray, index: int, value: float) -> FloatArray:

@@ -88,6 +88,27 @@ def inverse_hessians(inertial: FloatArray) -> FloatArray:
     return out
 
 
+def metric_roots(inertial: FloatArray, gains: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Per body, a root S_b of the log-det metric's block γ_b H_b(π)⁻¹ (S_b S_bᵀ = that block: its Cholesky factor,
+    or its symmetric root where Cholesky refuses a block at the edge of positive definiteness) and S_b's
+    pseudo-inverse [n_bodies × 10 × 10]; ``gains`` γ_b [n_bodies], 0 (frozen) giving 0 in both."""
+    blocks = inverse_hessians(inertial) * gains[:, None, None]
+    blocks = 0.5 * (blocks + blocks.transpose(0, 2, 1))
+    live = gains > 0.0
+    roots, inverses = np.zeros_like(blocks), np.zeros_like(blocks)
+    try:
+        roots[live] = np.linalg.cholesky(blocks[live])
+        inverses[live] = np.linalg.inv(roots[live])  # 10 × 10 triangular blocks: S⁺ itself is the output
+    except np.linalg.LinAlgError:
+        val, vec = np.linalg.eigh(blocks)
+        val = np.maximum(val, 0.0)
+        root = np.sqrt(val)
+        inv = np.where(val > 0.0, 1.0 / np.where(val > 0.0, root, 1.0), 0.0)
+        roots = (vec * root[:, None, :]) @ vec.transpose(0, 2, 1)
+        inverses = (vec * inv[:, None, :]) @ vec.transpose(0, 2, 1)
+    return roots, inverses
+
+
 def hessian(inertial: FloatArray) -> FloatArray:
     """H_ij = tr(J⁻¹E_i J⁻¹E_j) of every body [n_bodies × 10 × 10] (for checks; the law never forms it)."""
     j_inv = np.linalg.inv(pseudo_inertias(inertial))
