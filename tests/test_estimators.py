@@ -195,3 +195,30 @@ def test_stacks_written_by_hand_with_whole_numbers_load_as_floats(tmp_path: Path
     assert stack.y.dtype == np.float64
     assert stack.phi.tolist() == [[1.0, 0.0, 2.0], [0.0, 1.0, 0.0]]
     assert stack.y.tolist() == [3.0, 1.0]
+
+
+@pytest.mark.numerics
+def test_a_full_stack_absorbs_rows_by_the_triangular_update_as_a_dense_qr_would() -> None:
+    """Offers of 7 rows into a stack of p = 24 parameters, 3 of whose columns are exactly zero (a regressor's
+    unidentifiable ones), past p + 1 rows: from then on the triangular-pentagonal update (dtpqrt) runs. After each
+    offer the stack keeps at most p + 1 rows and never more than it counts, is upper triangular, and has the Gram
+    matrix, Φᵀy and yᵀy of every row (a QR's backward error: measured 2.3e-16 of ‖ΦᵀΦ‖, bound 1e-13); its R is the
+    dense QR's up to the signs of its rows (measured 6.6e-16 of the largest entry, Haswell and Sandybridge; bound
+    1e-12)."""
+    rng = np.random.default_rng(12)
+    p = 24
+    stack, everything = Stack.empty(p), np.zeros((0, p + 1))
+    for offer in range(12):
+        rows = rng.normal(size=(7, p + 1)) * 10.0 ** rng.uniform(-2.0, 1.0)
+        rows[:, [3, 11, 17]] = 0.0
+        dense = np.linalg.qr(np.vstack([np.column_stack([stack.phi, stack.y]), rows]), mode="r")[: p + 1]
+        stack, everything = stack.absorb(rows[:, :p], rows[:, p]), np.vstack([everything, rows])
+        assert stack.count == 7 * (offer + 1)
+        assert stack.rows == min(stack.count, p + 1)
+        r = np.column_stack([stack.phi, stack.y])
+        assert np.all(np.tril(r, -1) == 0.0)
+        gram = everything.T @ everything
+        assert np.abs(r.T @ r - gram).max() <= 1e-13 * np.linalg.norm(gram)
+        signs = np.where(np.sign(np.diag(r)) == np.sign(np.diag(dense[:, : r.shape[0]])), 1.0, -1.0)
+        live = np.abs(np.diag(dense)) > 1e-9 * np.abs(dense).max()  # a row's sign is set by its diagonal entry
+        assert np.abs((signs[:, None] * r - dense)[live]).max() <= 1e-12 * np.abs(dense).max()

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+import scipy.linalg.lapack
 from numpy.typing import ArrayLike, NDArray
 
 from piecewise_adaptive import _checks, _files
@@ -56,11 +57,23 @@ class Stack:
         return int(self.y.shape[0])
 
     def absorb(self, phi: FloatArray, y: FloatArray) -> Stack:
-        """A new stack that also summarises the k rows ``phi`` [k × p], ``y`` [k] (one QR of its rows and the new)."""
-        p = self.phi.shape[1]
-        stacked = np.vstack([np.column_stack([self.phi, self.y]), np.column_stack([phi, y])])
-        r: FloatArray = np.asarray(np.linalg.qr(stacked, mode="r"))[: p + 1]
-        return Stack(r[:, :p].copy(), r[:, p].copy(), self.count + int(y.shape[0]))
+        """A new stack that also summarises the k rows ``phi`` [k × p], ``y`` [k]: the R of a QR of its rows and the
+        new, by LAPACK's triangular-pentagonal update (dtpqrt, O(k p²)) once they outnumber p + 1 and its rows are
+        triangular, else by a dense QR (at most p + 1 rows, and never more than ``count``)."""
+        p, k, have = self.phi.shape[1], int(y.shape[0]), self.rows
+        if k == 0:
+            return self
+        old, new = np.column_stack([self.phi, self.y]), np.column_stack([phi, y])
+        if p + 1 < have + k and have <= p + 1 and not np.any(np.tril(old, -1)):
+            top = np.zeros((p + 1, p + 1))
+            top[:have] = old
+            factor, _, _, info = scipy.linalg.lapack.dtpqrt(0, min(k, p + 1), top, new, overwrite_a=1, overwrite_b=1)
+            if info != 0:  # an argument LAPACK refused: not reachable with the shapes above
+                raise FloatingPointError(f"dtpqrt refused argument {-info}")
+            r: FloatArray = np.triu(factor)
+        else:  # a stack still short of p + 1 rows, or rows given by hand (not a QR's triangle)
+            r = np.asarray(np.linalg.qr(np.vstack([old, new]), mode="r"))[: p + 1]
+        return Stack(r[:, :p].copy(), r[:, p].copy(), self.count + k)
 
 
 class ModeBank:
