@@ -52,7 +52,9 @@ def _checked_run(tmp_path: Path, kind: str, learning: str, hints: dict[str, list
     """Our arm's detecting loop (2.5 s, three modes in 0.37 s visits, learnt after 0.3 s, so that the index rule and
     the sequential test both decide; with ``new_slots``, the tool is the plant's only, for a created slot to take)
     on the compiled core, each detector step taken twice from the same state: by the compiled step and by Python's
-    observe, compared, Python's kept. Returns (steps, compiled, switches, the modes used)."""
+    observe, compared, Python's kept (or, where the compiled step refuses a step its caller then redoes in Python,
+    -1 and the state untouched, as the compiled detector does). Returns (steps, compiled, switches, the modes
+    used)."""
     sc = own(tmp_path, kind, "sampled", learning=learning, simulation={"duration": 2.5})
     detection = Detection(enabled=True, learn_time=0.3, settle=0.1, hints=hints, give_hint=bool(hints),
                           new_slots=new_slots)
@@ -62,7 +64,7 @@ def _checked_run(tmp_path: Path, kind: str, learning: str, hints: dict[str, list
     counts = {"steps": 0, "compiled": 0, "switches": 0}
     original = CompiledDetector.observe
 
-    def twice(self: CompiledDetector, det: Detector, *args: Any) -> int:
+    def twice(self: CompiledDetector, det: Detector, *args: Any, python: bool = True) -> int:
         saved, kernel = det.snapshot(), self._function
         codes: list[int] = []
 
@@ -86,6 +88,9 @@ def _checked_run(tmp_path: Path, kind: str, learning: str, hints: dict[str, list
         counts["steps"] += 1
         counts["compiled"] += codes == [0]
         counts["switches"] += theirs != saved[12]  # (the snapshot's mode)
+        if not python and codes != [0]:  # refused: the detector untouched, the step redone in Python
+            det.restore(saved)
+            return -1
         return theirs
 
     CompiledDetector.observe = twice  # type: ignore[method-assign]

@@ -55,14 +55,16 @@ class CompiledDetector:
         self._size = start
 
     def observe(self, det: Detector, q: FloatArray, v: FloatArray, h: float, torque: FloatArray,
-                estimates: FloatArray, hint: str | None, pieces: tuple[FloatArray, FloatArray]) -> int:
-        """``det.observe(q, v, h, torque, estimates, hint, pieces)``, compiled where it keeps the mode in use."""
+                estimates: FloatArray, hint: str | None, pieces: tuple[FloatArray, FloatArray],
+                python: bool = True) -> int:
+        """``det.observe(q, v, h, torque, estimates, hint, pieces)``, compiled where it keeps the mode in use; elsewhere
+        Python's observe, or with ``python`` False -1 and ``det`` untouched (its caller redoes the step in Python)."""
         mask = self._masks.get(hint)
         if mask is not None and hint is not None and self._created:
             mask = np.zeros(self._k)
             mask[det.modes_allowed(hint, self._k)] = 1.0
         if mask is None:  # (an unknown hint: Python's observe names it)
-            return det.observe(q, v, h, torque, estimates, hint, pieces)
+            return det.observe(q, v, h, torque, estimates, hint, pieces) if python else -1
         test, out = det.test, np.empty(self._size)
         code, power, unexplained, alone = self._function(
             estimates, pieces[0], pieces[1], self._smooth, self._coulomb, v, torque, h, det.p_last, det.beta_last,
@@ -70,7 +72,7 @@ class CompiledDetector:
             det.used_for, det.unexplained, det.mode, mask, hint is not None, self._automatic,
             test.noise.reshape(self._k, 2 * self._n), test.measured, test.evidence, test.score, self._settings, out)
         if code < 0:
-            return det.observe(q, v, h, torque, estimates, hint, pieces)
+            return det.observe(q, v, h, torque, estimates, hint, pieces) if python else -1
         values: dict[str, Any] = {name: out[a:b].reshape(shape) for name, a, b, shape in self._views}
         det.p_last, det.beta_last, det.w_p, det.w_beta = (values["p_last"], values["beta_last"], values["w_p"],
                                                           values["w_beta"])

@@ -130,7 +130,9 @@ def _detected(
     kernel = compiled_detector(detector)
     estimates = law._mode_estimates(z_before)
     chosen = (detector.observe(q, v, fresh, torque, estimates, hint, pieces) if kernel is None
-              else kernel.observe(detector, q, v, fresh, torque, estimates, hint, pieces))
+              else kernel.observe(detector, q, v, fresh, torque, estimates, hint, pieces, python=False))
+    if chosen < 0:  # the compiled detector leaves the decision to Python (a switch, say): the step is Python's whole
+        return -1, None, None
     if chosen != law.mode or detector.trusts != adapting:  # a switch, or the trust changed: the step is Python's
         detector.restore(saved)
         return -1, None, None
