@@ -652,3 +652,36 @@ def test_a_joint_too_fast_inside_a_compiled_block_stops_the_run_as_in_python(tmp
     assert errors[1].mode == "empty"
     assert "> max_speed = 1.3" in errors[1].reason
     assert errors[1].reason.startswith("joint 'joint")
+
+
+def test_the_compiled_offer_is_pythons_qr() -> None:
+    """core.cpp's ``absorb`` (a stack row offered on the compiled core) against ``Stack.absorb`` (LAPACK's QR): from an
+    empty stack of p = 24 through a full one, 7 rows an offer with 3 columns exactly zero, then 60 rows at once (more
+    than p + 1). Each offer keeps the same number of rows, an upper triangular R, the Gram matrix, Φᵀy and yᵀy of all
+    rows (measured 1.7e-16 of ‖ΦᵀΦ‖ under Haswell and Sandybridge, bound 1e-13) and the same R up to the signs of
+    its rows (measured 1.0e-15 of the largest entry, bound 1e-12); a stack of rows written by hand (not triangular)
+    and a non-finite row go to Python's."""
+    rng = np.random.default_rng(13)
+    p = 24
+    ours, theirs = pa.estimators.Stack.empty(p), pa.estimators.Stack.empty(p)
+    for offer in range(13):
+        rows = rng.normal(size=(60 if offer == 12 else 7, p + 1)) * 10.0 ** rng.uniform(-2.0, 1.0)
+        rows[:, [3, 11, 17]] = 0.0
+        ours, theirs = native.absorb(ours, rows[:, :p], rows[:, p]), theirs.absorb(rows[:, :p], rows[:, p])
+        assert (ours.rows, ours.count) == (theirs.rows, theirs.count)
+        a, b = np.column_stack([ours.phi, ours.y]), np.column_stack([theirs.phi, theirs.y])
+        assert np.all(np.tril(a, -1) == 0.0)
+        gram = b.T @ b
+        assert np.abs(a.T @ a - gram).max() <= 1e-13 * np.linalg.norm(gram)
+        live = np.abs(np.diag(b)) > 1e-9 * np.abs(b).max()  # a row's sign is set by its diagonal entry
+        signs = np.where(np.sign(np.diag(a)) == np.sign(np.diag(b)), 1.0, -1.0)
+        assert np.abs((signs[:, None] * a - b)[live]).max() <= 1e-12 * np.abs(b).max()
+    dense = rng.normal(size=(5, p))
+    by_hand = pa.estimators.Stack(dense, rng.normal(size=5))
+    new = rng.normal(size=(7, p)), rng.normal(size=7)
+    expected = by_hand.absorb(*new)
+    got = native.absorb(by_hand, *new)
+    np.testing.assert_array_equal(got.phi, expected.phi)  # Python's dense QR, the same call
+    bad = new[0].copy()
+    bad[2, 4] = np.nan
+    np.testing.assert_array_equal(native.absorb(theirs, bad, new[1]).phi, theirs.absorb(bad, new[1]).phi)

@@ -822,6 +822,53 @@ Vec kinetic(nb::handle model, CRowRef q, CRowRef s) {
   return out;
 }
 
+// A history stack's offer (estimators.Stack.absorb): the R of a QR of [R; X], ``r`` the stack's rows [rows × (p+1)],
+// upper trapezoidal (row i zero before column i), ``x`` the k new rows [k × (p+1)], written to ``out`` [min(rows + k,
+// p + 1) × (p+1)]. Householder reflectors with LAPACK's conventions (dlarfg: β = −sign(α)‖(α, x)‖, no reflection
+// where x = 0), each touching only the pivot row and the rows below it that can be non-zero, so O(k p²) for a full
+// stack. Returns false (nothing written) on a shape that does not fit, rows that are not upper trapezoidal (a stack
+// written by hand: Python's dense QR takes it) or a value that is not finite.
+bool absorb(CRowRef r, CRowRef x, RowRef out) {
+  const Eigen::Index rows = r.rows(), k = x.rows(), n = x.cols(), m = rows + k;
+  const Eigen::Index kept = std::min(m, n);
+  if ((rows > 0 && r.cols() != n) || rows > n || out.rows() != kept || out.cols() != n || !r.allFinite() ||
+      !x.allFinite()) {
+    return false;
+  }
+  for (Eigen::Index i = 1; i < rows; ++i) {
+    if ((r.row(i).head(i).array() != 0.0).any()) return false;
+  }
+  RowMat a(m, n);
+  if (rows > 0) a.topRows(rows) = r;
+  a.bottomRows(k) = x;
+  Vec v(m), w(n);
+  for (Eigen::Index j = 0; j < kept; ++j) {
+    const Eigen::Index lo = std::max(j + 1, rows);  // the rows below the pivot that can be non-zero in column j
+    double xnorm = 0.0;
+    for (Eigen::Index i = lo; i < m; ++i) xnorm = std::hypot(xnorm, a(i, j));
+    if (xnorm == 0.0) continue;  // H = I
+    const double alpha = a(j, j);
+    const double beta = -std::copysign(std::hypot(alpha, xnorm), alpha);
+    const double tau = (beta - alpha) / beta, scale = 1.0 / (alpha - beta);
+    for (Eigen::Index i = lo; i < m; ++i) {
+      v[i] = a(i, j) * scale;
+      a(i, j) = 0.0;
+    }
+    a(j, j) = beta;
+    for (Eigen::Index c = j + 1; c < n; ++c) w[c] = a(j, c);
+    for (Eigen::Index i = lo; i < m; ++i) {
+      for (Eigen::Index c = j + 1; c < n; ++c) w[c] += v[i] * a(i, c);
+    }
+    for (Eigen::Index c = j + 1; c < n; ++c) a(j, c) -= tau * w[c];
+    for (Eigen::Index i = lo; i < m; ++i) {
+      const double tv = tau * v[i];
+      for (Eigen::Index c = j + 1; c < n; ++c) a(i, c) -= tv * w[c];
+    }
+  }
+  out = a.topRows(kept).triangularView<Eigen::Upper>();
+  return true;
+}
+
 void bind_detector(nb::module_& m);  // detect.cpp
 
 NB_MODULE(_core, m) {
@@ -847,6 +894,7 @@ NB_MODULE(_core, m) {
       .def_prop_ro("p", &Law::p);
   m.def("bregman", &bregman);
   m.def("kinetic", &kinetic);
+  m.def("absorb", &absorb);
   nb::class_<Plant>(m, "Plant")
       .def(nb::init<nb::list, std::vector<Vec>, std::vector<Vec>>())
       .def("accel", &Plant::accel)

@@ -28,6 +28,7 @@ import pinocchio as pin
 
 from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.errors import ConfigError
+from piecewise_adaptive.estimators import Stack
 from piecewise_adaptive.model import consistency
 
 
@@ -279,6 +280,17 @@ def kinetic(model: pin.Model, q: FloatArray, s: FloatArray) -> FloatArray | None
         return None
     out: FloatArray = _MODULE.kinetic(model, np.ascontiguousarray(q), np.ascontiguousarray(s))  # type: ignore[union-attr]
     return out
+
+
+def absorb(stack: Stack, phi: FloatArray, y: FloatArray) -> Stack:
+    """``stack.absorb(phi, y)``, compiled where the core is there and the stack's rows are a QR's triangle (core.cpp's
+    ``absorb``: the same reflectors as LAPACK's, O(k p²)); Python's otherwise."""
+    if _wanted() and y.shape[0] > 0:
+        rows = np.column_stack([stack.phi, stack.y])
+        out = np.empty((min(stack.rows + y.shape[0], rows.shape[1]), rows.shape[1]))
+        if _MODULE.absorb(rows, np.column_stack([phi, y]), out):  # type: ignore[union-attr]
+            return Stack(out[:, :-1].copy(), out[:, -1].copy(), stack.count + int(y.shape[0]))
+    return stack.absorb(phi, y)
 
 
 def plant_kernel(models: Sequence[pin.Model], viscous: Sequence[FloatArray], coulomb: Sequence[FloatArray]

@@ -5,6 +5,7 @@ import pinocchio  # noqa: F401  (loads the Pinocchio and boost.python libraries 
 from piecewise_adaptive_core._core import (
     Law,
     Plant,
+    absorb,
     bregman,
     consistency_floor,
     detect_step,
@@ -12,4 +13,4 @@ from piecewise_adaptive_core._core import (
     pinocchio_version,
 )
 
-__all__ = ["Law", "Plant", "bregman", "consistency_floor", "detect_step", "kinetic", "pinocchio_version"]
+__all__ = ["Law", "Plant", "absorb", "bregman", "consistency_floor", "detect_step", "kinetic", "pinocchio_version"]

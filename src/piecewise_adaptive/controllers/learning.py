@@ -82,6 +82,7 @@ Directions = Callable[[FloatArray, FloatArray], FloatArray]
 #: a reload stage's result: (pending, A_w, b_w, ρ_c, ridges), see ``Learner.next_stage``
 Staged = tuple[tuple[Any, ...] | None, FloatArray, FloatArray, float, FloatArray]
 Roots = Callable[[FloatArray], tuple[FloatArray, FloatArray]]
+Absorb = Callable[[Stack, FloatArray, FloatArray], Stack]
 #: the filter's order k in H = (a/(s + a))ᵏ
 ORDER: Order = 2
 
@@ -281,11 +282,12 @@ class Learner:
             ridge = max(ridge, _EASE * last)
         return float(ridge)
 
-    def offer(self) -> None:
-        """Add the rows of the current Φ, y to the active slot's stack."""
+    def offer(self, absorb: Absorb = Stack.absorb) -> None:
+        """Add the rows of the current Φ, y to the active slot's stack (``absorb``: the stack's update, or the
+        compiled core's, ``native.absorb``)."""
         if not np.abs(self.phi).max(initial=0.0) > 0.0:
             return
-        self.bank.stacks[self.slot] = self.bank.stacks[self.slot].absorb(self.phi, self.y)
+        self.bank.stacks[self.slot] = absorb(self.bank.stacks[self.slot], self.phi, self.y)
         self.stale = True
 
 

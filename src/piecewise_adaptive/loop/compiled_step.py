@@ -104,7 +104,7 @@ def step(
             if learner.since >= 1.0 / bandwidth:
                 learner.since = 0.0
                 if law._adapting:
-                    learner.offer()
+                    learner.offer(native.absorb)
             if learner.stale and learner.loaded >= RELOAD / bandwidth:
                 learner.begin_reload(z_before)
 
