@@ -14,7 +14,6 @@ from dataclasses import dataclass
 from typing import Any, cast
 
 import numpy as np
-import scipy.linalg
 import scipy.linalg.lapack
 
 from piecewise_adaptive import _checks
@@ -251,8 +250,12 @@ class Learner:
                     ), *unchanged
         ridge = done[4]
         if stage == 3:  # (M + εI)⁻¹ [M, Sᵀb]: one factorisation, two solves, no eigendecomposition
-            factor = scipy.linalg.cho_factor(gram + ridge * np.eye(self._p), lower=True, check_finite=False)
-            solved = scipy.linalg.cho_solve(factor, np.column_stack([gram, target]), check_finite=False)
+            shifted = gram + ridge * np.eye(self._p)  # LAPACK's own calls: SciPy's wrappers cost more than the work
+            factor, info = scipy.linalg.lapack.dpotrf(shifted, lower=1, overwrite_a=1)
+            solved, info_solve = scipy.linalg.lapack.dpotrs(factor, np.column_stack([gram, target]), lower=1,
+                                                            overwrite_b=1)
+            if info != 0 or info_solve != 0:  # ε > 0 makes M + εI positive definite: only a non-finite M fails
+                raise FloatingPointError(f"the whitened stack is not finite (dpotrf {info}, dpotrs {info_solve})")
             return (4, stack, z, half, inverse_half, gram, target, ridge, solved), *unchanged
         # A_w = S⁺ᵀ M (M + εI)⁻¹ S⁺ and b_w = S⁺ᵀ (M + εI)⁻¹ Sᵀ b: in M's eigenbasis (M = U diag(λ) Uᵀ),
         # S⁺ᵀ U diag(λ/(λ+ε)) Uᵀ S⁺ and S⁺ᵀ U diag(1/(λ+ε)) Uᵀ Sᵀb
@@ -270,8 +273,8 @@ class Learner:
         if info < 0:  # an argument LAPACK refused: not reachable with a finite square matrix
             raise FloatingPointError(f"dpstrf refused argument {-info}")
         if stack.count >= 2 * rank:  # the residual can tell the noise
-            explained = scipy.linalg.solve_triangular(factor[:rank, :rank], target[pivots[:rank] - 1], lower=True,
-                                                      check_finite=False)
+            explained = (scipy.linalg.lapack.dtrtrs(factor[:rank, :rank], target[pivots[:rank] - 1], lower=1)[0]
+                         if rank else np.zeros(0))
             noise = max(float(stack.y @ stack.y - explained @ explained), 0.0) / (stack.count - rank)
             prior = _PRIOR * _PRIOR * max(float(xi @ xi), 1e-300) / self._p
             ridge = max(_NOISE * noise / prior, _RANK * top)
