@@ -9,7 +9,9 @@ every 2 s, a Fourier reference within the arm's limits; the desired state is com
 Each ``step`` is timed with ``time.perf_counter_ns`` over ``--steps`` steps, once with the garbage collector as
 it is and once frozen (``gc.freeze()``, ``gc.disable()``). Printed: median, p99, p99.9 and max [µs], the median
 in bare regressor calls (one ``computeJointTorqueRegressor`` of the same arm, timed in the same process), the steps
-over 1 ms. Floors (issue 35): every median ≤ 10 regressor calls, p99.9 ≤ 3× its median, no step over 1 ms.
+over 1 ms, and the share of steps run in the plant's mode (a detecting law's detection: a case that detects
+badly is timed on steps it does not take, and says so). Floors (issue 35): every median ≤ 10 regressor calls,
+p99.9 ≤ 3× its median, no step over 1 ms.
 Numbers depend on the machine: run it on a quiet one; ratios within one run are what compares.
 """
 
@@ -50,12 +52,13 @@ class Timing:
     p999: float
     worst: float
     over: int  # steps over 1 ms
+    right: float  # the share of steps in the plant's mode (1 for a told law; a detecting one's detection)
 
     @classmethod
-    def of(cls, ns: np.ndarray) -> Timing:
+    def of(cls, ns: np.ndarray, right: float) -> Timing:
         us = ns / 1e3
         p50, p99, p999 = np.percentile(us, [50.0, 99.0, 99.9])
-        return cls(float(p50), float(p99), float(p999), float(us.max()), int((us > 1e3).sum()))
+        return cls(float(p50), float(p99), float(p999), float(us.max()), int((us > 1e3).sum()), right)
 
 
 def _arm(name: str) -> pa.Robot:
@@ -106,6 +109,7 @@ def run_case(robot: pa.Robot, kind: str, learning: str | None, detect: bool, ste
     q, v, _ = ref.evaluate(0.0)
     q, v = q.copy(), v.copy()
     times = np.empty(steps, dtype=np.int64)
+    right = 0
     with collector(frozen):
         for k in range(steps):
             t = k * period
@@ -115,10 +119,11 @@ def run_case(robot: pa.Robot, kind: str, learning: str | None, detect: bool, ste
             tau = ctrl.step(t, q, v, None if detect and k > 0 else modes[mode].name, q_des=q_d, v_des=v_d,
                             a_des=a_d)
             times[k] = time.perf_counter_ns() - start
+            right += ctrl.law.mode == mode
             q, v = plant.advance(mode, q, v, tau, h, SUBSTEPS)  # the sampled loop's plant: RK4, the torque held
             if not np.all(np.isfinite(q)):
                 raise SystemExit(f"{robot.name} {kind} {learning}: the loop diverged at t = {t:.3f} s")
-    return Timing.of(times)
+    return Timing.of(times, right / steps)
 
 
 def main() -> None:
@@ -128,7 +133,8 @@ def main() -> None:
     parser.add_argument("--only", choices=("all", "told", "detecting"), default="all", help="the cases to time")
     args = parser.parse_args()
     print(f"{'arm':6} {'law':16} {'learning':11} {'detect':6} {'gc':6} {'median':>8} {'[W]':>6} {'p99':>8} "
-          f"{'p99.9':>8} {'max':>8} {'>1ms':>5}  (µs; W: bare regressor calls)")
+          f"{'p99.9':>8} {'max':>8} {'>1ms':>5} {'mode':>5}  (µs; W: bare regressor calls; mode: the share of steps "
+          "in the plant's)")
     worst_ratio, worst_tail, over = 0.0, 0.0, 0
     for name in args.arms.split(","):
         robot = _arm(name)
@@ -144,7 +150,10 @@ def main() -> None:
                 over += out.over
                 print(f"{name:6} {kind:16} {learning or 'default':11} {'yes' if detect else 'no':6} "
                       f"{'frozen' if frozen else 'on':6} {out.median:8.1f} {ratio:6.1f} {out.p99:8.1f} "
-                      f"{out.p999:8.1f} {out.worst:8.1f} {out.over:5d}", flush=True)
+                      f"{out.p999:8.1f} {out.worst:8.1f} {out.over:5d} {out.right:5.3f}", flush=True)
+                if out.right < 0.95:
+                    print(f"  the detector was in the plant's mode for {out.right:.1%} of the steps only: these "
+                          "times are not those of a working detecting loop", flush=True)
     print(f"floors: median ≤ 10 W: largest {worst_ratio:.1f} W ({'met' if worst_ratio <= 10 else 'not met'}); "
           f"p99.9 ≤ 3× median: largest {worst_tail:.2f}× ({'met' if worst_tail <= 3 else 'not met'}); steps over "
           f"1 ms: {over} ({'met' if over == 0 else 'not met'})")

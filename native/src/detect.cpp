@@ -181,7 +181,8 @@ std::tuple<int, double, double, bool> detect_step(
       sc.setZero();
       bool won = false;
       for (Eigen::Index i = 0; i < k; ++i) {
-        if (i == mode || !(learnt(i) || (prior && fresh(i) && automatic[i] == 0.0))) continue;
+        // a learnt mode, or (new_from "prior") a declared one not learnt yet: never used, or a visit cut short
+        if (i == mode || !(learnt(i) || (prior && allowed[i] != 0.0 && used[i] < lt && automatic[i] == 0.0))) continue;
         for (Eigen::Index c = 0; c < 2; ++c) {
           const std::vector<double>& rho = c == 0 ? raw : res;
           double sum = 0.0;
