@@ -181,8 +181,10 @@ std::tuple<int, double, double, bool> detect_step(
       sc.setZero();
       bool won = false;
       for (Eigen::Index i = 0; i < k; ++i) {
-        // a learnt mode, or (new_from "prior") a declared one not learnt yet: never used, or a visit cut short
-        if (i == mode || !(learnt(i) || (prior && allowed[i] != 0.0 && used[i] < lt && automatic[i] == 0.0))) continue;
+        // a learnt mode, one used for less than learn_time (a visit cut short), or (new_from "prior") a declared one
+        // never used
+        const bool short_visit = allowed[i] != 0.0 && used[i] > 0.0 && used[i] < lt;
+        if (i == mode || !(learnt(i) || short_visit || (prior && fresh(i) && automatic[i] == 0.0))) continue;
         for (Eigen::Index c = 0; c < 2; ++c) {
           const std::vector<double>& rho = c == 0 ? raw : res;
           double sum = 0.0;

@@ -91,23 +91,25 @@ def test_each_switch_is_found_within_100_ms_and_only_once(modes: np.ndarray, pla
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("new_from", ["prior", "closest"])
 def test_a_mode_whose_first_visit_was_shorter_than_learn_time_is_found_again(
-        modes: np.ndarray, plants: list[pa.Robot]) -> None:
+        modes: np.ndarray, plants: list[pa.Robot], new_from: str) -> None:
     """The carrying mode's first visit lasts 1 s, half of ``learn_time`` (2 s): on its return it is tested by what
-    it learnt, as a prior never used is, and found as fast as the first time. (It was left out of every test once
-    used but not learnt, so each later visit ran in the empty mode: the latency benchmark's 2 s visits, whose first
-    one was found 0.1 s late, showed it on the UR5 and the Panda.)"""
+    it learnt, whatever ``new_from`` says of modes never used, and found as fast as a learnt one. (It was left out of
+    every test once used but not learnt, so each later visit ran in the empty mode: the latency benchmark's 2 s
+    visits, whose first one was found 0.1 s late, showed it on the UR5 and the Panda.)"""
     arm = pa.Robot.from_example("ur5")
-    detector = Detector(arm, Detection(enabled=True), ["empty", "carrying"])
+    detector = Detector(arm, Detection(enabled=True, new_from=new_from), ["empty", "carrying"])  # type: ignore[arg-type]
     estimates = modes * np.array([[1.002], [0.998]])
     switches = [1.0, 2.0, 3.0]
     t, true, used = _switching_run(detector, estimates, plants, switches, 3.5, learnt=[True, False])
     assert 0.0 < detector.used_for[1] < 2.0 + 0.5  # (its first visit and the return's 0.5 s: never learnt before it)
     delays = _delays(t, true, used, switches)
-    # measured: 2, 68 and 2 ms (leaving a mode still being learnt waits for the other to explain the motion: 68 ms);
-    # the return was never found before (the run stayed empty from 3 s). Bounds 2× the slowest, 30 ms for the return
+    # measured: 2 (prior) or 100 ms (closest: the first visit found as a new payload, after novelty_dwell), 68 and
+    # 2 ms (leaving a mode still being learnt waits for the other to explain the motion: 68 ms); the return was never
+    # found before (the run stayed empty from 3 s). Bounds: 30 ms for the return, 2× the slowest for the others
     assert delays[2] <= 0.03
-    assert max(delays) <= 0.14
+    assert max(delays) <= 0.2
     assert np.count_nonzero(np.diff(used)) == len(switches)
 
 

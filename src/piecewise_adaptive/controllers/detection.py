@@ -274,10 +274,10 @@ class Detector:
                 self._set_floor(self.mode, current)  # changed, not the mode; its model is the best there is
                 self.unexplained = 0.0
         if self.used_for[self.mode] >= s.learn_time:
-            tested = learnt  # and a declared mode not learnt yet, by its estimate (new_from "prior": never used, its
-            if s.new_from == "prior":  # prior; used for less than learn_time, a visit cut short, what it learnt)
-                unlearnt = allowed[self.used_for[allowed] < s.learn_time]
-                tested = _union(k, learnt, unlearnt[~self.auto[unlearnt]])
+            used = self.used_for[allowed]  # a mode used for less than learn_time (a visit cut short), by what it learnt
+            tested = _union(k, learnt, allowed[(used > 0.0) & (used < s.learn_time)])
+            if s.new_from == "prior":  # and a declared mode never used, by the model its prior gives
+                tested = _union(k, tested, fresh[~self.auto[fresh]])
             if self._tested(np.stack([raw, residual], axis=1), keep, h, tested, current):
                 return self.mode
         best = int(candidates[np.argmin(self.index[candidates])])  # (the mode in use itself: never better, below)
