@@ -29,7 +29,7 @@ HOLD = 0.01
 #: A_w is recomputed at most every RELOAD filter time constants (1/a) while the stack changes
 RELOAD = 5.0
 #: a reload's stages, one per step after it starts (the metric's root; the whitened stack; its ridge; one Cholesky
-#: factorisation and its solves; A_w, installed: 50-100 µs each on the Panda, against 0.33 ms for the
+#: factorisation and its solves; A_w, installed: 50-120 µs each on the Panda, against 0.33 ms for the
 #: eigendecomposition they replace), so that no step does all of it: the new A_w is read from the RELOAD_STAGES-th
 #: step after the one that started it
 RELOAD_STAGES = 5
