@@ -280,3 +280,28 @@ def test_make_controller_builds_a_detecting_loop_without_a_scenario() -> None:
         pa.make_controller("ur5_payload_cycle", detection=pa.Detection(enabled=True))
     with pytest.raises(pa.ConfigError, match=r"detection: got \{'enabled': True\}, expected a Detection"):
         pa.make_controller(robot=arm, modes=modes, detection={"enabled": True})  # type: ignore[arg-type]
+
+
+def test_make_controller_refuses_a_mode_of_another_arm_naming_it() -> None:
+    """A mode given an arm of another size (the two-link arm among a UR5's modes) is refused before any work, as
+    ConfigError naming the mode and both sizes (it was a bare NumPy ValueError, or a ShapeError naming no mode)."""
+    ur5, two = pa.Robot.from_example("ur5"), pa.Robot.from_example("two_link")
+    for modes in ({"empty": ur5, "other": two}, {"other": two}):
+        with pytest.raises(pa.ConfigError, match=r"mode 'other''s arm: got '2 joints, 22 parameters'.*6 joints"):
+            pa.make_controller(robot=ur5, modes=modes)
+    with pytest.raises(pa.ConfigError, match="mode 'x'"):
+        pa.make_controller(robot=ur5, modes=[pa.Mode("x", None)])  # type: ignore[arg-type]
+
+
+def test_make_controller_refuses_two_different_detections() -> None:
+    """``detection=`` beside a different ``settings.detection`` is refused (the argument won silently); the same one
+    in both, or the settings' default, is taken."""
+    ur5 = pa.Robot.from_example("ur5")
+    modes = {"empty": ur5, "part": ur5.with_payload(1.0, [0.0, 0.0, 0.05])}
+    mine = pa.Detection(enabled=True, learn_time=1.0)
+    settings = pa.ControllerSettings(detection=pa.Detection(enabled=True))
+    with pytest.raises(pa.ConfigError, match=r"settings\.detection"):
+        pa.make_controller(robot=ur5, modes=modes, settings=settings, detection=mine)
+    for given in (pa.ControllerSettings(), pa.ControllerSettings(detection=mine)):
+        ctrl = pa.make_controller(robot=ur5, modes=modes, settings=given, detection=mine)
+        assert ctrl.law.detection == mine  # type: ignore[attr-defined]

@@ -195,8 +195,9 @@ def make_controller(
     the scenario's ``[simulation.health]``, else ``HealthSettings()``; with ``on_failure="stop"`` a limit below a
     reference pose's gravity torque raises HealthError here).
 
-    Raises ConfigError (a scenario and ``robot``/``modes``/... together, neither, no mode, a reference for another
-    number of joints, a bad limit or gain), UnknownNameError and ScenarioError (as ``load_scenario``), BankFileError
+    Raises ConfigError (a scenario and ``robot``/``modes``/... together, neither, no mode, a mode's arm of another
+    size, ``detection`` and a different ``settings.detection``, a reference for another number of joints, a bad
+    limit or gain), UnknownNameError and ScenarioError (as ``load_scenario``), BankFileError
     (a bank of another robot or mode list), HealthError (above).
     """
     if scenario is not None:
@@ -220,6 +221,13 @@ def make_controller(
     mode_list = [Mode(str(k), v) for k, v in modes.items()] if isinstance(modes, Mapping) else list(modes)
     if not mode_list:
         raise ConfigError("modes", [], "at least one mode")
+    for mode in mode_list:  # (a mode given another arm failed deep inside NumPy, naming no mode)
+        arm = mode.robot if isinstance(mode, Mode) else None
+        if not isinstance(arm, Robot) or (arm.nv, arm.n_parameters) != (robot.nv, robot.n_parameters):
+            got = f"{arm.nv} joints, {arm.n_parameters} parameters" if isinstance(arm, Robot) else arm
+            raise ConfigError(f"mode {getattr(mode, 'name', mode)!r}'s arm", got,
+                              f"robot's {robot.nv} joints and {robot.n_parameters} parameters ({robot.name}), "
+                              "with a payload or other parameters (Robot.with_payload)")
     if reference is not None and reference.n != robot.nv:
         raise ConfigError("reference", f"{reference.n} joints", f"{robot.nv} joints")
     start: FloatArray | None = None  # q = 0
@@ -231,6 +239,9 @@ def make_controller(
     if detection is not None:
         if not isinstance(detection, Detection):
             raise ConfigError("detection", detection, "a Detection (pa.Detection(enabled=True, ...))")
+        if chosen.detection != Detection() and chosen.detection != detection:  # (the argument won, silently)
+            raise ConfigError("make_controller", "detection= and settings.detection, different",
+                              "one of them (or the same Detection in both)")
         chosen = dataclasses.replace(chosen, detection=detection)
     builder = ControllerBuilder(chosen, robot, mode_list, q0=start)
     return RealtimeController(builder.build(bank), reference, [m.name for m in mode_list if m.declared], n=robot.nv,

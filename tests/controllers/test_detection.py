@@ -166,8 +166,9 @@ def test_the_loops_refuse_detection_where_it_cannot_work(tmp_path: Path) -> None
     detecting = dataclasses.replace(sc.controller, detection=Detection(enabled=True))
     with pytest.raises(pa.ConfigError, match="sampled"):  # continuous time: no held torque to detect from
         dataclasses.replace(sc, controller=detecting).run()
-    with pytest.raises(pa.ConfigError, match="one estimate per mode"):
-        dataclasses.replace(sc, controller=dataclasses.replace(detecting, kind="computed_torque")).build_controller()
+    for kind in ("computed_torque", "nominal", "passivity_nominal"):  # (a nominal law built, then its step said
+        with pytest.raises(pa.ConfigError, match="one estimate per mode"):  # it was told its mode)
+            dataclasses.replace(sc, controller=dataclasses.replace(detecting, kind=kind)).build_controller()
     told = pa.RealtimeController(sc.build_controller(), sc.reference, sc.mode_names)
     q, v, _ = sc.reference.evaluate(0.0)
     with pytest.raises(pa.ConfigError, match="detection"):

@@ -168,8 +168,8 @@ class ControllerSettings:
     each parameter], ``filter_bandwidth``, ``prediction_rate`` and ``stack_rate`` [1/s] (``Learning``).
 
     Raises UnknownNameError (an unknown kind, gamma_convention, estimate_source, consistency, sigma_target or
-    learning), ConfigError (a value out of its range, a learning other than "gradient" for a nominal law); a kind
-    renamed since (``"adaptive"``) warns FutureWarning and is replaced by its new name.
+    learning), ConfigError (a value out of its range, a learning other than "gradient" or detection for a nominal
+    law); a kind renamed since (``"adaptive"``) warns FutureWarning and is replaced by its new name.
     """
 
     kind: ControllerKind = "mode_bank"
@@ -218,6 +218,9 @@ class ControllerSettings:
         _checks.nonnegative(self.dead_zone, "dead_zone [rad]")
         if self.learning not in (None, "gradient") and not self.is_adaptive:
             raise ConfigError("learning", self.learning, f"'gradient' for controller kind {self.kind!r} (no estimate)")
+        if self.detection.enabled and not self.is_adaptive:  # (it built, and its step said it was told its mode)
+            raise ConfigError("[detection] enabled", True, "a law with one estimate per mode (mode_bank, "
+                              f"slotine_li_bank), not {self.kind!r} (no estimate)")
         self.learning_settings()  # checks the learning keys
 
     @property
