@@ -578,7 +578,8 @@ def test_a_hint_to_a_detecting_controller_without_hints_says_so() -> None:
 @pytest.mark.parametrize(("key", "value", "message"), [
     ("bandwidth", 0.0, "detection bandwidth [1/s]"), ("hysteresis", 1.0, "detection hysteresis"),
     ("margin", -1.0, "detection margin [noise floors]"), ("learn_time", -0.1, "detection learn_time [s]"),
-    ("novelty", 0.0, "detection novelty [noise floors]"), ("novelty_dwell", -1.0, "detection novelty_dwell [s]"),
+    ("novelty", 0.0, "detection novelty [noise floors]"), ("novelty", 0.5, "detection novelty [noise floors]"),
+    ("novelty", 1.0, "detection novelty [noise floors]"), ("novelty_dwell", -1.0, "detection novelty_dwell [s]"),
 ])
 def test_each_bad_detection_setting_is_named_with_its_unit(key: str, value: float, message: str) -> None:
     with pytest.raises(pa.ConfigError, match=re.escape(f"{message}: got {value:g}")):
