@@ -29,9 +29,9 @@ HOLD = 0.01
 #: A_w is recomputed at most every RELOAD filter time constants (1/a) while the stack changes
 RELOAD = 5.0
 #: a reload's stages, one per step after it starts (the metric's root; the whitened stack; its ridge; one Cholesky
-#: factorisation and its solves; A_w, installed: 50-120 µs each on the Panda, against 0.33 ms for the
-#: eigendecomposition they replace), so that no step does all of it: the new A_w is read from the RELOAD_STAGES-th
-#: step after the one that started it
+#: factorisation and its solves; A_w, installed: 0.04-0.12 ms each on the Panda warm, 0.07-0.26 ms as a running
+#: loop's first call, benchmarks/latency_steps.py), so that no step does all of it: the new A_w is read from the
+#: RELOAD_STAGES-th step after the one that started it
 RELOAD_STAGES = 5
 #: a stack with fewer rows than twice its rank cannot tell its noise: directions below this fraction of its largest
 #: eigenvalue then converge more slowly (λ/(λ+ε))
