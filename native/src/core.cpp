@@ -230,6 +230,10 @@ class Law {
       const auto& w = ::regressor(model_, data_, q_, v_, w_a_);
       gradient_.head(inertial).noalias() = w.transpose() * y_;
       diagonal_gradient(a, v, v, y_);  // the plant's regressor: Coulomb sign q̇ (state_derivative says why)
+      if (viscous_ >= 0 && learn_ != nullptr && learn_rho_c_ > 0.0) {  // friction from the stack alone, as there
+        gradient_.segment(viscous_, n_).setZero();
+        gradient_.segment(coulomb_, n_).setZero();
+      }
     } else {
       regress(mode, q, v, qd, vd, ad, key);
       gradient_.head(inertial).noalias() = block_.transpose() * s_;
@@ -319,10 +323,11 @@ class Law {
   // Composite and concurrent learning (controllers.learning.Learner, controllers.torque_filter.TorqueFilter):
   // the filter's bandwidth a [1/s], the prediction rate κ [1/s] and the filter's order (1 or 2). The free model
   // (gravity off) gives D(q) q̇'s regressor.
-  void set_learning(double bandwidth, double rate, int order) {
+  void set_learning(double bandwidth, double rate, int order, double stick_speed) {
     bandwidth_ = bandwidth;
     rate_ = rate;
     order_ = order;
+    stick_speed_ = stick_speed;
     prepare_pieces();
     tail_rate_ = eps_ = Vec::Zero(n_);
     stack_ = Vec::Zero(p_);
@@ -331,8 +336,9 @@ class Law {
 
   // One step of the realtime loop in a told mode with the learner (RealtimeController._step_python's order): the
   // filter absorbs the time h since the last fresh sample, the torque going from tau0 to tau1 [N·m] over it (its
-  // sections p1, p2, l1, l2 [n × p], t1, t2 [n] and its last inputs mom0, rest0 in; the new ones, then Φ, into
-  // ``filter_out`` [7n × p], t1, t2, y into ``vector_out`` [3n]); the composite gain ρ from tr(Φ Γ Φᵀ) and
+  // sections p1, p2, l1, l2 [n × p], t1, t2 [n], its last inputs mom0, rest0 and its stick indicator's sections g1,
+  // g2 [n] after the last sample's q̇ v0 in; the new ones, then Φ, into ``filter_out`` [7n × p], t1, t2, y, g1, g2
+  // and q̇ into ``vector_out`` [6n]); the composite gain ρ from tr(Φ Γ Φᵀ) and
   // ``peak``; then torque, clip and the Euler update with ρ Φᵀε + ρ_c (A θ̂ − b) added to the gradient, z's tail
   // (the filter's torque sections a continuous loop carries) moved by a(τ − H¹τ, H¹τ − H²τ). A stack offer or
   // reload is not done here: the caller runs those steps in Python. Returns (code as step's, ρ, the new peak).
@@ -341,13 +347,15 @@ class Law {
       CVecRef v_prev, CVecRef q_prev, CVecRef qd, CVecRef vd, CVecRef ad, CVecRef z, CVecRef ref, CVecRef limit,
       bool limited, bool may_adapt, bool adapting, CVecRef tau0, CVecRef tau1, CRowRef p1, CRowRef p2, CRowRef l1,
       CRowRef l2,
-      CVecRef t1, CVecRef t2, CRowRef mom0, CRowRef rest0, double peak, CRowRef a_matrix, CVecRef b_vector,
-      double rho_c, RowRef filter_out, VecRef vector_out, VecRef tau, VecRef z_out) {
+      CVecRef t1, CVecRef t2, CRowRef mom0, CRowRef rest0, CVecRef g1, CVecRef g2, CVecRef v0, double peak,
+      CRowRef a_matrix, CVecRef b_vector, double rho_c, RowRef filter_out, VecRef vector_out, VecRef tau,
+      VecRef z_out) {
     const std::tuple<int, double, double> failed{-1, 0.0, peak};
     const int tail = static_cast<int>(z.size()) - p_;
     if (!learning_ || tail < 0 || (tail != 0 && tail != order_ * n_) || z_out.size() != z.size() ||
         tau.size() != n_ || tau0.size() != n_ || tau1.size() != n_ || t1.size() != n_ || t2.size() != n_ ||
-        vector_out.size() != 3 * n_ || filter_out.rows() != 7 * n_ || filter_out.cols() != p_)
+        g1.size() != n_ || g2.size() != n_ || v0.size() != n_ ||
+        vector_out.size() != 6 * n_ || filter_out.rows() != 7 * n_ || filter_out.cols() != p_)
       return failed;
     for (const CRowRef* m : {&p1, &p2, &l1, &l2, &mom0, &rest0})
       if (m->rows() != n_ || m->cols() != p_) return failed;
@@ -397,6 +405,20 @@ class Law {
       phi = bandwidth_ * (p1_new - p2_new) - l2_new;
       y = t2_new;
     }
+    // the stick indicator's sections (TorqueFilter.step, Coulomb friction in the model), held over the step
+    auto g1_new = vector_out.segment(3 * n_, n_), g2_new = vector_out.segment(4 * n_, n_);
+    if (viscous_ >= 0) {
+      for (int j = 0; j < n_; ++j) {
+        const bool stuck = std::min(std::abs(v0[j]), std::abs(v[j])) < stick_speed_ || sign(v0[j]) != sign(v[j]);
+        const double u = stuck ? 1.0 : 0.0;
+        g1_new[j] = keep * g1[j] + now * u + before * u;
+      }
+      g2_new = keep * g2 + now * g1_new + before * g1;
+    } else {
+      g1_new = g1;
+      g2_new = g2;
+    }
+    vector_out.segment(5 * n_, n_) = v;
     // ρ = κ / (tr(Φ Γ Φᵀ) + 1e-6 peak)
     const double seen = trace_metric(theta, slot, phi);
     const double peak_new = std::max(peak, seen);
@@ -776,7 +798,7 @@ class Law {
   bool learning_ = false, pieces_ready_ = false;
   Model free_;
   Data free_data_;
-  double bandwidth_ = 0.0, rate_ = 0.0;
+  double bandwidth_ = 0.0, rate_ = 0.0, stick_speed_ = 0.0;
   int order_ = 2;
   RowMat mom_, rest_, reg_;
   Vec tail_rate_, eps_, stack_;
@@ -874,6 +896,7 @@ void bind_detector(nb::module_& m);  // detect.cpp
 NB_MODULE(_core, m) {
   m.doc() = "piecewise_adaptive's compiled core (laws and plant in C++ on Pinocchio)";
   m.attr("pinocchio_version") = PINOCCHIO_VERSION;
+  m.attr("interface") = 2;  // piecewise_adaptive.native.INTERFACE: raised with every change of a signature
   m.attr("consistency_floor") = kConsistencyFloor;
   nb::class_<Law>(m, "Law")
       .def(nb::init<nb::handle, nb::handle, int, int, int, int, std::vector<Vec>, std::vector<Vec>,

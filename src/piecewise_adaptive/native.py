@@ -58,7 +58,7 @@ class LawKernel(Protocol):
 
     def post_step(self, z: FloatArray, /) -> bool: ...
 
-    def set_learning(self, bandwidth: float, rate: float, order: int, /) -> None: ...
+    def set_learning(self, bandwidth: float, rate: float, order: int, stick_speed: float, /) -> None: ...
 
     def momentum_pieces(self, q: FloatArray, v: FloatArray, out: FloatArray, /) -> bool: ...
 
@@ -82,6 +82,8 @@ class PlantKernel(Protocol):
 Core = Literal["auto", "native", "python"]
 CORES: tuple[str, ...] = get_args(Core)
 ENVIRONMENT = "PIECEWISE_ADAPTIVE_CORE"
+#: the compiled core's interface this package calls (its ``interface``; 1: the builds before it had one)
+INTERFACE = 2
 
 
 def _load() -> tuple[ModuleType | None, str]:
@@ -90,6 +92,9 @@ def _load() -> tuple[ModuleType | None, str]:
         import piecewise_adaptive_core as module  # type: ignore[import-untyped]  # noqa: PLC0415  (optional: native/)
     except ImportError as error:
         return None, f"piecewise_adaptive_core is not installed ({error}); pip install ./native"
+    if getattr(module, "interface", 1) != INTERFACE:
+        return None, (f"piecewise_adaptive_core has interface {getattr(module, 'interface', 1)}, this package calls "
+                      f"{INTERFACE}: rebuild it (pip install --force-reinstall ./native)")
     if module.pinocchio_version != pin.__version__:
         return None, (f"piecewise_adaptive_core was built against Pinocchio {module.pinocchio_version}, this is "
                       f"{pin.__version__}: rebuild it (pip install --force-reinstall ./native)")
@@ -193,7 +198,7 @@ def _with_learner(law: Any, kernel: LawKernel | None) -> LawKernel | None:  # no
     if kernel is not None and learner is not None:
         from piecewise_adaptive.controllers.learning import ORDER  # noqa: PLC0415  (controllers import this module)
 
-        kernel.set_learning(learner.settings.bandwidth, learner.settings.rate, ORDER)
+        kernel.set_learning(learner.settings.bandwidth, learner.settings.rate, ORDER, learner.settings.stick_speed)
     return kernel
 
 

@@ -36,7 +36,7 @@ CONTROLLER_FIELDS = {"K0": "k0", "K1": "k1", "Q": "q_weight", "Lambda": "lam", "
 CONTROLLER = (
     "kind", "K0", "K1", "Q", "Lambda", "KD", "KD_bandwidth", "gamma", "gamma_convention", "gamma_scale", "gamma_floor",
     "freeze", "initial_estimate", "modes", "consistency", "sigma", "sigma_target", "dead_zone", "bounds",
-    "learning", "filter_bandwidth", "prediction_rate", "stack_rate",
+    "learning", "filter_bandwidth", "prediction_rate", "stack_rate", "stick_speed",
 )
 MODE_GAINS = {"K0": "k0", "K1": "k1", "Lambda": "lam", "KD": "kd", "KD_bandwidth": "kd_bandwidth", "gamma": "gamma"}
 ESTIMATE = ("source", "scale")

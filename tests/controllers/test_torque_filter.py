@@ -8,7 +8,7 @@ import pytest
 from helpers import arm_urdf
 
 import piecewise_adaptive as pa
-from piecewise_adaptive.controllers.torque_filter import TorqueFilter
+from piecewise_adaptive.controllers.torque_filter import STICK_SPEED, TAINT, TorqueFilter
 
 
 def _arm() -> tuple[pa.Robot, np.ndarray]:
@@ -95,3 +95,64 @@ def test_a_snapshot_restores_the_filter_exactly() -> None:
     flt.restore(saved)
     np.testing.assert_array_equal(flt.phi, phi)
     np.testing.assert_array_equal(flt.y, y)
+
+
+def _sticking(t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``_motion`` with joint 1 at rest over [1.0, 1.4] s (q̇ = ±0.5 (t − t_c)², q̈ continuous), reversing there."""
+    q, v, a = _motion(t)
+    if t < 1.0:
+        q[0], v[0], a[0] = 0.3 - 0.5 * (1.0 - t) ** 3 / 3.0, 0.5 * (1.0 - t) ** 2, -(1.0 - t)
+    elif t <= 1.4:
+        q[0], v[0], a[0] = 0.3, 0.0, 0.0
+    else:
+        q[0], v[0], a[0] = 0.3 - 0.5 * (t - 1.4) ** 3 / 3.0, -0.5 * (t - 1.4) ** 2, -(t - 1.4)
+    return q, v, a
+
+
+@pytest.mark.parametrize("order", [1, 2])
+def test_rows_of_a_joint_that_may_have_stuck_are_not_sliding(order: int) -> None:
+    """Joint 1 at rest for 0.4 s holds a friction torque the model cannot give (0.8 F_c sin 7t, inside ±F_c): its row
+    is not ``sliding`` from the time it slows below stick_speed until H[stuck] ≤ TAINT, and every sliding row of every
+    joint (the others reverse too) meets Φθ* = y to 2 F_c TAINT plus the hold's 1.5e-6 ‖y‖∞; rows not sliding just
+    after the rest miss by at least ten times that. A model without Coulomb friction has every row sliding."""
+    robot, theta = _arm()
+    lay = robot.layout
+    coulomb = theta[lay.coulomb]
+    flt = TorqueFilter(robot, 10.0, order)
+    h = 1e-3
+
+    def torque(t: float) -> np.ndarray:
+        q, v, a = _sticking(t)
+        tau = robot.regressor(q, v, a) @ theta  # (sign 0 = 0 at rest: no model friction there)
+        if v[0] == 0.0:
+            tau[0] += 0.8 * coulomb[0] * np.sin(7.0 * t)
+        return tau
+
+    flt.restart(*_sticking(0.0)[:2])
+    tau0 = torque(0.0)
+    stuck_from, freed, kept_error, dropped_error = None, None, 0.0, 0.0
+    for k in range(1, 3001):
+        t = k * h
+        q, v, _ = _sticking(t)
+        tau = torque(t)
+        flt.step(q, v, h, tau0, tau)
+        tau0 = tau
+        error = np.abs(flt.phi @ theta - flt.y)
+        sliding = flt.sliding
+        if stuck_from is None and not sliding[0]:
+            stuck_from = t
+        if stuck_from is not None and freed is None and sliding[0]:
+            freed = t
+        bound = 2.0 * coulomb * TAINT + 1.5e-6 * np.abs(flt.y).max()
+        kept_error = max(kept_error, float((error / bound)[sliding].max(initial=0.0)))
+        if 1.4 < t < 1.6 and not sliding[0]:
+            dropped_error = max(dropped_error, float(error[0] / bound[0]))
+    assert stuck_from is not None and freed is not None
+    assert 1.0 - np.sqrt(STICK_SPEED / 0.5) - 2 * h <= stuck_from <= 1.0  # below stick_speed: 0.5 (1 − t)² < 0.01
+    assert freed > 1.4 + np.sqrt(STICK_SPEED / 0.5)  # after the rest, once faster, as long as H remembers
+    assert kept_error <= 1.0
+    assert dropped_error >= 10.0
+    plain = TorqueFilter(pa.Robot.from_urdf_text(arm_urdf(4), name="own4"), 10.0, order)
+    plain.restart(*_sticking(0.0)[:2])
+    plain.step(*_sticking(1.2)[:2], h, tau0, tau0)
+    assert plain.sliding.all()

@@ -14,6 +14,7 @@ import pytest
 import piecewise_adaptive as pa
 from piecewise_adaptive import native
 from piecewise_adaptive.controllers.detection import Detection
+from piecewise_adaptive.controllers.learning import _RANK
 from piecewise_adaptive.loop import compiled_step
 from tests.test_native import assert_close, own
 
@@ -32,7 +33,8 @@ def run(tmp_path: Path, kind: str, method: str, core: str, limit: float | None, 
         ) -> dict[str, Any]:
     """500 steps of 2 ms of a loop of our own: three told modes, a planner's state every 7th step, a measured
     torque every 5th, a repeated sample every 13th, one sample 3 periods late; outcomes and the learner's state.
-    ``friction``: the arm's joint friction is learnt too (θ's viscous and Coulomb entries)."""
+    ``friction``: the arm's joint friction is learnt too (θ's viscous and Coulomb entries), over 700 steps (the
+    first mode's return uses its stack: ρ_c > 0)."""
     sc = own(tmp_path, kind, "sampled", friction=friction, learning=method)
     rng = np.random.default_rng(5)
     with native.using(core):  # type: ignore[arg-type]
@@ -49,7 +51,7 @@ def run(tmp_path: Path, kind: str, method: str, core: str, limit: float | None, 
     try:
         outcomes: list[Any] = []
         t, q, v = 0.0, np.zeros(4), np.zeros(4)
-        for k in range(500):
+        for k in range(700 if friction else 500):
             t += 2e-3 if k != 250 else 6e-3
             qd, vd, ad = sc.reference.evaluate(t)
             if k % 13 != 12:  # else the last sample again (repeated)
@@ -62,6 +64,9 @@ def run(tmp_path: Path, kind: str, method: str, core: str, limit: float | None, 
                 call["tau_meas"] = rng.normal(0.0, 2.0, 4)
             outcomes.append(ctrl.step(t, q, v, mode, **call).copy())
             outcomes.append((ctrl.saturated, ctrl.skipped, ctrl.mode))
+            if friction:  # the stick indicator's sections and last q̇ (TorqueFilter.taint), ρ_c
+                outcomes.append(np.concatenate(ctrl.law.learner.filter.taint))  # type: ignore[attr-defined]
+                outcomes.append(float(ctrl.law.learner.rho_c))  # type: ignore[attr-defined]
     finally:
         compiled_step.step = original  # type: ignore[assignment]
     learner = ctrl.law.learner  # type: ignore[attr-defined]
@@ -101,15 +106,26 @@ def test_realtime_steps_with_the_learner_agree(tmp_path: Path, kind: str, method
 @pytest.mark.parametrize("kind", KINDS)
 @pytest.mark.slow
 def test_the_learnt_friction_agrees(tmp_path: Path, kind: str) -> None:
+    """To 1e-12 until the stack is first in use (ρ_c > 0), then to ε_mach / _RANK: b_w = S⁺ᵀ(M + εI)⁻¹Sᵀb carries the
+    rows' rounding (the compiled filter's Φ, 1e-16) times κ(M + εI) ≤ λ_max/ε ≤ 1/_RANK (measured: 5.6e-7 here)."""
     python = run(tmp_path, kind, "concurrent", "python", None, friction=True)
     compiled = run(tmp_path, kind, "concurrent", "native", None, friction=True)
     assert float(np.mean(compiled["compiled"])) > 0.8
+    tol, rho_c = 1e-12, 0.0
     for a, b in zip(python["outcomes"], compiled["outcomes"], strict=True):
         if isinstance(a, np.ndarray):
-            assert_close(a, b, "torque")
+            assert_close(a, b, "torque or taint", tol)
+        elif isinstance(a, float):
+            rho_c = max(rho_c, a)
+            tol = 1e-12 if rho_c == 0.0 else np.finfo(float).eps / _RANK
+        else:
+            assert a == b  # the same saturation, skipped count and mode
+    assert rho_c > 0.0  # the stack in use: the friction entries are its alone then (computed_torque)
     for what in ("bank", "z", "phi", "y"):
-        assert_close(python[what], compiled[what], what)
+        assert_close(python[what], compiled[what], what, tol)
     assert np.abs(python["phi"][:, -8:]).max() > 0.0  # Φ's friction columns are in play
+    taint = np.array([a for a in python["outcomes"] if isinstance(a, np.ndarray) and a.size == 12])
+    assert 0.0 < taint[:, 4:8].max() < 1.0  # the stick indicator's H² in play (q̇'s noise 0.05 rad/s)
 
 
 def test_a_learner_fed_by_a_replaced_observe_runs_in_python(tmp_path: Path) -> None:
@@ -342,3 +358,28 @@ def test_hinted_detecting_steps_agree_with_repeated_samples_and_a_wrong_hint(tmp
     assert_close(python, compiled, "torque", 1e-9)  # (concurrent learning's reloads amplify rounding)
     assert p_errors == c_errors
     assert p_age == pytest.approx(c_age, rel=1e-12)
+
+
+@pytest.mark.parametrize("core", ["python", "native"])
+def test_a_computed_torque_bank_leaves_friction_to_its_stack_once_in_use(tmp_path: Path, core: str) -> None:
+    """With ρ_c > 0 (the stack's A_w installed: here A_w = 0, b_w = 0) a step leaves the friction estimates as they
+    are, on either core; with ρ_c = 0 the tracking error moves them (computed_torque.state_derivative)."""
+    moved = []
+    for rho_c in (0.0, 1.0):
+        sc = own(tmp_path, "mode_bank", "sampled", friction=True, learning="concurrent")
+        with native.using(core):  # type: ignore[arg-type]
+            ctrl = pa.make_controller(sc, torque_limit="none")
+        assert (compiled_step.compiled_for(ctrl.law) is not None) is (core == "native")
+        qd, vd, _ = sc.reference.evaluate(0.0)
+        ctrl.step(0.0, qd, vd, "empty")
+        learner = ctrl.law.learner  # type: ignore[attr-defined]
+        p = learner.a_matrix.shape[0] if learner.a_matrix.size else ctrl._p
+        learner.pending, learner.rho_c = None, rho_c  # no reload under way: this A_w stands
+        learner.a_matrix, learner.b_vector = np.zeros((p, p)), np.zeros(p)
+        lay = ctrl.law.robot.layout  # type: ignore[attr-defined]
+        friction = np.r_[lay.viscous, lay.coulomb]
+        before = ctrl._z[friction].copy()
+        ctrl.step(2e-3, qd + 0.05, vd + 0.3, "empty")  # an error, and every joint moving
+        moved.append(float(np.abs(ctrl._z[friction] - before).max()))
+    assert moved[0] > 1e-6  # the tracking error's friction columns at work
+    assert moved[1] == 0.0

@@ -9,8 +9,10 @@ from piecewise_adaptive_core._core import (
     bregman,
     consistency_floor,
     detect_step,
+    interface,
     kinetic,
     pinocchio_version,
 )
 
-__all__ = ["Law", "Plant", "absorb", "bregman", "consistency_floor", "detect_step", "kinetic", "pinocchio_version"]
+__all__ = ["Law", "Plant", "absorb", "bregman", "consistency_floor", "detect_step", "interface", "kinetic",
+           "pinocchio_version"]

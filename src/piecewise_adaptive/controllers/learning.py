@@ -19,7 +19,7 @@ import scipy.linalg.lapack
 from piecewise_adaptive import _checks
 from piecewise_adaptive._typing import LEARNING_METHODS, FloatArray, LearningMethod
 from piecewise_adaptive.controllers.base import Applied
-from piecewise_adaptive.controllers.torque_filter import Order, TorqueFilter
+from piecewise_adaptive.controllers.torque_filter import STICK_SPEED, Order, TorqueFilter
 from piecewise_adaptive.estimators import ModeBank, Stack
 from piecewise_adaptive.model.robot import Robot
 
@@ -60,21 +60,25 @@ class Learning:
     ``method``: "gradient" (the tracking error only), "composite" (+ the prediction error of the filtered torque
     equation), "concurrent" (the default: + the prediction errors of the slot's history stack as well).
     ``bandwidth`` a [1/s]: the filter's; ``rate`` κ [1/s]: how fast the prediction error decays;
-    ``stack_rate`` κ_c [1/s]: how fast the estimate moves to what the stack says.
+    ``stack_rate`` κ_c [1/s]: how fast the estimate moves to what the stack says; ``stick_speed`` [rad/s or m/s]:
+    with Coulomb friction in the model, a joint's rows go to the stack only once it has been faster than this for the
+    filter's memory (docs: "Coulomb friction"); above 3× the velocity noise.
 
-    Raises UnknownNameError (another method), ConfigError (bandwidth <= 0, a negative rate).
+    Raises UnknownNameError (another method), ConfigError (bandwidth <= 0, a negative rate or stick_speed).
     """
 
     method: LearningMethod = "concurrent"
     bandwidth: float = 10.0
     rate: float = 5.0
     stack_rate: float = 20.0
+    stick_speed: float = STICK_SPEED
 
     def __post_init__(self) -> None:
         _checks.choice(self.method, LEARNING_METHODS, "learning")
         _checks.positive(self.bandwidth, "filter_bandwidth [1/s]")
         _checks.nonnegative(self.rate, "prediction_rate [1/s]")
         _checks.nonnegative(self.stack_rate, "stack_rate [1/s]")
+        _checks.nonnegative(self.stick_speed, "stick_speed [rad/s]")
 
 
 Directions = Callable[[FloatArray, FloatArray], FloatArray]
@@ -102,7 +106,7 @@ class Learner:
         #: slots several modes share (a single estimate): their stack restarts with every segment, since the rows
         #: of the last mode hold other parameters (kept across visits, it made the single estimates diverge)
         self._shared = np.bincount(bank.slot_of_mode, minlength=bank.n_slots) > 1
-        self.filter = TorqueFilter(robot, settings.bandwidth, ORDER)  # one per law: only the active slot's mode runs
+        self.filter = TorqueFilter(robot, settings.bandwidth, ORDER, settings.stick_speed)  # one per law: only the active slot's mode runs
         self.hold_step = HOLD / settings.bandwidth
         self.rho = 0.0
         self.since = 0.0
@@ -286,11 +290,14 @@ class Learner:
         return float(ridge)
 
     def offer(self, absorb: Absorb = Stack.absorb) -> None:
-        """Add the rows of the current Φ, y to the active slot's stack (``absorb``: the stack's update, or the
-        compiled core's, ``native.absorb``)."""
+        """Add the rows of the current Φ, y to the active slot's stack, those of joints that may have stuck within
+        the filter's memory zeroed (``TorqueFilter.sliding``); ``absorb``: the stack's update, or the compiled
+        core's, ``native.absorb``."""
         if not np.abs(self.phi).max(initial=0.0) > 0.0:
             return
-        self.bank.stacks[self.slot] = absorb(self.bank.stacks[self.slot], self.phi, self.y)
+        sliding = self.filter.sliding
+        phi, y = (self.phi, self.y) if sliding.all() else (self.phi * sliding[:, None], self.y * sliding)
+        self.bank.stacks[self.slot] = absorb(self.bank.stacks[self.slot], phi, y)
         self.stale = True
 
 

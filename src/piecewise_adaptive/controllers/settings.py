@@ -28,6 +28,7 @@ from piecewise_adaptive._typing import (
 )
 from piecewise_adaptive.controllers.detection import Detection
 from piecewise_adaptive.controllers.learning import Learning
+from piecewise_adaptive.controllers.torque_filter import STICK_SPEED
 from piecewise_adaptive.controllers.lyapunov import slow_pole
 from piecewise_adaptive.errors import ConfigError, UnknownNameError
 
@@ -165,7 +166,7 @@ class ControllerSettings:
     loaded with ``friction = true`` raises K_D (or K0, K1) per joint to its friction's floors
     (``friction_kd``, ``friction_k0_k1``); a given KD is used as it is. ``estimate_scale`` [-], ``gamma_scale``
     and ``gamma_floor`` [-] (``gamma = "relative"``), ``sigma`` [1/s], ``dead_zone`` [rad], ``bounds`` [units of
-    each parameter], ``filter_bandwidth``, ``prediction_rate`` and ``stack_rate`` [1/s] (``Learning``).
+    each parameter], ``filter_bandwidth``, ``prediction_rate`` and ``stack_rate`` [1/s], ``stick_speed`` [rad/s] (``Learning``).
 
     Raises UnknownNameError (an unknown kind, gamma_convention, estimate_source, consistency, sigma_target or
     learning), ConfigError (a value out of its range, a learning other than "gradient" or detection for a nominal
@@ -196,6 +197,7 @@ class ControllerSettings:
     filter_bandwidth: float = 10.0
     prediction_rate: float = 5.0
     stack_rate: float = 20.0
+    stick_speed: float = STICK_SPEED
     detection: Detection = field(default_factory=Detection)
 
     def __post_init__(self) -> None:
@@ -233,7 +235,8 @@ class ControllerSettings:
 
     def learning_settings(self) -> Learning:
         """The ``learning`` keys as the laws take them."""
-        return Learning(self.learning_method, self.filter_bandwidth, self.prediction_rate, self.stack_rate)
+        return Learning(self.learning_method, self.filter_bandwidth, self.prediction_rate, self.stack_rate,
+                        self.stick_speed)
 
     def frozen_mask(self, robot: Robot) -> NDArray[np.bool_]:
         """True for the parameters of ``robot`` that ``freeze`` keeps at their initial value [n_parameters].

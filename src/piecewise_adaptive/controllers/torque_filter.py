@@ -13,25 +13,38 @@ import math
 from typing import Literal
 
 import numpy as np
+from numpy.typing import NDArray
 
 from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.controllers.momentum import MomentumRegressor
 from piecewise_adaptive.model.robot import Robot
 
 Order = Literal[1, 2]
+#: [rad/s or m/s] below this speed a joint's Coulomb friction is not F_c sign(q̇): it may stick (the friction then
+#: anywhere in [−F_c, F_c]) or reverse within the step, or its measured sign be noise
+STICK_SPEED = 0.01
+#: a joint's row is ``sliding`` while H[stuck] ≤ TAINT, stuck = 1 over a step that ended or began below STICK_SPEED
+#: or reversed: its error from friction is then at most 2 F_c TAINT, H's kernel being positive. Measured on an arm
+#: with stiction (benchmarks/learning_coulomb.py): the rows' error at θ* 1e-2 → 6e-5 N·m, 50-60 % of them kept
+TAINT = 1e-3
 
 
 class TorqueFilter:
     """Φ [n × p, N·m per unit parameter] and y [n, N·m] of one filter of bandwidth a [1/s] and order k."""
 
-    def __init__(self, robot: Robot, bandwidth: float, order: Order = 2) -> None:
+    def __init__(self, robot: Robot, bandwidth: float, order: Order = 2, stick_speed: float = STICK_SPEED) -> None:
         self.robot = robot
         self.bandwidth = bandwidth
         self.order = order
         n, p = robot.nv, robot.n_parameters
         self._n, self._p = n, p
         self._regressor = MomentumRegressor(robot)
+        #: a model with Coulomb friction: ``sliding`` follows each joint's stick indicator through H
+        self.coulomb = robot.layout.coulomb is not None
+        self.stick_speed = stick_speed
         zero_np, zero_n = np.zeros((n, p)), np.zeros(n)
+        #: H¹, H² of each joint's stick indicator [-] and the last sample's q̇ [rad/s]
+        self.taint: tuple[FloatArray, FloatArray, FloatArray] = (zero_n, zero_n, zero_n)
         #: the sections' states: H¹, H² of Y_p, Y_ℓ and τ, and the last samples of their inputs
         self.states: tuple[FloatArray, ...] = (zero_np,) * 4 + (zero_n,) * 2
         self.last: tuple[FloatArray, FloatArray] = (zero_np, zero_np)
@@ -49,6 +62,7 @@ class TorqueFilter:
         self.states = (momentum, momentum, zero_np, zero_np, zero_n, zero_n)
         self.last = (momentum, rest)
         self.phi, self.y = zero_np, zero_n
+        self.taint = (zero_n, zero_n, np.array(v, dtype=float))
 
     def step(self, q: FloatArray, v: FloatArray, h: float, tau0: FloatArray | None, tau1: FloatArray) -> None:
         """Absorb a step of h [s] that ended at (q, q̇), the joint torque going linearly from τ0 to τ1 [N·m]
@@ -80,9 +94,24 @@ class TorqueFilter:
         else:
             self.phi = a * (p1_new - p2_new) - l2_new
             self.y = t2_new if tau0 is not None else tau1
+        if self.coulomb:
+            g1, g2, v0 = self.taint
+            stuck = ((np.minimum(np.abs(v0), np.abs(v)) < self.stick_speed) | (np.sign(v0) != np.sign(v))).astype(float)
+            g1_new = section(g1, stuck, stuck)  # held over the step
+            g2_new = section(g2, g1, g1_new)
+            self.taint = (g1_new, g2_new, np.array(v, dtype=float))
+
+    @property
+    def sliding(self) -> NDArray[np.bool_]:
+        """Per joint, whether its row of Φ θ* = y is free of friction the model cannot describe: H[stuck] ≤ TAINT
+        (all True for a model without Coulomb friction)."""
+        if not self.coulomb:
+            return np.ones(self._n, dtype=bool)
+        out: NDArray[np.bool_] = self.taint[self.order - 1] <= TAINT
+        return out
 
     def snapshot(self) -> tuple[object, ...]:
-        return (self.states, self.last, self.phi, self.y)
+        return (self.states, self.last, self.phi, self.y, self.taint)
 
     def restore(self, saved: tuple[object, ...]) -> None:
-        self.states, self.last, self.phi, self.y = saved  # type: ignore[assignment]
+        self.states, self.last, self.phi, self.y, self.taint = saved  # type: ignore[assignment]

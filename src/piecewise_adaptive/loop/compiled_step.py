@@ -78,14 +78,15 @@ def step(
     flt = learner.filter
     p1, p2, l1, l2, t1, t2 = flt.states
     mom0, rest0 = flt.last
+    g1, g2, v0 = flt.taint
     n, p = ctrl.n, ctrl._p
-    block, vectors = np.empty((7 * n, p)), np.empty(3 * n)
+    block, vectors = np.empty((7 * n, p)), np.empty(6 * n)
     tau0, tau1 = ctrl._applied(tau_meas, t)
     z_before = ctrl._z  # the estimate a reload starts at (observe's z): intact until the next step writes it
     code, rho, peak = kernel.learn_step(
         mode, slot, fresh, h_euler, q, v, measured, a, ctrl._v_prev, ctrl._q_prev, qd, vd, ad, ctrl._z,
         law._ref, ctrl.limit, ctrl._limited, fresh <= ctrl._gap, law._adapting,
-        tau0, tau1, p1, p2, l1, l2, t1, t2, mom0, rest0, learner.peak, a_matrix, b_vector, rho_c,
+        tau0, tau1, p1, p2, l1, l2, t1, t2, mom0, rest0, g1, g2, v0, learner.peak, a_matrix, b_vector, rho_c,
         block, vectors, tau, ctrl._z_next)
     if code < 0 or code & 4:  # failed (Python redoes it whole), or a repeated sample: not observed, the stage waits
         return (-1 if code & 4 and hint is not None else code), None, None  # (Python's: a hinted one is news)
@@ -96,7 +97,9 @@ def step(
         rows = block.reshape(7, n, p)
         flt.states = (rows[0], rows[1], rows[2], rows[3], vectors[:n], vectors[n : 2 * n])
         flt.last = (rows[4], rows[5])
-        flt.phi, flt.y = rows[6], vectors[2 * n :]
+        flt.phi, flt.y = rows[6], vectors[2 * n : 3 * n]
+        if flt.coulomb:
+            flt.taint = (vectors[3 * n : 4 * n], vectors[4 * n : 5 * n], vectors[5 * n :])
         learner.rho, learner.peak = rho, peak
         if learner.concurrent:  # as Learner.observe: the offer changes the stack, not this step's A_w
             learner.since += fresh

@@ -1,0 +1,84 @@
+"""Concurrent learning with Coulomb friction in the plant and the model: our own 4-joint arm of the detection study
+(benchmarks/detection_own_arm/arm4_coulomb.toml: viscous and Coulomb friction on every joint, a 0.25 kg wrist, three
+payloads in 3 s visits, 36 s), told its mode.
+
+    .venv/bin/python benchmarks/learning_coulomb.py [mode_bank|slotine_li_bank] [--extra] [--noise]
+
+``--extra``: the plant has more friction than the model's prior (viscous +0.3…0.02, Coulomb +0.5…0.05 per joint), so
+friction must be learnt; the learnt friction is printed against the plant's (the validation error compares with the
+model's θ* and is not printed then). ``--noise``: measurement noise 1e-4 rad, 1e-3 rad/s.
+
+Prints the per-visit RMS, the validation errors, and the rows of the filtered torque equation Φθ* = y along the run
+(replayed through the learner's filter): their error at θ* over all rows and over those ``TorqueFilter.sliding``
+keeps, and the share kept per joint. The joints stick at reversals (the plant's F_c sign q̇ chatters about q̇ = 0: a
+friction anywhere in ±F_c), and rows there miss by up to 2 F_c.
+
+Measured (mode_bank, told; before: 1735e40):
+- rows at θ*: 3.6e-3 to 1.2e-2 N·m RMS over all rows, 5e-5 to 8e-5 N·m over the sliding ones (52-63 % kept);
+- 3rd visits' RMS 1.2-15.1 mrad and validation errors 0.07-2.4 % before, 0.07-0.20 mrad and 0.00-0.01 % now;
+- with --extra: 1.3-13 mrad before, 0.08-0.19 mrad now, the friction learnt to within 0.1 % of the plant's;
+- slotine_li_bank was not affected by the computed-torque bias (0.24-0.39 mrad before).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from pathlib import Path
+
+import numpy as np
+
+import piecewise_adaptive as pa
+from piecewise_adaptive.controllers.torque_filter import TorqueFilter
+
+HERE = Path(__file__).resolve().parent / "detection_own_arm"
+EXTRA = {"viscous": (0.3, 0.2, 0.1, 0.02), "coulomb": (0.5, 0.4, 0.3, 0.05)}
+
+
+def rows(result: pa.Result, robot: pa.Robot, bandwidth: float) -> None:
+    """The filtered torque equation's error at the plant's θ* over the run, all rows and the sliding ones."""
+    flt = TorqueFilter(robot, bandwidth)
+    t, q, v, tau, mode = result.t, result.q, result.v, result.tau, result.mode
+    theta = result.theta_true
+    flt.restart(q[0], v[0])
+    errors, kept = [], []
+    for i in range(1, len(t)):
+        if mode[i] != mode[i - 1]:
+            flt.restart(q[i], v[i])
+            continue
+        flt.step(q[i], v[i], t[i] - t[i - 1], tau[i - 1], tau[i - 1])
+        errors.append(flt.phi @ theta[mode[i]] - flt.y)
+        kept.append(flt.sliding)
+    error, sliding = np.array(errors), np.array(kept)
+    print("rows at θ*, RMS per joint [N·m]: all", np.sqrt(np.mean(error**2, axis=0)).round(6),
+          "sliding", np.sqrt((np.where(sliding, error, 0.0) ** 2).sum(axis=0) / sliding.sum(axis=0)).round(6),
+          "kept", sliding.mean(axis=0).round(2))
+
+
+def main(law: str = "mode_bank", *flags: str) -> None:
+    sc = pa.load_scenario(HERE / "arm4_coulomb.toml")
+    sim = sc.simulation
+    if "--extra" in flags:
+        sim = dataclasses.replace(sim, **EXTRA)
+    if "--noise" in flags:
+        sim = dataclasses.replace(sim, position_noise=1e-4, velocity_noise=1e-3)
+    sc = dataclasses.replace(sc, simulation=sim, controller=dataclasses.replace(sc.controller, kind=law))
+    result = sc.run()
+    print(result.visits())
+    if "--extra" in flags:
+        lay = sc.robot.layout
+        plant = sc.robot.parameters()
+        plant[lay.viscous] += EXTRA["viscous"]
+        plant[lay.coulomb] += EXTRA["coulomb"]
+        for m, name in enumerate(result.mode_names):
+            last = np.flatnonzero(result.mode == m)[-1]
+            est = result.theta_hat[last, result.slot_of_mode[m]]
+            print(f"{name}: viscous {est[lay.viscous].round(3)} coulomb {est[lay.coulomb].round(3)}")
+        print(f"plant: viscous {plant[lay.viscous].round(3)} coulomb {plant[lay.coulomb].round(3)}")
+    else:
+        print(pa.validation_errors(result, sc.robot))
+        rows(result, sc.robot, sc.controller.filter_bandwidth)
+
+
+if __name__ == "__main__":
+    main(*sys.argv[1:])
