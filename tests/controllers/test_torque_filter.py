@@ -147,7 +147,8 @@ def test_rows_of_a_joint_that_may_have_stuck_are_not_sliding(order: int) -> None
         kept_error = max(kept_error, float((error / bound)[sliding].max(initial=0.0)))
         if 1.4 < t < 1.6 and not sliding[0]:
             dropped_error = max(dropped_error, float(error[0] / bound[0]))
-    assert stuck_from is not None and freed is not None
+    assert stuck_from is not None
+    assert freed is not None
     assert 1.0 - np.sqrt(STICK_SPEED / 0.5) - 2 * h <= stuck_from <= 1.0  # below stick_speed: 0.5 (1 − t)² < 0.01
     assert freed > 1.4 + np.sqrt(STICK_SPEED / 0.5)  # after the rest, once faster, as long as H remembers
     assert kept_error <= 1.0

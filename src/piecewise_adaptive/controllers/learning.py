@@ -106,7 +106,8 @@ class Learner:
         #: slots several modes share (a single estimate): their stack restarts with every segment, since the rows
         #: of the last mode hold other parameters (kept across visits, it made the single estimates diverge)
         self._shared = np.bincount(bank.slot_of_mode, minlength=bank.n_slots) > 1
-        self.filter = TorqueFilter(robot, settings.bandwidth, ORDER, settings.stick_speed)  # one per law: only the active slot's mode runs
+        #: one per law: only the active slot's mode runs
+        self.filter = TorqueFilter(robot, settings.bandwidth, ORDER, settings.stick_speed)
         self.hold_step = HOLD / settings.bandwidth
         self.rho = 0.0
         self.since = 0.0

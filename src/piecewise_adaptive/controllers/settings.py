@@ -28,8 +28,8 @@ from piecewise_adaptive._typing import (
 )
 from piecewise_adaptive.controllers.detection import Detection
 from piecewise_adaptive.controllers.learning import Learning
-from piecewise_adaptive.controllers.torque_filter import STICK_SPEED
 from piecewise_adaptive.controllers.lyapunov import slow_pole
+from piecewise_adaptive.controllers.torque_filter import STICK_SPEED
 from piecewise_adaptive.errors import ConfigError, UnknownNameError
 
 if TYPE_CHECKING:
@@ -166,7 +166,8 @@ class ControllerSettings:
     loaded with ``friction = true`` raises K_D (or K0, K1) per joint to its friction's floors
     (``friction_kd``, ``friction_k0_k1``); a given KD is used as it is. ``estimate_scale`` [-], ``gamma_scale``
     and ``gamma_floor`` [-] (``gamma = "relative"``), ``sigma`` [1/s], ``dead_zone`` [rad], ``bounds`` [units of
-    each parameter], ``filter_bandwidth``, ``prediction_rate`` and ``stack_rate`` [1/s], ``stick_speed`` [rad/s] (``Learning``).
+    each parameter], ``filter_bandwidth``, ``prediction_rate`` and ``stack_rate`` [1/s], ``stick_speed`` [rad/s]
+    (``Learning``).
 
     Raises UnknownNameError (an unknown kind, gamma_convention, estimate_source, consistency, sigma_target or
     learning), ConfigError (a value out of its range, a learning other than "gradient" or detection for a nominal
