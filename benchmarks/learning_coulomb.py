@@ -13,11 +13,15 @@ Prints the per-visit RMS, the validation errors, and the rows of the filtered to
 keeps, and the share kept per joint. The joints stick at reversals (the plant's F_c sign q̇ chatters about q̇ = 0: a
 friction anywhere in ±F_c), and rows there miss by up to 2 F_c.
 
-Measured (mode_bank, told; before: 1735e40):
-- rows at θ*: 3.6e-3 to 1.2e-2 N·m RMS over all rows, 5e-5 to 8e-5 N·m over the sliding ones (52-63 % kept);
-- 3rd visits' RMS 1.2-15.1 mrad and validation errors 0.07-2.4 % before, 0.07-0.20 mrad and 0.00-0.01 % now;
-- with --extra: 1.3-13 mrad before, 0.08-0.19 mrad now, the friction learnt to within 0.1 % of the plant's;
-- slotine_li_bank was not affected by the computed-torque bias (0.24-0.39 mrad before).
+Measured (3rd visits, told; before: 1735e40 with PYTHONPATH pointing at it):
+- rows at θ*: 2e-3 to 1.3e-2 N·m RMS over all rows, 5e-6 to 6e-5 N·m over the sliding ones (50-79 % kept);
+- slotine_li_bank: RMS 0.24-0.39 mrad before, 0.09-0.26 now; validation errors 0.04-0.06 % before, 0.01-0.04 % now;
+  with --extra 0.27-0.78 mrad before, 0.10-0.25 now (friction learnt to 0.1 % before, to the printed digits now);
+  with --noise 0.08-0.28 mrad;
+- mode_bank: 1.2-14.5 mrad and 0.07-2.0 % (before 1.9-15 mrad, 0.07-2.3 %). Its tracking error's gradient biases F̂_c
+  by 10-30 % (its feed-forward F̂_c sign q̇_r leaves F̂_c (sign q̇_r − sign q̇) in the error equation at every reversal);
+  leaving friction to the stack once in use gave 0.07-0.20 mrad here but 1.53 mrad against 0.68 on the Menagerie's
+  FR3 (its stack's F̂_c of joint 2 at 0.81 N·m against 1.14), so it was not kept.
 """
 
 from __future__ import annotations

@@ -230,10 +230,6 @@ class Law {
       const auto& w = ::regressor(model_, data_, q_, v_, w_a_);
       gradient_.head(inertial).noalias() = w.transpose() * y_;
       diagonal_gradient(a, v, v, y_);  // the plant's regressor: Coulomb sign q̇ (state_derivative says why)
-      if (viscous_ >= 0 && learn_ != nullptr && learn_rho_c_ > 0.0) {  // friction from the stack alone, as there
-        gradient_.segment(viscous_, n_).setZero();
-        gradient_.segment(coulomb_, n_).setZero();
-      }
     } else {
       regress(mode, q, v, qd, vd, ad, key);
       gradient_.head(inertial).noalias() = block_.transpose() * s_;

@@ -120,7 +120,7 @@ def test_the_learnt_friction_agrees(tmp_path: Path, kind: str) -> None:
             tol = 1e-12 if rho_c == 0.0 else np.finfo(float).eps / _RANK
         else:
             assert a == b  # the same saturation, skipped count and mode
-    assert rho_c > 0.0  # the stack in use: the friction entries are its alone then (computed_torque)
+    assert rho_c > 0.0  # the stack in use
     for what in ("bank", "z", "phi", "y"):
         assert_close(python[what], compiled[what], what, tol)
     assert np.abs(python["phi"][:, -8:]).max() > 0.0  # Φ's friction columns are in play
@@ -359,27 +359,3 @@ def test_hinted_detecting_steps_agree_with_repeated_samples_and_a_wrong_hint(tmp
     assert p_errors == c_errors
     assert p_age == pytest.approx(c_age, rel=1e-12)
 
-
-@pytest.mark.parametrize("core", ["python", "native"])
-def test_a_computed_torque_bank_leaves_friction_to_its_stack_once_in_use(tmp_path: Path, core: str) -> None:
-    """With ρ_c > 0 (the stack's A_w installed: here A_w = 0, b_w = 0) a step leaves the friction estimates as they
-    are, on either core; with ρ_c = 0 the tracking error moves them (computed_torque.state_derivative)."""
-    moved = []
-    for rho_c in (0.0, 1.0):
-        sc = own(tmp_path, "mode_bank", "sampled", friction=True, learning="concurrent")
-        with native.using(core):  # type: ignore[arg-type]
-            ctrl = pa.make_controller(sc, torque_limit="none")
-        assert (compiled_step.compiled_for(ctrl.law) is not None) is (core == "native")
-        qd, vd, _ = sc.reference.evaluate(0.0)
-        ctrl.step(0.0, qd, vd, "empty")
-        learner = ctrl.law.learner  # type: ignore[attr-defined]
-        p = learner.a_matrix.shape[0] if learner.a_matrix.size else ctrl._p
-        learner.pending, learner.rho_c = None, rho_c  # no reload under way: this A_w stands
-        learner.a_matrix, learner.b_vector = np.zeros((p, p)), np.zeros(p)
-        lay = ctrl.law.robot.layout  # type: ignore[attr-defined]
-        friction = np.r_[lay.viscous, lay.coulomb]
-        before = ctrl._z[friction].copy()
-        ctrl.step(2e-3, qd + 0.05, vd + 0.3, "empty")  # an error, and every joint moving
-        moved.append(float(np.abs(ctrl._z[friction] - before).max()))
-    assert moved[0] > 1e-6  # the tracking error's friction columns at work
-    assert moved[1] == 0.0

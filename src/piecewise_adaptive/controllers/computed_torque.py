@@ -193,9 +193,6 @@ class AdaptiveComputedTorque(BankLaw):
         """θ̂̇ = −Γ Wᵀ(q, q̇, q̈) D̂⁻¹ Bᵀ P e (eq. 5.35), q̈ = ``state.a``; W is the plant's regressor at the
         measured state, its Coulomb column sign q̇ (sign q̇_r there, as in the torque, was measured worse on the
         Menagerie's xArm7: 3.2× the frictionless arm's RMS against 2.5×); Wᵀy without forming W's extra columns.
-        Once the slot's history stack is in use (concurrent learning, ρ_c > 0) the friction entries are the stack's
-        alone: the feed-forward at q̇_r leaves F̂_c (sign q̇_r − sign q̇) in the error equation at every reversal, which
-        biased F̂_c by 10-30 % (docs: learning.md, "Coulomb friction").
         Raises EstimateInertiaError (D̂ not positive definite, or D̂⁻¹ r not finite: ``solve_inertia``)."""
         kernel = native.kernel_of(self)
         if kernel is not None:
@@ -221,12 +218,8 @@ class AdaptiveComputedTorque(BankLaw):
                   out=gradient[lay.inertial])
         np.multiply(a, y, out=gradient[lay.armature])
         if lay.viscous is not None and lay.coulomb is not None:
-            if self.learner is not None and self.learner.rho_c > 0.0:  # friction from the stack alone (docstring)
-                gradient[lay.viscous] = 0.0
-                gradient[lay.coulomb] = 0.0
-            else:
-                np.multiply(v, y, out=gradient[lay.viscous])
-                np.multiply(np.sign(v), y, out=gradient[lay.coulomb])
+            np.multiply(v, y, out=gradient[lay.viscous])
+            np.multiply(np.sign(v), y, out=gradient[lay.coulomb])
         return self.update(z, gradient, self.error_norm(state))
 
     def solve_inertia(self, q: FloatArray, theta: FloatArray, rhs: FloatArray) -> FloatArray:
