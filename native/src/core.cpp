@@ -403,7 +403,7 @@ class Law {
     }
     // the stick indicator's sections (TorqueFilter.step, Coulomb friction in the model), held over the step
     auto g1_new = vector_out.segment(3 * n_, n_), g2_new = vector_out.segment(4 * n_, n_);
-    if (viscous_ >= 0) {
+    if (viscous_ >= 0 && stick_speed_ > 0.0) {
       for (int j = 0; j < n_; ++j) {
         const bool stuck = std::min(std::abs(v0[j]), std::abs(v[j])) < stick_speed_ || sign(v0[j]) != sign(v[j]);
         const double u = stuck ? 1.0 : 0.0;

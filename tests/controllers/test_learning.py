@@ -584,3 +584,34 @@ def test_the_largest_eigenvalue_is_found_from_below_at_bounded_cost() -> None:
     assert _largest_eigenvalue(np.zeros((5, 5))) == 0.0
     row = rng.normal(size=7)
     assert _largest_eigenvalue(np.outer(row, row)) == pytest.approx(row @ row, rel=1e-14)
+
+
+def test_an_offer_leaves_out_the_rows_of_joints_not_sliding() -> None:
+    """With Coulomb friction and stick_speed > 0, an offer adds the rows of ``TorqueFilter.sliding`` joints only (the
+    others zeroed: the same stack as the masked rows' offer, to the QR's few ε); with the default stick_speed 0 every
+    row goes in."""
+    robot = pa.Robot.from_urdf_text(arm_urdf(2), name="two", friction=True)
+    modes = {"empty": robot}
+    p, n = robot.n_parameters, robot.nv
+    rng = np.random.default_rng(4)
+    phi, y = rng.normal(size=(n, p)), rng.normal(size=n)
+    stacks = []
+    for stick in (0.01, 0.0):
+        settings = pa.ControllerSettings(kind="mode_bank", learning="concurrent", stick_speed=stick)
+        law = pa.make_controller(robot=robot, modes=modes, settings=settings).law
+        assert isinstance(law, BankLaw)
+        learner = law.learner
+        assert learner is not None
+        flt = learner.filter
+        flt.restart(np.zeros(n), np.array([0.5, 0.0]))  # joint 2 at rest for 50 ms: H²[stuck] ≈ 0.09
+        for _ in range(50):
+            flt.step(np.zeros(n), np.array([0.5, 0.0]), 1e-3, np.zeros(n), np.zeros(n))
+        assert flt.sliding.tolist() == ([True, False] if stick else [True, True])
+        flt.phi, flt.y = phi, y
+        learner.offer()
+        stacks.append(law.bank.stacks[0])
+    masked, plain = stacks
+    first = Stack.empty(p).absorb(phi[:1], y[:1])
+    scale = float(np.linalg.norm(phi.T @ phi))
+    np.testing.assert_allclose(masked.phi.T @ masked.phi, first.phi.T @ first.phi, rtol=0.0, atol=1e-14 * scale)
+    np.testing.assert_allclose(plain.phi.T @ plain.phi, phi.T @ phi, rtol=0.0, atol=1e-14 * scale)

@@ -114,11 +114,12 @@ def test_rows_of_a_joint_that_may_have_stuck_are_not_sliding(order: int) -> None
     """Joint 1 at rest for 0.4 s holds a friction torque the model cannot give (0.8 F_c sin 7t, inside ±F_c): its row
     is not ``sliding`` from the time it slows below stick_speed until H[stuck] ≤ TAINT, and every sliding row of every
     joint (the others reverse too) meets Φθ* = y to 2 F_c TAINT plus the hold's 1.5e-6 ‖y‖∞; rows not sliding just
-    after the rest miss by at least ten times that. A model without Coulomb friction has every row sliding."""
+    after the rest miss by at least ten times that. A model without Coulomb friction, or stick_speed 0 (the default),
+    has every row sliding."""
     robot, theta = _arm()
     lay = robot.layout
     coulomb = theta[lay.coulomb]
-    flt = TorqueFilter(robot, 10.0, order)
+    flt = TorqueFilter(robot, 10.0, order, stick_speed=0.01)
     h = 1e-3
 
     def torque(t: float) -> np.ndarray:
@@ -149,11 +150,13 @@ def test_rows_of_a_joint_that_may_have_stuck_are_not_sliding(order: int) -> None
             dropped_error = max(dropped_error, float(error[0] / bound[0]))
     assert stuck_from is not None
     assert freed is not None
-    assert 1.0 - np.sqrt(STICK_SPEED / 0.5) - 2 * h <= stuck_from <= 1.0  # below stick_speed: 0.5 (1 − t)² < 0.01
-    assert freed > 1.4 + np.sqrt(STICK_SPEED / 0.5)  # after the rest, once faster, as long as H remembers
+    assert 1.0 - np.sqrt(0.01 / 0.5) - 2 * h <= stuck_from <= 1.0  # below stick_speed: 0.5 (1 − t)² < 0.01
+    assert freed > 1.4 + np.sqrt(0.01 / 0.5)  # after the rest, once faster, as long as H remembers
     assert kept_error <= 1.0
     assert dropped_error >= 10.0
-    plain = TorqueFilter(pa.Robot.from_urdf_text(arm_urdf(4), name="own4"), 10.0, order)
-    plain.restart(*_sticking(0.0)[:2])
-    plain.step(*_sticking(1.2)[:2], h, tau0, tau0)
-    assert plain.sliding.all()
+    assert STICK_SPEED == 0.0
+    for plain in (TorqueFilter(pa.Robot.from_urdf_text(arm_urdf(4), name="own4"), 10.0, order, stick_speed=0.01),
+                  TorqueFilter(robot, 10.0, order)):
+        plain.restart(*_sticking(0.0)[:2])
+        plain.step(*_sticking(1.2)[:2], h, tau0, tau0)
+        assert plain.sliding.all()

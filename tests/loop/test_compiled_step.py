@@ -35,7 +35,8 @@ def run(tmp_path: Path, kind: str, method: str, core: str, limit: float | None, 
     torque every 5th, a repeated sample every 13th, one sample 3 periods late; outcomes and the learner's state.
     ``friction``: the arm's joint friction is learnt too (θ's viscous and Coulomb entries), over 700 steps (the
     first mode's return uses its stack: ρ_c > 0)."""
-    sc = own(tmp_path, kind, "sampled", friction=friction, learning=method)
+    stick = {"stick_speed": 0.01} if friction else {}
+    sc = own(tmp_path, kind, "sampled", friction=friction, learning=method, **stick)
     rng = np.random.default_rng(5)
     with native.using(core):  # type: ignore[arg-type]
         ctrl = pa.make_controller(sc, torque_limit="none" if limit is None else limit)

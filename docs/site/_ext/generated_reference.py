@@ -137,7 +137,7 @@ TYPES: dict[tuple[str, str], str] = {
 UNITS: dict[tuple[str, str], str] = {
     ("controller", "gamma_floor"): "[-]", ("controller", "sigma"): "[1/s]", ("controller", "dead_zone"): "[rad]",
     ("controller", "filter_bandwidth"): "[1/s]", ("controller", "prediction_rate"): "[1/s]",
-    ("controller", "stack_rate"): "[1/s]",
+    ("controller", "stack_rate"): "[1/s]", ("controller", "stick_speed"): "[rad/s]",
     ("detection", "forgetting"): "[1/s]", ("detection", "hysteresis"): "[-]", ("detection", "dwell"): "[s]",
     ("detection", "bandwidth"): "[1/s]", ("detection", "margin"): "[noise floors]",
     ("detection", "learn_time"): "[s]", ("detection", "novelty"): "[noise floors]",

@@ -61,8 +61,9 @@ class Learning:
     equation), "concurrent" (the default: + the prediction errors of the slot's history stack as well).
     ``bandwidth`` a [1/s]: the filter's; ``rate`` κ [1/s]: how fast the prediction error decays;
     ``stack_rate`` κ_c [1/s]: how fast the estimate moves to what the stack says; ``stick_speed`` [rad/s or m/s]:
-    with Coulomb friction in the model, a joint's rows go to the stack only once it has been faster than this for the
-    filter's memory (docs: "Coulomb friction"); above 3× the velocity noise.
+    with Coulomb friction in the model and above 0 (the default: off), a joint's rows go to the stack only once it has
+    been faster than this for the filter's memory, for arms whose joints stick at reversals (docs: "Coulomb
+    friction"); above 3× the velocity noise.
 
     Raises UnknownNameError (another method), ConfigError (bandwidth <= 0, a negative rate or stick_speed).
     """

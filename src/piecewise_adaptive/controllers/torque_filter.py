@@ -20,12 +20,13 @@ from piecewise_adaptive.controllers.momentum import MomentumRegressor
 from piecewise_adaptive.model.robot import Robot
 
 Order = Literal[1, 2]
-#: [rad/s or m/s] below this speed a joint's Coulomb friction is not F_c sign(q̇): it may stick (the friction then
-#: anywhere in [−F_c, F_c]) or reverse within the step, or its measured sign be noise
-STICK_SPEED = 0.01
-#: a joint's row is ``sliding`` while H[stuck] ≤ TAINT, stuck = 1 over a step that ended or began below STICK_SPEED
-#: or reversed: its error from friction is then at most 2 F_c TAINT, H's kernel being positive. Measured on an arm
-#: with stiction (benchmarks/learning_coulomb.py): the rows' error at θ* 1e-2 → 6e-5 N·m, 50-60 % of them kept
+#: [rad/s or m/s] the default ``stick_speed``: 0, every row is ``sliding`` (a joint's reversals are where its rows
+#: tell F_c from the rest; left out, the Menagerie FR3's estimate drifted: docs/learning.md, "Coulomb friction")
+STICK_SPEED = 0.0
+#: with ``stick_speed`` > 0, a joint's row is ``sliding`` while H[stuck] ≤ TAINT, stuck = 1 over a step that ended or
+#: began below ``stick_speed`` or reversed: its error from friction is then at most 2 F_c TAINT, H's kernel being
+#: positive. Measured on an arm that sticks at reversals (benchmarks/learning_coulomb.py, stick_speed 0.01): the rows'
+#: error at θ* 2e-3-1.3e-2 → 5e-6-6e-5 N·m RMS, 50-79 % of them kept
 TAINT = 1e-3
 
 
@@ -39,8 +40,8 @@ class TorqueFilter:
         n, p = robot.nv, robot.n_parameters
         self._n, self._p = n, p
         self._regressor = MomentumRegressor(robot)
-        #: a model with Coulomb friction: ``sliding`` follows each joint's stick indicator through H
-        self.coulomb = robot.layout.coulomb is not None
+        #: a model with Coulomb friction and ``stick_speed`` > 0: ``sliding`` follows each joint's stick indicator
+        self.coulomb = robot.layout.coulomb is not None and stick_speed > 0.0
         self.stick_speed = stick_speed
         zero_np, zero_n = np.zeros((n, p)), np.zeros(n)
         #: H¹, H² of each joint's stick indicator [-] and the last sample's q̇ [rad/s]
@@ -104,7 +105,7 @@ class TorqueFilter:
     @property
     def sliding(self) -> NDArray[np.bool_]:
         """Per joint, whether its row of Φ θ* = y is free of friction the model cannot describe: H[stuck] ≤ TAINT
-        (all True for a model without Coulomb friction)."""
+        (all True for a model without Coulomb friction, or with ``stick_speed`` 0)."""
         if not self.coulomb:
             return np.ones(self._n, dtype=bool)
         out: NDArray[np.bool_] = self.taint[self.order - 1] <= TAINT
