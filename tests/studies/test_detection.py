@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import piecewise_adaptive as pa
+from piecewise_adaptive.controllers.detection import Detection
 from piecewise_adaptive.studies import detection
 
 
@@ -95,3 +97,27 @@ def test_a_first_visit_is_found_by_the_first_prior_that_wins_on_our_light_wrist_
     assert visits[1].wrong_time <= 0.02
     changes = result.mode_used[np.flatnonzero(np.diff(result.mode_used)) + 1]
     assert set(changes.tolist()) <= {1, 2}  # the part, then the tool: the box (3) never taken
+
+
+@pytest.mark.slow
+def test_coulomb_friction_in_plant_and_model_causes_no_false_switch() -> None:
+    """Issue 36's Coulomb case, clean: our own 4-joint arm with viscous and Coulomb friction in plant and model
+    (benchmarks/detection_own_arm/arm4_coulomb.toml, its joints sticking at reversals), slotine_li_bank with detection
+    and concurrent learning, 14.5 s: empty, part, tool, box, then empty again. Measured (and over 80 s): every return
+    found in 2 ms (2 control periods, the floor), no wrong mode used after the last new payload was found (the box's
+    first visit uses the part for 53 ms before its slot is created). Bounds: 2 periods; from 9.1 s on (the box found)
+    no sample in a wrong mode but the return's two periods.
+    mode_bank fails this (63-105 switches in 36 s): its friction estimate is biased (docs: learning, "Coulomb
+    friction")."""
+    toml = Path(__file__).parents[2] / "benchmarks" / "detection_own_arm" / "arm4_coulomb.toml"
+    sc = pa.load_scenario(toml)
+    settings = dataclasses.replace(sc.controller, kind="slotine_li_bank", learning="concurrent",
+                                   detection=Detection(enabled=True))
+    result = dataclasses.replace(sc, controller=settings).replace(duration=14.5).run()
+    visits = result.visits()
+    assert [v.mode for v in visits] == ["empty", "part", "tool", "box", "empty"]
+    assert visits[-1].detection_delay <= 2e-3 + 1e-9
+    assert visits[-1].wrong_time <= 2e-3 + 1e-9
+    after = result.t >= 9.1
+    wrong = result.mode_used[after] != result.found_as[result.mode[after]]
+    assert np.count_nonzero(wrong) * (result.t[1] - result.t[0]) <= 2e-3 + 1e-9
