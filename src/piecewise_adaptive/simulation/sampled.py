@@ -11,6 +11,7 @@ sample counted.
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Sequence
 
 import numpy as np
@@ -23,6 +24,7 @@ from piecewise_adaptive.errors import (
     ConfigError,
     EstimateConsistencyError,
     EstimateInertiaError,
+    HealthWarning,
     InconsistentEstimateError,
     SingularInertiaError,
 )
@@ -31,7 +33,7 @@ from piecewise_adaptive.model.robot import Robot
 from piecewise_adaptive.modes import Mode, Schedule
 from piecewise_adaptive.reference import Reference
 from piecewise_adaptive.result import Result
-from piecewise_adaptive.simulation import torque_budget
+from piecewise_adaptive.simulation import torque_budget, visit_check
 from piecewise_adaptive.simulation.health import HealthMonitor
 from piecewise_adaptive.simulation.mode_map import ModeMap
 from piecewise_adaptive.simulation.recording import Log, LogHealth, Progress, StateNames, check_state, run_info
@@ -102,6 +104,9 @@ def simulate_sampled(
     robot = modes[0].robot
     monitor = HealthMonitor.of_robot(settings.health, robot, names, limits, estimates=bool(controller.n_state))
     monitor.before_run(torque_budget.of_schedule(modes, segments, reference, settings.duration, limits), 3)
+    short = visit_check.short_first_visit(controller, segments)
+    if short is not None and settings.health.enabled:
+        warnings.warn(HealthWarning(short), stacklevel=3)
     health = LogHealth(monitor, log, grid, period * settings.log_every, settings.log_every, clipping=True)
     state_names = StateNames(robot.joint_names, robot.parameter_names() if controller.n_state else [])
     previous: tuple[FloatArray, FloatArray] | None = None
