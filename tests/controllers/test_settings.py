@@ -108,3 +108,16 @@ def test_the_least_inertia_is_the_joints_own_with_the_others_free_at_its_worst_c
     worst = np.min([1.0 / np.diag(np.linalg.inv(robot.mass_matrix(q))) for q in draws], axis=0)
     assert np.all(least < 0.97 * at_q0)
     assert np.all(least <= 1.1 * worst), (least, worst)
+
+
+@pytest.mark.parametrize(("friction", "learning"), [(False, "concurrent"), (True, "gradient"), (True, "composite")])
+def test_stick_speed_is_refused_where_it_does_nothing(friction: bool, learning: str) -> None:
+    """``stick_speed`` > 0 keeps rows from concurrent learning's stack on a model with Coulomb friction: elsewhere it
+    is refused before any work (ConfigError naming it), and accepted on such a model."""
+    robot = pa.Robot.from_urdf_text(arm_urdf(2), name="two", friction=friction)
+    settings = pa.ControllerSettings(kind="slotine_li_bank", learning=learning, stick_speed=0.01)  # type: ignore[arg-type]
+    with pytest.raises(pa.ConfigError, match=re.escape("stick_speed [rad/s]: got 0.01")):
+        pa.make_controller(robot=robot, modes={"empty": robot}, settings=settings)
+    sliding = pa.Robot.from_urdf_text(arm_urdf(2), name="two", friction=True)
+    good = pa.ControllerSettings(kind="slotine_li_bank", learning="concurrent", stick_speed=0.01)
+    pa.make_controller(robot=sliding, modes={"empty": sliding}, settings=good)

@@ -24,22 +24,30 @@ def _scenario(learn_time: float, enabled: bool = True) -> pa.Scenario:
     return dataclasses.replace(sc, controller=settings).replace(duration=10.0)
 
 
-def test_the_shortest_first_visit_below_learn_time_is_named() -> None:
-    """3 s visits against learn_time 3.5 s: the first visit's mode is named with its length; at 2.5 s, or told, or
-    for a mode whose slot has stack rows (a saved bank: learnt), nothing. The last segment, cut at 10 s, is not a
-    visit that ends early."""
+def test_every_first_visit_below_learn_time_is_named() -> None:
+    """3 s visits against learn_time 3.5 s: each mode's first visit is named with its length (the three before the
+    run's last segment, cut at 10 s, which is not a visit that ends early); at 2.5 s, or told, or for modes whose
+    slots have stack rows (a saved bank: learnt), nothing."""
     sc = _scenario(3.5)
     segments = sc.schedule.segments(sc.simulation.duration)
     law = sc.build_controller()
     message = short_first_visit(law, segments)
     assert message is not None
-    assert "mode 'empty'" in message
-    assert "lasts 3 s" in message
+    for mode, start in (("empty", 0), ("part", 3), ("tool", 6)):
+        assert f"{mode!r} 3 s (from t = {start} s)" in message
+    assert "'box'" not in message  # from 9 s: cut at 10 s
     assert "learn_time = 3.5 s" in message
     assert short_first_visit(_scenario(2.5).build_controller(), segments) is None
     assert short_first_visit(_scenario(3.5, enabled=False).build_controller(), segments) is None
     bank = law.bank  # type: ignore[attr-defined]
     p = bank.estimates.shape[1]
+    for slot in bank.slot_of_mode[:2]:  # empty and part learnt before
+        bank.stacks[int(slot)] = Stack.empty(p).absorb(np.ones((1, p)), np.ones(1))
+    message = short_first_visit(law, segments)
+    assert message is not None
+    assert "'tool'" in message
+    assert "'empty'" not in message
+    assert "'part'" not in message
     for slot in range(len(bank.stacks)):  # every mode learnt before
         bank.stacks[slot] = Stack.empty(p).absorb(np.ones((1, p)), np.ones(1))
     assert short_first_visit(law, segments) is None

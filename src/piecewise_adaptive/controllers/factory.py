@@ -43,6 +43,7 @@ class ControllerBuilder:
     control_rate: float = rule.CONTROL_RATE  # [Hz] the loop's: the friction floors set no rate above its LOOP_SHARE
 
     def __post_init__(self) -> None:
+        self.settings.check_robot(self.robot)
         created = auto_names(self.settings.detection.new_slots)
         clash = [m.name for m in self.modes if m.name in created]
         if clash:

@@ -239,6 +239,15 @@ class ControllerSettings:
         return Learning(self.learning_method, self.filter_bandwidth, self.prediction_rate, self.stack_rate,
                         self.stick_speed)
 
+    def check_robot(self, robot: Robot) -> None:
+        """ConfigError for a key that does nothing on ``robot``: ``stick_speed`` > 0 without Coulomb friction in its
+        model (``friction = true``) or without the stack (``learning = "concurrent"``)."""
+        if self.stick_speed > 0.0 and (robot.layout.coulomb is None or self.learning_method != "concurrent"):
+            raise ConfigError("[controller] stick_speed [rad/s]", self.stick_speed,
+                              "0 here: it keeps rows from the stack of concurrent learning on a model with Coulomb "
+                              f"friction ([robot] friction = true), and this is learning = {self.learning_method!r} "
+                              f"on a model {'with' if robot.layout.coulomb is not None else 'without'} friction")
+
     def frozen_mask(self, robot: Robot) -> NDArray[np.bool_]:
         """True for the parameters of ``robot`` that ``freeze`` keeps at their initial value [n_parameters].
         Raises ConfigError ("friction" for a robot without friction), UnknownNameError (an entry that is neither a

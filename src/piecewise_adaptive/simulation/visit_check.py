@@ -16,8 +16,8 @@ from piecewise_adaptive.modes import Segment
 
 
 def short_first_visit(law: object, segments: Sequence[Segment]) -> str | None:
-    """The warning for the shortest first visit, among the modes ``law``'s detector has not learnt, that ends before
-    ``learn_time`` [s] (the run's last segment, cut by its end, apart), or None (no detector, or none that short)."""
+    """The warning naming every mode ``law``'s detector has not learnt whose first visit ends before ``learn_time``
+    [s] (the run's last segment, cut by its end, apart), or None (no detector, or none that short)."""
     detector = getattr(law, "detector", None)
     bank = getattr(law, "bank", None)
     if detector is None or bank is None:
@@ -25,20 +25,19 @@ def short_first_visit(law: object, segments: Sequence[Segment]) -> str | None:
     learn_time = float(detector.settings.learn_time)
     names = list(bank.mode_names)
     seen: set[str] = set()
-    shortest: Segment | None = None
+    short: list[Segment] = []
     for segment in segments[:-1]:
         if segment.mode in seen:
             continue
         seen.add(segment.mode)
         if segment.mode in names and bank.stacks[int(bank.slot_of_mode[names.index(segment.mode)])].rows > 0:
             continue  # learnt before: a candidate from the first step
-        length = segment.end - segment.start
-        if length < learn_time and (shortest is None or length < shortest.end - shortest.start):
-            shortest = segment
-    if shortest is None:
+        if segment.end - segment.start < learn_time:
+            short.append(segment)
+    if not short:
         return None
-    length = shortest.end - shortest.start
-    return (f"detection: mode {shortest.mode!r}'s first visit (from t = {shortest.start:.6g} s) lasts {length:.3g} s, "
-            f"less than [detection] learn_time = {learn_time:.3g} s: until a mode has been used that long it is left "
-            "only by the index rule and no new payload is judged, so switches will be found late or not at all "
-            f"(set learn_time below your visits, e.g. {0.6 * length:.2g} s)")
+    visits = ", ".join(f"{s.mode!r} {s.end - s.start:.3g} s (from t = {s.start:.6g} s)" for s in short)
+    shortest = min(s.end - s.start for s in short)
+    return (f"detection: the first visits of {visits} last less than [detection] learn_time = {learn_time:.3g} s: "
+            "until a mode has been used that long it is left only by the index rule and no new payload is judged, so "
+            f"switches will be found late or not at all (set learn_time below your visits, e.g. {0.6 * shortest:.2g} s)")
