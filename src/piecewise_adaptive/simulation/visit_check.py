@@ -40,4 +40,5 @@ def short_first_visit(law: object, segments: Sequence[Segment]) -> str | None:
     shortest = min(s.end - s.start for s in short)
     return (f"detection: the first visits of {visits} last less than [detection] learn_time = {learn_time:.3g} s: "
             "until a mode has been used that long it is left only by the index rule and no new payload is judged, so "
-            f"switches will be found late or not at all (set learn_time below your visits, e.g. {0.6 * shortest:.2g} s)")
+            "switches will be found late or not at all "
+            f"(set learn_time below your visits, e.g. {0.6 * shortest:.2g} s)")
