@@ -63,3 +63,27 @@ def test_a_sampled_run_warns_before_its_first_step() -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error", pa.HealthWarning)
         _scenario(2.5).replace(duration=3.5).run()
+
+
+def test_a_users_loop_warns_once_when_a_mode_is_left_before_learn_time(monkeypatch: pytest.MonkeyPatch) -> None:
+    """In a loop of one's own (no schedule to check before), the first switch away from a mode used for less than
+    learn_time warns (HealthWarning naming the mode and its time of use), once per controller; none where the run's
+    check said it before."""
+    for said_before in (False, True):
+        sc = _scenario(2.0)
+        ctrl = pa.make_controller(sc)
+        law = ctrl.law
+        law.warned_early = said_before  # type: ignore[attr-defined]
+        q, v, _ = sc.reference.evaluate(0.0)
+        ctrl.step(0.0, q, v)
+        detector = law.detector  # type: ignore[attr-defined]
+        for k, target in enumerate((1, 0, 1)):
+            detector.used_for[law.mode] = 0.5  # type: ignore[attr-defined]
+            monkeypatch.setattr(detector, "observe", lambda *args, target=target, **kwargs: target)
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                ctrl.step(1e-3 * (k + 1), q + 1e-4 * (k + 1), v)
+            early = [w for w in caught if "was left after 0.5 s of use" in str(w.message)]
+            assert len(early) == (1 if k == 0 and not said_before else 0)
+            assert all(issubclass(w.category, pa.HealthWarning) for w in early)
+            assert ctrl.mode == sc.mode_names[target]

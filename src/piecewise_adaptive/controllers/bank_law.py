@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, cast
@@ -15,7 +16,7 @@ from piecewise_adaptive.controllers.base import Applied, Controller, LoopState, 
 from piecewise_adaptive.controllers.bounds import Bounds
 from piecewise_adaptive.controllers.detection import Detection, Detector
 from piecewise_adaptive.controllers.learning import Learner, Learning
-from piecewise_adaptive.errors import ConfigError, EstimateConsistencyError, ShapeError
+from piecewise_adaptive.errors import ConfigError, EstimateConsistencyError, HealthWarning, ShapeError
 from piecewise_adaptive.estimators import ModeBank
 from piecewise_adaptive.model import consistency
 from piecewise_adaptive.model.robot import Robot
@@ -82,6 +83,7 @@ class BankLaw(Controller):
         self.gamma: FloatArray = gam
         self.learning = learning or Learning()
         self.learner: Learner | None = None
+        self.warned_early = False  # a mode left before learn_time was warned of (once per law; or before the run)
         if self.learning.method != "gradient":
             self.learner = Learner(robot, self.learning, bank)
             self.observe_step = self.learner.hold_step
@@ -171,6 +173,14 @@ class BankLaw(Controller):
         pieces = self.learner.filter.last if self.learner is not None and h > 0.0 else None  # (Y_p, Y_ℓ) at (q, q̇)
         mode = detector.observe(q, v, h, torque, self._mode_estimates(z), hint, pieces, told)
         if mode != self.mode:  # detected: the slot in use changes, z with it; the old slot gets back the estimate
+            used = float(detector.used_for[self.mode])
+            if 0.0 < used < detector.settings.learn_time and not self.warned_early:
+                self.warned_early = True
+                warnings.warn(HealthWarning(
+                    f"detection: mode {self.bank.mode_names[self.mode]!r} was left after {used:.3g} s of use, before "
+                    f"[detection] learn_time = {detector.settings.learn_time:.3g} s: a mode still being learnt is "
+                    "trusted whatever it predicts, so its slot may have learnt from the next mode's data until this "
+                    "switch (set learn_time below your visits)"), stacklevel=4)
             self.end_segment(self.mode, self._trusted)  # it had before its prediction went bad (rolled back)
             created = detector.new_payload and bool(detector.auto[mode])  # a slot created: no declared payload
             closest = detector.new_payload and (created or self.detection.new_from == "closest")  # a new payload:

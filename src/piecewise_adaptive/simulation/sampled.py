@@ -19,6 +19,7 @@ import pinocchio as pin
 
 from piecewise_adaptive import _checks, native
 from piecewise_adaptive._typing import FloatArray
+from piecewise_adaptive.controllers.bank_law import BankLaw
 from piecewise_adaptive.controllers.base import Controller
 from piecewise_adaptive.errors import (
     ConfigError,
@@ -107,6 +108,8 @@ def simulate_sampled(
     short = visit_check.short_first_visit(controller, segments)
     if short is not None and settings.health.enabled:
         warnings.warn(HealthWarning(short), stacklevel=3)
+        if isinstance(controller, BankLaw):  # said once: not again when it happens
+            controller.warned_early = True
     health = LogHealth(monitor, log, grid, period * settings.log_every, settings.log_every, clipping=True)
     state_names = StateNames(robot.joint_names, robot.parameter_names() if controller.n_state else [])
     previous: tuple[FloatArray, FloatArray] | None = None
