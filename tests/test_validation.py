@@ -107,3 +107,35 @@ def test_bad_inputs_are_refused(arm: pa.Robot) -> None:
         validation_errors(result, sc.robot, samples=0)
     with pytest.raises(pa.ConfigError, match="validation duration"):
         validation_errors(result, sc.robot, duration=float("nan"))
+
+
+def test_each_joints_error_is_reported_and_adds_up_to_the_whole(arm: pa.Robot) -> None:
+    """Per joint, ‖W_j(θ̂ − θ*)‖ / ‖W_jθ*‖ over that joint's rows of W: the squares of the numerators and the
+    denominators add up to the whole's (to a few ε, the same sums split), the worst joint is named, and a joint
+    with no torque on the motion gives 0 without a NumPy warning."""
+    from piecewise_adaptive.validation import _per_joint  # noqa: PLC0415  (the helper itself)
+
+    rng = np.random.default_rng(7)
+    theta = arm.parameters()
+    w = stacked_regressor(arm, validation_motion(arm), 5.0, 200)
+    est = theta + 0.05 * np.abs(theta).max() * rng.normal(size=(3, theta.size))
+    per = _per_joint(w, est, np.broadcast_to(theta, est.shape), arm.nv)
+    n = arm.nv
+    for k in range(3):
+        nums = [np.linalg.norm(w[j::n] @ (est[k] - theta)) for j in range(n)]
+        dens = [np.linalg.norm(w[j::n] @ theta) for j in range(n)]
+        np.testing.assert_allclose(per[k], np.array(nums) / np.array(dens), rtol=1e-12)
+        whole = prediction_error(w, est[k][None], theta)[0]
+        assert float(np.sqrt(np.sum(np.square(nums)) / np.sum(np.square(dens)))) == pytest.approx(whole, rel=1e-12)
+    blank = w.copy()
+    blank[0::n] = 0.0  # joint 1 carries no torque on this motion
+    with np.errstate(all="raise"):
+        out = _per_joint(blank, np.stack([theta, est[0]]), np.stack([theta, theta]), n)
+    assert out[0, 0] == 0.0
+    assert out[1, 0] == 0.0  # its rows are 0: its prediction too
+    sc = shortened("ur5_payload_cycle", period=4.0, duration=8.0, learning="gradient")
+    table = validation_errors(sc.run(), sc.robot)
+    for row in table:
+        assert len(row.joint_errors) == sc.robot.nv
+        assert row.worst_joint == sc.robot.joint_names[int(np.argmax(row.joint_errors))]
+    assert "worst joint" in str(table)

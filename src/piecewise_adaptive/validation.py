@@ -50,6 +50,10 @@ class ValidationVisit:
     number: int  #: 1 for the mode's first visit...
     end: float  #: [s] the end of the visit, where its estimate is read
     prediction_error: float  #: ‖W(θ̂ − θ*)‖ / ‖Wθ*‖ [-] on the validation motion (0.01 = 1 %)
+    #: the same per joint, over that joint's rows of W [-] (empty where not computed): a light wrist's error is a small
+    #: share of the whole
+    joint_errors: tuple[float, ...] = ()
+    worst_joint: str = ""  #: the joint whose error is the largest ("" where not computed)
 
 
 class ValidationVisits(list[ValidationVisit]):
@@ -63,9 +67,10 @@ class ValidationVisits(list[ValidationVisit]):
         return out
 
     def __str__(self) -> str:
-        head = f"{'mode':<14}{'visit':>6}{'end':>9}{'pred. err':>11}"
+        head = f"{'mode':<14}{'visit':>6}{'end':>9}{'pred. err':>11}  {'worst joint':<16}{'its err':>9}"
         rows = [head, "-" * len(head)]
-        rows += [f"{v.mode:<14}{v.number:>6}{v.end:>9.2f}{100 * v.prediction_error:>10.2f}%" for v in self]
+        rows += [f"{v.mode:<14}{v.number:>6}{v.end:>9.2f}{100 * v.prediction_error:>10.2f}%  "
+                 + (f"{v.worst_joint:<16}{100 * max(v.joint_errors):>8.2f}%" if v.joint_errors else "") for v in self]
         return "\n".join(rows)
 
 
@@ -97,6 +102,17 @@ def prediction_error(w: FloatArray, theta_hat: FloatArray, theta_true: FloatArra
     return out
 
 
+def _per_joint(w: FloatArray, theta_hat: FloatArray, theta_true: FloatArray, n: int) -> FloatArray:
+    """``prediction_error`` over each joint's rows of W [rows of ``theta_hat`` × n]: 0 where a joint's predicted
+    and true torques are both 0 on the motion, inf where only the true one is."""
+    err = (theta_hat - theta_true) @ w.T  # [visits × (samples·n)], joint j in the columns j, j + n, ...
+    true = theta_true @ w.T
+    num = np.linalg.norm(err.reshape(len(err), -1, n), axis=1)
+    den = np.linalg.norm(true.reshape(len(true), -1, n), axis=1)
+    out: FloatArray = np.divide(num, den, out=np.where(num > 0.0, np.inf, 0.0), where=den > 0.0)
+    return out
+
+
 def validation_errors(
     result: Run, robot: Robot, reference: Reference | None = None, *, duration: float | None = None,
     samples: int = 500,
@@ -124,6 +140,9 @@ def validation_errors(
     modes = [result.mode_names.index(v.mode) for v in visits]
     est = np.array([result.theta_hat[i, result.slot_of_mode[m]] for i, m in zip(ends, modes, strict=True)])
     errors = prediction_error(w, est, result.theta_true[modes])
+    joints = _per_joint(w, est, result.theta_true[modes], robot.nv)
+    names = robot.joint_names
     return ValidationVisits(
-        ValidationVisit(v.mode, v.number, v.end, float(e)) for v, e in zip(visits, errors, strict=True)
+        ValidationVisit(v.mode, v.number, v.end, float(e), tuple(float(x) for x in per), names[int(np.argmax(per))])
+        for v, e, per in zip(visits, errors, joints, strict=True)
     )
