@@ -222,3 +222,11 @@ def test_a_full_stack_absorbs_rows_by_the_triangular_update_as_a_dense_qr_would(
         signs = np.where(np.sign(np.diag(r)) == np.sign(np.diag(dense[:, : r.shape[0]])), 1.0, -1.0)
         live = np.abs(np.diag(dense)) > 1e-9 * np.abs(dense).max()  # a row's sign is set by its diagonal entry
         assert np.abs((signs[:, None] * r - dense)[live]).max() <= 1e-12 * np.abs(dense).max()
+
+
+def test_a_mode_is_learnt_when_its_slots_stack_holds_rows() -> None:
+    """``learnt()`` per mode, through ``slot_of_mode``: two modes sharing a slot with rows, one without."""
+    bank = pa.ModeBank(["a", "b", "c"], [0, 1, 0], np.zeros((2, 3)))
+    assert bank.learnt() == [False, False, False]
+    bank.stacks[0] = Stack.empty(3).absorb(np.ones((1, 3)), np.ones(1))
+    assert bank.learnt() == [True, False, True]

@@ -187,6 +187,10 @@ class ModeBank:
         out: FloatArray = self.estimates[self.slot(mode)].copy()
         return out
 
+    def learnt(self) -> list[bool]:
+        """Per mode, whether its slot's stack holds rows (what a saved bank learnt: a detector's candidate at once)."""
+        return [self.stacks[int(slot)].rows > 0 for slot in self.slot_of_mode]
+
     def store(self, mode: str | int, theta: FloatArray) -> None:
         """Write θ (n_parameters entries, unchecked) into a mode's slot (only that slot changes; every mode sharing the
         slot sees it); UnknownNameError for an unknown mode."""

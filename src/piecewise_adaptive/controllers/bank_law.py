@@ -151,8 +151,7 @@ class BankLaw(Controller):
             if detector.started:  # told a mode: the detector follows
                 detector.mode = self.mode
             else:
-                learnt = [self.bank.stacks[int(slot)].rows > 0 for slot in self.bank.slot_of_mode]  # a saved bank's
-                detector.restart(q, v, self.mode, self._mode_estimates(z), learnt)
+                detector.restart(q, v, self.mode, self._mode_estimates(z), self.bank.learnt())  # a saved bank's
                 # a saved bank's created slots belong to the hint they were found under (None: under any)
                 detector.created_under = tuple(self.bank.hints.get(m) for m in self.bank.mode_names)
 

@@ -40,8 +40,9 @@ class TorqueFilter:
         n, p = robot.nv, robot.n_parameters
         self._n, self._p = n, p
         self._regressor = MomentumRegressor(robot)
-        #: a model with Coulomb friction and ``stick_speed`` > 0: ``sliding`` follows each joint's stick indicator
-        self.coulomb = robot.layout.coulomb is not None and stick_speed > 0.0
+        #: whether it watches for sticking (a model with Coulomb friction, ``stick_speed`` > 0): ``sliding`` then
+        #: follows each joint's stick indicator
+        self.watches = robot.layout.coulomb is not None and stick_speed > 0.0
         self.stick_speed = stick_speed
         zero_np, zero_n = np.zeros((n, p)), np.zeros(n)
         #: H¹, H² of each joint's stick indicator [-] and the last sample's q̇ [rad/s]
@@ -95,7 +96,7 @@ class TorqueFilter:
         else:
             self.phi = a * (p1_new - p2_new) - l2_new
             self.y = t2_new if tau0 is not None else tau1
-        if self.coulomb:
+        if self.watches:
             g1, g2, v0 = self.taint
             stuck = ((np.minimum(np.abs(v0), np.abs(v)) < self.stick_speed) | (np.sign(v0) != np.sign(v))).astype(float)
             g1_new = section(g1, stuck, stuck)  # held over the step
@@ -106,7 +107,7 @@ class TorqueFilter:
     def sliding(self) -> NDArray[np.bool_]:
         """Per joint, whether its row of Φ θ* = y is free of friction the model cannot describe: H[stuck] ≤ TAINT
         (all True for a model without Coulomb friction, or with ``stick_speed`` 0)."""
-        if not self.coulomb:
+        if not self.watches:
             return np.ones(self._n, dtype=bool)
         out: NDArray[np.bool_] = self.taint[self.order - 1] <= TAINT
         return out

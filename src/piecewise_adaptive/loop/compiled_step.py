@@ -98,7 +98,7 @@ def step(
         flt.states = (rows[0], rows[1], rows[2], rows[3], vectors[:n], vectors[n : 2 * n])
         flt.last = (rows[4], rows[5])
         flt.phi, flt.y = rows[6], vectors[2 * n : 3 * n]
-        if flt.coulomb:
+        if flt.watches:
             flt.taint = (vectors[3 * n : 4 * n], vectors[4 * n : 5 * n], vectors[5 * n :])
         learner.rho, learner.peak = rho, peak
         if learner.concurrent:  # as Learner.observe: the offer changes the stack, not this step's A_w

@@ -23,14 +23,14 @@ def short_first_visit(law: object, segments: Sequence[Segment]) -> str | None:
     if detector is None or bank is None:
         return None
     learn_time = float(detector.settings.learn_time)
-    names = list(bank.mode_names)
+    learnt = dict(zip(bank.mode_names, bank.learnt(), strict=True))
     seen: set[str] = set()
     short: list[Segment] = []
     for segment in segments[:-1]:
         if segment.mode in seen:
             continue
         seen.add(segment.mode)
-        if segment.mode in names and bank.stacks[int(bank.slot_of_mode[names.index(segment.mode)])].rows > 0:
+        if learnt.get(segment.mode, False):
             continue  # learnt before: a candidate from the first step
         if segment.end - segment.start < learn_time:
             short.append(segment)
