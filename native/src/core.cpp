@@ -892,7 +892,7 @@ void bind_detector(nb::module_& m);  // detect.cpp
 NB_MODULE(_core, m) {
   m.doc() = "piecewise_adaptive's compiled core (laws and plant in C++ on Pinocchio)";
   m.attr("pinocchio_version") = PINOCCHIO_VERSION;
-  m.attr("interface") = 2;  // piecewise_adaptive.native.INTERFACE: raised with every change of a signature
+  m.attr("interface") = 3;  // piecewise_adaptive.native.INTERFACE: raised with every change of a signature or a result
   m.attr("consistency_floor") = kConsistencyFloor;
   nb::class_<Law>(m, "Law")
       .def(nb::init<nb::handle, nb::handle, int, int, int, int, std::vector<Vec>, std::vector<Vec>,

@@ -1,8 +1,9 @@
 // A detecting law's detector step on the compiled core: controllers.detection.Detector.observe and its
 // change_test.ChangeTest, for the steps whose decision keeps the mode in use (nearly all of them). Same maths,
-// same order of operations as the Python detector, which stays the reference: a step that would switch, take up
-// a new payload (or create a slot) or leave a mode a hint rules out returns -1 and writes nothing the caller keeps, and the caller
-// runs Python's observe on the untouched state instead (tests compare both).
+// same order of operations as the Python detector, which stays the reference. A step that switches between known
+// modes returns the mode chosen (and how: the caller sets the clocks as Detector.observe does); one that would take
+// up a new payload (or create a slot) or leave a mode a hint rules out returns -1 and writes nothing the caller
+// keeps, and the caller runs Python's observe on the untouched state instead (tests compare both).
 #include <nanobind/eigen/dense.h>
 #include <nanobind/nanobind.h>
 #include <nanobind/stl/tuple.h>
@@ -34,8 +35,9 @@ enum Setting {
 // hint allows (all without one), ``hinted`` whether a hint was given, ``automatic`` [modes]: 1 for the slots detection
 // may create (Detector.auto). The new state goes into ``out``, in the order
 // of compiled_detector.LAYOUT: p, β, w_p, w_β [modes × joints each], w_u [joints], memory, index, floors [modes],
-// the test's noise [modes × 2 × joints], measured [modes], evidence and score [modes × 2]. Returns (0, power,
-// unexplained, alone) where the mode in use stays, (-1, ...) where Python must decide the step.
+// the test's noise [modes × 2 × joints], measured [modes], evidence and score [modes × 2]. Returns (mode, power,
+// unexplained, alone) where the mode in use stays, (i, ...) where the index rule switches to mode i, (k + i, ...)
+// where the sequential test does (its evidence reset), (-1, ...) where Python must decide the step.
 std::tuple<int, double, double, bool> detect_step(
     CRowRef est, CRowRef mom, CRowRef rest, int smooth, int coulomb, CVecRef v, CVecRef torque, double h,
     CRowRef p_last, CRowRef beta_last, CVecRef v_last, CRowRef w_p, CRowRef w_beta, CVecRef w_u, CVecRef memory,
@@ -111,7 +113,7 @@ std::tuple<int, double, double, bool> detect_step(
   int count = 0;
   for (Eigen::Index i = 0; i < k; ++i) count += allowed[i] != 0.0;
   const bool alone = count == 1;
-  const auto kept = [&](double unexplained_now) { return std::make_tuple(0, pw, unexplained_now, alone); };
+  const auto kept = [&](double unexplained_now) { return std::make_tuple(mode, pw, unexplained_now, alone); };
   if (hinted && allowed[mode] == 0.0) return python;  // the hint rules the mode in use out
   if (aged < 1.0 / s[kBandwidth] + 1.0 / s[kForgetting]) return kept(unexplained);  // the filters still filling
   const auto learnt = [&](Eigen::Index i) { return allowed[i] != 0.0 && used[i] >= lt; };
@@ -199,15 +201,27 @@ std::tuple<int, double, double, bool> detect_step(
         }
       }
       if (!ev.allFinite() || !sc.allFinite()) return python;
-      if (won && now >= s[kDwell]) return python;  // a switch
-      return kept(unexplained_now);
+      if (!won || now < s[kDwell]) return kept(unexplained_now);
+      // a switch (ChangeTest.update's winners, Detector._tested's choice): of the learnt winners the one with the
+      // most evidence before the cap (the first of equals), else the first winner; every candidate starts again
+      Eigen::Index winner = -1, first = -1;
+      for (Eigen::Index i = 0; i < k; ++i) {
+        if (std::max(ev(i, 0), ev(i, 1)) < s[kThreshold]) continue;  // (a mode not tested has 0)
+        if (first < 0) first = i;
+        if (used[i] >= lt && (winner < 0 || std::max(sc(i, 0), sc(i, 1)) > std::max(sc(winner, 0), sc(winner, 1))))
+          winner = i;
+      }
+      ev.setZero();
+      sc.setZero();
+      return {static_cast<int>(k + (winner >= 0 ? winner : first)), pw, 0.0, alone};
     }
   }
   const Eigen::Index best = best_candidate();
   const double gain = idx[mode] - idx[best];
   bool better = idx[best] < (1.0 - s[kHysteresis]) * idx[mode] && gain > s[kMargin] * floor;
   if (used[mode] < lt) better = better && idx[best] <= novelty * reference(best, noise_floor());
-  if (better && now >= s[kDwell]) return python;  // a switch
+  if (better && now >= s[kDwell])  // a switch by the index rule
+    return {static_cast<int>(best), pw, unexplained_now, alone};
   return kept(unexplained_now);
 }
 

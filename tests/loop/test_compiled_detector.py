@@ -54,14 +54,14 @@ def _checked_run(tmp_path: Path, kind: str, learning: str, hints: dict[str, list
     on the compiled core, each detector step taken twice from the same state: by the compiled step and by Python's
     observe, compared, Python's kept (or, where the compiled step refuses a step its caller then redoes in Python,
     -1 and the state untouched, as the compiled detector does). Returns (steps, compiled, switches, the modes
-    used)."""
+    used); a switch between known modes is decided compiled too."""
     sc = own(tmp_path, kind, "sampled", learning=learning, simulation={"duration": 2.5})
     detection = Detection(enabled=True, learn_time=0.3, settle=0.1, hints=hints, give_hint=bool(hints),
                           new_slots=new_slots)
     sc = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, detection=detection))
     if new_slots:
         sc = dataclasses.replace(sc, modes=[*sc.modes[:2], dataclasses.replace(sc.modes[2], declared=False)])
-    counts = {"steps": 0, "compiled": 0, "switches": 0}
+    counts = {"steps": 0, "compiled": 0, "switches": 0, "by the test": 0, "by the index": 0}
     original = CompiledDetector.observe
 
     def twice(self: CompiledDetector, det: Detector, *args: Any, python: bool = True) -> int:
@@ -86,9 +86,13 @@ def _checked_run(tmp_path: Path, kind: str, learning: str, hints: dict[str, list
         for i, (a, b) in enumerate(zip(ours, reference, strict=True)):
             _same(a, b, f"detector state {i} at step {counts['steps']}", MODEL if i in (1, 2) else FILTERED)
         counts["steps"] += 1
-        counts["compiled"] += codes == [0]
-        counts["switches"] += theirs != saved[12]  # (the snapshot's mode)
-        if not python and codes != [0]:  # refused: the detector untouched, the step redone in Python
+        done = len(codes) == 1 and codes[0] >= 0  # decided compiled: the mode to use (k + it: by the test)
+        counts["compiled"] += done
+        switched = theirs != saved[12]  # (the snapshot's mode)
+        counts["switches"] += switched
+        if done and switched:  # a switch decided compiled, by the index rule or (code k + mode) the sequential test
+            counts["by the test" if codes[0] >= len(det.mode_names) else "by the index"] += 1
+        if not python and not done:  # refused: the detector untouched, the step redone in Python
             det.restore(saved)
             return -1
         return theirs
@@ -99,6 +103,7 @@ def _checked_run(tmp_path: Path, kind: str, learning: str, hints: dict[str, list
             result = sc.run()
     finally:
         CompiledDetector.observe = original  # type: ignore[method-assign]
+    assert counts["by the test"] + counts["by the index"] > 0, counts  # switches decided compiled too
     return counts["steps"], counts["compiled"], counts["switches"], len(np.unique(result.mode_used))
 
 

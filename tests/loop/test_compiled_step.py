@@ -183,11 +183,13 @@ def test_a_reload_stage_is_taken_only_when_the_step_commits(tmp_path: Path) -> N
     assert learner.pending is before[0]  # the same objects: nothing taken
     assert learner.a_matrix is before[1]
     assert learner.rho_c == before[2]
-    code, commit, undo = compiled_step.step(ctrl, compiled_step.Compiled(kernel, True, False), 0, 0, t, 2e-3,  # type: ignore[arg-type]
-                                            2e-3, qd + 1e-3, vd, False, vd, qd, vd, ad, None, np.empty(4))
+    code, commit, undo, mode, started = compiled_step.step(
+        ctrl, compiled_step.Compiled(kernel, True, False), 0, 0, t, 2e-3, 2e-3, qd + 1e-3, vd, False, vd, qd,  # type: ignore[arg-type]
+        vd, ad, None, np.empty(4))
     assert code >= 0
     assert commit is not None
     assert undo is None  # (no detector)
+    assert (mode, started) == (0, None)  # the mode it was given, the estimate it began from
     assert learner.pending is before[0]  # computed, not yet taken
     commit()
     assert learner.pending is not None
@@ -201,18 +203,22 @@ def test_a_reload_stage_is_taken_only_when_the_step_commits(tmp_path: Path) -> N
 def test_detecting_steps_agree(tmp_path: Path, kind: str, method: str, hinted: bool) -> None:
     """A detecting loop (our own arm's sampled loop, 2.5 s, three modes in 0.37 s visits, learnt after 0.3 s, so that
     both the index rule and the sequential test decide; ``hinted``: given the gripper's hint at every sample) runs its
-    law's steps compiled and its detector in Python: the same run as the Python core to rounding, the same modes used,
-    and most steps compiled (the switches are Python's)."""
+    law's steps and its detector compiled: the same run as the Python core to rounding, the same modes used, and most
+    steps compiled, the switches too (Python decides a new payload and a hint's; the kernel takes the new mode's
+    step)."""
     sc = own(tmp_path, kind, "sampled", learning=method, simulation={"duration": 2.5})
     hints = {"open": ["empty"], "closed": ["part", "tool"]} if hinted else {}
     detection = Detection(enabled=True, learn_time=0.3, settle=0.1, hints=hints, give_hint=hinted)
     sc = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, detection=detection))
     calls: list[bool] = []
+    switches: list[bool] = []  # each compiled step's: whether it switched
     original = compiled_step.step
 
     def spy(*args: Any, **kwargs: Any) -> Any:
         out = original(*args, **kwargs)
-        calls.append(out[0] >= 0)
+        calls.append(out.code >= 0)
+        if out.code >= 0:
+            switches.append(out.mode != args[2])  # (step's mode argument: the mode in use before it)
         return out
 
     with native.using("python"):
@@ -226,6 +232,8 @@ def test_detecting_steps_agree(tmp_path: Path, kind: str, method: str, hinted: b
     share = float(np.mean(calls))
     assert share > 0.9, f"only {share:.0%} of the detecting steps ran compiled"
     assert np.array_equal(python.mode_used, compiled.mode_used)
+    total = int((np.diff(compiled.mode_used) != 0).sum())
+    assert sum(switches) > total / 2, f"{sum(switches)} of {total} switches compiled"
     assert len(np.unique(python.mode_used)) == 3  # every mode was detected
     tol = 1e-9 if method == "concurrent" else 1e-12  # a stack reload amplifies rounding (the learner's tests)
     for what in ("q", "v", "tau", "theta_hat"):

@@ -171,7 +171,15 @@ class BankLaw(Controller):
             return changed
         pieces = self.learner.filter.last if self.learner is not None and h > 0.0 else None  # (Y_p, Y_ℓ) at (q, q̇)
         mode = detector.observe(q, v, h, torque, self._mode_estimates(z), hint, pieces, told)
-        if mode != self.mode:  # detected: the slot in use changes, z with it; the old slot gets back the estimate
+        return self.decided(mode, q, v, z, told) or changed
+
+    def decided(self, mode: int, q: FloatArray, v: FloatArray, z: FloatArray, told: bool = False) -> bool:
+        """After the detector chose ``mode`` at (q, q̇): switch where it is not the one in use (z, in place, becomes its
+        slot's), then adapt only while the detector trusts the mode (or it was ``told``); whether it switched."""
+        detector = self.detector
+        assert detector is not None  # noqa: S101  (only a detecting law decides)
+        switched = mode != self.mode
+        if switched:  # detected: the slot in use changes, z with it; the old slot gets back the estimate
             used = float(detector.used_for[self.mode])
             if 0.0 < used < detector.settings.learn_time and not self.warned_early:
                 self.warned_early = True
@@ -179,7 +187,7 @@ class BankLaw(Controller):
                     f"detection: mode {self.bank.mode_names[self.mode]!r} was left after {used:.3g} s of use, before "
                     f"[detection] learn_time = {detector.settings.learn_time:.3g} s: a mode still being learnt is "
                     "trusted whatever it predicts, so its slot may have learnt from the next mode's data until this "
-                    "switch (set learn_time below your visits)"), stacklevel=4)
+                    "switch (set learn_time below your visits)"), stacklevel=5)
             self.end_segment(self.mode, self._trusted)  # it had before its prediction went bad (rolled back)
             created = detector.new_payload and bool(detector.auto[mode])  # a slot created: no declared payload
             closest = detector.new_payload and (created or self.detection.new_from == "closest")  # a new payload:
@@ -189,13 +197,12 @@ class BankLaw(Controller):
                 name = self.bank.mode_names[mode]
                 self.bank.found = (*self.bank.found, name)
                 self.bank.hints = {**self.bank.hints, name: detector.created_under[mode]}  # replaced: snapshots
-            if self.learner is not None:
-                self.learner.restart(self._slot, q, v, self.directions, self.metric_roots, z[: self._p])
-            changed = True
+            if (learner := self.learner) is not None:  # (its filter's last regressors are at (q, q̇): observe's)
+                learner.restart(self._slot, q, v, self.directions, self.metric_roots, z[: self._p], learner.filter.last)
         self._adapting = told or detector.trusts  # (a told mode adapts as a told controller's does)
         if self._adapting:
             self._trusted = z[: self._p].copy()
-        return changed
+        return switched
 
     def _learn(self, q: FloatArray, v: FloatArray, z: FloatArray, h: float, applied: Applied | None) -> bool:
         learner = self.learner

@@ -145,14 +145,16 @@ class Learner:
 
     def restart(
         self, slot: int, q: FloatArray, v: FloatArray, directions: Directions, roots: Roots, z: FloatArray,
+        pieces: tuple[FloatArray, FloatArray] | None = None,
     ) -> None:
-        """A segment of ``slot``'s mode starts at (q, q̇): the filter starts at rest, the stack is the slot's (its
-        A_w in place from the RELOAD_STAGES-th step: until then the segment learns without the stack term)."""
+        """A segment of ``slot``'s mode starts at (q, q̇): the filter starts at rest (``pieces``: its regressors there,
+        where the caller has them), the stack is the slot's (its A_w in place from the RELOAD_STAGES-th step: until
+        then the segment learns without the stack term)."""
         self.slot = slot
         if self._shared[slot]:  # one estimate for several modes: the stack holds the current parameters only
             self.bank.stacks[slot] = Stack.empty(self._p)
             self.ridges = _set(self.ridges, slot, 0.0)
-        self.filter.restart(q, v)
+        self.filter.restart(q, v, pieces)
         self.rho, self.since = 0.0, 0.0
         self.a_matrix, self.b_vector, self.rho_c = np.zeros((0, 0)), np.zeros(0), 0.0  # not the last slot's
         self.begin_reload(z)  # its stages run over the segment's first steps

@@ -57,9 +57,9 @@ class TorqueFilter:
         """(Y_p, Y_ℓ) at (q, q̇) [n × p each]: p = Y_p θ [N·m·s], ℓ = Y_ℓ θ [N·m], τ = ṗ − ℓ (``MomentumRegressor``)."""
         return self._regressor.at(q, v)
 
-    def restart(self, q: FloatArray, v: FloatArray) -> None:
-        """Start at rest at (q [rad], q̇ [rad/s]): Φ = 0, y = 0."""
-        momentum, rest = self.pieces(q, v)
+    def restart(self, q: FloatArray, v: FloatArray, pieces: tuple[FloatArray, FloatArray] | None = None) -> None:
+        """Start at rest at (q [rad], q̇ [rad/s]): Φ = 0, y = 0 (``pieces``: ``self.pieces(q, v)`` where known)."""
+        momentum, rest = self.pieces(q, v) if pieces is None else pieces
         zero_np, zero_n = np.zeros((self._n, self._p)), np.zeros(self._n)
         self.states = (momentum, momentum, zero_np, zero_np, zero_n, zero_n)
         self.last = (momentum, rest)

@@ -1,7 +1,7 @@
 """A detector's step on the compiled core (``native.detect_step``): ``Detector.observe`` in one call on the steps
-whose decision keeps the mode in use, and Python's ``observe`` on the untouched state for every other (a switch, a
-new payload or a slot created, a hint that rules the mode in use out, a value the kernel does not take). A detector
-whose ``observe`` was replaced runs in Python.
+whose decision keeps the mode in use or switches to a known one, and Python's ``observe`` on the untouched state for
+every other (a new payload or a slot created, a hint that rules the mode in use out, a value the kernel does not
+take). A detector whose ``observe`` was replaced runs in Python.
 """
 
 from __future__ import annotations
@@ -57,8 +57,8 @@ class CompiledDetector:
     def observe(self, det: Detector, q: FloatArray, v: FloatArray, h: float, torque: FloatArray,
                 estimates: FloatArray, hint: str | None, pieces: tuple[FloatArray, FloatArray],
                 python: bool = True) -> int:
-        """``det.observe(q, v, h, torque, estimates, hint, pieces)``, compiled where it keeps the mode in use; elsewhere
-        Python's observe, or with ``python`` False -1 and ``det`` untouched (its caller redoes the step in Python)."""
+        """``det.observe(q, v, h, torque, estimates, hint, pieces)``, compiled where it keeps the mode in use or
+        switches to a known one; elsewhere Python's observe, or with ``python`` False -1 and ``det`` untouched."""
         mask = self._masks.get(hint)
         if mask is not None and hint is not None and self._created:
             mask = np.zeros(self._k)
@@ -84,6 +84,12 @@ class CompiledDetector:
         det.since += h
         det.age += h
         det.used_for[det.mode] += h  # (in place, as observe: snapshots copy it)
+        if code >= self._k:  # the sequential test's switch (Detector._tested): a declared mode's first use is new
+            code -= self._k
+            det.new_payload = bool(det.used_for[code] == 0.0)
+            det.closest = det.mode if det.new_payload else det.closest
+        if code != det.mode:  # a switch (the test's evidence was reset, its unexplained time too)
+            det.mode, det.since = code, 0.0
         return det.mode
 
 

@@ -11,6 +11,7 @@ settle's end) is undone and the step redone in Python. A step the kernel refuses
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any, NamedTuple
@@ -49,27 +50,46 @@ def compiled_for(law: object) -> Compiled | None:
     return None
 
 
+class Outcome(NamedTuple):
+    """A compiled step's result: its ``code`` (saturated | adapted << 1 | repeated << 2; -1: the step is Python's),
+    the commit to run once it commits, the undo of what it did already if it is refused after all, the ``mode`` it
+    used and, after a switch, the estimate it ``started`` from (the new slot's: the state where it did not adapt)."""
+
+    code: int
+    commit: Callable[[], None] | None = None
+    undo: Callable[[], None] | None = None
+    mode: int = -1
+    started: FloatArray | None = None
+
+
+PYTHON = Outcome(-1)
+
+
 def step(
     ctrl: Any, compiled: Compiled, mode: int, slot: int, t: float, fresh: float,  # noqa: ANN401
     h_euler: float, q: FloatArray, v: FloatArray, measured: bool, a: FloatArray, qd: FloatArray, vd: FloatArray,
     ad: FloatArray, tau_meas: FloatArray | None, tau: FloatArray, hint: str | None = None,
-) -> tuple[int, Callable[[], None] | None, Callable[[], None] | None]:
+) -> Outcome:
     """``ctrl``'s compiled step at t [s], ``fresh`` [s] after the last fresh sample, the update's Euler step
-    ``h_euler`` [s]: (its code, saturated | adapted << 1 | repeated << 2; the commit to run once the step commits; the
-    undo of the detector's step if the step is refused after all), or (-1, None, None) where the step is Python's.
-    The torque goes into ``tau`` [N·m], the new state into ``ctrl._z_next``; ``hint``: the detector's."""
+    ``h_euler`` [s], in ``mode`` (its ``slot``) unless its detector switches: the torque goes into ``tau`` [N·m], the
+    new state into ``ctrl._z_next``; ``hint``: the detector's."""
     law, kernel = ctrl.law, compiled.kernel
+    may_adapt = fresh <= ctrl._gap
+
+    def plain(mode: int, slot: int, z: FloatArray, z_out: FloatArray, adapting: bool) -> int:  # the law alone
+        return kernel.step(mode, slot, fresh, h_euler, q, v, measured, a, ctrl._v_prev, ctrl._q_prev, qd, vd, ad, z,
+                           law._ref, ctrl.limit, ctrl._limited, may_adapt, adapting, tau, z_out)
+
     if not compiled.learns:
-        code = kernel.step(mode, slot, fresh, h_euler, q, v, measured, a, ctrl._v_prev, ctrl._q_prev, qd, vd, ad,
-                           ctrl._z, law._ref, ctrl.limit, ctrl._limited, fresh <= ctrl._gap, law._adapting, tau,
-                           ctrl._z_next)
+        code = plain(mode, slot, ctrl._z, ctrl._z_next, law._adapting)
         if code < 0 or not compiled.detects or code & 4:
-            return (-1 if code & 4 and hint is not None else code), None, None  # (a hinted sample is never repeated)
+            return Outcome(-1 if code & 4 and hint is not None else code, mode=mode)  # (a hinted sample is news)
         pieces = np.empty((2 * ctrl.n, ctrl._p))
         if not kernel.momentum_pieces(q, v, pieces):
-            return -1, None, None
+            return PYTHON
+        again = functools.partial(plain, mode, slot, ctrl._z, ctrl._z_next)
         return _detected(ctrl, code, (pieces[: ctrl.n], pieces[ctrl.n :]), q, v, fresh, ctrl._applied(tau_meas, t),
-                         None, hint)
+                         None, hint, again, plain)
     learner: Learner = law.learner
     bandwidth = learner.settings.bandwidth
     # a reload under way: its next stage first, as Learner.observe does, on the side until the step commits
@@ -83,13 +103,17 @@ def step(
     block, vectors = np.empty((7 * n, p)), np.empty(6 * n)
     tau0, tau1 = ctrl._applied(tau_meas, t)
     z_before = ctrl._z  # the estimate a reload starts at (observe's z): intact until the next step writes it
-    code, rho, peak = kernel.learn_step(
-        mode, slot, fresh, h_euler, q, v, measured, a, ctrl._v_prev, ctrl._q_prev, qd, vd, ad, ctrl._z,
-        law._ref, ctrl.limit, ctrl._limited, fresh <= ctrl._gap, law._adapting,
-        tau0, tau1, p1, p2, l1, l2, t1, t2, mom0, rest0, g1, g2, v0, learner.peak, a_matrix, b_vector, rho_c,
-        block, vectors, tau, ctrl._z_next)
+
+    def learn(adapting: bool) -> tuple[int, float, float]:  # the filter's step, then the law's with the learner
+        return kernel.learn_step(
+            mode, slot, fresh, h_euler, q, v, measured, a, ctrl._v_prev, ctrl._q_prev, qd, vd, ad, z_before,
+            law._ref, ctrl.limit, ctrl._limited, may_adapt, adapting,
+            tau0, tau1, p1, p2, l1, l2, t1, t2, mom0, rest0, g1, g2, v0, learner.peak, a_matrix, b_vector, rho_c,
+            block, vectors, tau, ctrl._z_next)
+
+    code, rho, peak = learn(law._adapting)
     if code < 0 or code & 4:  # failed (Python redoes it whole), or a repeated sample: not observed, the stage waits
-        return (-1 if code & 4 and hint is not None else code), None, None  # (Python's: a hinted one is news)
+        return Outcome(-1 if code & 4 and hint is not None else code, mode=mode)  # (Python's: a hinted one is news)
 
     def commit() -> None:  # TorqueFilter.step's and Learner.observe's state, replaced as they replace it
         if staged is not None:
@@ -112,18 +136,33 @@ def step(
                 learner.begin_reload(z_before)
 
     if not compiled.detects:
-        return code, commit, None
+        return Outcome(code, commit, mode=mode)
+
+    def fresh_start(mode: int, slot: int, z: FloatArray, z_out: FloatArray, adapting: bool) -> int:
+        """A new segment's first step: the learner restarted (ρ = ρ_c = 0), the law alone, z's tail by Euler."""
+        out = plain(mode, slot, z[:p], z_out[:p], adapting)
+        if out >= 0 and out & 2:  # (adapted: not clipped, so ``tau`` is the law's own torque)
+            z_out[p:] = z[p:] + h_euler * learner.tail_rate(z[p:], tau)
+        return out
+
     rows = block.reshape(7, n, p)
-    return _detected(ctrl, code, (rows[4], rows[5]), q, v, fresh, (tau0, tau1), commit, hint)
+    return _detected(ctrl, code, (rows[4], rows[5]), q, v, fresh, (tau0, tau1), commit, hint,
+                     lambda adapting: learn(adapting)[0], fresh_start)
+
+
+Again = Callable[[bool], int]
+Start = Callable[[int, int, FloatArray, FloatArray, bool], int]
 
 
 def _detected(
     ctrl: Any, code: int, pieces: tuple[FloatArray, FloatArray], q: FloatArray, v: FloatArray,  # noqa: ANN401
     fresh: float, applied: tuple[FloatArray, FloatArray], learnt: Callable[[], None] | None, hint: str | None,
-) -> tuple[int, Callable[[], None] | None, Callable[[], None] | None]:
+    again: Again, start: Start,
+) -> Outcome:
     """The detector's step after a compiled one (``pieces``: the regressors at the step's state; ``applied``: the
-    torque at the start and end of the step, ``RealtimeController._applied``): ``step``'s return, or (-1, None, None)
-    with the detector as it was where its decision changes the mode or the trust."""
+    torque at the start and end of the step, ``RealtimeController._applied``; ``learnt``: the learner's commit):
+    ``step``'s outcome. Where its decision changes the mode or the trust, the step is taken again (``again`` with the
+    new trust; ``start`` a new mode's first step) after the switch."""
     law = ctrl.law
     detector, adapting = law.detector, law._adapting
     tau0, tau1 = applied
@@ -134,19 +173,52 @@ def _detected(
     estimates = law._mode_estimates(z_before)
     chosen = (detector.observe(q, v, fresh, torque, estimates, hint, pieces) if kernel is None
               else kernel.observe(detector, q, v, fresh, torque, estimates, hint, pieces, python=False))
-    if chosen < 0:  # the compiled detector leaves the decision to Python (a switch, say): the step is Python's whole
-        return -1, None, None
-    if chosen != law.mode or detector.trusts != adapting:  # a switch, or the trust changed: the step is Python's
+    if chosen < 0:  # the compiled detector leaves the decision to Python's, on the same state
+        try:
+            chosen = detector.observe(q, v, fresh, torque, estimates, hint, pieces)
+        except Exception:  # noqa: BLE001  (the step is Python's, which says what is wrong)
+            detector.restore(saved)
+            return PYTHON
+    if chosen == law.mode and detector.trusts == adapting:
+
+        def commit() -> None:  # BankLaw.observe's, after the detector's step
+            if learnt is not None:
+                learnt()
+            if adapting:
+                law._trusted = z_before[: ctrl._p].copy()
+
+        return Outcome(code, commit, lambda: detector.restore(saved), law.mode)
+    return _decided(ctrl, chosen, q, v, saved, learnt, again, start)
+
+
+def _decided(
+    ctrl: Any, chosen: int, q: FloatArray, v: FloatArray, saved: object,  # noqa: ANN401
+    learnt: Callable[[], None] | None, again: Again, start: Start,
+) -> Outcome:
+    """A detector's decision that switches to ``chosen`` or changes the trust (``saved``: the detector before its
+    step): the learner's commit and the switch now (``BankLaw.decided``, in Python's order), then the step again."""
+    law, detector = ctrl.law, ctrl.law.detector
+    segment = law.segment_state()
+
+    def undo() -> None:
+        law.restore_segment(segment)
         detector.restore(saved)
-        return -1, None, None
 
-    def commit() -> None:  # BankLaw.observe's, after the detector's step
+    try:
         if learnt is not None:
-            learnt()
-        if adapting:
-            law._trusted = z_before[: ctrl._p].copy()
-
-    return code, commit, lambda: detector.restore(saved)
+            learnt()  # Learner.observe's, in the mode it leaves (its offers while it was trusted)
+        z = ctrl._z.copy()
+        if law.decided(chosen, q, v, z):
+            code = start(law.mode, law._slot, z, ctrl._z_next, law._adapting)
+        else:
+            code, z = again(law._adapting), None
+    except BaseException:
+        undo()
+        raise
+    if code < 0 or code & 4:
+        undo()
+        return PYTHON
+    return Outcome(code, None, undo, law.mode, z)
 
 
 @contextmanager

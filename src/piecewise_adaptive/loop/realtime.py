@@ -234,30 +234,30 @@ class RealtimeController:
         law, mode = self.law, self._mode
         if mode is None:
             return None
-        slot = law._slot  # type: ignore[attr-defined]
-        tau = np.empty(self.n)
-        measured = a_meas is not None
-        a = v if a_meas is None else a_meas
-        longest = self._longest
+        tau, measured, a = np.empty(self.n), a_meas is not None, v if a_meas is None else a_meas
         try:
-            code, learnt, undo = compiled_step.step(self, compiled, mode, slot, t, fresh, min(fresh, longest), q, v,
-                                                    measured, a, qd, vd, ad, tau_meas, tau, hint)
+            out = compiled_step.step(self, compiled, mode, law._slot, t, fresh, min(fresh, self._longest), q, v,  # type: ignore[attr-defined]
+                                     measured, a, qd, vd, ad, tau_meas, tau, hint)
         except TypeError:  # an array the binding cannot take as it is (a planner's q_des as a list, say): Python
             return None
-        if code < 0:
+        if (code := out.code) < 0:
             return None
+        mode, slot = out.mode, law._slot  # type: ignore[attr-defined]  # (the mode a detector switched to)
         saturated = bool(code & 1)
+        started = self._z if out.started is None else out.started  # the estimate the step began from
         # judged before the commit: a stop leaves the controller as it was
-        events = self.health.step(t, h, q, qd, saturated, tau, self._z_next if code & 2 else self._z, mode) \
+        events = self.health.step(t, h, q, qd, saturated, tau, self._z_next if code & 2 else started, mode) \
             if fresh <= self._gap else ()
         if events:  # warned before the commit: a warning made an error (-W error) refuses the step whole
-            with compiled_step.undone_on_error(undo):  # (and so the detector's step, taken before)
+            with compiled_step.undone_on_error(out.undo):  # (and so the detector's step, taken before)
                 self.health.warn(events, stacklevel=5)
-        if code & 2:  # adapted: the new estimate is the state, and the bank's slot
-            self._z, self._z_next = self._z_next, self._z
+        # adapted: the new estimate is the state, and the bank's slot (as a switch's new slot's is)
+        self._z, self._z_next = (self._z_next, self._z) if code & 2 else (started, self._z_next)
+        if code & 2 or out.started is not None:
             law.bank.estimates[slot] = self._z[: self._p]  # type: ignore[attr-defined]
-        if learnt is not None:
-            learnt()
+        if out.commit is not None:
+            out.commit()
+        self._mode = mode
         self._commit(t, h, code, fresh, mode, q, v, tau, tau_meas)
         return tau
 
