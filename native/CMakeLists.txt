@@ -28,7 +28,7 @@ find_library(PINOCCHIO_LIB pinocchio_default PATHS "${CMEEL_PREFIX}/lib" NO_DEFA
 find_library(BOOST_PYTHON_LIB boost_python${Python_VERSION_MAJOR}${Python_VERSION_MINOR} PATHS "${CMEEL_PREFIX}/lib"
   NO_DEFAULT_PATH REQUIRED)
 
-nanobind_add_module(_core NOMINSIZE src/core.cpp src/detect.cpp)
+nanobind_add_module(_core NOMINSIZE src/core.cpp src/detect.cpp src/reload.cpp)
 target_include_directories(_core SYSTEM PRIVATE "${CMEEL_PREFIX}/include" "${CMEEL_PREFIX}/include/eigen3")
 # Pinocchio's own interface definitions (pinocchioTargets.cmake of the wheel): the same ABI as its library
 target_compile_definitions(_core PRIVATE PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION BOOST_MPL_LIMIT_LIST_SIZE=30

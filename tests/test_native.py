@@ -685,3 +685,64 @@ def test_the_compiled_offer_is_pythons_qr() -> None:
     bad = new[0].copy()
     bad[2, 4] = np.nan
     np.testing.assert_array_equal(native.absorb(theirs, bad, new[1]).phi, theirs.absorb(bad, new[1]).phi)
+
+
+def _python_roots(theta: np.ndarray, gamma: np.ndarray, gains: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """BankLaw.metric_roots's S and S⁺, from consistency.metric_roots and the diagonal as it assembles them."""
+    half = np.diag(np.sqrt(gamma))
+    inverse = np.diag(np.where(gamma > 0.0, 1.0 / np.sqrt(np.where(gamma > 0.0, gamma, 1.0)), 0.0))
+    roots, inverses = pa.model.consistency.metric_roots(theta[: 10 * gains.size].reshape(-1, 10), gains)
+    for b in range(gains.size):
+        block = slice(10 * b, 10 * b + 10)
+        half[block, block], inverse[block, block] = roots[b], inverses[b]
+    return half, inverse
+
+
+@pytest.mark.parametrize("edge", [False, True])
+def test_the_compiled_metric_roots_are_pythons(rng: np.random.Generator, edge: bool) -> None:
+    """reload.cpp's ``metric_roots`` (a reload's first stage on the compiled core) against consistency.metric_roots
+    and the diagonal (BankLaw.metric_roots): four bodies with pseudo-inertia spectra up to 1e4 apart, one frozen
+    (γ_b = 0), then 6 diagonal entries, two frozen. The metric S Sᵀ is the same (measured 2e-16–3e-16 of its largest
+    entry, 7e-18 on the Panda's; bound 1e-13: each factorisation is backward stable), S is a Cholesky factor, and S⁺
+    inverts S on the live entries to ε κ(S) (measured 2e-16 κ; bound 1e-13 κ). ``edge``: a body's pseudo-inertia
+    indefinite, so that Cholesky refuses its block: both take every block's symmetric root of its positive part, the
+    same S Sᵀ (measured 1e-15–3e-15: the projection on the PSD cone is 1-Lipschitz). Any root gives the same A_w."""
+    spectra = [[1.0, 0.5, 0.2, 0.1], [2.0, 1e-2, 3e-3, 1e-4], [1.0, 1.0, 1.0, 1.0], [3.0, 0.3, 0.03, 0.003]]
+    if edge:
+        spectra[1] = [1.0, 0.5, 0.2, -0.1]
+    theta = np.concatenate([bodies_with_spectra(rng, spectra).ravel(), rng.uniform(0.1, 1.0, 6)])
+    gains = np.array([0.5, 2.0, 0.0, 1.0])
+    gamma = np.concatenate([np.repeat(gains, 10), [1.0, 0.0, 2.0, 3.0, 0.0, 0.5]])
+    ours = native.metric_roots(theta, gamma, gains)
+    assert ours is not None
+    half, _ = _python_roots(theta, gamma, gains)
+    metric = half @ half.T
+    assert np.abs(ours[0] @ ours[0].T - metric).max() <= 1e-13 * np.abs(metric).max()
+    if not edge:  # Cholesky factors: lower triangular blocks
+        assert not np.any(np.triu(ours[0][:40, :40], 1))
+        live = np.diag(gamma > 0.0).astype(float)
+        kappa = np.linalg.cond(half[gamma > 0.0][:, gamma > 0.0])
+        assert np.abs(ours[1] @ ours[0] - live).max() <= 1e-13 * kappa
+    assert not np.any(ours[0][gamma == 0.0])  # frozen: 0 in both
+    assert not np.any(ours[1][:, gamma == 0.0])
+    assert native.metric_roots(theta, gamma[:-1], gains) is None  # (a size it does not take: Python's)
+
+
+def test_the_compiled_largest_eigenvalue_is_pythons(rng: np.random.Generator) -> None:
+    """reload.cpp's power iteration against learning._largest_eigenvalue (the same steps, in Python), on Gram
+    matrices of rank 3 to full, spread over 10 orders: the same λ_max to rounding (measured 2e-16; bound 1e-12:
+    at most 32 products of p terms each), at most λ_max and within 1 % of it; a non-finite matrix goes to Python."""
+    from piecewise_adaptive.controllers import learning  # noqa: PLC0415
+
+    for rank in (3, 20, 77):
+        rows = rng.normal(size=(rank, 77)) * 10.0 ** rng.uniform(-5.0, 5.0, 77)
+        gram = rows.T @ rows
+        ours = native.largest_eigenvalue(gram, learning._POWER, learning._POWER_TOL)
+        with native.using("python"):
+            theirs = learning._largest_eigenvalue(gram)
+        assert ours is not None
+        assert abs(ours - theirs) <= 1e-12 * theirs
+        top = float(np.linalg.eigvalsh(gram)[-1])
+        assert 0.99 * top <= ours <= top * (1.0 + 1e-12)
+    gram[0, 0] = np.nan
+    assert native.largest_eigenvalue(gram, learning._POWER, learning._POWER_TOL) is None

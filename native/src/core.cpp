@@ -888,6 +888,7 @@ bool absorb(CRowRef r, CRowRef x, RowRef out) {
 }
 
 void bind_detector(nb::module_& m);  // detect.cpp
+void bind_reload(nb::module_& m);  // reload.cpp
 
 NB_MODULE(_core, m) {
   m.doc() = "piecewise_adaptive's compiled core (laws and plant in C++ on Pinocchio)";
@@ -919,4 +920,5 @@ NB_MODULE(_core, m) {
       .def("accel", &Plant::accel)
       .def("rk4", &Plant::rk4);
   bind_detector(m);
+  bind_reload(m);
 }

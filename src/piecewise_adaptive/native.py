@@ -17,6 +17,7 @@ Python.
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
@@ -296,6 +297,27 @@ def absorb(stack: Stack, phi: FloatArray, y: FloatArray) -> Stack:
         if _MODULE.absorb(rows, np.column_stack([phi, y]), out):  # type: ignore[union-attr]
             return Stack(out[:, :-1].copy(), out[:, -1].copy(), stack.count + int(y.shape[0]))
     return stack.absorb(phi, y)
+
+
+def metric_roots(theta: FloatArray, gamma: FloatArray, gains: FloatArray) -> tuple[FloatArray, FloatArray] | None:
+    """``BankLaw.metric_roots``'s S and S⁺ [p × p] at θ̂, compiled (reload.cpp): ``gamma`` [p] the slot's diagonal
+    gains, ``gains`` [bodies] its log-det metric's γ_b (none without it); None where Python computes them."""
+    if not _wanted():
+        return None
+    p = gamma.shape[0]
+    half, inverse = np.empty((p, p)), np.empty((p, p))
+    if _MODULE.metric_roots(theta, gamma, gains, consistency._ET, consistency._F_T,  # type: ignore[union-attr]
+                            consistency._E_PINV_T, half, inverse):
+        return half, inverse
+    return None
+
+
+def largest_eigenvalue(gram: FloatArray, iterations: int, tolerance: float) -> float | None:
+    """``learning._largest_eigenvalue`` of ``gram``, compiled (reload.cpp); None where Python computes it."""
+    if not _wanted():
+        return None
+    out = float(_MODULE.largest_eigenvalue(gram, iterations, tolerance))  # type: ignore[union-attr]
+    return None if math.isnan(out) else out
 
 
 def plant_kernel(models: Sequence[pin.Model], viscous: Sequence[FloatArray], coulomb: Sequence[FloatArray]

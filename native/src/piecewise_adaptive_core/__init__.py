@@ -11,8 +11,10 @@ from piecewise_adaptive_core._core import (
     detect_step,
     interface,
     kinetic,
+    largest_eigenvalue,
+    metric_roots,
     pinocchio_version,
 )
 
 __all__ = ["Law", "Plant", "absorb", "bregman", "consistency_floor", "detect_step", "interface", "kinetic",
-           "pinocchio_version"]
+           "largest_eigenvalue", "metric_roots", "pinocchio_version"]

@@ -16,7 +16,7 @@ from typing import Any, cast
 import numpy as np
 import scipy.linalg.lapack
 
-from piecewise_adaptive import _checks
+from piecewise_adaptive import _checks, native
 from piecewise_adaptive._typing import LEARNING_METHODS, FloatArray, LearningMethod
 from piecewise_adaptive.controllers.base import Applied
 from piecewise_adaptive.controllers.torque_filter import STICK_SPEED, Order, TorqueFilter
@@ -307,7 +307,11 @@ class Learner:
 
 def _largest_eigenvalue(gram: FloatArray) -> float:
     """λ_max of the PSD ``gram`` by power iteration from its heaviest column (at most _POWER products; the Rayleigh
-    quotient rises to λ_max and stops within _POWER_TOL of its last value): a bounded cost, no eigendecomposition."""
+    quotient rises to λ_max and stops within _POWER_TOL of its last value): a bounded cost, no eigendecomposition;
+    compiled where the core is there."""
+    compiled = native.largest_eigenvalue(gram, _POWER, _POWER_TOL)
+    if compiled is not None:
+        return compiled
     column = int(np.argmax(np.diag(gram)))
     top = float(gram[column, column])
     vector = gram[:, column]

@@ -93,7 +93,7 @@ def step(
     learner: Learner = law.learner
     bandwidth = learner.settings.bandwidth
     # a reload under way: its next stage first, as Learner.observe does, on the side until the step commits
-    staged = None if learner.pending is None else learner.next_stage(law.metric_roots)
+    staged = None if learner.pending is None else learner.next_stage(functools.partial(_roots, law))
     a_matrix, b_vector, rho_c = (learner.a_matrix, learner.b_vector, learner.rho_c) if staged is None else staged[1:4]
     flt = learner.filter
     p1, p2, l1, l2, t1, t2 = flt.states
@@ -148,6 +148,13 @@ def step(
     rows = block.reshape(7, n, p)
     return _detected(ctrl, code, (rows[4], rows[5]), q, v, fresh, (tau0, tau1), commit, hint,
                      lambda adapting: learn(adapting)[0], fresh_start)
+
+
+def _roots(law: Any, theta: FloatArray) -> tuple[FloatArray, FloatArray]:  # noqa: ANN401
+    """``law.metric_roots(theta)`` (a reload's first stage), compiled where the core takes it."""
+    gains = np.ascontiguousarray(law._body_gain[law._slot, law._inertial][::10]) if law._logdet else np.zeros(0)
+    out = native.metric_roots(theta, law._gamma_active, gains)
+    return law.metric_roots(theta) if out is None else out
 
 
 Again = Callable[[bool], int]
