@@ -9,8 +9,9 @@ The choice is made when a law or a loop is built: ``set_core("python")``, ``set_
 variable ``PIECEWISE_ADAPTIVE_CORE`` with the same values. The native core covers the gradient laws
 (``computed_torque``, ``mode_bank``, ``slotine_li``, ``slotine_li_bank``, with any consistency, σ, dead
 zone and bounds), and in ``RealtimeController.step`` (so the sampled loop too) also with composite or concurrent
-learning and with mode detection (the law's step, then the detector's, ``detect_step``, between it and its commit;
-Python's detector decides the steps that switch); the continuous loop with learning has its right-hand side
+learning and with mode detection (the law's step, then the detector's, ``detect_step``, between it and its commit; a
+switch between known modes decided compiled too, a new payload by Python's detector, the new mode's step compiled) and a
+stack reload's metric root and λ_max (reload.cpp); the continuous loop with learning has its right-hand side
 compiled (``closed_loop_learning``), the learner's observe of each accepted step in Python; with detection it runs in
 Python.
 """
