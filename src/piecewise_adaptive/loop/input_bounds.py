@@ -69,10 +69,14 @@ class InputBounds:
                    _checks.positive(max_time_step, "max_time_step [s]"), tuple(robot.joint_names),
                    tuple(robot.joint_unit(j) for j in range(n)), torque)
 
+    def inside(self, q: FloatArray, v: FloatArray) -> bool:
+        """Whether q and q̇ are within their bounds, finite (NaN fails every comparison): the usual case, cheaply."""
+        return bool((np.abs(v) <= self.speed).all() and (q >= self.low).all() and (q <= self.high).all())
+
     def check(self, q: FloatArray, v: FloatArray) -> None:
         """ConfigError naming the first joint whose q or q̇ is beyond its bound (q and q̇ finite, checked before)."""
-        if (np.abs(v) <= self.speed).all() and (q >= self.low).all() and (q <= self.high).all():
-            return  # the usual case, in a few vector operations
+        if self.inside(q, v):
+            return
         fast = np.flatnonzero(~(np.abs(v) <= self.speed))
         if fast.size:
             j = int(fast[0])

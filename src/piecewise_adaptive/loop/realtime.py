@@ -204,15 +204,13 @@ class RealtimeController:
                 and type(t) in _TIMES
                 and self._t < t < math.inf and q.shape == v.shape == (self.n,)):
             meas = None if tau_meas is None else self._inputs.vector(tau_meas, TAU_MEAS)  # unread by a compiled law
-            if self.bounds is not None:
-                self.bounds.check_step(t, self._t)
-                if finite(q) and finite(v):  # (else the Python path says which is not finite)
-                    self.bounds.check(q, v)
-                if meas is not None:
-                    self.bounds.check_torque(meas)
-            tau = self._step_native(compiled, float(t), q, v, a_meas, q_des, v_des, a_des, meas, hint)
-            if tau is not None:
-                return tau
+            bounds = self.bounds  # (outside them, or not finite: the Python path says which)
+            if bounds is None or (t - self._t <= bounds.max_time_step and bounds.inside(q, v)):
+                if meas is not None and bounds is not None:
+                    bounds.check_torque(meas)
+                tau = self._step_native(compiled, float(t), q, v, a_meas, q_des, v_des, a_des, meas, hint)
+                if tau is not None:
+                    return tau
         return self._step_python(t, q, v, mode, a_meas, q_des, v_des, a_des, hint, tau_meas)
 
     def _step_native(
@@ -225,6 +223,8 @@ class RealtimeController:
         that fits)."""
         if q_des is None and v_des is None and a_des is None and self.reference is not None:
             qd, vd, ad = self.reference.evaluate(t)
+        elif all(type(x) is np.ndarray and x.dtype == _F64 and x.shape == q.shape for x in (q_des, v_des, a_des)):
+            qd, vd, ad = q_des, v_des, a_des  # type: ignore[assignment]  # (one not finite: the kernel refuses it)
         elif q_des is not None and v_des is not None and a_des is not None:
             qd, vd, ad = self._inputs.desired(t, q_des, v_des, a_des, self.reference)
         else:
