@@ -198,9 +198,8 @@ def detecting_kernel(law: Any, base: type, singular_ratio: float = 0.0) -> LawKe
 def _with_learner(law: Any, kernel: LawKernel | None) -> LawKernel | None:  # noqa: ANN401
     learner = law.learner
     if kernel is not None and learner is not None:
-        from piecewise_adaptive.controllers.learning import ORDER  # noqa: PLC0415  (controllers import this module)
-
-        kernel.set_learning(learner.settings.bandwidth, learner.settings.rate, ORDER, learner.settings.stick_speed)
+        kernel.set_learning(learner.settings.bandwidth, learner.settings.rate, learner.filter.order,
+                            learner.settings.stick_speed)
     return kernel
 
 
