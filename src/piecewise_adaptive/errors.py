@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Iterable, Sequence
 
 
@@ -126,6 +127,15 @@ class HealthError(SimulationError):
 
 class HealthWarning(PiecewiseAdaptiveError, UserWarning):  # noqa: N818 (a warning: warnings.warn issues it)
     """A loop is failing (``on_failure = "warn"``, the default): said once per kind of failure and run."""
+
+
+def user_stacklevel() -> int:
+    """The ``stacklevel`` that makes a ``warnings.warn`` by the caller name the first frame outside this package (the
+    user's own line, however deep the library's path to it)."""
+    frame, level = sys._getframe(1), 1
+    while frame is not None and str(frame.f_globals.get("__name__", "")).startswith("piecewise_adaptive"):
+        frame, level = frame.f_back, level + 1  # type: ignore[assignment]
+    return level
 
 
 class SingularInertiaError(SimulationError):

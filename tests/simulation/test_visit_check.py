@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import piecewise_adaptive as pa
+from piecewise_adaptive import native
 from piecewise_adaptive.controllers.detection import Detection
 from piecewise_adaptive.estimators import Stack
 from piecewise_adaptive.simulation.visit_check import short_first_visit
@@ -65,13 +66,16 @@ def test_a_sampled_run_warns_before_its_first_step() -> None:
         _scenario(2.5).replace(duration=3.5).run()
 
 
-def test_a_users_loop_warns_once_when_a_mode_is_left_before_learn_time(monkeypatch: pytest.MonkeyPatch) -> None:
+@pytest.mark.parametrize("core", ["python", "native"])
+def test_a_users_loop_warns_once_when_a_mode_is_left_before_learn_time(monkeypatch: pytest.MonkeyPatch, core: str
+                                                                       ) -> None:
     """In a loop of one's own (no schedule to check before), the first switch away from a mode used for less than
-    learn_time warns (HealthWarning naming the mode and its time of use), once per controller; none where the run's
-    check said it before."""
+    learn_time warns (HealthWarning naming the mode and its time of use, at the user's own line on either core),
+    once per controller; none where the run's check said it before."""
     for said_before in (False, True):
         sc = _scenario(2.0)
-        ctrl = pa.make_controller(sc)
+        with native.using(core):  # type: ignore[arg-type]
+            ctrl = pa.make_controller(sc)
         law = ctrl.law
         law.warned_early = said_before  # type: ignore[attr-defined]
         q, v, _ = sc.reference.evaluate(0.0)
@@ -86,4 +90,5 @@ def test_a_users_loop_warns_once_when_a_mode_is_left_before_learn_time(monkeypat
             early = [w for w in caught if "was left after 0.5 s of use" in str(w.message)]
             assert len(early) == (1 if k == 0 and not said_before else 0)
             assert all(issubclass(w.category, pa.HealthWarning) for w in early)
+            assert all(w.filename == __file__ for w in early), [w.filename for w in early]  # (the step's caller)
             assert ctrl.mode == sc.mode_names[target]

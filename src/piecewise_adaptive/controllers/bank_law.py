@@ -16,7 +16,7 @@ from piecewise_adaptive.controllers.base import Applied, Controller, LoopState, 
 from piecewise_adaptive.controllers.bounds import Bounds
 from piecewise_adaptive.controllers.detection import Detection, Detector
 from piecewise_adaptive.controllers.learning import Learner, Learning
-from piecewise_adaptive.errors import ConfigError, EstimateConsistencyError, HealthWarning, ShapeError
+from piecewise_adaptive.errors import ConfigError, EstimateConsistencyError, HealthWarning, ShapeError, user_stacklevel
 from piecewise_adaptive.estimators import ModeBank
 from piecewise_adaptive.model import consistency
 from piecewise_adaptive.model.robot import Robot
@@ -187,7 +187,7 @@ class BankLaw(Controller):
                     f"detection: mode {self.bank.mode_names[self.mode]!r} was left after {used:.3g} s of use, before "
                     f"[detection] learn_time = {detector.settings.learn_time:.3g} s: a mode still being learnt is "
                     "trusted whatever it predicts, so its slot may have learnt from the next mode's data until this "
-                    "switch (set learn_time below your visits)"), stacklevel=5)
+                    "switch (set learn_time below your visits)"), stacklevel=user_stacklevel())
             self.end_segment(self.mode, self._trusted)  # it had before its prediction went bad (rolled back)
             created = detector.new_payload and bool(detector.auto[mode])  # a slot created: no declared payload
             closest = detector.new_payload and (created or self.detection.new_from == "closest")  # a new payload:
