@@ -236,7 +236,7 @@ def steps(kind: str, tmp_path: Path, core: str, limit: float | None = None) -> t
             except ConfigError as error:
                 outcomes.append(str(error))
     assert ctrl.bank is not None
-    if core == "native":  # Python took the first step, the switches, the bad calls and the planner steps' neighbours
+    if core == "native":  # Python took the first step, the bad calls and the planner steps' neighbours
         assert len(python_steps) < 0.3 * len(outcomes)
     return outcomes, ctrl.bank.estimates.copy()
 

@@ -31,8 +31,9 @@ def _auto_core() -> Any:
 
 def run(tmp_path: Path, kind: str, method: str, core: str, limit: float | None, friction: bool = False
         ) -> dict[str, Any]:
-    """500 steps of 2 ms of a loop of our own: three told modes, a planner's state every 7th step, a measured
-    torque every 5th, a repeated sample every 13th, one sample 3 periods late; outcomes and the learner's state.
+    """500 steps of 2 ms of a loop of our own: three told modes (two told switches), a planner's state every 7th step,
+    a measured torque every 5th, a repeated sample every 13th, one sample 3 periods late; outcomes and the learner's
+    state.
     ``friction``: the arm's joint friction is learnt too (θ's viscous and Coulomb entries), over 700 steps (the
     first mode's return uses its stack: ρ_c > 0)."""
     stick = {"stick_speed": 0.01} if friction else {}
@@ -40,15 +41,20 @@ def run(tmp_path: Path, kind: str, method: str, core: str, limit: float | None, 
     rng = np.random.default_rng(5)
     with native.using(core):  # type: ignore[arg-type]
         ctrl = pa.make_controller(sc, torque_limit="none" if limit is None else limit)
-    compiled = []
-    original = compiled_step.step
+    compiled, switched = [], []
+    original, original_switch = compiled_step.step, compiled_step.switched
 
     def spy(*args: Any, **kwargs: Any) -> Any:
         out = original(*args, **kwargs)
         compiled.append(out[0] >= 0)
         return out
 
-    compiled_step.step = spy  # type: ignore[assignment]
+    def spy_switch(*args: Any, **kwargs: Any) -> Any:
+        out = original_switch(*args, **kwargs)
+        switched.append(out.code >= 0)
+        return out
+
+    compiled_step.step, compiled_step.switched = spy, spy_switch  # type: ignore[assignment]
     try:
         outcomes: list[Any] = []
         t, q, v = 0.0, np.zeros(4), np.zeros(4)
@@ -69,13 +75,13 @@ def run(tmp_path: Path, kind: str, method: str, core: str, limit: float | None, 
                 outcomes.append(np.concatenate(ctrl.law.learner.filter.taint))  # type: ignore[attr-defined]
                 outcomes.append(float(ctrl.law.learner.rho_c))  # type: ignore[attr-defined]
     finally:
-        compiled_step.step = original  # type: ignore[assignment]
+        compiled_step.step, compiled_step.switched = original, original_switch  # type: ignore[assignment]
     learner = ctrl.law.learner  # type: ignore[attr-defined]
     assert ctrl.bank is not None
     return {"outcomes": outcomes, "bank": ctrl.bank.estimates.copy(), "z": ctrl._z.copy(),
             "phi": learner.phi.copy(), "y": learner.y.copy(), "rho": learner.rho, "rows": [s.rows for s in
                                                                                          ctrl.bank.stacks],
-            "compiled": compiled, "ridges": learner.ridges.copy()}
+            "compiled": compiled, "switched": switched, "ridges": learner.ridges.copy()}
 
 
 @pytest.mark.parametrize("kind", KINDS)
@@ -88,6 +94,8 @@ def test_realtime_steps_with_the_learner_agree(tmp_path: Path, kind: str, method
     assert not python["compiled"]  # the Python core never calls the kernel
     share = float(np.mean(compiled["compiled"]))
     assert share > 0.8, f"only {share:.0%} of the told steps ran compiled"
+    assert not python["switched"]
+    assert compiled["switched"] == [True, True]  # the two told switches (BankLaw.begin_segment, then the kernel)
     for a, b in zip(python["outcomes"], compiled["outcomes"], strict=True):
         if isinstance(a, np.ndarray):
             assert_close(a, b, "torque")

@@ -143,16 +143,16 @@ class BankLaw(Controller):
         self._slot = int(self.bank.slot_of_mode[mode])
         self._gamma_active = self.gamma[self._slot]
 
-    def restart(self, q: FloatArray, v: FloatArray, z: FloatArray) -> None:
-        if self.learner is not None:
-            self.learner.restart(self._slot, q, v, self.directions, self.metric_roots, z[: self._p])
+    def restart(self, q: FloatArray, v: FloatArray, z: FloatArray,
+                pieces: tuple[FloatArray, FloatArray] | None = None) -> None:
+        if self.learner is not None:  # (``pieces``: the filter's regressors at (q, q̇), where the caller has them)
+            self.learner.restart(self._slot, q, v, self.directions, self.metric_roots, z[: self._p], pieces)
         detector = self.detector
         if detector is not None:
             if detector.started:  # told a mode: the detector follows
                 detector.mode = self.mode
-            else:
-                detector.restart(q, v, self.mode, self._mode_estimates(z), self.bank.learnt())  # a saved bank's
-                # a saved bank's created slots belong to the hint they were found under (None: under any)
+            else:  # a saved bank's learnt modes; its created slots belong to the hint they were found under (None: any)
+                detector.restart(q, v, self.mode, self._mode_estimates(z), self.bank.learnt())
                 detector.created_under = tuple(self.bank.hints.get(m) for m in self.bank.mode_names)
 
     def _mode_estimates(self, z: FloatArray) -> FloatArray:

@@ -12,7 +12,7 @@ settle's end) is undone and the step redone in Python. A step the kernel refuses
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any, NamedTuple
 
@@ -65,6 +65,20 @@ class Outcome(NamedTuple):
 PYTHON = Outcome(-1)
 
 
+def told(compiled: Compiled, mode: object, last: object, current: int | None, names: Sequence[str]
+         ) -> tuple[bool, int | None]:
+    """Whether ``RealtimeController.step`` told ``mode`` (the last step's ``last``, run in mode ``current``) may run
+    compiled, and the mode it switches to (None: none): the mode told before, or for a law that does not detect another
+    one by name or index (a detecting law decides with ``mode=None``)."""
+    if type(mode) is type(last) and mode == last:
+        return mode is None or not compiled.detects, None
+    if compiled.detects or mode is None:
+        return False, None
+    index = names.index(mode) if type(mode) is str and mode in names else \
+        mode if type(mode) is int and 0 <= mode < len(names) else None
+    return index is not None, None if index == current else index  # (another name of the mode in use: no switch)
+
+
 def step(
     ctrl: Any, compiled: Compiled, mode: int, slot: int, t: float, fresh: float,  # noqa: ANN401
     h_euler: float, q: FloatArray, v: FloatArray, measured: bool, a: FloatArray, qd: FloatArray, vd: FloatArray,
@@ -75,11 +89,7 @@ def step(
     new state into ``ctrl._z_next``; ``hint``: the detector's."""
     law, kernel = ctrl.law, compiled.kernel
     may_adapt = fresh <= ctrl._gap
-
-    def plain(mode: int, slot: int, z: FloatArray, z_out: FloatArray, adapting: bool) -> int:  # the law alone
-        return kernel.step(mode, slot, fresh, h_euler, q, v, measured, a, ctrl._v_prev, ctrl._q_prev, qd, vd, ad, z,
-                           law._ref, ctrl.limit, ctrl._limited, may_adapt, adapting, tau, z_out)
-
+    plain = _law_step(ctrl, kernel, fresh, h_euler, q, v, measured, a, qd, vd, ad, tau)
     if not compiled.learns:
         code = plain(mode, slot, ctrl._z, ctrl._z_next, law._adapting)
         if code < 0 or not compiled.detects or code & 4:
@@ -137,17 +147,64 @@ def step(
 
     if not compiled.detects:
         return Outcome(code, commit, mode=mode)
+    rows = block.reshape(7, n, p)
+    return _detected(ctrl, code, (rows[4], rows[5]), q, v, fresh, (tau0, tau1), commit, hint,
+                     lambda adapting: learn(adapting)[0], _fresh_start(plain, learner, p, h_euler, tau))
 
-    def fresh_start(mode: int, slot: int, z: FloatArray, z_out: FloatArray, adapting: bool) -> int:
-        """A new segment's first step: the learner restarted (ρ = ρ_c = 0), the law alone, z's tail by Euler."""
+
+def switched(
+    ctrl: Any, compiled: Compiled, mode: int, fresh: float, h_euler: float, q: FloatArray,  # noqa: ANN401
+    v: FloatArray, measured: bool, a: FloatArray, qd: FloatArray, vd: FloatArray, ad: FloatArray, tau: FloatArray,
+) -> Outcome:
+    """A told switch to ``mode`` on the compiled core: the new segment begun as ``_step_python`` begins it
+    (``BankLaw.begin_segment``, the learner restarted on the regressors the kernel computes), then its first step
+    compiled (a restarted learner adds nothing to it); ``step``'s other arguments. Outcome.started: the segment's
+    estimate; Python's (-1) for a repeated sample or a step the kernel refuses, the law as it was."""
+    law, kernel = ctrl.law, compiled.kernel
+    plain = _law_step(ctrl, kernel, fresh, h_euler, q, v, measured, a, qd, vd, ad, tau)
+    saved = law.segment_state()
+    try:
+        z = law.begin_segment(mode)
+        if compiled.learns:
+            pieces = np.empty((2 * ctrl.n, ctrl._p))
+            code = -1 if not kernel.momentum_pieces(q, v, pieces) else 0
+            if code == 0:
+                law.restart(q, v, z, (pieces[: ctrl.n], pieces[ctrl.n :]))
+                code = _fresh_start(plain, law.learner, ctrl._p, h_euler, tau)(mode, law._slot, z, ctrl._z_next, True)
+        else:
+            code = plain(mode, law._slot, z, ctrl._z_next, True)
+    except BaseException:
+        law.restore_segment(saved)
+        raise
+    if code < 0 or code & 4:
+        law.restore_segment(saved)
+        return PYTHON
+    return Outcome(code, None, lambda: law.restore_segment(saved), mode, z)
+
+
+def _law_step(ctrl: Any, kernel: native.LawKernel, fresh: float, h_euler: float, q: FloatArray,  # noqa: ANN401
+              v: FloatArray, measured: bool, a: FloatArray, qd: FloatArray, vd: FloatArray, ad: FloatArray,
+              tau: FloatArray) -> Start:
+    """The kernel's step of the law alone at this sample, in a mode and slot from z into z_out, adapting or not."""
+    law, may_adapt = ctrl.law, fresh <= ctrl._gap
+
+    def plain(mode: int, slot: int, z: FloatArray, z_out: FloatArray, adapting: bool) -> int:
+        return kernel.step(mode, slot, fresh, h_euler, q, v, measured, a, ctrl._v_prev, ctrl._q_prev, qd, vd, ad, z,
+                           law._ref, ctrl.limit, ctrl._limited, may_adapt, adapting, tau, z_out)
+
+    return plain
+
+
+def _fresh_start(plain: Start, learner: Learner, p: int, h_euler: float, tau: FloatArray) -> Start:
+    """A new segment's first step: the learner restarted (ρ = ρ_c = 0), the law alone, z's tail by Euler."""
+
+    def start(mode: int, slot: int, z: FloatArray, z_out: FloatArray, adapting: bool) -> int:
         out = plain(mode, slot, z[:p], z_out[:p], adapting)
         if out >= 0 and out & 2:  # (adapted: not clipped, so ``tau`` is the law's own torque)
             z_out[p:] = z[p:] + h_euler * learner.tail_rate(z[p:], tau)
         return out
 
-    rows = block.reshape(7, n, p)
-    return _detected(ctrl, code, (rows[4], rows[5]), q, v, fresh, (tau0, tau1), commit, hint,
-                     lambda adapting: learn(adapting)[0], fresh_start)
+    return start
 
 
 def _roots(law: Any, theta: FloatArray) -> tuple[FloatArray, FloatArray]:  # noqa: ANN401

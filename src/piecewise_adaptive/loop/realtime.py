@@ -196,8 +196,9 @@ class RealtimeController:
         tau_meas: ArrayLike | None,
     ) -> FloatArray:
         compiled = compiled_step.compiled_for(self.law)  # None without one or once a compiled method is replaced
-        if (compiled is not None and (hint is None or compiled.detects) and self._t is not None
-                and type(mode) is type(self._told) and mode == self._told and (mode is None or not compiled.detects)
+        told, switch = (False, None) if compiled is None else compiled_step.told(compiled, mode, self._told, self._mode,
+                                                                                  self.mode_names)
+        if (told and (hint is None or compiled.detects) and self._t is not None  # type: ignore[union-attr]
                 and type(q) is np.ndarray and type(v) is np.ndarray and q.dtype == _F64 and v.dtype == _F64
                 and (a_meas is None or (type(a_meas) is np.ndarray and a_meas.shape == (self.n,)
                                         and a_meas.dtype == _F64))
@@ -208,19 +209,18 @@ class RealtimeController:
             if bounds is None or (t - self._t <= bounds.max_time_step and bounds.inside(q, v)):
                 if meas is not None and bounds is not None:
                     bounds.check_torque(meas)
-                tau = self._step_native(compiled, float(t), q, v, a_meas, q_des, v_des, a_des, meas, hint)
+                tau = self._step_native(compiled, float(t), q, v, a_meas, q_des, v_des, a_des, meas, hint, switch)  # type: ignore[arg-type]
                 if tau is not None:
+                    self._told = mode
                     return tau
         return self._step_python(t, q, v, mode, a_meas, q_des, v_des, a_des, hint, tau_meas)
 
     def _step_native(
         self, compiled: compiled_step.Compiled, t: float, q: FloatArray, v: FloatArray, a_meas: FloatArray | None,
         q_des: ArrayLike | None, v_des: ArrayLike | None, a_des: ArrayLike | None, tau_meas: FloatArray | None,
-        hint: str | None = None,
+        hint: str | None = None, switch: int | None = None,
     ) -> FloatArray | None:
-        """A step in the previous step's mode by the compiled law (with the learner, or detecting: ``compiled``); None
-        where it fails or is Python's (nothing changed: the Python path then computes it again and raises the error
-        that fits)."""
+        """A compiled step in the last step's mode or told to ``switch``; None where it is Python's (nothing done)."""
         if q_des is None and v_des is None and a_des is None and self.reference is not None:
             qd, vd, ad = self.reference.evaluate(t)
         elif all(type(x) is np.ndarray and x.dtype == _F64 and x.shape == q.shape for x in (q_des, v_des, a_des)):
@@ -237,7 +237,9 @@ class RealtimeController:
         tau, measured, a = np.empty(self.n), a_meas is not None, v if a_meas is None else a_meas
         try:
             out = compiled_step.step(self, compiled, mode, law._slot, t, fresh, min(fresh, self._longest), q, v,  # type: ignore[attr-defined]
-                                     measured, a, qd, vd, ad, tau_meas, tau, hint)
+                                     measured, a, qd, vd, ad, tau_meas, tau, hint) if switch is None else \
+                compiled_step.switched(self, compiled, switch, fresh, min(fresh, self._longest), q, v, measured, a, qd,
+                                       vd, ad, tau)
         except TypeError:  # an array the binding cannot take as it is (a planner's q_des as a list, say): Python
             return None
         if (code := out.code) < 0:
@@ -263,9 +265,8 @@ class RealtimeController:
 
     def _commit(self, t: float, h: float | None, code: int, fresh: float, mode: int, q: FloatArray, v: FloatArray,
                 tau: FloatArray, tau_meas: FloatArray | None) -> None:
-        """The loop's bookkeeping after a step succeeded (the mode and the estimate already committed): ``code``
-        saturated | adapted << 1 | repeated << 2 (as the compiled step's), ``fresh`` [s] the time since the last
-        fresh sample, ``mode`` the mode the step used."""
+        """The loop's bookkeeping after a step in ``mode`` succeeded (mode and estimate committed): ``code`` saturated |
+        adapted << 1 | repeated << 2 (as the compiled step's), ``fresh`` [s] the time since the last fresh sample."""
         saturated, repeated = bool(code & 1), bool(code & 4)
         skipped = not code & 7 and h is not None and fresh > self._gap and bool(self.law.n_state)
         self.skipped += skipped

@@ -269,7 +269,7 @@ class HealthMonitor:
             event("range", self.joints[j], float(over[j]), s.range_margin,
                   f"joint {self.joints[j]!r} reached {qmax[j] if high else qmin[j]:.4g} {unit}, {over[j]:.3g} {unit} "
                   f"past its range [{self._lower[j]:.4g}, {self._upper[j]:.4g}] (range_margin {s.range_margin:g})")
-        bound, rule = self._error_bound(dmax, dmin)
+        bound = self._error_bound(dmax, dmin)
         if bound is not None:
             rms = np.sqrt(acc / terms)
             ratio = rms / bound
@@ -278,7 +278,7 @@ class HealthMonitor:
                 unit = self.units[j]
                 event("tracking", self.joints[j], float(rms[j]), float(bound[j]),
                       f"joint {self.joints[j]!r} tracked with an RMS error of {rms[j]:.3g} {unit} over the last "
-                      f"{time:.3g} s, beyond its bound of {bound[j]:.3g} {unit} ({rule})")
+                      f"{time:.3g} s, beyond its bound of {bound[j]:.3g} {unit} ({self._bound_rule()})")
         if samples and clipped > s.clip_share * samples:
             j = int(np.argmax(clips))
             joint = self.joints[j] if clips[j] > 0 else ""
@@ -303,21 +303,29 @@ class HealthMonitor:
                       "that gain")
         return out
 
-    def _error_bound(self, dmax: FloatArray, dmin: FloatArray) -> tuple[FloatArray | None, str]:
+    def _error_bound(self, dmax: FloatArray, dmin: FloatArray) -> FloatArray | None:
+        """Each joint's bound on the window's RMS tracking error (None before the first window ends)."""
         s = self.settings
         if s.error_bound is not None:
-            return np.full(self._acc.shape, s.error_bound), "error_bound"
+            return np.full(self._acc.shape, s.error_bound)
         if self._rms0 is None:
-            return None, ""
+            return None
         span = np.where(dmax >= dmin, dmax - dmin, 0.0)
-        bound = np.maximum(s.error_floor, np.minimum(s.error_factor * self._rms0, s.reference_share * span))
-        return bound, (f"max(error_floor {s.error_floor:g}, min({s.error_factor:g} × the first window's RMS "
-                       f"{self._rms0:.3g}, {s.reference_share:g} × the span of its q_d so far))")
+        out: FloatArray = np.maximum(s.error_floor, np.minimum(s.error_factor * self._rms0, s.reference_share * span))
+        return out
+
+    def _bound_rule(self) -> str:
+        """How ``_error_bound`` was set, for a message (formatted only when one is given)."""
+        s = self.settings
+        if s.error_bound is not None:
+            return "error_bound"
+        return (f"max(error_floor {s.error_floor:g}, min({s.error_factor:g} × the first window's RMS "
+                f"{self._rms0:.3g}, {s.reference_share:g} × the span of its q_d so far))")
 
     def _drift(self, theta: FloatArray) -> tuple[str, float, float, str] | None:
         """(joint, ‖θ̂‖/‖θ̂(0)‖, drift, message) when the estimate has drifted or is not finite; else None."""
         rows = self._estimates(theta)
-        ratio = float(np.linalg.norm(rows, axis=1).max()) / self._norm0
+        ratio = math.sqrt(float(np.einsum("ij,ij->i", rows, rows).max())) / self._norm0  # (NaN where θ̂ is)
         if ratio <= self.settings.drift or self._theta0 is None:
             return None
         base, p = self._theta0, rows.shape[1]
