@@ -5,13 +5,15 @@ The controller's ``step()`` driving a simulated UR5 sample by sample, as it woul
 RMS tracking error of every visit, plots ‖q − q_d‖ into ``DIR/realtime_loop.png`` and saves the learnt bank, which
 ``pa.make_controller(..., bank=pa.ModeBank.load(...))`` starts the next shift from.
 
-Run ``python examples/realtime_loop.py [--duration S] [--rate HZ] [--out DIR]``. The default 16 s are one visit of
-each mode (the UR5 cycle: empty ↔ 3 kg every 8 s); ``--duration 32`` shows each mode's return, better than its first.
+Run ``python examples/realtime_loop.py [--duration S] [--rate HZ] [--out DIR]``: 16 s are a visit of each mode (the
+UR5 cycle: empty ↔ 3 kg every 8 s), ``--duration 32`` each mode's return. One BLAS thread, as a real-time loop wants.
 """
 
 import argparse
+import os
 from pathlib import Path
 
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before NumPy loads OpenBLAS (README, "Performance")
 import matplotlib.pyplot as plt
 import numpy as np
 
@@ -25,7 +27,6 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("out"), help="folder for the plot and the saved bank")
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
-
     scenario = pa.load_scenario("ur5_payload_cycle")
     ctrl = pa.make_controller(scenario)
     plants = {m.name: m.robot for m in scenario.modes}  # stands in for the real arm in each mode
@@ -52,7 +53,6 @@ def main() -> None:
     ax.legend()
     fig.savefig(args.out / "realtime_loop.png", dpi=90)
     ctrl.bank.save(args.out / "shift1.bank")  # the scenario's law is a mode bank: one slot per mode
-    print(f"wrote {args.out / 'shift1.bank'}")
 
 
 if __name__ == "__main__":
