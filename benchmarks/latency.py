@@ -19,11 +19,13 @@ from __future__ import annotations
 
 import argparse
 import gc
+import os
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # one BLAS thread, as a real-time loop runs (README)
 import numpy as np
 import pinocchio as pin
 

@@ -13,10 +13,12 @@ from __future__ import annotations
 
 import argparse
 import gc
+import os
 import time
 from collections import defaultdict
 from typing import Any
 
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # one BLAS thread, as a real-time loop runs (README)
 import numpy as np
 
 import piecewise_adaptive as pa
