@@ -280,6 +280,98 @@ def test_a_refused_detecting_step_leaves_the_detector_as_it_was(tmp_path: Path) 
 
 
 @pytest.mark.parametrize("learning", ["gradient", "concurrent"])
+def test_a_refused_told_switch_leaves_the_controller_as_it_was(tmp_path: Path, learning: str) -> None:
+    """A told switch runs compiled (``compiled_step.switched``: the segment begun and the learner restarted before the
+    kernel's step); refused after that (a health warning made an error), it gives back the bank, the learner and the
+    estimate, and the steps after it, in the old mode and then switching again, are those of a twin controller that
+    never saw the refusal."""
+    sc = own(tmp_path, "mode_bank", "sampled", learning=learning)
+    with native.using("native"):
+        ctrl, twin = pa.make_controller(sc), pa.make_controller(sc)
+    switched: list[int] = []
+    original = compiled_step.switched
+
+    def spy(*args: Any, **kwargs: Any) -> Any:
+        out = original(*args, **kwargs)
+        switched.append(out.code)
+        return out
+
+    def drive(loop: pa.RealtimeController, k: int, mode: str) -> np.ndarray:
+        qd, vd, _ = sc.reference.evaluate(k * 2e-3)
+        return loop.step(k * 2e-3, qd + 1e-3 * np.sin(k), vd, mode)
+
+    for k in range(300):
+        drive(ctrl, k, "empty"), drive(twin, k, "empty")
+    learner = ctrl.law.learner  # type: ignore[attr-defined]
+    before = (ctrl.bank.estimates.copy(), ctrl._z.copy(), ctrl.mode,  # type: ignore[union-attr]
+              None if learner is None else [s.phi.copy() for s in learner.bank.stacks])
+    health = ctrl.health
+    health.step = lambda *_: ("event",)  # type: ignore[method-assign]
+    health.warn = lambda *_, **__: (_ for _ in ()).throw(RuntimeError("a warning made an error"))  # type: ignore[method-assign]
+    compiled_step.switched = spy  # type: ignore[assignment]
+    try:
+        with pytest.raises(RuntimeError, match="made an error"):
+            drive(ctrl, 300, "part")
+        assert len(switched) == 1  # it ran compiled, then was refused
+        assert switched[0] >= 0
+        np.testing.assert_array_equal(ctrl.bank.estimates, before[0])  # type: ignore[union-attr]
+        np.testing.assert_array_equal(ctrl._z, before[1])
+        assert ctrl.mode == before[2] == "empty"
+        if learner is not None:
+            for a, b in zip(learner.bank.stacks, before[3], strict=True):  # type: ignore[arg-type]
+                np.testing.assert_array_equal(a.phi, b)
+        del health.step, health.warn
+        for k in range(300, 340):  # the old mode goes on, then the switch is taken again
+            mode = "empty" if k < 320 else "part"
+            np.testing.assert_array_equal(drive(ctrl, k, mode), drive(twin, k, mode))  # (the same computation)
+        np.testing.assert_array_equal(ctrl.bank.estimates, twin.bank.estimates)  # type: ignore[union-attr]
+    finally:
+        compiled_step.switched = original  # type: ignore[assignment]
+    assert len(switched) == 3  # the refused switch, then the one taken again and the twin's, all compiled
+    assert min(switched) >= 0
+
+
+@pytest.mark.parametrize("learning", ["gradient", "concurrent"])
+def test_a_refused_detected_switch_leaves_the_controller_as_it_was(tmp_path: Path, learning: str) -> None:
+    """A detected switch runs compiled (``_decided``: the learner's commit and ``BankLaw.decided`` before the new mode's
+    step); refused after that, it gives back the bank and the estimate, and the steps after it are a twin's that never
+    saw the refusal (each detector made to choose the same modes at the same steps)."""
+    sc = own(tmp_path, "mode_bank", "sampled", learning=learning)
+    sc = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller,
+                                                                detection=Detection(enabled=True, learn_time=0.3)))
+    with native.using("native"):
+        ctrl, twin = pa.make_controller(sc), pa.make_controller(sc)
+    plan = {"k": 0}
+    for loop in (ctrl, twin):
+        loop.law.detector.observe = lambda *_, **__: 0 if plan["k"] < 320 else 1  # type: ignore[attr-defined]
+
+    def drive(loop: pa.RealtimeController, k: int) -> np.ndarray:
+        plan["k"] = k
+        qd, vd, _ = sc.reference.evaluate(k * 2e-3)
+        return loop.step(k * 2e-3, qd + 1e-3 * np.sin(k), vd, "empty" if k == 0 else None)
+
+    for k in range(300):
+        drive(ctrl, k), drive(twin, k)
+    before = ctrl.bank.estimates.copy(), ctrl._z.copy()  # type: ignore[union-attr]
+    health = ctrl.health
+    health.step = lambda *_: ("event",)  # type: ignore[method-assign]
+    health.warn = lambda *_, **__: (_ for _ in ()).throw(RuntimeError("a warning made an error"))  # type: ignore[method-assign]
+    ctrl.law.detector.observe = lambda *_, **__: 1  # type: ignore[attr-defined]  # a switch, at this step only
+    with pytest.raises(RuntimeError, match="made an error"):
+        drive(ctrl, 300)
+    assert ctrl.law.detector.mode == 0  # type: ignore[attr-defined]
+    np.testing.assert_array_equal(ctrl.bank.estimates, before[0])  # type: ignore[union-attr]
+    np.testing.assert_array_equal(ctrl._z, before[1])
+    assert ctrl.mode == "empty"
+    del health.step, health.warn
+    ctrl.law.detector.observe = twin.law.detector.observe  # type: ignore[attr-defined]
+    for k in range(300, 340):  # the old mode goes on, then the switch (at 320)
+        np.testing.assert_array_equal(drive(ctrl, k), drive(twin, k))  # (the same computation)
+    assert ctrl.mode == twin.mode == "part"
+    np.testing.assert_array_equal(ctrl.bank.estimates, twin.bank.estimates)  # type: ignore[union-attr]
+
+
+@pytest.mark.parametrize("learning", ["gradient", "concurrent"])
 def test_a_detecting_law_has_only_the_realtime_kernel(tmp_path: Path, learning: str) -> None:
     """A detecting law's compiled law is RealtimeController's alone: neither the plain kernel (which the continuous and
     sampled loops run whole segments on, without a detector) nor the told learner's, and none on the Python core."""
