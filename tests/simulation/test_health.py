@@ -299,6 +299,25 @@ def test_the_realtime_controller_checks_its_period_once_it_knows_it(tmp_path: Pa
             assert any("period too long" in str(w.message) for w in caught)
 
 
+def test_the_closed_loop_rate_is_taken_at_the_first_step(tmp_path: Path) -> None:
+    """The period check needs the closed loop's rate (an eigenvalue problem: up to 1 ms inside a step, the first time
+    in a process): taken at the loop's first step, in its mode, and used where the first window ends in that mode;
+    computed there only for another mode. The decision is the same (the previous test)."""
+    sc = _scenario(tmp_path)
+    for switch_at, calls in ((2.0, 1), (0.5, 2)):
+        ctrl = pa.make_controller(sc)
+        rate, taken = ctrl.health.rate, []
+        assert rate is not None
+        ctrl.health.rate = lambda mode, q, rate=rate, taken=taken: taken.append(mode) or rate(mode, q)  # type: ignore[method-assign]
+        for k in range(1500):
+            q, v, _ = sc.reference.evaluate(k * 1e-3)
+            ctrl.step(k * 1e-3, q, v, "empty" if k * 1e-3 < switch_at else sc.mode_names[1])
+            if k == 0:
+                assert taken == [0]  # at the first step, its mode
+        assert len(taken) == calls, taken  # (a window ended in another mode: its rate then)
+        assert ctrl.health.windows >= 1
+
+
 # ---------------------------------------------------------------- MuJoCo
 def _on_mujoco(sc: pa.Scenario, rate: float = 1000.0, **kwargs: object) -> pa.Result:
     from piecewise_adaptive.simulation.mujoco import simulate_on_mujoco  # noqa: PLC0415

@@ -115,11 +115,12 @@ class RealtimeController:
         and events start again from the next step."""
         from piecewise_adaptive.simulation.health import HealthMonitor  # noqa: PLC0415 (simulation imports this module)
         from piecewise_adaptive.simulation.settings import HealthSettings  # noqa: PLC0415
+        from piecewise_adaptive.simulation.step_check import loop_rate  # noqa: PLC0415
 
         previous = getattr(self, "health", None)
         chosen = settings or (previous.settings if previous is not None else HealthSettings())
         robot = self._robot if self._robot is not None and self._robot.nv == self.n else None
-        rate = None if robot is None else functools.partial(_rate_at, self.law, robot)  # picklable
+        rate = None if robot is None else functools.partial(loop_rate, self.law, robot)  # picklable
         self.health = HealthMonitor.of_loop(chosen, robot, self.n, self.mode_names, self.limit, self._p, rate)
 
     @property
@@ -271,7 +272,9 @@ class RealtimeController:
         skipped = not code & 7 and h is not None and fresh > self._gap and bool(self.law.n_state)
         self.skipped += skipped
         self.visit_log.step(t, mode, self.mode_names[mode], code, fresh > self._longest, skipped)
-        if h is not None:
+        if h is None:  # the first step: the closed loop's rate taken now, not in the step that ends the first window
+            self.health.prime(mode, q)
+        else:
             periods = self._periods
             periods.append(h)
             del periods[:-9]
@@ -392,9 +395,3 @@ class RealtimeController:
 _F64 = np.dtype(np.float64)  # native byte order
 _TIMES = (float, int, np.float64)  # the types of t the compiled step takes as they are (np.float64: ts[k])
 
-
-def _rate_at(law: Controller, robot: object, mode: int, q: FloatArray) -> tuple[float, str, str]:
-    """The law's fastest closed-loop rate in ``mode`` at q, on its own model (``step_check.rate_at``)."""
-    from piecewise_adaptive.simulation.step_check import rate_at  # noqa: PLC0415 (simulation imports this module)
-
-    return rate_at(law, mode, robot, q)  # type: ignore[arg-type]

@@ -59,6 +59,7 @@ class HealthMonitor:
         self.joints, self.parameters, self.modes = list(joints), list(parameters), list(modes)
         self.units = list(units) if units is not None else ["rad"] * n
         self.rate = rate
+        self._primed: tuple[int, tuple[float, str, str]] | None = None  # (mode, its rate) taken at a loop's first step
         lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
         limited = np.isfinite(lower) & np.isfinite(upper) & (upper > lower)
         self._lower = np.where(limited, lower, -np.inf)
@@ -170,6 +171,12 @@ class HealthMonitor:
         if self._theta0 is None and theta is not None:
             self._first_estimate(theta)
         return warn
+
+    def prime(self, mode: int, q: FloatArray) -> None:
+        """Take the closed loop's rate in ``mode`` at q [rad] now (a loop's first step), for the period check at the
+        first window's end: there it cost up to 1 ms inside a step, the first time in a process."""
+        if self.rate is not None and self.windows == 0 and self.settings.enabled:
+            self._primed = (mode, self.rate(mode, q))
 
     def before_run(self, event: HealthEvent | None, stacklevel: int = 3) -> None:
         """A failure found before the first step (``torque_budget``): kept in ``events`` and counted, then warned
@@ -295,7 +302,8 @@ class HealthMonitor:
                 event("estimate", *found)
         if self.rate is not None and self.windows == 0 and samples:
             period = time / samples
-            rate, gain, joint = self.rate(mode, q)
+            primed = self._primed
+            rate, gain, joint = primed[1] if primed is not None and primed[0] == mode else self.rate(mode, q)
             if rate * period > 1.0:
                 event("step", joint, rate * period, 1.0,
                       f"steps of {period:.3g} s cannot follow the closed loop's rate of {rate:.3g} 1/s (set by "

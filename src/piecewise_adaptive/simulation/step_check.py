@@ -56,6 +56,11 @@ def rate_at(controller: Controller, mode: int, robot: Robot, q: FloatArray) -> t
     return rate, f"{gain.split(' #')[0]} (K_D/D on joint {joint!r})", joint
 
 
+def loop_rate(controller: Controller, robot: Robot, mode: int, q: FloatArray) -> tuple[float, str, str]:
+    """``rate_at`` in the order a loop binds its arguments (``functools.partial(loop_rate, law, robot)``)."""
+    return rate_at(controller, mode, robot, q)
+
+
 def _round(x: float, up: bool) -> float:
     """``x`` to two significant digits, rounded up or down (so that the advised value is on the safe side)."""
     scale = 10.0 ** (math.floor(math.log10(x)) - 1)
