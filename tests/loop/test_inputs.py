@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import piecewise_adaptive as pa
-from piecewise_adaptive.loop.inputs import A_DES, TAU_MEAS, LoopInputs, Q, V, finite
+from piecewise_adaptive.loop.inputs import A_DES, Q_DES, TAU_MEAS, LoopInputs, Q, V, finite
 
 
 def test_names_carry_units_and_a_slide_says_both() -> None:
@@ -16,14 +16,20 @@ def test_names_carry_units_and_a_slide_says_both() -> None:
 
 @pytest.mark.parametrize(("value", "error", "match"), [
     (np.zeros(3), pa.ShapeError, r"v \[rad/s\]"),
-    ([1.0, float("nan")], pa.ConfigError, "finite numbers"),
-    ([1.0, float("inf")], pa.ConfigError, "finite numbers"),
+    ([1.0, float("nan")], pa.ConfigError, r"finite numbers \(entry 1 is nan\)"),
+    ([1.0, float("inf")], pa.ConfigError, r"finite numbers \(entry 1 is inf\)"),
     ("ab", pa.ConfigError, r"v \[rad/s\]"),
     ([True, False], pa.ConfigError, r"v \[rad/s\]"),
 ])
 def test_a_bad_vector_is_named(value: object, error: type[Exception], match: str) -> None:
     with pytest.raises(error, match=match):
         LoopInputs(2, False).vector(value, V)  # type: ignore[arg-type]
+
+
+def test_a_value_not_finite_is_named_by_its_joint() -> None:
+    with pytest.raises(pa.ConfigError, match=r"^q_des \[rad\]: got \[0.0, nan\], expected finite numbers "
+                                             r"\(joint 'elbow' is nan\)"):
+        LoopInputs(2, False, ["shoulder", "elbow"]).vector(np.array([0.0, np.nan]), Q_DES)
 
 
 def test_a_float_vector_is_taken_as_it_is_and_lists_are_converted() -> None:

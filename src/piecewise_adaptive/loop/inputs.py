@@ -6,6 +6,8 @@ the right shape, the loop's usual input, is checked in two cheap reductions.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -19,10 +21,12 @@ Q, V, A_MEAS, Q_DES, V_DES, A_DES, TAU_MEAS = range(7)
 
 
 class LoopInputs:
-    """The inputs of a loop over ``n`` joints (``slides``: some are prismatic, so units read "rad or m")."""
+    """The inputs of a loop over ``n`` joints (``slides``: some are prismatic, so units read "rad or m"; ``joints``:
+    their names, for the entry a message names)."""
 
-    def __init__(self, n: int, slides: bool) -> None:
+    def __init__(self, n: int, slides: bool, joints: Sequence[str] = ()) -> None:
         self.n = n
+        self.joints = tuple(joints) if len(joints) == n else ()
         pos, vel, acc = ("rad or m", "rad/s or m/s", "rad/s² or m/s²") if slides else ("rad", "rad/s", "rad/s²")
         force = "N·m or N" if slides else "N·m"
         #: the inputs' names in messages (q, v, a_meas, q_des, v_des, a_des, tau_meas)
@@ -39,7 +43,10 @@ class LoopInputs:
         if out.shape != (self.n,):
             raise ShapeError(what, out.shape, (self.n,))
         if not finite(out):
-            raise ConfigError(what, value if isinstance(value, (list, tuple)) else out.tolist(), "finite numbers")
+            j = int(np.flatnonzero(~np.isfinite(out))[0])
+            where = f"joint {self.joints[j]!r}" if self.joints else f"entry {j}"
+            raise ConfigError(what, value if isinstance(value, (list, tuple)) else out.tolist(),
+                              f"finite numbers ({where} is {out[j]})")
         return out
 
     def desired(self, t: float, q_des: ArrayLike | None, v_des: ArrayLike | None, a_des: ArrayLike | None,

@@ -70,7 +70,8 @@ class RealtimeController:
         self.mode_names = list(mode_names) + ([] if created is None else created.mode_names[len(mode_names):])
         self.n = int(n if n is not None else reference.n)  # type: ignore[union-attr]
         robot = getattr(law, "robot", None) or next(iter(getattr(law, "robots", [])), None)
-        self._inputs = LoopInputs(self.n, robot is not None and bool(robot.prismatic.any()))
+        self._inputs = LoopInputs(self.n, robot is not None and bool(robot.prismatic.any()),
+                                  () if robot is None else robot.joint_names)
         self._mode: int | None = None
         self._z = np.zeros(law.n_state)
         self._z_next = np.zeros(law.n_state)  # the compiled step's output, swapped with _z when it commits
