@@ -89,17 +89,16 @@ def step(
     new state into ``ctrl._z_next``; ``hint``: the detector's."""
     law, kernel = ctrl.law, compiled.kernel
     may_adapt = fresh <= ctrl._gap
-    plain = _law_step(ctrl, kernel, fresh, h_euler, q, v, measured, a, qd, vd, ad, tau)
     if not compiled.learns:
+        plain = _law_step(ctrl, kernel, fresh, h_euler, q, v, measured, a, qd, vd, ad, tau)
         code = plain(mode, slot, ctrl._z, ctrl._z_next, law._adapting)
         if code < 0 or not compiled.detects or code & 4:
             return Outcome(-1 if code & 4 and hint is not None else code, mode=mode)  # (a hinted sample is news)
-        pieces = np.empty((2 * ctrl.n, ctrl._p))
-        if not kernel.momentum_pieces(q, v, pieces):
+        pieces = _pieces(ctrl, kernel, q, v)
+        if pieces is None:
             return PYTHON
         again = functools.partial(plain, mode, slot, ctrl._z, ctrl._z_next)
-        return _detected(ctrl, code, (pieces[: ctrl.n], pieces[ctrl.n :]), q, v, fresh, ctrl._applied(tau_meas, t),
-                         None, hint, again, plain)
+        return _detected(ctrl, code, pieces, q, v, fresh, ctrl._applied(tau_meas, t), None, hint, again, plain)
     learner: Learner = law.learner
     bandwidth = learner.settings.bandwidth
     # a reload under way: its next stage first, as Learner.observe does, on the side until the step commits
@@ -148,6 +147,7 @@ def step(
     if not compiled.detects:
         return Outcome(code, commit, mode=mode)
     rows = block.reshape(7, n, p)
+    plain = _law_step(ctrl, kernel, fresh, h_euler, q, v, measured, a, qd, vd, ad, tau)  # (a switch's new mode)
     return _detected(ctrl, code, (rows[4], rows[5]), q, v, fresh, (tau0, tau1), commit, hint,
                      lambda adapting: learn(adapting)[0], _fresh_start(plain, learner, p, h_euler, tau))
 
@@ -165,14 +165,13 @@ def switched(
     saved = law.segment_state()
     try:
         z = law.begin_segment(mode)
-        if compiled.learns:
-            pieces = np.empty((2 * ctrl.n, ctrl._p))
-            code = -1 if not kernel.momentum_pieces(q, v, pieces) else 0
-            if code == 0:
-                law.restart(q, v, z, (pieces[: ctrl.n], pieces[ctrl.n :]))
-                code = _fresh_start(plain, law.learner, ctrl._p, h_euler, tau)(mode, law._slot, z, ctrl._z_next, True)
-        else:
+        if not compiled.learns:
             code = plain(mode, law._slot, z, ctrl._z_next, True)
+        elif (pieces := _pieces(ctrl, kernel, q, v)) is None:
+            code = -1
+        else:
+            law.restart(q, v, z, pieces)
+            code = _fresh_start(plain, law.learner, ctrl._p, h_euler, tau)(mode, law._slot, z, ctrl._z_next, True)
     except BaseException:
         law.restore_segment(saved)
         raise
@@ -180,6 +179,13 @@ def switched(
         law.restore_segment(saved)
         return PYTHON
     return Outcome(code, None, lambda: law.restore_segment(saved), mode, z)
+
+
+def _pieces(ctrl: Any, kernel: native.LawKernel, q: FloatArray, v: FloatArray  # noqa: ANN401
+            ) -> tuple[FloatArray, FloatArray] | None:
+    """The momentum regressors (Y_p, Y_ℓ) at (q, q̇), from the kernel (None where it refuses them)."""
+    pieces = np.empty((2 * ctrl.n, ctrl._p))
+    return (pieces[: ctrl.n], pieces[ctrl.n :]) if kernel.momentum_pieces(q, v, pieces) else None
 
 
 def _law_step(ctrl: Any, kernel: native.LawKernel, fresh: float, h_euler: float, q: FloatArray,  # noqa: ANN401
