@@ -17,6 +17,8 @@
 #include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/multibody.hpp>
 
+#include "passes.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -185,6 +187,9 @@ class Law {
     accel_ = Vec::Zero(n_);
     q_ = v_ = w_a_ = va_ = vb_ = v_r_ = a_r_ = s_ = a_q_ = r_ = y_ = Vec::Zero(n_);
   }
+
+  // the one-pass regressors (passes.hpp) at configurations q0, q1 where the model qualifies; whether it does
+  bool use_passes(const Vec& q0, const Vec& q1) { return passes_.prepare(model_, data_, q0, q1); }
 
   int n() const { return n_; }
   int p() const { return p_; }
@@ -643,6 +648,12 @@ class Law {
     a_r_.noalias() = ad - lam_[mode] * (v - vd);
     s_ = v - v_r_;
     q_ = q;
+    regressed_ = key;
+    regressed_mode_ = mode;
+    if (passes_.ready()) {  // the same bilinear form in one sweep (passes.hpp)
+      passes_.slotine(model_, data_, q, v, v_r_, a_r_, block_);
+      return;
+    }
     block_ = ::regressor(model_, data_, q_, zero_, a_r_);
     va_ = v + v_r_;
     vb_ = v - v_r_;
@@ -650,8 +661,6 @@ class Law {
     tmp_ -= ::regressor(model_, data_, q_, vb_, zero_);
     tmp_ *= 0.25;
     block_ += tmp_;
-    regressed_ = key;
-    regressed_mode_ = mode;
   }
 
   // dz's inertial block = −γ_b H_b(θ̂)⁻¹ g_b per body: H⁻¹g = E⁺ vec(J G J), vec G = E(EᵀE)⁻¹ g
@@ -685,6 +694,16 @@ class Law {
     v_ = v;
     mom_.setZero();
     rest_.setZero();
+    if (passes_.ready()) {  // exact, in one sweep (passes.hpp)
+      passes_.momentum(model_, data_, q, v, mom_.leftCols(inertial), rest_.leftCols(inertial));
+      for (int j = 0; j < n_; ++j) mom_(j, inertial + j) = v[j];
+      if (viscous_ >= 0)
+        for (int j = 0; j < n_; ++j) {
+          rest_(j, viscous_ + j) = -v[j];
+          rest_(j, coulomb_ + j) = -sign(v[j]);
+        }
+      return;
+    }
     mom_.leftCols(inertial) = ::regressor(free_, free_data_, q_, zero_, v_);
     for (int j = 0; j < n_; ++j) mom_(j, inertial + j) = v[j];
     const double speed = std::sqrt(v.dot(v));
@@ -792,6 +811,7 @@ class Law {
   RowMat block_, tmp_;
   Vec zero_, gradient_, q_, v_, w_a_, va_, vb_, v_r_, a_r_, s_, a_q_, r_, y_, accel_, dz_;
   bool learning_ = false, pieces_ready_ = false;
+  passes::Passes passes_;
   Model free_;
   Data free_data_;
   double bandwidth_ = 0.0, rate_ = 0.0, stick_speed_ = 0.0;
@@ -893,7 +913,7 @@ void bind_reload(nb::module_& m);  // reload.cpp
 NB_MODULE(_core, m) {
   m.doc() = "piecewise_adaptive's compiled core (laws and plant in C++ on Pinocchio)";
   m.attr("pinocchio_version") = PINOCCHIO_VERSION;
-  m.attr("interface") = 3;  // piecewise_adaptive.native.INTERFACE: raised with every change of a signature or a result
+  m.attr("interface") = 4;  // piecewise_adaptive.native.INTERFACE: raised with every change of a signature or a result
   m.attr("consistency_floor") = kConsistencyFloor;
   nb::class_<Law>(m, "Law")
       .def(nb::init<nb::handle, nb::handle, int, int, int, int, std::vector<Vec>, std::vector<Vec>,
@@ -907,6 +927,7 @@ NB_MODULE(_core, m) {
       .def("set_learning", &Law::set_learning)
       .def("learn_step", &Law::learn_step)
       .def("momentum_pieces", &Law::momentum_pieces)
+      .def("use_passes", &Law::use_passes)
       .def("closed_loop", &Law::closed_loop)
       .def("closed_loop_learning", &Law::closed_loop_learning)
       .def("sampled", &Law::sampled)

@@ -2,8 +2,10 @@
 
 ``piecewise_adaptive_core`` (the ``native/`` package, C++ on the headers and libraries of the ``pin`` wheel,
 built by pip) computes the adaptive laws' torque and update and the sampled loop's plant; the pure-Python
-path in ``controllers`` and ``simulation`` is the reference it is tested against (same results to 1e-12; over
-seconds of concurrent learning, a stack reload amplifies rounding as it does a 1-ulp change of Python's own input).
+path in ``controllers`` and ``simulation`` is the reference it is tested against (same results to 1e-12; the
+learner's Φ to 1e-10, the error of Python's central difference for Ḋ q̇, which the core computes exactly in one sweep,
+``native/src/passes.hpp``, as it does Slotine–Li's regressor; over seconds of concurrent learning, a stack reload
+amplifies rounding as it does a 1-ulp change of Python's own input).
 The choice is made when a law or a loop is built: ``set_core("python")``, ``set_core("native")`` or
 ``set_core("auto")`` (the default: native where it is installed and supports the law), or the environment
 variable ``PIECEWISE_ADAPTIVE_CORE`` with the same values. The native core covers the gradient laws
@@ -64,6 +66,8 @@ class LawKernel(Protocol):
 
     def momentum_pieces(self, q: FloatArray, v: FloatArray, out: FloatArray, /) -> bool: ...
 
+    def use_passes(self, q0: FloatArray, q1: FloatArray, /) -> bool: ...
+
     def learn_step(self, *args: object) -> tuple[int, float, float]:
         """A realtime step with the learner (see native/src/core.cpp, Law::learn_step)."""
         ...
@@ -85,7 +89,7 @@ Core = Literal["auto", "native", "python"]
 CORES: tuple[str, ...] = get_args(Core)
 ENVIRONMENT = "PIECEWISE_ADAPTIVE_CORE"
 #: the compiled core's interface this package calls (its ``interface``; 1: the builds before it had one)
-INTERFACE = 3
+INTERFACE = 4
 
 
 def _load() -> tuple[ModuleType | None, str]:
@@ -203,7 +207,8 @@ def _with_learner(law: Any, kernel: LawKernel | None) -> LawKernel | None:  # no
     return kernel
 
 
-def _build(law: Any, base: type, singular_ratio: float, detecting: bool = False) -> LawKernel | None:  # noqa: ANN401
+def _build(law: Any, base: type, singular_ratio: float, detecting: bool = False,  # noqa: ANN401
+           passes: bool = True) -> LawKernel | None:
     if not _wanted() or (law.detector is not None) != detecting:
         return None
     if law.bounds.masses.size:  # mass bounds under the log-det metric (kept by scaling the body): Python
@@ -220,7 +225,7 @@ def _build(law: Any, base: type, singular_ratio: float, detecting: bool = False)
     upper = adaptation.upper if adaptation.upper is not None else np.full(p, np.inf)
     body_gain = law._body_gain if law._logdet else np.zeros((law.bank.n_slots, 10 * nb))
     estimate = law._estimate.model if computed else robot.model
-    return cast(LawKernel, _MODULE.Law(  # type: ignore[union-attr]
+    kernel = cast(LawKernel, _MODULE.Law(  # type: ignore[union-attr]
         robot.model, estimate, 0 if computed else 1, nb,
         -1 if lay.viscous is None else lay.viscous.start, -1 if lay.coulomb is None else lay.coulomb.start,
         [g.k0 for g in gains] if computed else [], [g.k1 for g in gains] if computed else [],
@@ -230,6 +235,10 @@ def _build(law: Any, base: type, singular_ratio: float, detecting: bool = False)
         np.asarray(lower, dtype=float), np.asarray(upper, dtype=float),
         consistency._ET, consistency._F_T, consistency._E_PINV_T, singular_ratio,
     ))
+    if passes:  # one sweep for Slotine–Li's regressor and the momentum pieces, where every joint qualifies
+        model = robot.model
+        kernel.use_passes(pin.neutral(model), pin.integrate(model, pin.neutral(model), np.linspace(0.3, 1.1, model.nv)))
+    return kernel
 
 
 def kernel_of(law: object) -> LawKernel | None:

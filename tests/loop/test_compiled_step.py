@@ -17,10 +17,15 @@ from piecewise_adaptive.controllers.detection import Detection
 from piecewise_adaptive.controllers.learning import _RANK
 from piecewise_adaptive.loop import compiled_step
 from tests.test_native import assert_close, own
+from tests.test_native_passes import CENTRAL
 
 pytestmark = pytest.mark.numerics
 
 KINDS = ["mode_bank", "slotine_li_bank"]
+#: Φ: Python's filter takes Ḋ q̇ by a central difference, the compiled one exactly (native/src/passes.hpp); they differ
+#: by the difference's error (tests/test_native_passes.CENTRAL: up to 1.1e-10 of the pieces; measured 1.1e-11 of Φ
+#: here), what follows from Φ (torques, estimates, ρ) by far less than 1e-12 over these runs
+PHI = CENTRAL
 
 
 @pytest.fixture(autouse=True)
@@ -102,7 +107,7 @@ def test_realtime_steps_with_the_learner_agree(tmp_path: Path, kind: str, method
         else:
             assert a == b  # the same saturation, skipped count and mode
     for what in ("bank", "z", "phi", "y"):
-        assert_close(python[what], compiled[what], what)
+        assert_close(python[what], compiled[what], what, PHI if what == "phi" else 1e-12)
     assert python["rho"] == pytest.approx(compiled["rho"], rel=1e-12)
     assert python["rows"] == compiled["rows"]
     if method == "concurrent":

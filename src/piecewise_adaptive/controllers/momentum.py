@@ -10,8 +10,9 @@ import pinocchio as pin
 from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.model.robot import Robot
 
-#: the central difference's half step [rad or m] along q̇/‖q̇‖ for Ḋ q̇: its truncation (δ²) and rounding (ε/δ)
-#: errors are both about 1e-11 of the regressor
+#: the central difference's half step [rad or m] along q̇/‖q̇‖ for Ḋ q̇: its rounding (ε/δ) is 2e-11 of the regressor,
+#: its truncation (δ²) grows with |q̇|²: 5e-12–1.1e-10 of the pieces' largest entry on the bundled arms at |q̇_j| ≤ 2
+#: rad/s (tests/test_native_passes.py; the compiled core's pieces are exact, native/src/passes.hpp)
 DELTA = 1e-5
 
 
