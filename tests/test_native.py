@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -14,6 +15,7 @@ import piecewise_adaptive as pa
 from piecewise_adaptive import native
 from piecewise_adaptive.errors import ConfigError, EstimateConsistencyError, PiecewiseAdaptiveError
 from piecewise_adaptive.simulation import continuous as simulation_continuous
+from piecewise_adaptive.simulation.integrators import DormandPrince
 from tests.helpers import arm_urdf, bodies_with_spectra
 
 pytestmark = pytest.mark.numerics  # every test here compares the compiled core with the Python path
@@ -746,3 +748,47 @@ def test_the_compiled_largest_eigenvalue_is_pythons(rng: np.random.Generator) ->
         assert 0.99 * top <= ours <= top * (1.0 + 1e-12)
     gram[0, 0] = np.nan
     assert native.largest_eigenvalue(gram, learning._POWER, learning._POWER_TOL) is None
+
+
+@pytest.mark.parametrize("kind", ["mode_bank", "slotine_li_bank"])
+def test_the_rk45_stages_run_compiled_as_pythons(tmp_path: Path, kind: str) -> None:
+    """Every Dormand–Prince step of a compiled rk45 run takes its six stages in one call (``ClosedLoop.stages``), and
+    they are Python's: every 25th step's stages and x(t + h) taken again by ``DormandPrince._stages``'s Python from
+    the same k[0] and desired states (``evaluate_many``'s, which the compiled stages read; the right-hand side
+    compiled either way) agree to rounding: a stage's sum (at most six terms) rounds differently in C++ and in NumPy's
+    product, by a few ulp of x, and the next stage's right-hand side carries it times its Lipschitz constant (the
+    light wrist's: h‖J‖ ≈ 1), so the bound is 1e-12 of the largest entry (measured 4e-15 computed torque, 2e-14
+    Slotine–Li; a wrong tableau entry moves a stage by h‖k‖, 1e-4 of it)."""
+    sc = own(tmp_path, kind, "continuous", "rk45")
+    calls, worst = [0, 0], [0.0]
+    original = simulation_continuous.ClosedLoop.stages
+
+    def spy(self: Any, t: float, h: float, x: np.ndarray, k: np.ndarray, *tableau: np.ndarray) -> Any:
+        first = k[0].copy()
+        out = original(self, t, h, x, k, *tableau)
+        calls[0] += 1
+        calls[1] += out is not None
+        if out is not None and calls[0] % 25 == 0:
+            reference, times = self.reference, t + h * np.append(tableau[2][1:6], 1.0)
+            rows = reference.evaluate_many(times)  # the compiled stages' desired states, read by Python's too
+            table = {float(s): tuple(r[i] for r in rows) for i, s in enumerate(times)}
+            self.reference = SimpleNamespace(evaluate=table.__getitem__)
+            try:
+                solver = DormandPrince(self.__call__, np.ones_like(x), 1e-6, 1.0, 1e-9)  # (a bound method: no stages)
+                solver.k[0] = first
+                python = np.vstack([solver.k, solver._stages(t, h, x)[None]])
+            finally:
+                self.reference = reference
+            compiled = np.vstack([k, out[None]])
+            worst[0] = max(worst[0], float(np.abs(compiled - python).max() / np.abs(python).max()))
+        return out
+
+    simulation_continuous.ClosedLoop.stages = spy  # type: ignore[method-assign]
+    try:
+        with native.using("native"):
+            sc.run()
+    finally:
+        simulation_continuous.ClosedLoop.stages = original  # type: ignore[method-assign]
+    assert calls[0] > 100
+    assert calls[1] == calls[0]  # every step's stages compiled
+    assert worst[0] <= 1e-12

@@ -457,6 +457,32 @@ class Law {
     return rate(mode, slot, q, v, accel_, qd, vd, ad, z, ref, adapting, key_, xdot.tail(p_));
   }
 
+  // Dormand–Prince's stages 2–7 of one step on closed_loop (integrators.DormandPrince._stages): k [7 × N] holds
+  // f(t, x) in its first row and gets the others; the tableau's a [6 × 5] and b [6]; ``desired`` [6 × 3n] the
+  // reference (q_d, q̇_d, q̈_d) at the stages' times t + c_i h (i = 1..5) and t + h; x(t + h) into ``x_new``, the
+  // last stage's torque into ``tau``. False on any failure (Python then computes the stages, raising what fits).
+  bool dp_stages(int mode, int slot, double h, CVecRef x, RowRef k, CRowRef a, CVecRef b, CRowRef desired,
+                 Plant& plant, int plant_mode, CVecRef ref, bool adapting, VecRef x_new, VecRef tau) {
+    const Eigen::Index size = x.size();
+    if (k.rows() != 7 || k.cols() != size || a.rows() < 6 || a.cols() < 5 || b.size() < 6 || desired.rows() != 6 ||
+        desired.cols() != 3 * n_ || x_new.size() != size || tau.size() != n_ || size != 2 * n_ + p_)
+      return false;
+    if (stage_x_.size() != size) stage_x_ = stage_f_ = stage_sum_ = Vec::Zero(size);
+    for (int i = 1; i < 7; ++i) {
+      stage_sum_.setZero();  // x + h (a_i· k), as x + h * (a[i, :i] @ k[:i]); the last stage at x + h (b · k)
+      for (int j = 0; j < std::min(i, 6); ++j) stage_sum_ += (i < 6 ? a(i, j) : b[j]) * k.row(j).transpose();
+      stage_x_ = x + h * stage_sum_;
+      if (i == 6) x_new = stage_x_;
+      const auto d = desired.row(i - 1);
+      if (!closed_loop(mode, slot, stage_x_, d.segment(0, n_).transpose(), d.segment(n_, n_).transpose(),
+                       d.segment(2 * n_, n_).transpose(), plant, plant_mode, false, zero_, ref, adapting, stage_f_,
+                       tau))
+        return false;
+      k.row(i) = stage_f_.transpose();
+    }
+    return true;
+  }
+
   // closed_loop with the learner (composite or concurrent learning, set_learning): x = (q, q̇, θ̂, z's tail), the
   // learning terms at the learner's Φ, y, ρ and A_w, b_w, ρ_c of its last observe (Learner.add_gradient), and the
   // tail's rates, the filter's torque sections from the law's torque (Learner.tail_rate)
@@ -817,7 +843,7 @@ class Law {
   double bandwidth_ = 0.0, rate_ = 0.0, stick_speed_ = 0.0;
   int order_ = 2;
   RowMat mom_, rest_, reg_;
-  Vec tail_rate_, eps_, stack_;
+  Vec tail_rate_, eps_, stack_, stage_x_, stage_f_, stage_sum_;
   const Law* learn_ = nullptr;  // set during learn_step's rate(): the learning terms below are added
   const double *learn_phi_ = nullptr, *learn_y_ = nullptr, *learn_a_ = nullptr, *learn_b_ = nullptr;
   double learn_rho_ = 0.0, learn_rho_c_ = 0.0;
@@ -929,6 +955,7 @@ NB_MODULE(_core, m) {
       .def("momentum_pieces", &Law::momentum_pieces)
       .def("use_passes", &Law::use_passes)
       .def("closed_loop", &Law::closed_loop)
+      .def("dp_stages", &Law::dp_stages)
       .def("closed_loop_learning", &Law::closed_loop_learning)
       .def("sampled", &Law::sampled)
       .def_prop_ro("n", &Law::n)

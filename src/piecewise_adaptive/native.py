@@ -56,6 +56,10 @@ class LawKernel(Protocol):
                     a_des: FloatArray, plant: PlantKernel, plant_mode: int, noisy: bool, noise: FloatArray,
                     ref: FloatArray, adapting: bool, xdot: FloatArray, tau: FloatArray, /) -> bool: ...
 
+    def dp_stages(self, mode: int, slot: int, h: float, x: FloatArray, k: FloatArray, a: FloatArray, b: FloatArray,
+                  desired: FloatArray, plant: PlantKernel, plant_mode: int, ref: FloatArray, adapting: bool,
+                  x_new: FloatArray, tau: FloatArray, /) -> bool: ...
+
     def closed_loop_learning(self, *args: object) -> bool:
         """``closed_loop`` with the learner's terms and z's tail (continuous loop)."""
         ...

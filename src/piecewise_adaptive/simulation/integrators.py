@@ -102,6 +102,9 @@ class DormandPrince:
 
     def _stages(self, t: float, h: float, x: FloatArray) -> FloatArray:
         k, rhs, a, c = self.k, self.rhs, self._a, self._c
+        compiled = getattr(rhs, "stages", None)  # (the closed loop's compiled stages, where it has them)
+        if compiled is not None and (x_new := compiled(t, h, x, k, a, self._b, c)) is not None:
+            return x_new  # type: ignore[no-any-return]
         for i in range(1, 6):
             k[i] = rhs(t + c[i] * h, x + h * (a[i, :i] @ k[:i]))
         x_new = x + h * (self._b @ k[:6])
