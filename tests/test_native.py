@@ -757,30 +757,33 @@ def test_the_rk45_stages_run_compiled_as_pythons(tmp_path: Path, kind: str) -> N
     the same k[0] and desired states (``evaluate_many``'s, which the compiled stages read; the right-hand side
     compiled either way) agree to rounding: a stage's sum (at most six terms) rounds differently in C++ and in NumPy's
     product, by a few ulp of x, and the next stage's right-hand side carries it times its Lipschitz constant (the
-    light wrist's: h‖J‖ ≈ 1), so the bound is 1e-12 of the largest entry (measured 4e-15 computed torque, 2e-14
-    Slotine–Li; a wrong tableau entry moves a stage by h‖k‖, 1e-4 of it)."""
+    light wrist's: h‖J‖ ≈ 1), so the bound is 1e-12 of the largest entry (measured 3e-15 computed torque, 1.3e-14
+    Slotine–Li, and 0 on the Sandybridge kernel, whose product sums in C++'s order; a wrong tableau entry moves a
+    stage by h‖k‖, 1e-4 of it). The error ratio is a difference of stages 1e-6 of them apart, so it carries their
+    1e-14 as 1e-8: bound 1e-6 (measured 1.1e-8 and 1.1e-7)."""
     sc = own(tmp_path, kind, "continuous", "rk45")
-    calls, worst = [0, 0], [0.0]
+    calls, worst = [0, 0], [0.0, 0.0]
     original = simulation_continuous.ClosedLoop.stages
 
-    def spy(self: Any, t: float, h: float, x: np.ndarray, k: np.ndarray, *tableau: np.ndarray) -> Any:
-        first = k[0].copy()
-        out = original(self, t, h, x, k, *tableau)
+    def spy(self: Any, t: float, h: float, x: np.ndarray, solver: DormandPrince) -> Any:
+        first = solver.k[0].copy()
+        out = original(self, t, h, x, solver)
         calls[0] += 1
         calls[1] += out is not None
         if out is not None and calls[0] % 25 == 0:
-            reference, times = self.reference, t + h * np.append(tableau[2][1:6], 1.0)
+            reference, times = self.reference, t + h * solver.nodes
             rows = reference.evaluate_many(times)  # the compiled stages' desired states, read by Python's too
             table = {float(s): tuple(r[i] for r in rows) for i, s in enumerate(times)}
             self.reference = SimpleNamespace(evaluate=table.__getitem__)
-            try:
-                solver = DormandPrince(self.__call__, np.ones_like(x), 1e-6, 1.0, 1e-9)  # (a bound method: no stages)
-                solver.k[0] = first
-                python = np.vstack([solver.k, solver._stages(t, h, x)[None]])
+            try:  # (a bound method's solver has no compiled stages: Python's)
+                again = DormandPrince(self.__call__, solver.atol, solver.rtol, solver.max_step, solver.min_step)
+                again.k[0] = first
+                x_new, ratio = again._trial(t, h, x)
             finally:
                 self.reference = reference
-            compiled = np.vstack([k, out[None]])
+            python, compiled = np.vstack([again.k, x_new[None]]), np.vstack([solver.k, out[0][None]])
             worst[0] = max(worst[0], float(np.abs(compiled - python).max() / np.abs(python).max()))
+            worst[1] = max(worst[1], abs(out[1] - ratio) / ratio)
         return out
 
     simulation_continuous.ClosedLoop.stages = spy  # type: ignore[method-assign]
@@ -792,3 +795,4 @@ def test_the_rk45_stages_run_compiled_as_pythons(tmp_path: Path, kind: str) -> N
     assert calls[0] > 100
     assert calls[1] == calls[0]  # every step's stages compiled
     assert worst[0] <= 1e-12
+    assert worst[1] <= 1e-6

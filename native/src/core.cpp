@@ -457,16 +457,20 @@ class Law {
     return rate(mode, slot, q, v, accel_, qd, vd, ad, z, ref, adapting, key_, xdot.tail(p_));
   }
 
-  // Dormand–Prince's stages 2–7 of one step on closed_loop (integrators.DormandPrince._stages): k [7 × N] holds
-  // f(t, x) in its first row and gets the others; the tableau's a [6 × 5] and b [6]; ``desired`` [6 × 3n] the
-  // reference (q_d, q̇_d, q̈_d) at the stages' times t + c_i h (i = 1..5) and t + h; x(t + h) into ``x_new``, the
-  // last stage's torque into ``tau``. False on any failure (Python then computes the stages, raising what fits).
-  bool dp_stages(int mode, int slot, double h, CVecRef x, RowRef k, CRowRef a, CVecRef b, CRowRef desired,
-                 Plant& plant, int plant_mode, CVecRef ref, bool adapting, VecRef x_new, VecRef tau) {
+  // Dormand–Prince's stages 2–7 of one step on closed_loop (integrators.DormandPrince._stages) and its error ratio:
+  // k [7 × N] holds f(t, x) in its first row and gets the others; the tableau's a [6 × 5], b [6] and e [7];
+  // ``desired`` [6 × 3n] the reference (q_d, q̇_d, q̈_d) at the stages' times t + c_i h (i = 1..5) and t + h; x(t + h)
+  // into ``x_new``, the last stage's torque into ``tau``. Returns max_k |h (e · k)_k| / (atol_k + rtol max(|x_k|,
+  // |x_new_k|)) (DormandPrince.segment's), or -1 on any failure or a value not finite (Python then takes the stages,
+  // raising or rejecting as it does).
+  double dp_stages(int mode, int slot, double h, CVecRef x, RowRef k, CRowRef a, CVecRef b, CVecRef e,
+                   CVecRef atol, double rtol, CRowRef desired, Plant& plant, int plant_mode, CVecRef ref,
+                   bool adapting, VecRef x_new, VecRef tau) {
     const Eigen::Index size = x.size();
-    if (k.rows() != 7 || k.cols() != size || a.rows() < 6 || a.cols() < 5 || b.size() < 6 || desired.rows() != 6 ||
-        desired.cols() != 3 * n_ || x_new.size() != size || tau.size() != n_ || size != 2 * n_ + p_)
-      return false;
+    if (k.rows() != 7 || k.cols() != size || a.rows() < 6 || a.cols() < 5 || b.size() < 6 || e.size() != 7 ||
+        atol.size() != size || desired.rows() != 6 || desired.cols() != 3 * n_ || x_new.size() != size ||
+        tau.size() != n_ || size != 2 * n_ + p_)
+      return -1.0;
     if (stage_x_.size() != size) stage_x_ = stage_f_ = stage_sum_ = Vec::Zero(size);
     for (int i = 1; i < 7; ++i) {
       stage_sum_.setZero();  // x + h (a_i· k), as x + h * (a[i, :i] @ k[:i]); the last stage at x + h (b · k)
@@ -477,10 +481,16 @@ class Law {
       if (!closed_loop(mode, slot, stage_x_, d.segment(0, n_).transpose(), d.segment(n_, n_).transpose(),
                        d.segment(2 * n_, n_).transpose(), plant, plant_mode, false, zero_, ref, adapting, stage_f_,
                        tau))
-        return false;
+        return -1.0;
       k.row(i) = stage_f_.transpose();
     }
-    return true;
+    stage_sum_.noalias() = k.transpose() * e;  // the error estimate h (e · k), against atol + rtol max(|x|, |x_new|)
+    double ratio = 0.0;
+    for (Eigen::Index c = 0; c < size; ++c) {
+      const double scale = atol[c] + rtol * std::max(std::abs(x[c]), std::abs(x_new[c]));
+      ratio = std::max(ratio, std::abs(h * stage_sum_[c]) / scale);
+    }
+    return std::isfinite(ratio) ? ratio : -1.0;
   }
 
   // closed_loop with the learner (composite or concurrent learning, set_learning): x = (q, q̇, θ̂, z's tail), the

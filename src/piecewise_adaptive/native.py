@@ -57,8 +57,8 @@ class LawKernel(Protocol):
                     ref: FloatArray, adapting: bool, xdot: FloatArray, tau: FloatArray, /) -> bool: ...
 
     def dp_stages(self, mode: int, slot: int, h: float, x: FloatArray, k: FloatArray, a: FloatArray, b: FloatArray,
-                  desired: FloatArray, plant: PlantKernel, plant_mode: int, ref: FloatArray, adapting: bool,
-                  x_new: FloatArray, tau: FloatArray, /) -> bool: ...
+                  e: FloatArray, atol: FloatArray, rtol: float, desired: FloatArray, plant: PlantKernel,
+                  plant_mode: int, ref: FloatArray, adapting: bool, x_new: FloatArray, tau: FloatArray, /) -> float: ...
 
     def closed_loop_learning(self, *args: object) -> bool:
         """``closed_loop`` with the learner's terms and z's tail (continuous loop)."""

@@ -291,21 +291,22 @@ class ClosedLoop:
             self._plant = native.plant_kernel([plant.model], [viscous + (plant.model.damping if own else 0.0)],
                                               [coulomb + (plant.model.friction if own else 0.0)])
 
-    def stages(self, t: float, h: float, x: FloatArray, k: FloatArray, a: FloatArray, b: FloatArray, c: FloatArray
-               ) -> FloatArray | None:
-        """Dormand–Prince's stages 2–7 of a step of h [s] from x at t [s] into ``k`` (its first row f(t, x)), in one
-        compiled call: x(t + h), or None where Python computes them (no compiled law, noise, a failure)."""
+    def stages(self, t: float, h: float, x: FloatArray, solver: DormandPrince) -> tuple[FloatArray, float] | None:
+        """``solver``'s stages 2–7 of a step of h [s] from x at t [s] into its k (the first row f(t, x)) and its error
+        ratio, in one compiled call: (x(t + h), ratio), or None where Python computes them (no compiled law, noise, a
+        failure, a value not finite)."""
         kernel, plant = self._kernel, self._plant
         if kernel is None or plant is None or self.noise is not None:
             return None
         law: Any = self.controller
-        q_d, v_d, a_d = self.reference.evaluate_many(t + h * np.append(c[1:6], 1.0))
+        q_d, v_d, a_d = self.reference.evaluate_many(t + h * solver.nodes)
         x_new, tau = np.empty(x.shape), np.empty(self.n)
-        if not kernel.dp_stages(law.mode, law._slot, h, x, k, a, b, np.hstack((q_d, v_d, a_d)), plant, 0, law._ref,
-                                law._adapting, x_new, tau):
+        ratio = kernel.dp_stages(law.mode, law._slot, h, x, solver.k, *solver.tableau, solver.atol, solver.rtol,
+                                 np.hstack((q_d, v_d, a_d)), plant, 0, law._ref, law._adapting, x_new, tau)
+        if ratio < 0.0:
             return None
         self.tau = tau
-        return x_new
+        return x_new, ratio
 
     def __call__(self, t: float, x: FloatArray) -> FloatArray:
         n = self.n

@@ -51,6 +51,8 @@ class DormandPrince:
         self.max_step, self.min_step = max_step, min_step
         self.k = np.empty((7, atol.shape[0]))
         self._a, self._b, self._c, self._e, self._p = _tableau()
+        self.tableau = (self._a, self._b, self._e)  # (A [6 × 5], B [6], E [7]: a compiled trial's)
+        self.nodes = np.append(self._c[1:6], 1.0)  # the stages' times after the first, in units of h from t
         self.h = max_step
         self.accepted = self.rejected = 0
 
@@ -71,15 +73,9 @@ class DormandPrince:
             if t + 1.01 * h >= t1:  # land exactly on the segment's end
                 h = t1 - t
             try:
-                x_new = self._stages(t, h, x)
-                err = h * (self._e @ k)
-                scale = self.atol + self.rtol * np.maximum(np.abs(x), np.abs(x_new))
-                ratios = np.abs(err) / scale
-                ratio = float(ratios.max())
-                if not np.isfinite(ratio):
-                    raise FloatingPointError("a stage became non-finite")
+                x_new, ratio = self._trial(t, h, x)
             except STAGE_ERRORS as error:
-                last_cause, ratio, ratios = error, np.inf, np.zeros(1)
+                last_cause, ratio = error, np.inf
             if ratio <= 1.0:
                 projected = accept(t, h, x, x_new)
                 t, x = t + h, x_new
@@ -97,14 +93,30 @@ class DormandPrince:
             factor = 0.25 if not np.isfinite(ratio) else max(_MIN_FACTOR, _SAFETY * ratio**-0.2)
             self.h = h * factor
             if self.h < self.min_step:
-                raise StepSizeError(t, self.h, int(np.argmax(ratios)) if np.isfinite(ratio) else -1, last_cause)
+                raise StepSizeError(t, self.h, int(np.argmax(self._ratios(h, x, x_new))) if np.isfinite(ratio) else -1,
+                                    last_cause)
         return x, k[0].copy()
+
+    def _trial(self, t: float, h: float, x: FloatArray) -> tuple[FloatArray, float]:
+        """A trial step of h from x at t: x(t + h) and its error ratio (≤ 1: accepted), the stages compiled where the
+        right-hand side has them (``ClosedLoop.stages``); FloatingPointError where a value is not finite."""
+        compiled = getattr(self.rhs, "stages", None)
+        if compiled is not None and (out := compiled(t, h, x, self)) is not None:
+            return out  # type: ignore[no-any-return]
+        x_new = self._stages(t, h, x)
+        ratio = float(self._ratios(h, x, x_new).max())
+        if not np.isfinite(ratio):
+            raise FloatingPointError("a stage became non-finite")
+        return x_new, ratio
+
+    def _ratios(self, h: float, x: FloatArray, x_new: FloatArray) -> FloatArray:
+        """Each component's error over its tolerance, atol + rtol max(|x|, |x_new|), of the last trial step."""
+        scale = self.atol + self.rtol * np.maximum(np.abs(x), np.abs(x_new))
+        out: FloatArray = np.abs(h * (self._e @ self.k)) / scale
+        return out
 
     def _stages(self, t: float, h: float, x: FloatArray) -> FloatArray:
         k, rhs, a, c = self.k, self.rhs, self._a, self._c
-        compiled = getattr(rhs, "stages", None)  # (the closed loop's compiled stages, where it has them)
-        if compiled is not None and (x_new := compiled(t, h, x, k, a, self._b, c)) is not None:
-            return x_new  # type: ignore[no-any-return]
         for i in range(1, 6):
             k[i] = rhs(t + c[i] * h, x + h * (a[i, :i] @ k[:i]))
         x_new = x + h * (self._b @ k[:6])
