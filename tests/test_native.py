@@ -751,17 +751,19 @@ def test_the_compiled_largest_eigenvalue_is_pythons(rng: np.random.Generator) ->
 
 
 @pytest.mark.parametrize("kind", ["mode_bank", "slotine_li_bank"])
-def test_the_rk45_stages_run_compiled_as_pythons(tmp_path: Path, kind: str) -> None:
+@pytest.mark.parametrize("learning", ["gradient", "concurrent"])
+def test_the_rk45_stages_run_compiled_as_pythons(tmp_path: Path, kind: str, learning: str) -> None:
     """Every Dormand–Prince step of a compiled rk45 run takes its six stages in one call (``ClosedLoop.stages``), and
     they are Python's: every 25th step's stages and x(t + h) taken again by ``DormandPrince._stages``'s Python from
     the same k[0] and desired states (``evaluate_many``'s, which the compiled stages read; the right-hand side
     compiled either way) agree to rounding: a stage's sum (at most six terms) rounds differently in C++ and in NumPy's
     product, by a few ulp of x, and the next stage's right-hand side carries it times its Lipschitz constant (the
-    light wrist's: h‖J‖ ≈ 1), so the bound is 1e-12 of the largest entry (measured 3e-15 computed torque, 1.3e-14
-    Slotine–Li, and 0 on the Sandybridge kernel, whose product sums in C++'s order; a wrong tableau entry moves a
-    stage by h‖k‖, 1e-4 of it). The error ratio is a difference of stages 1e-6 of them apart, so it carries their
-    1e-14 as 1e-8: bound 1e-6 (measured 1.1e-8 and 1.1e-7)."""
-    sc = own(tmp_path, kind, "continuous", "rk45")
+    light wrist's: h‖J‖ ≈ 1), so the bound is 1e-12 of the largest entry (measured 2e-15–3.1e-14 on the Zen and Haswell
+    kernels, 0 on Sandybridge's, whose product sums in C++'s order; a wrong tableau entry moves a stage by h‖k‖, 1e-4
+    of it). The error ratio, h (e · k) over the tolerance, moves by those stages' differences over the tolerance:
+    measured 2e-11–2.3e-10, bound 1e-8 (a step is accepted alike unless its ratio is that close to 1). With the
+    learner, its terms are held from its last observe, as the right-hand side holds them."""
+    sc = own(tmp_path, kind, "continuous", "rk45", learning=learning)
     calls, worst = [0, 0], [0.0, 0.0]
     original = simulation_continuous.ClosedLoop.stages
 
@@ -783,7 +785,7 @@ def test_the_rk45_stages_run_compiled_as_pythons(tmp_path: Path, kind: str) -> N
                 self.reference = reference
             python, compiled = np.vstack([again.k, x_new[None]]), np.vstack([solver.k, out[0][None]])
             worst[0] = max(worst[0], float(np.abs(compiled - python).max() / np.abs(python).max()))
-            worst[1] = max(worst[1], abs(out[1] - ratio) / ratio)
+            worst[1] = max(worst[1], abs(out[1] - ratio))
         return out
 
     simulation_continuous.ClosedLoop.stages = spy  # type: ignore[method-assign]
@@ -795,4 +797,4 @@ def test_the_rk45_stages_run_compiled_as_pythons(tmp_path: Path, kind: str) -> N
     assert calls[0] > 100
     assert calls[1] == calls[0]  # every step's stages compiled
     assert worst[0] <= 1e-12
-    assert worst[1] <= 1e-6
+    assert worst[1] <= 1e-8

@@ -466,31 +466,24 @@ class Law {
   double dp_stages(int mode, int slot, double h, CVecRef x, RowRef k, CRowRef a, CVecRef b, CVecRef e,
                    CVecRef atol, double rtol, CRowRef desired, Plant& plant, int plant_mode, CVecRef ref,
                    bool adapting, VecRef x_new, VecRef tau) {
-    const Eigen::Index size = x.size();
-    if (k.rows() != 7 || k.cols() != size || a.rows() < 6 || a.cols() < 5 || b.size() < 6 || e.size() != 7 ||
-        atol.size() != size || desired.rows() != 6 || desired.cols() != 3 * n_ || x_new.size() != size ||
-        tau.size() != n_ || size != 2 * n_ + p_)
-      return -1.0;
-    if (stage_x_.size() != size) stage_x_ = stage_f_ = stage_sum_ = Vec::Zero(size);
-    for (int i = 1; i < 7; ++i) {
-      stage_sum_.setZero();  // x + h (a_i· k), as x + h * (a[i, :i] @ k[:i]); the last stage at x + h (b · k)
-      for (int j = 0; j < std::min(i, 6); ++j) stage_sum_ += (i < 6 ? a(i, j) : b[j]) * k.row(j).transpose();
-      stage_x_ = x + h * stage_sum_;
-      if (i == 6) x_new = stage_x_;
-      const auto d = desired.row(i - 1);
-      if (!closed_loop(mode, slot, stage_x_, d.segment(0, n_).transpose(), d.segment(n_, n_).transpose(),
-                       d.segment(2 * n_, n_).transpose(), plant, plant_mode, false, zero_, ref, adapting, stage_f_,
-                       tau))
-        return -1.0;
-      k.row(i) = stage_f_.transpose();
-    }
-    stage_sum_.noalias() = k.transpose() * e;  // the error estimate h (e · k), against atol + rtol max(|x|, |x_new|)
-    double ratio = 0.0;
-    for (Eigen::Index c = 0; c < size; ++c) {
-      const double scale = atol[c] + rtol * std::max(std::abs(x[c]), std::abs(x_new[c]));
-      ratio = std::max(ratio, std::abs(h * stage_sum_[c]) / scale);
-    }
-    return std::isfinite(ratio) ? ratio : -1.0;
+    if (x.size() != 2 * n_ + p_) return -1.0;
+    return stages(h, x, k, a, b, e, atol, rtol, desired, x_new, tau,
+                  [&](CVecRef xs, CVecRef qd, CVecRef vd, CVecRef ad, VecRef out, VecRef t) {
+                    return closed_loop(mode, slot, xs, qd, vd, ad, plant, plant_mode, false, zero_, ref, adapting,
+                                       out, t);
+                  });
+  }
+
+  // dp_stages on closed_loop_learning, the learner's terms (its last observe's Φ, y, ρ, A_w, b_w, ρ_c) held
+  double dp_stages_learning(int mode, int slot, double h, CVecRef x, RowRef k, CRowRef a, CVecRef b, CVecRef e,
+                            CVecRef atol, double rtol, CRowRef desired, Plant& plant, int plant_mode, CVecRef ref,
+                            bool adapting, CRowRef phi, CVecRef y, double rho, CRowRef a_matrix, CVecRef b_vector,
+                            double rho_c, VecRef x_new, VecRef tau) {
+    return stages(h, x, k, a, b, e, atol, rtol, desired, x_new, tau,
+                  [&](CVecRef xs, CVecRef qd, CVecRef vd, CVecRef ad, VecRef out, VecRef t) {
+                    return closed_loop_learning(mode, slot, xs, qd, vd, ad, plant, plant_mode, false, zero_, ref,
+                                                adapting, phi, y, rho, a_matrix, b_vector, rho_c, out, t);
+                  });
   }
 
   // closed_loop with the learner (composite or concurrent learning, set_learning): x = (q, q̇, θ̂, z's tail), the
@@ -828,6 +821,38 @@ class Law {
     }
   }
 
+  // the stages and error ratio of dp_stages on the right-hand side ``rhs(x, q_d, q̇_d, q̈_d, ẋ, τ)``
+  template <typename Rhs>
+  double stages(double h, CVecRef x, RowRef k, CRowRef a, CVecRef b, CVecRef e, CVecRef atol, double rtol,
+                CRowRef desired, VecRef x_new, VecRef tau, Rhs&& rhs) {
+    const Eigen::Index size = x.size();
+    if (k.rows() != 7 || k.cols() != size || a.rows() < 6 || a.cols() < 5 || b.size() < 6 || e.size() != 7 ||
+        atol.size() != size || desired.rows() != 6 || desired.cols() != 3 * n_ || x_new.size() != size ||
+        tau.size() != n_)
+      return -1.0;
+    if (stage_x_.size() != size) stage_x_ = stage_f_ = stage_sum_ = Vec::Zero(size);
+    for (int i = 1; i < 7; ++i) {
+      stage_sum_.setZero();  // x + h (a_i· k), as x + h * (a[i, :i] @ k[:i]); the last stage at x + h (b · k)
+      for (int j = 0; j < std::min(i, 6); ++j) stage_sum_ += (i < 6 ? a(i, j) : b[j]) * k.row(j).transpose();
+      stage_x_ = x + h * stage_sum_;
+      if (i == 6) x_new = stage_x_;
+      const auto d = desired.row(i - 1);
+      if (!rhs(stage_x_, d.segment(0, n_).transpose(), d.segment(n_, n_).transpose(),
+               d.segment(2 * n_, n_).transpose(), stage_f_, tau))
+        return -1.0;
+      k.row(i) = stage_f_.transpose();
+    }
+    stage_sum_.noalias() = k.transpose() * e;  // the error estimate h (e · k), against atol + rtol max(|x|, |x_new|)
+    double ratio = 0.0;
+    for (Eigen::Index c = 0; c < size; ++c) {
+      const double scale = atol[c] + rtol * std::max(std::abs(x[c]), std::abs(x_new[c]));
+      const double r = std::abs(h * stage_sum_[c]) / scale;
+      if (std::isnan(r)) return -1.0;  // (NumPy's max would be NaN: a stage not finite)
+      ratio = std::max(ratio, r);
+    }
+    return std::isfinite(ratio) ? ratio : -1.0;
+  }
+
   Model model_;
   Data data_;
   Model est_;
@@ -966,6 +991,7 @@ NB_MODULE(_core, m) {
       .def("use_passes", &Law::use_passes)
       .def("closed_loop", &Law::closed_loop)
       .def("dp_stages", &Law::dp_stages)
+      .def("dp_stages_learning", &Law::dp_stages_learning)
       .def("closed_loop_learning", &Law::closed_loop_learning)
       .def("sampled", &Law::sampled)
       .def_prop_ro("n", &Law::n)

@@ -60,6 +60,10 @@ class LawKernel(Protocol):
                   e: FloatArray, atol: FloatArray, rtol: float, desired: FloatArray, plant: PlantKernel,
                   plant_mode: int, ref: FloatArray, adapting: bool, x_new: FloatArray, tau: FloatArray, /) -> float: ...
 
+    def dp_stages_learning(self, *args: object) -> float:
+        """``dp_stages`` with the learner's terms (see native/src/core.cpp, Law::dp_stages_learning)."""
+        ...
+
     def closed_loop_learning(self, *args: object) -> bool:
         """``closed_loop`` with the learner's terms and z's tail (continuous loop)."""
         ...

@@ -293,16 +293,23 @@ class ClosedLoop:
 
     def stages(self, t: float, h: float, x: FloatArray, solver: DormandPrince) -> tuple[FloatArray, float] | None:
         """``solver``'s stages 2–7 of a step of h [s] from x at t [s] into its k (the first row f(t, x)) and its error
-        ratio, in one compiled call: (x(t + h), ratio), or None where Python computes them (no compiled law, noise, a
-        failure, a value not finite)."""
-        kernel, plant = self._kernel, self._plant
-        if kernel is None or plant is None or self.noise is not None:
+        ratio, in one compiled call (with the learner: its terms of the last observe, as ``__call__``'s): (x(t + h),
+        ratio), or None where Python computes them (no compiled law, noise, a failure, a value not finite)."""
+        kernel, learning, plant = self._kernel, self._learning, self._plant
+        if (kernel is None and learning is None) or plant is None or self.noise is not None:
             return None
         law: Any = self.controller
         q_d, v_d, a_d = self.reference.evaluate_many(t + h * solver.nodes)
-        x_new, tau = np.empty(x.shape), np.empty(self.n)
-        ratio = kernel.dp_stages(law.mode, law._slot, h, x, solver.k, *solver.tableau, solver.atol, solver.rtol,
-                                 np.hstack((q_d, v_d, a_d)), plant, 0, law._ref, law._adapting, x_new, tau)
+        desired, x_new, tau = np.hstack((q_d, v_d, a_d)), np.empty(x.shape), np.empty(self.n)
+        if kernel is not None:
+            ratio = kernel.dp_stages(law.mode, law._slot, h, x, solver.k, *solver.tableau, solver.atol, solver.rtol,
+                                     desired, plant, 0, law._ref, law._adapting, x_new, tau)
+        else:
+            learner = law.learner
+            ratio = learning.dp_stages_learning(  # type: ignore[union-attr]
+                law.mode, law._slot, h, x, solver.k, *solver.tableau, solver.atol, solver.rtol, desired, plant, 0,
+                law._ref, law._adapting, learner.phi, learner.y, learner.rho, learner.a_matrix, learner.b_vector,
+                learner.rho_c, x_new, tau)
         if ratio < 0.0:
             return None
         self.tau = tau
