@@ -96,8 +96,10 @@ def test_runs_agree_with_the_python_path(tmp_path: Path, kind: str, control: str
 @pytest.mark.mutation
 def test_continuous_runs_with_the_learner_agree_with_the_python_path(tmp_path: Path, kind: str, learning: str) -> None:
     """The continuous loop's right-hand side with the learner's terms and the filtered torque's rates compiled (the
-    accepted steps' observe, the offers and the reloads in Python): the same run as Python's, to 1e-12 (concurrent:
-    1e-9, a reload amplifies rounding as in the realtime step's tests), with the estimate learning."""
+    accepted steps' observe, the offers and the reloads in Python, on the core's exact pieces): the same run as
+    Python's, whose pieces are a central difference (Φ 1.1e-11 apart, tests.loop.test_compiled_step.PHI), to 1e-11
+    (measured 5e-14–1.0e-12: the run carries Φ's difference at a tenth; concurrent: 1e-9, a reload amplifies
+    rounding as in the realtime step's tests; measured 2.5e-13–7.1e-12), with the estimate learning."""
     sc = own(tmp_path, kind, "continuous", learning=learning)
     with native.using("native"):
         assert native.learning_kernel_of(pa.make_controller(sc).law) is not None
@@ -127,7 +129,7 @@ def test_continuous_runs_with_the_learner_agree_with_the_python_path(tmp_path: P
         simulation_continuous.ClosedLoop.__call__ = original  # type: ignore[method-assign]
     assert len(calls) > 1000
     assert all(calls)  # every right-hand side was compiled, with the learner
-    tol = 1e-9 if learning == "concurrent" else 1e-12
+    tol = 1e-9 if learning == "concurrent" else 1e-11
     for what in ("q", "v", "tau", "theta_hat"):
         assert_close(getattr(python, what), getattr(compiled, what), what, tol)
     assert np.abs(compiled.theta_hat[-1] - compiled.theta_hat[0]).max() > 1e-3

@@ -39,6 +39,9 @@ from piecewise_adaptive.model import consistency
 class LawKernel(Protocol):
     """The compiled law (``piecewise_adaptive_core.Law``): each call returns whether it succeeded."""
 
+    @property
+    def p(self) -> int: ...
+
     def torque(self, mode: int, q: FloatArray, v: FloatArray, q_des: FloatArray, v_des: FloatArray,
                a_des: FloatArray, z: FloatArray, key: int, tau: FloatArray, /) -> bool: ...
 
@@ -212,7 +215,29 @@ def _with_learner(law: Any, kernel: LawKernel | None) -> LawKernel | None:  # no
     if kernel is not None and learner is not None:
         kernel.set_learning(learner.settings.bandwidth, learner.settings.rate, learner.filter.order,
                             learner.settings.stick_speed)
+    if kernel is not None:  # the learner's filter and the detector take their pieces from the core (exact, one sweep)
+        for user in (learner.filter if learner is not None else None, law.detector):
+            if user is not None:
+                user.regressor = CompiledPieces(kernel, user.regressor)
     return kernel
+
+
+class CompiledPieces:
+    """``MomentumRegressor.at``'s (Y_p, Y_ℓ) from the compiled core (``momentum_pieces``: exact, in one sweep where
+    the arm's joints allow it), ``python``'s where the core refuses them."""
+
+    def __init__(self, kernel: LawKernel, python: Any) -> None:  # noqa: ANN401
+        self.kernel, self.python = kernel, python
+
+    def at(self, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:
+        n = v.shape[0]
+        out = np.empty((2 * n, self.kernel.p))
+        try:
+            if self.kernel.momentum_pieces(q, v, out):
+                return out[:n], out[n:]
+        except TypeError:  # (an array the binding cannot take as it is)
+            pass
+        return self.python.at(q, v)  # type: ignore[no-any-return]
 
 
 def _build(law: Any, base: type, singular_ratio: float, detecting: bool = False,  # noqa: ANN401

@@ -457,7 +457,7 @@ def test_every_mode_is_judged_from_one_regressor_evaluation_per_step(monkeypatch
     def run(theta: np.ndarray, steps: int, given: bool = False) -> None:
         for step in range(steps):
             at = (q + 0.001 * step * v, v)
-            pieces = original(detector._regressor, *at) if given else None
+            pieces = original(detector.regressor, *at) if given else None
             detector.observe(*at, 1e-3, np.array([4.0, -18.0, 2.5]), theta, None, pieces)
 
     run(estimates, 5)
@@ -468,7 +468,7 @@ def test_every_mode_is_judged_from_one_regressor_evaluation_per_step(monkeypatch
     changed[0] *= 1.01  # the mode in use adapted: its p is the new estimate's
     saved = detector.snapshot()
     run(changed, 5)
-    momentum, _ = original(detector._regressor, q + 0.004 * v, v)
+    momentum, _ = original(detector.regressor, q + 0.004 * v, v)
     np.testing.assert_allclose(detector.p_last[0], momentum @ changed[0], rtol=1e-14, atol=0.0)
     first = detector.snapshot()
     detector.restore(saved)

@@ -145,7 +145,7 @@ class Detector:
         self.auto = np.arange(k) >= k - settings.new_slots
         self.allowed = settings.candidates(self.mode_names)
         self._all = np.arange(k)  # the modes no hint limits
-        self._regressor = MomentumRegressor(robot)  # every mode's p and β: Y_p θ̂_i, −Y_ℓ θ̂_i (no model per mode)
+        self.regressor = MomentumRegressor(robot)  # every mode's p and β: Y_p θ̂_i, −Y_ℓ θ̂_i (no model per mode)
         coulomb = robot.layout.coulomb
         self._smooth = robot.n_parameters if coulomb is None else coulomb.start  # the columns before F_c (the last)
         self._coulomb_of = coulomb  # F_c's columns (None: no friction), averaged over each step apart (mean_sign)
@@ -155,7 +155,7 @@ class Detector:
 
     def _reset(self, q: FloatArray, v: FloatArray, estimates: FloatArray) -> None:
         k, n = len(self.mode_names), self.robot.nv
-        self.p_last, self.beta_last = self._balances(estimates, *self._regressor.at(q, v))
+        self.p_last, self.beta_last = self._balances(estimates, *self.regressor.at(q, v))
         self.v_last = v.copy()
         self.w_p = np.zeros((k, n))
         self.w_beta = np.zeros((k, n))
@@ -313,7 +313,7 @@ class Detector:
     def _models_at(self, q: FloatArray, v: FloatArray, estimates: FloatArray,
                    pieces: tuple[FloatArray, FloatArray] | None) -> tuple[FloatArray, FloatArray]:
         """p_i and β_i of every mode's model at (q, q̇); a created slot not taken up yet keeps its (copied) values."""
-        p, beta = self._balances(estimates, *(self._regressor.at(q, v) if pieces is None else pieces))
+        p, beta = self._balances(estimates, *(self.regressor.at(q, v) if pieces is None else pieces))
         if not self.settings.new_slots:
             return p, beta
         idle = self.auto & (self.used_for == 0.0)

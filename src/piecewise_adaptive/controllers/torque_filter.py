@@ -39,7 +39,7 @@ class TorqueFilter:
         self.order = order
         n, p = robot.nv, robot.n_parameters
         self._n, self._p = n, p
-        self._regressor = MomentumRegressor(robot)
+        self.regressor = MomentumRegressor(robot)  # the pieces' source (the compiled core's where it has one)
         #: whether it watches for sticking (a model with Coulomb friction, ``stick_speed`` > 0): ``sliding`` then
         #: follows each joint's stick indicator
         self.watches = robot.layout.coulomb is not None and stick_speed > 0.0
@@ -55,7 +55,7 @@ class TorqueFilter:
 
     def pieces(self, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:
         """(Y_p, Y_ℓ) at (q, q̇) [n × p each]: p = Y_p θ [N·m·s], ℓ = Y_ℓ θ [N·m], τ = ṗ − ℓ (``MomentumRegressor``)."""
-        return self._regressor.at(q, v)
+        return self.regressor.at(q, v)
 
     def restart(self, q: FloatArray, v: FloatArray, pieces: tuple[FloatArray, FloatArray] | None = None) -> None:
         """Start at rest at (q [rad], q̇ [rad/s]): Φ = 0, y = 0 (``pieces``: ``self.pieces(q, v)`` where known)."""
