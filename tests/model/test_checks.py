@@ -73,6 +73,17 @@ def test_joints_other_than_one_axis_are_refused_by_name(joint: pin.JointModel) -
         pa.Robot(_two_hinges(joint), name="coded")
 
 
+@pytest.mark.parametrize("joint", [pin.JointModelUniversal(np.array([1.0, 0, 0]), np.array([0, 1.0, 0])),
+                                   pin.JointModelTranslation()], ids=["Universal", "Translation"])
+def test_a_joint_of_several_degrees_of_freedom_is_refused_by_name_even_unchecked(joint: pin.JointModel) -> None:
+    """``check=False`` skips the physical checks, not the layout's one degree of freedom per joint (it loaded, then
+    failed in make_controller with a ShapeError that named no joint)."""
+    kind = str(joint.shortname()).removeprefix("JointModel")
+    with pytest.raises(pa.ConfigError, match=f"joint 'shoulder' of robot 'coded'.*a {kind} joint of "
+                                             f"{joint.nv} degrees of freedom.*one degree of freedom each"):
+        pa.Robot(_two_hinges(joint), name="coded", check=False)
+
+
 def test_a_model_whose_mass_matrix_is_singular_is_refused() -> None:
     model = _two_hinges()
     model.inertias[2] = pin.Inertia(1.0, np.zeros(3), np.diag([0.0, 0.0, 0.0]))

@@ -439,8 +439,7 @@ def test_a_moving_joints_axis_that_is_no_direction_is_refused_by_name(axis: str,
     pa.Robot.from_urdf_text(text, name="good_axis")  # the arm as written loads
 
 
-_UNSUPPORTED = ("only fixed-base arms with revolute, continuous, prismatic and fixed joints are supported "
-                "(revolute, continuous, prismatic, fixed)")
+_UNSUPPORTED = "only fixed-base arms are supported, with joints of types revolute, continuous, prismatic, fixed"
 
 
 @pytest.mark.parametrize(("joint", "message"), [

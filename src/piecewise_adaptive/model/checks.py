@@ -20,13 +20,20 @@ _KINDS = ("RX", "RY", "RZ", "RevoluteUnaligned", "PX", "PY", "PZ", "PrismaticUna
 
 
 def admit(model: pin.Model, name: str, check: bool) -> None:
-    """``normalise`` the model, then ``check_model`` it (``check``), then ConfigError unless nq = nv."""
+    """``normalise`` the model, then ``check_model`` it (``check``), then ConfigError unless nq = nv and every joint
+    has one degree of freedom (the parameter layout's; ``check=False`` does not lift it)."""
     normalise(model)
     if check:
         check_model(model, f"Pinocchio model {name!r}")
     if model.nq != model.nv:
         raise ConfigError(f"robot {name!r}", f"nq = {model.nq}, nv = {model.nv}",
                           "a model with one coordinate per degree of freedom (revolute or prismatic joints)")
+    for j in range(1, model.njoints):
+        if model.joints[j].nv != 1:
+            kind = str(model.joints[j].shortname()).removeprefix("JointModel")
+            raise ConfigError(f"joint {str(model.names[j])!r} of robot {name!r}",
+                              f"a {kind} joint of {model.joints[j].nv} degrees of freedom",
+                              "joints of one degree of freedom each (revolute or prismatic; lock the others)")
 
 
 def check_model(model: pin.Model, where: str) -> None:

@@ -56,8 +56,8 @@ def _check_joints(root: ET.Element, where: str, locked: Mapping[str, float]) -> 
         name, kind = joint.get("name", "?"), joint.get("type", "?")
         if kind not in CONTROLLED_TYPES:
             raise RobotLoadError(
-                where, f"joint {name!r} is of type {kind!r}: only fixed-base arms with revolute, continuous, "
-                       f"prismatic and fixed joints are supported ({', '.join(CONTROLLED_TYPES)})"
+                where, f"joint {name!r} is of type {kind!r}: only fixed-base arms are supported, with joints of "
+                       f"types {', '.join(CONTROLLED_TYPES)}"
             )
         _check_limit(joint, name, kind, where)
         if kind != "fixed" and name not in locked:
