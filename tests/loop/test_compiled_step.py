@@ -24,8 +24,11 @@ pytestmark = pytest.mark.numerics
 KINDS = ["mode_bank", "slotine_li_bank"]
 #: Φ: Python's filter takes Ḋ q̇ by a central difference, the compiled one exactly (native/src/passes.hpp); they differ
 #: by the difference's error (tests/test_native_passes.CENTRAL: up to 1.1e-10 of the pieces; measured 1.1e-11 of Φ
-#: here), what follows from Φ (torques, estimates, ρ) by far less than 1e-12 over these runs
+#: here)
 PHI = CENTRAL
+#: what follows from Φ (torques, estimates, y, ρ) carries its difference at about a tenth: measured 3e-14–1.03e-12 on
+#: the Zen, Haswell and Sandybridge kernels over these runs
+LEARNT = 1e-11
 
 
 @pytest.fixture(autouse=True)
@@ -103,12 +106,12 @@ def test_realtime_steps_with_the_learner_agree(tmp_path: Path, kind: str, method
     assert compiled["switched"] == [True, True]  # the two told switches (BankLaw.begin_segment, then the kernel)
     for a, b in zip(python["outcomes"], compiled["outcomes"], strict=True):
         if isinstance(a, np.ndarray):
-            assert_close(a, b, "torque")
+            assert_close(a, b, "torque", LEARNT)
         else:
             assert a == b  # the same saturation, skipped count and mode
     for what in ("bank", "z", "phi", "y"):
-        assert_close(python[what], compiled[what], what, PHI if what == "phi" else 1e-12)
-    assert python["rho"] == pytest.approx(compiled["rho"], rel=1e-12)
+        assert_close(python[what], compiled[what], what, PHI if what == "phi" else LEARNT)
+    assert python["rho"] == pytest.approx(compiled["rho"], rel=LEARNT)
     assert python["rows"] == compiled["rows"]
     if method == "concurrent":
         assert sum(python["rows"]) > 0  # rows were offered (in Python, between compiled steps)
@@ -120,18 +123,18 @@ def test_realtime_steps_with_the_learner_agree(tmp_path: Path, kind: str, method
 @pytest.mark.parametrize("kind", KINDS)
 @pytest.mark.slow
 def test_the_learnt_friction_agrees(tmp_path: Path, kind: str) -> None:
-    """To 1e-12 until the stack is first in use (ρ_c > 0), then to ε_mach / _RANK: b_w = S⁺ᵀ(M + εI)⁻¹Sᵀb carries the
-    rows' rounding (the compiled filter's Φ, 1e-16) times κ(M + εI) ≤ λ_max/ε ≤ 1/_RANK (measured: 5.6e-7 here)."""
+    """To LEARNT until the stack is first in use (ρ_c > 0; measured 3.4e-13–7.8e-13), then to ε_mach / _RANK:
+    b_w = S⁺ᵀ(M + εI)⁻¹Sᵀb carries the rows' rounding times κ(M + εI) ≤ λ_max/ε ≤ 1/_RANK (measured: 5.6e-7 here)."""
     python = run(tmp_path, kind, "concurrent", "python", None, friction=True)
     compiled = run(tmp_path, kind, "concurrent", "native", None, friction=True)
     assert float(np.mean(compiled["compiled"])) > 0.8
-    tol, rho_c = 1e-12, 0.0
+    tol, rho_c = LEARNT, 0.0
     for a, b in zip(python["outcomes"], compiled["outcomes"], strict=True):
         if isinstance(a, np.ndarray):
             assert_close(a, b, "torque or taint", tol)
         elif isinstance(a, float):
             rho_c = max(rho_c, a)
-            tol = 1e-12 if rho_c == 0.0 else np.finfo(float).eps / _RANK
+            tol = LEARNT if rho_c == 0.0 else np.finfo(float).eps / _RANK
         else:
             assert a == b  # the same saturation, skipped count and mode
     assert rho_c > 0.0  # the stack in use
