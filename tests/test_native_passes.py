@@ -102,3 +102,24 @@ def test_every_bundled_arm_qualifies_and_a_wrong_configuration_does_not(tmp_path
         model = robot.model
         assert kernel.use_passes(pin.neutral(model), pin.integrate(model, pin.neutral(model), np.ones(robot.nv)))
         assert not kernel.use_passes(np.zeros(model.nq + 1), np.zeros(model.nq + 1))
+
+
+@pytest.mark.numerics
+@pytest.mark.parametrize("kind", ["slotine_li_bank", "mode_bank"])
+def test_the_compiled_trace_is_the_learners(tmp_path: Path, kind: str) -> None:
+    """The learner's tr(Φ Γ Φᵀ) from the core (``Learner.trace``, set where the law is compiled) is Python's sum of Φ
+    against ``directions``: the same terms summed in another order (measured up to 2.2e-15 of it on three BLAS
+    kernels; bound p ε, 1.6e-14 for p = 72); a slot it has not is refused (NaN, so Python computes it)."""
+    rng = np.random.default_rng(5)
+    for robot in _arms(tmp_path):
+        settings = pa.ControllerSettings(kind=kind, learning="composite")  # type: ignore[arg-type]
+        with native.using("native"):
+            law = pa.make_controller(robot=robot, modes=[pa.Mode("empty", robot)], settings=settings).law
+        learner = law.learner  # type: ignore[attr-defined]
+        assert learner.trace is not None
+        theta = robot.parameters()
+        for _ in range(5):
+            phi = rng.normal(0.0, 1.0, (robot.nv, robot.n_parameters))
+            python = float(np.einsum("jp,jp->", phi, law.directions(theta, phi)))  # type: ignore[attr-defined]
+            assert abs(learner.trace(theta, 0, phi) - python) <= robot.n_parameters * EPS * abs(python), robot.name
+        assert np.isnan(learner.trace(theta, 7, phi))

@@ -188,6 +188,14 @@ class Law {
     q_ = v_ = w_a_ = va_ = vb_ = v_r_ = a_r_ = s_ = a_q_ = r_ = y_ = Vec::Zero(n_);
   }
 
+  // tr(Φ Γ Φᵀ) of slot ``slot``'s metric at θ̂ (Learner.observe's, BankLaw.directions of Φ's rows summed against
+  // Φ); NaN on a size or a slot it cannot take
+  double metric_trace(CVecRef theta, int slot, CRowRef phi) const {
+    if (theta.size() != p_ || phi.rows() != n_ || phi.cols() != p_ || slot < 0 || slot >= gamma_.rows())
+      return std::numeric_limits<double>::quiet_NaN();
+    return trace_metric(theta, slot, phi);
+  }
+
   // the one-pass regressors (passes.hpp) at configurations q0, q1 where the model qualifies; whether it does
   bool use_passes(const Vec& q0, const Vec& q1) { return passes_.prepare(model_, data_, q0, q1); }
 
@@ -989,6 +997,7 @@ NB_MODULE(_core, m) {
       .def("learn_step", &Law::learn_step)
       .def("momentum_pieces", &Law::momentum_pieces)
       .def("use_passes", &Law::use_passes)
+      .def("metric_trace", &Law::metric_trace)
       .def("closed_loop", &Law::closed_loop)
       .def("dp_stages", &Law::dp_stages)
       .def("dp_stages_learning", &Law::dp_stages_learning)

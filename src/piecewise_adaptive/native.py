@@ -79,6 +79,8 @@ class LawKernel(Protocol):
 
     def use_passes(self, q0: FloatArray, q1: FloatArray, /) -> bool: ...
 
+    def metric_trace(self, theta: FloatArray, slot: int, phi: FloatArray, /) -> float: ...
+
     def learn_step(self, *args: object) -> tuple[int, float, float]:
         """A realtime step with the learner (see native/src/core.cpp, Law::learn_step)."""
         ...
@@ -219,6 +221,8 @@ def _with_learner(law: Any, kernel: LawKernel | None) -> LawKernel | None:  # no
         for user in (learner.filter if learner is not None else None, law.detector):
             if user is not None:
                 user.regressor = CompiledPieces(kernel, user.regressor)
+    if kernel is not None and learner is not None:
+        learner.trace = kernel.metric_trace
     return kernel
 
 

@@ -301,8 +301,8 @@ class BankLaw(Controller):
     def post_step(self, z: FloatArray) -> None:
         """Enforce the bounds on θ̂ in place; EstimateConsistencyError if a body left the consistent set
         (EstimateBoundError, its subclass, if its mass sat on its bound)."""
-        kernel = native.kernel_of(self)  # the compiled check; on a failure Python says why
-        if kernel is not None and z.shape == (self._p,) and z.flags.c_contiguous and kernel.post_step(z):
+        kernel = native.kernel_of(self) or native.learning_kernel_of(self)  # compiled; a failure: Python says why
+        if kernel is not None and z.ndim == 1 and z.flags.c_contiguous and kernel.post_step(z[: self._p]):
             return
         self.bounds.enforce(z[: self._p])
         if self._logdet and not consistency.is_consistent(z[self._inertial]):

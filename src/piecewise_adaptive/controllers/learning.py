@@ -9,6 +9,7 @@ docs/site/explanation/learning.md.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, cast
@@ -109,6 +110,8 @@ class Learner:
         self._shared = np.bincount(bank.slot_of_mode, minlength=bank.n_slots) > 1
         #: one per law: only the active slot's mode runs
         self.filter = TorqueFilter(robot, settings.bandwidth, ORDER, settings.stick_speed)
+        #: tr(Φ Γ Φᵀ) of (θ̂, slot, Φ) compiled (the core's, NaN where it refuses): None, Python's ``directions``
+        self.trace: Callable[[FloatArray, int, FloatArray], float] | None = None
         self.hold_step = HOLD / settings.bandwidth
         self.rho = 0.0
         self.since = 0.0
@@ -174,7 +177,9 @@ class Learner:
         else:
             self.filter.step(q, v, h, None, tail[-self._n :])  # type: ignore[index]
         phi = self.phi
-        seen = float(np.einsum("jp,jp->", phi, directions(z, phi)))  # tr(Φ Γ Φᵀ)
+        seen = math.nan if self.trace is None else self.trace(z, self.slot, phi)  # tr(Φ Γ Φᵀ)
+        if math.isnan(seen):  # (the core refused it: Python's)
+            seen = float(np.einsum("jp,jp->", phi, directions(z, phi)))
         self.peak = max(self.peak, seen)
         self.rho = self.settings.rate / (seen + 1e-6 * self.peak) if seen > 0.0 else 0.0
         if self.concurrent:
