@@ -8,7 +8,7 @@ our own plant (Pinocchio's ABA, RK4 over the held torque, 1 kHz), two modes (emp
 every 2 s, a Fourier reference within the arm's limits; the desired state is computed outside the timed call.
 Each ``step`` is timed with ``time.perf_counter_ns`` over ``--steps`` steps, once with the garbage collector as
 it is and once frozen (``gc.freeze()``, ``gc.disable()``). Printed: median, p99, p99.9 and max [µs], the median
-in bare regressor calls (one ``computeJointTorqueRegressor`` of the same arm, timed in the same process), the steps
+in bare regressor calls (one ``computeJointTorqueRegressor`` of the same arm, timed right after the case), the steps
 over 1 ms, and the share of steps run in the plant's mode (a detecting law's detection: a case that detects
 badly is timed on steps it does not take, and says so). Floors (issue 35): every median ≤ 10 regressor calls,
 p99.9 ≤ 3× its median, no step over 1 ms.
@@ -134,24 +134,24 @@ def main() -> None:
     parser.add_argument("--arms", default="ur5,panda", help="comma-separated bundled arms")
     parser.add_argument("--only", choices=("all", "told", "detecting"), default="all", help="the cases to time")
     args = parser.parse_args()
-    print(f"{'arm':6} {'law':16} {'learning':11} {'detect':6} {'gc':6} {'median':>8} {'[W]':>6} {'p99':>8} "
-          f"{'p99.9':>8} {'max':>8} {'>1ms':>5} {'mode':>5}  (µs; W: bare regressor calls; mode: the share of steps "
+    print(f"{'arm':6} {'law':16} {'learning':11} {'detect':6} {'gc':6} {'median':>8} {'[W]':>6} {'W':>6} {'p99':>8} "
+          f"{'p99.9':>8} {'max':>8} {'>1ms':>5} {'mode':>5}  (µs; [W]: in bare regressor calls, W one such call timed "
+          "right after the case; mode: the share of steps "
           "in the plant's)")
     worst_ratio, worst_tail, over = 0.0, 0.0, 0
     for name in args.arms.split(","):
         robot = _arm(name)
-        w = bare_regressor_us(robot)
-        print(f"{name}: one bare regressor call W = {w:.2f} µs")
         for kind, learning, detect in CASES:
             if args.only != "all" and detect != (args.only == "detecting"):
                 continue
             for frozen in (False, True):
                 out = run_case(robot, kind, learning, detect, args.steps, frozen)
+                w = bare_regressor_us(robot)  # right after the case: the machine's speed drifts minute to minute
                 ratio = out.median / w
                 worst_ratio, worst_tail = max(worst_ratio, ratio), max(worst_tail, out.p999 / out.median)
                 over += out.over
                 print(f"{name:6} {kind:16} {learning or 'default':11} {'yes' if detect else 'no':6} "
-                      f"{'frozen' if frozen else 'on':6} {out.median:8.1f} {ratio:6.1f} {out.p99:8.1f} "
+                      f"{'frozen' if frozen else 'on':6} {out.median:8.1f} {ratio:6.1f} {w:6.2f} {out.p99:8.1f} "
                       f"{out.p999:8.1f} {out.worst:8.1f} {out.over:5d} {out.right:5.3f}", flush=True)
                 if out.right < 0.95:
                     print(f"  the detector was in the plant's mode for {out.right:.1%} of the steps only: these "

@@ -36,6 +36,12 @@ def bare_regressor_us(robot: pa.Robot) -> float:
     return min(runs) / 2000 * 1e6
 
 
+def in_calls(step: float, robot: pa.Robot) -> float:
+    """``step`` [µs] in bare regressor calls timed right after it: the machine's speed drifts from one minute to the
+    next (a bare call took 2.4–4.2 µs within one run here), so a unit timed once for a whole run skews the rows."""
+    return step / bare_regressor_us(robot)
+
+
 def _stepper(scenario: pa.Scenario, mode: str) -> object:
     """A function doing one RealtimeController.step of ``scenario``'s law on the measurements of a closed-loop run
     of the same law in the sampled loop at 1 kHz, held in ``mode`` (precomputed, so that only the step is timed).
@@ -131,12 +137,11 @@ def floors(quick: bool) -> list[Row]:
         py, nat = _both(lambda run=run: real_time_factor(_sampled(run), repeat))
         rows.append((f"UR5 mode_bank {method}, sampled at 1 kHz: × real time", py, nat, floor,
                      math.isnan(floor) or nat >= floor))
-    unit = bare_regressor_us(ur5.robot)
     for kind in LAWS:  # the floor is the adaptive laws'; the nominal ones (no estimate, not compiled) for reference
         adaptive = "nominal" not in kind
         for method in ("gradient", "concurrent") if adaptive else ("gradient",):
             run = _learning(_kind(ur5, kind), method)
-            py, nat = _both(lambda run=run: step_us(run, "carrying") / unit)
+            py, nat = _both(lambda run=run: in_calls(step_us(run, "carrying"), ur5.robot))
             label = f"{kind}, {method}" if adaptive else kind
             rows.append((f"RealtimeController.step, {label}: bare regressor calls", py, nat,
                          FLOORS["step"] if adaptive else math.nan, nat <= FLOORS["step"] or not adaptive))
@@ -180,7 +185,7 @@ def dof_table(quick: bool) -> list[tuple[str, int, float, float, float, float, f
                                simulation=pa.SimulationSettings(duration=4.0 if quick else 8.0, torque_limit="none"),
                                q0=q0, v0=v0, name=name)
         unit = bare_regressor_us(arm)
-        cost = _both(lambda scenario=scenario, unit=unit: step_us(scenario, "part") / unit)
+        cost = _both(lambda scenario=scenario, arm=arm: in_calls(step_us(scenario, "part"), arm))
         rtf = _both(lambda scenario=scenario: real_time_factor(scenario, 1))
         rows.append((name, arm.nv, unit, *cost, *rtf))
     return rows
