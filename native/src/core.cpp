@@ -935,6 +935,16 @@ Vec kinetic(nb::handle model, CRowRef q, CRowRef s) {
 // where x = 0), each touching only the pivot row and the rows below it that can be non-zero, so O(k p²) for a full
 // stack. Returns false (nothing written) on a shape that does not fit, rows that are not upper trapezoidal (a stack
 // written by hand: Python's dense QR takes it) or a value that is not finite.
+// loop.input_bounds.InputBounds.inside: |q̇_j| ≤ speed_j and low_j ≤ q_j ≤ high_j on every joint (NaN fails each
+// test, a size that differs fails all)
+bool inside(CVecRef q, CVecRef v, CVecRef low, CVecRef high, CVecRef speed) {
+  const Eigen::Index n = q.size();
+  if (v.size() != n || low.size() != n || high.size() != n || speed.size() != n) return false;
+  for (Eigen::Index j = 0; j < n; ++j)
+    if (!(std::abs(v[j]) <= speed[j]) || !(q[j] >= low[j]) || !(q[j] <= high[j])) return false;
+  return true;
+}
+
 bool absorb(CRowRef r, CRowRef x, RowRef out) {
   const Eigen::Index rows = r.rows(), k = x.rows(), n = x.cols(), m = rows + k;
   const Eigen::Index kept = std::min(m, n);
@@ -1006,6 +1016,7 @@ NB_MODULE(_core, m) {
       .def_prop_ro("n", &Law::n)
       .def_prop_ro("p", &Law::p);
   m.def("bregman", &bregman);
+  m.def("inside", &inside);
   m.def("kinetic", &kinetic);
   m.def("absorb", &absorb);
   nb::class_<Plant>(m, "Plant")

@@ -303,6 +303,12 @@ def detecting_kernel_of(law: object) -> LawKernel | None:
     return kernel
 
 
+def inside_function() -> Callable[[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray], bool] | None:
+    """``InputBounds.inside``'s test compiled (q, q̇, low, high, speed: one call), or None where NumPy's runs."""
+    return cast("Callable[[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray], bool]",
+                _MODULE.inside) if _wanted() else None  # type: ignore[union-attr]
+
+
 def detect_function() -> Callable[..., tuple[int, float, float, bool]] | None:
     """The compiled detector step (detect.cpp's ``detect_step``, ``loop.compiled_detector``), or None where Python's
     ``Detector.observe`` runs."""

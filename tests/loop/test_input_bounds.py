@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 
 import numpy as np
@@ -125,3 +126,32 @@ def test_a_measured_torque_no_drive_applies_is_refused_by_joint(core: native.Cor
     assert loop.visits().totals()["refused"] == 2
     loop.step(0.002, q, np.full(4, 0.01), "empty", q_des=q, v_des=np.zeros(4), a_des=np.zeros(4),
               tau_meas=np.array([1.0, 1499.0, 1.0, 1.0]))  # within the bound: taken
+
+
+def test_the_compiled_test_is_numpys() -> None:
+    """``inside`` on the compiled core (one call) and in NumPy agree on every case: inside, on a bound, beyond one by a
+    hair, NaN and inf in q or q̇, an unbounded range."""
+    arm = pa.Robot.from_urdf_text(ARM)
+    with native.using("native"):
+        compiled = InputBounds.of_robot(arm)
+    python = dataclasses.replace(compiled, compiled=None)
+    assert compiled.compiled is not None
+    unbounded = dataclasses.replace(compiled, low=np.full(4, -np.inf), high=np.full(4, np.inf))
+    rng = np.random.default_rng(2)
+    q0, v0 = np.array([0.1, -0.2, 0.3, 0.05]), np.full(4, 0.01)
+    cases = [(q0, v0), (compiled.high.copy(), -compiled.speed), (compiled.low.copy(), compiled.speed.copy())]
+    for j in range(4):
+        for value in (np.nan, np.inf, -np.inf, np.nextafter(compiled.high[j], np.inf)):
+            q = q0.copy()
+            q[j] = value
+            cases.append((q, v0))
+        for value in (np.nan, np.inf, np.nextafter(compiled.speed[j], np.inf)):
+            v = v0.copy()
+            v[j] = value
+            cases.append((q0, v))
+    cases += [(rng.uniform(-8.0, 8.0, 4), rng.uniform(-40.0, 40.0, 4)) for _ in range(200)]
+    for q, v in cases:
+        assert compiled.inside(q, v) == python.inside(q, v), (q, v)
+        assert dataclasses.replace(unbounded, compiled=None).inside(q, v) == unbounded.inside(q, v), (q, v)
+    assert any(compiled.inside(q, v) for q, v in cases)
+    assert not all(compiled.inside(q, v) for q, v in cases)

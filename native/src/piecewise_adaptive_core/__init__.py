@@ -9,6 +9,7 @@ from piecewise_adaptive_core._core import (
     bregman,
     consistency_floor,
     detect_step,
+    inside,
     interface,
     kinetic,
     largest_eigenvalue,
@@ -16,5 +17,5 @@ from piecewise_adaptive_core._core import (
     pinocchio_version,
 )
 
-__all__ = ["Law", "Plant", "absorb", "bregman", "consistency_floor", "detect_step", "interface", "kinetic",
-           "largest_eigenvalue", "metric_roots", "pinocchio_version"]
+__all__ = ["Law", "Plant", "absorb", "bregman", "consistency_floor", "detect_step", "inside", "interface",
+           "kinetic", "largest_eigenvalue", "metric_roots", "pinocchio_version"]

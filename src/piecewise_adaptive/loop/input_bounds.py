@@ -8,12 +8,13 @@ them with ConfigError naming the joint, the value and the bound, before anything
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from piecewise_adaptive import _checks
+from piecewise_adaptive import _checks, native
 from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.errors import ConfigError
 from piecewise_adaptive.model.robot import Robot
@@ -46,6 +47,9 @@ class InputBounds:
     names: tuple[str, ...]
     units: tuple[str, ...]
     torque: FloatArray | None = None  # the largest plausible |τ_meas| [N·m or N] per joint (None: no bound)
+    #: ``inside``'s test compiled (``native.inside_function``, chosen when the bounds are built), or None
+    compiled: Callable[[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray], bool] | None = field(
+        default=None, repr=False, compare=False)
 
     @classmethod
     def of_robot(cls, robot: Robot, speed: ArrayLike | None = None, max_time_step: float = MAX_TIME_STEP,
@@ -67,10 +71,15 @@ class InputBounds:
         torque = np.where(np.isfinite(effort) & (effort > 0.0) & (effort < 1e300), TORQUE_FACTOR * effort, np.inf)
         return cls(bound, np.where(closed, lo - slack, -np.inf), np.where(closed, hi + slack, np.inf), share,
                    _checks.positive(max_time_step, "max_time_step [s]"), tuple(robot.joint_names),
-                   tuple(robot.joint_unit(j) for j in range(n)), torque)
+                   tuple(robot.joint_unit(j) for j in range(n)), torque, native.inside_function())
 
     def inside(self, q: FloatArray, v: FloatArray) -> bool:
         """Whether q and q̇ are within their bounds, finite (NaN fails every comparison): the usual case, cheaply."""
+        if self.compiled is not None:
+            try:
+                return self.compiled(q, v, self.low, self.high, self.speed)
+            except TypeError:  # (an array the binding cannot take as it is)
+                pass
         return bool((np.abs(v) <= self.speed).all() and (q >= self.low).all() and (q <= self.high).all())
 
     def check(self, q: FloatArray, v: FloatArray) -> None:
