@@ -226,22 +226,27 @@ def _with_learner(law: Any, kernel: LawKernel | None) -> LawKernel | None:  # no
     return kernel
 
 
+def momentum_pieces(kernel: LawKernel, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray] | None:
+    """(Y_p, Y_ℓ) [n × p each] at (q, q̇) from ``kernel`` (exact, in one sweep where the arm's joints allow it), or
+    None where it refuses them (a size, a value not finite, an array the binding cannot take as it is)."""
+    n = v.shape[0]
+    out = np.empty((2 * n, kernel.p))
+    try:
+        return (out[:n], out[n:]) if kernel.momentum_pieces(q, v, out) else None
+    except TypeError:
+        return None
+
+
 class CompiledPieces:
-    """``MomentumRegressor.at``'s (Y_p, Y_ℓ) from the compiled core (``momentum_pieces``: exact, in one sweep where
-    the arm's joints allow it), ``python``'s where the core refuses them."""
+    """``MomentumRegressor.at``'s (Y_p, Y_ℓ) from the compiled core (``momentum_pieces``), ``python``'s where the core
+    refuses them."""
 
     def __init__(self, kernel: LawKernel, python: Any) -> None:  # noqa: ANN401
         self.kernel, self.python = kernel, python
 
     def at(self, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:
-        n = v.shape[0]
-        out = np.empty((2 * n, self.kernel.p))
-        try:
-            if self.kernel.momentum_pieces(q, v, out):
-                return out[:n], out[n:]
-        except TypeError:  # (an array the binding cannot take as it is)
-            pass
-        return self.python.at(q, v)  # type: ignore[no-any-return]
+        pieces = momentum_pieces(self.kernel, q, v)
+        return self.python.at(q, v) if pieces is None else pieces
 
 
 def _build(law: Any, base: type, singular_ratio: float, detecting: bool = False,  # noqa: ANN401

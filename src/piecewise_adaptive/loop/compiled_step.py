@@ -94,7 +94,7 @@ def step(
         code = plain(mode, slot, ctrl._z, ctrl._z_next, law._adapting)
         if code < 0 or not compiled.detects or code & 4:
             return Outcome(-1 if code & 4 and hint is not None else code, mode=mode)  # (a hinted sample is news)
-        pieces = _pieces(ctrl, kernel, q, v)
+        pieces = native.momentum_pieces(kernel, q, v)
         if pieces is None:
             return PYTHON
         again = functools.partial(plain, mode, slot, ctrl._z, ctrl._z_next)
@@ -167,7 +167,7 @@ def switched(
         z = law.begin_segment(mode)
         if not compiled.learns:
             code = plain(mode, law._slot, z, ctrl._z_next, True)
-        elif (pieces := _pieces(ctrl, kernel, q, v)) is None:
+        elif (pieces := native.momentum_pieces(kernel, q, v)) is None:
             code = -1
         else:
             law.restart(q, v, z, pieces)
@@ -179,13 +179,6 @@ def switched(
         law.restore_segment(saved)
         return PYTHON
     return Outcome(code, None, lambda: law.restore_segment(saved), mode, z)
-
-
-def _pieces(ctrl: Any, kernel: native.LawKernel, q: FloatArray, v: FloatArray  # noqa: ANN401
-            ) -> tuple[FloatArray, FloatArray] | None:
-    """The momentum regressors (Y_p, Y_ℓ) at (q, q̇), from the kernel (None where it refuses them)."""
-    pieces = np.empty((2 * ctrl.n, ctrl._p))
-    return (pieces[: ctrl.n], pieces[ctrl.n :]) if kernel.momentum_pieces(q, v, pieces) else None
 
 
 def _law_step(ctrl: Any, kernel: native.LawKernel, fresh: float, h_euler: float, q: FloatArray,  # noqa: ANN401
