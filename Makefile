@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 
 .PHONY: demo test numerics lint browser docs pictures reproduce compare robustness realtime montecarlo learning faults detect bench mutate clean
 
-$(STAMP): pyproject.toml native/pyproject.toml native/CMakeLists.txt native/src/core.cpp native/src/detect.cpp native/src/reload.cpp native/src/passes.hpp native/src/piecewise_adaptive_core/__init__.py
+$(STAMP): pyproject.toml native/pyproject.toml native/CMakeLists.txt native/src/core.cpp native/src/detect.cpp native/src/reload.cpp native/src/passes.hpp native/src/pseudo.hpp native/src/piecewise_adaptive_core/__init__.py
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[dev,docs,mujoco,cluster,native]'

@@ -18,10 +18,13 @@
 #include <pinocchio/multibody.hpp>
 
 #include "passes.hpp"
+#include "pseudo.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <stdexcept>
+#include <string>
 #include <tuple>
 #include <limits>
 #include <vector>
@@ -171,8 +174,9 @@ class Law {
         kind_(kind), nb_(n_bodies), viscous_(viscous), coulomb_(coulomb), k0_(std::move(k0)), k1_(std::move(k1)),
         btp_q_(std::move(btp_q)), btp_v_(std::move(btp_v)), lam_(std::move(lam)), kd_(std::move(kd)),
         gamma_(std::move(gamma)), body_gain_(std::move(body_gain)), logdet_(logdet), sigma_(sigma),
-        dead_zone_(dead_zone), lower_(std::move(lower)), upper_(std::move(upper)), e_t_(std::move(e_t)),
-        f_t_(std::move(f_t)), e_pinv_t_(std::move(e_pinv_t)), singular_ratio_(singular_ratio) {
+        dead_zone_(dead_zone), lower_(std::move(lower)), upper_(std::move(upper)), maps_(e_t, f_t, e_pinv_t),
+        singular_ratio_(singular_ratio) {
+    if (!maps_.sized()) throw std::invalid_argument("Law: the pseudo-inertia maps must be 10 x 16, 10 x 16, 16 x 10");
     n_ = model_.nv;
     p_ = static_cast<int>(gamma_.cols());
     for (std::size_t m = 0; m < k0_.size(); ++m)  // ModeGains.slow: the slower root's real part of s² + K1 s + K0
@@ -272,11 +276,10 @@ class Law {
 
   bool consistent(CVecRef z) const {
     if (z.size() < 10 * nb_) return false;
-    Eigen::Matrix4d j;
     for (int b = 0; b < nb_; ++b) {
-      Eigen::Map<Eigen::Matrix<double, 1, 16>>(j.data()) = z.segment(10 * b, 10).transpose() * e_t_;
+      pseudo::Mat4 j = maps_.pseudo_inertia(z.segment<10>(10 * b));
       j.diagonal().array() -= kConsistencyFloor * std::abs(j.trace());  // consistency.CONSISTENCY_FLOOR's rule
-      Eigen::LLT<Eigen::Matrix4d> llt(j);
+      Eigen::LLT<pseudo::Mat4> llt(j);
       if (llt.info() != Eigen::Success) return false;
     }
     return true;
@@ -702,12 +705,9 @@ class Law {
 
   // dz's inertial block = −γ_b H_b(θ̂)⁻¹ g_b per body: H⁻¹g = E⁺ vec(J G J), vec G = E(EᵀE)⁻¹ g
   void natural(CVecRef z, int slot, VecRef dz) const {
-    Eigen::Matrix<double, 4, 4, Eigen::RowMajor> j, g, jgj;
     for (int b = 0; b < nb_; ++b) {
-      Eigen::Map<Eigen::Matrix<double, 1, 16>>(j.data()) = z.segment(10 * b, 10).transpose() * e_t_;
-      Eigen::Map<Eigen::Matrix<double, 1, 16>>(g.data()) = gradient_.segment(10 * b, 10).transpose() * f_t_;
-      jgj.noalias() = j * g * j;
-      const Eigen::Matrix<double, 1, 10> out = Eigen::Map<const Eigen::Matrix<double, 1, 16>>(jgj.data()) * e_pinv_t_;
+      const pseudo::Vec10 out =
+          maps_.natural(maps_.pseudo_inertia(z.segment<10>(10 * b)), gradient_.segment<10>(10 * b));
       for (int i = 0; i < 10; ++i) dz[10 * b + i] = -body_gain_(slot, 10 * b + i) * out[i];
     }
   }
@@ -767,13 +767,10 @@ class Law {
     for (int r = 0; r < n_; ++r)
       for (int k = logdet_ ? inertial : 0; k < p_; ++k) out += phi(r, k) * gamma_(slot, k) * phi(r, k);
     if (!logdet_) return out;
-    Eigen::Matrix<double, 4, 4, Eigen::RowMajor> j, g, jgj;
     for (int b = 0; b < nb_; ++b) {  // each body's J once, for all of Φ's rows
-      Eigen::Map<Eigen::Matrix<double, 1, 16>>(j.data()) = theta.segment(10 * b, 10).transpose() * e_t_;
+      const pseudo::Mat4 j = maps_.pseudo_inertia(theta.segment<10>(10 * b));
       for (int r = 0; r < n_; ++r) {
-        Eigen::Map<Eigen::Matrix<double, 1, 16>>(g.data()) = phi.row(r).segment(10 * b, 10) * f_t_;
-        jgj.noalias() = j * g * j;
-        const Eigen::Matrix<double, 1, 10> d = Eigen::Map<const Eigen::Matrix<double, 1, 16>>(jgj.data()) * e_pinv_t_;
+        const pseudo::Vec10 d = maps_.natural(j, phi.row(r).segment<10>(10 * b));
         for (int i = 0; i < 10; ++i) out += phi(r, 10 * b + i) * body_gain_(slot, 10 * b + i) * d[i];
       }
     }
@@ -874,7 +871,7 @@ class Law {
   double sigma_, dead_zone_;
   Vec lower_, upper_;
   std::vector<int> bounded_;
-  RowMat e_t_, f_t_, e_pinv_t_;
+  pseudo::Maps maps_;  // a body's pseudo-inertia maps (pseudo.hpp)
   double singular_ratio_;
   pinocchio::Motion gravity_;
   RowMat block_, tmp_;
