@@ -347,30 +347,34 @@ class Law {
   }
 
   // One step of the realtime loop in a told mode with the learner (RealtimeController._step_python's order): the
-  // filter absorbs the time h since the last fresh sample, the torque going from tau0 to tau1 [N·m] over it (its
-  // sections p1, p2, l1, l2 [n × p], t1, t2 [n], its last inputs mom0, rest0 and its stick indicator's sections g1,
-  // g2 [n] after the last sample's q̇ v0 in; the new ones, then Φ, into ``filter_out`` [7n × p], t1, t2, y, g1, g2
-  // and q̇ into ``vector_out`` [6n]); the composite gain ρ from tr(Φ Γ Φᵀ) and
-  // ``peak``; then torque, clip and the Euler update with ρ Φᵀε + ρ_c (A θ̂ − b) added to the gradient, z's tail
-  // (the filter's torque sections a continuous loop carries) moved by a(τ − H¹τ, H¹τ − H²τ). A stack offer or
-  // reload is not done here: the caller runs those steps in Python. Returns (code as step's, ρ, the new peak).
+  // filter absorbs the time h since the last fresh sample, the torque going from tau0 to tau1 [N·m] over it. Its
+  // state comes in packed as it goes out (TorqueFilter.packed): ``state`` [at least 6n × p] the sections p1, p2, l1,
+  // l2 and the last inputs mom0, rest0 [n × p each], ``state_vectors`` [6n] the sections t1, t2, (y,) the stick
+  // indicator's g1, g2 and the last sample's q̇ (kept as it came where the filter does not watch for sticking); the
+  // new ones, then Φ, go into ``filter_out`` [7n × p], t1, t2, y, g1, g2 and q̇ into ``vector_out`` [6n]. Then the
+  // composite gain ρ from tr(Φ Γ Φᵀ) and ``peak``; then torque, clip and the Euler update with ρ Φᵀε + ρ_c (A θ̂ − b)
+  // added to the gradient, z's tail (the filter's torque sections a continuous loop carries) moved by a(τ − H¹τ,
+  // H¹τ − H²τ). A stack offer or reload is not done here: the caller runs those steps in Python. Returns (code as
+  // step's, ρ, the new peak).
   std::tuple<int, double, double> learn_step(
       int mode, int slot, double h, double h_euler, CVecRef q, CVecRef v, bool measured, CVecRef a_meas,
       CVecRef v_prev, CVecRef q_prev, CVecRef qd, CVecRef vd, CVecRef ad, CVecRef z, CVecRef ref, CVecRef limit,
-      bool limited, bool may_adapt, bool adapting, CVecRef tau0, CVecRef tau1, CRowRef p1, CRowRef p2, CRowRef l1,
-      CRowRef l2,
-      CVecRef t1, CVecRef t2, CRowRef mom0, CRowRef rest0, CVecRef g1, CVecRef g2, CVecRef v0, double peak,
-      CRowRef a_matrix, CVecRef b_vector, double rho_c, RowRef filter_out, VecRef vector_out, VecRef tau,
+      bool limited, bool may_adapt, bool adapting, CVecRef tau0, CVecRef tau1, CRowRef state, CVecRef state_vectors,
+      double peak, CRowRef a_matrix, CVecRef b_vector, double rho_c, RowRef filter_out, VecRef vector_out, VecRef tau,
       VecRef z_out) {
     const std::tuple<int, double, double> failed{-1, 0.0, peak};
     const int tail = static_cast<int>(z.size()) - p_;
     if (!learning_ || tail < 0 || (tail != 0 && tail != order_ * n_) || z_out.size() != z.size() ||
-        tau.size() != n_ || tau0.size() != n_ || tau1.size() != n_ || t1.size() != n_ || t2.size() != n_ ||
-        g1.size() != n_ || g2.size() != n_ || v0.size() != n_ ||
-        vector_out.size() != 6 * n_ || filter_out.rows() != 7 * n_ || filter_out.cols() != p_)
+        tau.size() != n_ || tau0.size() != n_ || tau1.size() != n_ || state.rows() < 6 * n_ || state.cols() != p_ ||
+        state_vectors.size() != 6 * n_ || vector_out.size() != 6 * n_ || filter_out.rows() != 7 * n_ ||
+        filter_out.cols() != p_)
       return failed;
-    for (const CRowRef* m : {&p1, &p2, &l1, &l2, &mom0, &rest0})
-      if (m->rows() != n_ || m->cols() != p_) return failed;
+    const auto p1 = state.middleRows(0, n_), p2 = state.middleRows(n_, n_), l1 = state.middleRows(2 * n_, n_),
+               l2 = state.middleRows(3 * n_, n_), mom0 = state.middleRows(4 * n_, n_),
+               rest0 = state.middleRows(5 * n_, n_);
+    const auto t1 = state_vectors.segment(0, n_), t2 = state_vectors.segment(n_, n_),
+               g1 = state_vectors.segment(3 * n_, n_), g2 = state_vectors.segment(4 * n_, n_),
+               v0 = state_vectors.segment(5 * n_, n_);
     if (rho_c > 0.0 && (a_matrix.rows() != p_ || a_matrix.cols() != p_ || b_vector.size() != p_)) return failed;
     if (a_meas.size() != n_ || v_prev.size() != n_ || q_prev.size() != n_ || limit.size() != n_ || !(h > 0.0) ||
         !(h_euler > 0.0) || mode < 0 || mode >= static_cast<int>(kind_ == 0 ? k0_.size() : lam_.size()) ||
@@ -419,7 +423,8 @@ class Law {
     }
     // the stick indicator's sections (TorqueFilter.step, Coulomb friction in the model), held over the step
     auto g1_new = vector_out.segment(3 * n_, n_), g2_new = vector_out.segment(4 * n_, n_);
-    if (viscous_ >= 0 && stick_speed_ > 0.0) {
+    const bool watches = viscous_ >= 0 && stick_speed_ > 0.0;
+    if (watches) {
       for (int j = 0; j < n_; ++j) {
         const bool stuck = std::min(std::abs(v0[j]), std::abs(v[j])) < stick_speed_ || sign(v0[j]) != sign(v[j]);
         const double u = stuck ? 1.0 : 0.0;
@@ -430,7 +435,7 @@ class Law {
       g1_new = g1;
       g2_new = g2;
     }
-    vector_out.segment(5 * n_, n_) = v;
+    vector_out.segment(5 * n_, n_) = watches ? v : v0;  // (a filter not watching keeps its last q̇ as it was)
     // ρ = κ / (tr(Φ Γ Φᵀ) + 1e-6 peak)
     const double seen = trace_metric(theta, slot, phi);
     const double peak_new = std::max(peak, seen);
@@ -942,6 +947,28 @@ bool inside(CVecRef q, CVecRef v, CVecRef low, CVecRef high, CVecRef speed) {
   return true;
 }
 
+// simulation.health.HealthMonitor.step within a window, in place: e = (q − q_d)², acc += e, and the extremes of q
+// (qmax, qmin) and of q_d (dmax, dmin) as NumPy's maximum and minimum (NaN propagates); false (nothing written) on a
+// size it cannot take
+bool accumulate(CVecRef q, CVecRef qd, VecRef e, VecRef acc, VecRef qmax, VecRef qmin, VecRef dmax, VecRef dmin) {
+  const Eigen::Index n = q.size();
+  if (qd.size() != n || e.size() != n || acc.size() != n || qmax.size() != n || qmin.size() != n ||
+      dmax.size() != n || dmin.size() != n)
+    return false;
+  const auto most = [](double a, double b) { return std::isnan(a) || std::isnan(b) ? a + b : std::max(a, b); };
+  const auto least = [](double a, double b) { return std::isnan(a) || std::isnan(b) ? a + b : std::min(a, b); };
+  for (Eigen::Index j = 0; j < n; ++j) {
+    const double d = q[j] - qd[j];
+    e[j] = d * d;
+    acc[j] += e[j];
+    qmax[j] = most(qmax[j], q[j]);
+    qmin[j] = least(qmin[j], q[j]);
+    dmax[j] = most(dmax[j], qd[j]);
+    dmin[j] = least(dmin[j], qd[j]);
+  }
+  return true;
+}
+
 bool absorb(CRowRef r, CRowRef x, RowRef out) {
   const Eigen::Index rows = r.rows(), k = x.rows(), n = x.cols(), m = rows + k;
   const Eigen::Index kept = std::min(m, n);
@@ -989,7 +1016,7 @@ void bind_reload(nb::module_& m);  // reload.cpp
 NB_MODULE(_core, m) {
   m.doc() = "piecewise_adaptive's compiled core (laws and plant in C++ on Pinocchio)";
   m.attr("pinocchio_version") = PINOCCHIO_VERSION;
-  m.attr("interface") = 4;  // piecewise_adaptive.native.INTERFACE: raised with every change of a signature or a result
+  m.attr("interface") = 5;  // piecewise_adaptive.native.INTERFACE: raised with every change of a signature or a result
   m.attr("consistency_floor") = kConsistencyFloor;
   nb::class_<Law>(m, "Law")
       .def(nb::init<nb::handle, nb::handle, int, int, int, int, std::vector<Vec>, std::vector<Vec>,
@@ -1014,6 +1041,7 @@ NB_MODULE(_core, m) {
       .def_prop_ro("p", &Law::p);
   m.def("bregman", &bregman);
   m.def("inside", &inside);
+  m.def("accumulate", &accumulate);
   m.def("kinetic", &kinetic);
   m.def("absorb", &absorb);
   nb::class_<Plant>(m, "Plant")

@@ -5,17 +5,16 @@ built by pip) computes the adaptive laws' torque and update and the sampled loop
 path in ``controllers`` and ``simulation`` is the reference it is tested against (same results to 1e-12; the
 learner's Φ to 1e-10, the error of Python's central difference for Ḋ q̇, which the core computes exactly in one sweep,
 ``native/src/passes.hpp``, as it does Slotine–Li's regressor; over seconds of concurrent learning, a stack reload
-amplifies rounding as it does a 1-ulp change of Python's own input).
-The choice is made when a law or a loop is built: ``set_core("python")``, ``set_core("native")`` or
-``set_core("auto")`` (the default: native where it is installed and supports the law), or the environment
-variable ``PIECEWISE_ADAPTIVE_CORE`` with the same values. The native core covers the gradient laws
-(``computed_torque``, ``mode_bank``, ``slotine_li``, ``slotine_li_bank``, with any consistency, σ, dead
-zone and bounds), and in ``RealtimeController.step`` (so the sampled loop too) also with composite or concurrent
-learning and with mode detection (the law's step, then the detector's, ``detect_step``, between it and its commit; a
-switch between known modes decided compiled too, a new payload by Python's detector, the new mode's step compiled) and a
-stack reload's metric root and λ_max (reload.cpp); the continuous loop with learning has its right-hand side
-compiled (``closed_loop_learning``), the learner's observe of each accepted step in Python; with detection it runs in
-Python.
+amplifies rounding as it does a 1-ulp change of Python's own input). The choice is made when a law or a loop is
+built: ``set_core("python")``, ``set_core("native")`` or ``set_core("auto")`` (the default: native where it is
+installed and supports the law), or the environment variable ``PIECEWISE_ADAPTIVE_CORE`` with the same values.
+The native core covers the gradient laws (``computed_torque``, ``mode_bank``, ``slotine_li``, ``slotine_li_bank``,
+with any consistency, σ, dead zone and bounds), the health monitor's accumulation (``accumulate``), and in
+``RealtimeController.step`` (so the sampled loop too) also with composite or concurrent learning and with mode
+detection (the law's step, then the detector's, ``detect_step``, between it and its commit; a switch between known
+modes decided compiled too, a new payload by Python's detector, the new mode's step compiled) and a stack reload's
+metric root and λ_max (reload.cpp); the continuous loop with learning has its right-hand side compiled
+(``closed_loop_learning``), the learner's observe of each accepted step in Python; with detection it runs in Python.
 """
 
 from __future__ import annotations
@@ -102,7 +101,7 @@ Core = Literal["auto", "native", "python"]
 CORES: tuple[str, ...] = get_args(Core)
 ENVIRONMENT = "PIECEWISE_ADAPTIVE_CORE"
 #: the compiled core's interface this package calls (its ``interface``; 1: the builds before it had one)
-INTERFACE = 4
+INTERFACE = 5
 
 
 def _load() -> tuple[ModuleType | None, str]:
@@ -312,6 +311,21 @@ def inside_function() -> Callable[[FloatArray, FloatArray, FloatArray, FloatArra
     """``InputBounds.inside``'s test compiled (q, q̇, low, high, speed: one call), or None where NumPy's runs."""
     return cast("Callable[[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray], bool]",
                 _MODULE.inside) if _wanted() else None  # type: ignore[union-attr]
+
+
+def accumulate_function() -> Callable[..., bool] | None:
+    """``HealthMonitor.step``'s accumulation within a window compiled (``accumulate``), or None where NumPy's runs."""
+    return cast("Callable[..., bool]", _MODULE.accumulate) if _wanted() else None  # type: ignore[union-attr]
+
+
+def accumulate(q: FloatArray, q_des: FloatArray, e: FloatArray, acc: FloatArray, q_max: FloatArray,
+               q_min: FloatArray, d_max: FloatArray, d_min: FloatArray) -> bool:
+    """e = (q − q_d)², acc += e and the extremes of q and q_d (NumPy's maximum and minimum), in place in one call;
+    False (nothing written) where the core is not there or cannot take the arrays as they are."""
+    try:
+        return _MODULE is not None and bool(_MODULE.accumulate(q, q_des, e, acc, q_max, q_min, d_max, d_min))
+    except TypeError:  # (an array the binding cannot take as it is)
+        return False
 
 
 def detect_function() -> Callable[..., tuple[int, float, float, bool]] | None:

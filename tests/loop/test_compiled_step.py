@@ -168,6 +168,30 @@ def test_a_learner_fed_by_a_replaced_observe_runs_in_python(tmp_path: Path) -> N
         assert len(seen) == (28 if replaced else 0)  # every step after the first, observed in Python
 
 
+@pytest.mark.parametrize("friction", [False, True])
+def test_the_filters_state_stays_in_the_compiled_steps_buffers(tmp_path: Path, friction: bool) -> None:
+    """After a compiled step the filter's state is views of the buffers it wrote (``TorqueFilter.packed``), which the
+    next step takes as they are: packing it anew gives the same values; a Python step (a told switch) drops them."""
+    stick = {"stick_speed": 0.01} if friction else {}
+    sc = own(tmp_path, "mode_bank", "sampled", friction=friction, learning="concurrent", **stick)
+    with native.using("native"):
+        ctrl = pa.make_controller(sc)
+    flt = ctrl.law.learner.filter  # type: ignore[attr-defined]
+    for k in range(1, 40):
+        qd, vd, _ = sc.reference.evaluate(k * 2e-3)
+        ctrl.step(k * 2e-3, qd + 1e-3 * np.sin(k), vd, "empty" if k < 30 else "part")
+        if k == 30:  # the switch: its filter restarted in Python
+            assert flt.packed is None
+        elif k > 1:
+            block, vectors = flt.packed
+            assert flt.states[0].base is block
+            assert flt.phi.base is block
+            assert flt.y.base is vectors
+            state, state_vectors = compiled_step._packed(flt, 4)
+            np.testing.assert_array_equal(state, block[: 6 * 4])
+            np.testing.assert_array_equal(np.delete(state_vectors, np.s_[8:12]), np.delete(vectors, np.s_[8:12]))
+
+
 def test_a_reload_stage_is_taken_only_when_the_step_commits(tmp_path: Path) -> None:
     """A step that does not commit (the binding refuses an array and Python redoes it, or a health warning made an
     error refuses it) must not have moved the reload under way: its stage is computed on the side and taken at the

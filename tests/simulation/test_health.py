@@ -345,3 +345,38 @@ def test_the_mujoco_loop_warns_stops_and_checks_its_step(tmp_path: Path) -> None
     fast = weak.replace(controller=pa.ControllerSettings(k0=1e4, k1=200.0))
     with pytest.raises(pa.ConfigError, match="control_rate"):  # the pre-run step check: 100 1/s at 50 Hz
         _on_mujoco(fast, rate=50.0)
+
+
+def test_the_compiled_accumulation_is_numpys(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A window's accumulation in one compiled call (``native.accumulate``) against NumPy's (the monitor built with
+    the Python core): Σ(q − q_d)² to N·ε relative after N steps (each step's square and sum rounded once; a compiler
+    that fuses them rounds once less), the extremes exactly, a NaN carried into both as NumPy's maximum carries it."""
+    from piecewise_adaptive import native  # noqa: PLC0415
+
+    if native.accumulate_function() is None:
+        pytest.skip("the compiled core is not built")
+    compiled = _monitor()
+    with native.using("python"):
+        numpy = _monitor()
+    calls: list[bool] = []
+    accumulate = native.accumulate
+    monkeypatch.setattr(native, "accumulate", lambda *args: calls.append(accumulate(*args)) or calls[-1])
+    rng = np.random.default_rng(3)
+    steps = 400
+    for k in range(1, steps + 1):
+        q_des = rng.uniform(-0.5, 0.5, 3)
+        q = q_des + rng.normal(0.0, 1e-3, 3)
+        if k == steps:
+            q[1] = np.nan
+        for monitor in (compiled, numpy):
+            assert monitor.step(k * 1e-3, 1e-3, q, q_des, False, np.zeros(3), None, 0) == ()
+    assert calls == [True] * steps  # the compiled monitor's steps only, each taken by the core
+    np.testing.assert_allclose(compiled._acc[[0, 2]], numpy._acc[[0, 2]], rtol=steps * np.finfo(float).eps, atol=0)
+    assert np.isnan(compiled._acc[1])
+    assert np.isnan(numpy._acc[1])
+    for name in ("_qmax", "_qmin", "_dmax", "_dmin"):
+        np.testing.assert_array_equal(getattr(compiled, name), getattr(numpy, name))
+    assert np.isnan(compiled._qmax[1])
+    assert np.isnan(compiled._qmin[1])
+    assert (compiled._time, compiled._samples) == (numpy._time, numpy._samples)
+    assert pickle.loads(pickle.dumps(compiled))._compiled  # noqa: S301 (our own bytes)

@@ -6,6 +6,7 @@ from piecewise_adaptive_core._core import (
     Law,
     Plant,
     absorb,
+    accumulate,
     bregman,
     consistency_floor,
     detect_step,
@@ -17,5 +18,5 @@ from piecewise_adaptive_core._core import (
     pinocchio_version,
 )
 
-__all__ = ["Law", "Plant", "absorb", "bregman", "consistency_floor", "detect_step", "inside", "interface",
+__all__ = ["Law", "Plant", "absorb", "accumulate", "bregman", "consistency_floor", "detect_step", "inside", "interface",
            "kinetic", "largest_eigenvalue", "metric_roots", "pinocchio_version"]

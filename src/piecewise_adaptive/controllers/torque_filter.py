@@ -52,6 +52,9 @@ class TorqueFilter:
         self.last: tuple[FloatArray, FloatArray] = (zero_np, zero_np)
         self.phi: FloatArray = zero_np
         self.y: FloatArray = zero_n
+        #: the state packed as the compiled step takes it (its buffers: states, last, Φ in rows of [7n × p]; t1, t2,
+        #: y, taint's H¹, H², q̇ in [6n]), where the state is views of them (None: it is not)
+        self.packed: tuple[FloatArray, FloatArray] | None = None
 
     def pieces(self, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:
         """(Y_p, Y_ℓ) at (q, q̇) [n × p each]: p = Y_p θ [N·m·s], ℓ = Y_ℓ θ [N·m], τ = ṗ − ℓ (``MomentumRegressor``)."""
@@ -65,6 +68,7 @@ class TorqueFilter:
         self.last = (momentum, rest)
         self.phi, self.y = zero_np, zero_n
         self.taint = (zero_n, zero_n, np.array(v, dtype=float))
+        self.packed = None
 
     def step(self, q: FloatArray, v: FloatArray, h: float, tau0: FloatArray | None, tau1: FloatArray) -> None:
         """Absorb a step of h [s] that ended at (q, q̇), the joint torque going linearly from τ0 to τ1 [N·m]
@@ -89,6 +93,7 @@ class TorqueFilter:
             t2_new = section(t2, t1, t1_new)
         self.states = (p1_new, p2_new, l1_new, l2_new, t1_new, t2_new)
         self.last = (momentum, rest)
+        self.packed = None
         a = self.bandwidth
         if self.order == 1:
             self.phi = a * (momentum - p1_new) - l1_new
@@ -113,7 +118,7 @@ class TorqueFilter:
         return out
 
     def snapshot(self) -> tuple[object, ...]:
-        return (self.states, self.last, self.phi, self.y, self.taint)
+        return (self.states, self.last, self.phi, self.y, self.taint, self.packed)
 
     def restore(self, saved: tuple[object, ...]) -> None:
-        self.states, self.last, self.phi, self.y, self.taint = saved  # type: ignore[assignment]
+        self.states, self.last, self.phi, self.y, self.taint, self.packed = saved  # type: ignore[assignment]

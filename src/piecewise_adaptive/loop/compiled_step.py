@@ -25,6 +25,7 @@ from piecewise_adaptive.loop.compiled_detector import compiled_detector
 
 if TYPE_CHECKING:
     from piecewise_adaptive.controllers.learning import Learner
+    from piecewise_adaptive.controllers.torque_filter import TorqueFilter
 
 
 class Compiled(NamedTuple):
@@ -105,10 +106,8 @@ def step(
     staged = None if learner.pending is None else learner.next_stage(functools.partial(_roots, law))
     a_matrix, b_vector, rho_c = (learner.a_matrix, learner.b_vector, learner.rho_c) if staged is None else staged[1:4]
     flt = learner.filter
-    p1, p2, l1, l2, t1, t2 = flt.states
-    mom0, rest0 = flt.last
-    g1, g2, v0 = flt.taint
     n, p = ctrl.n, ctrl._p
+    state, state_vectors = flt.packed or _packed(flt, n)
     block, vectors = np.empty((7 * n, p)), np.empty(6 * n)
     tau0, tau1 = ctrl._applied(tau_meas, t)
     z_before = ctrl._z  # the estimate a reload starts at (observe's z): intact until the next step writes it
@@ -116,9 +115,8 @@ def step(
     def learn(adapting: bool) -> tuple[int, float, float]:  # the filter's step, then the law's with the learner
         return kernel.learn_step(
             mode, slot, fresh, h_euler, q, v, measured, a, ctrl._v_prev, ctrl._q_prev, qd, vd, ad, z_before,
-            law._ref, ctrl.limit, ctrl._limited, may_adapt, adapting,
-            tau0, tau1, p1, p2, l1, l2, t1, t2, mom0, rest0, g1, g2, v0, learner.peak, a_matrix, b_vector, rho_c,
-            block, vectors, tau, ctrl._z_next)
+            law._ref, ctrl.limit, ctrl._limited, may_adapt, adapting, tau0, tau1, state, state_vectors, learner.peak,
+            a_matrix, b_vector, rho_c, block, vectors, tau, ctrl._z_next)
 
     code, rho, peak = learn(law._adapting)
     if code < 0 or code & 4:  # failed (Python redoes it whole), or a repeated sample: not observed, the stage waits
@@ -133,6 +131,7 @@ def step(
         flt.phi, flt.y = rows[6], vectors[2 * n : 3 * n]
         if flt.watches:
             flt.taint = (vectors[3 * n : 4 * n], vectors[4 * n : 5 * n], vectors[5 * n :])
+        flt.packed = (block, vectors)  # (not watching: the buffer's taint is flt.taint's values, unchanged)
         learner.rho, learner.peak = rho, peak
         if learner.concurrent:  # as Learner.observe: the offer changes the stack, not this step's A_w
             learner.since += fresh
@@ -204,6 +203,13 @@ def _fresh_start(plain: Start, learner: Learner, p: int, h_euler: float, tau: Fl
         return out
 
     return start
+
+
+def _packed(flt: TorqueFilter, n: int) -> tuple[FloatArray, FloatArray]:
+    """``flt``'s state packed as ``Law.learn_step`` takes it (``TorqueFilter.packed``'s layout), where it is not."""
+    p1, p2, l1, l2, t1, t2 = flt.states
+    g1, g2, v0 = flt.taint
+    return np.concatenate((p1, p2, l1, l2, *flt.last)), np.concatenate((t1, t2, np.zeros(n), g1, g2, v0))
 
 
 def _roots(law: Any, theta: FloatArray) -> tuple[FloatArray, FloatArray]:  # noqa: ANN401

@@ -225,8 +225,9 @@ class RealtimeController:
         """A compiled step in the last step's mode or told to ``switch``; None where it is Python's (nothing done)."""
         if q_des is None and v_des is None and a_des is None and self.reference is not None:
             qd, vd, ad = self.reference.evaluate(t)
-        elif all(type(x) is np.ndarray and x.dtype == _F64 and x.shape == q.shape for x in (q_des, v_des, a_des)):
-            qd, vd, ad = q_des, v_des, a_des  # type: ignore[assignment]  # (one not finite: the kernel refuses it)
+        elif type(q_des) is type(v_des) is type(a_des) is np.ndarray and q_des.dtype == v_des.dtype == a_des.dtype \
+                == _F64 and q_des.shape == v_des.shape == a_des.shape == q.shape:
+            qd, vd, ad = q_des, v_des, a_des  # (one not finite: the kernel refuses it)
         elif q_des is not None and v_des is not None and a_des is not None:
             qd, vd, ad = self._inputs.desired(t, q_des, v_des, a_des, self.reference)
         else:
@@ -281,16 +282,17 @@ class RealtimeController:
             del periods[:-9]
             typical = sorted(periods)[len(periods) // 2]
             self._gap, self._longest = self.max_gap * typical, LATE * typical
-        self._t, self.saturated = t, saturated
         if repeated:  # the command held over the period that ended here, summed until the next fresh sample
             self._tau_sum += h * self._tau_prev  # type: ignore[operator]  # (a repeated step is never the first)
         else:
+            if self._t != self._t_fresh:  # (the last step was repeated: its command is in the sum; else it is 0)
+                self._tau_sum[:] = 0.0
             self._t_fresh = t
             self._v_prev[:] = v
             self._q_prev[:] = q
-            self._tau_sum[:] = 0.0
             self._tau_meas = None if tau_meas is None else tau_meas.copy()  # (a stale sample's is stale too)
         self._tau_prev[:] = tau
+        self._t, self.saturated = t, saturated
 
     def _step_python(
         self, t: float, q: ArrayLike, v: ArrayLike, mode: str | int | None, a_meas: ArrayLike | None,

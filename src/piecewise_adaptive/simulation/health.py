@@ -4,10 +4,10 @@ A ``HealthMonitor`` judges the loop once per ``window`` [s] of control steps (``
 tracking error against a bound set from the run itself, the share of samples whose torque was clipped, the norm of
 the estimate against its first value, each joint's extremes against its position limits, and (a loop whose period
 is known only once it runs) whether the period resolves the closed loop's fastest rate. Between two judgements a
-step costs seven in-place operations on vectors over the joints: no allocation, no Python loop over joints; a
-judgement allocates a few vectors once per window. The onset of a failure (a kind failing in a window after one in
-which it did not) is an event: kept in ``events``, warned of once per kind (HealthWarning), or with
-``on_failure = "stop"`` raised as HealthError before the monitor changes anything.
+step costs one compiled call (``native.accumulate``; NumPy's seven in-place operations without the core): no
+allocation, no Python loop over joints; a judgement allocates a few vectors once per window. The onset of a failure
+(a kind failing in a window after one in which it did not) is an event: kept in ``events``, warned of once per kind
+(HealthWarning), or with ``on_failure = "stop"`` raised as HealthError before the monitor changes anything.
 
 ``step`` takes one control step (RealtimeController); ``rows`` takes the samples of a simulator's log, a window at
 a time (the simulators log at a fixed interval, so that every row weighs the same).
@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from piecewise_adaptive import native
 from piecewise_adaptive._typing import FloatArray, IntArray
 from piecewise_adaptive.errors import HealthError, HealthWarning
 from piecewise_adaptive.result import HealthEvent
@@ -67,6 +68,7 @@ class HealthMonitor:
         self._limit = np.full(n, np.inf) if torque_limit is None else np.broadcast_to(
             np.asarray(torque_limit, dtype=float), (n,)).copy()
         self._e, self._abs, self._at = np.zeros(n), np.zeros(n), np.zeros(n, dtype=bool)
+        self._compiled = native.accumulate_function() is not None  # ``step`` accumulates in one compiled call
         self._acc = np.zeros(n)  # Σ e² over the window's terms (its steps, or its log's rows) [rad²]
         self._clips = np.zeros(n)  # samples of the window clipped, per joint
         self._qmax, self._qmin = np.full(n, -np.inf), np.full(n, np.inf)  # the window's extremes of q
@@ -141,17 +143,20 @@ class HealthMonitor:
         is committed); HealthError, with nothing changed, where a failure must stop the loop."""
         if not self.settings.enabled or not h > 0.0:
             return _QUIET
-        e = self._e
-        np.subtract(q, q_des, out=e)
-        np.multiply(e, e, out=e)
-        if self._time + h < self._edge:  # within the window: accumulate in place
+        within = self._time + h < self._edge
+        if not (within and self._compiled and native.accumulate(q, q_des, self._e, self._acc, self._qmax, self._qmin,
+                                                                 self._dmax, self._dmin)):
+            np.subtract(q, q_des, out=self._e)
+            np.multiply(self._e, self._e, out=self._e)
+            if within:
+                np.add(self._acc, self._e, out=self._acc)
+                np.maximum(self._qmax, q, out=self._qmax)
+                np.minimum(self._qmin, q, out=self._qmin)
+                np.maximum(self._dmax, q_des, out=self._dmax)
+                np.minimum(self._dmin, q_des, out=self._dmin)
+        if within:  # within the window: accumulated in place
             if self._theta0 is None and theta is not None:
                 self._first_estimate(theta)
-            np.add(self._acc, e, out=self._acc)
-            np.maximum(self._qmax, q, out=self._qmax)
-            np.minimum(self._qmin, q, out=self._qmin)
-            np.maximum(self._dmax, q_des, out=self._dmax)
-            np.minimum(self._dmin, q_des, out=self._dmin)
             self._time += h
             self._samples += 1
             self._terms += 1
@@ -164,10 +169,10 @@ class HealthMonitor:
         # the step that closes the window, judged on copies: a stop leaves the monitor as it was
         clips = self._clips + (np.abs(tau) >= self._limit) if saturated else self._clips
         dmax, dmin = np.maximum(self._dmax, q_des), np.minimum(self._dmin, q_des)
-        found = self._judge(t, mode, self._acc + e, self._terms + 1, self._time + h, self._samples + 1,
+        found = self._judge(t, mode, self._acc + self._e, self._terms + 1, self._time + h, self._samples + 1,
                             self._clipped + int(saturated), clips, np.maximum(self._qmax, q),
                             np.minimum(self._qmin, q), dmax, dmin, theta, q)
-        warn = self._close(found, dmax, dmin, self._acc + e, self._terms + 1)
+        warn = self._close(found, dmax, dmin, self._acc + self._e, self._terms + 1)
         if self._theta0 is None and theta is not None:
             self._first_estimate(theta)
         return warn
