@@ -45,16 +45,76 @@ class TorqueFilter:
         self.watches = robot.layout.coulomb is not None and stick_speed > 0.0
         self.stick_speed = stick_speed
         zero_np, zero_n = np.zeros((n, p)), np.zeros(n)
-        #: H¹, H² of each joint's stick indicator [-] and the last sample's q̇ [rad/s]
-        self.taint: tuple[FloatArray, FloatArray, FloatArray] = (zero_n, zero_n, zero_n)
-        #: the sections' states: H¹, H² of Y_p, Y_ℓ and τ, and the last samples of their inputs
-        self.states: tuple[FloatArray, ...] = (zero_np,) * 4 + (zero_n,) * 2
-        self.last: tuple[FloatArray, FloatArray] = (zero_np, zero_np)
-        self.phi: FloatArray = zero_np
-        self.y: FloatArray = zero_n
-        #: the state packed as the compiled step takes it (its buffers: states, last, Φ in rows of [7n × p]; t1, t2,
-        #: y, taint's H¹, H², q̇ in [6n]), where the state is views of them (None: it is not)
+        #: the state packed as the compiled step takes it, where it is (None: it is not): its buffers, states, last and
+        #: Φ in rows of [7n × p], t1, t2, y and taint's H¹, H², q̇ in [6n] (``pack``)
         self.packed: tuple[FloatArray, FloatArray] | None = None
+        # states, last, phi, y, taint (the properties below; None after a pack: made from the buffers when first read)
+        self._views: list[object] | None = [(zero_np,) * 4 + (zero_n,) * 2, (zero_np, zero_np), zero_np, zero_n,
+                                            (zero_n, zero_n, zero_n)]
+
+    def pack(self, block: FloatArray, vectors: FloatArray) -> None:
+        """Take the compiled step's new state: ``block`` [7n × p] and ``vectors`` [6n] in ``packed``'s layout."""
+        self.packed, self._views = (block, vectors), None
+
+    def _view(self) -> list[object]:
+        if self._views is None:  # views of the packed buffers, made once
+            block, vectors = self.packed  # type: ignore[misc]
+            n = self._n
+            rows = block.reshape(7, n, self._p)
+            self._views = [(rows[0], rows[1], rows[2], rows[3], vectors[:n], vectors[n : 2 * n]), (rows[4], rows[5]),
+                           rows[6], vectors[2 * n : 3 * n],
+                           (vectors[3 * n : 4 * n], vectors[4 * n : 5 * n], vectors[5 * n :])]
+        return self._views
+
+    def _replace(self, index: int, value: object) -> None:  # (a new list: snapshots hold the old one)
+        views = list(self._view())
+        views[index] = value
+        self._views, self.packed = views, None
+
+    @property
+    def states(self) -> tuple[FloatArray, ...]:
+        """The sections' states: H¹, H² of Y_p, Y_ℓ and τ."""
+        return self._view()[0]  # type: ignore[return-value]
+
+    @states.setter
+    def states(self, value: tuple[FloatArray, ...]) -> None:
+        self._replace(0, value)
+
+    @property
+    def last(self) -> tuple[FloatArray, FloatArray]:
+        """The last samples of Y_p and Y_ℓ, the sections' inputs."""
+        return self._view()[1]  # type: ignore[return-value]
+
+    @last.setter
+    def last(self, value: tuple[FloatArray, FloatArray]) -> None:
+        self._replace(1, value)
+
+    @property
+    def phi(self) -> FloatArray:
+        """Φ [n × p]."""
+        return self._view()[2]  # type: ignore[return-value]
+
+    @phi.setter
+    def phi(self, value: FloatArray) -> None:
+        self._replace(2, value)
+
+    @property
+    def y(self) -> FloatArray:
+        """y [n, N·m]."""
+        return self._view()[3]  # type: ignore[return-value]
+
+    @y.setter
+    def y(self, value: FloatArray) -> None:
+        self._replace(3, value)
+
+    @property
+    def taint(self) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """H¹, H² of each joint's stick indicator [-] and the last sample's q̇ [rad/s]."""
+        return self._view()[4]  # type: ignore[return-value]
+
+    @taint.setter
+    def taint(self, value: tuple[FloatArray, FloatArray, FloatArray]) -> None:
+        self._replace(4, value)
 
     def pieces(self, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:
         """(Y_p, Y_ℓ) at (q, q̇) [n × p each]: p = Y_p θ [N·m·s], ℓ = Y_ℓ θ [N·m], τ = ṗ − ℓ (``MomentumRegressor``)."""
@@ -68,7 +128,6 @@ class TorqueFilter:
         self.last = (momentum, rest)
         self.phi, self.y = zero_np, zero_n
         self.taint = (zero_n, zero_n, np.array(v, dtype=float))
-        self.packed = None
 
     def step(self, q: FloatArray, v: FloatArray, h: float, tau0: FloatArray | None, tau1: FloatArray) -> None:
         """Absorb a step of h [s] that ended at (q, q̇), the joint torque going linearly from τ0 to τ1 [N·m]
@@ -93,7 +152,6 @@ class TorqueFilter:
             t2_new = section(t2, t1, t1_new)
         self.states = (p1_new, p2_new, l1_new, l2_new, t1_new, t2_new)
         self.last = (momentum, rest)
-        self.packed = None
         a = self.bandwidth
         if self.order == 1:
             self.phi = a * (momentum - p1_new) - l1_new
@@ -118,7 +176,7 @@ class TorqueFilter:
         return out
 
     def snapshot(self) -> tuple[object, ...]:
-        return (self.states, self.last, self.phi, self.y, self.taint, self.packed)
+        return (self._views, self.packed)  # (the buffers as they are: no views made)
 
     def restore(self, saved: tuple[object, ...]) -> None:
-        self.states, self.last, self.phi, self.y, self.taint, self.packed = saved  # type: ignore[assignment]
+        self._views, self.packed = saved  # type: ignore[assignment]

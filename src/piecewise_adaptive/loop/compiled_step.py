@@ -125,13 +125,7 @@ def step(
     def commit() -> None:  # TorqueFilter.step's and Learner.observe's state, replaced as they replace it
         if staged is not None:
             learner.apply_stage(staged)
-        rows = block.reshape(7, n, p)
-        flt.states = (rows[0], rows[1], rows[2], rows[3], vectors[:n], vectors[n : 2 * n])
-        flt.last = (rows[4], rows[5])
-        flt.phi, flt.y = rows[6], vectors[2 * n : 3 * n]
-        if flt.watches:
-            flt.taint = (vectors[3 * n : 4 * n], vectors[4 * n : 5 * n], vectors[5 * n :])
-        flt.packed = (block, vectors)  # (not watching: the buffer's taint is flt.taint's values, unchanged)
+        flt.pack(block, vectors)  # (not watching for sticking: the buffer's taint is flt.taint's values, unchanged)
         learner.rho, learner.peak = rho, peak
         if learner.concurrent:  # as Learner.observe: the offer changes the stack, not this step's A_w
             learner.since += fresh
