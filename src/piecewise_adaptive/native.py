@@ -2,11 +2,11 @@
 
 ``piecewise_adaptive_core`` (the ``native/`` package, C++ on the headers and libraries of the ``pin`` wheel,
 built by pip) computes the adaptive laws' torque and update and the sampled loop's plant; the pure-Python
-path in ``controllers`` and ``simulation`` is the reference it is tested against (same results to 1e-12; the
-learner's Φ to 1e-10, the error of Python's central difference for Ḋ q̇, which the core computes exactly in one sweep,
-``native/src/passes.hpp``, as it does Slotine–Li's regressor; over seconds of concurrent learning, a stack reload
-amplifies rounding as it does a 1-ulp change of Python's own input). The choice is made when a law or a loop is
-built: ``set_core("python")``, ``set_core("native")`` or ``set_core("auto")`` (the default: native where it is
+path in ``controllers`` and ``simulation`` is the reference it is tested against (same results to 1e-12, 1e-11 with
+learning, relative to the largest value; Φ to 1e-10: Python takes Ḋ q̇ by a central difference, the core exactly
+in one sweep, ``native/src/passes.hpp``, as it does Slotine–Li's regressor; over seconds of concurrent learning, a
+stack reload amplifies rounding as a 1-ulp change of Python's input does). The choice is made when a law or a loop
+is built: ``set_core("python")``, ``set_core("native")`` or ``set_core("auto")`` (the default: native where it is
 installed and supports the law), or the environment variable ``PIECEWISE_ADAPTIVE_CORE`` with the same values.
 The native core covers the gradient laws (``computed_torque``, ``mode_bank``, ``slotine_li``, ``slotine_li_bank``,
 with any consistency, σ, dead zone and bounds), the health monitor's accumulation (``accumulate``), and in
@@ -194,8 +194,8 @@ def law_kernel(law: Any, base: type, singular_ratio: float = 0.0) -> LawKernel |
 def learning_kernel(law: Any, base: type, singular_ratio: float = 0.0) -> LawKernel | None:  # noqa: ANN401
     """The compiled law with the learner (composite or concurrent learning, no detection) for ``law``, or None where
     Python runs it. Only ``RealtimeController.step`` uses it (and so the sampled loop, which steps one), on a told
-    mode's steps that offer no stack row and reload no stack (those run in Python); the continuous loop computes its
-    right-hand side on it (``closed_loop_learning``) and observes the accepted steps in Python."""
+    mode's steps (a stack offer and a reload's stages run in Python around them, on compiled parts); the continuous
+    loop computes its right-hand side on it (``closed_loop_learning``) and observes the accepted steps in Python."""
     if law.learner is None:
         return None
     return _with_learner(law, _build(law, base, singular_ratio))

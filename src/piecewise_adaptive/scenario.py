@@ -173,7 +173,7 @@ def make_controller(
     settings: ControllerSettings | None = None,
     reference: Reference | None = None,
     q0: ArrayLike | None = None,
-    torque_limit: str | float | tuple[float, ...] | None = None,
+    torque_limit: str | ArrayLike | None = None,
     measured_torque: MeasuredTorque = "sampled",
     max_speed: ArrayLike | None = None,
     detection: Detection | None = None,

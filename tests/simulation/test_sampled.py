@@ -155,10 +155,17 @@ def test_torque_limits_from_the_urdf_none_or_numbers() -> None:
     assert np.array_equal(torque_limits(arm, "none"), [np.inf] * 3)
     assert np.array_equal(torque_limits(arm, 0.5), [0.5] * 3)
     assert np.array_equal(torque_limits(arm, (1.0, 2.0, 3.0)), [1.0, 2.0, 3.0])
-    for bad in (0.0, -1.0, (1.0, 0.0, 1.0), (1.0, np.nan, 1.0), "strong"):
+    assert np.array_equal(torque_limits(arm, np.array([1.0, 2.0, 3.0])), [1.0, 2.0, 3.0])  # (an array: NumPy's
+    assert np.array_equal(torque_limits(arm, np.float64(2.0)), [2.0] * 3)  # "truth value is ambiguous" before)
+    for bad in (0.0, -1.0, (1.0, 0.0, 1.0), (1.0, np.nan, 1.0), np.array([1.0, -1.0, 1.0])):
         with pytest.raises(pa.ConfigError) as info:
             torque_limits(arm, bad)
-        assert info.value.what == "simulation torque_limit [N·m]"
+        assert info.value.what == "torque_limit [N·m]"
+    with pytest.raises(pa.ConfigError, match="'urdf', 'none'") as info:
+        torque_limits(arm, "strong")
+    assert info.value.what == "torque_limit"
+    with pytest.raises(pa.ShapeError):
+        torque_limits(arm, np.ones(4))
 
 
 def test_the_sampled_loop_checks_its_start_and_is_quiet_by_default(capsys: pytest.CaptureFixture[str]) -> None:

@@ -10,7 +10,7 @@ and how each term is computed: docs/site/explanation/learning.md ("The torque eq
 from __future__ import annotations
 
 import math
-from typing import Literal
+from typing import Generic, Literal, TypeVar, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -28,6 +28,23 @@ STICK_SPEED = 0.0
 #: positive. Measured on an arm that sticks at reversals (benchmarks/learning_coulomb.py, stick_speed 0.01): the rows'
 #: error at θ* 2e-3-1.3e-2 → 5e-6-6e-5 N·m RMS, 50-79 % of them kept
 TAINT = 1e-3
+
+
+T = TypeVar("T")
+
+
+class _View(Generic[T]):
+    """A ``TorqueFilter`` state attribute: entry ``index`` of its views (of its packed buffers, made when first read);
+    set, it replaces that entry and the state is no longer the buffers."""
+
+    def __init__(self, index: int) -> None:
+        self.index = index
+
+    def __get__(self, flt: TorqueFilter | None, owner: type | None = None) -> T:
+        return cast("T", self if flt is None else flt._view()[self.index])  # (on the class: the descriptor)
+
+    def __set__(self, flt: TorqueFilter, value: T) -> None:
+        flt._replace(self.index, value)
 
 
 class TorqueFilter:
@@ -71,50 +88,15 @@ class TorqueFilter:
         views[index] = value
         self._views, self.packed = views, None
 
-    @property
-    def states(self) -> tuple[FloatArray, ...]:
-        """The sections' states: H¹, H² of Y_p, Y_ℓ and τ."""
-        return self._view()[0]  # type: ignore[return-value]
-
-    @states.setter
-    def states(self, value: tuple[FloatArray, ...]) -> None:
-        self._replace(0, value)
-
-    @property
-    def last(self) -> tuple[FloatArray, FloatArray]:
-        """The last samples of Y_p and Y_ℓ, the sections' inputs."""
-        return self._view()[1]  # type: ignore[return-value]
-
-    @last.setter
-    def last(self, value: tuple[FloatArray, FloatArray]) -> None:
-        self._replace(1, value)
-
-    @property
-    def phi(self) -> FloatArray:
-        """Φ [n × p]."""
-        return self._view()[2]  # type: ignore[return-value]
-
-    @phi.setter
-    def phi(self, value: FloatArray) -> None:
-        self._replace(2, value)
-
-    @property
-    def y(self) -> FloatArray:
-        """y [n, N·m]."""
-        return self._view()[3]  # type: ignore[return-value]
-
-    @y.setter
-    def y(self, value: FloatArray) -> None:
-        self._replace(3, value)
-
-    @property
-    def taint(self) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """H¹, H² of each joint's stick indicator [-] and the last sample's q̇ [rad/s]."""
-        return self._view()[4]  # type: ignore[return-value]
-
-    @taint.setter
-    def taint(self, value: tuple[FloatArray, FloatArray, FloatArray]) -> None:
-        self._replace(4, value)
+    #: the sections' states: H¹, H² of Y_p, Y_ℓ and τ
+    states = _View[tuple[FloatArray, ...]](0)
+    #: the last samples of Y_p and Y_ℓ, the sections' inputs
+    last = _View[tuple[FloatArray, FloatArray]](1)
+    #: Φ [n × p] and y [n, N·m]
+    phi = _View[FloatArray](2)
+    y = _View[FloatArray](3)
+    #: H¹, H² of each joint's stick indicator [-] and the last sample's q̇ [rad/s]
+    taint = _View[tuple[FloatArray, FloatArray, FloatArray]](4)
 
     def pieces(self, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:
         """(Y_p, Y_ℓ) at (q, q̇) [n × p each]: p = Y_p θ [N·m·s], ℓ = Y_ℓ θ [N·m], τ = ṗ − ℓ (``MomentumRegressor``)."""

@@ -16,6 +16,7 @@ from collections.abc import Sequence
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from piecewise_adaptive import _checks, native
 from piecewise_adaptive._typing import FloatArray
@@ -42,17 +43,19 @@ from piecewise_adaptive.simulation.settings import HealthSettings, SimulationSet
 from piecewise_adaptive.simulation.step_check import check_step
 
 
-def torque_limits(robot: Robot, setting: str | float | tuple[float, ...]) -> FloatArray:
+def torque_limits(robot: Robot, setting: str | ArrayLike) -> FloatArray:
     """Limits [N·m] per joint: the URDF's effort limits ("urdf", 0 meaning none), "none", or given values (one, or
-    one per joint; inf: none)."""
+    one per joint, a sequence or an array; inf: none)."""
     n = robot.nv
-    if setting == "none":
+    if isinstance(setting, str) and setting not in ("none", "urdf"):
+        raise ConfigError("torque_limit", setting, "'urdf', 'none', or [N·m] one number or one per joint")
+    if isinstance(setting, str) and setting == "none":
         return np.full(n, np.inf)
-    if setting == "urdf":
+    if isinstance(setting, str) and setting == "urdf":
         lim = robot.effort_limit.copy()
         lim[lim <= 0.0] = np.inf
         return lim
-    return _checks.limits(setting, n, "simulation torque_limit [N·m]")
+    return _checks.limits(setting, n, "torque_limit [N·m]")
 
 
 def simulate_sampled(
