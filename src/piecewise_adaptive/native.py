@@ -19,6 +19,7 @@ metric root and λ_max (reload.cpp); the continuous loop with learning has its r
 
 from __future__ import annotations
 
+import copy
 import math
 import os
 from collections.abc import Callable, Iterator, Sequence
@@ -62,13 +63,9 @@ class LawKernel(Protocol):
                   e: FloatArray, atol: FloatArray, rtol: float, desired: FloatArray, plant: PlantKernel,
                   plant_mode: int, ref: FloatArray, adapting: bool, x_new: FloatArray, tau: FloatArray, /) -> float: ...
 
-    def dp_stages_learning(self, *args: object) -> float:
-        """``dp_stages`` with the learner's terms (see native/src/core.cpp, Law::dp_stages_learning)."""
-        ...
+    def dp_stages_learning(self, *args: object) -> float: ...  # dp_stages with the learner's terms (core.cpp)
 
-    def closed_loop_learning(self, *args: object) -> bool:
-        """``closed_loop`` with the learner's terms and z's tail (continuous loop)."""
-        ...
+    def closed_loop_learning(self, *args: object) -> bool: ...  # closed_loop with the learner's terms, z's tail
 
     def post_step(self, z: FloatArray, /) -> bool: ...
 
@@ -80,9 +77,7 @@ class LawKernel(Protocol):
 
     def metric_trace(self, theta: FloatArray, slot: int, phi: FloatArray, /) -> float: ...
 
-    def learn_step(self, *args: object) -> tuple[int, float, float]:
-        """A realtime step with the learner (see native/src/core.cpp, Law::learn_step)."""
-        ...
+    def learn_step(self, *args: object) -> tuple[int, float, float]: ...  # a realtime step with the learner
 
     def sampled(self, *args: object) -> tuple[int, int, bool, int, int, list[float], int, int, int, int, float]:
         """A run of samples of the sampled loop (see native/src/core.cpp, Law::sampled)."""
@@ -242,6 +237,9 @@ class CompiledPieces:
 
     def __init__(self, kernel: LawKernel, python: Any) -> None:  # noqa: ANN401
         self.kernel, self.python = kernel, python
+
+    def __reduce__(self) -> tuple[Callable[[Any], Any], tuple[Any]]:  # pickled and copied as Python's (the law's
+        return copy.copy, (self.python,)  # kernels, this one with them, are built again on load: CompiledKernels)
 
     def at(self, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:
         pieces = momentum_pieces(self.kernel, q, v)

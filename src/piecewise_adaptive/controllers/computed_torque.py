@@ -20,6 +20,7 @@ from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.controllers.bank_law import Adaptation, BankLaw, estimate_fault
 from piecewise_adaptive.controllers.base import Controller, LoopState, Trace
 from piecewise_adaptive.controllers.detection import Detection
+from piecewise_adaptive.controllers.kernels import CompiledKernels
 from piecewise_adaptive.controllers.learning import Learning
 from piecewise_adaptive.controllers.lyapunov import error_matrices, lyapunov_matrix, slow_pole
 from piecewise_adaptive.errors import EstimateInertiaError
@@ -126,7 +127,7 @@ class NominalComputedTorque(Controller):
         return _error_energy_many(self.gains, trace)
 
 
-class AdaptiveComputedTorque(BankLaw):
+class AdaptiveComputedTorque(CompiledKernels, BankLaw):
     """Adaptive computed torque: a ModeBank of estimates, only the active mode's slot moving.
 
     ``kind``: "mode_bank" (one slot per mode) or "computed_torque" (one shared slot); the other arguments, and what
@@ -154,10 +155,10 @@ class AdaptiveComputedTorque(BankLaw):
         self._zero_v = np.zeros(robot.nv)
         self._gradient = np.zeros(robot.n_parameters)
         self._key: tuple[int, int] = (0, -1)  # (id, version) of the LoopState whose θ̂ the estimate model holds
-        # the compiled law (None: this Python code runs)
-        self._native = native.law_kernel(self, AdaptiveComputedTorque, SINGULAR_PIVOT_RATIO)
-        self._native_learning = native.learning_kernel(self, AdaptiveComputedTorque, SINGULAR_PIVOT_RATIO)
-        self._native_detecting = native.detecting_kernel(self, AdaptiveComputedTorque, SINGULAR_PIVOT_RATIO)
+        self.build_kernels()  # the compiled law (None: this Python code runs)
+
+    def kernel_spec(self) -> tuple[type, float]:
+        return AdaptiveComputedTorque, SINGULAR_PIVOT_RATIO
 
     def fastest_rate(self, mode: int, inertia: FloatArray) -> tuple[float, str]:
         return self.gains[mode].fastest_rate()

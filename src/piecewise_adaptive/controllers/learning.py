@@ -128,6 +128,9 @@ class Learner:
         #: before computed), or None; replaced, never changed in place
         self.pending: tuple[Any, ...] | None = None
 
+    def __getstate__(self) -> dict[str, object]:  # (the compiled trace is the law's kernel's: set again on load)
+        return {**self.__dict__, "trace": None}
+
     @property
     def phi(self) -> FloatArray:
         """The filtered regressor Φ [N·m per unit parameter, n × p]."""

@@ -23,6 +23,7 @@ from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.controllers.bank_law import Adaptation, BankLaw
 from piecewise_adaptive.controllers.base import Controller, LoopState, Trace
 from piecewise_adaptive.controllers.detection import Detection
+from piecewise_adaptive.controllers.kernels import CompiledKernels
 from piecewise_adaptive.controllers.learning import Learning
 from piecewise_adaptive.estimators import ModeBank
 from piecewise_adaptive.model.robot import Robot
@@ -126,7 +127,7 @@ class PassivityNominal(Controller):
         return _kinetic_many(self._analysis, self.gains, trace, theta_true)
 
 
-class SlotineLi(BankLaw):
+class SlotineLi(CompiledKernels, BankLaw):
     """Adaptive Slotine–Li control over a ModeBank: ``kind`` "slotine_li" (one slot) or "slotine_li_bank".
 
     ``gains``: each mode's ``PassivityGains``; the other arguments, and what they raise, are ``BankLaw``'s. Build it
@@ -154,10 +155,11 @@ class SlotineLi(BankLaw):
         self._gradient = np.zeros(robot.n_parameters)
         self._key: tuple[int, int] = (0, -1)  # (id, version) of the LoopState Y and s were computed at
         self._analysis = robot.copy()
-        self._native = native.law_kernel(self, SlotineLi)  # the compiled law (None: this Python code runs)
-        self._native_learning = native.learning_kernel(self, SlotineLi)  # RealtimeController's, with the learner
-        self._native_detecting = native.detecting_kernel(self, SlotineLi)  # a detecting law's
+        self.build_kernels()  # the compiled law (None: this Python code runs)
         self._native_state = 0  # id of the LoopState whose version keys the compiled law's Y
+
+    def kernel_spec(self) -> tuple[type, float]:
+        return SlotineLi, 0.0
 
     def _kernel_key(self, state: LoopState) -> int:
         """The compiled law's cache key for ``state``: its version, or -1 (no cache) for a state not seen last."""

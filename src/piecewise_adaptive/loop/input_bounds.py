@@ -73,6 +73,12 @@ class InputBounds:
                    _checks.positive(max_time_step, "max_time_step [s]"), tuple(robot.joint_names),
                    tuple(robot.joint_unit(j) for j in range(n)), torque, native.inside_function())
 
+    def __getstate__(self) -> dict[str, object]:  # (the compiled test is a C++ function: taken again on load)
+        return {**self.__dict__, "compiled": None}
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        self.__dict__.update(state, compiled=native.inside_function())
+
     def inside(self, q: FloatArray, v: FloatArray) -> bool:
         """Whether q and q̇ are within their bounds, finite (NaN fails every comparison): the usual case, cheaply."""
         if self.compiled is not None:
