@@ -116,13 +116,17 @@ class SimulationError(PiecewiseAdaptiveError):
 
 class HealthError(SimulationError):
     """The health monitor stopped the run (``on_failure = "stop"``): ``what`` failed ("tracking", "clipping",
-    "estimate", "range", "step") on ``joint``, at ``value`` (the rule's own unit, in the message)."""
+    "estimate", "range", "step", "gravity") on ``joint``, at ``value`` (the rule's own unit, in the message);
+    ``before``: found before the first step (a torque limit below a reference pose's gravity), nothing run yet."""
 
-    def __init__(self, t: float, mode: str, what: str, joint: str, value: float, reason: str) -> None:
+    def __init__(self, t: float, mode: str, what: str, joint: str, value: float, reason: str,
+                 before: bool = False) -> None:
         self.what = what
         self.joint = joint
         self.value = value
         super().__init__(t, mode, reason)
+        if before:
+            self.args = (f"stopped before the first step: {reason}",)
 
 
 class HealthWarning(PiecewiseAdaptiveError, UserWarning):  # noqa: N818 (a warning: warnings.warn issues it)

@@ -212,7 +212,8 @@ class ModeBank:
     def check_compatible(self, robot: Robot, mode_names: Sequence[str]) -> None:
         """BankFileError unless this bank belongs to ``robot`` with exactly these modes."""
         if self.robot_name is not None and self.robot_name != robot.name:
-            raise BankFileError(f"the bank was learnt on robot {self.robot_name!r}, not {robot.name!r}")
+            raise BankFileError(f"the bank was learnt on robot {self.robot_name!r}, not {robot.name!r} (a robot is "
+                                "named after its file's stem unless given one: pa.Robot.from_urdf(path, name=...))")
         if self.nv is not None and self.nv != robot.nv:
             raise BankFileError(f"the bank has nv = {self.nv}, the robot {robot.nv}")
         if self.parameter_names is not None and self.parameter_names != robot.parameter_names():

@@ -230,6 +230,7 @@ def test_a_saturating_run_stops_where_asked(tmp_path: Path) -> None:
     with pytest.raises(pa.HealthError, match=r"joint 'joint2' needs 6\.093 N·m to hold") as stop:
         _scenario(tmp_path, effort=4.0, on_failure="stop").run()
     assert (stop.value.what, stop.value.joint, stop.value.mode) == ("gravity", "joint2", "part")
+    assert str(stop.value).startswith("stopped before the first step: health: torque limit below gravity")
     assert "1.52 × its limit of 4 N·m" in str(stop.value)
     with pytest.raises(pa.HealthError, match=r"joint 'joint2''s torque most often at its limit of 6\.5 N·m") as stop:
         _scenario(tmp_path, effort=6.5, on_failure="stop").run()

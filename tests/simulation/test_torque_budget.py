@@ -47,6 +47,8 @@ def test_a_limit_below_every_modes_gravity_is_named_before_the_first_step() -> N
         pa.RealtimeController(quiet.law, ref, ["empty", "part"], torque_limit=limit,
                               health=pa.HealthSettings(on_failure="stop"))
     assert (stop.value.what, stop.value.joint) == ("gravity", "joint2")
+    assert "in every mode (on the controller's estimates)" in str(stop.value)  # (no "simulation stopped": none ran)
+    assert str(stop.value).startswith("stopped before the first step: ")
 
 
 def test_without_a_reference_or_a_limit_nothing_is_checked() -> None:

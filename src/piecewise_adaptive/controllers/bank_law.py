@@ -122,7 +122,7 @@ class BankLaw(Controller):
                     raise ConfigError(
                         f"initial estimate of slot {slot}, body {robot.parameter_names()[10 * body].split('.')[0]!r}",
                         f"pseudo-inertia eigenvalue {lowest.min():.3g}",
-                        "a physically consistent estimate for consistency = 'logdet' (or use 'none')",
+                        "a physically consistent estimate (the bank's or the initial one) for consistency 'logdet'",
                     )
 
     def begin_segment(self, mode: int, start: FloatArray | None = None) -> FloatArray:

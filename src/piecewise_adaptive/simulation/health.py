@@ -194,7 +194,7 @@ class HealthMonitor:
             self.events.append(event)
         self._warned.add(event.kind)
         if self.settings.on_failure == "stop":
-            raise HealthError(event.t, event.mode, event.kind, event.joint, event.value, event.message)
+            raise HealthError(event.t, event.mode, event.kind, event.joint, event.value, event.message, before=True)
         warnings.warn(HealthWarning(event.message), stacklevel=stacklevel)
 
     def warn(self, events: Sequence[HealthEvent], stacklevel: int = 3) -> None:
