@@ -1,5 +1,5 @@
-"""A compiled controller pickles and deep-copies (controllers.kernels): its kernels are built again on load, and the
-copy steps as the original does, on the compiled core; a copy loaded while the Python core is chosen runs Python's."""
+"""A controller pickles and deep-copies (controllers.kernels): a compiled one's kernels are built again on load and
+the copy steps as the original does; a copy runs on its original's core, Python's where the loader chose Python."""
 
 from __future__ import annotations
 
@@ -83,3 +83,22 @@ def test_a_copy_loaded_with_the_python_core_runs_python(tmp_path: Path) -> None:
         other = pickle.loads(data)  # noqa: S301 (our own bytes)
     assert not native.compiled(other.law)
     assert other.bounds.compiled is None
+
+
+def test_a_copy_runs_on_its_originals_core(tmp_path: Path) -> None:
+    """A controller built on the Python core copies as one (the core it ran on, whatever is chosen when the copy is
+    made): its copy gives its torques exactly."""
+    sc = own(tmp_path, "slotine_li_bank", "sampled", learning="concurrent")
+    with native.using("python"):
+        ctrl = pa.make_controller(sc)
+    loop = _Loop(sc)
+    for k in range(100):
+        loop.step(k, [ctrl], True)
+    with native.using("native"):
+        copies = [copy.deepcopy(ctrl), pickle.loads(pickle.dumps(ctrl))]  # noqa: S301 (our own bytes)
+    assert not any(native.compiled(c.law) for c in copies)
+    assert all(c.bounds.compiled is None for c in copies)
+    for k in range(100, 300):
+        taus = loop.step(k, [ctrl, *copies], True)
+        for tau in taus[1:]:
+            np.testing.assert_array_equal(tau, taus[0])

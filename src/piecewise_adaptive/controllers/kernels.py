@@ -1,6 +1,7 @@
 """A compiled law's kernels kept out of its pickles and copies: C++ objects, dropped when the law is pickled or
-deep-copied and built again on load as its ``__init__`` builds them (``native``'s builders, the core chosen then),
-the learner's and the detector's compiled pieces with them. A copy steps as the original does."""
+deep-copied and built again on load as its ``__init__`` builds them (``native``'s builders), the learner's and the
+detector's compiled pieces with them. A copy runs on the core its original ran on (Python's where the loading
+process has no core, or chose Python), and so steps as the original does."""
 
 from __future__ import annotations
 
@@ -26,9 +27,11 @@ class CompiledKernels:
         self._native_learning = native.learning_kernel(law, base, ratio)
         self._native_detecting = native.detecting_kernel(law, base, ratio)
 
-    def __getstate__(self) -> dict[str, object]:
-        return {**self.__dict__, **dict.fromkeys(KERNELS)}
+    def __getstate__(self) -> dict[str, object]:  # (each kernel as whether the law had it)
+        return {**self.__dict__, **{name: self.__dict__.get(name) is not None for name in KERNELS}}
 
     def __setstate__(self, state: dict[str, object]) -> None:
-        self.__dict__.update(state)
-        self.build_kernels()
+        compiled = any(state.get(name) for name in KERNELS)
+        self.__dict__.update(state, **dict.fromkeys(KERNELS))
+        if compiled:
+            self.build_kernels()

@@ -74,10 +74,10 @@ class InputBounds:
                    tuple(robot.joint_unit(j) for j in range(n)), torque, native.inside_function())
 
     def __getstate__(self) -> dict[str, object]:  # (the compiled test is a C++ function: taken again on load)
-        return {**self.__dict__, "compiled": None}
+        return {**self.__dict__, "compiled": self.compiled is not None}
 
     def __setstate__(self, state: dict[str, object]) -> None:
-        self.__dict__.update(state, compiled=native.inside_function())
+        self.__dict__.update(state, compiled=native.inside_function() if state["compiled"] else None)
 
     def inside(self, q: FloatArray, v: FloatArray) -> bool:
         """Whether q and q̇ are within their bounds, finite (NaN fails every comparison): the usual case, cheaply."""
