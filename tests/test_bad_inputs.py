@@ -218,7 +218,7 @@ def test_bad_bank_files(tmp_path: Path, ur5: pa.Robot) -> None:
     other = pa.ModeBank.per_mode({"empty": np.ones(10 * 2 + 2)}, robot=pa.Robot.from_example("two_link"))
     other.save(tmp_path / "other.bank")
     cases = ((truncated, pa.BankFileError, "not a readable bank file"),
-             (tmp_path / "other.bank", pa.BankFileError, "learnt on robot 'two_link', not 'ur5' \\(a robot is named"))
+             (tmp_path / "other.bank", pa.BankFileError, "learnt on 'two_link', an arm of 2 joints"))
     for path, error, match in cases:
         with pytest.raises(error, match=match):
             pa.ModeBank.load(path, ur5, ["empty", "carrying"])

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import arm_urdf
 
 import piecewise_adaptive as pa
 from piecewise_adaptive.cli import main
@@ -33,19 +34,44 @@ def test_round_trip_is_exact(ur5: pa.Robot, tmp_path: Path) -> None:
     assert back.robot_name == "ur5"
     text = json.loads((tmp_path / "b.bank").read_text())
     assert text["format"] == "piecewise_adaptive.mode_bank"
-    assert text["version"] == 5
+    assert text["version"] == 6
     assert text["robot"]["nv"] == 6
+    assert len(text["robot"]["kinematics"]) == 6 * 12  # each joint's placement: translation, rotation
+    assert back.kinematics == bank.kinematics
 
 
 def test_other_robot_or_modes_are_refused(ur5: pa.Robot, tmp_path: Path) -> None:
     _bank(ur5).save(tmp_path / "b.bank")
-    with pytest.raises(pa.BankFileError, match="robot 'ur5', not 'ur3'"):
-        pa.ModeBank.load(tmp_path / "b.bank", pa.Robot.from_example("ur3"))
+    with pytest.raises(pa.BankFileError, match=r"another arm \('ur5'\): joint 'shoulder_pan_joint' is placed at "
+                                               r"\[0.0, 0.0, 0.089159\] m in its parent there, \[0.0, 0.0, 0.1519\]"):
+        pa.ModeBank.load(tmp_path / "b.bank", pa.Robot.from_example("ur3"))  # (the same joint and link names)
+    renamed = pa.Robot.from_urdf_text(ur5.urdf_xml, name="my_ur5")  # the same arm under another name: its bank
+    assert pa.ModeBank.load(tmp_path / "b.bank", renamed).robot_name == "ur5"
+    old = json.loads((tmp_path / "b.bank").read_text())
+    (tmp_path / "v5.bank").write_text(json.dumps(old | {"version": 5}))  # no kinematics: known by its name only
+    with pytest.raises(pa.BankFileError, match="robot 'ur5', not 'my_ur5'"):
+        pa.ModeBank.load(tmp_path / "v5.bank", renamed)
     with pytest.raises(pa.BankFileError, match="modes"):
         pa.ModeBank.load(tmp_path / "b.bank", ur5, ["empty", "tool"])
     with pytest.raises(pa.BankFileError, match="layout"):
         pa.ModeBank.load(tmp_path / "b.bank", pa.Robot.from_example("ur5", friction=True).with_parameters(
             pa.Robot.from_example("ur5", friction=True).parameters()))
+
+
+def test_a_bank_knows_its_arm_by_its_kinematics(tmp_path: Path) -> None:
+    """Two arms of one file name and the same joint and link names: a joint turned in its parent (the same origin)
+    is told apart, named; the arm itself, read again from its text, loads its bank."""
+    text = arm_urdf(3)
+    arm = pa.Robot.from_urdf_text(text, name="arm")
+    bank = pa.ModeBank.per_mode({"empty": arm.parameters()}, robot=arm)
+    bank.save(tmp_path / "arm.bank")
+    assert pa.ModeBank.load(tmp_path / "arm.bank", pa.Robot.from_urdf_text(text, name="arm")).kinematics == \
+        bank.kinematics
+    i = text.index('<joint name="joint2"')
+    j = text.index("<origin", i)
+    turned = text[:j] + '<origin rpy="0 0 0.3"' + text[j + len("<origin"):]
+    with pytest.raises(pa.BankFileError, match="joint 'joint2' is turned otherwise in its parent"):
+        pa.ModeBank.load(tmp_path / "arm.bank", pa.Robot.from_urdf_text(turned, name="arm"))
 
 
 def test_bad_files_are_refused(tmp_path: Path) -> None:
@@ -135,7 +161,7 @@ def test_cli_bank_out_then_in(tmp_path: Path, capsys: pytest.CaptureFixture[str]
                  "--quiet"]) == 0
     assert np.array_equal(pa.Result.load(second).theta_hat[0], saved.estimates)
     assert main(["run", "thesis_case1_adaptive", "--duration", "0.5", "--bank-in", str(bank), "--quiet"]) == 2
-    assert "learnt on robot 'ur5'" in capsys.readouterr().err
+    assert "learnt on 'ur5', an arm of 6 joints; this one ('two_link') has 2" in capsys.readouterr().err
     assert main(["run", "thesis_case1_nominal", "--duration", "0.1", "--bank-out", str(bank), "--quiet"]) == 2
 
 

@@ -122,15 +122,18 @@ def test_a_copy_keeps_the_stacks_and_the_found_modes() -> None:
 
 
 def test_every_format_version_loads_with_what_it_holds(tmp_path: Path) -> None:
-    """Version 5 (the one written) holds stacks with their row counts, found modes and provenance, version 4 stacks
-    without counts (each counts its rows), version 3 no provenance, version 2 stacks only, version 1 neither: each
-    loads what it holds, and what it does not hold starts empty."""
+    """Version 6 (the one written) holds the arm's kinematics (here none: a bank made without a robot), version 5
+    stacks with their row counts, found modes and provenance, version 4 stacks without counts (each counts its rows),
+    version 3 no provenance, version 2 stacks only, version 1 neither: each loads what it holds, and what it does not
+    hold starts empty."""
     bank = _bank_with_stacks()
     bank.provenance = {"b": {"source": "b.bag"}}
-    bank.save(tmp_path / "v5.bank")
-    data = json.loads((tmp_path / "v5.bank").read_text())
-    assert data["version"] == 5
+    bank.save(tmp_path / "v6.bank")
+    data = json.loads((tmp_path / "v6.bank").read_text())
+    assert data["version"] == 6
+    assert data["robot"]["kinematics"] is None
     assert [st["count"] for st in data["stacks"]] == [40, 0]
+    (tmp_path / "v5.bank").write_text(json.dumps(data | {"version": 5}))
     v4 = data | {"version": 4, "stacks": [{"phi": st["phi"], "y": st["y"]} for st in data["stacks"]]}
     (tmp_path / "v4.bank").write_text(json.dumps(v4))
     five = pa.ModeBank.load(tmp_path / "v5.bank")

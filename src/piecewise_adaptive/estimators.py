@@ -27,9 +27,12 @@ if TYPE_CHECKING:
 FloatArray = NDArray[np.float64]
 
 FORMAT = "piecewise_adaptive.mode_bank"
-VERSION = 5
+VERSION = 6
 #: the versions ``load`` reads
-READABLE = (1, 2, 3, 4, 5)
+READABLE = (1, 2, 3, 4, 5, 6)
+#: [m, -] two arms' joint placements agree to this (each entry of a joint's translation and rotation in its parent):
+#: read from the same file twice they are equal; other arms differ by millimetres
+PLACEMENT_TOLERANCE = 1e-9
 
 
 @dataclass(frozen=True)
@@ -81,7 +84,8 @@ class ModeBank:
 
     ``ModeBank.per_mode(...)`` gives each mode its own slot (the thesis's eqs. 5.35–5.36);
     ``ModeBank.single(...)`` maps every mode to one shared slot (the "existing" law of sec. 5.5).
-    ``robot_name``, ``nv`` and ``parameter_names`` identify the arm the estimates belong to. ``estimates`` [n_slots ×
+    ``robot_name``, ``nv``, ``parameter_names`` and ``kinematics`` (``kinematics(robot)``) identify the arm the
+    estimates belong to. ``estimates`` [n_slots ×
     n_parameters] in the robot's θ layout (units: ``Robot.parameters``). Raises ConfigError (repeated mode names, a
     slot out of range, values not finite), ShapeError (``estimates`` not 2-D, a list of the wrong length).
     """
@@ -95,6 +99,7 @@ class ModeBank:
         robot_name: str | None = None,
         nv: int | None = None,
         parameter_names: Sequence[str] | None = None,
+        kinematics: Sequence[float] | None = None,
     ) -> None:
         self.mode_names = [str(m) for m in mode_names]
         if len(set(self.mode_names)) != len(self.mode_names):
@@ -115,6 +120,8 @@ class ModeBank:
         self.robot_name = robot_name
         self.nv = nv
         self.parameter_names = list(parameter_names) if parameter_names is not None else None
+        #: each joint's placement in its parent, 12 numbers (version 6; None: not known)
+        self.kinematics = None if kinematics is None else _checks.array(kinematics, "robot kinematics").tolist()
         #: the modes whose slots detection created and took up for a payload no declared mode explained (version 3)
         self.found: tuple[str, ...] = ()
         #: found mode -> the detection hint it was found under (None: none), so that after a reload a slot belongs to
@@ -200,7 +207,7 @@ class ModeBank:
         """An independent copy: estimates, stacks, found modes, hints and provenance."""
         out = ModeBank(
             self.mode_names, self.slot_of_mode.tolist(), self.estimates.copy(), robot_name=self.robot_name,
-            nv=self.nv, parameter_names=self.parameter_names,
+            nv=self.nv, parameter_names=self.parameter_names, kinematics=self.kinematics,
         )
         out.stacks = list(self.stacks)  # stacks are immutable
         out.found = self.found
@@ -210,8 +217,11 @@ class ModeBank:
 
     # ------------------------------------------------------------------ compatibility
     def check_compatible(self, robot: Robot, mode_names: Sequence[str]) -> None:
-        """BankFileError unless this bank belongs to ``robot`` with exactly these modes."""
-        if self.robot_name is not None and self.robot_name != robot.name:
+        """BankFileError unless this bank belongs to ``robot`` with exactly these modes: by its kinematics where the
+        file has them (then the name may differ: the same arm loaded under another name), else by its name."""
+        if self.kinematics is not None:
+            _same_kinematics(self.kinematics, robot, self.robot_name)
+        elif self.robot_name is not None and self.robot_name != robot.name:
             raise BankFileError(f"the bank was learnt on robot {self.robot_name!r}, not {robot.name!r} (a robot is "
                                 "named after its file's stem unless given one: pa.Robot.from_urdf(path, name=...))")
         if self.nv is not None and self.nv != robot.nv:
@@ -231,7 +241,8 @@ class ModeBank:
             {
                 "format": FORMAT,
                 "version": VERSION,
-                "robot": {"name": self.robot_name, "nv": self.nv, "parameter_names": self.parameter_names},
+                "robot": {"name": self.robot_name, "nv": self.nv, "parameter_names": self.parameter_names,
+                          "kinematics": self.kinematics},
                 "modes": self.mode_names,
                 "slot_of_mode": self.slot_of_mode.tolist(),
                 "estimates": self.estimates.tolist(),
@@ -268,9 +279,10 @@ class ModeBank:
                                 f"{', '.join(map(str, READABLE))}")
         try:
             info = data["robot"]
+            placements = info["kinematics"] if data["version"] >= 6 else None
             bank = cls(
                 data["modes"], data["slot_of_mode"], data["estimates"], robot_name=info["name"], nv=info["nv"],
-                parameter_names=info["parameter_names"],
+                parameter_names=info["parameter_names"], kinematics=placements,
             )
             if data["version"] >= 2:
                 bank.stacks = _stacks(data["stacks"], bank.n_slots, bank.n_parameters, path, data["version"] >= 5)
@@ -341,4 +353,30 @@ def _provenance(entry: object, modes: Sequence[str], path: Path) -> dict[str, di
 def _identity(robot: Robot | None) -> dict[str, object]:
     if robot is None:
         return {}
-    return {"robot_name": robot.name, "nv": robot.nv, "parameter_names": robot.parameter_names()}
+    return {"robot_name": robot.name, "nv": robot.nv, "parameter_names": robot.parameter_names(),
+            "kinematics": kinematics(robot)}
+
+
+def kinematics(robot: Robot) -> list[float]:
+    """Each moving joint's placement in its parent [m, -]: translation and rotation, 12 numbers per joint. The
+    estimates are each body's parameters in its joint's frame, so they belong to these placements."""
+    model = robot.model
+    return [float(x) for placement in model.jointPlacements[1:]
+            for x in (*placement.translation, *placement.rotation.flatten())]
+
+
+def _same_kinematics(known: Sequence[float], robot: Robot, name: str | None) -> None:
+    """BankFileError naming the first joint whose placement differs from the bank's (or another joint count)."""
+    here, there = np.asarray(kinematics(robot)), np.asarray(known, dtype=float)
+    if there.shape != here.shape:
+        raise BankFileError(f"the bank was learnt on {name!r}, an arm of {there.size // 12} joints; this one "
+                            f"({robot.name!r}) has {here.size // 12}")
+    far = np.flatnonzero(np.abs(there - here) > PLACEMENT_TOLERANCE)
+    if far.size:
+        j = int(far[0]) // 12
+        a, b = there[12 * j : 12 * j + 3], here[12 * j : 12 * j + 3]
+        how = (f"placed at {np.round(a, 6).tolist()} m in its parent there, {np.round(b, 6).tolist()} m here"
+               if np.abs(a - b).max() > PLACEMENT_TOLERANCE else "turned otherwise in its parent")
+        raise BankFileError(f"the bank was learnt on another arm ({name!r}): joint {robot.model.names[j + 1]!r} is "
+                            f"{how} ({robot.name!r}); its estimates are in each body's frame, so they are not this "
+                            "arm's")
