@@ -51,6 +51,9 @@ def test_other_robot_or_modes_are_refused(ur5: pa.Robot, tmp_path: Path) -> None
     (tmp_path / "v5.bank").write_text(json.dumps(old | {"version": 5}))  # no kinematics: known by its name only
     with pytest.raises(pa.BankFileError, match="robot 'ur5', not 'my_ur5'"):
         pa.ModeBank.load(tmp_path / "v5.bank", renamed)
+    upgraded = pa.ModeBank.load(tmp_path / "v5.bank", ur5)  # found the robot's by its name: takes its kinematics
+    assert upgraded.kinematics == old["robot"]["kinematics"]
+    assert pa.ModeBank.load(tmp_path / "v5.bank").kinematics is None  # (no robot given: none taken)
     with pytest.raises(pa.BankFileError, match="modes"):
         pa.ModeBank.load(tmp_path / "b.bank", ur5, ["empty", "tool"])
     with pytest.raises(pa.BankFileError, match="layout"):

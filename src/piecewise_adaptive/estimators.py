@@ -218,7 +218,8 @@ class ModeBank:
     # ------------------------------------------------------------------ compatibility
     def check_compatible(self, robot: Robot, mode_names: Sequence[str]) -> None:
         """BankFileError unless this bank belongs to ``robot`` with exactly these modes: by its kinematics where the
-        file has them (then the name may differ: the same arm loaded under another name), else by its name."""
+        file has them (then the name may differ: the same arm loaded under another name), else by its name (an older
+        file's bank, found the robot's by its name, then takes its kinematics: saved again, it has them)."""
         if self.kinematics is not None:
             _same_kinematics(self.kinematics, robot, self.robot_name)
         elif self.robot_name is not None and self.robot_name != robot.name:
@@ -233,6 +234,8 @@ class ModeBank:
         if list(mode_names) != self.mode_names:
             raise BankFileError(f"the bank's modes {self.mode_names} are not the controller's {list(mode_names)}: "
                                 "the same names in the same order")
+        if self.kinematics is None and self.robot_name is not None:
+            self.kinematics = kinematics(robot)
 
     # ------------------------------------------------------------------ files
     def to_json(self) -> str:
