@@ -36,14 +36,15 @@ def test_round_trip_is_exact(ur5: pa.Robot, tmp_path: Path) -> None:
     assert text["format"] == "piecewise_adaptive.mode_bank"
     assert text["version"] == 6
     assert text["robot"]["nv"] == 6
-    assert len(text["robot"]["kinematics"]) == 6 * 12  # each joint's placement: translation, rotation
+    assert len(text["robot"]["kinematics"]) == 6 * 18  # each joint's placement (translation, rotation) and axis
     assert back.kinematics == bank.kinematics
 
 
 def test_other_robot_or_modes_are_refused(ur5: pa.Robot, tmp_path: Path) -> None:
     _bank(ur5).save(tmp_path / "b.bank")
     with pytest.raises(pa.BankFileError, match=r"another arm \('ur5'\): joint 'shoulder_pan_joint' is placed at "
-                                               r"\[0.0, 0.0, 0.089159\] m in its parent there, \[0.0, 0.0, 0.1519\]"):
+                                               r"\[0.0, 0.0, 0.089159\] m in its parent there, \[0.0, 0.0, 0.1519\] "
+                                               r"m here \('ur3'; up to 0.0627 apart"):
         pa.ModeBank.load(tmp_path / "b.bank", pa.Robot.from_example("ur3"))  # (the same joint and link names)
     renamed = pa.Robot.from_urdf_text(ur5.urdf_xml, name="my_ur5")  # the same arm under another name: its bank
     assert pa.ModeBank.load(tmp_path / "b.bank", renamed).robot_name == "ur5"

@@ -67,7 +67,7 @@ def test_a_bank_knows_its_arm_through_copies_files_and_single_slots(ur5: pa.Robo
 def test_a_bank_of_another_size_or_layout_is_refused(ur5: pa.Robot) -> None:
     theta = ur5.parameters()
     names = ["empty", "part"]
-    with pytest.raises(pa.BankFileError, match="nv = 7, the robot 6"):
+    with pytest.raises(pa.BankFileError, match=r"an arm of 7 joints; this one \('ur5'\) has 6"):
         pa.ModeBank(names, [0, 0], [theta], nv=7).check_compatible(ur5, names)
     with pytest.raises(pa.BankFileError, match="parameter layout differs"):
         pa.ModeBank(names, [0, 0], [theta], parameter_names=list("x" * theta.size)).check_compatible(ur5, names)

@@ -19,6 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from piecewise_adaptive import _checks, _files
 from piecewise_adaptive.errors import BankFileError, ConfigError, ShapeError
+from piecewise_adaptive.model.identity import check_kinematics, kinematics, same_kinematics
 
 if TYPE_CHECKING:
     from piecewise_adaptive.identification.report import Identification
@@ -30,9 +31,6 @@ FORMAT = "piecewise_adaptive.mode_bank"
 VERSION = 6
 #: the versions ``load`` reads
 READABLE = (1, 2, 3, 4, 5, 6)
-#: [m, -] two arms' joint placements agree to this (each entry of a joint's translation and rotation in its parent):
-#: read from the same file twice they are equal; other arms differ by millimetres
-PLACEMENT_TOLERANCE = 1e-9
 
 
 @dataclass(frozen=True)
@@ -120,8 +118,8 @@ class ModeBank:
         self.robot_name = robot_name
         self.nv = nv
         self.parameter_names = list(parameter_names) if parameter_names is not None else None
-        #: each joint's placement in its parent, 12 numbers (version 6; None: not known)
-        self.kinematics = None if kinematics is None else _checks.array(kinematics, "robot kinematics").tolist()
+        #: each joint's placement in its parent and its axis (``model.identity.kinematics``; version 6; None: not known)
+        self.kinematics = None if kinematics is None else check_kinematics(kinematics, nv)
         #: the modes whose slots detection created and took up for a payload no declared mode explained (version 3)
         self.found: tuple[str, ...] = ()
         #: found mode -> the detection hint it was found under (None: none), so that after a reload a slot belongs to
@@ -220,17 +218,21 @@ class ModeBank:
         """BankFileError unless this bank belongs to ``robot`` with exactly these modes: by its kinematics where the
         file has them (then the name may differ: the same arm loaded under another name), else by its name (an older
         file's bank, found the robot's by its name, then takes its kinematics: saved again, it has them)."""
+        if self.nv is not None and self.nv != robot.nv:
+            raise BankFileError(f"the bank was learnt on {self.robot_name!r}, an arm of {self.nv} joints; this one "
+                                f"({robot.name!r}) has {robot.nv}")
+        if self.parameter_names is not None and self.parameter_names != robot.parameter_names():
+            theirs = set(self.parameter_names)
+            other = next((n for n in robot.parameter_names() if n not in theirs), None)
+            raise BankFileError("the bank's parameter layout differs from the robot's (other links or joints, or "
+                                f"friction on one side only{f': {other!r} is not in the bank' if other else ''})")
+        if self.n_parameters != robot.n_parameters:
+            raise BankFileError(f"the bank has {self.n_parameters} parameters, the robot {robot.n_parameters}")
         if self.kinematics is not None:
-            _same_kinematics(self.kinematics, robot, self.robot_name)
+            same_kinematics(self.kinematics, robot, self.robot_name)
         elif self.robot_name is not None and self.robot_name != robot.name:
             raise BankFileError(f"the bank was learnt on robot {self.robot_name!r}, not {robot.name!r} (a robot is "
                                 "named after its file's stem unless given one: pa.Robot.from_urdf(path, name=...))")
-        if self.nv is not None and self.nv != robot.nv:
-            raise BankFileError(f"the bank has nv = {self.nv}, the robot {robot.nv}")
-        if self.parameter_names is not None and self.parameter_names != robot.parameter_names():
-            raise BankFileError("the bank's parameter layout differs from the robot's (other links or friction?)")
-        if self.n_parameters != robot.n_parameters:
-            raise BankFileError(f"the bank has {self.n_parameters} parameters, the robot {robot.n_parameters}")
         if list(mode_names) != self.mode_names:
             raise BankFileError(f"the bank's modes {self.mode_names} are not the controller's {list(mode_names)}: "
                                 "the same names in the same order")
@@ -358,28 +360,3 @@ def _identity(robot: Robot | None) -> dict[str, object]:
         return {}
     return {"robot_name": robot.name, "nv": robot.nv, "parameter_names": robot.parameter_names(),
             "kinematics": kinematics(robot)}
-
-
-def kinematics(robot: Robot) -> list[float]:
-    """Each moving joint's placement in its parent [m, -]: translation and rotation, 12 numbers per joint. The
-    estimates are each body's parameters in its joint's frame, so they belong to these placements."""
-    model = robot.model
-    return [float(x) for placement in model.jointPlacements[1:]
-            for x in (*placement.translation, *placement.rotation.flatten())]
-
-
-def _same_kinematics(known: Sequence[float], robot: Robot, name: str | None) -> None:
-    """BankFileError naming the first joint whose placement differs from the bank's (or another joint count)."""
-    here, there = np.asarray(kinematics(robot)), np.asarray(known, dtype=float)
-    if there.shape != here.shape:
-        raise BankFileError(f"the bank was learnt on {name!r}, an arm of {there.size // 12} joints; this one "
-                            f"({robot.name!r}) has {here.size // 12}")
-    far = np.flatnonzero(np.abs(there - here) > PLACEMENT_TOLERANCE)
-    if far.size:
-        j = int(far[0]) // 12
-        a, b = there[12 * j : 12 * j + 3], here[12 * j : 12 * j + 3]
-        how = (f"placed at {np.round(a, 6).tolist()} m in its parent there, {np.round(b, 6).tolist()} m here"
-               if np.abs(a - b).max() > PLACEMENT_TOLERANCE else "turned otherwise in its parent")
-        raise BankFileError(f"the bank was learnt on another arm ({name!r}): joint {robot.model.names[j + 1]!r} is "
-                            f"{how} ({robot.name!r}); its estimates are in each body's frame, so they are not this "
-                            "arm's")
