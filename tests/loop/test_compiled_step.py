@@ -187,7 +187,7 @@ def test_the_filters_state_stays_in_the_compiled_steps_buffers(tmp_path: Path, f
             assert flt.states[0].base is block
             assert flt.phi.base is block
             assert flt.y.base is vectors
-            state, state_vectors = compiled_step._packed(flt, 4)
+            state, state_vectors = flt.repacked()
             np.testing.assert_array_equal(state, block[: 6 * 4])
             np.testing.assert_array_equal(np.delete(state_vectors, np.s_[8:12]), np.delete(vectors, np.s_[8:12]))
 

@@ -83,6 +83,16 @@ class TorqueFilter:
                            (vectors[3 * n : 4 * n], vectors[4 * n : 5 * n], vectors[5 * n :])]
         return self._views
 
+    def buffers(self) -> tuple[FloatArray, FloatArray]:
+        """The state in ``packed``'s layout: the buffers where it is them, else packed now from the attributes."""
+        return self.packed or self.repacked()
+
+    def repacked(self) -> tuple[FloatArray, FloatArray]:
+        """The state's attributes packed anew into ``packed``'s layout (y's place left 0: the step computes it)."""
+        p1, p2, l1, l2, t1, t2 = self.states
+        g1, g2, v0 = self.taint
+        return np.concatenate((p1, p2, l1, l2, *self.last)), np.concatenate((t1, t2, np.zeros(self._n), g1, g2, v0))
+
     def _replace(self, index: int, value: object) -> None:  # (a new list: snapshots hold the old one)
         views = list(self._view())
         views[index] = value

@@ -25,7 +25,6 @@ from piecewise_adaptive.loop.compiled_detector import compiled_detector
 
 if TYPE_CHECKING:
     from piecewise_adaptive.controllers.learning import Learner
-    from piecewise_adaptive.controllers.torque_filter import TorqueFilter
 
 
 class Compiled(NamedTuple):
@@ -107,7 +106,7 @@ def step(
     a_matrix, b_vector, rho_c = (learner.a_matrix, learner.b_vector, learner.rho_c) if staged is None else staged[1:4]
     flt = learner.filter
     n, p = ctrl.n, ctrl._p
-    state, state_vectors = flt.packed or _packed(flt, n)
+    state, state_vectors = flt.buffers()
     block, vectors = np.empty((7 * n, p)), np.empty(6 * n)
     tau0, tau1 = ctrl._applied(tau_meas, t)
     z_before = ctrl._z  # the estimate a reload starts at (observe's z): intact until the next step writes it
@@ -197,13 +196,6 @@ def _fresh_start(plain: Start, learner: Learner, p: int, h_euler: float, tau: Fl
         return out
 
     return start
-
-
-def _packed(flt: TorqueFilter, n: int) -> tuple[FloatArray, FloatArray]:
-    """``flt``'s state packed as ``Law.learn_step`` takes it (``TorqueFilter.packed``'s layout), where it is not."""
-    p1, p2, l1, l2, t1, t2 = flt.states
-    g1, g2, v0 = flt.taint
-    return np.concatenate((p1, p2, l1, l2, *flt.last)), np.concatenate((t1, t2, np.zeros(n), g1, g2, v0))
 
 
 def _roots(law: Any, theta: FloatArray) -> tuple[FloatArray, FloatArray]:  # noqa: ANN401

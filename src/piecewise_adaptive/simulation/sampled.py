@@ -47,14 +47,14 @@ def torque_limits(robot: Robot, setting: str | ArrayLike) -> FloatArray:
     """Limits [N·m] per joint: the URDF's effort limits ("urdf", 0 meaning none), "none", or given values (one, or
     one per joint, a sequence or an array; inf: none)."""
     n = robot.nv
-    if isinstance(setting, str) and setting not in ("none", "urdf"):
+    if isinstance(setting, str):
+        if setting == "none":
+            return np.full(n, np.inf)
+        if setting == "urdf":
+            lim = robot.effort_limit.copy()
+            lim[lim <= 0.0] = np.inf
+            return lim
         raise ConfigError("torque_limit", setting, "'urdf', 'none', or [N·m] one number or one per joint")
-    if isinstance(setting, str) and setting == "none":
-        return np.full(n, np.inf)
-    if isinstance(setting, str) and setting == "urdf":
-        lim = robot.effort_limit.copy()
-        lim[lim <= 0.0] = np.inf
-        return lim
     return _checks.limits(setting, n, "torque_limit [N·m]")
 
 
