@@ -1,6 +1,7 @@
 """The switch between learnt modes as a sequential test: Page's CUSUM of the log-likelihood ratio of each candidate's
 residual against the mode in use's (Basseville & Nikiforov, *Detection of Abrupt Changes*, 1993, §2.2), with the
-noise of each residual channel measured on the mode in use while it explains the motion.
+noise of each residual channel measured on the mode in use while it explains the motion, and each learnt candidate's
+residual carried into the mode in use's noise (``carried``).
 
 Under the mode in use m, a residual channel c of joint k is taken as Gaussian with the variance σ²_mck measured on m;
 each step adds the log-likelihood ratio ``scale_c · Σ_k (ρ_mck² − ρ_jck²) / (2 σ²_mck)`` of candidate j, at most
@@ -14,6 +15,7 @@ from __future__ import annotations
 from typing import Any, cast
 
 import numpy as np
+from scipy import linalg
 
 from piecewise_adaptive._typing import FloatArray, IntArray
 
@@ -21,6 +23,22 @@ from piecewise_adaptive._typing import FloatArray, IntArray
 WINSOR = 9.0
 #: [s] a mode's noise is measured for this long before it decides (an exact mean until then, a 1 s average after)
 MEASURE_TIME = 0.2
+
+
+def carried(inertias: FloatArray, mode: int, residuals: FloatArray, modes: IntArray) -> FloatArray:
+    """The ``residuals`` [modes × channels × joints] [N·m] with those of ``modes`` carried into ``mode``'s noise:
+    D_m D_j⁻¹ ρ_j, ``inertias`` D_j(q) [modes × joints × joints] [kg·m²]. The velocity noise v enters mode j's
+    momentum residual as D_j v̇; carried, every candidate's carries mode m's D_m v̇, so that a candidate differs from m
+    by its prediction alone (not by how its inertia scales the noise: a lighter model's residual was the smaller on
+    noise alone, and won by it). A mode whose D_j is not positive definite is left as it is."""
+    out = residuals.copy()
+    for j in modes:  # (a few modes; no loop over joints)
+        try:
+            factor = linalg.cho_factor(inertias[j], lower=True, check_finite=False)
+        except linalg.LinAlgError:
+            continue
+        out[j] = (inertias[mode] @ linalg.cho_solve(factor, residuals[j].T, check_finite=False)).T
+    return out
 
 
 class ChangeTest:

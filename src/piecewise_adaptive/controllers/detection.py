@@ -12,28 +12,25 @@ default: docs/site/explanation/detection.md.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Sequence
 from typing import Any, cast
 
 import numpy as np
 
-from piecewise_adaptive import _checks
-from piecewise_adaptive._typing import NEW_MODE_STARTS, FloatArray, IntArray, NewModeStart
-from piecewise_adaptive.controllers.change_test import ChangeTest
+from piecewise_adaptive._typing import FloatArray, IntArray
+from piecewise_adaptive.controllers.change_test import ChangeTest, carried
+from piecewise_adaptive.controllers.detection_settings import MAX_NEW, Detection, auto_names
 from piecewise_adaptive.controllers.momentum import MomentumRegressor, mean_sign
-from piecewise_adaptive.errors import ConfigError, UnknownNameError
+from piecewise_adaptive.errors import UnknownNameError
 from piecewise_adaptive.model.robot import Robot
+
+__all__ = ["MAX_NEW", "RESOLUTION", "Detection", "Detector", "auto_names"]
 
 #: the lowest floor [-]: no model is trusted to predict the torque better than 0.1 % of its RMS (an index of 1e-6),
 #: however well it has done. Learnt to 0.02 % (a floor of 2e-7 on the UR5 cycle), a model's ordinary residual
 #: after a switch stayed above 10 floors for longer than novelty_dwell, and a spare mode was taken up for a payload
 #: that was not there.
 RESOLUTION = 1e-6
-#: the most slots detection may create (each costs a model evaluation per step once it is used)
-MAX_NEW = 16
-#: the names of the created slots: auto-1, auto-2, ...
-AUTO_PREFIX = "auto-"
 
 
 def _union(k: int, a: IntArray, b: IntArray | int) -> IntArray:
@@ -42,95 +39,6 @@ def _union(k: int, a: IntArray, b: IntArray | int) -> IntArray:
     mask[a] = True
     mask[b] = True
     return np.flatnonzero(mask)
-
-
-def auto_names(count: int) -> list[str]:
-    """The names of ``count`` created slots."""
-    return [f"{AUTO_PREFIX}{i + 1}" for i in range(count)]
-
-
-@dataclass(frozen=True)
-class Detection:
-    """The ``[detection]`` settings. ``alpha``, ``beta``: weights of the instantaneous and the averaged normalised
-    prediction error [-]; ``forgetting`` λ [1/s]; ``hysteresis`` [-] in [0, 1); ``dwell`` [s]; ``bandwidth`` [1/s] of
-    the detection filter (well above the tracking loop's ~10 1/s and at most about a fifth of the control rate: 200
-    1/s is 5 samples at 1 kHz); ``margin`` [noise floors]: how much a better index must win by; ``hints``: hint name
-    -> the modes it allows (e.g. {"closed": ["part", "tool"]}); ``give_hint``: in a simulation, the controller is
-    given the hint the true mode belongs to (the gripper's open/closed signal of a real cell). A mode is a candidate
-    once it has been in use for ``learn_time`` [s] (its model learnt); when the mode in use and every learnt
-    candidate predict worse than ``novelty`` [noise floors] for ``novelty_dwell`` [s], the next mode never used yet is
-    taken (a payload not seen before); ``new_from``: it starts from its own initial estimate ("prior", as a told mode
-    does: the user declared its payload) or from the estimate of the learnt mode that predicts best then ("closest":
-    for a spare mode whose declared payload is only a placeholder). ``new_slots`` [-]: how many slots the controller
-    may create beyond the declared modes, named ``auto-1``, ``auto-2``, ... and taken, once the declared modes are
-    all used, for a payload no mode explains; a created slot starts from the estimate of the learnt mode that
-    predicts best. They are reserved when the controller is built, so that the loop's state keeps its size.
-    ``settle`` [s]: after a switch to a learnt mode, its slot waits this long before it adapts again. ``threshold``
-    [-]: the log-likelihood ratio a candidate must gather against a learnt mode in use to take over (the sequential
-    test of ``change_test``; a step counts at most half of it, so a switch takes two steps at least).
-
-    Raises ConfigError (a value out of its range, new_slots > 0 without enabled), UnknownNameError (another
-    new_from)."""
-
-    enabled: bool = False
-    alpha: float = 1.0
-    beta: float = 1.0
-    forgetting: float = 100.0
-    hysteresis: float = 0.3
-    dwell: float = 0.05
-    bandwidth: float = 200.0
-    margin: float = 3.0
-    give_hint: bool = False
-    learn_time: float = 2.0
-    novelty: float = 10.0
-    novelty_dwell: float = 0.1
-    new_from: NewModeStart = "prior"
-    new_slots: int = 0
-    settle: float = 1.0
-    threshold: float = 20.0
-    hints: Mapping[str, Sequence[str]] = field(default_factory=dict)
-
-    def __post_init__(self) -> None:
-        for name in ("enabled", "give_hint"):
-            if not isinstance(getattr(self, name), bool):
-                raise ConfigError(f"detection {name}", getattr(self, name), "true or false")
-        _checks.nonnegative(self.alpha, "detection alpha")
-        _checks.nonnegative(self.beta, "detection beta")
-        if self.alpha + self.beta <= 0.0:
-            raise ConfigError("detection alpha + beta", self.alpha + self.beta, "a positive sum")
-        _checks.positive(self.forgetting, "detection forgetting [1/s]")
-        _checks.nonnegative(self.dwell, "detection dwell [s]")
-        _checks.positive(self.bandwidth, "detection bandwidth [1/s]")
-        if not (0.0 <= self.hysteresis < 1.0):
-            raise ConfigError("detection hysteresis", self.hysteresis, "a number in [0, 1)")
-        _checks.nonnegative(self.margin, "detection margin [noise floors]")
-        _checks.nonnegative(self.learn_time, "detection learn_time [s]")
-        if not _checks.scalar(self.novelty, "detection novelty [noise floors]") > 1.0:  # (≤ 1: its floor is novel)
-            raise ConfigError("detection novelty [noise floors]", self.novelty, "a number above 1")
-        _checks.nonnegative(self.novelty_dwell, "detection novelty_dwell [s]")
-        _checks.nonnegative(self.settle, "detection settle [s]")
-        _checks.positive(self.threshold, "detection threshold [-]")
-        _checks.choice(self.new_from, NEW_MODE_STARTS, "detection new_from")
-        slots = self.new_slots
-        if isinstance(slots, bool) or not isinstance(slots, int) or not 0 <= slots <= MAX_NEW:
-            raise ConfigError("detection new_slots", self.new_slots, f"a whole number in 0..{MAX_NEW}")
-        if self.new_slots and not self.enabled:
-            raise ConfigError("detection new_slots", self.new_slots, "0 unless detection is enabled (only a "
-                                                                     "detecting controller creates slots)")
-
-    def hint_of(self, mode: str) -> str | None:
-        """The first hint whose modes include ``mode`` (None if none does)."""
-        return next((hint for hint, modes in self.hints.items() if mode in modes), None)
-
-    def candidates(self, mode_names: Sequence[str]) -> dict[str, IntArray]:
-        """Each hint's allowed mode indices; UnknownNameError for a mode the scenario does not have."""
-        out = {}
-        for hint, modes in self.hints.items():
-            for m in modes:
-                if m not in mode_names:
-                    raise UnknownNameError(f"mode of detection hint {hint!r}", m, list(mode_names))
-            out[hint] = np.array([mode_names.index(m) for m in modes], dtype=np.int64)
-        return out
 
 
 class Detector:
@@ -195,9 +103,11 @@ class Detector:
     def observe(
         self, q: FloatArray, v: FloatArray, h: float, torque: FloatArray, estimates: FloatArray,
         hint: str | None = None, pieces: tuple[FloatArray, FloatArray] | None = None, told: bool = False,
+        mass: FloatArray | None = None,
     ) -> int:
         """Absorb a step of h [s] under the held ``torque`` [N·m] that ended at (q, q̇); return the mode to use (the
-        one in use if ``told``). ``pieces``: (Y_p, Y_ℓ) at (q, q̇) where the caller has them, else computed here."""
+        one in use if ``told``). ``pieces``: (Y_p, Y_ℓ) at (q, q̇) where the caller has them, ``mass``: Y_D at q
+        (``MomentumRegressor.mass``), else computed here."""
         if hint is not None and hint not in self.allowed:
             raise UnknownNameError("detection hint", hint, sorted(self.allowed))
         s = self.settings
@@ -279,7 +189,13 @@ class Detector:
             tested = _union(k, learnt, allowed[(used > 0.0) & (used < s.learn_time)])
             if s.new_from == "prior":  # and a declared mode never used, by the model its prior gives
                 tested = _union(k, tested, fresh[~self.auto[fresh]])
-            if self._tested(np.stack([raw, residual], axis=1), keep, h, tested, current):
+            residuals = np.stack([raw, residual], axis=1)
+            moved = tested[(self.used_for[tested] > 0.0) & (tested != self.mode)]  # learnt models: carried (a
+            if moved.size:  # prior's errors are its own, not the noise's: carried, the box's took our arm's tool)
+                y_d = self.regressor.mass(q) if mass is None else mass
+                inertias = (estimates @ y_d.T).reshape(k, self.robot.nv, self.robot.nv)
+                residuals = carried(inertias, self.mode, residuals, moved)
+            if self._tested(residuals, keep, h, tested, current):
                 return self.mode
         best = int(candidates[np.argmin(self.index[candidates])])  # (the mode in use itself: never better, below)
         gain = self.index[self.mode] - self.index[best]

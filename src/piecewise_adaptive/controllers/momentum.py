@@ -55,6 +55,17 @@ class MomentumRegressor:
             rest[self._diag, self._coulomb] = -np.sign(v)
         return momentum, rest
 
+    def mass(self, q: FloatArray) -> FloatArray:
+        """Y_D at q [rad]: D(q) = Y_D θ [kg·m², n·n × p, row j·n + k the entry D_jk], one regressor call per joint
+        (the compiled core's ``mass_regressor``)."""
+        n, p = self._n, self._p
+        out = np.zeros((n, n, p))  # [row j, column k, parameter]
+        data, zero, unit = self._free_data, self._zero, np.eye(n)
+        for k in range(n):  # column k: the torque of q̈ = e_k at rest, gravity off
+            out[:, k, self._inertial] = pin.computeJointTorqueRegressor(self._free, data, q, zero, unit[k])
+        out[self._diag, self._diag, self._armature] = 1.0
+        return out.reshape(n * n, p)
+
 
 def mean_sign(a: FloatArray, b: FloatArray) -> FloatArray:
     """The mean of sign(q̇) over a step in which q̇ goes linearly from ``a`` to ``b`` [-]: (|b| − |a|)/(b − a), sign(a)
