@@ -332,6 +332,24 @@ class Law {
     return true;
   }
 
+  // controllers.momentum.MomentumRegressor.mass: Y_D at q into ``out`` [n·n × p] (D(q) = Y_D θ, row j·n + k the
+  // entry D_jk), one regressor call per joint (q̈ = e_k at rest, gravity off); false on a size or a value
+  bool mass_regressor(CVecRef q, RowRef out) {
+    if (q.size() != model_.nq || out.rows() != n_ * n_ || out.cols() != p_ || !finite(q)) return false;
+    if (!pieces_ready_) prepare_pieces();
+    const int inertial = 10 * nb_;
+    out.setZero();
+    q_ = q;
+    for (int k = 0; k < n_; ++k) {
+      va_ = zero_;
+      va_[k] = 1.0;
+      reg_ = ::regressor(free_, free_data_, q_, zero_, va_);
+      for (int j = 0; j < n_; ++j) out.row(j * n_ + k).head(inertial) = reg_.row(j);
+      out(k * n_ + k, inertial + k) = 1.0;
+    }
+    return true;
+  }
+
   // Composite and concurrent learning (controllers.learning.Learner, controllers.torque_filter.TorqueFilter):
   // the filter's bandwidth a [1/s], the prediction rate κ [1/s] and the filter's order (1 or 2). The free model
   // (gravity off) gives D(q) q̇'s regressor.
@@ -1016,7 +1034,7 @@ void bind_reload(nb::module_& m);  // reload.cpp
 NB_MODULE(_core, m) {
   m.doc() = "piecewise_adaptive's compiled core (laws and plant in C++ on Pinocchio)";
   m.attr("pinocchio_version") = PINOCCHIO_VERSION;
-  m.attr("interface") = 5;  // piecewise_adaptive.native.INTERFACE: raised with every change of a signature or a result
+  m.attr("interface") = 6;  // piecewise_adaptive.native.INTERFACE: raised with every change of a signature or a result
   m.attr("consistency_floor") = kConsistencyFloor;
   nb::class_<Law>(m, "Law")
       .def(nb::init<nb::handle, nb::handle, int, int, int, int, std::vector<Vec>, std::vector<Vec>,
@@ -1030,6 +1048,7 @@ NB_MODULE(_core, m) {
       .def("set_learning", &Law::set_learning)
       .def("learn_step", &Law::learn_step)
       .def("momentum_pieces", &Law::momentum_pieces)
+      .def("mass_regressor", &Law::mass_regressor)
       .def("use_passes", &Law::use_passes)
       .def("metric_trace", &Law::metric_trace)
       .def("closed_loop", &Law::closed_loop)

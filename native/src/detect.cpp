@@ -8,6 +8,8 @@
 #include <nanobind/nanobind.h>
 #include <nanobind/stl/tuple.h>
 
+#include <Eigen/Cholesky>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -31,7 +33,8 @@ enum Setting {
 };
 
 // detection.Detector.observe's step of h [s] at q̇ = v under the held ``torque`` [N·m] from the detector's state (the arguments named as its attributes; ``used_for`` before this step's h) and
-// the regressors (``mom``, ``rest``) = (Y_p, Y_ℓ) at the step's state; ``allowed`` [modes]: 1 for the modes the
+// the regressors (``mom``, ``rest``) = (Y_p, Y_ℓ) at the step's state and ``mass`` = Y_D at q [n·n × p] (D_i(q) =
+// Y_D θ̂_i, MomentumRegressor.mass); ``allowed`` [modes]: 1 for the modes the
 // hint allows (all without one), ``hinted`` whether a hint was given, ``automatic`` [modes]: 1 for the slots detection
 // may create (Detector.auto). The new state goes into ``out``, in the order
 // of compiled_detector.LAYOUT: p, β, w_p, w_β [modes × joints each], w_u [joints], memory, index, floors [modes],
@@ -39,22 +42,24 @@ enum Setting {
 // unexplained, alone) where the mode in use stays, (i, ...) where the index rule switches to mode i, (k + i, ...)
 // where the sequential test does (its evidence reset), (-1, ...) where Python must decide the step.
 std::tuple<int, double, double, bool> detect_step(
-    CRowRef est, CRowRef mom, CRowRef rest, int smooth, int coulomb, CVecRef v, CVecRef torque, double h,
-    CRowRef p_last, CRowRef beta_last, CVecRef v_last, CRowRef w_p, CRowRef w_beta, CVecRef w_u, CVecRef memory,
+    CRowRef est, CRowRef mom, CRowRef rest, CRowRef mass, int smooth, int coulomb, CVecRef v, CVecRef torque, double h,
+    CRowRef p_last, CRowRef beta_last, CVecRef v_last, CVecRef v_before, CRowRef w_p, CRowRef w_beta, CVecRef w_u, CVecRef memory,
     CVecRef index, double power, CVecRef floors, double age, double since, CVecRef used_for, double unexplained,
     int mode, CVecRef allowed, bool hinted, CVecRef automatic, CRowRef noise, CVecRef measured, CRowRef evidence,
-    CRowRef score, CVecRef s, VecRef out) {
+    CRowRef score, CVecRef jitter, CVecRef s, VecRef out) {
   constexpr std::tuple<int, double, double, bool> python{-1, 0.0, 0.0, false};
   const Eigen::Index k = est.rows(), n = mom.rows(), np = est.cols();
   const Eigen::Index kn = k * n;
   if (s.size() != kSettings || mode < 0 || mode >= k || mom.cols() != np || rest.rows() != n || rest.cols() != np ||
+      mass.rows() != n * n || mass.cols() != np ||
       smooth > np || coulomb + n > np || v.size() != n || torque.size() != n || p_last.rows() != k ||
       p_last.cols() != n || beta_last.rows() != k || beta_last.cols() != n || v_last.size() != n ||
       w_p.rows() != k || w_p.cols() != n || w_beta.rows() != k || w_beta.cols() != n || w_u.size() != n ||
       memory.size() != k || index.size() != k || floors.size() != k || used_for.size() != k ||
       allowed.size() != k || automatic.size() != k || noise.rows() != k || noise.cols() != 2 * n ||
       measured.size() != k || evidence.rows() != k || evidence.cols() != 2 || score.rows() != k ||
-      score.cols() != 2 || out.size() != 6 * kn + n + 8 * k || !(h > 0.0))
+      score.cols() != 2 || v_before.size() != n || jitter.size() != n || out.size() != 6 * kn + 2 * n + 8 * k ||
+      !(h > 0.0))
     return python;
   double* o = out.data();
   Eigen::Map<RowMat> p(o, k, n), beta(o + kn, k, n), wp(o + 2 * kn, k, n), wb(o + 3 * kn, k, n);
@@ -63,6 +68,16 @@ std::tuple<int, double, double, bool> detect_step(
   Eigen::Map<RowMat> nz(o + 4 * kn + n + 3 * k, k, 2 * n);
   Eigen::Map<Vec> meas(o + 6 * kn + n + 3 * k, k);
   Eigen::Map<RowMat> ev(o + 6 * kn + n + 4 * k, k, 2), sc(o + 6 * kn + n + 6 * k, k, 2);
+  Eigen::Map<Vec> jit(o + 6 * kn + n + 8 * k, n);
+  {  // ChangeTest.measure_velocity: σ_v² from the second difference of the measured q̇
+    const double weight = std::max(1.0 - std::exp(-h), h / (age + h));
+    for (Eigen::Index j = 0; j < n; ++j) {
+      const double d = v[j] - 2.0 * v_last[j] + v_before[j];
+      double x = d * d / 6.0;
+      if (age >= s[kMeasureTime]) x = std::min(x, s[kWinsor] * jitter[j]);
+      jit[j] = jitter[j] + weight * (x - jitter[j]);
+    }
+  }
   fl = floors;
   nz = noise;
   meas = measured;
@@ -178,6 +193,27 @@ std::tuple<int, double, double, bool> detect_step(
       meas[mode] += h;
     }
     if (meas[mode] >= s[kMeasureTime]) {  // ChangeTest.update
+      if (measured[mode] >= s[kMeasureTime]) {  // change_test.carried: the raw residual of each mode used before
+        // (a learnt model) in the mode in use's noise, ρ_i + share ⊙ (D_m D_i⁻¹ ρ_i − ρ_i), share from ChangeTest.share
+        Eigen::MatrixXd dm(n, n), di(n, n);
+        const auto inertia = [&](Eigen::Index i, Eigen::MatrixXd& d) {
+          for (Eigen::Index r = 0; r < n; ++r)
+            for (Eigen::Index c = 0; c < n; ++c) d(r, c) = mass.row(r * n + c).dot(est.row(i));
+        };
+        inertia(mode, dm);
+        const Vec share = ((dm.array() * dm.array()).matrix() * (2.0 * jit / (h * h))).cwiseQuotient(
+            noise.row(mode).head(n).transpose()).unaryExpr(
+            [](double x) { return std::isnan(x) ? 0.0 : std::min(1.0, x); });
+        for (Eigen::Index i = 0; i < k; ++i) {
+          if (i == mode || allowed[i] == 0.0 || !(used[i] > 0.0)) continue;
+          inertia(i, di);
+          const Eigen::LLT<Eigen::MatrixXd> llt(di);
+          if (llt.info() != Eigen::Success) continue;  // (not positive definite: left as it is)
+          Eigen::Map<Vec> r(raw.data() + i * n, n);
+          const Vec rho = r;
+          r = rho + share.cwiseProduct(dm * llt.solve(rho) - rho);
+        }
+      }
       const double scales[2] = {1.0, (1.0 - keep) / (1.0 + keep)}, cap = 0.5 * s[kThreshold];
       ev.setZero();
       sc.setZero();

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from piecewise_adaptive.controllers.change_test import MEASURE_TIME, WINSOR, ChangeTest
+from piecewise_adaptive.controllers.change_test import MEASURE_TIME, WINSOR, ChangeTest, carried
 
 H = 1.0 / 1024.0  # [s] a dyadic step: the times measured add up exactly
 
@@ -154,3 +154,57 @@ def test_of_candidates_that_win_at_once_the_one_with_most_evidence_before_the_ca
     for _ in range(2):
         winners = reversed_order.update(0, r, np.ones(2), every, threshold=20.0)
     assert reversed_order.strongest(winners) == 1  # not the order of the modes
+
+
+def _spd(rng: np.random.Generator, n: int) -> np.ndarray:
+    a = rng.normal(size=(n, n))
+    return a @ a.T + n * np.eye(n)
+
+
+def test_carried_gives_every_candidate_the_noise_of_the_mode_in_use() -> None:
+    """Velocity noise enters mode j's raw residual as D_j a: carried with share 1, each candidate's is D_m a plus its
+    own prediction error carried (D_m D_j⁻¹ e_j), so that D_m a cancels in the difference to mode m; share 0 leaves
+    it, the filtered channel is never carried, and a D_j that is not positive definite is left as it is."""
+    rng = np.random.default_rng(3)
+    n = 4
+    inertias = np.array([_spd(rng, n) for _ in range(3)])
+    a, error = rng.normal(size=n), rng.normal(size=(3, n))
+    residuals = rng.normal(size=(3, 2, n))
+    residuals[:, 0] = np.einsum("jkl,l->jk", inertias, a) + error
+    out = carried(inertias, 0, residuals, np.array([1, 2]), np.ones(n))
+    for j in (1, 2):
+        expected = inertias[0] @ a + inertias[0] @ np.linalg.solve(inertias[j], error[j])
+        np.testing.assert_allclose(out[j, 0], expected, rtol=0.0, atol=1e-12 * np.abs(expected).max())
+    np.testing.assert_array_equal(out[0], residuals[0])  # the mode in use and the filtered channel: as they were
+    np.testing.assert_array_equal(out[:, 1], residuals[:, 1])
+    half = carried(inertias, 0, residuals, np.array([1]), np.full(n, 0.5))
+    np.testing.assert_allclose(half[1, 0], 0.5 * (residuals[1, 0] + out[1, 0]), rtol=1e-12)
+    np.testing.assert_array_equal(carried(inertias, 0, residuals, np.array([1]), np.zeros(n)), residuals)
+    inertias[2] = -inertias[2]
+    np.testing.assert_array_equal(carried(inertias, 0, residuals, np.array([2]), np.ones(n))[2], residuals[2])
+
+
+def test_the_velocity_noise_is_the_second_differences_mean_square_over_six() -> None:
+    """White velocity noise σ_v: q̇_k − 2q̇_{k−1} + q̇_{k−2} has variance 6σ_v², and the measured σ_v² is within
+    its sampling error (4000 samples of a correlated sequence: 10 %) over a smooth motion's; the exact mean first."""
+    rng = np.random.default_rng(5)
+    sigma = np.array([1e-3, 3e-3])
+    t = np.arange(4003) * H
+    v = np.stack([np.sin(2.0 * t), 0.5 * np.cos(3.0 * t)], axis=1) + rng.normal(size=(4003, 2)) * sigma
+    test = ChangeTest(1, 2, 2)
+    for k in range(2, 4003):
+        test.measure_velocity(v[k] - 2.0 * v[k - 1] + v[k - 2], H, (k - 2) * H)
+        if k == 4:
+            second = v[2:5] - 2.0 * v[1:4] + v[0:3]
+            np.testing.assert_allclose(test.jitter, np.mean(second**2 / 6.0, axis=0), rtol=1e-12)
+    np.testing.assert_allclose(test.jitter, sigma**2, rtol=0.1)
+
+
+def test_the_share_is_the_velocity_noises_part_of_the_measured_variance() -> None:
+    test = ChangeTest(2, 2, 2)
+    test.noise[1, 0] = [8.0, 1.0]
+    test.jitter = np.array([1e-6, 2e-6])
+    inertia = np.array([[2.0, 0.0], [1.0, 1.0]])
+    expected = (inertia**2 @ (2.0 * test.jitter / H**2)) / test.noise[1, 0]
+    np.testing.assert_allclose(test.share(1, inertia, H), np.minimum(1.0, expected), rtol=1e-12)
+    assert np.all(test.share(0, inertia, H) == 0.0)  # a mode whose noise is not measured: nothing carried

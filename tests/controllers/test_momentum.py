@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pinocchio as pin
 from helpers import arm_urdf
 
 import piecewise_adaptive as pa
+from piecewise_adaptive import native
+from piecewise_adaptive.controllers.detection_settings import Detection
 from piecewise_adaptive.controllers.momentum import MomentumRegressor, mean_sign
 
 
@@ -53,3 +57,32 @@ def test_the_regressors_give_the_momentum_and_the_rest_of_the_dynamics() -> None
     # 1e-11 of the regressor (momentum.DELTA; measured 2e-11 of ℓ's largest entry). A wrong term or sign: 1e-2 or more
     assert worst[0] < 1e-12
     assert worst[1] < 1e-9
+
+
+def test_the_mass_regressor_gives_the_mass_matrix_of_any_parameters() -> None:
+    """Y_D θ = D(q) from CRBA (armature included) on our own 4-joint arm, for its own θ and for one with a payload,
+    at random configurations; the compiled core's ``mass_regressor`` gives the same Y_D."""
+    robot = pa.Robot.from_urdf_text(arm_urdf(4), name="own4")
+    regressor = MomentumRegressor(robot)
+    rng = np.random.default_rng(7)
+    for r in (robot, robot.with_payload(1.2, [0.02, 0.0, 0.05])):
+        theta = r.parameters()
+        for _ in range(5):
+            q = rng.uniform(-2.0, 2.0, 4)
+            d = (regressor.mass(q) @ theta).reshape(4, 4)
+            expected = r.mass_matrix(q)
+            np.testing.assert_allclose(d, expected, rtol=0.0, atol=1e-12 * np.abs(expected).max())
+    if not native.available():
+        return
+    modes = [pa.Mode("empty", robot), pa.Mode("part", robot.with_payload(1.2, [0.02, 0.0, 0.05]))]
+    with native.using("native"):
+        law: Any = pa.make_controller(robot=robot, modes=modes, settings=pa.ControllerSettings(kind="mode_bank"),
+                                      detection=Detection(enabled=True)).law
+    compiled = law.detector.regressor
+    assert isinstance(compiled, native.CompiledPieces)
+    q = rng.uniform(-2.0, 2.0, 4)
+    out = np.empty((16, robot.n_parameters))
+    assert compiled.kernel.mass_regressor(q, out)
+    np.testing.assert_allclose(out, regressor.mass(q), rtol=0.0, atol=1e-13)
+    assert not compiled.kernel.mass_regressor(np.full(4, np.nan), out)  # refused, not NaN: Python's runs then
+    np.testing.assert_array_equal(compiled.mass(np.full(4, np.nan)), regressor.mass(np.full(4, np.nan)))

@@ -121,3 +121,21 @@ def test_coulomb_friction_in_plant_and_model_causes_no_false_switch() -> None:
     after = result.t >= 9.1
     wrong = result.mode_used[after] != result.found_as[result.mode[after]]
     assert np.count_nonzero(wrong) * (result.t[1] - result.t[0]) <= 2e-3 + 1e-9
+
+
+@pytest.mark.slow
+@pytest.mark.mutation
+def test_velocity_noise_on_a_light_wrist_does_not_make_the_lighter_model_win() -> None:
+    """Our own 4-joint arm with a 0.25 kg wrist and three payloads (3 s visits), the study's noise (q 1e-4 rad, q̇
+    1e-3 rad/s), 18 s: velocity noise enters each model's residual scaled by its own inertia, and a lighter model won
+    on noise alone until the candidates were carried into the mode in use's noise (``change_test.carried``): 8 false
+    switches before, 1 now (the box's first visit taken for the part 53 ms before it is found, as clean); the returns
+    found in 2 ms (measured; bound 15 ms, the issue's)."""
+    sc = pa.load_scenario(Path(__file__).parents[2] / "benchmarks" / "detection_own_arm" / "arm4_light_wrist.toml")
+    sc = detection.detecting(sc, "detected", noise=True, learning="concurrent").replace(duration=18.0)
+    result = sc.run()
+    switches = np.count_nonzero(np.diff(result.mode_used)) - np.count_nonzero(np.diff(result.mode))
+    assert switches <= 2
+    visits = result.visits()
+    assert [v.mode for v in visits[4:]] == ["empty", "part"]
+    assert max(v.detection_delay for v in visits[4:]) <= 0.015

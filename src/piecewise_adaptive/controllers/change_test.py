@@ -25,19 +25,22 @@ WINSOR = 9.0
 MEASURE_TIME = 0.2
 
 
-def carried(inertias: FloatArray, mode: int, residuals: FloatArray, modes: IntArray) -> FloatArray:
-    """The ``residuals`` [modes × channels × joints] [N·m] with those of ``modes`` carried into ``mode``'s noise:
-    D_m D_j⁻¹ ρ_j, ``inertias`` D_j(q) [modes × joints × joints] [kg·m²]. The velocity noise v enters mode j's
-    momentum residual as D_j v̇; carried, every candidate's carries mode m's D_m v̇, so that a candidate differs from m
-    by its prediction alone (not by how its inertia scales the noise: a lighter model's residual was the smaller on
-    noise alone, and won by it). A mode whose D_j is not positive definite is left as it is."""
+def carried(inertias: FloatArray, mode: int, residuals: FloatArray, modes: IntArray, share: FloatArray) -> FloatArray:
+    """The ``residuals`` [modes × channels × joints] [N·m] with the raw channel of ``modes`` carried into ``mode``'s
+    noise: ρ_j + s ⊙ (D_m D_j⁻¹ ρ_j − ρ_j), ``inertias`` D_j(q) [modes × joints × joints] [kg·m²], ``share`` s
+    [joints] the part of the raw channel's noise that the velocities' explains. Velocity noise v enters mode j's raw
+    residual as D_j Δv/h: carried, every candidate's carries mode m's D_m Δv/h, so that a candidate differs from m by
+    its prediction alone, not by how its inertia scales the noise (a lighter model's residual was the smaller on noise
+    alone, and won by it). A torque's noise enters every mode alike and is left as it is; so is the filtered channel
+    (its noise is the models' errors) and a mode whose D_j is not positive definite."""
     out = residuals.copy()
     for j in modes:  # (a few modes; no loop over joints)
         try:
             factor = linalg.cho_factor(inertias[j], lower=True, check_finite=False)
         except linalg.LinAlgError:
             continue
-        out[j] = (inertias[mode] @ linalg.cho_solve(factor, residuals[j].T, check_finite=False)).T
+        raw = residuals[j, 0]
+        out[j, 0] = raw + share * (inertias[mode] @ linalg.cho_solve(factor, raw, check_finite=False) - raw)
     return out
 
 
@@ -50,6 +53,7 @@ class ChangeTest:
         self.measured = np.zeros(modes)  # [s] each mode's noise has been measured
         self.evidence = np.zeros((modes, channels))  # the CUSUM S_jc [-] of each candidate against the mode in use
         self.score = np.zeros((modes, channels))  # the same without the cap: what ranks candidates that win at once
+        self.jitter = np.zeros(joints)  # σ_v² [rad²/s²]: the measured velocities' noise
 
     def ready(self, mode: int) -> bool:
         """Whether ``mode``'s noise has been measured long enough to test against it."""
@@ -68,6 +72,21 @@ class ChangeTest:
         measured = self.measured.copy()
         measured[mode] += h
         self.noise, self.measured = noise, measured
+
+    def measure_velocity(self, second: FloatArray, h: float, age: float) -> None:
+        """Absorb a step's second difference q̇_k − 2q̇_{k−1} + q̇_{k−2} [rad/s] into σ_v², ``age`` [s] into the run
+        (white noise gives it 6 σ_v²; a smooth motion's h²·jerk is far below that at 1 kHz)."""
+        x = second * second / 6.0
+        if age >= MEASURE_TIME:
+            x = np.minimum(x, WINSOR * self.jitter)
+        self.jitter = self.jitter + max(1.0 - float(np.exp(-h)), h / (age + h)) * (x - self.jitter)
+
+    def share(self, mode: int, inertia: FloatArray, h: float) -> FloatArray:
+        """The part [0, 1] of ``mode``'s raw residual noise per joint that its velocities' explains: Σ_k D_jk² ·
+        2σ_v,k²/h² over the measured variance, ``inertia`` D_m(q) [kg·m²]."""
+        share: FloatArray = np.nan_to_num(np.minimum(1.0, (inertia * inertia) @ (2.0 * self.jitter / (h * h))
+                                                      / self.noise[mode, 0]))
+        return share
 
     def update(self, mode: int, residuals: FloatArray, scales: FloatArray, candidates: IntArray, threshold: float
                ) -> IntArray:
@@ -101,7 +120,7 @@ class ChangeTest:
         self.noise, self.measured = noise, measured
 
     def snapshot(self) -> tuple[FloatArray, ...]:
-        return self.noise, self.measured, self.evidence, self.score
+        return self.noise, self.measured, self.evidence, self.score, self.jitter
 
     def restore(self, saved: object) -> None:
-        self.noise, self.measured, self.evidence, self.score = cast("tuple[Any, ...]", saved)
+        self.noise, self.measured, self.evidence, self.score, self.jitter = cast("tuple[Any, ...]", saved)

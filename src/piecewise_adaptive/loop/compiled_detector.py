@@ -22,7 +22,8 @@ SETTINGS = ("alpha", "beta", "forgetting", "bandwidth", "novelty", "novelty_dwel
             "threshold", "learn_time")
 #: detect.cpp's output, in its order: the detector's attribute and its shape in (modes k, joints n)
 LAYOUT = (("p_last", "kn"), ("beta_last", "kn"), ("w_p", "kn"), ("w_beta", "kn"), ("w_u", "n"), ("memory", "k"),
-          ("index", "k"), ("floors", "k"), ("noise", "k2n"), ("measured", "k"), ("evidence", "k2"), ("score", "k2"))
+          ("index", "k"), ("floors", "k"), ("noise", "k2n"), ("measured", "k"), ("evidence", "k2"), ("score", "k2"),
+          ("jitter", "n"))
 
 _CACHE: weakref.WeakKeyDictionary[Detector, CompiledDetector] = weakref.WeakKeyDictionary()
 
@@ -67,10 +68,11 @@ class CompiledDetector:
             return det.observe(q, v, h, torque, estimates, hint, pieces) if python else -1
         test, out = det.test, np.empty(self._size)
         code, power, unexplained, alone = self._function(
-            estimates, pieces[0], pieces[1], self._smooth, self._coulomb, v, torque, h, det.p_last, det.beta_last,
-            det.v_last, det.w_p, det.w_beta, det.w_u, det.memory, det.index, det.power, det.floors, det.age, det.since,
-            det.used_for, det.unexplained, det.mode, mask, hint is not None, self._automatic,
-            test.noise.reshape(self._k, 2 * self._n), test.measured, test.evidence, test.score, self._settings, out)
+            estimates, pieces[0], pieces[1], det.regressor.mass(q), self._smooth, self._coulomb, v, torque, h,
+            det.p_last, det.beta_last, det.v_last, det.v_before, det.w_p, det.w_beta, det.w_u, det.memory, det.index,
+            det.power, det.floors, det.age, det.since, det.used_for, det.unexplained, det.mode, mask, hint is not None,
+            self._automatic, test.noise.reshape(self._k, 2 * self._n), test.measured, test.evidence, test.score,
+            test.jitter, self._settings, out)
         if code < 0:
             return det.observe(q, v, h, torque, estimates, hint, pieces) if python else -1
         values: dict[str, Any] = {name: out[a:b].reshape(shape) for name, a, b, shape in self._views}
@@ -79,7 +81,8 @@ class CompiledDetector:
         det.w_u, det.memory, det.index, det.floors = values["w_u"], values["memory"], values["index"], values["floors"]
         test.noise, test.measured, test.evidence, test.score = (values["noise"], values["measured"],
                                                                 values["evidence"], values["score"])
-        det.v_last = v.copy()
+        test.jitter = values["jitter"]
+        det.v_last, det.v_before = v.copy(), det.v_last
         det.power, det.unexplained, det.alone, det.new_payload = power, unexplained, alone, False
         det.since += h
         det.age += h

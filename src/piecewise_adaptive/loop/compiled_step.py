@@ -21,6 +21,7 @@ import numpy as np
 from piecewise_adaptive import native
 from piecewise_adaptive._typing import FloatArray
 from piecewise_adaptive.controllers.learning import RELOAD
+from piecewise_adaptive.kernel_types import LawKernel
 from piecewise_adaptive.loop.compiled_detector import compiled_detector
 
 if TYPE_CHECKING:
@@ -30,7 +31,7 @@ if TYPE_CHECKING:
 class Compiled(NamedTuple):
     """The compiled law a realtime step may use now: its kernel, whether it carries the learner, whether it detects."""
 
-    kernel: native.LawKernel
+    kernel: LawKernel
     learns: bool
     detects: bool
 
@@ -173,7 +174,7 @@ def switched(
     return Outcome(code, None, lambda: law.restore_segment(saved), mode, z)
 
 
-def _law_step(ctrl: Any, kernel: native.LawKernel, fresh: float, h_euler: float, q: FloatArray,  # noqa: ANN401
+def _law_step(ctrl: Any, kernel: LawKernel, fresh: float, h_euler: float, q: FloatArray,  # noqa: ANN401
               v: FloatArray, measured: bool, a: FloatArray, qd: FloatArray, vd: FloatArray, ad: FloatArray,
               tau: FloatArray) -> Start:
     """The kernel's step of the law alone at this sample, in a mode and slot from z into z_out, adapting or not."""

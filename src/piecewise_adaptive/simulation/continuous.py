@@ -28,6 +28,7 @@ from piecewise_adaptive.errors import (
     SimulationError,
     SingularInertiaError,
 )
+from piecewise_adaptive.kernel_types import PlantKernel
 from piecewise_adaptive.model.robot import Robot
 from piecewise_adaptive.modes import Mode, Schedule, Segment
 from piecewise_adaptive.reference import Reference
@@ -285,7 +286,7 @@ class ClosedLoop:
         self._kernel = native.kernel_of(controller)
         # with the learner: its terms at its last observe's Φ, y, A_w (the accepted step's observe stays Python's)
         self._learning = native.learning_kernel_of(controller) if self._kernel is None else None
-        self._plant: native.PlantKernel | None = None
+        self._plant: PlantKernel | None = None
         if self._kernel is not None or self._learning is not None:
             own = plant.friction
             self._plant = native.plant_kernel([plant.model], [viscous + (plant.model.damping if own else 0.0)],

@@ -30,6 +30,7 @@ from piecewise_adaptive.errors import (
     InconsistentEstimateError,
     SingularInertiaError,
 )
+from piecewise_adaptive.kernel_types import LawKernel
 from piecewise_adaptive.loop.realtime import LATE, RealtimeController
 from piecewise_adaptive.model.robot import Robot
 from piecewise_adaptive.modes import Mode, Schedule
@@ -191,7 +192,7 @@ def simulate_sampled(
 
 
 def _compiled(
-    kernel: native.LawKernel, loop: RealtimeController, held: _HeldTorque, log: Log, noise: _Noise, k: int,
+    kernel: LawKernel, loop: RealtimeController, held: _HeldTorque, log: Log, noise: _Noise, k: int,
     samples: int, period: float, substeps: int, ahead: float, mode: int, settings: SimulationSettings,
     clipped: int, q: FloatArray, v: FloatArray, a_plant: FloatArray, previous: tuple[FloatArray, FloatArray] | None,
 ) -> tuple[int, int, int, FloatArray, tuple[FloatArray, FloatArray] | None]:
