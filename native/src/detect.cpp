@@ -29,24 +29,25 @@ using CRowRef = Eigen::Ref<const RowMat>;
 // the settings vector's entries (compiled_detector.SETTINGS, in this order)
 enum Setting {
   kAlpha, kBeta, kForgetting, kBandwidth, kNovelty, kNoveltyDwell, kDwell, kHysteresis, kMargin, kThreshold,
-  kLearnTime, kPrior, kResolution, kWinsor, kMeasureTime, kSettings
+  kLearnTime, kPrior, kResolution, kWinsor, kMeasureTime, kTrack, kMedian, kSettings
 };
 
-// detection.Detector.observe's step of h [s] at q̇ = v under the held ``torque`` [N·m] from the detector's state (the arguments named as its attributes; ``used_for`` before this step's h) and
-// the regressors (``mom``, ``rest``) = (Y_p, Y_ℓ) at the step's state and ``mass`` = Y_D at q [n·n × p] (D_i(q) =
-// Y_D θ̂_i, MomentumRegressor.mass); ``allowed`` [modes]: 1 for the modes the
-// hint allows (all without one), ``hinted`` whether a hint was given, ``automatic`` [modes]: 1 for the slots detection
-// may create (Detector.auto). The new state goes into ``out``, in the order
-// of compiled_detector.LAYOUT: p, β, w_p, w_β [modes × joints each], w_u [joints], memory, index, floors [modes],
-// the test's noise [modes × 2 × joints], measured [modes], evidence and score [modes × 2]. Returns (mode, power,
-// unexplained, alone) where the mode in use stays, (i, ...) where the index rule switches to mode i, (k + i, ...)
-// where the sequential test does (its evidence reset), (-1, ...) where Python must decide the step.
+// detection.Detector.observe's step of h [s] at q̇ = v under the held ``torque`` [N·m] from the detector's state (the
+// arguments named as its attributes; ``used_for`` before this step's h; ``spread`` ChangeTest.spread), the
+// regressors (``mom``, ``rest``) = (Y_p, Y_ℓ) at the step's state and ``mass`` = Y_D at q [n·n × p] (D_i(q) = Y_D θ̂_i,
+// MomentumRegressor.mass); ``allowed`` [modes]: 1 for the modes the hint allows (all without one), ``hinted`` whether
+// a hint was given, ``automatic`` [modes]: 1 for the slots detection may create (Detector.auto). The new state goes
+// into ``out``, in the order of compiled_detector.LAYOUT: p, β, w_p, w_β [modes × joints each], w_u [joints], memory,
+// index, floors [modes], the test's noise [modes × 2 × joints], measured [modes], evidence and score [modes × 2],
+// spread [joints]. Returns (mode, power, unexplained, alone) where the mode in use stays, (i, ...) where the index
+// rule switches to mode i, (k + i, ...) where the sequential test does (its evidence reset), (-1, ...) where Python
+// must decide the step.
 std::tuple<int, double, double, bool> detect_step(
     CRowRef est, CRowRef mom, CRowRef rest, CRowRef mass, int smooth, int coulomb, CVecRef v, CVecRef torque, double h,
-    CRowRef p_last, CRowRef beta_last, CVecRef v_last, CVecRef v_before, CRowRef w_p, CRowRef w_beta, CVecRef w_u, CVecRef memory,
-    CVecRef index, double power, CVecRef floors, double age, double since, CVecRef used_for, double unexplained,
+    CRowRef p_last, CRowRef beta_last, CVecRef v_last, CVecRef v_before, CVecRef v_oldest, CRowRef w_p,
+    CRowRef w_beta, CVecRef w_u, CVecRef memory, CVecRef index, double power, CVecRef floors, double age, double since, CVecRef used_for, double unexplained,
     int mode, CVecRef allowed, bool hinted, CVecRef automatic, CRowRef noise, CVecRef measured, CRowRef evidence,
-    CRowRef score, CVecRef jitter, CVecRef s, VecRef out) {
+    CRowRef score, CVecRef spread, CVecRef s, VecRef out) {
   constexpr std::tuple<int, double, double, bool> python{-1, 0.0, 0.0, false};
   const Eigen::Index k = est.rows(), n = mom.rows(), np = est.cols();
   const Eigen::Index kn = k * n;
@@ -58,7 +59,8 @@ std::tuple<int, double, double, bool> detect_step(
       memory.size() != k || index.size() != k || floors.size() != k || used_for.size() != k ||
       allowed.size() != k || automatic.size() != k || noise.rows() != k || noise.cols() != 2 * n ||
       measured.size() != k || evidence.rows() != k || evidence.cols() != 2 || score.rows() != k ||
-      score.cols() != 2 || v_before.size() != n || jitter.size() != n || out.size() != 6 * kn + 2 * n + 8 * k ||
+      score.cols() != 2 || v_before.size() != n || v_oldest.size() != n || spread.size() != n ||
+      out.size() != 6 * kn + 2 * n + 8 * k ||
       !(h > 0.0))
     return python;
   double* o = out.data();
@@ -68,15 +70,10 @@ std::tuple<int, double, double, bool> detect_step(
   Eigen::Map<RowMat> nz(o + 4 * kn + n + 3 * k, k, 2 * n);
   Eigen::Map<Vec> meas(o + 6 * kn + n + 3 * k, k);
   Eigen::Map<RowMat> ev(o + 6 * kn + n + 4 * k, k, 2), sc(o + 6 * kn + n + 6 * k, k, 2);
-  Eigen::Map<Vec> jit(o + 6 * kn + n + 8 * k, n);
-  {  // ChangeTest.measure_velocity: σ_v² from the second difference of the measured q̇
-    const double weight = std::max(1.0 - std::exp(-h), h / (age + h));
-    for (Eigen::Index j = 0; j < n; ++j) {
-      const double d = v[j] - 2.0 * v_last[j] + v_before[j];
-      double x = d * d / 6.0;
-      if (age >= s[kMeasureTime]) x = std::min(x, s[kWinsor] * jitter[j]);
-      jit[j] = jitter[j] + weight * (x - jitter[j]);
-    }
+  Eigen::Map<Vec> jit(o + 6 * kn + n + 8 * k, n);  // the spread
+  for (Eigen::Index j = 0; j < n; ++j) {  // ChangeTest.measure_velocity: the median size of q̇'s third difference
+    const double x = std::abs(v[j] - 3.0 * v_last[j] + 3.0 * v_before[j] - v_oldest[j]), m = spread[j];
+    jit[j] = m > 0.0 ? m * std::exp(s[kTrack] * h * double((x > m) - (x < m))) : x;
   }
   fl = floors;
   nz = noise;
@@ -201,7 +198,9 @@ std::tuple<int, double, double, bool> detect_step(
             for (Eigen::Index c = 0; c < n; ++c) d(r, c) = mass.row(r * n + c).dot(est.row(i));
         };
         inertia(mode, dm);
-        const Vec share = ((dm.array() * dm.array()).matrix() * (2.0 * jit / (h * h))).cwiseQuotient(
+        const double scale = 1.0 / (s[kMedian] * s[kMedian] * 20.0);  // ChangeTest.jitter: (spread / MEDIAN√20)²
+        const Vec jitter = (jit.array() * jit.array() * scale).matrix();
+        const Vec share = ((dm.array() * dm.array()).matrix() * (2.0 * jitter / (h * h))).cwiseQuotient(
             noise.row(mode).head(n).transpose()).unaryExpr(
             [](double x) { return std::isnan(x) ? 0.0 : std::min(1.0, x); });
         for (Eigen::Index i = 0; i < k; ++i) {

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from piecewise_adaptive.controllers.change_test import MEASURE_TIME, WINSOR, ChangeTest, carried
+from piecewise_adaptive.controllers.change_test import MEASURE_TIME, MEDIAN, TRACK, WINSOR, ChangeTest, carried
 
 H = 1.0 / 1024.0  # [s] a dyadic step: the times measured add up exactly
 
@@ -184,26 +184,40 @@ def test_carried_gives_every_candidate_the_noise_of_the_mode_in_use() -> None:
     np.testing.assert_array_equal(carried(inertias, 0, residuals, np.array([2]), np.ones(n))[2], residuals[2])
 
 
-def test_the_velocity_noise_is_the_second_differences_mean_square_over_six() -> None:
-    """White velocity noise σ_v: q̇_k − 2q̇_{k−1} + q̇_{k−2} has variance 6σ_v², and the measured σ_v² is within
-    its sampling error (4000 samples of a correlated sequence: 10 %) over a smooth motion's; the exact mean first."""
+def test_the_velocity_noise_is_tracked_by_the_median_of_the_third_difference_and_ignores_jumps() -> None:
+    """White velocity noise σ_v on a smooth motion: the tracked median of |q̇_k − 3q̇_{k−1} + 3q̇_{k−2} − q̇_{k−3}|
+    gives σ_v² within 35 % after 4 s (the tracker wanders: 10–11 % standard deviation over 30 seeds, measured; about
+    3 of them), also with a step of q̇ of 0.1 rad/s every 100 samples, which a mean square took for noise (31× the
+    first joint's σ_v²). The first step takes its sample as it is, and a tracker at 0 starts from the next nonzero
+    one."""
     rng = np.random.default_rng(5)
     sigma = np.array([1e-3, 3e-3])
-    t = np.arange(4003) * H
-    v = np.stack([np.sin(2.0 * t), 0.5 * np.cos(3.0 * t)], axis=1) + rng.normal(size=(4003, 2)) * sigma
+    steps = 4003
+    t = np.arange(steps) * H
+    smooth = np.stack([np.sin(2.0 * t), 0.5 * np.cos(3.0 * t)], axis=1)
+    jumps = np.where((np.arange(steps) // 100) % 2 == 0, 0.0, 0.1)[:, None] * np.ones(2)  # q̇ steps of 0.1 rad/s
+    for jumpy in (False, True):
+        v = smooth + rng.normal(size=(steps, 2)) * sigma + (jumps if jumpy else 0.0)
+        test = ChangeTest(1, 2, 2)
+        first = v[3] - 3.0 * v[2] + 3.0 * v[1] - v[0]
+        test.measure_velocity(first, H)
+        np.testing.assert_array_equal(test.spread, np.abs(first))
+        for k in range(4, steps):
+            test.measure_velocity(v[k] - 3.0 * v[k - 1] + 3.0 * v[k - 2] - v[k - 3], H)
+        np.testing.assert_allclose(test.jitter, sigma**2, rtol=0.35)
     test = ChangeTest(1, 2, 2)
-    for k in range(2, 4003):
-        test.measure_velocity(v[k] - 2.0 * v[k - 1] + v[k - 2], H, (k - 2) * H)
-        if k == 4:
-            second = v[2:5] - 2.0 * v[1:4] + v[0:3]
-            np.testing.assert_allclose(test.jitter, np.mean(second**2 / 6.0, axis=0), rtol=1e-12)
-    np.testing.assert_allclose(test.jitter, sigma**2, rtol=0.1)
+    test.measure_velocity(np.zeros(2), H)
+    test.measure_velocity(np.array([2e-3, 0.0]), H)
+    np.testing.assert_array_equal(test.spread, [2e-3, 0.0])
+    test.measure_velocity(np.array([1.0, 0.0]), H)  # a jump moves it by one step of TRACK·h only
+    np.testing.assert_allclose(test.spread[0], 2e-3 * np.exp(TRACK * H), rtol=1e-15)
 
 
 def test_the_share_is_the_velocity_noises_part_of_the_measured_variance() -> None:
     test = ChangeTest(2, 2, 2)
     test.noise[1, 0] = [8.0, 1.0]
-    test.jitter = np.array([1e-6, 2e-6])
+    test.spread = np.array([1e-3, 2e-3])
+    np.testing.assert_allclose(test.jitter, (test.spread / (MEDIAN * np.sqrt(20.0))) ** 2, rtol=1e-15)
     inertia = np.array([[2.0, 0.0], [1.0, 1.0]])
     expected = (inertia**2 @ (2.0 * test.jitter / H**2)) / test.noise[1, 0]
     np.testing.assert_allclose(test.share(1, inertia, H), np.minimum(1.0, expected), rtol=1e-12)

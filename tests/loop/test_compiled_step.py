@@ -308,7 +308,7 @@ def test_a_refused_detecting_step_leaves_the_detector_as_it_was(tmp_path: Path) 
         np.testing.assert_array_equal(a, b)
     del health.step, health.warn
     ctrl.step(t, qd + 2e-3, vd)
-    assert detector.age > before[12]  # type: ignore[index]  # the step taken again: the detector moved on
+    assert detector.age > before[13]  # type: ignore[index]  # the step taken again: the detector moved on
 
 
 @pytest.mark.parametrize("learning", ["gradient", "concurrent"])

@@ -12,6 +12,7 @@ explanation: docs/site/explanation/detection.md.
 
 from __future__ import annotations
 
+import math
 from typing import Any, cast
 
 import numpy as np
@@ -21,6 +22,10 @@ from piecewise_adaptive._typing import FloatArray, IntArray
 
 #: a residual sample more than this many variances off counts as this many when the noise is measured (once ready)
 WINSOR = 9.0
+#: [1/s] the rate at which the velocities' median spread is tracked: a step moves it by a factor e^(±TRACK·h)
+TRACK = 3.0
+#: the median of |x| for a standard normal x
+MEDIAN = 0.6744897501960817
 #: [s] a mode's noise is measured for this long before it decides (an exact mean until then, a 1 s average after)
 MEASURE_TIME = 0.2
 
@@ -53,7 +58,7 @@ class ChangeTest:
         self.measured = np.zeros(modes)  # [s] each mode's noise has been measured
         self.evidence = np.zeros((modes, channels))  # the CUSUM S_jc [-] of each candidate against the mode in use
         self.score = np.zeros((modes, channels))  # the same without the cap: what ranks candidates that win at once
-        self.jitter = np.zeros(joints)  # σ_v² [rad²/s²]: the measured velocities' noise
+        self.spread = np.zeros(joints)  # [rad/s] the median size of the measured q̇'s third difference (0: none yet)
 
     def ready(self, mode: int) -> bool:
         """Whether ``mode``'s noise has been measured long enough to test against it."""
@@ -73,13 +78,20 @@ class ChangeTest:
         measured[mode] += h
         self.noise, self.measured = noise, measured
 
-    def measure_velocity(self, second: FloatArray, h: float, age: float) -> None:
-        """Absorb a step's second difference q̇_k − 2q̇_{k−1} + q̇_{k−2} [rad/s] into σ_v², ``age`` [s] into the run
-        (white noise gives it 6 σ_v²; a smooth motion's h²·jerk is far below that at 1 kHz)."""
-        x = second * second / 6.0
-        if age >= MEASURE_TIME:
-            x = np.minimum(x, WINSOR * self.jitter)
-        self.jitter = self.jitter + max(1.0 - float(np.exp(-h)), h / (age + h)) * (x - self.jitter)
+    def measure_velocity(self, third: FloatArray, h: float) -> None:
+        """Absorb a step of h [s]'s third difference q̇_k − 3q̇_{k−1} + 3q̇_{k−2} − q̇_{k−3} [rad/s] (a smooth motion's
+        is h³ times its q⃛̇, far below the noise's): the median of its size, tracked (a step of ±TRACK·h in its
+        logarithm), is robust to the jumps of q̈ at a Coulomb reversal or a switch, which a mean square took for
+        noise."""
+        x = np.abs(third)
+        self.spread = np.where(self.spread > 0.0, self.spread * np.exp(TRACK * h * np.sign(x - self.spread)), x)
+
+    @property
+    def jitter(self) -> FloatArray:
+        """σ_v² [rad²/s²] per joint: white velocity noise σ_v gives the third difference a median size of
+        MEDIAN·√20·σ_v."""
+        out: FloatArray = (self.spread / (MEDIAN * math.sqrt(20.0))) ** 2
+        return out
 
     def share(self, mode: int, inertia: FloatArray, h: float) -> FloatArray:
         """The part [0, 1] of ``mode``'s raw residual noise per joint that its velocities' explains: Σ_k D_jk² ·
@@ -120,7 +132,7 @@ class ChangeTest:
         self.noise, self.measured = noise, measured
 
     def snapshot(self) -> tuple[FloatArray, ...]:
-        return self.noise, self.measured, self.evidence, self.score, self.jitter
+        return self.noise, self.measured, self.evidence, self.score, self.spread
 
     def restore(self, saved: object) -> None:
-        self.noise, self.measured, self.evidence, self.score, self.jitter = cast("tuple[Any, ...]", saved)
+        self.noise, self.measured, self.evidence, self.score, self.spread = cast("tuple[Any, ...]", saved)

@@ -64,7 +64,7 @@ class Detector:
     def _reset(self, q: FloatArray, v: FloatArray, estimates: FloatArray) -> None:
         k, n = len(self.mode_names), self.robot.nv
         self.p_last, self.beta_last = self._balances(estimates, *self.regressor.at(q, v))
-        self.v_last = self.v_before = v.copy()
+        self.v_last = self.v_before = self.v_oldest = v.copy()
         self.w_p = np.zeros((k, n))
         self.w_beta = np.zeros((k, n))
         self.w_u = np.zeros(n)
@@ -123,8 +123,9 @@ class Detector:
         self.w_p = keep * self.w_p + ((1.0 - keep) / h) * dp
         self.w_beta = keep * self.w_beta + (1.0 - keep) * beta_step
         self.w_u = keep * self.w_u + (1.0 - keep) * torque
-        self.test.measure_velocity(v - 2.0 * self.v_last + self.v_before, h, self.age)
-        self.p_last, self.beta_last, self.v_last, self.v_before = p, beta, v.copy(), self.v_last
+        self.test.measure_velocity(v - 3.0 * self.v_last + 3.0 * self.v_before - self.v_oldest, h)
+        self.p_last, self.beta_last = p, beta
+        self.v_last, self.v_before, self.v_oldest = v.copy(), self.v_last, self.v_before
         residual = self.w_p + self.w_beta - self.w_u
         forget = math.exp(-s.forgetting * h)
         self.power = forget * self.power + (1.0 - forget) * float(self.w_u @ self.w_u)
@@ -305,14 +306,15 @@ class Detector:
         return own if not math.isnan(own) else math.inf if np.all(np.isnan(self.floors)) else self.noise
 
     def snapshot(self) -> object:
-        return (self.v_last, self.v_before, self.p_last, self.beta_last, self.w_p, self.w_beta, self.w_u, self.memory,
-                self.index, self.power, self.floors, self.since, self.age, self.mode, self.started,
-                self.used_for.copy(), self.unexplained, self.alone, self.created_under, *self.test.snapshot())
+        return (self.v_last, self.v_before, self.v_oldest, self.p_last, self.beta_last, self.w_p, self.w_beta,
+                self.w_u, self.memory, self.index, self.power, self.floors, self.since, self.age, self.mode,
+                self.started, self.used_for.copy(), self.unexplained, self.alone, self.created_under,
+                *self.test.snapshot())
 
     def restore(self, saved: object) -> None:
         values = cast("tuple[Any, ...]", saved)
-        (self.v_last, self.v_before, self.p_last, self.beta_last, self.w_p, self.w_beta, self.w_u, self.memory,
-         self.index, self.power, self.floors, self.since, self.age, self.mode, self.started, self.used_for,
-         self.unexplained, self.alone, self.created_under) = values[:19]
-        self.test.restore(values[19:])
+        (self.v_last, self.v_before, self.v_oldest, self.p_last, self.beta_last, self.w_p, self.w_beta, self.w_u,
+         self.memory, self.index, self.power, self.floors, self.since, self.age, self.mode, self.started,
+         self.used_for, self.unexplained, self.alone, self.created_under) = values[:20]
+        self.test.restore(values[20:])
         self.used_for = self.used_for.copy()  # observe adds to it in place: the snapshot may be restored again

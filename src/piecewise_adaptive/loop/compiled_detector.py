@@ -14,7 +14,7 @@ import numpy as np
 
 from piecewise_adaptive import native
 from piecewise_adaptive._typing import FloatArray
-from piecewise_adaptive.controllers.change_test import MEASURE_TIME, WINSOR
+from piecewise_adaptive.controllers.change_test import MEASURE_TIME, MEDIAN, TRACK, WINSOR
 from piecewise_adaptive.controllers.detection import RESOLUTION, Detector
 
 #: detect.cpp's settings vector, in its order
@@ -23,7 +23,7 @@ SETTINGS = ("alpha", "beta", "forgetting", "bandwidth", "novelty", "novelty_dwel
 #: detect.cpp's output, in its order: the detector's attribute and its shape in (modes k, joints n)
 LAYOUT = (("p_last", "kn"), ("beta_last", "kn"), ("w_p", "kn"), ("w_beta", "kn"), ("w_u", "n"), ("memory", "k"),
           ("index", "k"), ("floors", "k"), ("noise", "k2n"), ("measured", "k"), ("evidence", "k2"), ("score", "k2"),
-          ("jitter", "n"))
+          ("spread", "n"))
 
 _CACHE: weakref.WeakKeyDictionary[Detector, CompiledDetector] = weakref.WeakKeyDictionary()
 
@@ -38,7 +38,7 @@ class CompiledDetector:
         self._automatic = detector.auto.astype(float)
         self._created = bool(s.new_slots)  # the modes a hint allows then change as slots are taken up
         self._settings = np.array([float(getattr(s, name)) for name in SETTINGS]
-                                  + [float(s.new_from == "prior"), RESOLUTION, WINSOR, MEASURE_TIME])
+                                  + [float(s.new_from == "prior"), RESOLUTION, WINSOR, MEASURE_TIME, TRACK, MEDIAN])
         self._masks: dict[str | None, FloatArray] = {None: np.ones(k)}
         for hint, modes in detector.allowed.items():
             mask = np.zeros(k)
@@ -69,10 +69,10 @@ class CompiledDetector:
         test, out = det.test, np.empty(self._size)
         code, power, unexplained, alone = self._function(
             estimates, pieces[0], pieces[1], det.regressor.mass(q), self._smooth, self._coulomb, v, torque, h,
-            det.p_last, det.beta_last, det.v_last, det.v_before, det.w_p, det.w_beta, det.w_u, det.memory, det.index,
-            det.power, det.floors, det.age, det.since, det.used_for, det.unexplained, det.mode, mask, hint is not None,
-            self._automatic, test.noise.reshape(self._k, 2 * self._n), test.measured, test.evidence, test.score,
-            test.jitter, self._settings, out)
+            det.p_last, det.beta_last, det.v_last, det.v_before, det.v_oldest, det.w_p, det.w_beta, det.w_u,
+            det.memory, det.index, det.power, det.floors, det.age, det.since, det.used_for, det.unexplained,
+            det.mode, mask, hint is not None, self._automatic, test.noise.reshape(self._k, 2 * self._n),
+            test.measured, test.evidence, test.score, test.spread, self._settings, out)
         if code < 0:
             return det.observe(q, v, h, torque, estimates, hint, pieces) if python else -1
         values: dict[str, Any] = {name: out[a:b].reshape(shape) for name, a, b, shape in self._views}
@@ -81,8 +81,8 @@ class CompiledDetector:
         det.w_u, det.memory, det.index, det.floors = values["w_u"], values["memory"], values["index"], values["floors"]
         test.noise, test.measured, test.evidence, test.score = (values["noise"], values["measured"],
                                                                 values["evidence"], values["score"])
-        test.jitter = values["jitter"]
-        det.v_last, det.v_before = v.copy(), det.v_last
+        test.spread = values["spread"]
+        det.v_last, det.v_before, det.v_oldest = v.copy(), det.v_last, det.v_before
         det.power, det.unexplained, det.alone, det.new_payload = power, unexplained, alone, False
         det.since += h
         det.age += h
