@@ -1,39 +1,54 @@
-"""Mode detection on a new user's own 5-joint arm with three payloads (3 s visits), where the first version failed.
+"""Mode detection on arms of our own (3 s visits, three payloads), told against detected, as the study runs its
+cases (``studies.detection.detecting``: sampled at 1 kHz, logged at every sample, hint-free).
 
-    .venv/bin/python benchmarks/detection_own_arm.py [mode_bank|slotine_li_bank]
+    .venv/bin/python benchmarks/detection_own_arm.py [FILE] [--law L] [--noise] [--learning M] [--duration S]
 
-Prints the switches of the mode the controller used against the true ones, the visits and each mode's validation
-error. The first version (mode_bank): part found after 187 ms, tool never, eight switches between empty and part
-in 2.3 s, the empty slot corrupted to 59 % validation error. Now: every switch found, the two payloads never seen
-after 100 ms (novelty_dwell) and the later switches in 1–47 ms (6–113 ms with the detection filter's earlier
-40 1/s), no false switch, validation errors 0.05–0.17 % (told: 0.04–0.17 %), RMS on the part's visits 0.105 and
-0.046 rad (0.11 and 0.14 with the earlier filter; told: 0.011, 0.0055).
+FILE is a scenario file (default: detection_own_arm/arm4_light_wrist.toml, a 0.25 kg wrist; arm5.toml and
+arm4_coulomb.toml, with joint friction, are beside it); ``--noise`` adds the study's measurement noise (q 1e-4 rad,
+q̇ 1e-3 rad/s). Prints per visit the RMS ‖q − q_d‖ [mrad] told and detected and their ratio, the detection delay
+[ms], and the false switches (switches of the mode used beyond the true ones).
 """
 
 from __future__ import annotations
 
-import dataclasses
-import sys
+import argparse
+import os
 from pathlib import Path
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
 
 import piecewise_adaptive as pa
+from piecewise_adaptive.studies import detection
 
 HERE = Path(__file__).resolve().parent / "detection_own_arm"
 
 
-def main(law: str = "mode_bank") -> None:
-    sc = pa.load_scenario(HERE / "arm5.toml")
-    sc = sc.replace(controller=dataclasses.replace(sc.controller, kind=law))
-    result = sc.run()
-    used, true = result.mode_used, result.mode
-    print("true switches at", [round(float(result.t[i + 1]), 3) for i in np.flatnonzero(np.diff(true))])
-    print("used switches at", [(round(float(result.t[i + 1]), 3), result.mode_names[int(used[i + 1])])
-                               for i in np.flatnonzero(np.diff(used))])
-    print(result.visits())
-    print(pa.validation_errors(result, sc.robot))
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("file", nargs="?", default=str(HERE / "arm4_light_wrist.toml"))
+    parser.add_argument("--law", default="mode_bank", choices=["mode_bank", "slotine_li_bank"])
+    parser.add_argument("--noise", action="store_true")
+    parser.add_argument("--learning", default=None, choices=["gradient", "composite", "concurrent"])
+    parser.add_argument("--duration", type=float, default=None)
+    args = parser.parse_args()
+    base = pa.load_scenario(Path(args.file))
+    runs = {}
+    for how in ("told", "detected"):
+        sc = detection.detecting(base, how, noise=args.noise, law=args.law, learning=args.learning)
+        learning = sc.controller.learning_method
+        runs[how] = sc.replace(duration=args.duration).run()
+    told, detected = runs["told"].visits(), runs["detected"].visits()
+    result = runs["detected"]
+    false = int(np.count_nonzero(np.diff(result.mode_used))) - int(np.count_nonzero(np.diff(result.mode)))
+    print(f"{Path(args.file).name}, {args.law}, learning {learning}, "
+          f"{'noise' if args.noise else 'clean'}, {result.t[-1]:.0f} s: {false} false switches")
+    print(f"{'visit':>5} {'mode':>10} {'told':>9} {'detected':>9} {'ratio':>6} {'delay [ms]':>10}")
+    for k, (a, b) in enumerate(zip(told, detected, strict=True), start=1):
+        print(f"{k:5d} {b.mode:>10} {a.rms_error * 1e3:9.3f} {b.rms_error * 1e3:9.3f} "
+              f"{b.rms_error / a.rms_error:6.2f} {b.detection_delay * 1e3:10.1f}")
 
 
 if __name__ == "__main__":
-    main(*sys.argv[1:2])
+    main()
