@@ -26,8 +26,8 @@ def _auto_core() -> Any:
         yield
 
 
-#: the state's tolerances, relative to each quantity's largest magnitude: every mode's p and β (the snapshot's 1 and
-#: 2) are sums of p products, so within γ_p ε ≈ 5e-15 of them (measured: at most 9.6e-16); the filters, indices, floors
+#: the state's tolerances, relative to each quantity's largest magnitude: every mode's p and β (the snapshot's 3 and
+#: 4) are sums of p products, so within γ_p ε ≈ 5e-15 of them (measured: at most 9.6e-16); the filters, indices, floors
 #: and the test's noise and evidence carry dp/h, which amplifies p's rounding by |p|/|dp| ~ 1e3 at 1 ms, and the
 #: evidence sums differences of squares over the steps (measured: at most 7.9e-12, on four runs): 1e-10
 MODEL, FILTERED = 1e-14, 1e-10
@@ -47,15 +47,19 @@ def _same(a: Any, b: Any, where: str, tol: float) -> None:
         assert a == b, f"{where}: {a} against {b}"
 
 
-def _checked_run(tmp_path: Path, kind: str, learning: str, hints: dict[str, list[str]], new_slots: int = 0
-                 ) -> tuple[int, int, int, int]:
+def _checked_run(tmp_path: Path, kind: str, learning: str, hints: dict[str, list[str]], new_slots: int = 0,
+                 noise: bool = False) -> tuple[int, int, int, int]:
     """Our arm's detecting loop (2.5 s, three modes in 0.37 s visits, learnt after 0.3 s, so that the index rule and
     the sequential test both decide; with ``new_slots``, the tool is the plant's only, for a created slot to take)
     on the compiled core, each detector step taken twice from the same state: by the compiled step and by Python's
     observe, compared, Python's kept (or, where the compiled step refuses a step its caller then redoes in Python,
     -1 and the state untouched, as the compiled detector does). Returns (steps, compiled, switches, the modes
-    used); a switch between known modes is decided compiled too."""
-    sc = own(tmp_path, kind, "sampled", learning=learning, simulation={"duration": 2.5})
+    used); a switch between known modes is decided compiled too. ``noise``: the study's (1e-4 rad, 1e-3 rad/s), so
+    that the candidates are carried into the noise of the mode in use (``change_test.carried``)."""
+    simulation: dict[str, Any] = {"duration": 2.5}
+    if noise:
+        simulation.update(position_noise=1e-4, velocity_noise=1e-3, seed=3)
+    sc = own(tmp_path, kind, "sampled", learning=learning, simulation=simulation)
     detection = Detection(enabled=True, learn_time=0.3, settle=0.1, hints=hints, give_hint=bool(hints),
                           new_slots=new_slots)
     sc = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, detection=detection))
@@ -84,11 +88,11 @@ def _checked_run(tmp_path: Path, kind: str, learning: str, hints: dict[str, list
         reference = det.snapshot()
         assert chosen == theirs
         for i, (a, b) in enumerate(zip(ours, reference, strict=True)):
-            _same(a, b, f"detector state {i} at step {counts['steps']}", MODEL if i in (1, 2) else FILTERED)
+            _same(a, b, f"detector state {i} at step {counts['steps']}", MODEL if i in (3, 4) else FILTERED)
         counts["steps"] += 1
         done = len(codes) == 1 and codes[0] >= 0  # decided compiled: the mode to use (k + it: by the test)
         counts["compiled"] += done
-        switched = theirs != saved[12]  # (the snapshot's mode)
+        switched = theirs != saved[14]  # (the snapshot's mode)
         counts["switches"] += switched
         if done and switched:  # a switch decided compiled, by the index rule or (code k + mode) the sequential test
             counts["by the test" if codes[0] >= len(det.mode_names) else "by the index"] += 1
@@ -107,14 +111,14 @@ def _checked_run(tmp_path: Path, kind: str, learning: str, hints: dict[str, list
     return counts["steps"], counts["compiled"], counts["switches"], len(np.unique(result.mode_used))
 
 
-@pytest.mark.parametrize(("kind", "learning", "hinted", "new_slots"), [
-    ("mode_bank", "concurrent", False, 0), ("slotine_li_bank", "gradient", True, 0),
-    ("mode_bank", "concurrent", True, 1)])
+@pytest.mark.parametrize(("kind", "learning", "hinted", "new_slots", "noise"), [
+    ("mode_bank", "concurrent", False, 0, False), ("slotine_li_bank", "gradient", True, 0, False),
+    ("mode_bank", "concurrent", True, 1, False), ("mode_bank", "gradient", False, 0, True)])
 @pytest.mark.slow
 def test_every_step_agrees_with_pythons_observe(tmp_path: Path, kind: str, learning: str, hinted: bool,
-                                                new_slots: int) -> None:
+                                                new_slots: int, noise: bool) -> None:
     hints = {"open": ["empty"], "closed": ["part"] + ([] if new_slots else ["tool"])} if hinted else {}
-    steps, compiled, switches, used = _checked_run(tmp_path, kind, learning, hints, new_slots)
+    steps, compiled, switches, used = _checked_run(tmp_path, kind, learning, hints, new_slots, noise)
     assert steps > 1200  # (2.5 s at 500 Hz)
     assert switches >= 3  # both rules decided
     assert used == 3  # every mode found (with new_slots, the tool by a created slot)
