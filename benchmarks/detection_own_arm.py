@@ -5,8 +5,10 @@ cases (``studies.detection.detecting``: sampled at 1 kHz, logged at every sample
 
 FILE is a scenario file (default: detection_own_arm/arm4_light_wrist.toml, a 0.25 kg wrist; arm5.toml and
 arm4_coulomb.toml, with joint friction, are beside it); ``--noise`` adds the study's measurement noise (q 1e-4 rad,
-q̇ 1e-3 rad/s). Prints per visit the RMS ‖q − q_d‖ [mrad] told and detected and their ratio, the detection delay
-[ms], and the false switches (switches of the mode used beyond the true ones).
+q̇ 1e-3 rad/s); the file's own ``[detection]`` settings are kept. Prints per visit the RMS ‖q − q_d‖ [mrad] told
+and detected and their ratio, the detection delay [ms] and the time on a wrong slot [ms] (a visit whose mode was
+served by another slot from its first sample has delay 0 and wrong 3000), and the false switches (switches of the
+mode used beyond the true ones).
 """
 
 from __future__ import annotations
@@ -44,10 +46,10 @@ def main() -> None:
     false = int(np.count_nonzero(np.diff(result.mode_used))) - int(np.count_nonzero(np.diff(result.mode)))
     print(f"{Path(args.file).name}, {args.law}, learning {learning}, "
           f"{'noise' if args.noise else 'clean'}, {result.t[-1]:.0f} s: {false} false switches")
-    print(f"{'visit':>5} {'mode':>10} {'told':>9} {'detected':>9} {'ratio':>6} {'delay [ms]':>10}")
+    print(f"{'visit':>5} {'mode':>10} {'told':>9} {'detected':>9} {'ratio':>6} {'delay [ms]':>10} {'wrong [ms]':>10}")
     for k, (a, b) in enumerate(zip(told, detected, strict=True), start=1):
         print(f"{k:5d} {b.mode:>10} {a.rms_error * 1e3:9.3f} {b.rms_error * 1e3:9.3f} "
-              f"{b.rms_error / a.rms_error:6.2f} {b.detection_delay * 1e3:10.1f}")
+              f"{b.rms_error / a.rms_error:6.2f} {b.detection_delay * 1e3:10.1f} {b.wrong_time * 1e3:10.1f}")
 
 
 if __name__ == "__main__":

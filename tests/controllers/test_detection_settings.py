@@ -46,3 +46,10 @@ def test_new_slots_takes_every_whole_number_up_to_max_new_and_refuses_one_more()
 def test_the_created_slots_are_named_in_order() -> None:
     assert auto_names(3) == ["auto-1", "auto-2", "auto-3"]
     assert auto_names(0) == []
+
+
+def test_give_hint_without_hints_is_refused() -> None:
+    """An independent check set ``give_hint = true`` with no hints: it was accepted and did nothing."""
+    with pytest.raises(pa.ConfigError, match=re.escape("detection give_hint: got True, expected false unless hints")):
+        Detection(enabled=True, give_hint=True)
+    assert Detection(enabled=True, give_hint=True, hints={"closed": ["part"]}).give_hint

@@ -88,6 +88,9 @@ class Detection:
         slots = self.new_slots
         if isinstance(slots, bool) or not isinstance(slots, int) or not 0 <= slots <= MAX_NEW:
             raise ConfigError("detection new_slots", self.new_slots, f"a whole number in 0..{MAX_NEW}")
+        if self.give_hint and not self.hints:
+            raise ConfigError("detection give_hint", self.give_hint, "false unless hints are given (a hint names the "
+                                                                     "modes it allows: hints = {closed = [...]})")
         if self.new_slots and not self.enabled:
             raise ConfigError("detection new_slots", self.new_slots, "0 unless detection is enabled (only a "
                                                                      "detecting controller creates slots)")

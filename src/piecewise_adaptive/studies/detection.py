@@ -21,7 +21,6 @@ from matplotlib.figure import Figure
 
 from piecewise_adaptive._typing import ControllerKind, LearningMethod
 from piecewise_adaptive.controllers.bank_law import BankLaw
-from piecewise_adaptive.controllers.detection import Detection
 from piecewise_adaptive.errors import SimulationError
 from piecewise_adaptive.plotting import save
 from piecewise_adaptive.result import Result
@@ -70,14 +69,16 @@ def scenario_for(case: str, law: ControllerKind, how: str, duration: float | Non
 def detecting(sc: Scenario, how: str, *, noise: bool = False, law: ControllerKind | None = None,
               learning: LearningMethod | None = None, new_slots: int = 0) -> Scenario:
     """Any scenario as the study runs it: sampled at 1 kHz, logged at every sample, detection as ``how`` (the hint
-    open for its first mode, closed for the others), ``noise``: q 1e-4 rad and q̇ 1e-3 rad/s; ``law`` and
-    ``learning`` replace the scenario's where given."""
+    open for its first mode, closed for the others, unless the scenario has hints; its other ``[detection]`` settings
+    kept), ``noise``: q 1e-4 rad and q̇ 1e-3 rad/s; ``law`` and ``learning`` replace the scenario's where given."""
     sim = dataclasses.replace(sc.simulation, control="sampled", control_rate=1000.0,
                               position_noise=1e-4 if noise else 0.0, velocity_noise=1e-3 if noise else 0.0, seed=1,
                               log_every=1)  # every sample: delays to the control period
     names = [m.name for m in sc.modes if m.declared]
-    detection = Detection(enabled=how != "told", give_hint=how == "detected + hint",
-                          hints={"open": names[:1], "closed": names[1:]}, new_slots=new_slots)
+    own = sc.controller.detection  # the scenario's other [detection] settings are kept (bandwidth, learn_time, ...)
+    detection = dataclasses.replace(own, enabled=how != "told", give_hint=how == "detected + hint",
+                                    hints=own.hints or {"open": names[:1], "closed": names[1:]},
+                                    new_slots=0 if how == "told" else new_slots or own.new_slots)
     controller = dataclasses.replace(sc.controller, kind=law or sc.controller.kind,
                                      learning=learning or sc.controller.learning, detection=detection)
     return dataclasses.replace(sc, controller=controller, simulation=sim)
