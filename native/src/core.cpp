@@ -332,20 +332,28 @@ class Law {
     return true;
   }
 
-  // controllers.momentum.MomentumRegressor.mass: Y_D at q into ``out`` [n·n × p] (D(q) = Y_D θ, row j·n + k the
-  // entry D_jk), one regressor call per joint (q̈ = e_k at rest, gravity off); false on a size or a value
-  bool mass_regressor(CVecRef q, RowRef out) {
-    if (q.size() != model_.nq || out.rows() != n_ * n_ || out.cols() != p_ || !finite(q)) return false;
-    if (!pieces_ready_) prepare_pieces();
-    const int inertial = 10 * nb_;
-    out.setZero();
-    q_ = q;
-    for (int k = 0; k < n_; ++k) {
-      va_ = zero_;
-      va_[k] = 1.0;
-      reg_ = ::regressor(free_, free_data_, q_, zero_, va_);
-      for (int j = 0; j < n_; ++j) out.row(j * n_ + k).head(inertial) = reg_.row(j);
-      out(k * n_ + k, inertial + k) = 1.0;
+  // controllers.momentum.MomentumRegressor.inertias: every mode's D_i(q) [k × n·n, row-major] from the estimates
+  // ``est`` [k × p] (CRBA on a scratch copy of the estimate model, armature included; the detector's inertias,
+  // change_test.carried); false on a size or a value it cannot take
+  bool mode_inertias(CVecRef q, CRowRef est, RowRef out) {
+    if (q.size() != est_.nq || est.cols() != p_ || out.rows() != est.rows() || out.cols() != n_ * n_ || !finite(q) ||
+        !est.allFinite())
+      return false;
+    if (!scratch_ready_) {
+      scratch_ = est_;
+      scratch_data_ = Data(scratch_);
+      scratch_ready_ = true;
+    }
+    for (Eigen::Index i = 0; i < est.rows(); ++i) {
+      for (int b = 0; b < nb_; ++b) {
+        const Eigen::Matrix<double, 10, 1> pi = est.row(i).segment<10>(10 * b).transpose();
+        scratch_.inertias[b + 1] = pinocchio::Inertia::FromDynamicParameters(pi);
+      }
+      scratch_.armature = est.row(i).segment(10 * nb_, n_).transpose();
+      ::crba(scratch_, scratch_data_, q);
+      const Mat& m = scratch_data_.M;  // (its upper triangle)
+      for (int r = 0; r < n_; ++r)
+        for (int c = 0; c < n_; ++c) out(i, r * n_ + c) = r <= c ? m(r, c) : m(c, r);
     }
     return true;
   }
@@ -885,6 +893,8 @@ class Law {
   Data data_;
   Model est_;
   Data est_data_;
+  Model scratch_;  // mode_inertias' model, each mode's estimate loaded in turn
+  Data scratch_data_;
   int kind_, nb_, viscous_, coulomb_, n_ = 0, p_ = 0;
   std::vector<Vec> k0_, k1_;
   std::vector<RowMat> btp_q_, btp_v_, lam_, kd_;
@@ -899,7 +909,7 @@ class Law {
   pinocchio::Motion gravity_;
   RowMat block_, tmp_;
   Vec zero_, gradient_, q_, v_, w_a_, va_, vb_, v_r_, a_r_, s_, a_q_, r_, y_, accel_, dz_;
-  bool learning_ = false, pieces_ready_ = false;
+  bool learning_ = false, pieces_ready_ = false, scratch_ready_ = false;
   passes::Passes passes_;
   Model free_;
   Data free_data_;
@@ -1048,7 +1058,7 @@ NB_MODULE(_core, m) {
       .def("set_learning", &Law::set_learning)
       .def("learn_step", &Law::learn_step)
       .def("momentum_pieces", &Law::momentum_pieces)
-      .def("mass_regressor", &Law::mass_regressor)
+      .def("mode_inertias", &Law::mode_inertias)
       .def("use_passes", &Law::use_passes)
       .def("metric_trace", &Law::metric_trace)
       .def("closed_loop", &Law::closed_loop)

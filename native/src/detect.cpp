@@ -34,8 +34,8 @@ enum Setting {
 
 // detection.Detector.observe's step of h [s] at q̇ = v under the held ``torque`` [N·m] from the detector's state (the
 // arguments named as its attributes; ``used_for`` before this step's h; ``spread`` ChangeTest.spread), the
-// regressors (``mom``, ``rest``) = (Y_p, Y_ℓ) at the step's state and ``mass`` = Y_D at q [n·n × p] (D_i(q) = Y_D θ̂_i,
-// MomentumRegressor.mass); ``allowed`` [modes]: 1 for the modes the hint allows (all without one), ``hinted`` whether
+// regressors (``mom``, ``rest``) = (Y_p, Y_ℓ) at the step's state and every mode's D_i(q) [k × n·n, row-major]
+// (``inertias``, MomentumRegressor.inertias); ``allowed`` [modes]: 1 for the modes the hint allows (all without one), ``hinted`` whether
 // a hint was given, ``automatic`` [modes]: 1 for the slots detection may create (Detector.auto). The new state goes
 // into ``out``, in the order of compiled_detector.LAYOUT: p, β, w_p, w_β [modes × joints each], w_u [joints], memory,
 // index, floors [modes], the test's noise [modes × 2 × joints], measured [modes], evidence and score [modes × 2],
@@ -43,7 +43,7 @@ enum Setting {
 // rule switches to mode i, (k + i, ...) where the sequential test does (its evidence reset), (-1, ...) where Python
 // must decide the step.
 std::tuple<int, double, double, bool> detect_step(
-    CRowRef est, CRowRef mom, CRowRef rest, CRowRef mass, int smooth, int coulomb, CVecRef v, CVecRef torque, double h,
+    CRowRef est, CRowRef mom, CRowRef rest, CRowRef inertias, int smooth, int coulomb, CVecRef v, CVecRef torque, double h,
     CRowRef p_last, CRowRef beta_last, CVecRef v_last, CVecRef v_before, CVecRef v_oldest, CRowRef w_p,
     CRowRef w_beta, CVecRef w_u, CVecRef memory, CVecRef index, double power, CVecRef floors, double age, double since, CVecRef used_for, double unexplained,
     int mode, CVecRef allowed, bool hinted, CVecRef automatic, CRowRef noise, CVecRef measured, CRowRef evidence,
@@ -52,7 +52,7 @@ std::tuple<int, double, double, bool> detect_step(
   const Eigen::Index k = est.rows(), n = mom.rows(), np = est.cols();
   const Eigen::Index kn = k * n;
   if (s.size() != kSettings || mode < 0 || mode >= k || mom.cols() != np || rest.rows() != n || rest.cols() != np ||
-      mass.rows() != n * n || mass.cols() != np ||
+      inertias.rows() != k || inertias.cols() != n * n ||
       smooth > np || coulomb + n > np || v.size() != n || torque.size() != n || p_last.rows() != k ||
       p_last.cols() != n || beta_last.rows() != k || beta_last.cols() != n || v_last.size() != n ||
       w_p.rows() != k || w_p.cols() != n || w_beta.rows() != k || w_beta.cols() != n || w_u.size() != n ||
@@ -195,7 +195,7 @@ std::tuple<int, double, double, bool> detect_step(
         Eigen::MatrixXd dm(n, n), di(n, n);
         const auto inertia = [&](Eigen::Index i, Eigen::MatrixXd& d) {
           for (Eigen::Index r = 0; r < n; ++r)
-            for (Eigen::Index c = 0; c < n; ++c) d(r, c) = mass.row(r * n + c).dot(est.row(i));
+            for (Eigen::Index c = 0; c < n; ++c) d(r, c) = inertias(i, r * n + c);
         };
         inertia(mode, dm);
         const double scale = 1.0 / (s[kMedian] * s[kMedian] * 20.0);  // ChangeTest.jitter: (spread / MEDIAN√20)²

@@ -189,15 +189,15 @@ class CompiledPieces:
         pieces = momentum_pieces(self.kernel, q, v)
         return self.python.at(q, v) if pieces is None else pieces
 
-    def mass(self, q: FloatArray) -> FloatArray:
-        """``MomentumRegressor.mass``'s Y_D [n·n × p] from the compiled core (``mass_regressor``)."""
+    def inertias(self, q: FloatArray, estimates: FloatArray) -> FloatArray:
+        """``MomentumRegressor.inertias``' D_i(q) [modes × n × n] from the compiled core (``mode_inertias``, CRBA)."""
         n = self.python.robot.nv
-        out = np.empty((n * n, self.kernel.p))
+        out = np.empty((estimates.shape[0], n * n))
         try:
-            done = self.kernel.mass_regressor(q, out)
+            done = self.kernel.mode_inertias(q, estimates, out)
         except TypeError:
             done = False
-        return out if done else cast("FloatArray", self.python.mass(q))
+        return out.reshape(-1, n, n) if done else cast("FloatArray", self.python.inertias(q, estimates))
 
 
 def _build(law: Any, base: type, singular_ratio: float, detecting: bool = False,  # noqa: ANN401

@@ -61,28 +61,35 @@ def test_the_regressors_give_the_momentum_and_the_rest_of_the_dynamics() -> None
 
 def test_the_mass_regressor_gives_the_mass_matrix_of_any_parameters() -> None:
     """Y_D θ = D(q) from CRBA (armature included) on our own 4-joint arm, for its own θ and for one with a payload,
-    at random configurations; the compiled core's ``mass_regressor`` gives the same Y_D."""
+    at random configurations; ``inertias`` gives every mode's at once, and the compiled core's (CRBA on each mode's
+    estimate) the same to rounding."""
     robot = pa.Robot.from_urdf_text(arm_urdf(4), name="own4")
+    part = robot.with_payload(1.2, [0.02, 0.0, 0.05])
     regressor = MomentumRegressor(robot)
     rng = np.random.default_rng(7)
-    for r in (robot, robot.with_payload(1.2, [0.02, 0.0, 0.05])):
-        theta = r.parameters()
-        for _ in range(5):
-            q = rng.uniform(-2.0, 2.0, 4)
-            d = (regressor.mass(q) @ theta).reshape(4, 4)
-            expected = r.mass_matrix(q)
-            np.testing.assert_allclose(d, expected, rtol=0.0, atol=1e-12 * np.abs(expected).max())
+    estimates = np.array([robot.parameters(), part.parameters()])
+    estimates[:, robot.layout.armature] = [0.01, 0.02, 0.0, 0.005]
+    for _ in range(5):
+        q = rng.uniform(-2.0, 2.0, 4)
+        d = regressor.inertias(q, estimates)
+        for i, r in enumerate((robot, part)):
+            expected = r.with_parameters(estimates[i]).mass_matrix(q)
+            np.testing.assert_allclose((regressor.mass(q) @ estimates[i]).reshape(4, 4), expected, rtol=0.0,
+                                       atol=1e-12 * np.abs(expected).max())
+            np.testing.assert_allclose(d[i], expected, rtol=0.0, atol=1e-12 * np.abs(expected).max())
     if not native.available():
         return
-    modes = [pa.Mode("empty", robot), pa.Mode("part", robot.with_payload(1.2, [0.02, 0.0, 0.05]))]
+    modes = [pa.Mode("empty", robot), pa.Mode("part", part)]
     with native.using("native"):
         law: Any = pa.make_controller(robot=robot, modes=modes, settings=pa.ControllerSettings(kind="mode_bank"),
                                       detection=Detection(enabled=True)).law
     compiled = law.detector.regressor
     assert isinstance(compiled, native.CompiledPieces)
     q = rng.uniform(-2.0, 2.0, 4)
-    out = np.empty((16, robot.n_parameters))
-    assert compiled.kernel.mass_regressor(q, out)
-    np.testing.assert_allclose(out, regressor.mass(q), rtol=0.0, atol=1e-13)
-    assert not compiled.kernel.mass_regressor(np.full(4, np.nan), out)  # refused, not NaN: Python's runs then
-    np.testing.assert_array_equal(compiled.mass(np.full(4, np.nan)), regressor.mass(np.full(4, np.nan)))
+    out = np.empty((2, 16))
+    assert compiled.kernel.mode_inertias(q, estimates, out)
+    expected = regressor.inertias(q, estimates)
+    np.testing.assert_allclose(out.reshape(2, 4, 4), expected, rtol=0.0, atol=1e-13 * np.abs(expected).max())
+    assert not compiled.kernel.mode_inertias(np.full(4, np.nan), estimates, out)  # refused: Python's runs then
+    np.testing.assert_array_equal(compiled.inertias(np.full(4, np.nan), estimates),
+                                  regressor.inertias(np.full(4, np.nan), estimates))

@@ -103,11 +103,9 @@ class Detector:
     def observe(
         self, q: FloatArray, v: FloatArray, h: float, torque: FloatArray, estimates: FloatArray,
         hint: str | None = None, pieces: tuple[FloatArray, FloatArray] | None = None, told: bool = False,
-        mass: FloatArray | None = None,
     ) -> int:
         """Absorb a step of h [s] under the held ``torque`` [N·m] that ended at (q, q̇); return the mode to use (the
-        one in use if ``told``). ``pieces``: (Y_p, Y_ℓ) at (q, q̇) where the caller has them, ``mass``: Y_D at q
-        (``MomentumRegressor.mass``), else computed here."""
+        one in use if ``told``). ``pieces``: (Y_p, Y_ℓ) at (q, q̇) where the caller has them, else computed here."""
         if hint is not None and hint not in self.allowed:
             raise UnknownNameError("detection hint", hint, sorted(self.allowed))
         s = self.settings
@@ -194,8 +192,7 @@ class Detector:
             residuals = np.stack([raw, residual], axis=1)
             moved = tested[(self.used_for[tested] > 0.0) & (tested != self.mode)]  # learnt models: carried (a
             if moved.size and self.test.ready(self.mode):  # prior's errors are its own, not the noise's: carried,
-                y_d = self.regressor.mass(q) if mass is None else mass  # the box's took our arm's tool's visit)
-                inertias = (estimates @ y_d.T).reshape(k, self.robot.nv, self.robot.nv)
+                inertias = self.regressor.inertias(q, estimates)  # the box's took our arm's tool's visit)
                 share = self.test.share(self.mode, inertias[self.mode], h)
                 residuals = carried(inertias, self.mode, residuals, moved, share)
             if self._tested(residuals, keep, h, tested, current):

@@ -56,8 +56,8 @@ class MomentumRegressor:
         return momentum, rest
 
     def mass(self, q: FloatArray) -> FloatArray:
-        """Y_D at q [rad]: D(q) = Y_D θ [kg·m², n·n × p, row j·n + k the entry D_jk], one regressor call per joint
-        (the compiled core's ``mass_regressor``)."""
+        """Y_D at q [rad]: D(q) = Y_D θ [kg·m², n·n × p, row j·n + k the entry D_jk], one regressor call per
+        joint."""
         n, p = self._n, self._p
         out = np.zeros((n, n, p))  # [row j, column k, parameter]
         data, zero, unit = self._free_data, self._zero, np.eye(n)
@@ -65,6 +65,13 @@ class MomentumRegressor:
             out[:, k, self._inertial] = pin.computeJointTorqueRegressor(self._free, data, q, zero, unit[k])
         out[self._diag, self._diag, self._armature] = 1.0
         return out.reshape(n * n, p)
+
+    def inertias(self, q: FloatArray, estimates: FloatArray) -> FloatArray:
+        """Every mode's D_i(q) [kg·m², modes × n × n] from its θ̂ (``estimates`` [modes × parameters]): Y_D θ̂_i (the
+        compiled core's ``mode_inertias``, by CRBA)."""
+        n = self._n
+        out: FloatArray = (estimates @ self.mass(q).T).reshape(-1, n, n)
+        return out
 
 
 def mean_sign(a: FloatArray, b: FloatArray) -> FloatArray:

@@ -67,12 +67,13 @@ class CompiledDetector:
         if mask is None:  # (an unknown hint: Python's observe names it)
             return det.observe(q, v, h, torque, estimates, hint, pieces) if python else -1
         test, out = det.test, np.empty(self._size)
+        inertias = det.regressor.inertias(q, estimates).reshape(self._k, -1)  # every mode's D_i(q)
         code, power, unexplained, alone = self._function(
-            estimates, pieces[0], pieces[1], det.regressor.mass(q), self._smooth, self._coulomb, v, torque, h,
-            det.p_last, det.beta_last, det.v_last, det.v_before, det.v_oldest, det.w_p, det.w_beta, det.w_u,
-            det.memory, det.index, det.power, det.floors, det.age, det.since, det.used_for, det.unexplained,
-            det.mode, mask, hint is not None, self._automatic, test.noise.reshape(self._k, 2 * self._n),
-            test.measured, test.evidence, test.score, test.spread, self._settings, out)
+            estimates, pieces[0], pieces[1], inertias, self._smooth, self._coulomb, v, torque, h, det.p_last,
+            det.beta_last, det.v_last, det.v_before, det.v_oldest, det.w_p, det.w_beta, det.w_u, det.memory,
+            det.index, det.power, det.floors, det.age, det.since, det.used_for, det.unexplained, det.mode, mask,
+            hint is not None, self._automatic, test.noise.reshape(self._k, 2 * self._n), test.measured,
+            test.evidence, test.score, test.spread, self._settings, out)
         if code < 0:
             return det.observe(q, v, h, torque, estimates, hint, pieces) if python else -1
         values: dict[str, Any] = {name: out[a:b].reshape(shape) for name, a, b, shape in self._views}
