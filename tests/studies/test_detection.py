@@ -139,3 +139,21 @@ def test_velocity_noise_on_a_light_wrist_does_not_make_the_lighter_model_win() -
     visits = result.visits()
     assert [v.mode for v in visits[4:]] == ["empty", "part"]
     assert max(v.detection_delay for v in visits[4:]) <= 0.015
+
+
+def test_any_scenario_is_run_the_studys_way_with_its_own_detection_settings() -> None:
+    """``detecting`` keeps a scenario's own ``[detection]`` settings and hints (an independent check's
+    ``bandwidth = 50`` ran at 200 through ``benchmarks/detection_own_arm.py``); told runs detect nothing and create no
+    slot."""
+    sc = detection.load_scenario("ur5_payload_cycle")
+    own = Detection(enabled=True, bandwidth=50.0, learn_time=1.0, new_slots=1, hints={"gripped": ["carrying"]})
+    sc = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, detection=own))
+    detected = detection.detecting(sc, "detected", noise=True).controller.detection
+    assert (detected.enabled, detected.bandwidth, detected.learn_time, detected.new_slots) == (True, 50.0, 1.0, 1)
+    assert dict(detected.hints) == {"gripped": ["carrying"]}
+    assert not detected.give_hint
+    told = detection.detecting(sc, "told").controller.detection
+    assert (told.enabled, told.new_slots, told.bandwidth) == (False, 0, 50.0)
+    plain = detection.detecting(detection.load_scenario("ur5_payload_cycle"), "detected + hint").controller.detection
+    assert plain.give_hint
+    assert dict(plain.hints) == {"open": ["empty"], "closed": ["carrying"]}
