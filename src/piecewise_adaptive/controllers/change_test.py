@@ -80,9 +80,9 @@ class ChangeTest:
 
     def measure_velocity(self, third: FloatArray, h: float) -> None:
         """Absorb a step of h [s]'s third difference q̇_k − 3q̇_{k−1} + 3q̇_{k−2} − q̇_{k−3} [rad/s] (a smooth motion's
-        is h³ times its q⃛̇, far below the noise's): the median of its size, tracked (a step of ±TRACK·h in its
-        logarithm), is robust to the jumps of q̈ at a Coulomb reversal or a switch, which a mean square took for
-        noise."""
+        is h³ times the third derivative of q̇, far below the noise's): the median of its size, tracked (a step of
+        ±TRACK·h in its logarithm), is robust to the jumps of q̈ at a Coulomb reversal or a switch, which a mean square
+        took for noise."""
         x = np.abs(third)
         self.spread = np.where(self.spread > 0.0, self.spread * np.exp(TRACK * h * np.sign(x - self.spread)), x)
 
