@@ -33,8 +33,9 @@ enum Setting {
 };
 
 // detection.Detector.observe's step of h [s] at q̇ = v under the held ``torque`` [N·m] from the detector's state (the
-// arguments named as its attributes; ``used_for`` before this step's h; ``spread`` ChangeTest.spread), the
-// regressors (``mom``, ``rest``) = (Y_p, Y_ℓ) at the step's state and every mode's D_i(q) [k × n·n, row-major]
+// arguments named as its attributes; ``used_for`` before this step's h; ``spread`` ChangeTest.spread; ``left`` the
+// mode the last switch left, -1 for none), the regressors (``mom``, ``rest``) = (Y_p, Y_ℓ) at the step's state and
+// every mode's D_i(q) [k × n·n, row-major]
 // (``inertias``, MomentumRegressor.inertias); ``allowed`` [modes]: 1 for the modes the hint allows (all without one), ``hinted`` whether
 // a hint was given, ``automatic`` [modes]: 1 for the slots detection may create (Detector.auto). The new state goes
 // into ``out``, in the order of compiled_detector.LAYOUT: p, β, w_p, w_β [modes × joints each], w_u [joints], memory,
@@ -46,7 +47,7 @@ std::tuple<int, double, double, bool> detect_step(
     CRowRef est, CRowRef mom, CRowRef rest, CRowRef inertias, int smooth, int coulomb, CVecRef v, CVecRef torque, double h,
     CRowRef p_last, CRowRef beta_last, CVecRef v_last, CVecRef v_before, CVecRef v_oldest, CRowRef w_p,
     CRowRef w_beta, CVecRef w_u, CVecRef memory, CVecRef index, double power, CVecRef floors, double age, double since, CVecRef used_for, double unexplained,
-    int mode, CVecRef allowed, bool hinted, CVecRef automatic, CRowRef noise, CVecRef measured, CRowRef evidence,
+    int mode, int left, CVecRef allowed, bool hinted, CVecRef automatic, CRowRef noise, CVecRef measured, CRowRef evidence,
     CRowRef score, CVecRef spread, CVecRef s, VecRef out) {
   constexpr std::tuple<int, double, double, bool> python{-1, 0.0, 0.0, false};
   const Eigen::Index k = est.rows(), n = mom.rows(), np = est.cols();
@@ -236,16 +237,21 @@ std::tuple<int, double, double, bool> detect_step(
         }
       }
       if (!ev.allFinite() || !sc.allFinite()) return python;
-      if (!won || now < s[kDwell]) return kept(unexplained_now);
+      if (!won) return kept(unexplained_now);
       // a switch (ChangeTest.update's winners, Detector._tested's choice): of the learnt winners the one with the
-      // most evidence before the cap (the first of equals), else the first winner; every candidate starts again
+      // most evidence before the cap (the first of equals), else the first winner; within the dwell only a learnt
+      // winner on the raw channel, ranked by it (the filtered channel remembers the samples before the last switch),
+      // and not ``left``, the mode the last switch left (two wrong models alternating); every candidate starts again
+      const bool settled = now >= s[kDwell];
+      const Eigen::Index channels = settled ? 2 : 1;
+      const auto strength = [&](Eigen::Index i) { return channels == 2 ? std::max(sc(i, 0), sc(i, 1)) : sc(i, 0); };
       Eigen::Index winner = -1, first = -1;
       for (Eigen::Index i = 0; i < k; ++i) {
-        if (std::max(ev(i, 0), ev(i, 1)) < s[kThreshold]) continue;  // (a mode not tested has 0)
+        if ((settled ? std::max(ev(i, 0), ev(i, 1)) : ev(i, 0)) < s[kThreshold]) continue;  // (not tested: 0)
         if (first < 0) first = i;
-        if (used[i] >= lt && (winner < 0 || std::max(sc(i, 0), sc(i, 1)) > std::max(sc(winner, 0), sc(winner, 1))))
-          winner = i;
+        if (used[i] >= lt && (settled || i != left) && (winner < 0 || strength(i) > strength(winner))) winner = i;
       }
+      if (winner < 0 && !settled) return kept(unexplained_now);
       ev.setZero();
       sc.setZero();
       return {static_cast<int>(k + (winner >= 0 ? winner : first)), pw, 0.0, alone};

@@ -156,6 +156,22 @@ def test_of_candidates_that_win_at_once_the_one_with_most_evidence_before_the_ca
     assert reversed_order.strongest(winners) == 1  # not the order of the modes
 
 
+def test_the_strongest_on_the_raw_channel_alone_ignores_the_filtered_one() -> None:
+    """Mode 1 is the better on the filtered channel (index 1), mode 2 on the raw one: ranked on both channels mode 1
+    is taken, on the raw channel alone (within the dwell, Detector._tested) mode 2."""
+    test = _tested()
+    r = np.zeros((3, 2, 2))
+    r[0] = 100.0
+    r[1, 0], r[1, 1] = 5.0, 0.0
+    r[2, 0], r[2, 1] = 1.0, 50.0
+    every = np.array([0, 1, 2])
+    for _ in range(2):
+        winners = test.update(0, r, np.ones(2), every, threshold=20.0)
+    np.testing.assert_array_equal(winners, [1, 2])
+    assert test.strongest(winners) == 1
+    assert test.strongest(winners, channels=1) == 2
+
+
 def _spd(rng: np.random.Generator, n: int) -> np.ndarray:
     a = rng.normal(size=(n, n))
     return a @ a.T + n * np.eye(n)

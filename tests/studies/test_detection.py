@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import piecewise_adaptive as pa
+from piecewise_adaptive import native
 from piecewise_adaptive.controllers.detection import Detection
 from piecewise_adaptive.studies import detection
 
@@ -139,6 +140,38 @@ def test_velocity_noise_on_a_light_wrist_does_not_make_the_lighter_model_win() -
     visits = result.visits()
     assert [v.mode for v in visits[4:]] == ["empty", "part"]
     assert max(v.detection_delay for v in visits[4:]) <= 0.015
+
+
+@pytest.mark.slow
+@pytest.mark.mutation
+@pytest.mark.parametrize("core", ["python", "native"])
+def test_a_heavy_return_first_taken_for_a_lighter_mode_is_left_within_the_dwell(core: str) -> None:
+    """An independent check's own 6-joint arm (0.3 kg last link; 2.0, 0.9 and 0.25 kg payloads, 3 s visits), the
+    study's noise, ``slotine_li_bank``, 15.5 s: the heavy payload's return at 15 s is first taken for the medium one,
+    whose evidence against the empty mode grew the steadier. Within the dwell (50 ms) a switch between learnt modes is
+    now taken on the raw channel's evidence (the filtered one still remembers the samples before the switch): found in
+    15 ms (measured), 60 ms before. Bound: 30 ms."""
+    sc = pa.load_scenario(Path(__file__).parents[2] / "benchmarks" / "detection_own_arm" / "arm6.toml")
+    sc = detection.detecting(sc, "detected", noise=True, law="slotine_li_bank").replace(duration=15.5)
+    with native.using(core):  # (the Python reference and the compiled core: the same rule)
+        visits = sc.run().visits()
+    assert [(v.mode, v.number) for v in visits[4:]] == [("empty", 2), ("heavy", 2)]
+    assert visits[-1].detection_delay <= 0.03
+    assert visits[-1].wrong_time <= 0.03
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("core", ["python", "native"])
+def test_within_the_dwell_two_wrong_models_do_not_alternate(core: str) -> None:
+    """The UR5 cycle to 40.4 s, the payload never seen before from 40 s: neither learnt model explains it, and until
+    its slot is created (118 ms, measured) the raw channel's evidence against whichever is in use grows for the
+    other. The switch within the dwell may not go back to the mode the last one left: 1 false switch (measured),
+    19 when it could (empty and carrying alternating every 2 ms). Bound: 2."""
+    sc = detection.scenario_for("ur5_unseen", "mode_bank", "detected", duration=40.4)
+    with native.using(core):  # (sc.run, not run_one: a detector whose observe is wrapped runs in Python)
+        result = sc.run()
+    assert [v.mode for v in result.visits()][-2:] == ["empty", "unseen"]
+    assert np.count_nonzero(np.diff(result.mode_used)) - np.count_nonzero(np.diff(result.mode)) <= 2
 
 
 def test_any_scenario_is_run_the_studys_way_with_its_own_detection_settings() -> None:

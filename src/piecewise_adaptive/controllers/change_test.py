@@ -117,9 +117,10 @@ class ChangeTest:
         out: IntArray = others[evidence[others].max(axis=1, initial=0.0) >= threshold]
         return out
 
-    def strongest(self, winners: IntArray) -> int:
-        """Of candidates that won at once, the one with the most evidence before the cap."""
-        return int(winners[np.argmax(self.score[winners].max(axis=1))])
+    def strongest(self, winners: IntArray, channels: int = 2) -> int:
+        """Of candidates that won at once, the one with the most evidence before the cap on the first ``channels``
+        channels (1: the raw one alone)."""
+        return int(winners[np.argmax(self.score[winners, :channels].max(axis=1))])
 
     def reset(self) -> None:
         """A switch: every candidate's evidence starts again."""

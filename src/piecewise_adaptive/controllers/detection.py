@@ -73,6 +73,7 @@ class Detector:
         self.power = 0.0  # running mean of ‖avg u‖² [N²·m²]
         self.floors = np.full(k, np.nan)  # each learnt mode's index while it explains the motion, over ~1 s (NaN: none)
         self.since = math.inf  # [s] since the last switch
+        self.left = -1  # the mode the last switch left (-1: none yet)
         self.age = 0.0  # [s] since the start
         self.used_for = np.zeros(k)  # [s] each mode has been in use
         self.alone = False
@@ -145,11 +146,13 @@ class Detector:
             untaken = self.auto[allowed] & (self.used_for[allowed] == 0.0)  # their indices are copies: not models yet
             pool = learnt if learnt.size else allowed[~untaken]
             if pool.size:
+                self.left = self.mode
                 self.mode, self.since, self.unexplained = int(pool[np.argmin(self.index[pool])]), 0.0, 0.0
                 self.test.reset()
             elif allowed.size:  # only created slots not taken up: a new payload under it, from the closest learnt one
                 known = np.flatnonzero(self.used_for >= s.learn_time)
                 self.closest = int(known[np.argmin(self.index[known])]) if known.size else self.mode
+                self.left = self.mode
                 self.mode, self.since, self.unexplained, self.new_payload = int(allowed[0]), 0.0, 0.0, True
                 self._create(self.mode, self.closest, hint)
                 self.test.reset()
@@ -176,6 +179,7 @@ class Detector:
         if self.unexplained >= s.novelty_dwell:
             if fresh.size:  # a mode never used yet: a new payload, from the closest learnt mode's estimate
                 self.closest = int(candidates[np.argmin(self.index[candidates])])
+                self.left = self.mode
                 self.mode, self.since, self.unexplained, self.new_payload = int(fresh[0]), 0.0, 0.0, True
                 if self.auto[self.mode]:
                     self._create(self.mode, self.closest, hint)
@@ -203,6 +207,7 @@ class Detector:
         if self.used_for[self.mode] < s.learn_time:  # a mode still being learnt is left only for one that explains
             better = better and bool(self.index[best] <= s.novelty * self._reference_of(best))
         if better and self.since >= s.dwell:
+            self.left = self.mode
             self.mode, self.since = best, 0.0
         return self.mode
 
@@ -217,11 +222,18 @@ class Detector:
             return False
         scales = np.array([1.0, (1.0 - keep) / (1.0 + keep)])  # a filtered sample holds (1 − e)/(1 + e) of one
         winners = self.test.update(self.mode, residuals, scales, candidates, s.threshold)
-        if winners.size and self.since >= s.dwell:
-            learnt = winners[self.used_for[winners] >= s.learn_time]  # most evidence; of priors, the first declared
-            winner = self.test.strongest(learnt) if learnt.size else int(winners[0])
+        learnt = winners[self.used_for[winners] >= s.learn_time]  # most evidence; of priors, the first declared
+        settled = self.since >= s.dwell
+        if not settled:  # within the dwell, a learnt mode that the raw channel picks (the filtered channel still
+            # remembers the samples before the last switch), but not the one that switch left: a first pick corrected
+            # (a heavy return taken for a lighter mode was left 50 ms late), not two wrong models alternating
+            learnt = learnt[(self.test.evidence[learnt, 0] >= s.threshold) & (learnt != self.left)]
+            winners = learnt
+        if winners.size:
+            winner = self.test.strongest(learnt, channels=2 if settled else 1) if learnt.size else int(winners[0])
             self.new_payload = bool(self.used_for[winner] == 0.0)  # a declared mode's first use: its own prior
             self.closest = self.mode if self.new_payload else self.closest
+            self.left = self.mode
             self.mode, self.since, self.unexplained = winner, 0.0, 0.0
             self.test.reset()
         return True
@@ -305,13 +317,13 @@ class Detector:
     def snapshot(self) -> object:
         return (self.v_last, self.v_before, self.v_oldest, self.p_last, self.beta_last, self.w_p, self.w_beta,
                 self.w_u, self.memory, self.index, self.power, self.floors, self.since, self.age, self.mode,
-                self.started, self.used_for.copy(), self.unexplained, self.alone, self.created_under,
+                self.started, self.used_for.copy(), self.unexplained, self.alone, self.created_under, self.left,
                 *self.test.snapshot())
 
     def restore(self, saved: object) -> None:
         values = cast("tuple[Any, ...]", saved)
         (self.v_last, self.v_before, self.v_oldest, self.p_last, self.beta_last, self.w_p, self.w_beta, self.w_u,
          self.memory, self.index, self.power, self.floors, self.since, self.age, self.mode, self.started,
-         self.used_for, self.unexplained, self.alone, self.created_under) = values[:20]
-        self.test.restore(values[20:])
+         self.used_for, self.unexplained, self.alone, self.created_under, self.left) = values[:21]
+        self.test.restore(values[21:])
         self.used_for = self.used_for.copy()  # observe adds to it in place: the snapshot may be restored again

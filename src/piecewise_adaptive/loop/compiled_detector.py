@@ -71,8 +71,8 @@ class CompiledDetector:
         code, power, unexplained, alone = self._function(
             estimates, pieces[0], pieces[1], inertias, self._smooth, self._coulomb, v, torque, h, det.p_last,
             det.beta_last, det.v_last, det.v_before, det.v_oldest, det.w_p, det.w_beta, det.w_u, det.memory,
-            det.index, det.power, det.floors, det.age, det.since, det.used_for, det.unexplained, det.mode, mask,
-            hint is not None, self._automatic, test.noise.reshape(self._k, 2 * self._n), test.measured,
+            det.index, det.power, det.floors, det.age, det.since, det.used_for, det.unexplained, det.mode, det.left,
+            mask, hint is not None, self._automatic, test.noise.reshape(self._k, 2 * self._n), test.measured,
             test.evidence, test.score, test.spread, self._settings, out)
         if code < 0:
             return det.observe(q, v, h, torque, estimates, hint, pieces) if python else -1
@@ -93,7 +93,7 @@ class CompiledDetector:
             det.new_payload = bool(det.used_for[code] == 0.0)
             det.closest = det.mode if det.new_payload else det.closest
         if code != det.mode:  # a switch (the test's evidence was reset, its unexplained time too)
-            det.mode, det.since = code, 0.0
+            det.left, det.mode, det.since = det.mode, code, 0.0
         return det.mode
 
 
