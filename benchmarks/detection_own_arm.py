@@ -3,9 +3,10 @@ cases (``studies.detection.detecting``: sampled at 1 kHz, logged at every sample
 
     .venv/bin/python benchmarks/detection_own_arm.py [FILE] [--law L] [--noise] [--learning M] [--duration S]
 
-FILE is a scenario file (default: detection_own_arm/arm4_light_wrist.toml, a 0.25 kg wrist; arm5.toml and
-arm4_coulomb.toml, with joint friction, are beside it); ``--noise`` adds the study's measurement noise (q 1e-4 rad,
-q̇ 1e-3 rad/s); the file's own ``[detection]`` settings are kept. Prints per visit the RMS ‖q − q_d‖ [mrad] told
+FILE is a scenario file (default: detection_own_arm/arm4_light_wrist.toml, a 0.25 kg wrist; arm5.toml, arm6.toml
+(an independent check's 6-joint arm, a 2 kg payload) and arm4_coulomb.toml, with joint friction, are beside it);
+``--noise`` adds the study's measurement noise (q 1e-4 rad, q̇ 1e-3 rad/s); the file's own ``[detection]`` settings
+are kept. Prints per visit the RMS ‖q − q_d‖ [mrad] told
 and detected and their ratio, the detection delay [ms] and the time on a wrong slot [ms] (a visit whose mode was
 served by another slot from its first sample has delay 0 and wrong 3000), and the false switches (switches of the
 mode used beyond the true ones).
