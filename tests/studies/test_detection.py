@@ -174,6 +174,21 @@ def test_within_the_dwell_two_wrong_models_do_not_alternate(core: str) -> None:
     assert np.count_nonzero(np.diff(result.mode_used)) - np.count_nonzero(np.diff(result.mode)) <= 2
 
 
+@pytest.mark.slow
+def test_clean_returns_on_an_independent_checks_7_joint_arm_take_two_periods() -> None:
+    """An independent check's own 7-joint arm (0.3 kg last link; 1.0, 2.8 and 0.25 kg payloads in that order, 3 s
+    visits), clean, ``mode_bank``, 21.5 s: every return found in 2 control periods (measured; the cap's floor), one
+    extra switch, the light payload's first visit served by the empty slot for 140 ms before its prior wins. Bound:
+    2 periods, 2 extra switches. (With the study's noise this arm fails: docs, detection, "What is not reached
+    yet".)"""
+    sc = pa.load_scenario(Path(__file__).parents[2] / "benchmarks" / "detection_own_arm" / "arm7_B.toml")
+    result = detection.detecting(sc, "detected").replace(duration=21.5).run()
+    visits = result.visits()
+    assert [v.mode for v in visits] == ["empty", "medium", "heavy", "light"] * 2
+    assert all(v.detection_delay <= 2e-3 + 1e-9 and v.wrong_time <= 2e-3 + 1e-9 for v in visits[4:])
+    assert np.count_nonzero(np.diff(result.mode_used)) - np.count_nonzero(np.diff(result.mode)) <= 2
+
+
 def test_any_scenario_is_run_the_studys_way_with_its_own_detection_settings() -> None:
     """``detecting`` keeps a scenario's own ``[detection]`` settings and hints (an independent check's
     ``bandwidth = 50`` ran at 200 through ``benchmarks/detection_own_arm.py``); told runs detect nothing and create no
