@@ -17,7 +17,8 @@ def test_detection_settings_are_checked() -> None:
         Detection(alpha=0.0, beta=0.0)
     with pytest.raises(pa.ConfigError, match="forgetting"):
         Detection(forgetting=-1.0)
-    with pytest.raises(pa.UnknownNameError, match="closed"):
+    with pytest.raises(pa.UnknownNameError, match=re.escape(
+            "unknown [detection] hints.closed mode 'tool'; valid choices: 'carrying', 'empty'")):
         Detection(hints={"closed": ["tool"]}).candidates(["empty", "carrying"])
 
 

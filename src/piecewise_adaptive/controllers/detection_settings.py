@@ -105,6 +105,6 @@ class Detection:
         for hint, modes in self.hints.items():
             for m in modes:
                 if m not in mode_names:
-                    raise UnknownNameError(f"mode of detection hint {hint!r}", m, list(mode_names))
+                    raise UnknownNameError(f"[detection] hints.{hint} mode", m, list(mode_names))
             out[hint] = np.array([mode_names.index(m) for m in modes], dtype=np.int64)
         return out
