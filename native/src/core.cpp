@@ -1044,7 +1044,7 @@ void bind_reload(nb::module_& m);  // reload.cpp
 NB_MODULE(_core, m) {
   m.doc() = "piecewise_adaptive's compiled core (laws and plant in C++ on Pinocchio)";
   m.attr("pinocchio_version") = PINOCCHIO_VERSION;
-  m.attr("interface") = 7;  // piecewise_adaptive.native.INTERFACE: raised with every change of a signature or a result
+  m.attr("interface") = 8;  // piecewise_adaptive.native.INTERFACE: raised with every change of a signature or a result
   m.attr("consistency_floor") = kConsistencyFloor;
   nb::class_<Law>(m, "Law")
       .def(nb::init<nb::handle, nb::handle, int, int, int, int, std::vector<Vec>, std::vector<Vec>,

@@ -175,7 +175,7 @@ std::tuple<int, double, double, bool> detect_step(
     }
   }
   if (used[mode] >= lt) {  // Detector._tested: the sequential test against the learnt modes and the priors
-    const bool prior = s[kPrior] != 0.0;
+    const bool prior = s[kPrior] != 0.0, carry = s[kPrior] == 2.0;  // new_from: closest, prior, transferred
     if (current <= novelty * reference(mode, noise_floor())) {  // ChangeTest.measure of the mode's own residuals
       const double least = s[kResolution] * pw / double(n);
       const double weight = std::max(1.0 - std::exp(-h), h / (measured[mode] + h));
@@ -192,7 +192,8 @@ std::tuple<int, double, double, bool> detect_step(
     }
     if (meas[mode] >= s[kMeasureTime]) {  // ChangeTest.update
       if (measured[mode] >= s[kMeasureTime]) {  // change_test.carried: the raw residual of each mode used before
-        // (a learnt model) in the mode in use's noise, ρ_i + share ⊙ (D_m D_i⁻¹ ρ_i − ρ_i), share from ChangeTest.share
+        // (a learnt model; with new_from "transferred" each declared one too, the learnt arm's) in the mode in use's
+        // noise, ρ_i + share ⊙ (D_m D_i⁻¹ ρ_i − ρ_i), share from ChangeTest.share
         Eigen::MatrixXd dm(n, n), di(n, n);
         const auto inertia = [&](Eigen::Index i, Eigen::MatrixXd& d) {
           for (Eigen::Index r = 0; r < n; ++r)
@@ -205,7 +206,7 @@ std::tuple<int, double, double, bool> detect_step(
             noise.row(mode).head(n).transpose()).unaryExpr(
             [](double x) { return std::isnan(x) ? 0.0 : std::min(1.0, x); });
         for (Eigen::Index i = 0; i < k; ++i) {
-          if (i == mode || allowed[i] == 0.0 || !(used[i] > 0.0)) continue;
+          if (i == mode || allowed[i] == 0.0 || !(used[i] > 0.0 || (carry && automatic[i] == 0.0))) continue;
           inertia(i, di);
           const Eigen::LLT<Eigen::MatrixXd> llt(di);
           if (llt.info() != Eigen::Success) continue;  // (not positive definite: left as it is)

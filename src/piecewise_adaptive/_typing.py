@@ -26,8 +26,9 @@ AccelerationSource = Literal["exact", "finite_difference", "noisy"]
 Integrator = Literal["rk45", "rk4"]
 #: How a slot learns: the tracking error only, + the filtered torque equation, + a history stack per slot.
 LearningMethod = Literal["gradient", "composite", "concurrent"]
-#: Where a mode taken up as a new payload starts: the closest learnt mode's estimate, or its own initial one.
-NewModeStart = Literal["closest", "prior"]
+#: Where a mode taken up as a new payload starts: the closest learnt mode's estimate, its own initial one, or that plus
+#: what the mode the loop started in learnt (controllers.transfer).
+NewModeStart = Literal["closest", "prior", "transferred"]
 
 CONTROLLER_KINDS: tuple[str, ...] = get_args(ControllerKind)
 CONSISTENCIES: tuple[str, ...] = get_args(Consistency)

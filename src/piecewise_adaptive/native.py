@@ -40,7 +40,7 @@ Core = Literal["auto", "native", "python"]
 CORES: tuple[str, ...] = get_args(Core)
 ENVIRONMENT = "PIECEWISE_ADAPTIVE_CORE"
 #: the compiled core's interface this package calls (its ``interface``; 1: the builds before it had one)
-INTERFACE = 7
+INTERFACE = 8
 
 
 def _load() -> tuple[ModuleType | None, str]:

@@ -11,7 +11,8 @@ import scipy.linalg
 from helpers import arm_urdf
 
 import piecewise_adaptive as pa
-from piecewise_adaptive.controllers.bank_law import Adaptation, estimate_fault
+from piecewise_adaptive.controllers.bank_law import Adaptation
+from piecewise_adaptive.controllers.computed_torque import estimate_fault
 from piecewise_adaptive.controllers.detection import Detection
 from piecewise_adaptive.estimators import Stack
 from piecewise_adaptive.studies.robustness import drift_scenario, sweep_scenario
@@ -77,24 +78,6 @@ def _controller(**changes: object) -> pa.BankLaw:
     assert isinstance(ctrl, pa.BankLaw)
     return ctrl
 
-
-
-def test_the_fault_of_an_unusable_estimate_is_named(ur5: pa.Robot) -> None:
-    """Which bodies are inconsistent (eigenvalue <= 0 included) and which armatures negative, by name and value."""
-    theta = ur5.parameters().copy()
-    theta[20] = -1.0  # forearm_link.m
-    theta[ur5.layout.armature.start + 3] = -0.1  # wrist_1_joint.armature
-    theta[50:60] = 0.0  # wrist_3_link: no mass, no inertia (pseudo-inertia eigenvalue exactly 0)
-    advice = ("Use consistency = 'logdet' (the default), which keeps every body consistent and the armatures >= 0, "
-              "or a lower gamma")
-    assert estimate_fault(ur5, theta, "D̂ is not positive definite") == (
-        "D̂ is not positive definite: body 'forearm_link' is not physically consistent (mass -1 kg, pseudo-inertia "
-        "eigenvalue -1.23); body 'wrist_3_link' is not physically consistent (mass 0 kg, pseudo-inertia eigenvalue "
-        f"0); the armature of joint 'wrist_1_joint' is -0.1 kg·m². {advice}")
-    # the UR5's armatures are 0: not a fault
-    assert estimate_fault(ur5, ur5.parameters(), "D̂ is singular") == (
-        f"D̂ is singular: every body is consistent but D̂ is numerically singular. {advice}")
-    assert "not finite" in estimate_fault(ur5, np.full(ur5.n_parameters, np.nan), "D̂")
 
 
 def test_an_arm_of_twelve_bodies_has_its_energy_and_faults_per_body(tmp_path: object) -> None:
@@ -227,13 +210,14 @@ def _held_until_it_switches(law: pa.BankLaw, q: np.ndarray, v: np.ndarray, z: np
 
 
 
-@pytest.mark.parametrize("new_from", ["closest", "prior"])
+@pytest.mark.parametrize("new_from", ["closest", "prior", "transferred"])
 def test_a_declared_spare_taken_for_a_new_payload_starts_where_new_from_says(new_from: str) -> None:
     """A 3-joint arm of our own held still under the torque of a model between the two learnt ones (empty, 1 kg;
     0.48 and 0.52 of their estimates): neither explains it and both about equally badly (no switch between them), so
     after novelty_dwell the detector takes up the declared spare mode (0.2 kg) as a new payload, and the law's z is
     then the estimate of the closest learnt mode (the 1 kg one, not the one in use) for new_from = "closest", the
-    spare's own prior for "prior"."""
+    spare's own prior for "prior", and for "transferred" that plus what the empty mode learnt (its estimate moved
+    from its prior by 3 %: the loop starts in it)."""
     arm = pa.Robot.from_urdf_text(arm_urdf(3), name="three_joints")
     modes = {"empty": arm, "part": arm.with_payload(1.0, [0.0, 0.0, 0.05]),
              "spare": arm.with_payload(0.2, [0.02, 0.0, 0.04])}
@@ -244,10 +228,13 @@ def test_a_declared_spare_taken_for_a_new_payload_starts_where_new_from_says(new
     detector = law.detector
     assert detector is not None
     q, v, h = np.array([0.3, -0.6, 0.9]), np.zeros(3), 1e-3
+    prior = law.bank.estimates.copy()
+    law.bank.estimates[0] *= 1.03  # learnt (a consistent change: every body scaled)
     z = law.begin_segment(0)
     before = law.bank.estimates.copy()
     torque = arm.with_parameters(0.48 * before[0] + 0.52 * before[1]).inverse_dynamics(q, v, np.zeros(3))
     assert np.abs(before[1] - before[2]).max() > 0.1  # the two candidate starts differ
+    law.restart(q, v, z)  # (the loop's start: where "transferred" takes the mode it starts in)
     switched_at = _held_until_it_switches(law, q, v, z, h, torque)
     # measured: taken up at sample 114 (0.015 s of filling, then novelty_dwell = 0.1 s unexplained); bounds 100..170
     assert switched_at is not None
@@ -255,8 +242,12 @@ def test_a_declared_spare_taken_for_a_new_payload_starts_where_new_from_says(new
     assert law.mode == 2
     assert detector.new_payload
     assert detector.closest == 1  # the 1 kg model's index a little lower (measured 0.0203 against 0.0239)
-    expected = before[1] if new_from == "closest" else before[2]
-    np.testing.assert_array_equal(z[: arm.n_parameters], expected)
+    if new_from == "transferred":  # (a sum of three: within 2 ε of the largest of them)
+        expected = prior[2] + (before[0] - prior[0])
+        gap = np.abs(z[: arm.n_parameters] - expected).max()
+        assert gap <= 4.5e-16 * max(np.abs(prior).max(), np.abs(before).max())
+    else:  # (copies)
+        np.testing.assert_array_equal(z[: arm.n_parameters], before[1] if new_from == "closest" else before[2])
     assert law._slot == int(law.bank.slot_of_mode[2])
     np.testing.assert_array_equal(law.bank.estimates[0], before[0])  # the slot left keeps its (unadapted) estimate
 

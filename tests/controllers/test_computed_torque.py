@@ -10,7 +10,7 @@ import pytest
 from helpers import arm_urdf, friction_arm
 
 import piecewise_adaptive as pa
-from piecewise_adaptive.controllers.computed_torque import SINGULAR_PIVOT_RATIO
+from piecewise_adaptive.controllers.computed_torque import SINGULAR_PIVOT_RATIO, estimate_fault
 
 
 def _state(n: int, rng: np.random.Generator) -> pa.LoopState:
@@ -204,3 +204,21 @@ def test_adaptive_computed_torque_reads_the_acceleration_in_its_law(rng: np.rand
         rates.append(dz)
     # measured 0.178 of it (both cores); bound 0.12 (1.5× below), so a q̈ read half as strongly fails
     assert np.abs(rates[1] - rates[0]).max() > 0.12 * np.abs(rates[0]).max()
+
+
+def test_the_fault_of_an_unusable_estimate_is_named(ur5: pa.Robot) -> None:
+    """Which bodies are inconsistent (eigenvalue <= 0 included) and which armatures negative, by name and value."""
+    theta = ur5.parameters().copy()
+    theta[20] = -1.0  # forearm_link.m
+    theta[ur5.layout.armature.start + 3] = -0.1  # wrist_1_joint.armature
+    theta[50:60] = 0.0  # wrist_3_link: no mass, no inertia (pseudo-inertia eigenvalue exactly 0)
+    advice = ("Use consistency = 'logdet' (the default), which keeps every body consistent and the armatures >= 0, "
+              "or a lower gamma")
+    assert estimate_fault(ur5, theta, "D̂ is not positive definite") == (
+        "D̂ is not positive definite: body 'forearm_link' is not physically consistent (mass -1 kg, pseudo-inertia "
+        "eigenvalue -1.23); body 'wrist_3_link' is not physically consistent (mass 0 kg, pseudo-inertia eigenvalue "
+        f"0); the armature of joint 'wrist_1_joint' is -0.1 kg·m². {advice}")
+    # the UR5's armatures are 0: not a fault
+    assert estimate_fault(ur5, ur5.parameters(), "D̂ is singular") == (
+        f"D̂ is singular: every body is consistent but D̂ is numerically singular. {advice}")
+    assert "not finite" in estimate_fault(ur5, np.full(ur5.n_parameters, np.nan), "D̂")

@@ -48,20 +48,21 @@ def _same(a: Any, b: Any, where: str, tol: float) -> None:
 
 
 def _checked_run(tmp_path: Path, kind: str, learning: str, hints: dict[str, list[str]], new_slots: int = 0,
-                 noise: bool = False) -> tuple[int, int, int, int]:
+                 noise: bool = False, new_from: str = "prior") -> tuple[int, int, int, int]:
     """Our arm's detecting loop (2.5 s, three modes in 0.37 s visits, learnt after 0.3 s, so that the index rule and
     the sequential test both decide; with ``new_slots``, the tool is the plant's only, for a created slot to take)
     on the compiled core, each detector step taken twice from the same state: by the compiled step and by Python's
     observe, compared, Python's kept (or, where the compiled step refuses a step its caller then redoes in Python,
     -1 and the state untouched, as the compiled detector does). Returns (steps, compiled, switches, the modes
     used); a switch between known modes is decided compiled too. ``noise``: the study's (1e-4 rad, 1e-3 rad/s), so
-    that the candidates are carried into the noise of the mode in use (``change_test.carried``)."""
+    that the candidates are carried into the noise of the mode in use (``change_test.carried``); ``new_from``
+    "transferred": the declared modes never used too."""
     simulation: dict[str, Any] = {"duration": 2.5}
     if noise:
         simulation.update(position_noise=1e-4, velocity_noise=1e-3, seed=3)
     sc = own(tmp_path, kind, "sampled", learning=learning, simulation=simulation)
     detection = Detection(enabled=True, learn_time=0.3, settle=0.1, hints=hints, give_hint=bool(hints),
-                          new_slots=new_slots)
+                          new_slots=new_slots, new_from=new_from)  # type: ignore[arg-type]
     sc = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, detection=detection))
     if new_slots:
         sc = dataclasses.replace(sc, modes=[*sc.modes[:2], dataclasses.replace(sc.modes[2], declared=False)])
@@ -111,14 +112,15 @@ def _checked_run(tmp_path: Path, kind: str, learning: str, hints: dict[str, list
     return counts["steps"], counts["compiled"], counts["switches"], len(np.unique(result.mode_used))
 
 
-@pytest.mark.parametrize(("kind", "learning", "hinted", "new_slots", "noise"), [
-    ("mode_bank", "concurrent", False, 0, False), ("slotine_li_bank", "gradient", True, 0, False),
-    ("mode_bank", "concurrent", True, 1, False), ("mode_bank", "gradient", False, 0, True)])
+@pytest.mark.parametrize(("kind", "learning", "hinted", "new_slots", "noise", "new_from"), [
+    ("mode_bank", "concurrent", False, 0, False, "prior"), ("slotine_li_bank", "gradient", True, 0, False, "prior"),
+    ("mode_bank", "concurrent", True, 1, False, "prior"), ("mode_bank", "gradient", False, 0, True, "prior"),
+    ("mode_bank", "concurrent", False, 0, True, "transferred")])
 @pytest.mark.slow
 def test_every_step_agrees_with_pythons_observe(tmp_path: Path, kind: str, learning: str, hinted: bool,
-                                                new_slots: int, noise: bool) -> None:
+                                                new_slots: int, noise: bool, new_from: str) -> None:
     hints = {"open": ["empty"], "closed": ["part"] + ([] if new_slots else ["tool"])} if hinted else {}
-    steps, compiled, switches, used = _checked_run(tmp_path, kind, learning, hints, new_slots, noise)
+    steps, compiled, switches, used = _checked_run(tmp_path, kind, learning, hints, new_slots, noise, new_from)
     assert steps > 1200  # (2.5 s at 500 Hz)
     assert switches >= 3  # both rules decided
     assert used == 3  # every mode found (with new_slots, the tool by a created slot)

@@ -189,6 +189,42 @@ def test_clean_returns_on_an_independent_checks_7_joint_arm_take_two_periods() -
     assert np.count_nonzero(np.diff(result.mode_used)) - np.count_nonzero(np.diff(result.mode)) <= 2
 
 
+def _transferred(sc: pa.Scenario) -> pa.Scenario:
+    """``sc`` with ``[detection] new_from = "transferred"``."""
+    detection_settings = dataclasses.replace(sc.controller.detection, new_from="transferred")
+    return dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, detection=detection_settings))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("arm", ["arm6", "arm7_A"])
+def test_transferred_priors_find_every_first_visit_on_two_independent_checks_arms(arm: str) -> None:
+    """Two independent checks' own arms (6 and 7 joints, 0.3 kg last links; heavy, light and medium payloads in 3 s
+    visits), clean, ``mode_bank``, 12 s: with new_from = "transferred" a declared mode never used is tested as the
+    learnt arm plus its declared payload, and every first visit is found within one dwell (measured: heavy and
+    medium 2 ms, light 52 ms; RMS at most 28 mrad). With "prior" (0.8 of the whole model: wrong at the light wrist)
+    the light and medium slots were swapped, 2899 ms on a wrong slot, up to 527 mrad. Bound: 60 ms on a wrong
+    slot."""
+    sc = pa.load_scenario(Path(__file__).parents[2] / "benchmarks" / "detection_own_arm" / f"{arm}.toml")
+    visits = _transferred(detection.detecting(sc, "detected")).replace(duration=12.0).run().visits()
+    assert [v.mode for v in visits] == ["empty", "heavy", "light", "medium"]
+    assert all(v.wrong_time <= 0.06 for v in visits), [(v.mode, v.wrong_time) for v in visits]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("core", ["python", "native"])
+def test_transferred_priors_carried_into_the_noise_find_a_heavy_payload_on_a_light_wrist(core: str) -> None:
+    """The 7-joint arm (arm7_A: 2.8 kg after the empty mode), the study's noise, ``mode_bank``, 6 s: with
+    "transferred" the heavy payload is found in 3 ms (measured). With "prior" the light prior won and the heavy
+    payload was found after 1752 ms; with the transferred priors but not carried into the mode in use's noise, the
+    same 1752 ms (a heavier model's residual carries more velocity noise). Bound: 10 ms."""
+    sc = pa.load_scenario(Path(__file__).parents[2] / "benchmarks" / "detection_own_arm" / "arm7_A.toml")
+    sc = _transferred(detection.detecting(sc, "detected", noise=True)).replace(duration=6.0)
+    with native.using(core):  # (the Python reference and the compiled core: the same rule)
+        visits = sc.run().visits()
+    assert [v.mode for v in visits] == ["empty", "heavy"]
+    assert visits[1].detection_delay <= 0.01
+
+
 def test_any_scenario_is_run_the_studys_way_with_its_own_detection_settings() -> None:
     """``detecting`` keeps a scenario's own ``[detection]`` settings and hints (an independent check's
     ``bandwidth = 50`` ran at 200 through ``benchmarks/detection_own_arm.py``); told runs detect nothing and create no

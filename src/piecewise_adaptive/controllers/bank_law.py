@@ -16,6 +16,7 @@ from piecewise_adaptive.controllers.base import Applied, Controller, LoopState, 
 from piecewise_adaptive.controllers.bounds import Bounds
 from piecewise_adaptive.controllers.detection import Detection, Detector
 from piecewise_adaptive.controllers.learning import Learner, Learning
+from piecewise_adaptive.controllers.transfer import Transfer
 from piecewise_adaptive.errors import ConfigError, EstimateConsistencyError, HealthWarning, ShapeError, user_stacklevel
 from piecewise_adaptive.estimators import ModeBank
 from piecewise_adaptive.model import consistency
@@ -105,6 +106,7 @@ class BankLaw(Controller):
         self.adaptation = adaptation or Adaptation()
         self._inertial = robot.layout.inertial
         self._prior = bank.estimates.copy()
+        self.transfer: Transfer | None = None  # new_from "transferred": set when the detector starts
         self._ref = self._prior[self._slot].copy()
         adaptation = self.adaptation
         self._logdet = adaptation.consistency == "logdet"
@@ -152,6 +154,9 @@ class BankLaw(Controller):
             if detector.started:  # told a mode: the detector follows
                 detector.mode = self.mode
             else:  # a saved bank's learnt modes; its created slots belong to the hint they were found under (None: any)
+                # new_from "transferred": from the mode it starts in (not a created slot: its prior is a copy)
+                if self.detection.new_from == "transferred" and not detector.auto[self.mode]:
+                    self.transfer = Transfer(self._prior[self.bank.slot_of_mode], ~detector.auto, self.mode)
                 detector.restart(q, v, self.mode, self._mode_estimates(z), self.bank.learnt())
                 detector.created_under = tuple(self.bank.hints.get(m) for m in self.bank.mode_names)
 
@@ -159,6 +164,8 @@ class BankLaw(Controller):
         """Each mode's θ̂ [modes × parameters], the active one from z."""
         out: FloatArray = self.bank.estimates[self.bank.slot_of_mode]
         out[self.mode] = z[: self._p]
+        if self.transfer is not None and self.detector is not None:  # the declared modes never used: the learnt arm
+            self.transfer.predict(out, self.detector.used_for)
         return out
 
     def observe(
@@ -192,6 +199,9 @@ class BankLaw(Controller):
             created = detector.new_payload and bool(detector.auto[mode])  # a slot created: no declared payload
             closest = detector.new_payload and (created or self.detection.new_from == "closest")  # a new payload:
             start = self.bank.estimates[int(self.bank.slot_of_mode[detector.closest])] if closest else None  # it
+            if detector.new_payload and not closest and (transfer := self.transfer) is not None:  # the learnt arm
+                start = transfer.start(mode, self.bank.estimates[int(self.bank.slot_of_mode[transfer.base])],
+                                       self.bounds, self._inertial if self._logdet else None)  # (None: its prior)
             z[:] = self.begin_segment(mode, None if start is None else start.copy())  # starts from the closest model
             if created:
                 name = self.bank.mode_names[mode]
@@ -381,20 +391,3 @@ def _block_diagonal(blocks: FloatArray) -> FloatArray:
     result: FloatArray = out.reshape(b * k, b * k)
     return result
 
-
-def estimate_fault(robot: Robot, theta: FloatArray, what: str) -> str:
-    """Why an estimate θ̂ makes D̂ unusable, naming the bodies and joints at fault, and what to change."""
-    lay, names = robot.layout, robot.parameter_names()
-    if not np.isfinite(theta).all():  # eigvalsh would raise NumPy's LinAlgError
-        return f"{what}: the estimate is not finite (it overflowed within one step). Lower gamma or the step"
-    lowest = consistency.smallest_eigenvalues(theta[lay.inertial])
-    faults = []
-    for body in np.flatnonzero(lowest <= 0.0):
-        link = names[10 * int(body)].split(".")[0]
-        faults.append(f"body {link!r} is not physically consistent (mass {theta[10 * int(body)]:.3g} kg, "
-                      f"pseudo-inertia eigenvalue {lowest[body]:.3g})")
-    for k in np.flatnonzero(theta[lay.armature] < 0.0):
-        faults.append(f"the armature of joint {robot.joint_names[int(k)]!r} is {theta[lay.armature][k]:.3g} kg·m²")
-    found = "; ".join(faults) if faults else "every body is consistent but D̂ is numerically singular"
-    return (f"{what}: {found}. Use consistency = 'logdet' (the default), which keeps every body consistent and "
-            "the armatures >= 0, or a lower gamma")

@@ -17,7 +17,7 @@ from scipy.linalg import lapack
 
 from piecewise_adaptive import _checks, native
 from piecewise_adaptive._typing import FloatArray
-from piecewise_adaptive.controllers.bank_law import Adaptation, BankLaw, estimate_fault
+from piecewise_adaptive.controllers.bank_law import Adaptation, BankLaw
 from piecewise_adaptive.controllers.base import Controller, LoopState, Trace
 from piecewise_adaptive.controllers.detection import Detection
 from piecewise_adaptive.controllers.kernels import CompiledKernels
@@ -25,6 +25,7 @@ from piecewise_adaptive.controllers.learning import Learning
 from piecewise_adaptive.controllers.lyapunov import error_matrices, lyapunov_matrix, slow_pole
 from piecewise_adaptive.errors import EstimateInertiaError
 from piecewise_adaptive.estimators import ModeBank
+from piecewise_adaptive.model import consistency
 from piecewise_adaptive.model.parameters import set_model_parameters
 from piecewise_adaptive.model.robot import Robot
 
@@ -269,3 +270,21 @@ def _error_energy_many(gains: Sequence[ModeGains], trace: Trace) -> FloatArray:
         if np.any(mask):
             out[mask] = g.error_energy_many(trace, mask)
     return out
+
+
+def estimate_fault(robot: Robot, theta: FloatArray, what: str) -> str:
+    """Why an estimate θ̂ makes D̂ unusable, naming the bodies and joints at fault, and what to change."""
+    lay, names = robot.layout, robot.parameter_names()
+    if not np.isfinite(theta).all():  # eigvalsh would raise NumPy's LinAlgError
+        return f"{what}: the estimate is not finite (it overflowed within one step). Lower gamma or the step"
+    lowest = consistency.smallest_eigenvalues(theta[lay.inertial])
+    faults = []
+    for body in np.flatnonzero(lowest <= 0.0):
+        link = names[10 * int(body)].split(".")[0]
+        faults.append(f"body {link!r} is not physically consistent (mass {theta[10 * int(body)]:.3g} kg, "
+                      f"pseudo-inertia eigenvalue {lowest[body]:.3g})")
+    for k in np.flatnonzero(theta[lay.armature] < 0.0):
+        faults.append(f"the armature of joint {robot.joint_names[int(k)]!r} is {theta[lay.armature][k]:.3g} kg·m²")
+    found = "; ".join(faults) if faults else "every body is consistent but D̂ is numerically singular"
+    return (f"{what}: {found}. Use consistency = 'logdet' (the default), which keeps every body consistent and "
+            "the armatures >= 0, or a lower gamma")

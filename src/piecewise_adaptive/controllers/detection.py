@@ -191,12 +191,14 @@ class Detector:
         if self.used_for[self.mode] >= s.learn_time:
             used = self.used_for[allowed]  # a mode used for less than learn_time (a visit cut short), by what it learnt
             tested = _union(k, learnt, allowed[(used > 0.0) & (used < s.learn_time)])
-            if s.new_from == "prior":  # and a declared mode never used, by the model its prior gives
+            if s.new_from != "closest":  # and a declared mode never used, by the model its prior gives
                 tested = _union(k, tested, fresh[~self.auto[fresh]])
             residuals = np.stack([raw, residual], axis=1)
-            moved = tested[(self.used_for[tested] > 0.0) & (tested != self.mode)]  # learnt models: carried (a
-            if moved.size and self.test.ready(self.mode):  # prior's errors are its own, not the noise's: carried,
-                inertias = self.regressor.inertias(q, estimates)  # the box's took our arm's tool's visit)
+            # learnt models carried (a prior's errors are its own, not the noise's: carried, the box's took our arm's
+            # tool's visit); with new_from "transferred" the declared ones never used too (the learnt arm's models)
+            moved = tested[((self.used_for[tested] > 0.0) | (s.new_from == "transferred")) & (tested != self.mode)]
+            if moved.size and self.test.ready(self.mode):
+                inertias = self.regressor.inertias(q, estimates)
                 share = self.test.share(self.mode, inertias[self.mode], h)
                 residuals = carried(inertias, self.mode, residuals, moved, share)
             if self._tested(residuals, keep, h, tested, current):

@@ -34,8 +34,10 @@ class Detection:
     once it has been in use for ``learn_time`` [s] (its model learnt); when the mode in use and every learnt
     candidate predict worse than ``novelty`` [noise floors] for ``novelty_dwell`` [s], the next mode never used yet is
     taken (a payload not seen before); ``new_from``: it starts from its own initial estimate ("prior", as a told mode
-    does: the user declared its payload) or from the estimate of the learnt mode that predicts best then ("closest":
-    for a spare mode whose declared payload is only a placeholder). ``new_slots`` [-]: how many slots the controller
+    does: the user declared its payload), from that plus what the mode the loop started in has learnt ("transferred":
+    the learnt arm with the declared payload, ``controllers.transfer``; a declared mode never used is also tested by
+    that model) or from the estimate of the learnt mode that predicts best then ("closest": for a spare mode whose
+    declared payload is only a placeholder). ``new_slots`` [-]: how many slots the controller
     may create beyond the declared modes, named ``auto-1``, ``auto-2``, ... and taken, once the declared modes are
     all used, for a payload no mode explains; a created slot starts from the estimate of the learnt mode that
     predicts best. They are reserved when the controller is built, so that the loop's state keeps its size.

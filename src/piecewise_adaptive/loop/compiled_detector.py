@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from piecewise_adaptive import native
-from piecewise_adaptive._typing import FloatArray
+from piecewise_adaptive._typing import NEW_MODE_STARTS, FloatArray
 from piecewise_adaptive.controllers.change_test import MEASURE_TIME, MEDIAN, TRACK, WINSOR
 from piecewise_adaptive.controllers.detection import RESOLUTION, Detector
 
@@ -37,8 +37,9 @@ class CompiledDetector:
         self._k, self._n, self._function = k, n, function
         self._automatic = detector.auto.astype(float)
         self._created = bool(s.new_slots)  # the modes a hint allows then change as slots are taken up
+        start = float(NEW_MODE_STARTS.index(s.new_from))  # detect.cpp's kPrior: 0 closest, 1 prior, 2 transferred
         self._settings = np.array([float(getattr(s, name)) for name in SETTINGS]
-                                  + [float(s.new_from == "prior"), RESOLUTION, WINSOR, MEASURE_TIME, TRACK, MEDIAN])
+                                  + [start, RESOLUTION, WINSOR, MEASURE_TIME, TRACK, MEDIAN])
         self._masks: dict[str | None, FloatArray] = {None: np.ones(k)}
         for hint, modes in detector.allowed.items():
             mask = np.zeros(k)
