@@ -6,7 +6,7 @@ cases (``studies.detection.detecting``: sampled at 1 kHz, logged at every sample
 FILE is a scenario file (default: detection_own_arm/arm4_light_wrist.toml, a 0.25 kg wrist; arm5.toml, arm6.toml
 (an independent check's 6-joint arm, a 2 kg payload) and arm4_coulomb.toml, with joint friction, are beside it);
 ``--noise`` adds the study's measurement noise (q 1e-4 rad, q̇ 1e-3 rad/s); the file's own ``[detection]`` settings
-are kept. Prints per visit the RMS ‖q − q_d‖ [mrad] told
+and law (``[controller] kind``, unless ``--law`` is given) are kept. Prints per visit the RMS ‖q − q_d‖ [mrad] told
 and detected and their ratio, the detection delay [ms] and the time on a wrong slot [ms] (a visit whose mode was
 served by another slot from its first sample has delay 0 and wrong 3000), and the false switches (switches of the
 mode used beyond the true ones) with the share of the samples on a wrong slot (two swapped slots switch when the
@@ -33,7 +33,8 @@ HERE = Path(__file__).resolve().parent / "detection_own_arm"
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("file", nargs="?", default=str(HERE / "arm4_light_wrist.toml"))
-    parser.add_argument("--law", default="mode_bank", choices=["mode_bank", "slotine_li_bank"])
+    parser.add_argument("--law", default=None, choices=["mode_bank", "slotine_li_bank"],
+                        help="the law (default: the file's [controller] kind)")
     parser.add_argument("--noise", action="store_true")
     parser.add_argument("--learning", default=None, choices=["gradient", "composite", "concurrent"])
     parser.add_argument("--duration", type=float, default=None)
@@ -45,13 +46,13 @@ def main() -> None:
         sc = detection.detecting(base, how, noise=args.noise, law=args.law, learning=args.learning)
         if args.seed is not None:
             sc = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, seed=args.seed))
-        learning = sc.controller.learning_method
+        learning, law = sc.controller.learning_method, sc.controller.kind
         runs[how] = sc.replace(duration=args.duration).run()
     told, detected = runs["told"].visits(), runs["detected"].visits()
     result = runs["detected"]
     false = int(np.count_nonzero(np.diff(result.mode_used))) - int(np.count_nonzero(np.diff(result.mode)))
     wrong = float(np.mean(result.mode_used != result.found_as[result.mode]))  # (a swapped slot switches rightly)
-    print(f"{Path(args.file).name}, {args.law}, learning {learning}, "
+    print(f"{Path(args.file).name}, {law}, learning {learning}, "
           f"{'noise' if args.noise else 'clean'}, {result.t[-1]:.0f} s: {false} false switches, "
           f"{100 * wrong:.1f} % of the samples on a wrong slot")
     print(f"{'visit':>5} {'mode':>10} {'told':>9} {'detected':>9} {'ratio':>6} {'delay [ms]':>10} {'wrong [ms]':>10}")

@@ -200,7 +200,7 @@ def _transferred(sc: pa.Scenario) -> pa.Scenario:
 def test_transferred_priors_find_every_first_visit_on_two_independent_checks_arms(arm: str) -> None:
     """Two independent checks' own arms (6 and 7 joints, 0.3 kg last links; heavy, light and medium payloads in 3 s
     visits), clean, ``mode_bank``, 12 s: with new_from = "transferred" a declared mode never used is tested as the
-    learnt arm plus its declared payload, and every first visit is found within one dwell (measured: heavy and
+    learnt arm plus its declared payload, and every first visit is found within 52 ms (measured: heavy and
     medium 2 ms, light 52 ms; RMS at most 28 mrad). With "prior" (0.8 of the whole model: wrong at the light wrist)
     the light and medium slots were swapped, 2899 ms on a wrong slot, up to 527 mrad. Bound: 60 ms on a wrong
     slot."""
