@@ -3,7 +3,8 @@
 Modes differ by their payloads; the arm is the same in all of them. So a declared mode never used is taken as its
 prior plus the correction the base mode (the one the loop started in) has learnt, θ̂_i = θ̂_i(0) + θ̂_b − θ̂_b(0): the
 learnt arm with the declared payload's difference. The detector tests it by that model, and its slot starts from it
-when it is first used. Why: docs/site/explanation/detection.md.
+when it is first used. The priors are the bank's estimates when the law was built: from a saved bank, what the base
+mode learnt since it was loaded. Why: docs/site/explanation/detection.md.
 """
 
 from __future__ import annotations
