@@ -370,3 +370,106 @@ def test_a_gamma_given_as_a_number_or_a_vector_is_every_slots_gain() -> None:
         np.testing.assert_array_equal(made.gamma, expected)
         z = made.begin_segment(0)
         np.testing.assert_array_equal(made.direction(z, gradient), expected[made.slot_of_mode()[0]] * gradient)
+
+
+def _switched_to_the_part(settle: float, held: float) -> tuple[pa.BankLaw, np.ndarray, np.ndarray, np.ndarray,
+                                                               np.ndarray]:
+    """A 3-joint arm of our own held still in the learnt "empty" mode under its torque for ``held`` [s], then under
+    the torque of its learnt "part" estimate (1 kg) until the detector switches to the part: (the law, q, z, the
+    part's estimate, the empty mode's torque)."""
+    arm = pa.Robot.from_urdf_text(arm_urdf(3), name="three_joints")
+    modes = {"empty": arm, "part": arm.with_payload(1.0, [0.0, 0.0, 0.05])}
+    settings = pa.ControllerSettings(kind="mode_bank", detection=Detection(enabled=True, settle=settle))
+    law = pa.make_controller(robot=arm, modes=modes, settings=settings).law
+    assert isinstance(law, pa.BankLaw)
+    detector = law.detector
+    assert detector is not None
+    q, v, h = np.array([0.3, -0.6, 0.9]), np.zeros(3), 1e-3
+    z = law.begin_segment(0)
+    law.restart(q, v, z)
+    estimates = law.bank.estimates.copy()
+    detector.restart(q, v, 0, law._mode_estimates(z), learnt=[True, True])
+    for mode in (0, 1):
+        detector._set_floor(mode, 1e-9)
+    empty, part = (arm.with_parameters(estimates[i]).inverse_dynamics(q, v, np.zeros(3)) for i in (0, 1))
+    for _ in range(round(held / h)):
+        law.observe(q, v, z, h, torque=empty)
+    assert law.mode == 0
+    for _ in range(100):
+        law.observe(q, v, z, h, torque=part)
+        if law.mode == 1:
+            break
+    assert law.mode == 1  # measured: at the 15th sample
+    np.testing.assert_array_equal(z[: arm.n_parameters], estimates[1])
+    return law, q, z, estimates[1], empty
+
+
+def test_a_learnt_mode_switched_to_adapts_provisionally_until_it_settles() -> None:
+    """Switched to out of a visit that had settled, a learnt mode does not adapt for ``dwell`` (its pick may still be
+    corrected), then adapts until ``settle`` (the delay's tracking error needs it) but records nothing, while the
+    detector judges it by the estimate switched to; once settled, z returns to that estimate exactly (what the
+    adaptation learnt from the delay's error is dropped)."""
+    law, q, z, switched_to, _ = _switched_to_the_part(settle=0.2, held=0.25)
+    detector = law.detector
+    assert detector is not None
+    p, h = switched_to.size, 1e-3
+    torque = pa.Robot.from_urdf_text(arm_urdf(3)).with_parameters(switched_to).inverse_dynamics(q, 0 * q, 0 * q)
+    assert detector.settling
+    assert not detector.trusts
+    assert not law._adapting
+    assert not law._recording
+    while detector.since < detector.settings.dwell:
+        law.observe(q, 0 * q, z, h, torque=torque)
+        assert law.mode == 1
+    assert law._adapting
+    assert not law._recording
+    rate = law.update(z, np.ones(p))[:p]
+    assert np.count_nonzero(rate) > p // 2  # it adapts
+    z[:p] += 1e-3 * rate  # (what a step's adaptation does)
+    assert not np.array_equal(z[:p], switched_to)
+    np.testing.assert_array_equal(law._mode_estimates(z)[1], switched_to)  # the detector's view of the mode
+    steps = 0
+    while detector.settling:
+        assert not np.array_equal(z[:p], switched_to)
+        law.observe(q, 0 * q, z, h, torque=torque)
+        steps += 1
+        assert steps <= 200  # settle = 0.2 s at 1 kHz
+    assert law.mode == 1
+    np.testing.assert_array_equal(z[:p], switched_to)
+    assert law._provisional is None
+    assert law._recording == detector.trusts
+
+
+def test_a_learnt_mode_switched_to_out_of_a_short_visit_does_not_adapt_while_it_settles() -> None:
+    """Out of a visit shorter than ``settle`` (the loop's first 15 ms here, its filters just full), a switch is a
+    pick corrected or two models alternating, not a return: the mode switched to does not adapt until it settles."""
+    law, q, z, switched_to, _ = _switched_to_the_part(settle=0.2, held=0.0)
+    detector = law.detector
+    assert detector is not None
+    torque = law.robot.with_parameters(switched_to).inverse_dynamics(q, 0 * q, 0 * q)
+    steps = 0
+    while detector.settling:
+        assert law._provisional is None
+        assert not law._adapting
+        law.observe(q, 0 * q, z, 1e-3, torque=torque)
+        steps += 1
+    assert steps >= 199  # (settle = 0.2 s at 1 kHz)
+    assert law.mode == 1
+    np.testing.assert_array_equal(z[: switched_to.size], switched_to)
+
+
+def test_a_mode_left_while_it_settles_gives_back_the_estimate_it_was_switched_to() -> None:
+    """Left before it settled (the arm under the empty mode's torque again), the part's slot gets back the estimate it
+    was switched to, not what its provisional adaptation made of it."""
+    law, q, z, switched_to, empty_torque = _switched_to_the_part(settle=0.5, held=0.55)
+    detector = law.detector
+    assert detector is not None
+    p = switched_to.size
+    z[:p] += 1e-3 * law.update(z, np.ones(p))[:p]
+    for _ in range(400):
+        law.observe(q, 0 * q, z, 1e-3, torque=empty_torque)
+        if law.mode == 0:
+            break
+    assert law.mode == 0
+    assert detector.since == 0.0  # (left before it settled)
+    np.testing.assert_array_equal(law.bank.estimates[int(law.bank.slot_of_mode[1])], switched_to)

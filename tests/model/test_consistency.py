@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+import scipy.linalg
 
 import piecewise_adaptive as pa
 from piecewise_adaptive.model import consistency
@@ -97,3 +98,9 @@ def test_the_consistency_decision_is_made_away_from_the_rounding_floor(rng: np.r
         assert consistency.smallest_eigenvalues(below)[0] < 0.0
         assert not consistency.is_consistent(below)
     assert not consistency.is_consistent(np.full(10, np.inf))
+
+
+def test_block_diagonal_places_each_block_on_the_diagonal_and_zeros_elsewhere() -> None:
+    """block_diagonal of b blocks k × k is SciPy's block_diag of them (copies: exact)."""
+    blocks = np.random.default_rng(3).normal(size=(3, 4, 4))
+    np.testing.assert_array_equal(consistency.block_diagonal(blocks), scipy.linalg.block_diag(*blocks))

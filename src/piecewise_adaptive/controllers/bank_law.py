@@ -96,6 +96,9 @@ class BankLaw(Controller):
                                   f"a law with one estimate per mode (mode_bank, slotine_li_bank), not {kind!r}")
             self.detector = Detector(robot, self.detection, bank.mode_names)
         self._adapting = True  # False while a detecting law distrusts the mode in use (no adaptation, no rows)
+        self._recording = True  # False while it distrusts the mode's data (no rows; provisional: adapting)
+        self._provisional: FloatArray | None = None  # the estimate a settling mode was switched to, returned to
+        self._entered = 0.0  # the detector's age at the last switch [s]
         self._trusted = bank.estimates[int(bank.slot_of_mode[0])].copy()  # the estimate at the last trusted step
         self._p = p
         self.n_state = p + (self.learner.tail if self.learner is not None else 0)
@@ -134,7 +137,7 @@ class BankLaw(Controller):
         self._gamma_active = self.gamma[self._slot]
         theta = self.bank.estimates[self._slot] if start is None else start
         self._ref = theta.copy() if self.adaptation.sigma_target == "entry" else self._prior[self._slot]
-        self._trusted, self._adapting = theta.copy(), True
+        self._trusted, self._adapting, self._recording, self._provisional = theta.copy(), True, True, None
         z = np.zeros(self.n_state)
         z[: self._p] = theta
         return z
@@ -158,12 +161,13 @@ class BankLaw(Controller):
                 if self.detection.new_from == "transferred" and not detector.auto[self.mode]:
                     self.transfer = Transfer(self._prior[self.bank.slot_of_mode], ~detector.auto, self.mode)
                 detector.restart(q, v, self.mode, self._mode_estimates(z), self.bank.learnt())
+                self._entered = 0.0
                 detector.created_under = tuple(self.bank.hints.get(m) for m in self.bank.mode_names)
 
     def _mode_estimates(self, z: FloatArray) -> FloatArray:
-        """Each mode's θ̂ [modes × parameters], the active one from z."""
+        """Each mode's θ̂ [modes × parameters], the active one from z (settling: the estimate switched to)."""
         out: FloatArray = self.bank.estimates[self.bank.slot_of_mode]
-        out[self.mode] = z[: self._p]
+        out[self.mode] = z[: self._p] if self._provisional is None else self._provisional
         if self.transfer is not None and self.detector is not None:  # the declared modes never used: the learnt arm
             self.transfer.predict(out, self.detector.used_for)
         return out
@@ -182,7 +186,11 @@ class BankLaw(Controller):
 
     def decided(self, mode: int, q: FloatArray, v: FloatArray, z: FloatArray, told: bool = False) -> bool:
         """After the detector chose ``mode`` at (q, q̇): switch where it is not the one in use (z, in place, becomes its
-        slot's), then adapt only while the detector trusts the mode (or it was ``told``); whether it switched."""
+        slot's), then adapt only while the detector trusts the mode (or it was ``told``); whether it switched. A
+        learnt mode switched to out of a settled visit adapts provisionally from ``dwell`` (no longer a pick to
+        correct) until it settles: as a told law would, but the detector judges it by the estimate switched to, it
+        gives that back if left, and z returns to it once settled (the adaptation rejects the delay's tracking
+        error; learnt from that error, the slot would drift)."""
         detector = self.detector
         assert detector is not None  # noqa: S101  (only a detecting law decides)
         switched = mode != self.mode
@@ -209,8 +217,16 @@ class BankLaw(Controller):
                 self.bank.hints = {**self.bank.hints, name: detector.created_under[mode]}  # replaced: snapshots
             if (learner := self.learner) is not None:  # (its filter's last regressors are at (q, q̇): observe's)
                 learner.restart(self._slot, q, v, self.directions, self.metric_roots, z[: self._p], learner.filter.last)
-        self._adapting = told or detector.trusts  # (a told mode adapts as a told controller's does)
-        if self._adapting:
+        settling, s = not told and detector.settling, detector.settings
+        if switched:  # (out of a visit shorter than settle: a pick corrected or models alternating, not a return)
+            settled, self._entered = detector.age - self._entered >= s.settle, detector.age
+            self._provisional = z[: self._p].copy() if settling and settled else None
+        elif self._provisional is not None and not settling:  # settled (or told): back to the estimate switched to
+            z[: self._p] = self._provisional
+            self._provisional = None
+        self._recording = told or detector.trusts  # (a told mode adapts as a told controller's does)
+        self._adapting = self._recording or (self._provisional is not None and detector.since >= s.dwell)
+        if self._recording:
             self._trusted = z[: self._p].copy()
         return switched
 
@@ -219,7 +235,7 @@ class BankLaw(Controller):
         if learner is None:
             return False
         learner.observe(q, v, h, applied, z[self._p :] if applied is None else None, self.directions,
-                        self.metric_roots, z[: self._p], self._adapting)
+                        self.metric_roots, z[: self._p], self._recording)
         return True
 
     def direction(self, theta: FloatArray, gradient: FloatArray) -> FloatArray:
@@ -251,8 +267,8 @@ class BankLaw(Controller):
         if self._logdet:
             inertial = self._inertial
             roots, inverses = consistency.metric_roots(theta[inertial], self._body_gain[self._slot, inertial][::10])
-            half[inertial, inertial] = _block_diagonal(roots)
-            inverse[inertial, inertial] = _block_diagonal(inverses)
+            half[inertial, inertial] = consistency.block_diagonal(roots)
+            inverse[inertial, inertial] = consistency.block_diagonal(inverses)
         return half, inverse
 
     def segment_state(self) -> object:
@@ -261,12 +277,14 @@ class BankLaw(Controller):
         # a detected switch writes the slot it leaves into the bank within the step (observe): keep the estimates
         estimates = self.bank.estimates.copy() if self.detector is not None else None
         return (self.mode, self._slot, self._gamma_active, self._ref, learner, detector, self._adapting,
-                self._trusted, self.bank.found, self.bank.hints, estimates)
+                self._recording, self._provisional, self._entered, self._trusted, self.bank.found, self.bank.hints,
+                estimates)
 
     def restore_segment(self, saved: object) -> None:
         values = cast("tuple[Any, ...]", saved)
         self.mode, self._slot, self._gamma_active, self._ref, learning, detection = values[:6]
-        self._adapting, self._trusted, self.bank.found, self.bank.hints, estimates = values[6:]
+        (self._adapting, self._recording, self._provisional, self._entered, self._trusted, self.bank.found,
+         self.bank.hints, estimates) = values[6:]
         if self.learner is not None:
             self.learner.restore(learning)
         if self.detector is not None:
@@ -379,15 +397,4 @@ class BankLaw(Controller):
                 value += float(np.sum(2.0 * div / self._body_gain[slot, inertial][::10]))
             value += float(np.sum(err[live] ** 2 / self.gamma[slot][live]))
         return value
-
-
-def _block_diagonal(blocks: FloatArray) -> FloatArray:
-    """The block-diagonal matrix of ``blocks`` [b × k × k] (NumPy only: SciPy's block_diag keeps small objects per
-    call, which a real-time loop's memory would show)."""
-    b, k, _ = blocks.shape
-    out = np.zeros((b, k, b, k))
-    index = np.arange(b)
-    out[index, :, index, :] = blocks
-    result: FloatArray = out.reshape(b * k, b * k)
-    return result
 

@@ -276,19 +276,28 @@ class Detector:
     @property
     def trusts(self) -> bool:
         """Whether the mode in use explains the motion (its index within ``novelty`` noise floors), or is still being
-        learnt (in use for less than ``learn_time``): only then may its slot adapt. A learnt mode whose prediction
+        learnt (in use for less than ``learn_time``): only then are its data trusted. A learnt mode whose prediction
         goes bad is probably no longer the active one: learning from that data would corrupt it. For ``settle`` [s]
-        after a switch to a learnt mode it does not adapt either: the tracking error that the detection delay left
-        behind would otherwise drive the adaptation (Slotine–Li's gradient turns the energy of s into parameter
-        error), and it takes a few closed-loop time constants to die out. On the UR5
-        cycle ‖s‖ was 0.065 right after a switch found in 6 ms, against 2.5e-4 told, and fell at about 4 1/s; the
-        empty slot adapting 0.09 s and 0.38 s after it moved 0.7–0.9 % away from what it had learnt."""
-        s = self.settings
-        if self.age < 1.0 / s.bandwidth + 1.0 / s.forgetting or self.used_for[self.mode] < s.learn_time or self.alone:
+        after a switch to a learnt mode they are not trusted either (``settling``): the tracking error that the
+        detection delay left behind drives the adaptation (Slotine–Li's gradient turns the energy of s into
+        parameter error) until it dies out, so the law adapts then only provisionally (``BankLaw.decided``)."""
+        if self._learning:
             return True
-        if self.since < s.settle:  # a learnt mode just switched to: the tracking error the delay left must die out
+        if self.since < self.settings.settle:  # a learnt mode just switched to
             return False
-        return bool(self.index[self.mode] <= s.novelty * self._reference_of(self.mode))
+        return bool(self.index[self.mode] <= self.settings.novelty * self._reference_of(self.mode))
+
+    @property
+    def settling(self) -> bool:
+        """Whether the mode in use is a learnt one switched to less than ``settle`` [s] ago."""
+        return self.since < self.settings.settle and not self._learning
+
+    @property
+    def _learning(self) -> bool:
+        """Whether the loop is warming up, the mode in use still being learnt, or the only one."""
+        s = self.settings
+        return self.age < 1.0 / s.bandwidth + 1.0 / s.forgetting or self.used_for[self.mode] < s.learn_time or \
+            self.alone
 
     @property
     def noise(self) -> float:

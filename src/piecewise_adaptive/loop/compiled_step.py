@@ -132,7 +132,7 @@ def step(
             learner.loaded += fresh
             if learner.since >= 1.0 / bandwidth:
                 learner.since = 0.0
-                if law._adapting:
+                if law._recording:
                     learner.offer(native.absorb)
             if learner.stale and learner.loaded >= RELOAD / bandwidth:
                 learner.begin_reload(z_before)
@@ -218,9 +218,9 @@ def _detected(
     """The detector's step after a compiled one (``pieces``: the regressors at the step's state; ``applied``: the
     torque at the start and end of the step, ``RealtimeController._applied``; ``learnt``: the learner's commit):
     ``step``'s outcome. Where its decision changes the mode or the trust, the step is taken again (``again`` with the
-    new trust; ``start`` a new mode's first step) after the switch."""
+    new trust; ``start`` a new mode's first step) after the switch; where a settling mode settles, by Python."""
     law = ctrl.law
-    detector, adapting = law.detector, law._adapting
+    detector = law.detector
     tau0, tau1 = applied
     torque = tau0 if tau0 is tau1 else 0.5 * (tau0 + tau1)
     z_before = ctrl._z
@@ -235,16 +235,30 @@ def _detected(
         except Exception:  # noqa: BLE001  (the step is Python's, which says what is wrong)
             detector.restore(saved)
             return PYTHON
-    if chosen == law.mode and detector.trusts == adapting:
+    if _unchanged(law, chosen):
 
         def commit() -> None:  # BankLaw.observe's, after the detector's step
             if learnt is not None:
                 learnt()
-            if adapting:
+            if law._recording:
                 law._trusted = z_before[: ctrl._p].copy()
 
         return Outcome(code, commit, lambda: detector.restore(saved), law.mode)
+    if chosen == law.mode and law._provisional is not None:  # settled: z goes back, the step is Python's
+        detector.restore(saved)
+        return PYTHON
     return _decided(ctrl, chosen, q, v, saved, learnt, again, start)
+
+
+def _unchanged(law: Any, mode: int) -> bool:  # noqa: ANN401
+    """Whether ``law.decided(mode, ...)`` after its detector's step leaves the mode, the adaptation, the recording
+    and z as they are (a settling mode's provisional adaptation ends with z back to the estimate switched to)."""
+    if mode != law.mode:
+        return False
+    detector = law.detector
+    if law._provisional is not None:  # (it adapts from dwell on)
+        return bool(detector.settling and law._adapting == (detector.since >= detector.settings.dwell))
+    return bool(detector.trusts == law._adapting)
 
 
 def _decided(

@@ -125,3 +125,14 @@ def bregman(true: FloatArray, estimate: FloatArray) -> FloatArray:
     trace = np.einsum("bxx->b", np.linalg.solve(j_hat, j_true))
     out: FloatArray = logdet_hat - logdet_true + trace - 4.0
     return out
+
+
+def block_diagonal(blocks: FloatArray) -> FloatArray:
+    """The block-diagonal matrix of ``blocks`` [b × k × k] (NumPy only: SciPy's block_diag keeps small objects per
+    call, which a real-time loop's memory would show)."""
+    b, k, _ = blocks.shape
+    out = np.zeros((b, k, b, k))
+    index = np.arange(b)
+    out[index, :, index, :] = blocks
+    result: FloatArray = out.reshape(b * k, b * k)
+    return result
