@@ -15,17 +15,12 @@ adds the study's measurement noise to a scenario file's runs.
 
 from __future__ import annotations
 
-import os
 import sys
-
-os.environ.setdefault("PIECEWISE_ADAPTIVE_CORE", "python")  # the wrapped step must run for every sample
-
 from pathlib import Path
 
 import numpy as np
 
 import piecewise_adaptive as pa
-from piecewise_adaptive.loop import realtime
 from piecewise_adaptive.studies import detection
 
 DELAYS = (0.0, 1e-3, 2e-3, 5e-3)  # [s]
@@ -41,23 +36,8 @@ def _scenario(case: str, law: str, how: str, duration: float, noise: bool) -> pa
 def main(case: str = "ur5", law: str = "mode_bank", duration: float = 32.0, noise: bool = False) -> None:
     sc = _scenario(case, law, "told", duration, noise)
     segments = sc.schedule.segments(duration)
-    starts, names = np.array([s.start for s in segments]), [s.mode for s in segments]
-    step, late = realtime.RealtimeController.step, [0.0]
-
-    def told_late(self: realtime.RealtimeController, t: float, q: object, v: object, mode: object = None,
-                  a_meas: object = None, **kwargs: object) -> object:
-        if mode is not None:
-            mode = names[max(0, int(np.searchsorted(starts, float(t) - late[0] + 1e-12, side="right")) - 1)]
-        return step(self, t, q, v, mode, a_meas, **kwargs)  # type: ignore[arg-type]
-
-    realtime.RealtimeController.step = told_late  # type: ignore[assignment,method-assign]
-    rows: dict[str, list[float]] = {}
-    try:
-        for d in DELAYS:
-            late[0] = d
-            rows[f"told {1e3 * d:g} ms late"] = [1e3 * v.rms_error for v in sc.run().visits()]
-    finally:
-        realtime.RealtimeController.step = step  # type: ignore[method-assign]
+    rows = {f"told {1e3 * d:g} ms late": [1e3 * v.rms_error for v in detection.told_late(sc, d).visits()]
+            for d in DELAYS}
     result = _scenario(case, law, "detected", duration, noise).run()
     visits = result.visits()
     rows["detected"] = [1e3 * v.rms_error for v in visits]

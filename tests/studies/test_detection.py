@@ -175,6 +175,19 @@ def test_within_the_dwell_two_wrong_models_do_not_alternate(core: str) -> None:
 
 
 @pytest.mark.slow
+def test_clean_slotine_li_returns_on_the_ur5_cycle_are_within_the_floor_of_the_two_period_oracle() -> None:
+    """Issue 36's clean floor: the UR5 cycle, ``slotine_li_bank``, 20 s (its first return, to the empty mode at
+    16 s): RMS within 1.5× of the told bank told two control periods late. Measured: 0.078 against 0.059 mrad
+    (1.32×); 0.103 (1.74×) while a learnt mode switched to did not adapt until it settled."""
+    told = detection.scenario_for("ur5", "slotine_li_bank", "told", duration=20.0)
+    oracle = detection.told_late(told, 2e-3).visits()
+    visits = detection.scenario_for("ur5", "slotine_li_bank", "detected", duration=20.0).run().visits()
+    assert [v.mode for v in visits] == [v.mode for v in oracle] == ["empty", "carrying", "empty"]
+    assert visits[2].detection_delay <= 2e-3 + 1e-9
+    assert visits[2].rms_error <= 1.5 * oracle[2].rms_error, (visits[2].rms_error, oracle[2].rms_error)
+
+
+@pytest.mark.slow
 def test_clean_returns_on_an_independent_checks_7_joint_arm_take_two_periods() -> None:
     """An independent check's own 7-joint arm (0.3 kg last link; 1.0, 2.8 and 0.25 kg payloads in that order, 3 s
     visits), clean, ``mode_bank``, 21.5 s: every return found in 2 control periods (measured; the cap's floor), one

@@ -19,9 +19,11 @@ import joblib
 import numpy as np
 from matplotlib.figure import Figure
 
+from piecewise_adaptive import native
 from piecewise_adaptive._typing import ControllerKind, LearningMethod
 from piecewise_adaptive.controllers.bank_law import BankLaw
 from piecewise_adaptive.errors import SimulationError
+from piecewise_adaptive.loop import realtime
 from piecewise_adaptive.plotting import save
 from piecewise_adaptive.result import Result
 from piecewise_adaptive.scenario import SCENARIO_DIR, Scenario, load_scenario
@@ -82,6 +84,28 @@ def detecting(sc: Scenario, how: str, *, noise: bool = False, law: ControllerKin
     controller = dataclasses.replace(sc.controller, kind=law or sc.controller.kind,
                                      learning=learning or sc.controller.learning, detection=detection)
     return dataclasses.replace(sc, controller=controller, simulation=sim)
+
+
+def told_late(sc: Scenario, delay: float) -> Result:
+    """``sc`` (a told scenario, sampled) run with each switch told ``delay`` [s] late: an oracle detector, never
+    wrong, that needs ``delay`` to see a switch (the mode of t − delay at each sample; ``RealtimeController.step``
+    wrapped, on the Python core, which runs that step at every sample)."""
+    segments = sc.schedule.segments(sc.simulation.duration)
+    starts, names = np.array([s.start for s in segments]), [s.mode for s in segments]
+    step = realtime.RealtimeController.step
+
+    def late(self: realtime.RealtimeController, t: float, q: object, v: object, mode: object = None,
+             a_meas: object = None, **kwargs: object) -> object:
+        if mode is not None:
+            mode = names[max(0, int(np.searchsorted(starts, float(t) - delay + 1e-12, side="right")) - 1)]
+        return step(self, t, q, v, mode, a_meas, **kwargs)  # type: ignore[arg-type]
+
+    realtime.RealtimeController.step = late  # type: ignore[assignment,method-assign]
+    try:
+        with native.using("python"):
+            return sc.run()
+    finally:
+        realtime.RealtimeController.step = step  # type: ignore[method-assign]
 
 
 def _with_unseen_payload(declared: bool) -> Scenario:
