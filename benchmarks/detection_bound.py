@@ -15,7 +15,7 @@ adds the study's measurement noise to a scenario file's runs.
 
 from __future__ import annotations
 
-import sys
+import argparse
 from pathlib import Path
 
 import numpy as np
@@ -53,5 +53,10 @@ def main(case: str = "ur5", law: str = "mode_bank", duration: float = 32.0, nois
 
 
 if __name__ == "__main__":
-    args = sys.argv[1:]
-    main(*args[:2], *(float(a) for a in args[2:3]), *(a == "noise" for a in args[3:4]))  # type: ignore[arg-type]
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("case", nargs="?", default="ur5", help="a case of the study or a scenario file (.toml)")
+    parser.add_argument("law", nargs="?", default="mode_bank", choices=detection.LAWS)
+    parser.add_argument("duration", nargs="?", type=float, default=32.0, help="[s]")
+    parser.add_argument("noise", nargs="?", choices=["noise"], help="the study's measurement noise (scenario files)")
+    args = parser.parse_args()
+    main(args.case, args.law, args.duration, args.noise == "noise")

@@ -11,6 +11,7 @@ masses against the URDF's, and the run time, each against its floor of issue 31.
 
 from __future__ import annotations
 
+import argparse
 import sys
 import time
 import xml.etree.ElementTree as ET
@@ -52,11 +53,9 @@ def without_hand(robot: pa.Robot) -> np.ndarray:
     return arm.parameters()
 
 
-def main() -> None:
-    if len(sys.argv) != 2:
-        sys.exit(__doc__)
+def main(path: Path) -> None:
     robot = pa.Robot.from_example("panda", friction=True)
-    log = panda_log(Path(sys.argv[1]), robot.joint_names)
+    log = panda_log(path, robot.joint_names)
     print(f"{log.n_samples} samples, {log.t[-1] - log.t[0]:.2f} s, from {log.source}")
     rows = []
     for consistent in (False, True):
@@ -100,4 +99,6 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("path", type=Path, help="a clone of marcocognetti/FrankaEmikaPandaDynModel (or its rbt_log)")
+    main(parser.parse_args().path)

@@ -29,8 +29,8 @@ drifted 0.71 → 1.88 → 2.25 mrad (0.63-0.71 with 0).
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -62,19 +62,18 @@ def rows(result: pa.Result, robot: pa.Robot, bandwidth: float, stick: float) -> 
           "kept", sliding.mean(axis=0).round(2))
 
 
-def main(law: str = "mode_bank", *flags: str) -> None:
-    stick = float(flags[flags.index("--stick") + 1]) if "--stick" in flags else 0.0
+def main(law: str = "mode_bank", extra: bool = False, noise: bool = False, stick: float = 0.0) -> None:
     sc = pa.load_scenario(HERE / "arm4_coulomb.toml")
     sim = sc.simulation
-    if "--extra" in flags:
+    if extra:
         sim = dataclasses.replace(sim, **EXTRA)
-    if "--noise" in flags:
+    if noise:
         sim = dataclasses.replace(sim, position_noise=1e-4, velocity_noise=1e-3)
     sc = dataclasses.replace(sc, simulation=sim, controller=dataclasses.replace(sc.controller, kind=law,
                                                                                  stick_speed=stick))
     result = sc.run()
     print(result.visits())
-    if "--extra" in flags:
+    if extra:
         lay = sc.robot.layout
         plant = sc.robot.parameters()
         plant[lay.viscous] += EXTRA["viscous"]
@@ -90,4 +89,10 @@ def main(law: str = "mode_bank", *flags: str) -> None:
 
 
 if __name__ == "__main__":
-    main(*sys.argv[1:])
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("law", nargs="?", default="mode_bank", choices=["mode_bank", "slotine_li_bank"])
+    parser.add_argument("--extra", action="store_true", help="more friction in the plant than in the model's prior")
+    parser.add_argument("--noise", action="store_true", help="measurement noise 1e-4 rad, 1e-3 rad/s")
+    parser.add_argument("--stick", type=float, default=0.0, help="the controller's stick_speed [rad/s]")
+    args = parser.parse_args()
+    main(args.law, args.extra, args.noise, args.stick)

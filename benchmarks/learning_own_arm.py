@@ -12,6 +12,7 @@ on joints 6 and 7, at validation errors of 0.04–0.13 %.
 
 from __future__ import annotations
 
+import argparse
 import sys
 import tempfile
 from pathlib import Path
@@ -37,4 +38,6 @@ def main(law: str = "mode_bank") -> None:
 
 
 if __name__ == "__main__":
-    main(*sys.argv[1:])
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("law", nargs="?", default="mode_bank", choices=["mode_bank", "slotine_li_bank"])
+    main(parser.parse_args().law)

@@ -6,6 +6,7 @@ default settings; prints each payload visit's RMS [rad], first → second.
 
 from __future__ import annotations
 
+import argparse
 import sys
 import tempfile
 import time
@@ -38,4 +39,5 @@ def main() -> None:
 
 
 if __name__ == "__main__":
+    argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter).parse_args()
     main()

@@ -6,6 +6,7 @@ README names (γ = 1, KD_bandwidth = 30, 1 kHz).
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 
 import piecewise_adaptive as pa
@@ -29,4 +30,5 @@ def main() -> None:
 
 
 if __name__ == "__main__":
+    argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter).parse_args()
     main()

@@ -6,6 +6,7 @@ the construction time [ms] (for Samples: 60 000 samples, 7 joints, smoothing "au
 Run ``.venv/bin/python benchmarks/reference.py``.
 """
 
+import argparse
 import statistics
 import time
 import timeit
@@ -66,4 +67,5 @@ def main() -> None:
 
 
 if __name__ == "__main__":
+    argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter).parse_args()
     main()

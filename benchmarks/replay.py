@@ -14,6 +14,7 @@ columns at 0). Floor (issue 32): concurrent learning with ``tau_meas`` at most 3
 
 from __future__ import annotations
 
+import argparse
 import sys
 import time
 from pathlib import Path
@@ -74,11 +75,9 @@ def replay(robot: pa.Robot, log: JointLog, kind: str, learning: str, measured: b
     return ctrl.estimate, time.perf_counter() - started
 
 
-def main() -> None:
-    if len(sys.argv) != 2:
-        sys.exit(__doc__)
+def main(path: Path) -> None:
     robot = pa.Robot.from_example("panda", friction=True)
-    log = panda_log(Path(sys.argv[1]), robot.joint_names)
+    log = panda_log(path, robot.joint_names)
     print(f"{log.n_samples} samples, {log.t[-1] - log.t[0]:.2f} s, from {log.source}; replayed: the first "
           f"{100 * FIT:.0f} %")
     holdout = Holdout(robot, log)
@@ -103,4 +102,6 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("path", type=Path, help="a clone of marcocognetti/FrankaEmikaPandaDynModel (or its rbt_log)")
+    main(parser.parse_args().path)

@@ -5,6 +5,7 @@ A step is what the controller does per control instant: u = W(q, q̇, a_q) θ̂,
 second regressor at the measured q̈). Prints medians [µs] and the ratio. Run ``make bench``.
 """
 
+import argparse
 import dataclasses
 import statistics
 import timeit
@@ -47,15 +48,16 @@ def main() -> None:
         c.state_derivative(state, z)  # type: ignore[attr-defined]
 
     model, data = robot.model, robot.data
-    inertial = z[robot.layout.inertial].copy()
-    est = robot.with_parameters(z)
+    theta = z[: robot.n_parameters]  # (z also holds the learner's filtered torque)
+    inertial = theta[robot.layout.inertial].copy()
+    est = robot.with_parameters(theta)
     figures = {
         "mode-bank step (torque + update)": median_us(step),
         "  same, plain law (consistency = none)": median_us(lambda: step(plain)),
         "  torque u = W(q, q̇, a_q) θ̂": median_us(lambda: ctrl.torque(state, z)),
         "  update θ̂̇ (D̂ solve + W at q̈)": median_us(lambda: ctrl.state_derivative(state, z)),
-        "    write θ̂ into the estimate model": median_us(lambda: set_model_parameters(est.model, est.layout, z)),
-        "    D̂⁻¹ r (write θ̂ + CRBA + Cholesky + solve)": median_us(lambda: ctrl.solve_inertia(q, z, a)),
+        "    write θ̂ into the estimate model": median_us(lambda: set_model_parameters(est.model, est.layout, theta)),
+        "    D̂⁻¹ r (write θ̂ + CRBA + Cholesky + solve)": median_us(lambda: ctrl.solve_inertia(q, theta, a)),
         "    log-det natural direction H⁻¹g": median_us(lambda: natural_direction(inertial, inertial)),
         "bare pin.computeJointTorqueRegressor": median_us(
             lambda: pin.computeJointTorqueRegressor(model, data, q, v, a)
@@ -85,4 +87,5 @@ def main() -> None:
 
 
 if __name__ == "__main__":
+    argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter).parse_args()
     main()

@@ -6,6 +6,7 @@ the figures quoted in the README's reference table.
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 
 import piecewise_adaptive as pa
@@ -20,4 +21,5 @@ def main() -> None:
 
 
 if __name__ == "__main__":
+    argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter).parse_args()
     main()

@@ -41,9 +41,10 @@ class Detection:
     may create beyond the declared modes, named ``auto-1``, ``auto-2``, ... and taken, once the declared modes are
     all used, for a payload no mode explains; a created slot starts from the estimate of the learnt mode that
     predicts best. They are reserved when the controller is built, so that the loop's state keeps its size.
-    ``settle`` [s]: after a switch to a learnt mode, its slot waits this long before it adapts again. ``threshold``
-    [-]: the log-likelihood ratio a candidate must gather against a learnt mode in use to take over (the sequential
-    test of ``change_test``; a step counts at most half of it, so a switch takes two steps at least).
+    ``settle`` [s]: after a switch to a learnt mode, its data are not trusted this long (its slot adapts only
+    provisionally: ``BankLaw.decided``). ``threshold`` [-]: the log-likelihood ratio a candidate must gather against
+    a learnt mode in use to take over (the sequential test of ``change_test``; a step counts at most half of it, so
+    a switch takes two steps at least).
 
     Raises ConfigError (a value out of its range, new_slots > 0 without enabled), UnknownNameError (another
     new_from)."""
