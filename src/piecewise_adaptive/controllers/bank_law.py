@@ -222,8 +222,9 @@ class BankLaw(Controller):
             settled, self._entered = detector.age - self._entered >= s.settle, detector.age
             self._provisional = z[: self._p].copy() if settling and settled else None
         elif self._provisional is not None and not settling:  # settled (or told): back to the estimate switched to
-            z[: self._p] = self._provisional
-            self._provisional = None
+            z[: self._p], self._provisional = self._provisional, None
+            if self.learner is not None:  # (this step's composite gain at it, as the compiled step takes it)
+                self.learner.regain(z[: self._p], self.directions)
         self._recording = told or detector.trusts  # (a told mode adapts as a told controller's does)
         self._adapting = self._recording or (self._provisional is not None and detector.since >= s.dwell)
         if self._recording:
@@ -276,15 +277,14 @@ class BankLaw(Controller):
         detector = self.detector.snapshot() if self.detector is not None else None
         # a detected switch writes the slot it leaves into the bank within the step (observe): keep the estimates
         estimates = self.bank.estimates.copy() if self.detector is not None else None
-        return (self.mode, self._slot, self._gamma_active, self._ref, learner, detector, self._adapting,
-                self._recording, self._provisional, self._entered, self._trusted, self.bank.found, self.bank.hints,
-                estimates)
+        return (self.mode, self._slot, self._gamma_active, self._ref, learner, detector, estimates, self._adapting,
+                self._recording, self._provisional, self._entered, self._trusted, self.bank.found, self.bank.hints)
 
     def restore_segment(self, saved: object) -> None:
         values = cast("tuple[Any, ...]", saved)
-        self.mode, self._slot, self._gamma_active, self._ref, learning, detection = values[:6]
+        self.mode, self._slot, self._gamma_active, self._ref, learning, detection, estimates = values[:7]
         (self._adapting, self._recording, self._provisional, self._entered, self._trusted, self.bank.found,
-         self.bank.hints, estimates) = values[6:]
+         self.bank.hints) = values[7:]
         if self.learner is not None:
             self.learner.restore(learning)
         if self.detector is not None:

@@ -179,12 +179,7 @@ class Learner:
             self.filter.step(q, v, h, applied[0], applied[1])
         else:
             self.filter.step(q, v, h, None, tail[-self._n :])  # type: ignore[index]
-        phi = self.phi
-        seen = math.nan if self.trace is None else self.trace(z, self.slot, phi)  # tr(Φ Γ Φᵀ)
-        if math.isnan(seen):  # (the core refused it: Python's)
-            seen = float(np.einsum("jp,jp->", phi, directions(z, phi)))
-        self.peak = max(self.peak, seen)
-        self.rho = self.settings.rate / (seen + 1e-6 * self.peak) if seen > 0.0 else 0.0
+        self.rho, self.peak = self._gain(z, directions)
         if self.concurrent:
             self.since += h
             self.loaded += h
@@ -194,6 +189,19 @@ class Learner:
                     self.offer()
             if self.stale and self.loaded >= RELOAD / self.settings.bandwidth:
                 self.begin_reload(z)
+
+    def _gain(self, z: FloatArray, directions: Directions) -> tuple[float, float]:
+        """The composite gain ρ = rate / tr(Φ Γ(θ̂) Φᵀ) at θ̂ = ``z`` and the largest trace seen."""
+        phi = self.phi
+        seen = math.nan if self.trace is None else self.trace(z, self.slot, phi)  # tr(Φ Γ Φᵀ)
+        if math.isnan(seen):  # (the core refused it: Python's)
+            seen = float(np.einsum("jp,jp->", phi, directions(z, phi)))
+        peak = max(self.peak, seen)
+        return (self.settings.rate / (seen + 1e-6 * peak) if seen > 0.0 else 0.0), peak
+
+    def regain(self, z: FloatArray, directions: Directions) -> None:
+        """ρ at another θ̂ = ``z`` for this step's update (a settled mode's estimate put back), the peak kept."""
+        self.rho = self._gain(z, directions)[0]
 
     def add_gradient(self, theta: FloatArray, gradient: FloatArray) -> None:
         """gradient += ρ Φᵀε (+ ρ_c (A θ̂ − b)), in place."""

@@ -98,7 +98,9 @@ def step(
         pieces = native.momentum_pieces(kernel, q, v)
         if pieces is None:
             return PYTHON
-        again = functools.partial(plain, mode, slot, ctrl._z, ctrl._z_next)
+        def again(adapting: bool, z: FloatArray) -> int:
+            return plain(mode, slot, z, ctrl._z_next, adapting)
+
         return _detected(ctrl, code, pieces, q, v, fresh, ctrl._applied(tau_meas, t), None, hint, again, plain)
     learner: Learner = law.learner
     bandwidth = learner.settings.bandwidth
@@ -110,11 +112,11 @@ def step(
     state, state_vectors = flt.buffers()
     block, vectors = np.empty((7 * n, p)), np.empty(6 * n)
     tau0, tau1 = ctrl._applied(tau_meas, t)
-    z_before = ctrl._z  # the estimate a reload starts at (observe's z): intact until the next step writes it
+    begun = [ctrl._z]  # the estimate the step starts from, and a reload (observe's z); a settle's end replaces it
 
     def learn(adapting: bool) -> tuple[int, float, float]:  # the filter's step, then the law's with the learner
         return kernel.learn_step(
-            mode, slot, fresh, h_euler, q, v, measured, a, ctrl._v_prev, ctrl._q_prev, qd, vd, ad, z_before,
+            mode, slot, fresh, h_euler, q, v, measured, a, ctrl._v_prev, ctrl._q_prev, qd, vd, ad, begun[0],
             law._ref, ctrl.limit, ctrl._limited, may_adapt, adapting, tau0, tau1, state, state_vectors, learner.peak,
             a_matrix, b_vector, rho_c, block, vectors, tau, ctrl._z_next)
 
@@ -135,14 +137,18 @@ def step(
                 if law._recording:
                     learner.offer(native.absorb)
             if learner.stale and learner.loaded >= RELOAD / bandwidth:
-                learner.begin_reload(z_before)
+                learner.begin_reload(begun[0])
 
     if not compiled.detects:
         return Outcome(code, commit, mode=mode)
     rows = block.reshape(7, n, p)
     plain = _law_step(ctrl, kernel, fresh, h_euler, q, v, measured, a, qd, vd, ad, tau)  # (a switch's new mode)
-    return _detected(ctrl, code, (rows[4], rows[5]), q, v, fresh, (tau0, tau1), commit, hint,
-                     lambda adapting: learn(adapting)[0], _fresh_start(plain, learner, p, h_euler, tau))
+    def again_learning(adapting: bool, z: FloatArray) -> int:
+        begun[0] = z
+        return learn(adapting)[0]
+
+    return _detected(ctrl, code, (rows[4], rows[5]), q, v, fresh, (tau0, tau1), commit, hint, again_learning,
+                     _fresh_start(plain, learner, p, h_euler, tau))
 
 
 def switched(
@@ -206,7 +212,7 @@ def _roots(law: Any, theta: FloatArray) -> tuple[FloatArray, FloatArray]:  # noq
     return law.metric_roots(theta) if out is None else out
 
 
-Again = Callable[[bool], int]
+Again = Callable[[bool, FloatArray], int]  # the step again, adapting or not, from z
 Start = Callable[[int, int, FloatArray, FloatArray, bool], int]
 
 
@@ -218,7 +224,8 @@ def _detected(
     """The detector's step after a compiled one (``pieces``: the regressors at the step's state; ``applied``: the
     torque at the start and end of the step, ``RealtimeController._applied``; ``learnt``: the learner's commit):
     ``step``'s outcome. Where its decision changes the mode or the trust, the step is taken again (``again`` with the
-    new trust; ``start`` a new mode's first step) after the switch; where a settling mode settles, by Python."""
+    new trust, from the estimate z goes back to where a settling mode settles; ``start`` a new mode's first step)
+    after the switch."""
     law = ctrl.law
     detector = law.detector
     tau0, tau1 = applied
@@ -244,9 +251,6 @@ def _detected(
                 law._trusted = z_before[: ctrl._p].copy()
 
         return Outcome(code, commit, lambda: detector.restore(saved), law.mode)
-    if chosen == law.mode and law._provisional is not None:  # settled: z goes back, the step is Python's
-        detector.restore(saved)
-        return PYTHON
     return _decided(ctrl, chosen, q, v, saved, learnt, again, start)
 
 
@@ -278,10 +282,12 @@ def _decided(
         if learnt is not None:
             learnt()  # Learner.observe's, in the mode it leaves (its offers while it was trusted)
         z = ctrl._z.copy()
+        settled = chosen == law.mode and law._provisional is not None and not detector.settling  # z goes back
         if law.decided(chosen, q, v, z):
             code = start(law.mode, law._slot, z, ctrl._z_next, law._adapting)
         else:
-            code, z = again(law._adapting), None
+            code = again(law._adapting, z)
+            z = z if settled else None
     except BaseException:
         undo()
         raise
